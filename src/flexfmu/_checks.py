@@ -1,0 +1,69 @@
+"""Small argument checks shared by the sensor-chain modules.
+
+Every check raises :class:`flexfmu.errors.FlexError` with a one-line message
+that names the parameter and says what is wrong, so no NaN or nonsense value
+travels silently through the physics.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import FlexError
+
+
+def scalar(name: str, value, *, positive: bool = False, nonneg: bool = False,
+           lo: float | None = None, hi: float | None = None, nonzero: bool = False) -> float:
+    """Return ``value`` as a float after checking it is finite and in range."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FlexError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise FlexError(f"{name} must be finite, got {v}")
+    if positive and v <= 0:
+        raise FlexError(f"{name} must be > 0, got {v:g}")
+    if nonneg and v < 0:
+        raise FlexError(f"{name} must be >= 0, got {v:g}")
+    if nonzero and v == 0:
+        raise FlexError(f"{name} must be non-zero")
+    if lo is not None and v < lo:
+        raise FlexError(f"{name} must be >= {lo:g}, got {v:g}")
+    if hi is not None and v > hi:
+        raise FlexError(f"{name} must be <= {hi:g}, got {v:g}")
+    return v
+
+
+def array(name: str, value, *, ndim1: bool = False, nonneg: bool = False) -> np.ndarray:
+    """Return ``value`` as a float array after checking it holds no NaN/inf."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise FlexError(f"{name} must be numeric") from None
+    if ndim1:
+        if a.ndim != 1:
+            raise FlexError(f"{name} must be a 1-D array, got shape {a.shape}")
+        if a.size == 0:
+            raise FlexError(f"{name} must not be empty")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.flatnonzero(~np.isfinite(a.ravel()))[0])
+        raise FlexError(f"{name} holds a non-finite value at index {bad}")
+    if nonneg and np.any(a < 0):
+        raise FlexError(f"{name} must be >= 0 everywhere")
+    return a
+
+
+def time_grid(name: str, t) -> np.ndarray:
+    """A 1-D, finite, non-decreasing time array [s]."""
+    a = array(name, t, ndim1=True)
+    if a.size > 1 and np.any(np.diff(a) < 0):
+        i = int(np.flatnonzero(np.diff(a) < 0)[0])
+        raise FlexError(f"{name} must be non-decreasing, decreases after index {i}")
+    return a
+
+
+def same_length(t: np.ndarray, **arrays: np.ndarray) -> None:
+    for k, v in arrays.items():
+        if v.shape != t.shape:
+            raise FlexError(f"{k} has shape {v.shape}, time has {t.shape}")

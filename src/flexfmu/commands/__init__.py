@@ -1,0 +1,1 @@
+"""Subcommands of ``flexfmu``: one module per command, each with ``register(subparsers)``."""
