@@ -6,7 +6,7 @@ from flexfmu.rigid import RigidAirframe as Model
 
 class RigidAirframe(AirframeSlave):
     description = ("Rigid planar multirotor, thesis Eq. 3.36. Default inertia: the flexible model's "
-                   "mass distribution (0.02679 kg m2); Table 6.1 prints 0.0146")
+                   "mass distribution (0.02678 kg m2); Table 6.1 prints 0.0146")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

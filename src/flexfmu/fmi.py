@@ -34,6 +34,10 @@ _CAUS = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
          "parameter": Fmi2Causality.parameter, "local": Fmi2Causality.local}
 
 
+class ReportedError(RuntimeError):
+    """An error already logged through the FMI logger (see FlexSlave.fail)."""
+
+
 class UnitReal(Real):
     """A Real that writes its ``unit`` attribute."""
 
@@ -136,7 +140,7 @@ class FlexSlave(Fmi2Slave):
         """Log ``message`` (prefixed with the instance) as an FMI error and raise."""
         text = f"{self.instance_name}: {message}"
         self.log(text, status=Fmi2Status.error, category="logStatusError")
-        raise RuntimeError(text)
+        raise ReportedError(text)
 
     def check_outputs(self, t: float) -> None:
         """Fail with the variable name and time if an output is not finite."""
@@ -149,6 +153,8 @@ class FlexSlave(Fmi2Slave):
         """Call ``fn``; turn any exception into a logged FMI error naming ``what`` and ``t``."""
         try:
             return fn(*args)
+        except ReportedError:
+            raise
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
             self.fail(f"{what} failed at t = {t:g} s: {exc}")
 

@@ -38,6 +38,10 @@ from .errors import FlexError, SimulationError
 from .system import System
 
 
+#: logger callbacks handed to FMUs stay referenced for the life of the process
+_KEEP_ALIVE: list = []
+
+
 @dataclass
 class Result:
     """Recorded columns on the communication grid (``time`` first)."""
@@ -104,9 +108,17 @@ class _Instance:
 
 
 def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None):
-    msgs = [m for m in inst.log if m]
-    detail = f": {msgs[-1]}" if msgs else (f": {exc}" if exc else "")
-    raise SimulationError(f"{inst.name} ({inst.path.name}) {what} failed at t = {t:g} s{detail}")
+    """Raise a one-line SimulationError naming the instance, what failed and when,
+    preferring the FMU's own message (flexfmu FMUs log "<instance>: <what> at t = ...")."""
+    inst.failed = True
+    own = [m for m in inst.log if m.startswith(f"{inst.name}: ")]
+    if own:
+        text = f"{inst.name} ({inst.path.name}): {own[0][len(inst.name) + 2:]}"
+    else:
+        msgs = [m for m in inst.log if m]
+        detail = f": {msgs[-1]}" if msgs else (f": {exc}" if exc else "")
+        text = f"{inst.name} ({inst.path.name}) {what} failed at t = {t:g} s{detail}"
+    raise SimulationError(" ".join(text.split()))
 
 
 def simulate(system: System, fmu_dir: Path | None = None, progress=None,
@@ -129,6 +141,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    _KEEP_ALIVE.append((callbacks, logger))   # the FMUs hold a pointer to it
     try:
         from fmpy.logging import addLoggerProxy
         addLoggerProxy(byref(callbacks))
@@ -178,7 +191,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         # instantiate and initialise
         for ins in seq:
             try:
-                ins.slave.instantiate(callbacks=callbacks, loggingOn=False)
+                ins.slave.instantiate(callbacks=callbacks, loggingOn=True)
                 started.append(ins)
                 ins.slave.setupExperiment(startTime=t0, stopTime=system.stop)
                 ins.slave.enterInitializationMode()
@@ -272,6 +285,8 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         return Result(cols, system, _time.perf_counter() - wall0)
     finally:
         for ins in started:
+            if getattr(ins, "failed", False):
+                continue       # FMI: no calls after an error/fatal status but freeInstance...
             try:
                 ins.slave.freeInstance()
             except Exception:  # pragma: no cover

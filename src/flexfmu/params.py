@@ -6,7 +6,7 @@ Two inconsistencies of Table 6.1 are made explicit here (see
 (a) The rigid inertia 0.0146 kg m2 is Eq. 6.1 for a uniform 0.46 kg, 616 mm
     beam. The flexible model puts 0.13 kg at each motor, 308 mm from the
     centre, so its inertia about the centre of mass in the undeformed pose is
-    ``J_b + 2 (J_a + m_a (l_h + l_a)^2) = 0.02679 kg m2``.
+    ``J_b + 2 (J_a + m_a (l_h + l_a)^2) = 0.02678 kg m2``.
     :data:`THESIS_RIGID` keeps the thesis value, :func:`equivalent_rigid`
     gives the rigid body with the flexible model's mass distribution (the
     rigid limit K -> inf of the flexible airframe). The rigid-vs-flexible

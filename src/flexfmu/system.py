@@ -164,6 +164,9 @@ def load(ref: str | Path) -> System:
     """Load a system file, or a scenario name such as ``traj3`` from
     ``orchestration/systems/``."""
     p = Path(ref)
+    if p.suffix in (".ssp", ".ssd"):           # an SSP archive (flexfmu.ssp)
+        from .ssp import load_ssp
+        return load_ssp(p)
     if not p.suffix and not p.exists():
         p = SYSTEMS_DIR / f"{ref}.toml"
         if not p.exists():

@@ -1,0 +1,1 @@
+"""Analysis of results: flight numbers and plots (thesis chapter 6)."""

@@ -1,0 +1,136 @@
+"""PNG plots of the kinds of thesis chapter 6 (Figs. 6.2-6.15)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .flight import rel_percent  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trajectory_errors(results: dict, path: Path, title: str = "") -> Path:
+    """Figs. 6.2/6.5/6.8: position error to the trajectory [%] per model."""
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for label, r in results.items():
+        t = r.time
+        ax[0].plot(t, rel_percent(r["x"], r["x_ref"]), label=f"ex-{label[0]}")
+        ax[1].plot(t, rel_percent(r["z"], r["z_ref"]), label=f"ez-{label[0]}")
+    ax[0].set_ylabel("error x [%]")
+    ax[1].set_ylabel("error z [%]")
+    ax[1].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="best")
+    ax[0].set_title(f"{title} position error to the trajectory, 100 (p - p_ref) / p_ref")
+    return _save(fig, path)
+
+
+def flexible_vs_rigid(flex, rigid, path: Path, title: str = "") -> Path:
+    """Figs. 6.3/6.6/6.9: position of the flexible model w.r.t. the rigid one [%]."""
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    n = min(len(flex.time), len(rigid.time))
+    t = flex.time[:n]
+    ax[0].plot(t, rel_percent(flex["x"][:n], rigid["x"][:n]), label="ex-fr")
+    ax[1].plot(t, rel_percent(flex["z"][:n], rigid["z"][:n]), label="ez-fr", color="C1")
+    ax[0].set_ylabel("x flexible vs rigid [%]")
+    ax[1].set_ylabel("z flexible vs rigid [%]")
+    ax[1].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="best")
+    ax[0].set_title(f"{title} position of the flexible model w.r.t. the rigid model")
+    return _save(fig, path)
+
+
+def thrust_difference(flex, rigid, path: Path, title: str = "") -> Path:
+    """Figs. 6.4/6.7/6.10: thrust of the flexible model w.r.t. the rigid one [%]."""
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    n = min(len(flex.time), len(rigid.time))
+    t = flex.time[:n]
+    ax.plot(t, rel_percent(flex["f1"][:n], rigid["f1"][:n]), label="ef1-fr")
+    ax.plot(t, rel_percent(flex["f2"][:n], rigid["f2"][:n]), label="ef2-fr")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("thrust difference [%]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(f"{title} thrust of the flexible model w.r.t. the rigid model")
+    return _save(fig, path)
+
+
+def thrust_vs_joint_angle(flex, path: Path, title: str = "") -> Path:
+    """Figs. 6.13-6.15: each rotor's thrust and its joint angle over time."""
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    t = flex.time
+    for i, a in enumerate(ax, start=1):
+        a.plot(t, flex[f"f{i}"], color="C0", label=f"f{i} [N]")
+        a.set_ylabel(f"f{i} [N]", color="C0")
+        b = a.twinx()
+        b.plot(t, flex[f"beta{i}"], color="C1", label=f"beta{i} [rad]")
+        b.set_ylabel(f"beta{i} [rad]", color="C1")
+        a.grid(True, alpha=0.3)
+    ax[1].set_xlabel("time [s]")
+    ax[0].set_title(f"{title} thrust and joint angle, rotor 1 (top) and 2 (bottom)")
+    return _save(fig, path)
+
+
+def flight_path(results: dict, path: Path, title: str = "") -> Path:
+    """Fig. 6.1: the path flown in the xz plane."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for label, r in results.items():
+        ax.plot(r["x"], r["z"], label=label)
+    r0 = next(iter(results.values()))
+    ax.plot(r0["x_ref"], r0["z_ref"], "k--", lw=1, label="reference")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_aspect("equal", "datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(f"{title} flight path")
+    return _save(fig, path)
+
+
+def stability_runs(runs: dict, path: Path, title: str = "") -> Path:
+    """Figs. 6.11/6.12: position states of runs at the stability limits."""
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for label, r in runs.items():
+        if r is None:
+            continue
+        ax[0].plot(r.time, r["x"], label=label)
+        ax[1].plot(r.time, r["z"], label=label)
+    ax[0].set_ylabel("x [m]")
+    ax[1].set_ylabel("z [m]")
+    ax[1].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="best", fontsize=8)
+    ax[0].set_title(title)
+    return _save(fig, path)
+
+
+def thrust_map_errors(scores: dict, path: Path) -> Path:
+    """Figs. 6.19-6.21: error of the thrust computed from the joint angles [%]."""
+    fig, ax = plt.subplots(len(scores), 1, figsize=(8, 2.6 * len(scores)), sharex=True,
+                           squeeze=False)
+    for a, (label, (t, e1, e2)) in zip(ax[:, 0], scores.items()):
+        a.plot(t, e1, label="f1")
+        a.plot(t, e2, label="f2")
+        a.set_ylabel("error [%]")
+        a.set_title(label, fontsize=9)
+        a.grid(True, alpha=0.3)
+        a.legend(loc="best")
+    ax[-1, 0].set_xlabel("time [s]")
+    return _save(fig, path)
+
+
+__all__ = ["trajectory_errors", "flexible_vs_rigid", "thrust_difference",
+           "thrust_vs_joint_angle", "flight_path", "stability_runs", "thrust_map_errors"]

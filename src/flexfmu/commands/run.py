@@ -1,0 +1,113 @@
+"""``flexfmu run``: fly a scenario and write results, summary and plots."""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from ..errors import FlexError
+from ..scenario import AIRFRAMES, Options, configure
+from .. import master
+
+
+def register(sub):
+    p = sub.add_parser(
+        "run", help="fly a scenario (traj1|traj2|traj3 or a system file)",
+        description=(
+            "Co-simulate a flight system on the fmpy master and write DIR/results.csv "
+            "(time, x, z, phi, x_ref, z_ref, f1, f2, beta1, beta2, ...), DIR/summary.json "
+            "and PNG plots of the thesis' kinds (errors to the trajectory, flexible w.r.t. "
+            "rigid, thrust difference, thrust vs joint angle). Unless --no-reference, the "
+            "other airframe is flown too (DIR/reference.csv) for the comparison plots."),
+        epilog="Example: flexfmu run traj3 --airframe flexible --out out/traj3")
+    p.add_argument("system", help="scenario name (traj1, traj2, traj3) or a system .toml/.ssp file")
+    p.add_argument("--airframe", choices=sorted(AIRFRAMES),
+                   help="swap the airframe FMU (default: as in the system file)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--K", type=float, help="hinge stiffness [N m/rad] (flexible; default 83.9)")
+    p.add_argument("--c", type=float, help="hinge damping [N m s/rad] (flexible; thesis 0.606, "
+                                           "consistent 0.0218)")
+    p.add_argument("--rigid-set", choices=["equivalent", "thesis"], default="equivalent",
+                   help="rigid inertia: the flexible model's mass distribution (0.02678 kg m2, "
+                        "default) or Table 6.1's 0.0146 kg m2; used by the rigid airframe and "
+                        "the controller")
+    p.add_argument("--step", type=float, help="communication step [s] (default from the file)")
+    p.add_argument("--stop", type=float, help="stop time [s] (default from the file)")
+    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"],
+                   help="master algorithm (default from the file)")
+    p.add_argument("--no-reference", action="store_true",
+                   help="do not fly the other airframe for comparison")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=run)
+
+
+def _progress(label):
+    from tqdm import tqdm
+
+    bar = tqdm(total=100, desc=label, unit="%", file=sys.stderr, leave=False,
+               disable=not sys.stderr.isatty())
+
+    def cb(frac):
+        bar.n = int(frac * 100)
+        bar.refresh()
+    return cb, bar
+
+
+def run(args):
+    from ..analysis import flight, plots
+
+    opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
+                   step=args.step, stop=args.stop, algorithm=args.algorithm)
+    sysm = configure(args.system, opts)
+    if "airframe" not in sysm.components:
+        raise FlexError(f"{sysm.label}: a flight system needs a component named 'airframe'")
+    fmu = sysm.components["airframe"].fmu
+    kind = "flexible" if "Flexible" in fmu else "rigid"
+    runs = {}
+    cb, bar = _progress(f"{kind}")
+    runs[kind] = master.simulate(sysm, progress=cb)
+    bar.close()
+    ref = None
+    if not args.no_reference:
+        other = "rigid" if kind == "flexible" else "flexible"
+        ref_sys = configure(sysm, Options(airframe=other, rigid_set=args.rigid_set))
+        cb, bar = _progress(other)
+        ref = runs[other] = master.simulate(ref_sys, progress=cb)
+        bar.close()
+    # write everything into a temporary folder first: no partial output on failure
+    out = Path(args.out)
+    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_run_", dir=out.parent if out.parent.exists() else None))
+    try:
+        runs[kind].write_csv(tmp / "results.csv")
+        if ref is not None:
+            ref.write_csv(tmp / "reference.csv")
+        summ = flight.summary(runs[kind], runs.get("rigid") if kind == "flexible" else ref)
+        summ["system"] = sysm.label
+        summ["options"] = {k: v for k, v in vars(opts).items() if v is not None}
+        if kind == "flexible":
+            s = sysm.components["airframe"].parameters
+            summ["K"] = s.get("K", 83.9)
+            summ["c"] = s.get("c", 0.606)
+        (tmp / "summary.json").write_text(json.dumps(summ, indent=2))
+        if not args.no_plots:
+            name = Path(str(args.system)).stem
+            plots.trajectory_errors(runs, tmp / "errors_to_trajectory.png", name)
+            plots.flight_path(runs, tmp / "flight_path.png", name)
+            if "flexible" in runs and "rigid" in runs:
+                plots.flexible_vs_rigid(runs["flexible"], runs["rigid"],
+                                        tmp / "flexible_vs_rigid.png", name)
+                plots.thrust_difference(runs["flexible"], runs["rigid"],
+                                        tmp / "thrust_difference.png", name)
+            if "flexible" in runs:
+                plots.thrust_vs_joint_angle(runs["flexible"], tmp / "thrust_vs_joint_angle.png", name)
+        out.mkdir(parents=True, exist_ok=True)
+        for f in tmp.iterdir():
+            shutil.move(str(f), out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(json.dumps({k: summ[k] for k in ("airframe", "hover_thrust_sum_N", "max_abs_error_x_m",
+                                           "max_abs_error_z_m", "converged", "wall_time_s")}))
+    print(f"wrote {out}/results.csv, summary.json and plots")
+    return 0

@@ -1,0 +1,79 @@
+"""Flight scenarios: load a system, apply options, run it on the master.
+
+The glue between the command line / chapter-6 script and the master: picks
+the airframe (one line of the system), sets hinge K and c, the rigid
+parameter set, the step and the algorithm, and runs the co-simulation.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import master, system
+from .errors import FlexError, SimulationError
+from .params import RIGID_SETS
+
+AIRFRAMES = {"rigid": "RigidAirframe", "flexible": "FlexibleAirframe"}
+
+
+@dataclass
+class Options:
+    airframe: str | None = None       # rigid | flexible | None (as in the file)
+    K: float | None = None            # hinge stiffness [N m/rad]
+    c: float | None = None            # hinge damping [N m s/rad]
+    rigid_set: str = "equivalent"     # thesis | equivalent (rigid airframe and controller)
+    step: float | None = None         # communication step [s]
+    stop: float | None = None         # stop time [s]
+    algorithm: str | None = None      # gauss-seidel | jacobi
+
+
+def configure(ref, opts: Options = Options()) -> system.System:
+    """Load ``ref`` (scenario name or system file) and apply ``opts``."""
+    s = ref.copy() if isinstance(ref, system.System) else system.load(ref)
+    if "airframe" in s.components:
+        if opts.airframe:
+            if opts.airframe not in AIRFRAMES:
+                raise FlexError(f"--airframe {opts.airframe!r}: use rigid or flexible")
+            s.set_fmu("airframe", AIRFRAMES[opts.airframe])
+        fmu = s.components["airframe"].fmu
+        flexible = "Flexible" in fmu
+        if opts.K is not None or opts.c is not None:
+            if not flexible:
+                raise FlexError("K and c apply to the flexible airframe only")
+            if opts.K is not None:
+                s.set_parameter("airframe", "K", opts.K)
+            if opts.c is not None:
+                s.set_parameter("airframe", "c", opts.c)
+        if opts.rigid_set not in RIGID_SETS:
+            raise FlexError(f"rigid set {opts.rigid_set!r}: use thesis or equivalent")
+        rp = RIGID_SETS[opts.rigid_set]
+        if "Rigid" in fmu:
+            s.set_parameter("airframe", "J", rp.J)
+            s.set_parameter("airframe", "m", rp.m)
+            s.set_parameter("airframe", "L", rp.L)
+        if "controller" in s.components:
+            s.set_parameter("controller", "J", rp.J)
+            s.set_parameter("controller", "m", rp.m)
+            s.set_parameter("controller", "L", rp.L)
+    if opts.step is not None:
+        s.step = float(opts.step)
+    if opts.stop is not None:
+        s.stop = float(opts.stop)
+    if opts.algorithm is not None:
+        s.algorithm = opts.algorithm
+    system.validate(s)
+    return s
+
+
+def run(ref, opts: Options = Options(), fmu_dir: Path | None = None, progress=None):
+    """Configure and simulate; returns a :class:`flexfmu.master.Result`."""
+    return master.simulate(configure(ref, opts), fmu_dir=fmu_dir, progress=progress)
+
+
+def try_run(ref, opts: Options = Options(), fmu_dir: Path | None = None):
+    """Like :func:`run` but returns (result or None, error message or None)
+    when the simulation itself fails (divergence, no hover equilibrium)."""
+    try:
+        return run(ref, opts, fmu_dir), None
+    except SimulationError as exc:
+        return None, str(exc)

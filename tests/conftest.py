@@ -1,0 +1,72 @@
+"""Shared fixtures: the FMUs are built once per test session into a temp folder."""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from flexfmu.build import build_all
+
+
+@pytest.fixture(scope="session")
+def fmu_dir():
+    d = Path(tempfile.mkdtemp(prefix="flexfmu_test_fmus_"))
+    build_all(d, force=True)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+class FmuRunner:
+    """Drive one FMU through fmpy's FMU2Slave: set parameters, then step with inputs."""
+
+    def __init__(self, path: Path, params: dict | None = None, instance="inst"):
+        self.md = read_model_description(str(path))
+        self.dir = extract(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=instance)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        for k, v in (params or {}).items():
+            if self.types[k] == "Boolean":
+                self.fmu.setBoolean([self.vr[k]], [bool(v)])
+            else:
+                self.fmu.setReal([self.vr[k]], [float(v)])
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, **inputs):
+        for k, v in inputs.items():
+            self.fmu.setReal([self.vr[k]], [float(v)])
+
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def step(self, h):
+        self.fmu.doStep(self.t, h)
+        self.t += h
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@pytest.fixture
+def runner(fmu_dir):
+    opened = []
+
+    def make(name, params=None, instance="inst"):
+        r = FmuRunner(fmu_dir / f"{name}.fmu", params, instance)
+        opened.append(r)
+        return r
+    yield make
+    for r in opened:
+        r.close()

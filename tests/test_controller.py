@@ -1,0 +1,53 @@
+import math
+
+import numpy as np
+import pytest
+
+from flexfmu.controller import control
+from flexfmu.params import ControllerParams, EQUIVALENT_RIGID
+
+
+def test_hover_command_at_zero_error():
+    p = ControllerParams()
+    u1, u2, f1, f2 = control((1, 1, 0, 0, 0, 0), (1, 1, 0, 0, 0, 0), p)
+    assert f1 == pytest.approx(p.m * p.g / 2) and f2 == pytest.approx(p.m * p.g / 2)
+    assert u1 == pytest.approx(p.m * p.g / 2 / p.c_f)
+    assert f1 + f2 == pytest.approx(4.5126)          # thesis 6.3.1: 0.46 * 9.81
+
+
+def test_directions():
+    p = ControllerParams()
+    # target to the right: tilt negative (thrust axis (-sin phi, cos phi) toward +x) -> f1 > f2
+    u1, u2, f1, f2 = control((1.5, 1, 0, 0, 0, 0), (1, 1, 0, 0, 0, 0), p)
+    assert f1 > f2
+    # target above: more collective thrust, no torque
+    _, _, f1, f2 = control((1, 1.5, 0, 0, 0, 0), (1, 1, 0, 0, 0, 0), p)
+    assert f1 == pytest.approx(f2) and f1 + f2 > p.m * p.g
+    # attitude error is corrected: phi > 0 at hover -> torque negative -> f1 > f2
+    _, _, f1, f2 = control((1, 1, 0, 0, 0, 0), (1, 1, 0.1, 0, 0, 0), p)
+    assert f1 > f2
+
+
+def test_clipping():
+    p = ControllerParams(u_min=0.0, u_max=2000.0)
+    u1, u2, f1, f2 = control((1, 5, 0, 0, 0, 0), (1, 1, 0, 0, 0, 0), p)
+    assert u1 == u2 == 2000.0 and f1 == pytest.approx(2000 * p.c_f)
+
+
+def test_fmu_equals_library(runner):
+    r = runner("Controller")
+    p = ControllerParams()
+    rng = np.random.default_rng(3)
+    refs = ("x_ref", "z_ref", "vx_ref", "vz_ref", "ax_ref", "az_ref")
+    sts = ("x", "z", "phi", "vx", "vz", "omega")
+    for _ in range(50):
+        ref = rng.normal(1, 0.3, 6)
+        st = rng.normal(1, 0.3, 6)
+        st[2] = rng.normal(0, 0.2)
+        r.set(**dict(zip(refs, ref)), **dict(zip(sts, st)))
+        r.step(0.001)
+        assert r.get("u1", "u2", "f1_cmd", "f2_cmd") == pytest.approx(control(ref, st, p), rel=1e-12)
+    # at zero error before any step the FMU outputs the hover command
+    r2 = runner("Controller", instance="second")
+    assert r2.get("f1_cmd", "f2_cmd") == pytest.approx([EQUIVALENT_RIGID.m * 9.81 / 2] * 2)
+    assert not math.isnan(r2.get("u1")[0])
