@@ -57,7 +57,8 @@ def test_exact_discretisation_step_independent():
     arm = bench.ClampedArm()
     tf = np.arange(0, 0.5, 1e-4)
     tc = tf[::10]
-    F = lambda t: np.where(t >= 0.1, 5.0, 0.0)  # noqa: E731 - piecewise constant on both grids
+    # u_k is held over (t_{k-1}, t_k]: a force switched on at 0.1 s is 5 N on steps ending after 0.1 s
+    F = lambda t: np.where(t > 0.1 + 1e-9, 5.0, 0.0)  # noqa: E731
     bf = arm.simulate(tf, F(tf))["beta"]
     bc = arm.simulate(tc, F(tc))["beta"]
     np.testing.assert_allclose(bf[::10][11:], bc[11:], rtol=1e-9, atol=1e-12)

@@ -45,9 +45,11 @@ def _grid():
     return t, top, bottom
 
 
-@pytest.mark.parametrize("preset", ["keithley", "oscilloscope"])
-def test_stepper_identical_to_vectorised(preset):
-    r = bridge.readout_preset(preset, seed=7)
+@pytest.mark.parametrize("preset,extra", [("keithley", {}), ("oscilloscope", {}),
+                                          ("keithley", {"linearised": True, "sample_rate": None}),
+                                          ("oscilloscope", {"adc_bits": None, "pot_setting": 0.45})])
+def test_stepper_identical_to_vectorised(preset, extra):
+    r = bridge.readout_preset(preset, seed=7, **extra)
     t, top, bottom = _grid()
     vb, vo = record(t, top, bottom, r)
     s = ReadoutStepper(r)

@@ -46,16 +46,18 @@ Thesis numbers that do not follow from its own equations
     ``dB = 10 log10(V_rms^2)`` and the rms of a 0..Fmax sine (AC part,
     amplitude V_max/2) against the rms noise, 25 dB needs
     Delta R/R = 1.16e-4 at Fmax, i.e. b = 57.7 mm (thesis' sqrt(2)-peak
-    convention with correct dB: 5.79e-5, b = 72.7 mm).
+    convention with correct dB: 5.79e-5, b = 72.6 mm).
 (b) Table 4.1 heights: Eq. 3.5a with E = 2.3 GPa, 4 mm at 14 N, L = 308 mm
     gives d = 23.9 mm (b = 13 mm) and 20.5 mm (square), not 30.1 and 24.4.
-    The table needs exactly twice the second moment of area in both cases
-    (2.00 and 2.01), so one factor 2 explains both: equivalently E = 1.15 GPa,
+    The table needs twice the second moment of area in both cases (1.99
+    from the rounded heights), so one factor 2 explains both: equivalently E = 1.15 GPa,
     a 2 mm deflection limit, or 28 N. The mini heights (8.5, 6.9 mm) follow
     from the *table's* full heights by the equal-strain rule with e = d/2
-    (not with e = b/2 of Sec. 4.1.1, which gives 13.0 and 10.5 mm).
+    (not with e = b/2 of Sec. 4.1.1, which gives 13.0 and 10.5 mm). The
+    presets keep e = b/2 as printed; for the square mini that puts the gauge
+    12.2 mm from the neutral axis of a 6.9 mm beam - override e for physics.
 (c) K = 6209 N m/rad "for b = 49 mm": Eq. 3.20 with b = d = 49 mm gives
-    5.82e4 (48.6 mm: 5.63e4). Eq. 3.20 with b = d = **28.0 mm** gives
+    5.82e4 (the 48.5 mm of Eq. 7.1: 5.61e4). Eq. 3.20 with b = d = **28.0 mm** gives
     6209.1: the printed K belongs to a 28 mm square section (hypothesis; no
     single slip in Eq. 7.1 we tried yields 28 mm: dropping GF gives 29.0 mm).
 (d) Eq. 3.8 slope-over-x versus e*M/(E*I): see strain models above.

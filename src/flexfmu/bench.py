@@ -53,6 +53,7 @@ from scipy.linalg import expm
 
 from . import _checks, beam
 from .errors import FlexError
+from .rotors import POLY_57, thrust_polynomial
 
 #: Period sequence of the thesis' sweep (Sec. 5.2.2) [s].
 SWEEP_PERIODS = (10.0, 8.0, 6.0, 4.0, 2.0, 1.0, 0.67, 0.5, 0.4)
@@ -255,7 +256,7 @@ def force_profile(name: str, t, **kwargs):
 def thrust_eq57(speed_hz):
     """Propeller thrust [N] from the motor speed [Hz = rev/s] (Eq. 5.7); F(16 Hz) = 0.322 N."""
     w = _checks.array("speed_hz", speed_hz, nonneg=True)
-    return 0.0016 * w**2 - 0.0205 * w + 0.24
+    return thrust_polynomial(w, idle_hz=0.0)
 
 
 def speed_for_thrust(force, idle: float = IDLE_SPEED, max_speed: float = MAX_SPEED):
@@ -266,7 +267,7 @@ def speed_for_thrust(force, idle: float = IDLE_SPEED, max_speed: float = MAX_SPE
     f = _checks.array("force", force)
     idle = _checks.scalar("idle", idle, positive=True)
     max_speed = _checks.scalar("max_speed", max_speed, positive=True)
-    a, b, c = 0.0016, -0.0205, 0.24
+    a, b, c = POLY_57
     disc = np.maximum(b * b - 4.0 * a * (c - f), 0.0)
     w = (-b + np.sqrt(disc)) / (2.0 * a)
     return np.clip(w, idle, max_speed)

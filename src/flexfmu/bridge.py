@@ -220,6 +220,8 @@ class ReadoutStepper:
         self.reset()
 
     def reset(self) -> None:
+        self._wiper = self.readout.wiper
+        self._lsb = self.readout.lsb
         self._rng = np.random.default_rng(self.readout.seed)
         self._t0: float | None = None
         self._t_last = -math.inf
@@ -231,18 +233,33 @@ class ReadoutStepper:
         t = _checks.scalar("t", t)
         if t < self._t_last:
             raise FlexError(f"t must not decrease: {t:g} after {self._t_last:g}")
-        v_bridge = float(bridge_output(np.array([dr_top], float), np.array([dr_bottom], float), r)[0])
+        a = _checks.scalar("dr_top", dr_top)
+        b = _checks.scalar("dr_bottom", dr_bottom)
+        # scalar form of bridge_output / _adc / _sample_index: the same IEEE
+        # operations in the same order, so the result equals record() bit for bit
+        if r.linearised:
+            v_bridge = r.excitation * (b - a) / 4.0
+        else:
+            if a <= -1 or b <= -1:
+                raise FlexError("dr_top/dr_bottom must be > -1 (a gauge resistance would be <= 0)")
+            rt = r.r_top * (1.0 + a)
+            rb = r.r_bottom * (1.0 + b)
+            v_bridge = r.excitation * (rb / (rt + rb) - self._wiper)
         if self._t0 is None:
             self._t0 = t
         if r.sample_rate is None:
             take = True
         else:
-            n = float(_sample_index(t, self._t0, r))
+            n = float(math.floor((t - self._t0) * r.sample_rate + _SAMPLE_TOL))
             take = n > self._n_last
             if take:
                 self._n_last = n
         if take:
             noise = self._rng.standard_normal() * r.noise_rms
-            self._held = float(_adc(r.gain * (v_bridge + noise), r))
+            v = min(max(r.gain * (v_bridge + noise), -r.adc_range), r.adc_range)
+            if r.adc_bits is not None:
+                top = 2 ** (int(r.adc_bits) - 1)
+                v = min(max(float(round(v / self._lsb)), -top), top - 1) * self._lsb
+            self._held = float(v)
         self._t_last = t
         return self._held, v_bridge

@@ -26,6 +26,13 @@ MODELS = {
     "Rotors": "rotors.py",
     "RigidAirframe": "rigid_airframe.py",
     "FlexibleAirframe": "flexible_airframe.py",
+    "StrainSensor": "strain_sensor.py",
+    "StrainSensorHysteresis": "strain_sensor_hysteresis.py",
+    "StrainSensorCreep": "strain_sensor_creep.py",
+    "StrainSensorHysteresisCreep": "strain_sensor_hysteresis_creep.py",
+    "Readout": "readout.py",
+    "ClampedArm": "clamped_arm.py",
+    "ForceProfile": "force_profile.py",
 }
 
 
@@ -56,7 +63,7 @@ def build_one(name: str, out: Path = DEFAULT_OUT, force: bool = False) -> Path:
     logging.getLogger("pythonfmu").setLevel(logging.WARNING)
     with contextlib.redirect_stdout(io.StringIO()):
         FmuBuilder.build_FMU(script, dest=target, project_files=[PACKAGE_DIR],
-                             needsExecutionTool="false",
+                             needsExecutionTool="false", canGetAndSetFMUstate="true",
                              canHandleVariableCommunicationStepSize="true")
     return target
 

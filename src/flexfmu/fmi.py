@@ -12,6 +12,7 @@ fmi2Error (pythonfmu turns the exception into the status).
 """
 from __future__ import annotations
 
+import copy
 import math
 from xml.etree.ElementTree import Element, SubElement
 
@@ -27,7 +28,7 @@ UNITS = {
     "N.m.s/rad": dict(kg=1, m=2, s=-1, rad=-1), "kg.m2": dict(kg=1, m=2),
     "N.s2/rad2": dict(kg=1, m=1, rad=-2), "1/s": dict(s=-1), "1/s2": dict(s=-2),
     "V": dict(kg=1, m=2, s=-3, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),
-    "1": dict(), "dB": dict(),
+    "1": dict(), "dB": dict(), "Pa": dict(kg=1, m=-1, s=-2),
 }
 
 _CAUS = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
@@ -98,8 +99,23 @@ class FlexSlave(Fmi2Slave):
         super().set_real(vrs, values)
         self._dirty = True
 
+    _in_init = False
+
+    def enter_initialization_mode(self):
+        self._in_init = True
+        self._dirty = True
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._dirty = True
+
     def get_real(self, vrs):
-        if self.feedthrough and self._dirty and self._initialised:
+        # FMI 2.0: outputs are computable in Initialization Mode (libcosim reads
+        # them there to propagate initial values): build the model on demand
+        if self._in_init and self._dirty:
+            self._dirty = False
+            self.guarded(self.initialise, what="initialisation", t=self.time)
+        elif self.feedthrough and self._dirty and self._initialised:
             self._dirty = False
             self.guarded(self.compute, what="output evaluation", t=self.time)
         return super().get_real(vrs)
@@ -107,6 +123,7 @@ class FlexSlave(Fmi2Slave):
     _initialised = False
 
     def exit_initialization_mode(self):
+        self._in_init = False
         self.guarded(self.initialise, what="initialisation", t=self.time)
         self._initialised = True
         self._dirty = True
@@ -116,6 +133,18 @@ class FlexSlave(Fmi2Slave):
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
+
+    # -- FMU state (canGetAndSetFMUstate): the declared variables plus the model
+    _STATE_KEYS = ("model", "time", "_dirty", "_initialised", "_in_init")
+
+    def _get_fmu_state(self):
+        return {"vars": super()._get_fmu_state(),
+                "py": copy.deepcopy({k: self.__dict__[k] for k in self._STATE_KEYS
+                                     if k in self.__dict__})}
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state["vars"])
+        self.__dict__.update(copy.deepcopy(state["py"]))
 
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)

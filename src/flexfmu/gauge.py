@@ -22,7 +22,6 @@ positive voltages hold.
 """
 from __future__ import annotations
 
-import numpy as np
 
 from . import _checks
 

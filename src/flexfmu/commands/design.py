@@ -26,7 +26,8 @@ def register(sub) -> None:
             "second moment of area, tip deflection and slope, hinge location, rotational stiffness, "
             "mean gauge strain (thesis and beam-theory models), bridge sensitivity, and the thesis "
             "cross-checks (Table 4.1 heights, the Sec. 7.1 SNR path, K = 6209). All lengths in metres, "
-            "E in pascal, SI throughout."
+            "E in pascal, SI throughout. Overrides replace single fields: e is not recomputed when b "
+            "or d change, and giving --L turns the arm into a design-1 cantilever."
         ),
     )
     p.add_argument("--sensor", default="design2", choices=sorted(beam.PRESETS),
