@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -52,8 +53,26 @@ class UnitReal(Real):
         return node
 
 
+#: references to the wrapper modules' globals, one per class statement (see FlexSlave)
+_WRAPPER_GLOBALS: list = []
+
+
 class FlexSlave(Fmi2Slave):
     """Base of every flexfmu FMU: declared ports with units, clear errors."""
+
+    def __init_subclass__(cls, **kw):
+        # pythonfmu 0.7's C++ findClass re-executes the wrapper module on every
+        # fmi2Instantiate and then Py_DECREFs the module dict it only borrowed
+        # (PyModule_GetDict). Each instantiation thus drops one reference to the
+        # wrapper module's globals; a wrapper without functions of its own loses
+        # them at the first instantiation (the next instance in the process fails
+        # with "module has no attribute ..." or crashes). The re-execution runs
+        # the class statement, so holding one reference per class statement
+        # balances the extra decref exactly.
+        super().__init_subclass__(**kw)
+        mod = sys.modules.get(cls.__module__)
+        if mod is not None:
+            _WRAPPER_GLOBALS.append(vars(mod))
 
     author = "flexfmu"
     license = "MIT"

@@ -1,0 +1,107 @@
+"""``flexfmu bench``: a simulated bench measurement (thesis 5.2) in the measured-data format.
+
+Runs ``orchestration/systems/bench.toml`` (ForceProfile -> ClampedArm ->
+StrainSensor -> Readout) on the fmpy master with the chosen profile and
+sensor variant and writes ``DIR/<name>.csv`` (time, force, voltage, one row
+per readout sample) and ``DIR/<name>.toml`` (shared/spec/measured-data.md,
+setup "bench", plus a ``[simulation]`` table saying how it was made).
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .. import bench as bench_lib
+from .. import master, system
+from ..bench_fmus import PROFILE_IDS
+from ..errors import FlexError
+
+SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
+               "creep": "StrainSensorCreep", "hysteresis_creep": "StrainSensorHysteresisCreep"}
+#: default run length per profile [s]: two sine periods, the whole sweep, the whole stair, 1 s impulse
+DEFAULT_STOP = {"sine": 10.0, "sweep": round(bench_lib.sweep_duration(), 3) + 2.0,
+                "stair": 55.0 + 5.0, "impulse": 1.0}
+
+
+def register(sub):
+    p = sub.add_parser(
+        "bench", help="simulate a bench measurement (profile -> clamped arm -> sensor -> readout)",
+        description=(
+            "Co-simulate the bench of thesis 5.2 (orchestration/systems/bench.toml) and write a "
+            "measurement in the measured-data format: DIR/NAME.csv (time, force, voltage at the "
+            "readout's sample instants) and DIR/NAME.toml."),
+        epilog="Example: flexfmu bench --profile stair --sensor creep --out out/bench")
+    p.add_argument("--profile", choices=PROFILE_IDS, default="sine", help="force profile (default sine)")
+    p.add_argument("--sensor", choices=list(SENSOR_FMUS), default="linear",
+                   help="strain-sensor variant (default linear)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--name", help="measurement name (default bench_<profile>_<sensor>)")
+    p.add_argument("--seed", type=int, default=0, help="readout noise seed (default 0)")
+    p.add_argument("--stop", type=float, help="length [s] (default: the whole profile)")
+    p.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
+    p.add_argument("--sample-rate", type=float,
+                   help="readout sample rate [Hz] (default 50, the Keithley; impulse: 1000, "
+                        "so the 21.3 Hz ring-down is resolved)")
+    p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V] (default 5)")
+    p.add_argument("--gain", type=float, default=1.0, help="amplifier gain (default 1)")
+    p.set_defaults(func=run)
+
+
+def make_system(profile: str, sensor: str, seed: int = 0, stop: float | None = None,
+                step: float = 1e-3, sample_rate: float = 50.0, excitation: float = 5.0,
+                gain: float = 1.0) -> system.System:
+    """The bench system configured for one measurement."""
+    s = system.load("bench")
+    s.set_fmu("sensor", SENSOR_FMUS[sensor])
+    s.set_parameter("profile", "profile_id", PROFILE_IDS.index(profile))
+    s.set_parameter("readout", "seed", seed)
+    s.set_parameter("readout", "sample_rate", sample_rate)
+    s.set_parameter("readout", "excitation", excitation)
+    s.set_parameter("readout", "gain", gain)
+    s.stop = DEFAULT_STOP[profile] if stop is None else stop
+    s.step = step
+    if not s.stop > s.start or not step > 0:
+        raise FlexError("--stop must be > 0 and --step > 0")
+    return s
+
+
+def _toml_value(v):
+    return json.dumps(v) if isinstance(v, str) else repr(v)
+
+
+def run(args):
+    name = args.name or f"bench_{args.profile}_{args.sensor}"
+    if args.sample_rate is None:
+        args.sample_rate = 1000.0 if args.profile == "impulse" else 50.0
+    s = make_system(args.profile, args.sensor, args.seed, args.stop, args.step, args.sample_rate,
+                    args.excitation, args.gain)
+    ratio = 1.0 / (args.sample_rate * args.step)
+    every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
+    r = master.simulate(s, record_every=every)
+    out = Path(args.out)
+    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_bench_", dir=out.parent if out.parent.exists() else None))
+    try:
+        data = np.column_stack([r.time, r["force"], r["voltage"]])
+        np.savetxt(tmp / f"{name}.csv", data, delimiter=",", header="time,force,voltage",
+                   comments="", fmt="%.10g")
+        sim = {"system": "orchestration/systems/bench.toml", "profile": args.profile,
+               "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
+               "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate}
+        lines = ['setup = "bench"', 'sensor = "design2"', "",
+                 "[columns]", 'time = "time"', 'force = "force"', 'voltage = "voltage"', "",
+                 "[readout]", f"excitation = {args.excitation!r}", f"gain = {args.gain!r}", "",
+                 "[simulation]                # how this measurement was made (flexfmu bench)"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in sim.items()]
+        (tmp / f"{name}.toml").write_text("\n".join(lines) + "\n")
+        out.mkdir(parents=True, exist_ok=True)
+        for f in tmp.iterdir():
+            shutil.move(str(f), out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(f"wrote {out / name}.csv and .toml ({len(r.time)} samples, {s.stop:g} s, "
+          f"max |voltage| {np.max(np.abs(r['voltage'])) * 1e3:.3f} mV)")
+    return 0
