@@ -92,10 +92,10 @@ def main(argv=None):
         "note": "converged = within 1 cm of (2, 2) and |phi| < 0.05 rad over the last second; "
                 "a run that fails (no hover equilibrium, divergence) counts as not converged",
     }
-    plots.stability_runs({f"K = {k_min:.3g}": t3_ok(K=k_min, c=C_THESIS)[1],
+    plots.stability_runs({f"K = {k_min:.3g}": k_runs.get(k_min) or t3_ok(K=k_min, c=C_THESIS)[1],
                           f"K = {k_fail:.3g} (fails)": k_runs.get(k_fail)},
                          out / "traj3_lowest_K.png", "T3 at the lowest stiffness (Fig. 6.11)")
-    plots.stability_runs({f"c = {c_min:.3g}": t3_ok(K=83.9, c=c_min)[1],
+    plots.stability_runs({f"c = {c_min:.3g}": c_runs.get(c_min) or t3_ok(K=83.9, c=c_min)[1],
                           f"c = {c_fail:.3g} (fails)": c_runs.get(c_fail)},
                          out / "traj3_lowest_c.png", "T3 at the lowest damping (Fig. 6.12)")
 

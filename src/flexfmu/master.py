@@ -35,7 +35,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
 
 from .build import fmu_path
 from .errors import FlexError, SimulationError
-from .system import System
+from .system import System, parameter_variables
 
 
 #: logger callbacks handed to FMUs stay referenced for the life of the process
@@ -198,14 +198,9 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             except (FMICallException, Exception) as exc:
                 _fail(ins, "instantiation", t0, exc)
             comp = system.components[ins.name]
+            pvars = parameter_variables(system, ins.name, ins.path.name, ins.vars)
             for k, v in comp.parameters.items():
-                var = ins.vars.get(k)
-                if var is None:
-                    raise FlexError(f"{system.label}: components.{ins.name}.parameters.{k}: "
-                                    f"{ins.path.name} has no variable {k!r}")
-                if var.causality not in ("parameter", "input") :
-                    raise FlexError(f"{system.label}: components.{ins.name}.parameters.{k}: "
-                                    f"{k!r} is a {var.causality}, not a parameter")
+                var = pvars[k]
                 try:
                     if var.type == "Boolean":
                         ins.slave.setBoolean([var.valueReference], [bool(v)])

@@ -36,7 +36,7 @@ from xml.etree import ElementTree as ET
 from .build import fmu_path
 from .errors import FlexError
 from .fmi import UNITS
-from .system import Component, System, validate
+from .system import Component, System, parameter_variables, validate
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -87,15 +87,8 @@ def _ssd(system: System, mds: dict, name: str) -> ET.Element:
         if sources.setdefault(src, path) != path:
             raise FlexError(f"{system.label}: two different FMUs named {path.name} "
                             f"({sources[src]} and {path})")
-        variables = {v.name: v for v in md.modelVariables}
-        for k in comp.parameters:
-            v = variables.get(k)
-            if v is None:
-                raise FlexError(f"{system.label}: components.{inst}.parameters.{k}: "
-                                f"{path.name} has no variable {k!r}")
-            if v.causality not in ("parameter", "input"):
-                raise FlexError(f"{system.label}: components.{inst}.parameters.{k}: "
-                                f"{k!r} is a {v.causality}, not a parameter")
+        variables = parameter_variables(system, inst, path.name,
+                                        {v.name: v for v in md.modelVariables})
         el = ET.SubElement(elements, _q("ssd:Component"), {
             "name": inst, "type": "application/x-fmu-sharedlibrary", "source": src})
         conns = ET.SubElement(el, _q("ssd:Connectors"))

@@ -99,6 +99,21 @@ class System:
         return done
 
 
+def parameter_variables(s: "System", instance: str, fmu_name: str, variables: dict) -> dict:
+    """The model variables a component's ``parameters`` name, checked: each must
+    exist and be a parameter (or input start value). Errors name file, key and FMU."""
+    out = {}
+    for k in s.components[instance].parameters:
+        v = variables.get(k)
+        where = f"{s.label}: components.{instance}.parameters.{k}"
+        if v is None:
+            raise FlexError(f"{where}: {fmu_name} has no variable {k!r}")
+        if v.causality not in ("parameter", "input"):
+            raise FlexError(f"{where}: {k!r} is a {v.causality}, not a parameter")
+        out[k] = v
+    return out
+
+
 def _split(ref: str, where: str, path) -> tuple[str, str]:
     if not isinstance(ref, str) or ref.count(".") < 1:
         raise FlexError(f"{path}: {where}: {ref!r} is not of the form instance.variable")

@@ -18,38 +18,38 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def trajectory_errors(results: dict, path: Path, title: str = "") -> Path:
-    """Figs. 6.2/6.5/6.8: position error to the trajectory [%] per model."""
+def _xz_panels(series: dict, ylabels, title: str, path: Path) -> Path:
+    """Two stacked panels (x above, z below) of ``{label: (t, x, z)}``."""
     fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    for label, r in results.items():
-        t = r.time
-        ax[0].plot(t, rel_percent(r["x"], r["x_ref"]), label=f"ex-{label[0]}")
-        ax[1].plot(t, rel_percent(r["z"], r["z_ref"]), label=f"ez-{label[0]}")
-    ax[0].set_ylabel("error x [%]")
-    ax[1].set_ylabel("error z [%]")
+    for label, (t, x, z) in series.items():
+        ax[0].plot(t, x, label=label[0])
+        ax[1].plot(t, z, label=label[1])
+    ax[0].set_ylabel(ylabels[0])
+    ax[1].set_ylabel(ylabels[1])
     ax[1].set_xlabel("time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(loc="best")
-    ax[0].set_title(f"{title} position error to the trajectory, 100 (p - p_ref) / p_ref")
+    ax[0].set_title(title)
     return _save(fig, path)
+
+
+def trajectory_errors(results: dict, path: Path, title: str = "") -> Path:
+    """Figs. 6.2/6.5/6.8: position error to the trajectory [%] per model."""
+    series = {(f"ex-{k[0]}", f"ez-{k[0]}"): (r.time, rel_percent(r["x"], r["x_ref"]),
+                                            rel_percent(r["z"], r["z_ref"]))
+              for k, r in results.items()}
+    return _xz_panels(series, ("error x [%]", "error z [%]"),
+                      f"{title} position error to the trajectory, 100 (p - p_ref) / p_ref", path)
 
 
 def flexible_vs_rigid(flex, rigid, path: Path, title: str = "") -> Path:
     """Figs. 6.3/6.6/6.9: position of the flexible model w.r.t. the rigid one [%]."""
-    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     n = min(len(flex.time), len(rigid.time))
-    t = flex.time[:n]
-    ax[0].plot(t, rel_percent(flex["x"][:n], rigid["x"][:n]), label="ex-fr")
-    ax[1].plot(t, rel_percent(flex["z"][:n], rigid["z"][:n]), label="ez-fr", color="C1")
-    ax[0].set_ylabel("x flexible vs rigid [%]")
-    ax[1].set_ylabel("z flexible vs rigid [%]")
-    ax[1].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(loc="best")
-    ax[0].set_title(f"{title} position of the flexible model w.r.t. the rigid model")
-    return _save(fig, path)
+    series = {("ex-fr", "ez-fr"): (flex.time[:n], rel_percent(flex["x"][:n], rigid["x"][:n]),
+                                   rel_percent(flex["z"][:n], rigid["z"][:n]))}
+    return _xz_panels(series, ("x flexible vs rigid [%]", "z flexible vs rigid [%]"),
+                      f"{title} position of the flexible model w.r.t. the rigid model", path)
 
 
 def thrust_difference(flex, rigid, path: Path, title: str = "") -> Path:
