@@ -54,14 +54,24 @@ def test_stepper_identical():
 
 
 def test_exact_discretisation_step_independent():
+    # first-order hold: a force linear between the coarse samples is integrated exactly at any step
     arm = bench.ClampedArm()
     tf = np.arange(0, 0.5, 1e-4)
     tc = tf[::10]
-    # u_k is held over (t_{k-1}, t_k]: a force switched on at 0.1 s is 5 N on steps ending after 0.1 s
-    F = lambda t: np.where(t > 0.1 + 1e-9, 5.0, 0.0)  # noqa: E731
+    F = lambda t: 5.0 * np.clip((t - 0.1) / 0.05, 0.0, 1.0)  # noqa: E731  (knots on the coarse grid)
     bf = arm.simulate(tf, F(tf))["beta"]
     bc = arm.simulate(tc, F(tc))["beta"]
-    np.testing.assert_allclose(bf[::10][11:], bc[11:], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(bf[::10], bc, rtol=1e-9, atol=1e-12)
+
+
+def test_no_half_step_bias():
+    # a sampled continuous force gives the same moment at a 20 ms step as at 0.1 ms (to 1e-4)
+    fine = np.arange(0, 10, 1e-4)
+    coarse = fine[::200]
+    F = lambda t: 6.0 + 6.0 * np.sin(2 * np.pi * 0.2 * t)  # noqa: E731
+    mf = bench.ClampedArm().simulate(fine, F(fine))["moment"][::200]
+    mc = bench.ClampedArm().simulate(coarse, F(coarse))["moment"]
+    assert np.max(np.abs(mc - mf)) < 1e-4 * np.ptp(mf)
 
 
 def test_profiles():

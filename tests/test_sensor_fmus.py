@@ -139,7 +139,8 @@ def test_clamped_arm_fmu_equals_library(fmus, tmp_path):
     for i, n in enumerate(("beta", "moment", "tip_deflection")):
         np.testing.assert_array_equal(got[n], ref[:, i])
     vec = bench.ClampedArm(bench.ClampedArmParams(**params)).simulate(T, force)
-    np.testing.assert_allclose(got["moment"], vec["moment"], rtol=1e-12, atol=1e-15)
+    # the vectorised form filters on a uniform grid (lfilter): equal to rounding
+    np.testing.assert_allclose(got["moment"], vec["moment"], rtol=0, atol=1e-10 * np.ptp(vec["moment"]))
 
 
 @pytest.mark.parametrize("pid, name, params, kw", [

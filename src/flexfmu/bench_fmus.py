@@ -42,6 +42,8 @@ from .fmi import FlexSlave
 from .strain_sensor import StrainSensor as SensorModel
 from .strain_sensor import StrainSensorParams
 
+#: StrainSensor ``strain_model`` -> strain model of :mod:`flexfmu.beam`
+STRAIN_MODEL_IDS = beam.STRAIN_MODELS
 #: ForceProfile ``profile_id`` -> profile name of :func:`flexfmu.bench.force_profile`
 PROFILE_IDS = ("sine", "sweep", "stair", "impulse")
 
@@ -116,6 +118,13 @@ class StrainSensorSlave(StepperSlave):
         self.port("GF", "parameter", "1", "gauge factor (Eq. 5.1)", d.GF)
         self.port("force_ref", "parameter", "N", "full-scale force at the motor (hysteresis thresholds)",
                   p.force_ref)
+        self.port("strain_model", "parameter", "1",
+                  "strain model: 0 = thesis Eq. 3.8/3.12 (default), 1 = beam e*M/(E*I), 2 = slope",
+                  float(STRAIN_MODEL_IDS.index(p.strain_model)))
+        self.port("nonlinearity2", "parameter", "1", "quadratic term n2 of the static gauge nonlinearity "
+                  "eps*(1 + n2 s + n3 s^2), s = eps/full-scale strain", p.nonlinearity2)
+        self.port("nonlinearity3", "parameter", "1", "cubic term n3 of the static gauge nonlinearity",
+                  p.nonlinearity3)
         if "hysteresis" in self.variant:
             self.port("hysteresis_fraction", "parameter", "1", "hysteretic share of the PI response",
                       p.hysteresis_fraction)
@@ -136,7 +145,13 @@ class StrainSensorSlave(StepperSlave):
     def sensor_params(self) -> StrainSensorParams:
         design = beam.design("design2", Ls=self.Ls, Lc=self.Lc, b=self.b, d=self.d, e=self.e,
                              E=self.E, GF=self.GF)
-        kw = dict(variant=self.variant, design=design, force_ref=self.force_ref)
+        i = self.strain_model
+        if i != round(i) or not 0 <= i < len(STRAIN_MODEL_IDS):
+            raise FlexError(f"strain_model must be one of 0..{len(STRAIN_MODEL_IDS) - 1} "
+                            f"({', '.join(STRAIN_MODEL_IDS)}), got {i}")
+        kw = dict(variant=self.variant, design=design, force_ref=self.force_ref,
+                  strain_model=STRAIN_MODEL_IDS[int(round(i))],
+                  nonlinearity2=self.nonlinearity2, nonlinearity3=self.nonlinearity3)
         if "hysteresis" in self.variant:
             kw.update(hysteresis_fraction=self.hysteresis_fraction, hysteresis_span=self.hysteresis_span,
                       hysteresis_thresholds=int(round(self.hysteresis_thresholds)))
@@ -177,6 +192,9 @@ class ReadoutSlave(StepperSlave):
         self.port("r_pot", "parameter", "Ohm", "balancing potentiometer", d.r_pot)
         self.port("pot_setting", "parameter", "1", "wiper fraction of V_ex; < 0 = balanced", -1.0)
         self.flag("linearised", "use Eq. 5.2 instead of the exact bridge", d.linearised)
+        self.port("offset", "parameter", "V", "bridge imbalance referred to the bridge output", d.offset)
+        self.port("drift", "parameter", "V/s", "drift of the imbalance from the first time point", d.drift)
+        self.port("delay", "parameter", "s", "transport delay of the acquisition (0..10 s)", d.delay)
         self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
         self.port("dr_top", "input", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "input", "1", "relative resistance change of the bottom gauge")
@@ -198,7 +216,8 @@ class ReadoutSlave(StepperSlave):
             adc_range=self.adc_range, noise_db=self.noise_db if self.noise_db > -300 else None,
             r_top=self.r_top, r_bottom=self.r_bottom, r_pot=self.r_pot,
             pot_setting=self.pot_setting if self.pot_setting >= 0 else None,
-            linearised=bool(self.linearised), seed=whole("seed"))
+            linearised=bool(self.linearised), seed=whole("seed"),
+            offset=self.offset, drift=self.drift, delay=self.delay)
 
     def make_model(self):
         return ReadoutStepper(self.readout_params())
@@ -292,3 +311,101 @@ class ForceProfileSlave(StepperSlave):
 
     def advance(self, t, dt):
         return self.model(t + dt)
+
+
+# ------------------------------------------------------------------ playback, propeller bench
+# (Playback, PlaybackCommand, PropellerRotors; appended for issue 3)
+
+class _PlaybackSlave(StepperSlave):
+    """A CSV column played back (:class:`flexfmu.playback.Player`): every output is
+    ``scale * value(t + h)`` after ``doStep(t, h)`` (the StepperSlave timing rule).
+    An empty ``file`` (the default) plays nothing: the outputs are 0."""
+
+    out_unit = "N"
+    out_descriptions: tuple = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.text("file", "CSV file (header row, comma separated); relative paths: to the "
+                  "host's working directory, or in a system file to that file; empty = outputs 0", "")
+        self.text("column", "CSV column to play", self.default_column)
+        self.text("time_column", "CSV column holding the time [s], strictly increasing", "time")
+        self.port("scale", "parameter", "1", "factor applied to the played value", 1.0)
+        self.flag("hold", "true: zero-order hold (last row with time <= t); false: linear "
+                  "interpolation. Outside the recording the first/last value is held", False)
+        for name, desc in zip(self.outputs, self.out_descriptions):
+            self.port(name, "output", self.out_unit, desc)
+        self.model = None
+
+    def make_model(self):
+        from .playback import Player
+        return Player(self.file, self.column, self.time_column, self.scale, self.hold)
+
+    def advance(self, t, dt):
+        v = self.model(t + dt)
+        return (v,) * len(self.outputs)
+
+
+class PlaybackSlave(_PlaybackSlave):
+    """Playback FMU: output ``force`` [N] = scale * column(t)."""
+
+    default_column = "force"
+    outputs = ("force",)
+    out_descriptions = ("force at the motor position: scale * recorded column",)
+
+
+class PlaybackCommandSlave(_PlaybackSlave):
+    """PlaybackCommand FMU: outputs ``u1`` = ``u2`` [rad2/s2] = scale * column(t), to drive Rotors."""
+
+    default_column = "u"
+    out_unit = "rad2/s2"
+    outputs = ("u1", "u2")
+    out_descriptions = ("rotor 1 command |w| w: scale * recorded column",
+                        "rotor 2 command |w| w: scale * recorded column")
+
+
+class PropellerRotorsSlave(FlexSlave):
+    """Rotors with the bench-measured thrust curve Eq. 5.7 and idle clipping (thesis 5.3).
+
+    The command u = |w| w [rad2/s2] (w [rad/s], the Rotors contract) is turned
+    into the motor speed in Hz, |w| / (2 pi) (:func:`flexfmu.rotors.command_to_speed`;
+    a negative command runs the motor at idle), and the thrust is
+    :func:`flexfmu.rotors.thrust_polynomial` at that speed clipped at
+    ``idle_speed`` (16 Hz: F = 0.322 N, the thesis' "0.33 N"). Algebraic
+    (direct feedthrough), like Rotors.
+    """
+
+    feedthrough = True
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        from .bench import IDLE_SPEED, speed_for_thrust
+        from .rotors import speed_to_command
+        self.port("idle_speed", "parameter", "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
+                  IDLE_SPEED)
+        hover_u = float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2)))
+        self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
+        self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
+        self.port("height", "input", "m", "height above ground (unused by this model)", 1.0)
+        self.port("f1", "output", "N", "thrust of rotor 1 (left), Eq. 5.7")
+        self.port("f2", "output", "N", "thrust of rotor 2 (right), Eq. 5.7")
+
+    def initialise(self):
+        from . import _checks
+        _checks.scalar("idle_speed", self.idle_speed, nonneg=True)
+        self.compute()
+
+    def _thrust(self, u):
+        from .rotors import command_to_speed, thrust_polynomial
+        return float(thrust_polynomial(command_to_speed(u) / (2 * np.pi), idle_hz=self.idle_speed))
+
+    def compute(self):
+        self.f1 = self._thrust(self.u1)
+        self.f2 = self._thrust(self.u2)
+        self.check_outputs(self.time)
+
+    def do_step(self, current_time, step_size):
+        self.time = current_time + step_size
+        self.compute()
+        self._dirty = False
+        return True

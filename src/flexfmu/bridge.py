@@ -31,7 +31,7 @@ Recording chain
 ---------------
 ``v_bridge`` is the noiseless bridge output. The recorded ``v_out`` is
 
-    v_out = ADC( gain * (v_bridge + n) )  sampled and held
+    v_out = ADC( gain * (v_bridge(t - delay) + offset + drift (t - t0) + n) )  sampled and held
 
 * ``n``: white Gaussian noise referred to the bridge output, one independent
   draw per sample, rms ``sqrt(10**(noise_db/10))``. The noise level is a
@@ -43,6 +43,14 @@ Recording chain
   A sample is taken at the first time point at or after each sampling
   instant; between samples the output holds (sample-and-hold). On a grid
   coarser than the sample period every time point is a sample.
+* ``offset`` [V], ``drift`` [V/s]: an imbalance of the bridge and its slow
+  thermal drift, referred to the bridge output (zero in the baseline; the
+  ``offset_drift`` extension of the diagnosis unlocks them).
+* ``delay`` [s]: a transport delay of the acquisition (zero in the
+  baseline; the ``delay`` extension): the sample at t shows the bridge
+  output at ``t - delay``, linearly interpolated between the bridge values
+  at the time points seen so far, held at the first value before ``t0``
+  (:func:`delayed`).
 * ADC: mid-tread quantiser with step ``2*adc_range/2**adc_bits``, clipped to
   ``+-adc_range`` (range at the ADC input, after the gain).
 
@@ -53,6 +61,7 @@ identical output.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, replace
 
@@ -80,6 +89,9 @@ class Readout:
     pot_setting: float | None = None  # wiper fraction k of V_ex [-]; None = balanced (V_o = 0 at zero load)
     linearised: bool = False         # True: Eq. 5.2 instead of the exact bridge
     seed: int = 0                    # noise seed
+    offset: float = 0.0              # bridge imbalance referred to the bridge output [V]
+    drift: float = 0.0               # drift of that imbalance [V/s] (from the first time point)
+    delay: float = 0.0               # transport delay of the acquisition [s]
 
     def __post_init__(self):
         _checks.scalar("excitation", self.excitation, positive=True)
@@ -99,6 +111,9 @@ class Readout:
             _checks.scalar("pot_setting", self.pot_setting, lo=0.0, hi=1.0)
         if int(self.seed) != self.seed or self.seed < 0:
             raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
+        _checks.scalar("offset", self.offset)
+        _checks.scalar("drift", self.drift)
+        _checks.scalar("delay", self.delay, nonneg=True, hi=10.0)
 
     @property
     def wiper(self) -> float:
@@ -178,6 +193,38 @@ def _sample_index(t, t0: float, readout: Readout):
     return np.floor((np.asarray(t, float) - t0) * readout.sample_rate + _SAMPLE_TOL)
 
 
+def delayed(t, v, tq):
+    """Value of the series (t, v) at the times ``tq`` [s]: linear interpolation.
+
+    ``t`` strictly increasing where it matters (repeated times keep the last
+    value); before ``t[0]`` the first value, after ``t[-1]`` the last. The
+    formula ``v_i + (v_{i+1} - v_i) * ((tq - t_i) / (t_{i+1} - t_i))`` is the
+    one :class:`ReadoutStepper` evaluates per step, so both agree bit for bit.
+    """
+    t = np.asarray(t, float)
+    v = np.asarray(v, float)
+    tq = np.asarray(tq, float)
+    i = np.searchsorted(t, tq, side="right") - 1
+    inside = (i >= 0) & (i < t.size - 1)
+    out = np.where(i < 0, v[0], v[np.clip(i, 0, t.size - 1)])
+    j = np.clip(i, 0, t.size - 2)
+    if t.size > 1:
+        frac = (tq - t[j]) / np.where(inside, t[j + 1] - t[j], 1.0)
+        out = np.where(inside, v[j] + (v[j + 1] - v[j]) * frac, out)
+    return out
+
+
+def acquired(t, v_bridge, readout: Readout):
+    """The voltage reaching the amplifier [V]: delay, offset and drift applied (module docstring)."""
+    t = np.asarray(t, float)
+    v = np.asarray(v_bridge, float)
+    if readout.delay > 0:
+        v = delayed(t, v, t - readout.delay)
+    if readout.offset != 0.0 or readout.drift != 0.0:
+        v = v + (readout.offset + readout.drift * (t - t[0]))
+    return v
+
+
 def record(t, dr_top, dr_bottom, readout: Readout | None = None):
     """Vectorised readout over a time grid.
 
@@ -201,7 +248,8 @@ def record(t, dr_top, dr_bottom, readout: Readout | None = None):
     idx = np.flatnonzero(taken)
     rng = np.random.default_rng(readout.seed)
     noise = rng.standard_normal(idx.size) * readout.noise_rms
-    samples = _adc(readout.gain * (v_bridge[idx] + noise), readout)
+    v_acq = acquired(t, v_bridge, readout)
+    samples = _adc(readout.gain * (v_acq[idx] + noise), readout)
     # hold: each time point shows the latest sample taken at or before it
     which = np.cumsum(taken) - 1
     return v_bridge, np.asarray(samples)[which]
@@ -227,6 +275,8 @@ class ReadoutStepper:
         self._t_last = -math.inf
         self._n_last = -1.0
         self._held = 0.0
+        self._hist_t: list[float] = []
+        self._hist_v: list[float] = []
 
     def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
         r = self.readout
@@ -247,6 +297,16 @@ class ReadoutStepper:
             v_bridge = r.excitation * (rb / (rt + rb) - self._wiper)
         if self._t0 is None:
             self._t0 = t
+        v_acq = v_bridge
+        if r.delay > 0:
+            if self._hist_t and t == self._hist_t[-1]:
+                self._hist_v[-1] = v_bridge
+            else:
+                self._hist_t.append(t)
+                self._hist_v.append(v_bridge)
+            v_acq = self._delayed(t - r.delay)
+        if r.offset != 0.0 or r.drift != 0.0:
+            v_acq = v_acq + (r.offset + r.drift * (t - self._t0))
         if r.sample_rate is None:
             take = True
         else:
@@ -256,10 +316,21 @@ class ReadoutStepper:
                 self._n_last = n
         if take:
             noise = self._rng.standard_normal() * r.noise_rms
-            v = min(max(r.gain * (v_bridge + noise), -r.adc_range), r.adc_range)
+            v = min(max(r.gain * (v_acq + noise), -r.adc_range), r.adc_range)
             if r.adc_bits is not None:
                 top = 2 ** (int(r.adc_bits) - 1)
                 v = min(max(float(round(v / self._lsb)), -top), top - 1) * self._lsb
             self._held = float(v)
         self._t_last = t
         return self._held, v_bridge
+
+    def _delayed(self, tq: float) -> float:
+        """Scalar form of :func:`delayed` on the history seen so far."""
+        ts, vs = self._hist_t, self._hist_v
+        i = bisect.bisect_right(ts, tq) - 1
+        if i < 0:
+            return vs[0]
+        if i >= len(ts) - 1:
+            return vs[-1]
+        frac = (tq - ts[i]) / (ts[i + 1] - ts[i])
+        return vs[i] + (vs[i + 1] - vs[i]) * frac

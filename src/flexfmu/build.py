@@ -33,6 +33,9 @@ MODELS = {
     "Readout": "readout.py",
     "ClampedArm": "clamped_arm.py",
     "ForceProfile": "force_profile.py",
+    "Playback": "playback.py",
+    "PlaybackCommand": "playback_command.py",
+    "PropellerRotors": "propeller_rotors.py",
 }
 
 

@@ -116,9 +116,19 @@ def filter_states(t, u, tau, x0=None) -> np.ndarray:
         raise FlexError(f"x0 must have one value per tau ({tau.size})")
     out = np.empty((t.size, tau.size))
     out[0] = x
-    for k in range(1, t.size):
-        x = state_update(x, u[k], decay(t[k] - t[k - 1], tau))
-        out[k] = x
+    if t.size > 1:
+        A = decay(np.diff(t)[:, None], tau[None, :])       # a_i per step (as decay() per step)
+        ul = u.tolist()
+        # per tau in Python floats: the same IEEE operations as state_update
+        for i in range(tau.size):
+            xi = float(x[i])
+            ai = A[:, i].tolist()
+            col = [xi] * t.size
+            for k in range(1, t.size):
+                a = ai[k - 1]
+                xi = a * xi + (1.0 - a) * ul[k]
+                col[k] = xi
+            out[:, i] = col
     return out
 
 

@@ -17,7 +17,7 @@ import math
 import sys
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 # SI base-unit exponents of the units the project uses (FMI 2.0 BaseUnit)
@@ -28,7 +28,7 @@ UNITS = {
     "N.m": dict(kg=1, m=2, s=-2), "N.m/rad": dict(kg=1, m=2, s=-2, rad=-1),
     "N.m.s/rad": dict(kg=1, m=2, s=-1, rad=-1), "kg.m2": dict(kg=1, m=2),
     "N.s2/rad2": dict(kg=1, m=1, rad=-2), "1/s": dict(s=-1), "1/s2": dict(s=-2),
-    "V": dict(kg=1, m=2, s=-3, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),
+    "V": dict(kg=1, m=2, s=-3, A=-1), "V/s": dict(kg=1, m=2, s=-4, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),
     "1": dict(), "dB": dict(), "Pa": dict(kg=1, m=-1, s=-2),
 }
 
@@ -104,6 +104,17 @@ class FlexSlave(Fmi2Slave):
         self.register_variable(Boolean(name, causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed,
                                        description=description))
+
+    def text(self, name: str, description: str, start: str):
+        """Declare a String parameter backed by the attribute ``name`` (a file path, a column name)."""
+        setattr(self, name, str(start))
+        self.register_variable(String(name, causality=Fmi2Causality.parameter,
+                                      variability=Fmi2Variability.fixed,
+                                      description=description))
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._dirty = True
 
     # -- direct feedthrough -----------------------------------------------------
     #: algebraic FMUs set this and implement compute(): outputs then follow the

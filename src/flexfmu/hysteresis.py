@@ -115,9 +115,20 @@ def play_outputs(u, thresholds, w0=None) -> np.ndarray:
     r = _checks.array("thresholds", thresholds, ndim1=True, nonneg=True)
     w = _initial(r, w0)
     out = np.empty((u.size, r.size))
-    for k in range(u.size):
-        w = play_update(w, u[k], r)
-        out[k] = w
+    ul = u.tolist()
+    # one threshold at a time in Python floats: the same IEEE operations as
+    # play_update (max(u - r, min(u + r, w))), many times faster than a numpy
+    # call per sample
+    for i, ri in enumerate(r.tolist()):
+        wi = float(w[i])
+        col = [0.0] * len(ul)
+        for k, uk in enumerate(ul):
+            lo = uk - ri
+            hi = uk + ri
+            wi = hi if hi < wi else wi
+            wi = lo if lo > wi else wi
+            col[k] = wi
+        out[:, i] = col
     return out
 
 

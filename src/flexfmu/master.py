@@ -3,7 +3,8 @@
 :func:`simulate` runs a :class:`flexfmu.system.System`:
 
 1. every component is instantiated from its FMU (one unzip per FMU file,
-   shared by its instances), parameters are set in initialisation mode;
+   shared by its instances), parameters (Real, Boolean, String) are set in
+   initialisation mode;
 2. outputs are propagated before the first step: components leave
    initialisation in execution order, each after its inputs were set from
    its sources, and a second pass refreshes the inputs of every component so
@@ -204,6 +205,8 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                 try:
                     if var.type == "Boolean":
                         ins.slave.setBoolean([var.valueReference], [bool(v)])
+                    elif var.type == "String":
+                        ins.slave.setString([var.valueReference], [str(v)])
                     else:
                         ins.slave.setReal([var.valueReference], [float(v)])
                 except FMICallException as exc:

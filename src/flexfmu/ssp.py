@@ -127,6 +127,8 @@ def _ssd(system: System, mds: dict, name: str) -> ET.Element:
                     ET.SubElement(p, _q("ssv:Boolean"), {"value": "true" if val else "false"})
                 elif v.type == "Integer":
                     ET.SubElement(p, _q("ssv:Integer"), {"value": str(int(val))})
+                elif v.type == "String":   # e.g. a Playback file (absolute after system.load)
+                    ET.SubElement(p, _q("ssv:String"), {"value": str(val)})
                 else:
                     attrs = {"value": _num(val)}
                     if v.unit:
@@ -216,11 +218,15 @@ def _extract(path: Path) -> Path:
 
 
 def _value(p: ET.Element, where: str):
-    for typ in ("Real", "Integer", "Boolean"):
+    for typ in ("Real", "Integer", "Boolean", "String"):
         e = p.find(f"ssv:{typ}", NS)
         if e is None:
             continue
         text = e.get("value")
+        if typ == "String":
+            if text is None:
+                raise FlexError(f"{where}: ssv:String has no value")
+            return text
         try:
             if typ == "Boolean":
                 if text not in ("true", "false", "1", "0"):
@@ -232,7 +238,7 @@ def _value(p: ET.Element, where: str):
         if not math.isfinite(val):
             raise FlexError(f"{where}: value {text!r} is not finite")
         return val
-    raise FlexError(f"{where}: only Real, Integer and Boolean parameters are supported")
+    raise FlexError(f"{where}: only Real, Integer, Boolean and String parameters are supported")
 
 
 def read_ssd(ssd: Path, base: Path, label: str) -> System:
@@ -344,6 +350,10 @@ def ssp_parameter_set(system: System):
     params = []
     for inst, comp in system.components.items():
         for k, v in comp.parameters.items():
+            if isinstance(v, str):
+                raise FlexError(f"{system.label}: components.{inst}.parameters.{k} = {v!r}: "
+                                f"fmpy.ssp.simulate_ssp cannot set String parameters "
+                                f"(run the .ssp in the project's master or libcosim)")
             if isinstance(v, bool):
                 params.append(Parameter(name=f"{inst}.{k}", type="Boolean", value=v))
             else:

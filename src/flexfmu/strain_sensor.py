@@ -26,7 +26,13 @@ inputs ``beta`` [rad] and ``moment`` [N m] of the hinge; outputs ``dr_top``,
    Both operators start relaxed at the first input (Prony states at rest,
    plays centred, so a sensor starting under load, e.g. in hover, shows no
    spurious offset).
-3. Gauges (Eq. 5.1, :mod:`flexfmu.gauge`): ``dr_top = GF eps``,
+3. Static nonlinearity of the printed gauge (zero in the baseline; the
+   ``nonlinearity`` extension of the diagnosis unlocks it): the strain the
+   gauges respond to is ``eps (1 + n2 s + n3 s^2)`` with ``s = eps /
+   strain_ref`` the strain as a fraction of full scale
+   (:func:`static_nonlinearity`). A single-valued curve, the same on loading
+   and unloading.
+4. Gauges (Eq. 5.1, :mod:`flexfmu.gauge`): ``dr_top = GF eps``,
    ``dr_bottom = -GF eps``; GF = -4.6741 (design 2). ``strain`` reports eps,
    the strain the gauges respond to (Eq. 5.1 holds between the ports).
 
@@ -65,6 +71,8 @@ class StrainSensorParams:
     hysteresis_thresholds: int = 8          # number of plays (incl. the linear r = 0 term)
     creep_amplitudes: tuple = (0.03,)       # Prony amplitudes c_i [-] (G = 1 - sum c_i)
     creep_taus: tuple = (2.0,)              # Prony time constants tau_i [s]
+    nonlinearity2: float = 0.0              # quadratic term n2 of the static nonlinearity [-]
+    nonlinearity3: float = 0.0              # cubic term n3 of the static nonlinearity [-]
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -80,6 +88,8 @@ class StrainSensorParams:
         if len(self.creep_amplitudes) != len(self.creep_taus):
             raise FlexError("creep_amplitudes and creep_taus must have the same length")
         creep.from_creep(self.creep_amplitudes, self.creep_taus)  # validates
+        _checks.scalar("nonlinearity2", self.nonlinearity2, lo=-0.5, hi=0.5)
+        _checks.scalar("nonlinearity3", self.nonlinearity3, lo=-0.5, hi=0.5)
 
     @property
     def strain_ref(self) -> float:
@@ -88,6 +98,12 @@ class StrainSensorParams:
 
     def replace(self, **changes) -> "StrainSensorParams":
         return replace(self, **changes)
+
+
+def static_nonlinearity(eps, strain_ref: float, n2: float, n3: float):
+    """``eps (1 + n2 s + n3 s^2)``, ``s = eps / strain_ref`` (module docstring, step 3)."""
+    s = eps / strain_ref
+    return eps * (1.0 + s * (n2 + n3 * s))
 
 
 class StrainSensor:
@@ -103,6 +119,8 @@ class StrainSensor:
         self.pi = hysteresis.uniform_model(p.hysteresis_fraction, p.hysteresis_span * abs(p.strain_ref),
                                            int(p.hysteresis_thresholds))
         self._gain = beam.strain_per_newton(p.design, p.strain_model) / beam.lever_arm(p.design)
+        self._nonlinear = p.nonlinearity2 != 0.0 or p.nonlinearity3 != 0.0
+        self._strain_ref = p.strain_ref
         self.reset()
 
     def reset(self) -> None:
@@ -126,6 +144,9 @@ class StrainSensor:
                 self._pi_state = np.full(self.pi.r.shape, eps)
             self._pi_state = hysteresis.play_update(self._pi_state, eps, self.pi.r)
             eps = float(hysteresis.weighted_sum(self._pi_state, self.pi.p))
+        if self._nonlinear:
+            eps = float(static_nonlinearity(eps, self._strain_ref, self.params.nonlinearity2,
+                                            self.params.nonlinearity3))
         top, bottom = gauge_resistance_change(eps, self.params.design.GF)
         return float(top), float(bottom), float(eps)
 
@@ -145,5 +166,7 @@ class StrainSensor:
             eps = creep.simulate(self.prony, t, eps)
         if self.has_hysteresis:
             eps = hysteresis.simulate(self.pi, eps, w0=np.full(self.pi.r.shape, eps[0]))
+        if self._nonlinear:
+            eps = static_nonlinearity(eps, self._strain_ref, self.params.nonlinearity2, self.params.nonlinearity3)
         top, bottom = gauge_resistance_change(eps, self.params.design.GF)
         return top, bottom, eps

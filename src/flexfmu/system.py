@@ -18,6 +18,10 @@ A system is a TOML file (format documented in ``orchestration/README.md``)::
     [record]                       # column = instance.variable
     x = "airframe.x"
 
+Parameter values are numbers, booleans (Boolean variables) or strings (String
+variables); a relative path given for a parameter named ``file`` is resolved
+against the system file's directory.
+
 Swapping a model is changing one ``fmu =`` line. Gauss-Seidel runs the
 components in the order of the connection graph; a feedback loop is broken
 at the component listed first in the file (or give ``order = [...]`` in
@@ -110,6 +114,12 @@ def parameter_variables(s: "System", instance: str, fmu_name: str, variables: di
             raise FlexError(f"{where}: {fmu_name} has no variable {k!r}")
         if v.causality not in ("parameter", "input"):
             raise FlexError(f"{where}: {k!r} is a {v.causality}, not a parameter")
+        value = s.components[instance].parameters[k]
+        if (v.type == "String") != isinstance(value, str):
+            raise FlexError(f"{where} = {value!r}: {fmu_name}'s {k} is a {v.type}, "
+                            f"give {'a quoted string' if v.type == 'String' else 'no string'}")
+        if v.type == "Boolean" and value not in (True, False):      # true/false or 1/0
+            raise FlexError(f"{where} = {value!r}: {fmu_name}'s {k} is a Boolean, give true or false")
         out[k] = v
     return out
 
@@ -130,8 +140,13 @@ def parse(data: dict, path: Path | None = None) -> System:
         if not isinstance(c, dict) or "fmu" not in c:
             raise FlexError(f"{label}: [components.{name}] needs an 'fmu' entry")
         params = c.get("parameters", {}) or {}
+        params = dict(params)
         for k, v in params.items():
             if isinstance(v, bool):
+                continue
+            if isinstance(v, str):
+                if k == "file" and v and path is not None and not Path(v).is_absolute():
+                    params[k] = str((Path(path).resolve().parent / v).resolve())   # relative to this file
                 continue
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise FlexError(f"{label}: components.{name}.parameters.{k} = {v!r} "

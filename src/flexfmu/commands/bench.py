@@ -8,7 +8,6 @@ setup "bench", plus a ``[simulation]`` table saying how it was made).
 """
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import bench as bench_lib
-from .. import master, system
+from .. import master, measurement, system
 from ..bench_fmus import PROFILE_IDS
 from ..errors import FlexError
 
@@ -48,6 +47,9 @@ def register(sub):
                         "so the 21.3 Hz ring-down is resolved)")
     p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V] (default 5)")
     p.add_argument("--gain", type=float, default=1.0, help="amplifier gain (default 1)")
+    p.add_argument("--set", action="append", default=[], metavar="INST.PARAM=VALUE",
+                   help="set a parameter of the bench system, e.g. sensor.creep_tau=3 or "
+                        "readout.delay=0.02 or arm.f_d=8 (repeatable): a record with a known effect")
     p.set_defaults(func=run)
 
 
@@ -69,34 +71,34 @@ def make_system(profile: str, sensor: str, seed: int = 0, stop: float | None = N
     return s
 
 
-def _toml_value(v):
-    return json.dumps(v) if isinstance(v, str) else repr(v)
-
-
 def run(args):
     name = args.name or f"bench_{args.profile}_{args.sensor}"
     if args.sample_rate is None:
         args.sample_rate = 1000.0 if args.profile == "impulse" else 50.0
     s = make_system(args.profile, args.sensor, args.seed, args.stop, args.step, args.sample_rate,
                     args.excitation, args.gain)
+    for item in args.set:
+        ref, eq, value = item.partition("=")
+        inst, dot, var = ref.partition(".")
+        if not eq or not dot or inst not in s.components:
+            raise FlexError(f"--set {item!r}: use INSTANCE.PARAMETER=VALUE with an instance of "
+                            f"{', '.join(s.components)}")
+        try:
+            s.set_parameter(inst, var, float(value))
+        except ValueError:
+            raise FlexError(f"--set {item!r}: {value!r} is not a number") from None
     ratio = 1.0 / (args.sample_rate * args.step)
     every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
     r = master.simulate(s, record_every=every)
     out = Path(args.out)
     tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_bench_", dir=out.parent if out.parent.exists() else None))
     try:
-        data = np.column_stack([r.time, r["force"], r["voltage"]])
-        np.savetxt(tmp / f"{name}.csv", data, delimiter=",", header="time,force,voltage",
-                   comments="", fmt="%.10g")
         sim = {"system": "orchestration/systems/bench.toml", "profile": args.profile,
                "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
-               "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate}
-        lines = ['setup = "bench"', 'sensor = "design2"', "",
-                 "[columns]", 'time = "time"', 'force = "force"', 'voltage = "voltage"', "",
-                 "[readout]", f"excitation = {args.excitation!r}", f"gain = {args.gain!r}", "",
-                 "[simulation]                # how this measurement was made (flexfmu bench)"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in sim.items()]
-        (tmp / f"{name}.toml").write_text("\n".join(lines) + "\n")
+               "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate,
+               **{f"set_{k}": v for k, v in (i.partition("=")[::2] for i in args.set)}}
+        measurement.write_bench(tmp, name, r.time, r["force"], r["voltage"], args.excitation, args.gain,
+                                simulation=sim)
         out.mkdir(parents=True, exist_ok=True)
         for f in tmp.iterdir():
             shutil.move(str(f), out / f.name)

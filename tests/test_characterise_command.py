@@ -1,0 +1,162 @@
+"""``flexfmu characterise`` (issue 3): gauge factor, SINAD, noise, impulse metrics and the plots from
+simulated bench measurements (``flexfmu bench``), record kinds, and clean failures."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from flexfmu import bench, bridge
+from flexfmu.cli import main
+from flexfmu.commands.characterise import record_kind
+from flexfmu.strain_sensor import StrainSensor, StrainSensorParams
+
+GF = -4.6741
+#: relative sensitivity of the half bridge with Table 4.5's gauges against Eq. 5.2
+RATIO = 4 * 108.5e3 * 84.5e3 / (108.5e3 + 84.5e3) ** 2
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _char(csv, out, *extra):
+    assert main(["characterise", str(csv), "--out", str(out), *extra]) == 0
+    return json.loads((out / "characterisation.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def sine_meas(fmu_dir, tmp_path_factory):
+    d = tmp_path_factory.mktemp("sine")
+    assert main(["bench", "--profile", "sine", "--sensor", "linear", "--stop", "5", "--out", str(d)]) == 0
+    return d / "bench_sine_linear.csv"
+
+
+def test_sine_gauge_factor_sinad_noise_plots(sine_meas, tmp_path, capsys):
+    res = _char(sine_meas, tmp_path / "c")
+    assert res["kind"] == "sine"
+    # the bench's rig file gives no base resistances: the plain Eq. 5.2 fit, biased by RATIO
+    assert res["bridge_ratio"] is None
+    assert res["gauge_factor"] == res["gauge_factor_eq52"]
+    assert res["gauge_factor_eq52"] == pytest.approx(GF * RATIO, rel=0.005)
+    assert res["gauge_fit"]["r2"] > 0.9999
+    # -104.8 dB noise on a 12 N sine at 2.1 mV/N: the thesis' "potential" 63.1 dB SINAD
+    assert 60 < res["sinad_db"] < 66
+    assert res["snr_db"] >= res["sinad_db"]
+    assert res["noise_power_db"] == pytest.approx(-104.8, abs=1.0)
+    assert res["natural_frequency_hz"] is None and res["log_decrement"] is None
+    assert sorted(res["plots"]) == ["force_vs_measured.png", "spectrum.png"]
+    for p in res["plots"]:
+        assert (tmp_path / "c" / p).read_bytes()[:8] == PNG
+    assert "GF -4.60" in capsys.readouterr().out
+
+
+def test_gauge_factor_recovered_with_the_bridge_resistances(sine_meas, tmp_path):
+    rig = sine_meas.with_suffix(".toml").read_text()
+    rig = rig.replace("gain = 1.0\n", "gain = 1.0\nr_top = 108.5e3\nr_bottom = 84.5e3\n")
+    (tmp_path / "r.toml").write_text(rig)
+    res = _char(sine_meas, tmp_path / "c", "--rig", str(tmp_path / "r.toml"))
+    assert res["bridge_ratio"] == pytest.approx(RATIO, rel=1e-12)
+    assert res["gauge_factor"] == pytest.approx(GF, rel=0.005)
+
+
+def test_impulse_frequency_and_decrement(fmu_dir, tmp_path):
+    assert main(["bench", "--profile", "impulse", "--out", str(tmp_path)]) == 0
+    res = _char(tmp_path / "bench_impulse_linear.csv", tmp_path / "c")
+    assert res["kind"] == "impulse"
+    assert res["natural_frequency_hz"] == pytest.approx(21.3, abs=0.3)
+    assert res["log_decrement"] == pytest.approx(0.109, abs=0.005)
+    assert res["zeta"] == pytest.approx(0.0174, abs=0.001)
+    assert res["gauge_factor"] is None and res["sinad_db"] is None
+    assert res["noise_power_db"] == pytest.approx(-104.8, abs=1.5)   # 50 samples before the pulse
+
+
+def _write(tmp_path, name, t, F, v, rig_extra=""):
+    csv = tmp_path / f"{name}.csv"
+    np.savetxt(csv, np.column_stack([t, F, v]), delimiter=",", header="time,force,voltage",
+               comments="", fmt="%.10g")
+    (tmp_path / f"{name}.toml").write_text(
+        'setup = "bench"\nsensor = "design2"\n[columns]\ntime = "time"\nforce = "force"\n'
+        f'voltage = "voltage"\n{rig_extra}[readout]\nexcitation = 5.0\ngain = 1.0\n')
+    return csv
+
+
+def test_stair_with_creep_and_stiffness_from_a_deflection_column(tmp_path):
+    t = np.arange(0, 20, 1e-3)
+    F = bench.stair(t, dwell=2.0)
+    arm = bench.ClampedArm().simulate(t, F)
+    top, bot, _ = StrainSensor(StrainSensorParams(variant="creep")).simulate(t, arm["moment"])
+    ro = bridge.Readout(r_top=1e5, r_bottom=1e5, seed=3)
+    v = bridge.record(t, top, bot, ro)[1]
+    k = slice(0, None, 20)
+    csv = _write(tmp_path, "stair", t[k], F[k], v[k])
+    # the tip deflection as a fourth column, named in the rig file
+    data = np.column_stack([t[k], F[k], v[k], arm["tip_deflection"][k]])
+    np.savetxt(csv, data, delimiter=",", header="time,force,voltage,tip", comments="", fmt="%.10g")
+    rig = csv.with_suffix(".toml")
+    rig.write_text(rig.read_text().replace('voltage = "voltage"\n', 'voltage = "voltage"\ndeflection = "tip"\n'))
+    res = _char(csv, tmp_path / "c")
+    assert res["kind"] == "stair"
+    assert "stair.png" in res["plots"] and (tmp_path / "c" / "stair.png").read_bytes()[:8] == PNG
+    assert res["gauge_factor"] == pytest.approx(GF, rel=0.02)          # creep: a few % only
+    assert res["stiffness"]["K_nm_per_rad"] == pytest.approx(83.9, rel=0.01)
+    assert res["sinad_db"] is None
+
+
+def test_quiet_record_noise_power(tmp_path):
+    t = np.arange(0, 20, 0.02)
+    v = bridge.record(t, np.zeros_like(t), np.zeros_like(t), bridge.Readout(seed=1))[1]
+    res = _char(_write(tmp_path, "quiet", t, np.full_like(t, 3.0), v), tmp_path / "c")
+    assert res["kind"] == "quiet" and res["gauge_factor"] is None
+    assert res["noise_power_db"] == pytest.approx(-104.8, abs=0.5)
+
+
+def test_record_kind():
+    t = np.arange(0, 10, 0.01)
+    assert record_kind(bench.sine(t)) == "sine"
+    assert record_kind(bench.sweep(t)) == "sine"
+    assert record_kind(bench.stair(t, dwell=1.0)) == "stair"
+    assert record_kind(bench.impulse(t, width=0.02)) == "impulse"
+    assert record_kind(np.ones_like(t)) == "quiet"
+
+
+def _cell(line, i, text):
+    cells = line.split(",")
+    cells[i] = text
+    return ",".join(cells)
+
+
+@pytest.mark.parametrize("edit,msg", [
+    (lambda lines: lines[:5] + [_cell(lines[5], 1, "nan")] + lines[6:], r"row 5, column 'force'.*not a finite"),
+    (lambda lines: [lines[0].replace("voltage", "volts")] + lines[1:], r"column 'voltage'.*not found"),
+    (lambda lines: lines[:3] + [lines[2]] + lines[3:], r"row 3, column 'time'.*does not increase"),
+])
+def test_bad_csv_one_line_exit_2_nothing_written(tmp_path, capsys, edit, msg):
+    t = np.arange(0, 2, 0.02)
+    csv = _write(tmp_path, "m", t, bench.sine(t, 1.0), 2e-3 * bench.sine(t, 1.0))
+    csv.write_text("\n".join(edit(csv.read_text().splitlines())) + "\n")
+    out = tmp_path / "out"
+    assert main(["characterise", str(csv), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(csv) in err
+    assert __import__("re").search(msg, err), err
+    assert not out.exists()
+    assert not list(tmp_path.glob(".flexfmu_characterise_*"))
+
+
+def test_rotor_setup_and_missing_rig_refused(tmp_path, capsys):
+    t = np.arange(0, 2, 0.02)
+    csv = _write(tmp_path, "m", t, bench.sine(t, 1.0), 2e-3 * bench.sine(t, 1.0))
+    csv.with_suffix(".toml").unlink()
+    assert main(["characterise", str(csv), "--out", str(tmp_path / "o")]) == 2
+    assert "rig file not found" in capsys.readouterr().err
+    (tmp_path / "r.toml").write_text('setup = "rotor"\n[columns]\nspeed = "force"\nthrust = "voltage"\n')
+    assert main(["characterise", str(csv), "--rig", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "characterise needs a bench measurement" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_help(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["characterise", "--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "gauge_factor" in out and "Fig. 5.10" in out and "--rig" in out
