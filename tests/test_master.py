@@ -20,7 +20,9 @@ def test_swap_is_one_line():
 
 def test_execution_order_breaks_loop_at_first_listed():
     s = system.load("traj1")
-    assert s.execution_order() == ["trajectory", "controller", "rotors", "airframe"]
+    # the loop is broken at the controller; each arm's sensor and readout follow the airframe
+    assert s.execution_order() == ["trajectory", "controller", "rotors", "airframe",
+                                   "sensor1", "readout1", "sensor2", "readout2"]
 
 
 @pytest.mark.parametrize("text,msg", [

@@ -37,11 +37,13 @@ def test_archive_layout_and_schema(t3_ssp):
 
     root, names = _ssd(t3_ssp)
     assert sorted(names) == ["SystemStructure.ssd", "resources/Controller.fmu",
-                             "resources/FlexibleAirframe.fmu", "resources/Rotors.fmu",
-                             "resources/Trajectory.fmu"]
+                             "resources/FlexibleAirframe.fmu", "resources/Readout.fmu",
+                             "resources/Rotors.fmu", "resources/StrainSensor.fmu",
+                             "resources/Trajectory.fmu"]     # one FMU file per model, shared
     ssd = read_ssd(str(t3_ssp))            # validates against the SSP 1.0 schema
     assert [c.name for c in ssd.system.elements] == ["trajectory", "controller", "rotors",
-                                                     "airframe"]
+                                                     "airframe", "sensor1", "readout1",
+                                                     "sensor2", "readout2"]
     assert root.get("version") == "1.0"
     comps = {c.get("name"): c for c in root.iter(f"{{{NS['ssd']}}}Component")}
     assert comps["airframe"].get("source") == "resources/FlexibleAirframe.fmu"
@@ -67,7 +69,9 @@ def test_connectors_units_connections_parameters_step(t3_ssp):
     assert params == {"x0": 1.0, "z0": 1.0}
     edges = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
               c.get("endConnector")) for c in root.iter(f"{{{NS['ssd']}}}Connection")}
-    assert ("rotors", "f1", "airframe", "f1") in edges and len(edges) == 17
+    assert ("rotors", "f1", "airframe", "f1") in edges
+    assert ("airframe", "moment1", "sensor1", "moment") in edges
+    assert len(edges) == 17 + 8          # flight loop + 4 per arm sensor chain
     de = root.find("ssd:DefaultExperiment", NS)
     assert float(de.get("stopTime")) == 10.0
     fs = de.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
@@ -90,7 +94,7 @@ def test_project_master_runs_the_ssp_like_the_toml(t3_ssp):
     for s in (a, b):
         s.stop = 0.2
     ra, rb = master.simulate(a), master.simulate(b)
-    for col in ("time", "x", "z", "beta1", "f1"):
+    for col in ("time", "x", "z", "beta1", "f1", "v1", "v2"):
         np.testing.assert_array_equal(ra[col], rb[col])
 
 

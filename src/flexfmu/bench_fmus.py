@@ -371,7 +371,9 @@ class PropellerRotorsSlave(FlexSlave):
     into the motor speed in Hz, |w| / (2 pi) (:func:`flexfmu.rotors.command_to_speed`;
     a negative command runs the motor at idle), and the thrust is
     :func:`flexfmu.rotors.thrust_polynomial` at that speed clipped at
-    ``idle_speed`` (16 Hz: F = 0.322 N, the thesis' "0.33 N"). Algebraic
+    ``idle_speed`` (16 Hz: F = 0.322 N, the thesis' "0.33 N"). The curve's
+    coefficients ``p2, p1, p0`` default to Eq. 5.7; the diagnosis of a
+    thrust-stand record sets them to the fitted curve. Algebraic
     (direct feedthrough), like Rotors.
     """
 
@@ -380,9 +382,13 @@ class PropellerRotorsSlave(FlexSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         from .bench import IDLE_SPEED, speed_for_thrust
-        from .rotors import speed_to_command
+        from .rotors import POLY_57, speed_to_command
         self.port("idle_speed", "parameter", "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
                   IDLE_SPEED)
+        self.port("p2", "parameter", "N.s2", "quadratic coefficient of the thrust curve, N per (rev/s)^2 "
+                  "(Eq. 5.7: 0.0016)", POLY_57[0])
+        self.port("p1", "parameter", "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)", POLY_57[1])
+        self.port("p0", "parameter", "N", "constant term (Eq. 5.7: 0.24)", POLY_57[2])
         hover_u = float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2)))
         self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
         self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
@@ -397,7 +403,8 @@ class PropellerRotorsSlave(FlexSlave):
 
     def _thrust(self, u):
         from .rotors import command_to_speed, thrust_polynomial
-        return float(thrust_polynomial(command_to_speed(u) / (2 * np.pi), idle_hz=self.idle_speed))
+        return float(thrust_polynomial(command_to_speed(u) / (2 * np.pi), (self.p2, self.p1, self.p0),
+                                       idle_hz=self.idle_speed))
 
     def compute(self):
         self.f1 = self._thrust(self.u1)

@@ -3,6 +3,12 @@
 The glue between the command line / chapter-6 script and the master: picks
 the airframe (one line of the system), sets hinge K and c, the rigid
 parameter set, the step and the algorithm, and runs the co-simulation.
+
+The flight systems traj1-3 carry a StrainSensor and a Readout per arm (the
+bridge voltages v1, v2). They only listen to the airframe (nothing feeds
+back), so ``Options(sensors=False)`` drops them, and every column they
+feed, without changing the flight: a faster run where only the flight
+matters (about a quarter less wall time for a flexible T3).
 """
 from __future__ import annotations
 
@@ -14,6 +20,10 @@ from .errors import FlexError, SimulationError
 from .params import RIGID_SETS
 
 AIRFRAMES = {"rigid": "RigidAirframe", "flexible": "FlexibleAirframe"}
+#: parameters one airframe has and the other has not (dropped when swapping)
+_OWN_PARAMETERS = {"RigidAirframe": ("m", "J", "L"), "FlexibleAirframe": ("K", "c")}
+#: model names of the measuring chain (StrainSensor and its variants, Readout)
+SENSOR_MODELS = ("StrainSensor", "Readout")
 
 
 @dataclass
@@ -25,16 +35,46 @@ class Options:
     step: float | None = None         # communication step [s]
     stop: float | None = None         # stop time [s]
     algorithm: str | None = None      # gauss-seidel | jacobi
+    sensors: bool = True              # False: drop the arm sensors and readouts
+
+
+def _is_sensor(fmu: str) -> bool:
+    return Path(fmu).stem.startswith(SENSOR_MODELS)
+
+
+def without_sensors(s: system.System) -> system.System:
+    """A copy of ``s`` without its sensor/readout components, their connections
+    and record columns (an error if anything else is fed by one of them)."""
+    s = s.copy()
+    drop = {n for n, c in s.components.items() if _is_sensor(c.fmu)}
+    for dst, dv, src, sv in s.connections:
+        if src in drop and dst not in drop:
+            raise FlexError(f"{s.label}: {dst}.{dv} is fed by the sensor chain ({src}.{sv}); "
+                            "the sensors cannot be dropped")
+    for n in drop:
+        del s.components[n]
+    s.connections = [c for c in s.connections if c[0] not in drop and c[2] not in drop]
+    s.record = {k: v for k, v in s.record.items() if v[0] not in drop}
+    if s.order:
+        s.order = [n for n in s.order if n not in drop]
+    return s
 
 
 def configure(ref, opts: Options = Options()) -> system.System:
     """Load ``ref`` (scenario name or system file) and apply ``opts``."""
     s = ref.copy() if isinstance(ref, system.System) else system.load(ref)
+    if not opts.sensors:
+        s = without_sensors(s)
     if "airframe" in s.components:
         if opts.airframe:
             if opts.airframe not in AIRFRAMES:
                 raise FlexError(f"--airframe {opts.airframe!r}: use rigid or flexible")
-            s.set_fmu("airframe", AIRFRAMES[opts.airframe])
+            new = AIRFRAMES[opts.airframe]
+            old = Path(s.components["airframe"].fmu).stem
+            if old != new:      # the other airframe's own parameters do not carry over
+                for k in _OWN_PARAMETERS.get(old, ()):
+                    s.components["airframe"].parameters.pop(k, None)
+            s.set_fmu("airframe", new)
         fmu = s.components["airframe"].fmu
         flexible = "Flexible" in fmu
         if opts.K is not None or opts.c is not None:

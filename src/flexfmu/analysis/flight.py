@@ -3,11 +3,37 @@
 * :func:`summary`: the numbers of 6.2 for one run and its rigid reference;
 * :func:`converged`: did the flight settle at the target?
 * :func:`fit_thrust_map` / :func:`score_thrust_map`: the empirical
-  thrust-from-joint-angle map of Eqs. 6.2-6.6.
+  thrust-from-joint-angle map of Eqs. 6.2-6.6;
+* :func:`sensor_calibration` / :func:`implied_thrust` / :func:`sensor_summary`:
+  the bridge voltages of a flight with a StrainSensor and a Readout per arm
+  (record columns ``v1``/``v2``, ``v_bridge1``/``v_bridge2``).
+
+What the arm sensors measure in flight
+--------------------------------------
+The gauges read the moment the hinge carries. For the part of the arm beyond
+the hinge (motor mass ``m_a`` at ``l_a``, inertia ``J_a``), Newton-Euler gives
+(:mod:`flexfmu.rigid`) ``moment_i = l_a (f_i - m_a a_n,i) +- J_a alpha``, with
+``a_n,i`` the specific force along the thrust axis at the motor. In hover
+``a_n = g``, so a sensor balanced at zero moment reads the thrust *minus the
+motor's weight*, ``f - m_a g`` (0.981 N of the 2.256 N hover thrust), times
+the sensitivity. :func:`implied_thrust` adds ``m_a g`` back (a static, hover
+calibration). In a manoeuvre the arm's inertial load also changes: a
+collective thrust change accelerates the craft (``a_n`` grows with f1 + f2,
+only ``1 - 2 m_a/m`` = 43 % of it reaches the hinges) and a thrust
+difference spins it (the motor masses resist, about 4 % reaches them), so
+the static calibration under-reads thrust changes by those factors.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .. import beam
+from ..bridge import Readout, bridge_output
+from ..gauge import gauge_resistance_change
+from ..params import FlexibleParams
+
+#: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.bench_fmus)
+_DESIGN_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
 
 
 def _end(result):
@@ -50,6 +76,9 @@ def summary(result, reference=None) -> dict:
         "max_abs_beta_rad": float(max(np.abs(r["beta1"]).max(), np.abs(r["beta2"]).max())),
         "converged": converged(r),
     }
+    sensors = sensor_summary(r)
+    if sensors:
+        out["sensors"] = sensors
     if reference is not None:
         g = reference
         n = min(len(r.time), len(g.time))
@@ -91,3 +120,106 @@ def score_thrust_map(m: dict, result) -> dict:
     e2 = np.abs(rel_percent(f2, result["f2"])).max()
     return {"max_error_percent_f1": float(e1), "max_error_percent_f2": float(e2),
             "max_error_percent": float(max(e1, e2))}
+
+
+# ---------------------------------------------------------------- arm sensors
+
+def _sensor_chain(system, arm: int):
+    """(sensor instance, readout instance) of arm 1 or 2: the readout whose
+    ``v_out`` is recorded as ``v<arm>`` and the sensor feeding its ``dr_top``."""
+    src = system.record.get(f"v{arm}")
+    if src is None:
+        return None, None
+    readout = src[0]
+    sensor = next((s for d, dv, s, _ in system.connections if d == readout and dv == "dr_top"), None)
+    return sensor, readout
+
+
+def has_sensors(result) -> bool:
+    """True if the flight recorded both arms' voltages (``v1``, ``v2``)."""
+    return all(k in result.columns for k in ("v1", "v2", "v_bridge1", "v_bridge2"))
+
+
+def sensor_calibration(system, arm: int = 1) -> dict:
+    """Static calibration of one arm's sensor chain, from the system's parameters.
+
+    ``sensitivity_V_per_N``: Eqs. 5.3/5.4 (linearised bridge, equal gauges),
+    :func:`flexfmu.beam.sensitivity` at the readout's excitation, times its gain
+    (design 2 at 5 V: 2.104 mV/N). ``bridge_slope_V_per_N``: the slope at zero
+    load of the readout's own exact bridge (Table 4.5 base resistances, so
+    4 R_t R_b/(R_t + R_b)^2 = 0.985 of the sensitivity), times the gain: what a
+    bench calibration of this chain gives. Both per newton at the motor
+    position (moment / lever arm). ``m_a``, ``g``: the motor mass and gravity
+    of the airframe (for :func:`implied_thrust`).
+    """
+    sensor, readout = _sensor_chain(system, arm)
+    if sensor is None:
+        raise KeyError(f"{system.label}: no recorded v{arm} with a sensor feeding its readout")
+    sp = system.components[sensor].parameters
+    rp = system.components[readout].parameters
+    design = beam.design("design2", **{k: float(sp[k]) for k in _DESIGN_FIELDS if k in sp})
+    pot = float(rp.get("pot_setting", -1.0))
+    ro = Readout(excitation=float(rp.get("excitation", 5.0)), gain=float(rp.get("gain", 1.0)),
+                 r_top=float(rp.get("r_top", Readout.r_top)),
+                 r_bottom=float(rp.get("r_bottom", Readout.r_bottom)),
+                 pot_setting=pot if pot >= 0 else None, linearised=bool(rp.get("linearised", False)))
+    spn = beam.strain_per_newton(design)
+    dF = 1e-3                                           # [N] small signal: bridge nonlinearity ~1e-7
+    top, bottom = gauge_resistance_change(np.array([0.0, spn * dF]), design.GF)
+    v = bridge_output(top, bottom, ro)
+    fp = FlexibleParams()
+    ap = system.components["airframe"].parameters if "airframe" in system.components else {}
+    return {"sensor": sensor, "readout": readout,
+            "sensitivity_V_per_N": ro.gain * beam.sensitivity(design, ro.excitation),
+            "bridge_slope_V_per_N": ro.gain * float(v[1] - v[0]) / dF,
+            "lever_m": beam.lever_arm(design),
+            "m_a": float(ap.get("m_a", fp.m_a)), "g": float(ap.get("g", fp.g))}
+
+
+def implied_thrust(result, arm: int = 1, column: str = "v") -> np.ndarray:
+    """Thrust [N] of one rotor as the arm's voltage implies it with the static
+    calibration: ``v / bridge_slope + m_a g`` (module docstring: exact in hover,
+    an under-read of thrust changes in a manoeuvre). ``column`` ``"v"`` uses
+    the recorded ``v_out``, ``"v_bridge"`` the noiseless bridge output."""
+    cal = sensor_calibration(result.system, arm)
+    return np.asarray(result[f"{column}{arm}"]) / cal["bridge_slope_V_per_N"] + cal["m_a"] * cal["g"]
+
+
+def hover_mask(result) -> np.ndarray:
+    """Time points before the trajectory starts (the hover phase; at least the first one)."""
+    t = np.asarray(result.time)
+    p = result.system.components["trajectory"].parameters if "trajectory" in result.system.components else {}
+    sel = t < float(p.get("t_start", 0.0))
+    if not sel.any():
+        sel[0] = True
+    return sel
+
+
+def sensor_summary(result) -> dict:
+    """Per-arm voltage numbers of a flight with sensors (``{}`` without).
+
+    Per arm: the hover values (means over the hover phase) of the recorded
+    voltage, the bridge output, the rotor thrust and the thrust the voltage
+    implies (:func:`implied_thrust`); max/min of both voltages over the flight;
+    the recorded noise (rms of v_out - gain v_bridge).
+    """
+    if not has_sensors(result):
+        return {}
+    h = hover_mask(result)
+    cal = sensor_calibration(result.system, 1)
+    out = {"sensitivity_V_per_N": cal["sensitivity_V_per_N"],
+           "bridge_slope_V_per_N": cal["bridge_slope_V_per_N"],
+           "hover_until_s": float(result.time[h][-1])}
+    for arm in (1, 2):
+        c = sensor_calibration(result.system, arm)
+        gain = float(result.system.components[c["readout"]].parameters.get("gain", 1.0))
+        v, vb = np.asarray(result[f"v{arm}"]), np.asarray(result[f"v_bridge{arm}"])
+        a = {"hover_v_out_V": float(v[h].mean()), "hover_v_bridge_V": float(vb[h].mean()),
+             "max_v_out_V": float(v.max()), "min_v_out_V": float(v.min()),
+             "max_v_bridge_V": float(vb.max()), "min_v_bridge_V": float(vb.min()),
+             "noise_rms_V": float(np.std(v - gain * vb))}
+        if f"f{arm}" in result.columns:
+            a["hover_thrust_N"] = float(np.asarray(result[f"f{arm}"])[h].mean())
+            a["hover_thrust_from_voltage_N"] = float(implied_thrust(result, arm)[h].mean())
+        out[f"arm{arm}"] = a
+    return out

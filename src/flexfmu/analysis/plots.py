@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .flight import rel_percent  # noqa: E402
+from .flight import implied_thrust, rel_percent, sensor_calibration  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
@@ -132,5 +132,49 @@ def thrust_map_errors(scores: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
+def bridge_voltages(result, path: Path, title: str = "") -> Path:
+    """The two arm sensors in flight (Figs. 6.13-6.15 style, one panel per quantity):
+
+    * the recorded voltages v1, v2 (readout ``v_out``, thin) and the noiseless
+      bridge outputs v_bridge1, v_bridge2 over time;
+    * each rotor's thrust f1, f2 next to the thrust its recorded voltage implies
+      with the static calibration (``v / bridge slope + m_a g``,
+      :func:`flexfmu.analysis.flight.implied_thrust`);
+    * the difference of the bridge outputs next to the thrust difference f1 - f2.
+    """
+    fig, ax = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    t = result.time
+    cal = sensor_calibration(result.system, 1)
+    for i, color in ((1, "C0"), (2, "C1")):
+        ax[0].plot(t, 1e3 * result[f"v{i}"], color=color, lw=0.5, alpha=0.35, label=f"v{i} recorded")
+        ax[1].plot(t, implied_thrust(result, i), color=color, lw=0.5, alpha=0.35, label=f"f{i} from v{i}")
+    for i, color in ((1, "C0"), (2, "C1")):
+        ax[0].plot(t, 1e3 * result[f"v_bridge{i}"], color=color, lw=1.4,
+                   ls="-" if i == 1 else "--", label=f"v_bridge{i}")
+        ax[1].plot(t, result[f"f{i}"], color=color, lw=1.4, label=f"f{i} rotor")
+    ax[0].set_ylabel("bridge voltage [mV]")
+    ax[0].set_title(f"{title} arm sensor voltages (arm 1 left, arm 2 right)")
+    ax[1].set_ylabel("thrust [N]")
+    ax[1].set_title(f"thrust implied by the voltage: v / {1e3 * cal['bridge_slope_V_per_N']:.4g} mV/N "
+                    f"+ m_a g (static calibration)", fontsize=9)
+    ax[2].plot(t, 1e6 * (result["v_bridge1"] - result["v_bridge2"]), color="C2",
+               label="v_bridge1 - v_bridge2")
+    ax[2].set_ylabel("voltage difference [uV]", color="C2")
+    b = ax[2].twinx()
+    b.plot(t, result["f1"] - result["f2"], color="C3", lw=0.8, ls="--", label="f1 - f2")
+    b.set_ylabel("f1 - f2 [N]", color="C3")
+    ax[2].set_title("difference of the arms against the thrust difference", fontsize=9)
+    ax[2].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+    ax[0].legend(loc="best", fontsize=8, ncol=2)
+    ax[1].legend(loc="best", fontsize=8, ncol=2)
+    h1, l1 = ax[2].get_legend_handles_labels()
+    h2, l2 = b.get_legend_handles_labels()
+    ax[2].legend(h1 + h2, l1 + l2, loc="best", fontsize=8)
+    return _save(fig, path)
+
+
 __all__ = ["trajectory_errors", "flexible_vs_rigid", "thrust_difference",
-           "thrust_vs_joint_angle", "flight_path", "stability_runs", "thrust_map_errors"]
+           "thrust_vs_joint_angle", "flight_path", "stability_runs", "thrust_map_errors",
+           "bridge_voltages"]

@@ -17,10 +17,12 @@ def register(sub):
         "run", help="fly a scenario (traj1|traj2|traj3 or a system file)",
         description=(
             "Co-simulate a flight system on the fmpy master and write DIR/results.csv "
-            "(time, x, z, phi, x_ref, z_ref, f1, f2, beta1, beta2, ...), DIR/summary.json "
-            "and PNG plots of the thesis' kinds (errors to the trajectory, flexible w.r.t. "
-            "rigid, thrust difference, thrust vs joint angle). Unless --no-reference, the "
-            "other airframe is flown too (DIR/reference.csv) for the comparison plots."),
+            "(time, x, z, phi, x_ref, z_ref, f1, f2, beta1, beta2, ..., and with the arm sensors of "
+            "traj1-3 strain1/2, v_bridge1/2 and the recorded voltages v1/2), DIR/summary.json "
+            "(with per-arm voltage numbers under 'sensors') and PNG plots of the thesis' kinds "
+            "(errors to the trajectory, flexible w.r.t. rigid, thrust difference, thrust vs joint "
+            "angle, bridge voltages). Unless --no-reference, the other airframe is flown too "
+            "(DIR/reference.csv) for the comparison plots."),
         epilog="Example: flexfmu run traj3 --airframe flexible --out out/traj3")
     p.add_argument("system", help="scenario name (traj1, traj2, traj3) or a system .toml/.ssp file")
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
@@ -37,6 +39,8 @@ def register(sub):
     p.add_argument("--stop", type=float, help="stop time [s] (default from the file)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"],
                    help="master algorithm (default from the file)")
+    p.add_argument("--no-sensors", action="store_true",
+                   help="drop the arm sensors and readouts (no v1/v2; the flight is the same, faster)")
     p.add_argument("--no-reference", action="store_true",
                    help="do not fly the other airframe for comparison")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -59,7 +63,8 @@ def run(args):
     from ..analysis import flight, plots
 
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
-                   step=args.step, stop=args.stop, algorithm=args.algorithm)
+                   step=args.step, stop=args.stop, algorithm=args.algorithm,
+                   sensors=not args.no_sensors)
     sysm = configure(args.system, opts)
     if "airframe" not in sysm.components:
         raise FlexError(f"{sysm.label}: a flight system needs a component named 'airframe'")
@@ -72,7 +77,8 @@ def run(args):
     ref = None
     if not args.no_reference:
         other = "rigid" if kind == "flexible" else "flexible"
-        ref_sys = configure(sysm, Options(airframe=other, rigid_set=args.rigid_set))
+        ref_sys = configure(sysm, Options(airframe=other, rigid_set=args.rigid_set,
+                                          sensors=opts.sensors))
         cb, bar = _progress(other)
         ref = runs[other] = master.simulate(ref_sys, progress=cb)
         bar.close()
@@ -102,12 +108,17 @@ def run(args):
                                         tmp / "thrust_difference.png", name)
             if "flexible" in runs:
                 plots.thrust_vs_joint_angle(runs["flexible"], tmp / "thrust_vs_joint_angle.png", name)
+            if flight.has_sensors(runs[kind]):
+                plots.bridge_voltages(runs[kind], tmp / "bridge_voltages.png", f"{name} {kind}")
         out.mkdir(parents=True, exist_ok=True)
         for f in tmp.iterdir():
             shutil.move(str(f), out / f.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print(json.dumps({k: summ[k] for k in ("airframe", "hover_thrust_sum_N", "max_abs_error_x_m",
-                                           "max_abs_error_z_m", "converged", "wall_time_s")}))
+    line = {k: summ[k] for k in ("airframe", "hover_thrust_sum_N", "max_abs_error_x_m",
+                                 "max_abs_error_z_m", "converged", "wall_time_s")}
+    if "sensors" in summ:
+        line.update({f"hover_v{i}_V": summ["sensors"][f"arm{i}"]["hover_v_out_V"] for i in (1, 2)})
+    print(json.dumps(line))
     print(f"wrote {out}/results.csv, summary.json and plots")
     return 0
