@@ -132,6 +132,9 @@ class StrainSensorSlave(StepperSlave):
                       p.hysteresis_span)
             self.port("hysteresis_thresholds", "parameter", "1", "number of plays (integer)",
                       p.hysteresis_thresholds)
+            self.port("hysteresis_shape", "parameter", "1", "spread of the hysteretic weights over the "
+                      "plays, p_i ~ (i/(n-1))^shape (0 = equal, < 0 = on the small thresholds)",
+                      p.hysteresis_shape)
         if "creep" in self.variant:
             self.port("creep_amplitude", "parameter", "1", "Prony amplitude c_1", p.creep_amplitudes[0])
             self.port("creep_tau", "parameter", "s", "Prony time constant tau_1", p.creep_taus[0])
@@ -154,6 +157,7 @@ class StrainSensorSlave(StepperSlave):
                   nonlinearity2=self.nonlinearity2, nonlinearity3=self.nonlinearity3)
         if "hysteresis" in self.variant:
             kw.update(hysteresis_fraction=self.hysteresis_fraction, hysteresis_span=self.hysteresis_span,
+                      hysteresis_shape=self.hysteresis_shape,
                       hysteresis_thresholds=int(round(self.hysteresis_thresholds)))
         if "creep" in self.variant:
             kw.update(creep_amplitudes=(self.creep_amplitude,), creep_taus=(self.creep_tau,))

@@ -76,18 +76,31 @@ def threshold_grid(n: int, r_max: float) -> np.ndarray:
     return r_max * np.arange(int(n)) / int(n)
 
 
-def uniform_model(fraction: float, r_max: float, n: int = 8) -> PrandtlIshlinskii:
-    """A unity-branch-gain PI model: ``p_0 = 1 - fraction``, the rest spread equally over n-1 plays.
+def uniform_model(fraction: float, r_max: float, n: int = 8, shape: float = 0.0) -> PrandtlIshlinskii:
+    """A unity-branch-gain PI model: ``p_0 = 1 - fraction``, the rest spread over n-1 plays.
 
     ``fraction`` [-] is the share of the response that is hysteretic; the
     loop of a 0..U cycle (U >= 2 r_max) then opens by about
     ``fraction * r_max`` (a reversal lags by up to 2 r_i on play i).
+    ``shape`` [-] sets how the hysteretic share is spread: ``p_i ~ (i /
+    (n - 1))**shape`` for i = 1..n-1; 0 (default) spreads it equally, a
+    negative value puts it on the small thresholds (a sharp knee after a
+    reversal), a positive one on the large ones. A negative ``fraction``
+    (down to -1) gives negative play weights: the slope is largest right
+    after a reversal and falls as the plays engage (a softening branch, as
+    in a Bouc-Wen loop with beta > 0).
     """
-    fraction = _checks.scalar("fraction", fraction, lo=0.0, hi=1.0)
+    fraction = _checks.scalar("fraction", fraction, lo=-1.0, hi=1.0)
+    shape = _checks.scalar("shape", shape, lo=-5.0, hi=5.0)
     r = threshold_grid(n, r_max)
     if r.size == 1:
         return PrandtlIshlinskii(tuple(r), (1.0,))
-    p = np.full(r.size, fraction / (r.size - 1))
+    if shape == 0.0:
+        p = np.full(r.size, fraction / (r.size - 1))
+    else:
+        w = np.zeros(r.size)
+        w[1:] = (np.arange(1, r.size) / (r.size - 1)) ** shape
+        p = fraction * w / w[1:].sum()
     p[0] = 1.0 - fraction
     return PrandtlIshlinskii(tuple(r), tuple(p))
 

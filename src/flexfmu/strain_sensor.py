@@ -68,6 +68,7 @@ class StrainSensorParams:
     force_ref: float = 12.0                 # full-scale force at the motor [N]: sets the hysteresis thresholds
     hysteresis_fraction: float = 0.1        # hysteretic share of the PI response [-]
     hysteresis_span: float = 0.3            # largest play threshold / full-scale strain [-]
+    hysteresis_shape: float = 0.0           # spread of the hysteretic weights over the plays [-] (0 = equal)
     hysteresis_thresholds: int = 8          # number of plays (incl. the linear r = 0 term)
     creep_amplitudes: tuple = (0.03,)       # Prony amplitudes c_i [-] (G = 1 - sum c_i)
     creep_taus: tuple = (2.0,)              # Prony time constants tau_i [s]
@@ -81,8 +82,9 @@ class StrainSensorParams:
             raise FlexError("design must be a flexfmu.beam.SensorDesign")
         beam._strain_model(self.strain_model)
         _checks.scalar("force_ref", self.force_ref, positive=True)
-        _checks.scalar("hysteresis_fraction", self.hysteresis_fraction, lo=0.0, hi=1.0)
+        _checks.scalar("hysteresis_fraction", self.hysteresis_fraction, lo=-1.0, hi=1.0)
         _checks.scalar("hysteresis_span", self.hysteresis_span, positive=True)
+        _checks.scalar("hysteresis_shape", self.hysteresis_shape, lo=-5.0, hi=5.0)
         if int(self.hysteresis_thresholds) != self.hysteresis_thresholds or self.hysteresis_thresholds < 1:
             raise FlexError(f"hysteresis_thresholds must be a positive integer, got {self.hysteresis_thresholds}")
         if len(self.creep_amplitudes) != len(self.creep_taus):
@@ -117,7 +119,7 @@ class StrainSensor:
         self.has_hysteresis = p.variant in ("hysteresis", "hysteresis_creep")
         self.prony = creep.from_creep(p.creep_amplitudes, p.creep_taus)
         self.pi = hysteresis.uniform_model(p.hysteresis_fraction, p.hysteresis_span * abs(p.strain_ref),
-                                           int(p.hysteresis_thresholds))
+                                           int(p.hysteresis_thresholds), p.hysteresis_shape)
         self._gain = beam.strain_per_newton(p.design, p.strain_model) / beam.lever_arm(p.design)
         self._nonlinear = p.nonlinearity2 != 0.0 or p.nonlinearity3 != 0.0
         self._strain_ref = p.strain_ref

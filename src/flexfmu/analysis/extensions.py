@@ -18,8 +18,9 @@ gain          ``sensor.GF`` scaled by ``gain``                          1
 offset_drift  ``readout.offset`` [V] and ``readout.drift`` [V/s]        2
 delay         ``readout.delay`` [s] (transport delay)                   1
 nonlinearity  ``sensor.GF`` scale and ``sensor.nonlinearity2/3``        3
-hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          2
-              ``hysteresis_span`` (Prandtl-Ishlinskii, 8 plays)
+hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          3
+              ``hysteresis_span``, ``hysteresis_shape``
+              (Prandtl-Ishlinskii, 8 plays)
 creep         StrainSensorCreep: ``creep_amplitude``, ``creep_tau``     2
               (one Prony term)
 resonance     ``arm.f_d`` [Hz], ``arm.log_decrement`` of the rig         2
@@ -191,11 +192,12 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
         "hysteresis": _Spec(
-            "hysteresis", ("fraction", "span"), ([0.0, 0.005], [1.0, 2.0]),
-            [[f, s] for s in (0.03, 0.1, 0.3, 0.8) for f in (0.05, 0.2)],
+            "hysteresis", ("fraction", "span", "shape"), ([-1.0, 0.005, -3.0], [1.0, 2.0, 3.0]),
+            [[f, s, q] for s in (0.03, 0.1, 0.3, 0.8) for f in (-0.1, 0.05, 0.2) for q in (0.0, -1.5)],
             lambda th: Config(sensor_variant="hysteresis",
-                              sensor={"hysteresis_fraction": th[0], "hysteresis_span": th[1]}),
-            lambda th: {"fraction": th[0], "span": th[1]}),
+                              sensor={"hysteresis_fraction": th[0], "hysteresis_span": th[1],
+                                      "hysteresis_shape": th[2]}),
+            lambda th: {"fraction": th[0], "span": th[1], "shape": th[2]}),
         "creep": _Spec(
             "creep", ("amplitude", "log10_tau"),
             ([-0.5, math.log10(2 * h)], [0.9, math.log10(max(4 * h, 2.0 * duration))]),

@@ -1,0 +1,82 @@
+"""Benchmark: time to diagnose a bench record (issue 4, item 7). Prints times and ratios, asserts nothing.
+
+A record of ``--length`` seconds at ``--rate`` Hz (default 60 s at 1 kHz: the issue's size) with a
+creep effect on the thesis' stair is made with the library chain, written in the measured-data
+format, and diagnosed like ``flexfmu diagnose`` does: read, vectorised fits of every candidate,
+baseline and extended co-simulation through the FMUs, plots and report. Each phase is timed.
+
+    python benchmarks/bench_diagnose.py            # 60 s at 1 kHz
+    python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--length", type=float, default=60.0, help="record length [s] (default 60)")
+    ap.add_argument("--rate", type=float, default=1000.0, help="sample rate [Hz] (default 1000)")
+    ap.add_argument("--quick", action="store_true", help="10 s at 500 Hz")
+    ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.length, args.rate = 10.0, 500.0
+    from flexfmu import beam, bench
+    from flexfmu.analysis import diagnose as D
+    from flexfmu.analysis import report
+    from flexfmu.analysis.extensions import BenchChain, Config
+    from flexfmu.analysis.residuals import diagnostics
+    from flexfmu.build import build_all
+    from flexfmu.measurement import read, write_bench
+
+    build_all()                                  # FMU builds are not part of the diagnosis time
+    t = np.arange(int(args.length * args.rate) + 1) / args.rate
+    f = bench.stair(t, dwell=min(5.0, args.length / 11))
+    truth = Config(sensor_variant="creep", sensor={"creep_amplitude": 0.04, "creep_tau": 2.5})
+    y = BenchChain(t, f, beam.PRESETS["design2"]).voltage(truth)
+    y = y + np.random.default_rng(0).standard_normal(t.size) * 5.75e-6
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = write_bench(tmp, "bench_record", t, f, y)
+        t0 = time.perf_counter()
+        m = read(csv)
+        t1 = time.perf_counter()
+        d = D.diagnose(m)
+        t2 = time.perf_counter()
+        from flexfmu.analysis import replay
+        sb = replay.write_bench_system(Path(tmp) / "baseline.toml", m, d.grid, d.baseline_config, "b")
+        se = replay.write_bench_system(Path(tmp) / "extended.toml", m, d.grid, d.config, "e")
+        fb = replay.run(sb, d.grid, "voltage")
+        fe = replay.run(se, d.grid, "voltage")
+        t3 = time.perf_counter()
+        diag = diagnostics(m.t, m.u, m.y, fb, noise_rms=d.noise, y_ext=fe)
+        pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, Path(tmp), "force", "voltage", diag)
+        report.write_report(Path(tmp) / "report.md", d.as_json(), diag, pngs, m.name)
+        t4 = time.perf_counter()
+    out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
+           "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
+           "fmu_steps": int(d.grid.t.size - 1), "machine": f"{platform.processor() or platform.machine()}, "
+           f"{os.cpu_count()} cpus, Python {platform.python_version()}"}
+    print(f"diagnose a {args.length:g} s record at {args.rate:g} Hz ({t.size} samples) -> {d.cause}")
+    for k in ("read_s", "fit_s", "fmu_runs_s", "report_s", "total_s"):
+        print(f"  {k[:-2]:>9s}: {out[k]:7.2f} s   ({out[k] / out['total_s']:.0%})")
+    print(f"  FMU co-simulation: 2 runs x {out['fmu_steps']} steps x 4 FMUs, "
+          f"{out['fmu_runs_s'] / (2 * out['fmu_steps']) * 1e6:.0f} us per macro step")
+    print(f"  target: under 60 s on one core -> ratio total / 60 s = {out['total_s'] / 60:.2f}")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
