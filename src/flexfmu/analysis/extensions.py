@@ -248,7 +248,8 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
         return np.where(np.isfinite(r), r, 1e3)
 
     best, best_cost = None, math.inf
-    for g in spec.grid:
+    grid = spec.grid if cause != "hysteresis" else _hysteresis_starts(chain, y, train, coarse, to_record)
+    for g in grid:
         th = np.clip(np.asarray(g, float), lo, hi)
         c = float(np.sum(residual(th) ** 2))
         if c < best_cost:
@@ -258,7 +259,7 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
         x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)])
     try:
         res = least_squares(residual, best, bounds=(lo, hi), x_scale=x_scale, method="trf",
-                            max_nfev=25 * len(best), xtol=1e-8, ftol=1e-10)
+                            max_nfev=(12 if cause == "hysteresis" else 25) * len(best), xtol=1e-8, ftol=1e-10)
         th = res.x if float(np.sum(res.fun ** 2)) <= best_cost else best
         ok, msg = True, ""
     except Exception as exc:  # noqa: BLE001
@@ -268,3 +269,50 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
     params = {k: float(v) for k, v in spec.report(th).items()}
     return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok, msg)
+
+
+def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2) -> list:
+    """Good starting points for the hysteresis fit, cheaply.
+
+    The play outputs depend on the span only, the weights' shape only
+    reweights them, and the output is nearly linear in the fraction. So the
+    plays are computed once per span of a log grid (``hysteresis.play_outputs``
+    on the elastic strain, the sensor's own operator), every shape of a grid
+    is tried by reweighting, and the fraction comes from a linear fit of the
+    voltage between fraction 0 and 0.1 (exact voltages from the chain's
+    gauges and bridge). The ``n_best`` best (fraction, span, shape) are
+    returned for the full evaluations and the refinement.
+    """
+    from .. import gauge, hysteresis
+    params = chain.sensor_params(Config(sensor_variant="hysteresis"))
+    model = strain_sensor.StrainSensor(params)
+    t = chain.t
+    m = chain.moment({})
+    if coarse and chain.every > 1:
+        t, m = t[::chain.every], m[::chain.every]
+    eps = model._elastic(m)
+    ro = chain.replay_readout()
+
+    def volts(e):
+        top, bot = gauge.gauge_resistance_change(e, params.design.GF)
+        v = bridge.record(t, top, bot, ro)[1]
+        return (v if coarse else to_record(v))[train]
+
+    v0 = volts(eps)
+    scored = []
+    n = int(params.hysteresis_thresholds)
+    for span in (0.01, 0.02, 0.04, 0.07, 0.12, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5):
+        r = hysteresis.threshold_grid(n, span * abs(params.strain_ref))
+        W = hysteresis.play_outputs(eps, r, np.full(r.shape, eps[0]))
+        for shape in (-2.0, -1.0, 0.0, 1.0, 2.0):
+            p = np.asarray(hysteresis.uniform_model(1.0, r[-1] * n / (n - 1) if n > 1 else 1.0, n, shape).p)
+            H = hysteresis.weighted_sum(W, p)                   # the fully hysteretic strain
+            dv = (volts(0.9 * eps + 0.1 * H) - v0) / 0.1
+            den = float(dv @ dv)
+            if den <= 0:
+                continue
+            f = float(np.clip(dv @ (y - v0) / den, -1.0, 1.0))
+            cost = float(np.sum((y - v0 - f * dv) ** 2))
+            scored.append((cost, [f, span, shape]))
+    scored.sort(key=lambda c: c[0])
+    return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0]]

@@ -224,6 +224,33 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
 
 # ---------------------------------------------------------------- report.md
 
+def plot_rotor_curve(speed, thrust, base, ext, heldout, out_dir, cause: str) -> Path:
+    """Thrust against speed: the measured points (held-out ones marked), the quadratic through the
+    origin (baseline) and the extended curve, and the residuals of both (rotor setup)."""
+    plt = _pyplot()
+    n = np.asarray(speed, float) / (2 * np.pi)          # rev/s
+    order = np.argsort(n)
+    held = np.asarray(heldout, bool)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(n[~held], thrust[~held], "ko", ms=4, label="measured (fitted)")
+    ax[0].plot(n[held], thrust[held], "o", mfc="none", mec="tab:red", ms=7, label="measured (held out)")
+    ax[0].plot(n[order], np.asarray(base)[order], "-", color="tab:blue", label="baseline c_f |w| w")
+    ax[0].plot(n[order], np.asarray(ext)[order], "--", color="tab:green", label=f"extended ({cause})")
+    ax[0].set_xlabel("speed [rev/s]")
+    ax[0].set_ylabel("thrust [N]")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3)
+    ax[1].plot(n, thrust - base, "o", color="tab:blue", label="measured - baseline")
+    ax[1].plot(n, thrust - ext, "s", mfc="none", color="tab:green", label="measured - extended")
+    ax[1].axhline(0, color="k", lw=0.6)
+    ax[1].set_xlabel("speed [rev/s]")
+    ax[1].set_ylabel("residual [N]")
+    ax[1].legend(fontsize=8)
+    ax[1].grid(alpha=0.3)
+    fig.suptitle("Static thrust: quadratic through the origin vs the measured curve")
+    return _save(plt, fig, Path(out_dir) / "thrust_curve.png")
+
+
 def _fmt(x, unit: str = "", pct: bool = False) -> str:
     if x is None:
         return "–"
