@@ -311,7 +311,9 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
             from .residuals import diagnostics
             diag = diagnostics(m.t, m.u, m.y, fb, noise_rms=d.noise, y_ext=fe)
             result["diagnostics"] = _jsonable(diag)
-            pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, tmp, m.input_name, name, diag)
+            units = {"force": "N", "voltage": "V", "speed": "rad/s", "thrust": "N"}
+            pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, tmp, f"{m.input_name} [{units[m.input_name]}]",
+                                         f"{name} [{units[name]}]", diag)
             if m.setup == "rotor":
                 pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause))
             report.write_report(tmp / "report.md", result, diag, pngs, m.name)
