@@ -33,9 +33,10 @@ def sine_meas(fmu_dir, tmp_path_factory):
 def test_sine_gauge_factor_sinad_noise_plots(sine_meas, tmp_path, capsys):
     res = _char(sine_meas, tmp_path / "c")
     assert res["kind"] == "sine"
-    # the bench's rig file gives no base resistances: the plain Eq. 5.2 fit, biased by RATIO
-    assert res["bridge_ratio"] is None
-    assert res["gauge_factor"] == res["gauge_factor_eq52"]
+    # flexfmu bench writes the gauges' base resistances into [readout]: the exact bridge's slope is
+    # divided out and the gauge factor comes back within 0.5 %; the plain Eq. 5.2 fit is biased by RATIO
+    assert res["bridge_ratio"] == pytest.approx(RATIO, rel=1e-12)
+    assert res["gauge_factor"] == pytest.approx(GF, rel=0.005)
     assert res["gauge_factor_eq52"] == pytest.approx(GF * RATIO, rel=0.005)
     assert res["gauge_fit"]["r2"] > 0.9999
     # -104.8 dB noise on a 12 N sine at 2.1 mV/N: the thesis' "potential" 63.1 dB SINAD
@@ -46,16 +47,16 @@ def test_sine_gauge_factor_sinad_noise_plots(sine_meas, tmp_path, capsys):
     assert sorted(res["plots"]) == ["force_vs_measured.png", "spectrum.png"]
     for p in res["plots"]:
         assert (tmp_path / "c" / p).read_bytes()[:8] == PNG
-    assert "GF -4.60" in capsys.readouterr().out
+    assert "GF -4.6" in capsys.readouterr().out
 
 
-def test_gauge_factor_recovered_with_the_bridge_resistances(sine_meas, tmp_path):
+def test_gauge_factor_without_the_bridge_resistances(sine_meas, tmp_path):
     rig = sine_meas.with_suffix(".toml").read_text()
-    rig = rig.replace("gain = 1.0\n", "gain = 1.0\nr_top = 108.5e3\nr_bottom = 84.5e3\n")
+    rig = "\n".join(ln for ln in rig.splitlines() if not ln.startswith(("r_top", "r_bottom"))) + "\n"
     (tmp_path / "r.toml").write_text(rig)
     res = _char(sine_meas, tmp_path / "c", "--rig", str(tmp_path / "r.toml"))
-    assert res["bridge_ratio"] == pytest.approx(RATIO, rel=1e-12)
-    assert res["gauge_factor"] == pytest.approx(GF, rel=0.005)
+    assert res["bridge_ratio"] is None
+    assert res["gauge_factor"] == res["gauge_factor_eq52"] == pytest.approx(GF * RATIO, rel=0.005)
 
 
 def test_impulse_frequency_and_decrement(fmu_dir, tmp_path):

@@ -40,6 +40,8 @@ SIGNALS = {"bench": ("force", "voltage"), "rotor": ("speed", "thrust")}
 SPEED_UNITS = {"rpm": 2.0 * math.pi / 60.0, "hz": 2.0 * math.pi, "rad/s": 1.0}
 FORCE_UNITS = {"n": 1.0, "gf": 9.80665e-3, "kgf": 9.80665}
 _SENSOR_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
+#: optional [readout] fields of a bench rig: the gauges' base resistances and the potentiometer [ohm]
+READOUT_EXTRA = ("r_top", "r_bottom", "r_pot")
 
 
 @dataclass
@@ -56,6 +58,7 @@ class Measurement:
     design: beam.SensorDesign | None = None   # bench: the sensor geometry
     excitation: float = 5.0         # bench: bridge excitation [V]
     gain: float = 1.0               # bench: amplifier gain [-]
+    readout: dict = field(default_factory=dict)  # bench: optional bridge fields (r_top, r_bottom, r_pot [ohm])
     units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
     rig: dict = field(default_factory=dict)    # the TOML as read
 
@@ -203,6 +206,9 @@ def read(csv_path, rig_path=None) -> Measurement:
         raise FlexError(f"{rig_path}: [readout] must be a table")
     m.excitation = _number(rig_path, "[readout] excitation", ro.get("excitation", 5.0), positive=True)
     m.gain = _number(rig_path, "[readout] gain", ro.get("gain", 1.0), positive=True)
+    for k in READOUT_EXTRA:
+        if k in ro:
+            m.readout[k] = _number(rig_path, f"[readout] {k}", ro[k], positive=True)
     return m
 
 
@@ -214,11 +220,12 @@ def _toml_value(v) -> str:
 
 
 def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, gain: float = 1.0,
-                sensor: str = "design2", simulation: dict | None = None) -> Path:
+                sensor: str = "design2", simulation: dict | None = None, readout: dict | None = None) -> Path:
     """Write a bench measurement ``out_dir/name.csv`` + ``.toml`` (the format :func:`read` reads).
 
     ``simulation``: an optional ``[simulation]`` table saying how the record
-    was made. Returns the CSV path.
+    was made; ``readout``: more ``[readout]`` fields (e.g. the gauges' base
+    resistances ``r_top``, ``r_bottom`` [ohm]). Returns the CSV path.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -228,6 +235,7 @@ def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, 
     lines = ['setup = "bench"', f'sensor = "{sensor}"', "",
              "[columns]", 'time = "time"', 'force = "force"', 'voltage = "voltage"', "",
              "[readout]", f"excitation = {float(excitation)!r}", f"gain = {float(gain)!r}"]
+    lines += [f"{k} = {float(v)!r}" for k, v in (readout or {}).items()]
     if simulation:
         lines += ["", "[simulation]                # how this measurement was made"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in simulation.items()]

@@ -187,7 +187,8 @@ def _ranking(mse0, mses, n_params, sig, chosen):
 def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagnosis:
     grid = replay.bench_grid(m)
     replay.sensor_parameters(m.design)       # a supported sensor, or a clear error
-    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every)
+    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
+                       bridge_fields=m.readout)
     n = m.t.size
     split_t = m.t[0] + FIT_FRACTION * (m.t[-1] - m.t[0])
     held = m.t > split_t

@@ -84,7 +84,8 @@ class BenchChain:
     """
 
     def __init__(self, t, force, design: SensorDesign, excitation: float = 5.0, gain: float = 1.0,
-                 every: int = 1):
+                 every: int = 1, bridge_fields: dict | None = None):
+        self.bridge_fields = dict(bridge_fields or {})   # r_top, r_bottom, r_pot of the rig [ohm]
         self.every = int(every)      # grid points per record sample (coarse evaluation, see voltage)
         self.t = np.asarray(t, float)
         self.force = np.asarray(force, float)
@@ -97,7 +98,7 @@ class BenchChain:
 
     def replay_readout(self, **changes) -> bridge.Readout:
         return bridge.Readout(excitation=self.excitation, gain=self.gain, sample_rate=None, adc_bits=None,
-                              noise_db=None, **changes)
+                              noise_db=None, **{**self.bridge_fields, **changes})
 
     def moment(self, arm: dict) -> np.ndarray:
         key = tuple(sorted(arm.items()))

@@ -133,7 +133,7 @@ def write_bench_system(path: Path, m: Measurement, grid: Grid, cfg: Config, titl
     _write_input(path.parent / input_csv, m.t, "force", m.u)
     arm = {"lever": beam.lever_arm(m.design), **cfg.arm}
     sensor = {**sensor_parameters(m.design), **cfg.sensor}
-    readout = {"excitation": m.excitation, "gain": m.gain, **REPLAY_READOUT, **cfg.readout}
+    readout = {"excitation": m.excitation, "gain": m.gain, **m.readout, **REPLAY_READOUT, **cfg.readout}
     lines = [
         f"# {title}",
         f"# Replay of {m.csv_path.name} (setup bench): Playback -> ClampedArm -> StrainSensor -> Readout.",

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import bench as bench_lib
-from .. import master, measurement, system
+from .. import bridge, master, measurement, system
 from ..bench_fmus import PROFILE_IDS
 from ..errors import FlexError
 
@@ -97,8 +97,9 @@ def run(args):
                "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
                "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate,
                **{f"set_{k}": v for k, v in (i.partition("=")[::2] for i in args.set)}}
+        ro = bridge.Readout()
         measurement.write_bench(tmp, name, r.time, r["force"], r["voltage"], args.excitation, args.gain,
-                                simulation=sim)
+                                simulation=sim, readout={"r_top": ro.r_top, "r_bottom": ro.r_bottom})
         out.mkdir(parents=True, exist_ok=True)
         for f in tmp.iterdir():
             shutil.move(str(f), out / f.name)
