@@ -237,7 +237,7 @@ def test_bench_command_writes_a_measurement(fmus, tmp_path):
     rig = tomllib.loads((tmp_path / "a" / "bench_stair_creep.toml").read_text())
     assert rig["setup"] == "bench" and rig["sensor"] == "design2"
     assert rig["columns"] == {"time": "time", "force": "force", "voltage": "voltage"}
-    assert rig["readout"] == {"excitation": 5.0, "gain": 1.0}
+    assert rig["readout"] == {"excitation": 5.0, "gain": 1.0, "r_top": 108.5e3, "r_bottom": 84.5e3}
     assert rig["simulation"]["sensor"] == "creep" and rig["simulation"]["seed"] == 0
     data = np.genfromtxt(csv, delimiter=",", names=True)
     assert data.dtype.names == ("time", "force", "voltage")

@@ -22,6 +22,7 @@ positive voltages hold.
 """
 from __future__ import annotations
 
+import math
 
 from . import _checks
 
@@ -33,6 +34,12 @@ def gauge_resistance_change(strain, GF: float):
     GF     : gauge factor [-] (thesis design 2: -4.6741).
     Returns ``(dr_top, dr_bottom)`` [-]: ``GF*strain`` and ``-GF*strain``.
     """
+    if type(strain) is float and type(GF) is float:      # the FMU's per-step call: no array round trip
+        if not (math.isfinite(strain) and math.isfinite(GF)) or GF == 0.0:
+            _checks.scalar("GF", GF, nonzero=True)
+            _checks.scalar("strain", strain)
+        dr_top = GF * strain
+        return dr_top, -dr_top
     GF = _checks.scalar("GF", GF, nonzero=True)
     eps = _checks.array("strain", strain)
     dr_top = GF * eps
