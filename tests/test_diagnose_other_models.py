@@ -89,3 +89,16 @@ def test_other_model_of_the_effect(tmp_path, cause):
         assert j["parameters"]["delay"] == pytest.approx(5 / fs, rel=0.05)
     if cause == "resonance":
         assert j["parameters"]["f_d"] == pytest.approx(9.0 * np.sqrt(1 - 0.04 ** 2), rel=0.05)
+
+
+def test_jittered_time_stamps(tmp_path):
+    """A record whose sample times jitter (a logger's time stamps): the replay interpolates."""
+    rng = np.random.default_rng(9)
+    t = np.arange(2001) / 200.0 + rng.uniform(-1e-3, 1e-3, 2001)
+    t[0] = 0.0
+    f = bench.force_profile("sine", t)
+    truth = Config(sensor={"GF": beam.PRESETS["design2"].GF * 1.05})
+    y = BenchChain(t, f, beam.PRESETS["design2"]).voltage(truth) + rng.standard_normal(t.size) * NOISE
+    d = diagnose(read(write_bench(tmp_path, "jitter", t, f, y)))
+    assert not d.grid.on_record
+    assert d.cause == "gain" and d.parameters["gain"] == pytest.approx(1.05, rel=2e-3)
