@@ -157,3 +157,33 @@ def test_run_libcosim_takes_a_system_and_checks_before_loading(tmp_path, conform
     with pytest.raises(FlexError, match="does not exist"):
         run_libcosim(tmp_path / "missing.ssp")
     assert math.isfinite(r["_wall_time"])
+
+
+BENCH_COLS = {"force": "profile.force", "beta": "arm.beta", "v_bridge": "readout.v_bridge",
+              "voltage": "readout.v_out"}
+
+
+@pytest.fixture(scope="module")
+def bench_ssp(tmp_path_factory, fmu_dir):
+    return ssp.export_ssp(system.load("bench"), tmp_path_factory.mktemp("cosim") / "bench.ssp",
+                          fmu_dir=fmu_dir)
+
+
+def test_libcosim_bench_matches_project_jacobi(bench_ssp, conformant_init):
+    """The bench (ForceProfile -> ClampedArm -> StrainSensor -> Readout) in libcosim.
+
+    force, beta and the noiseless bridge voltage agree to 1e-6 of their range;
+    the readout's v_out (Keithley 50 Hz sample-and-hold, ADC, noise from the
+    same seed) is the same sequence in both masters."""
+    ref = _project(bench_ssp)
+    lc = run_libcosim(bench_ssp, stop=STOP, record=BENCH_COLS)
+    np.testing.assert_allclose(lc["time"], ref["time"], atol=1e-12)
+    for c in ("force", "beta", "v_bridge"):
+        assert np.ptp(ref[c]) > 0, c
+        assert _rel(lc[c], ref[c], ref[c]) < 1e-6, c
+    assert np.max(np.abs(ref["voltage"] - ref["v_bridge"])) > 0       # noise and ADC are on
+    assert _rel(lc["voltage"], ref["voltage"], ref["voltage"]) < 1e-6
+    # Gauss-Seidel differs by a step's delay (~2e-3 of range): the comparison can tell them apart
+    gs = system.load(bench_ssp)
+    gs.stop, gs.algorithm = STOP, "gauss-seidel"
+    assert _rel(master.simulate(gs)["beta"], ref["beta"], ref["beta"]) > 1e-4
