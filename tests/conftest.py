@@ -1,11 +1,16 @@
 """Shared fixtures: the FMUs are built once per test session into a temp folder."""
 from __future__ import annotations
 
-import shutil
+import os
+
+for _k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):   # see flexfmu/__init__.py
+    os.environ.setdefault(_k, "1")
+
+import shutil  # noqa: E402
 import tempfile
 from pathlib import Path
 
-import pytest
+import pytest  # noqa: E402
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 

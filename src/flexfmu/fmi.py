@@ -82,6 +82,7 @@ class FlexSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self._units: set[str] = set()
         self._outputs: list[str] = []
+        self._reals: dict[int, str] = {}    # value reference -> attribute of every Real port
         self.time = 0.0
 
     def port(self, name: str, causality: str, unit: str, description: str, start: float = 0.0):
@@ -95,8 +96,9 @@ class FlexSlave(Fmi2Slave):
         elif causality == "output":
             self._outputs.append(name)
         self._units.add(unit)
-        self.register_variable(UnitReal(name, unit, causality=_CAUS[causality],
-                                        description=description, **kw))
+        var = UnitReal(name, unit, causality=_CAUS[causality], description=description, **kw)
+        self.register_variable(var)
+        self._reals[var.value_reference] = name
 
     def flag(self, name: str, description: str, start: bool):
         """Declare a Boolean parameter backed by the attribute ``name``."""
@@ -126,7 +128,14 @@ class FlexSlave(Fmi2Slave):
         pass
 
     def set_real(self, vrs, values):
-        super().set_real(vrs, values)
+        # the ports are plain attributes: set them directly (pythonfmu's per-variable
+        # getter/setter lambdas and type checks cost more than the models' own steps)
+        names = self._reals
+        try:
+            for vr, value in zip(vrs, values):
+                setattr(self, names[vr], value)
+        except KeyError:
+            super().set_real(vrs, values)   # not a Real port: pythonfmu's own error
         self._dirty = True
 
     _in_init = False
@@ -148,7 +157,11 @@ class FlexSlave(Fmi2Slave):
         elif self.feedthrough and self._dirty and self._initialised:
             self._dirty = False
             self.guarded(self.compute, what="output evaluation", t=self.time)
-        return super().get_real(vrs)
+        names = self._reals
+        try:
+            return [float(getattr(self, names[vr])) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)    # not a Real port: pythonfmu's own error
 
     _initialised = False
 
