@@ -21,6 +21,7 @@ and the time (and the FMU's own log message).
 """
 from __future__ import annotations
 
+import atexit
 import math
 import shutil
 import tempfile
@@ -149,7 +150,6 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     except Exception:  # pragma: no cover
         pass
 
-    tmp = Path(tempfile.mkdtemp(prefix="flexfmu_"))
     unzipped: dict[Path, tuple] = {}
     insts: dict[str, _Instance] = {}
     started: list[_Instance] = []
@@ -157,10 +157,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         for name, comp in system.components.items():
             path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
             if path not in unzipped:
-                md = read_model_description(str(path))
-                if md.coSimulation is None:
-                    raise FlexError(f"{path}: not a co-simulation FMU")
-                unzipped[path] = (md, extract(str(path), unzipdir=str(tmp / f"{len(unzipped)}")))
+                unzipped[path] = _unzipped(path)
             md, d = unzipped[path]
             insts[name] = _Instance(name, path, md, d, logs.setdefault(name, []))
         idx = {n: i for i, n in enumerate(order)}
@@ -289,7 +286,34 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                 ins.slave.freeInstance()
             except Exception:  # pragma: no cover
                 pass
-        shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: FMU file (path, mtime, size) -> (model description, unzip folder), for the life of the process
+_UNZIPPED: dict[tuple, tuple] = {}
+_UNZIP_ROOT: list[Path] = []
+
+
+def _unzipped(path: Path) -> tuple:
+    """The FMU's model description and an unzipped copy, extracted once per process and FMU file.
+
+    The FMU's shared library stays loaded after a run (fmpy does not unload
+    it), so extracting it again for every run would load one more copy of
+    the library per run; a rebuilt FMU (new mtime or size) is extracted anew.
+    """
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    hit = _UNZIPPED.get(key)
+    if hit is None:
+        md = read_model_description(str(path))
+        if md.coSimulation is None:
+            raise FlexError(f"{path}: not a co-simulation FMU")
+        if not _UNZIP_ROOT:
+            root = Path(tempfile.mkdtemp(prefix="flexfmu_fmus_"))
+            atexit.register(shutil.rmtree, root, True)
+            _UNZIP_ROOT.append(root)
+        hit = (md, extract(str(path), unzipdir=str(_UNZIP_ROOT[0] / str(len(_UNZIPPED)))))
+        _UNZIPPED[key] = hit
+    return hit
 
 
 def _check_finite(seq, t):
