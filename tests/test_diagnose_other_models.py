@@ -102,3 +102,14 @@ def test_jittered_time_stamps(tmp_path):
     d = diagnose(read(write_bench(tmp_path, "jitter", t, f, y)))
     assert not d.grid.on_record
     assert d.cause == "gain" and d.parameters["gain"] == pytest.approx(1.05, rel=2e-3)
+
+
+@pytest.mark.parametrize("cause", ["none", "gain"])
+def test_noiseless_record(tmp_path, cause):
+    """No noise at all, made at 0.1 ms and sampled at 200 Hz: the noise floor keeps 'none' honest."""
+    tf = np.arange(200001) / 1e4
+    f = bench.force_profile("sine", tf)
+    g = 1.0 if cause == "none" else 1.02
+    y = BenchChain(tf, f, beam.PRESETS["design2"]).voltage(Config(sensor={"GF": beam.PRESETS["design2"].GF * g}))
+    d = diagnose(read(write_bench(tmp_path, cause, tf[::50], f[::50], y[::50])))
+    assert d.cause == cause, d.ranking[:3]

@@ -20,7 +20,9 @@ Selection (bench)
 -----------------
 ``sigma`` is the noise rms, estimated from the baseline residual with a
 robust second-difference estimator (MAD of r_{k+1} - 2 r_k + r_{k-1},
-divided by sqrt(6)), which ignores the slow structure a model error leaves.
+divided by sqrt(6)), which ignores the slow structure a model error leaves;
+at least 1e-5 of the output span (a noiseless record still carries the
+replay's discretisation error, about 1e-7 of the span at a 1 ms step).
 On the held-out part, with mean squared errors MSE_0 (baseline) and MSE_c
 (candidate c) over N_h samples:
 
@@ -66,6 +68,7 @@ from . import extensions, replay
 from .extensions import BENCH_CAUSES, NESTED, BenchChain, Config
 
 FIT_FRACTION = 0.7
+SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
 
 
@@ -197,7 +200,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         raise FlexError(f"{m.csv_path}: too short to diagnose ({n} samples; needs 10 in each part)")
     base = chain.voltage(Config())
     base_rec = grid.to_record(base)
-    sigma = noise_rms(m.y - base_rec)
+    # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
+    # replay's discretisation (~1e-7 of the span at 1 ms, first-order hold), which no cause explains
+    sigma = max(noise_rms(m.y - base_rec), SIGMA_FLOOR * float(np.ptp(m.y)))
     hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
     fits = {}
     for i, c in enumerate(causes):
