@@ -216,7 +216,9 @@ class FlexSlave(Fmi2Slave):
 
     def check_outputs(self, t: float) -> None:
         """Fail with the variable name and time if an output is not finite."""
-        for n in self._outputs:
+        if math.isfinite(sum([getattr(self, n) for n in self._outputs])):
+            return                          # the common case: one check (a sum of finite values)
+        for n in self._outputs:             # a NaN/inf somewhere (or the sum overflowed): name it
             v = getattr(self, n)
             if not math.isfinite(v):
                 self.fail(f"output {n} = {v} is not finite at t = {t:g} s")
