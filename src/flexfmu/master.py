@@ -93,20 +93,38 @@ class _Instance:
         self.in_vr = (fmi2ValueReference * len(self.in_names))(
             *[self.vars[n].valueReference for n in self.in_names])
         self.in_buf = (fmi2Real * len(self.in_names))()
+        # the binary's ctypes functions as fmpy loaded them (argtypes set), called without
+        # fmpy's per-call wrapper (its logging hook and status check, done here instead):
+        # the step loop makes ~11 such calls per macro step
+        raw = getattr(self.slave, "_functions", {})
+        self._c = self.slave.component          # set again once instantiated
+        self._do = raw.get("fmi2DoStep")
+        self._get = raw.get("fmi2GetReal")
+        self._set = raw.get("fmi2SetReal")
+        self._n_out, self._n_in = len(self.out_names), len(self.in_names)
+
+    def do_step(self, t: float, h: float):
+        if self._do is None:                                    # pragma: no cover - other fmpy
+            self.slave.fmi2DoStep(self._c, t, h, 1)
+        elif (res := self._do(self._c, t, h, 1)) > 1:
+            raise FMICallException(function="fmi2DoStep", status=res)
 
     def read(self):
-        if self.out_names:
-            self.slave.fmi2GetReal(self.slave.component, self.out_vr, len(self.out_names),
-                                   self.out_buf)
-            self.values = list(self.out_buf)
+        if self._n_out:
+            if self._get is None:                               # pragma: no cover - other fmpy
+                self.slave.fmi2GetReal(self._c, self.out_vr, self._n_out, self.out_buf)
+            elif (res := self._get(self._c, self.out_vr, self._n_out, self.out_buf)) > 1:
+                raise FMICallException(function="fmi2GetReal", status=res)
+            self.values = self.out_buf[:]
         return self.values
 
     def write(self, vals):
-        if self.in_names:
-            for i, v in enumerate(vals):
-                self.in_buf[i] = v
-            self.slave.fmi2SetReal(self.slave.component, self.in_vr, len(self.in_names),
-                                   self.in_buf)
+        if self._n_in:
+            self.in_buf[:] = vals
+            if self._set is None:                               # pragma: no cover - other fmpy
+                self.slave.fmi2SetReal(self._c, self.in_vr, self._n_in, self.in_buf)
+            elif (res := self._set(self._c, self.in_vr, self._n_in, self.in_buf)) > 1:
+                raise FMICallException(function="fmi2SetReal", status=res)
 
 
 def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None):
@@ -190,6 +208,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         for ins in seq:
             try:
                 ins.slave.instantiate(callbacks=callbacks, loggingOn=True)
+                ins._c = ins.slave.component
                 started.append(ins)
                 ins.slave.setupExperiment(startTime=t0, stopTime=system.stop)
                 ins.slave.enterInitializationMode()
@@ -250,7 +269,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                     ins.write(vals)
                 for ins in seq:
                     try:
-                        ins.slave.fmi2DoStep(ins.slave.component, t, h, 1)
+                        ins.do_step(t, h)
                     except FMICallException as exc:
                         _fail(ins, "doStep", t, exc)
                 for ins in seq:
@@ -259,7 +278,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                 for ins in seq:
                     ins.write(gather(ins))
                     try:
-                        ins.slave.fmi2DoStep(ins.slave.component, t, h, 1)
+                        ins.do_step(t, h)
                     except FMICallException as exc:
                         _fail(ins, "doStep", t, exc)
                     ins.read()
