@@ -190,7 +190,6 @@ def bench_masters(stop, repeat, fmu_dir, tmp: Path):
 # -- (c) ------------------------------------------------------------------------------
 
 def bench_calls(n_calls, fmu_dir):
-    from ctypes import c_double
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
@@ -291,7 +290,7 @@ def table(r: dict) -> str:
         ("(c) fmi2SetReal, 2 values", f"{c['setReal_2_us']:.1f} us", ""),
         ("(c) the library call it wraps", f"{c['library_call_us']:.1f} us", ""),
         (f"(d) sweep {d['points']} points x {d['stop_s']:g} s, 1 worker", f"{d['workers1_s']:.2f} s", ""),
-        (f"(d) same, 2 workers", f"{d['workers2_s']:.2f} s", ""),
+        ("(d) same, 2 workers", f"{d['workers2_s']:.2f} s", ""),
         ("(d) speedup 2 / 1 workers", f"{d['speedup_2_over_1']:.2f}x", "aim > 1.9x"),
         ("(d) mean time of a point, 1 / 2 workers",
          f"{d['point_mean_s_w1']:.2f} / {d['point_mean_s_w2']:.2f} s", "equal if 2 free cores"),

@@ -46,9 +46,3 @@ class Controller(FlexSlave):
         st = [getattr(self, n) for n in self._states]
         self.u1, self.u2, self.f1_cmd, self.f2_cmd = control(ref, st, self.params)
         self.check_outputs(self.time)
-
-    def do_step(self, current_time, step_size):
-        self.time = current_time + step_size
-        self.compute()
-        self._dirty = False
-        return True

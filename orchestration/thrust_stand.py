@@ -68,13 +68,13 @@ def main(argv=None) -> int:
         rig.parent.mkdir(exist_ok=True)
         rig.write_text(RIG)
         try:
-            _, j = run_diagnosis(read(f, rig), args.out / f.stem, plots=True)
+            d, j = run_diagnosis(read(f, rig), args.out / f.stem, plots=True)
         except FlexError as exc:
             print(f"thrust_stand: {exc}", file=sys.stderr)
             return 2
         rows.append({"file": f.stem, "motor": MOTORS.get(f.stem[0], "?"), "propeller": PROPS.get(f.stem[1], "?"),
                      "battery_V": {"7": 7.4, "11": 11.1}.get(f.stem.split("_")[1], ""),
-                     "rows": len(read(f, rig).t), "cause": j["cause"], "confidence": j["confidence"],
+                     "rows": len(d.measurement.t), "cause": j["cause"], "confidence": j["confidence"],
                      "baseline_rmse_N": j["baseline"]["rmse"], "curve_rmse_N": curve_rmse(j),
                      "curve_gain": 1.0 - curve_rmse(j) / j["baseline"]["rmse"], "gain": j["gain"]})
     with open(args.out / "table.csv", "w", newline="") as fh:

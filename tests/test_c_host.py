@@ -6,7 +6,6 @@ pythonfmu's binary does not link libpython; the host process must provide it
 """
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys

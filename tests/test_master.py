@@ -1,5 +1,4 @@
 """The fmpy master: system files, execution order, algorithms, errors."""
-import json
 
 import numpy as np
 import pytest

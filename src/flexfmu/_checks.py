@@ -35,6 +35,20 @@ def scalar(name: str, value, *, positive: bool = False, nonneg: bool = False,
     return v
 
 
+def parse_number(text: str, where: str) -> float:
+    """A finite float from text (a CSV cell, a command-line value); ``where`` names it in the error."""
+    s = text.strip()
+    if not s:
+        raise FlexError(f"{where} is empty")
+    try:
+        v = float(s)
+    except ValueError:
+        raise FlexError(f"{where} = {s!r} is not a number") from None
+    if not math.isfinite(v):
+        raise FlexError(f"{where} = {s!r} is not finite")
+    return v
+
+
 def array(name: str, value, *, ndim1: bool = False, nonneg: bool = False) -> np.ndarray:
     """Return ``value`` as a float array after checking it holds no NaN/inf."""
     try:

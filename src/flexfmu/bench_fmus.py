@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import beam
+from . import _checks, beam
+from .bench import IDLE_SPEED, ClampedArmParams, force_profile, speed_for_thrust
 from .bench import ClampedArm as ArmModel
-from .bench import ClampedArmParams, force_profile
 from .bridge import Readout as ReadoutParams
 from .bridge import ReadoutStepper
 from .errors import FlexError
-from .fmi import FlexSlave
+from .fmi import FlexSlave, RotorsSlave
+from .rotors import POLY_57, command_to_speed, speed_to_command, thrust_polynomial
 from .strain_sensor import StrainSensor as SensorModel
 from .strain_sensor import StrainSensorParams
 
@@ -368,7 +369,7 @@ class PlaybackCommandSlave(_PlaybackSlave):
                         "rotor 2 command |w| w: scale * recorded column")
 
 
-class PropellerRotorsSlave(FlexSlave):
+class PropellerRotorsSlave(RotorsSlave):
     """Rotors with the bench-measured thrust curve Eq. 5.7 and idle clipping (thesis 5.3).
 
     The command u = |w| w [rad2/s2] (w [rad/s], the Rotors contract) is turned
@@ -381,42 +382,20 @@ class PropellerRotorsSlave(FlexSlave):
     (direct feedthrough), like Rotors.
     """
 
-    feedthrough = True
-
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        from .bench import IDLE_SPEED, speed_for_thrust
-        from .rotors import POLY_57, speed_to_command
         self.port("idle_speed", "parameter", "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
                   IDLE_SPEED)
         self.port("p2", "parameter", "N.s2", "quadratic coefficient of the thrust curve, N per (rev/s)^2 "
                   "(Eq. 5.7: 0.0016)", POLY_57[0])
         self.port("p1", "parameter", "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)", POLY_57[1])
         self.port("p0", "parameter", "N", "constant term (Eq. 5.7: 0.24)", POLY_57[2])
-        hover_u = float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2)))
-        self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
-        self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
-        self.port("height", "input", "m", "height above ground (unused by this model)", 1.0)
-        self.port("f1", "output", "N", "thrust of rotor 1 (left), Eq. 5.7")
-        self.port("f2", "output", "N", "thrust of rotor 2 (right), Eq. 5.7")
+        self.rotor_ports(float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2))), ", Eq. 5.7")
 
     def initialise(self):
-        from . import _checks
         _checks.scalar("idle_speed", self.idle_speed, nonneg=True)
         self.compute()
 
-    def _thrust(self, u):
-        from .rotors import command_to_speed, thrust_polynomial
+    def thrust(self, u):
         return float(thrust_polynomial(command_to_speed(u) / (2 * np.pi), (self.p2, self.p1, self.p0),
                                        idle_hz=self.idle_speed))
-
-    def compute(self):
-        self.f1 = self._thrust(self.u1)
-        self.f2 = self._thrust(self.u2)
-        self.check_outputs(self.time)
-
-    def do_step(self, current_time, step_size):
-        self.time = current_time + step_size
-        self.compute()
-        self._dirty = False
-        return True

@@ -174,6 +174,14 @@ class FlexSlave(Fmi2Slave):
     def initialise(self) -> None:  # pragma: no cover - overridden
         """Build the library model from the parameters (called once)."""
 
+    def do_step(self, current_time, step_size):
+        """Algebraic FMUs (``feedthrough``): the outputs at the end of the step are
+        ``compute()`` of the inputs held over it. FMUs with state override this."""
+        self.time = current_time + step_size
+        self.compute()
+        self._dirty = False
+        return True
+
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = float(start_time)
 
@@ -231,6 +239,32 @@ class FlexSlave(Fmi2Slave):
             raise
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
             self.fail(f"{what} failed at t = {t:g} s: {exc}")
+
+
+class RotorsSlave(FlexSlave):
+    """Ports shared by the Rotors variants (interface contract): ``u1``, ``u2`` [rad2/s2],
+    ``height`` [m] in, ``f1``, ``f2`` [N] out. Subclasses declare their parameters, call
+    :meth:`rotor_ports` and implement ``thrust(u)`` (one rotor, a library call)."""
+
+    feedthrough = True
+
+    def rotor_ports(self, hover_u: float, model: str = ""):
+        self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
+        self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
+        self.port("height", "input", "m", "height above ground (unused by this model)", 1.0)
+        self.port("f1", "output", "N", "thrust of rotor 1 (left)" + model)
+        self.port("f2", "output", "N", "thrust of rotor 2 (right)" + model)
+
+    def thrust(self, u: float) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def initialise(self):
+        self.compute()
+
+    def compute(self):
+        self.f1 = self.thrust(self.u1)
+        self.f2 = self.thrust(self.u2)
+        self.check_outputs(self.time)
 
 
 _AIRFRAME_OUT = (

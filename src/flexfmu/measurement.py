@@ -32,6 +32,7 @@ import numpy as np
 
 from . import beam
 from .errors import FlexError
+from .system import toml_value
 
 SETUPS = ("bench", "rotor")
 #: signals per setup: (input, output)
@@ -212,13 +213,6 @@ def read(csv_path, rig_path=None) -> Measurement:
     return m
 
 
-def _toml_value(v) -> str:
-    import json
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return json.dumps(v) if isinstance(v, str) else repr(v)
-
-
 def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, gain: float = 1.0,
                 sensor: str = "design2", simulation: dict | None = None, readout: dict | None = None) -> Path:
     """Write a bench measurement ``out_dir/name.csv`` + ``.toml`` (the format :func:`read` reads).
@@ -238,6 +232,6 @@ def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, 
     lines += [f"{k} = {float(v)!r}" for k, v in (readout or {}).items()]
     if simulation:
         lines += ["", "[simulation]                # how this measurement was made"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in simulation.items()]
+        lines += [f"{k} = {toml_value(v)}" for k, v in simulation.items()]
     (out_dir / f"{name}.toml").write_text("\n".join(lines) + "\n")
     return csv_path

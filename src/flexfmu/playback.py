@@ -22,7 +22,6 @@ number, the header is line 1) and the column.
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,19 +46,6 @@ class Recording:
     def play(self, t, hold: bool = False, scale: float = 1.0):
         """``scale`` times the recording at ``t`` (see :func:`play`)."""
         return scale * play(t, self.time, self.values, hold)
-
-
-def _number(text: str, where: str) -> float:
-    s = text.strip()
-    if not s:
-        raise FlexError(f"{where} is empty")
-    try:
-        v = float(s)
-    except ValueError:
-        raise FlexError(f"{where} = {s!r} is not a number") from None
-    if not math.isfinite(v):
-        raise FlexError(f"{where} = {s!r} is not finite")
-    return v
 
 
 def read_column(path, column: str = "force", time_column: str = "time") -> Recording:
@@ -94,8 +80,8 @@ def read_column(path, column: str = "force", time_column: str = "time") -> Recor
         if not any(c.strip() for c in row):
             continue                    # a blank line (e.g. at the end of the file)
         cells = [row[i] if i < len(row) else "" for i in (it, iv)]
-        t.append(_number(cells[0], f"{p} row {line}: column {time_column!r}"))
-        v.append(_number(cells[1], f"{p} row {line}: column {column!r}"))
+        t.append(_checks.parse_number(cells[0], f"{p} row {line}: column {time_column!r}"))
+        v.append(_checks.parse_number(cells[1], f"{p} row {line}: column {column!r}"))
         if len(t) > 1 and not t[-1] > t[-2]:
             raise FlexError(f"{p} row {line}: column {time_column!r} = {t[-1]:g} does not "
                             f"increase (previous row {t[-2]:g})")
@@ -118,6 +104,11 @@ def play(t, time, values, hold: bool = False):
     if time.size > 1 and np.any(np.diff(time) <= 0):
         i = int(np.flatnonzero(np.diff(time) <= 0)[0])
         raise FlexError(f"time must increase, does not after index {i}")
+    return _play(t, time, values, hold)
+
+
+def _play(t, time: np.ndarray, values: np.ndarray, hold: bool):
+    """:func:`play` on arrays already checked (the FMU's per-step call)."""
     if not hold:
         return np.interp(t, time, values)
     reach = t + HOLD_RTOL * np.maximum(np.abs(t), 1.0)
@@ -142,13 +133,7 @@ class Player:
         pass
 
     def __call__(self, t: float) -> float:
-        # the operations of play() on the recording checked once at reading
-        # (play() re-checks its arrays on every call: O(N) per step)
         r = self.recording
         if r is None:
             return 0.0
-        if not self.hold:
-            return float(self.scale * np.interp(t, r.time, r.values))
-        reach = t + HOLD_RTOL * max(abs(t), 1.0)
-        k = int(np.searchsorted(r.time, reach, side="right")) - 1
-        return float(self.scale * r.values[min(max(k, 0), r.values.size - 1)])
+        return float(self.scale * _play(t, r.time, r.values, self.hold))

@@ -66,6 +66,7 @@ from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
 
+from . import _checks
 from .errors import FlexError, SimulationError
 
 AXIS_HELP = ("INSTANCE.PARAMETER=START:STOP:N[:lin|log] or INSTANCE.PARAMETER=V1,V2,...")
@@ -97,16 +98,6 @@ class Axis:
         return f"{self.instance}.{self.name}"
 
 
-def _number(text: str, where: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise FlexError(f"{where}: {text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise FlexError(f"{where}: {text!r} is not finite")
-    return v
-
-
 def parse_axis(text: str) -> Axis:
     """Parse ``INSTANCE.PARAMETER=SPEC`` (module docstring); errors are one-line FlexErrors."""
     import numpy as np
@@ -123,7 +114,7 @@ def parse_axis(text: str) -> Axis:
         parts = spec.split(":")
         if len(parts) not in (3, 4):
             raise FlexError(f"{where}: a range is START:STOP:N[:lin|log], got {spec!r}")
-        start, stop = _number(parts[0], where), _number(parts[1], where)
+        start, stop = _checks.parse_number(parts[0], where), _checks.parse_number(parts[1], where)
         try:
             n = int(parts[2])
         except ValueError:
@@ -145,7 +136,7 @@ def parse_axis(text: str) -> Axis:
         values = [float(v) for v in vals]
         log = scale == "log"
     else:
-        values = [_number(v.strip(), where) for v in spec.split(",") if v.strip()]
+        values = [_checks.parse_number(v.strip(), where) for v in spec.split(",") if v.strip()]
         if not values:
             raise FlexError(f"{where}: empty list")
         log = False

@@ -30,6 +30,7 @@ at the component listed first in the file (or give ``order = [...]`` in
 from __future__ import annotations
 
 import copy
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -122,6 +123,17 @@ def parameter_variables(s: "System", instance: str, fmu_name: str, variables: di
             raise FlexError(f"{where} = {value!r}: {fmu_name}'s {k} is a Boolean, give true or false")
         out[k] = v
     return out
+
+
+def toml_value(v) -> str:
+    """A value as TOML text, for the files the project writes (system and rig files)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, int):
+        return repr(v)
+    return repr(float(v))
 
 
 def _split(ref: str, where: str, path) -> tuple[str, str]:

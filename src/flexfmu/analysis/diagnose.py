@@ -226,12 +226,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                      extras={"significance_threshold_mse": thr, "evaluations": chain.evaluations})
 
 
-def _rotor_design(n_hz, kind):
-    if kind == "quadratic":
-        return (np.abs(n_hz) * n_hz)[:, None]
-    return np.column_stack([n_hz ** 2, n_hz, np.ones_like(n_hz)])
-
-
 def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
     grid = replay.rotor_grid(m)
     n = m.t.size

@@ -172,7 +172,6 @@ class _Spec:
 def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     GF = chain.design.GF
     fs = 1.0 / h
-    span_v = 1.0
     d_max = max(2 * h, min(1.0, 0.2 * duration))
     specs = {
         "gain": _Spec(
@@ -180,7 +179,7 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: Config(sensor={"GF": GF * th[0]}),
             lambda th: {"gain": th[0], "GF": GF * th[0]}),
         "offset_drift": _Spec(
-            "offset_drift", ("offset", "drift"), ([-span_v, -span_v], [span_v, span_v]), [[0.0, 0.0]],
+            "offset_drift", ("offset", "drift"), ([-1.0, -1.0], [1.0, 1.0]), [[0.0, 0.0]],        # [V], [V/s]
             lambda th: Config(readout={"offset": th[0], "drift": th[1]}),
             lambda th: {"offset": th[0], "drift": th[1]}),
         "delay": _Spec(

@@ -441,7 +441,7 @@ def _gain(c):
 
 
 def _loop(c):
-    tg, ug, rg, us, direction = c["tg"], c["ug"], c["rg"], c["us"], c["direction"]
+    tg, rg, us, direction = c["tg"], c["rg"], c["us"], c["direction"]
     span_y, span_u = c["span_y"], c["span_u"]
     out = {"moving_frac": float(np.mean(direction != 0)) if direction.size else 0.0,
            "branch_diff": None, "branch_diff_frac": None, "branch_diff_noise": None,
@@ -534,7 +534,7 @@ def _fit_exp_tail(tt, rr, tau_lo, tau_hi):
 
 def _plateaus(c):
     """Still runs of the input: list of (i0, i1) on the uniform grid, with the smoothed input nearly constant."""
-    direction, us, dt = c["direction"], c["us"], c["dt"]
+    direction, us = c["direction"], c["us"]
     tol = c["tol_u"]
     st, sp = _runs(direction == 0)
     out = []
