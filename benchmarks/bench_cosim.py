@@ -10,7 +10,7 @@ issue are printed next to them):
 (a) T3 flexible (Trajectory -> Controller -> Rotors -> FlexibleAirframe, the
     flight loop of orchestration/systems/traj3.toml without its sensor and
     readout components) on the project's master, Gauss-Seidel, h = 1 ms,
-    against the same library models (flexfmu.trajectory, controller, rotors,
+    against the same library models (flexfmu.flight.trajectory, controller, rotors,
     flexible) called in one Python loop with no FMU boundary, with the same
     Gauss-Seidel data flow. The two agree to round-off (checked).
     Aim: co-simulation <= 1.3x the loop.
@@ -20,7 +20,7 @@ issue are printed next to them):
 (c) one FMU call through fmpy's ctypes API on the Rotors FMU: fmi2DoStep,
     fmi2GetReal (2 outputs), fmi2SetReal (2 inputs), in microseconds, next to
     the library call it wraps.
-(d) a sweep (flexfmu.sweep.run_sweep) of N points (16 x 2 s) of T3 as in
+(d) a sweep (flexfmu.sweep.runner.run_sweep) of N points (16 x 2 s) of T3 as in
     the system file (with its sensors and readouts) on 1 and on 2 worker
     processes, end to end (spawning the workers included: each worker's first
     point pays ~1-2 s of imports and first FMU loads). Aim: > 1.9x on 2 workers.
@@ -45,8 +45,14 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu import master, scenario, ssp, system
-from flexfmu.build import DEFAULT_OUT, build_all, fmu_path
+from flexfmu.cosim import loader, master
+
+from flexfmu.cosim import scenario
+
+from flexfmu.cosim import ssp
+
+from flexfmu.cosim import system
+from flexfmu.fmu.build import default_out, build_all, fmu_path
 
 FLIGHT = ("trajectory", "controller", "rotors", "airframe")
 
@@ -69,11 +75,11 @@ def monolithic(s: system.System):
     master's Gauss-Seidel data flow (trajectory, controller, rotors, airframe;
     each sees the outputs its predecessors just computed, the airframe's state
     of the previous point). Returns (x, z, wall time [s])."""
-    from flexfmu.controller import control
-    from flexfmu.flexible import FlexibleAirframe
-    from flexfmu.params import ControllerGains, ControllerParams, FlexibleParams
-    from flexfmu.rotors import C_F, thrust_quadratic
-    from flexfmu.trajectory import Trajectory
+    from flexfmu.flight.controller import control
+    from flexfmu.flight.flexible import FlexibleAirframe
+    from flexfmu.flight.params import ControllerGains, ControllerParams, FlexibleParams
+    from flexfmu.flight.rotors import C_F, thrust_quadratic
+    from flexfmu.flight.trajectory import Trajectory
 
     t0w = time.perf_counter()
     P = {n: c.parameters for n, c in s.components.items()}
@@ -158,11 +164,11 @@ def bench_monolithic(stop, repeat, fmu_dir):
 def bench_masters(stop, repeat, fmu_dir, tmp: Path):
     from fmpy.ssp.simulation import simulate_ssp
 
-    from flexfmu.cosim import run_libcosim
+    from flexfmu.cosim.libcosim import run_libcosim
 
     s = flight_core(stop, "jacobi")
     path = ssp.export_ssp(s, tmp / "t3_flight.ssp", fmu_dir=fmu_dir)
-    loaded = system.load(path)
+    loaded = loader.load(path)
     loaded.stop, loaded.algorithm = stop, "jacobi"
     params = ssp.ssp_parameter_set(loaded)
     fns = {"project": lambda: master.simulate(loaded),
@@ -193,7 +199,7 @@ def bench_calls(n_calls, fmu_dir):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
-    from flexfmu.rotors import thrust_quadratic
+    from flexfmu.flight.rotors import thrust_quadratic
 
     path = fmu_path("Rotors", fmu_dir)
     md = read_model_description(str(path))
@@ -234,7 +240,7 @@ def bench_calls(n_calls, fmu_dir):
 # -- (d) ------------------------------------------------------------------------------
 
 def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
-    from flexfmu.sweep import run_sweep
+    from flexfmu.sweep.runner import run_sweep
 
     values = ",".join(repr(float(v)) for v in np.linspace(40.0, 120.0, n_points))
     out = {"points": n_points, "stop_s": stop}
@@ -311,7 +317,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--repeat", type=int, help="best of N interleaved runs for (a) and (b) "
                                                "(default 2, --quick 1)")
-    ap.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT, help="FMU folder (default build/fmus)")
+    ap.add_argument("--fmu-dir", type=Path, default=default_out(), help="FMU folder (default build/fmus)")
     ap.add_argument("--only", choices=list("abcd"), action="append",
                     help="run only these parts (repeatable)")
     ap.add_argument("--sweep-points", type=int, help="(d): points (default 16, --quick 2)")

@@ -31,13 +31,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
-    from flexfmu import beam, bench
-    from flexfmu.analysis import diagnose as D
-    from flexfmu.analysis import report
-    from flexfmu.analysis.extensions import BenchChain, Config
-    from flexfmu.analysis.residuals import diagnostics
-    from flexfmu.build import build_all
-    from flexfmu.measurement import read, write_bench
+    from flexfmu.sensing import beam
+    from flexfmu.sensing import rig as bench
+    from flexfmu.diagnosis import diagnose as D
+    from flexfmu.diagnosis import report
+    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.residuals import diagnostics
+    from flexfmu.fmu.build import build_all
+    from flexfmu.sensing.measurement import read, write_bench
 
     build_all()                                  # FMU builds are not part of the diagnosis time
     t = np.arange(int(args.length * args.rate) + 1) / args.rate
@@ -53,7 +54,7 @@ def main(argv=None) -> int:
         t1 = time.perf_counter()
         d = D.diagnose(m)
         t2 = time.perf_counter()
-        from flexfmu.analysis import replay
+        from flexfmu.diagnosis import replay
         sb = replay.write_bench_system(Path(tmp) / "baseline.toml", m, d.grid, d.baseline_config, "b")
         se = replay.write_bench_system(Path(tmp) / "extended.toml", m, d.grid, d.config, "e")
         fb = replay.run(sb, d.grid, "voltage")

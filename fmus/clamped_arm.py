@@ -1,6 +1,6 @@
-"""ClampedArm FMU: Clamped-arm bench rig, I beta'' + c beta' + K beta = F lever (thesis 5.2; flexfmu.bench)."""
-from flexfmu.bench_fmus import ClampedArmSlave
+"""ClampedArm FMU: Clamped-arm bench rig, I beta'' + c beta' + K beta = F lever (thesis 5.2; flexfmu.sensing.rig)."""
+from flexfmu.fmu.sensing import ClampedArmSlave
 
 
 class ClampedArm(ClampedArmSlave):
-    description = "Clamped-arm bench rig, I beta'' + c beta' + K beta = F lever (thesis 5.2; flexfmu.bench)"
+    description = "Clamped-arm bench rig, I beta'' + c beta' + K beta = F lever (thesis 5.2; flexfmu.sensing.rig)"

@@ -1,7 +1,7 @@
-"""Controller FMU: planar geometric PD controller on the rigid model (flexfmu.controller)."""
-from flexfmu.controller import control
-from flexfmu.fmi import FlexSlave
-from flexfmu.params import ControllerGains, ControllerParams
+"""Controller FMU: planar geometric PD controller on the rigid model (flexfmu.flight.controller)."""
+from flexfmu.flight.controller import control
+from flexfmu.fmu.base import FlexSlave
+from flexfmu.flight.params import ControllerGains, ControllerParams
 
 
 class Controller(FlexSlave):

@@ -1,12 +1,12 @@
-"""FlexibleAirframe FMU: the 2D multirotor with elastic hinges (flexfmu.flexible).
+"""FlexibleAirframe FMU: the 2D multirotor with elastic hinges (flexfmu.flight.flexible).
 
 Equations from the Lagrangian of thesis Eq. 3.40 (derived with sympy, see
 flexfmu/derive.py), hinge damping Eq. 3.44, RK4 with substeps sized for the
 hinge mode at the K and c set.
 """
-from flexfmu.fmi import AirframeSlave
-from flexfmu.flexible import FlexibleAirframe as Model
-from flexfmu.params import FlexibleParams
+from flexfmu.fmu.base import AirframeSlave
+from flexfmu.flight.flexible import FlexibleAirframe as Model
+from flexfmu.flight.params import FlexibleParams
 
 
 class FlexibleAirframe(AirframeSlave):

@@ -1,6 +1,6 @@
-"""ForceProfile FMU: Bench force profile: profile_id 0 sine, 1 sweep, 2 stair, 3 impulse (thesis 5.2.2; flexfmu.bench)."""
-from flexfmu.bench_fmus import ForceProfileSlave
+"""ForceProfile FMU: Bench force profile: profile_id 0 sine, 1 sweep, 2 stair, 3 impulse (thesis 5.2.2; flexfmu.sensing.rig)."""
+from flexfmu.fmu.sensing import ForceProfileSlave
 
 
 class ForceProfile(ForceProfileSlave):
-    description = "Bench force profile: profile_id 0 sine, 1 sweep, 2 stair, 3 impulse (thesis 5.2.2; flexfmu.bench)"
+    description = "Bench force profile: profile_id 0 sine, 1 sweep, 2 stair, 3 impulse (thesis 5.2.2; flexfmu.sensing.rig)"

@@ -1,7 +1,7 @@
-"""RigidAirframe FMU: the rigid 2D multirotor of thesis Eq. 3.36 (flexfmu.rigid)."""
-from flexfmu.fmi import AirframeSlave
-from flexfmu.params import EQUIVALENT_RIGID, RigidParams
-from flexfmu.rigid import RigidAirframe as Model
+"""RigidAirframe FMU: the rigid 2D multirotor of thesis Eq. 3.36 (flexfmu.flight.rigid)."""
+from flexfmu.fmu.base import AirframeSlave
+from flexfmu.flight.params import EQUIVALENT_RIGID, RigidParams
+from flexfmu.flight.rigid import RigidAirframe as Model
 
 
 class RigidAirframe(AirframeSlave):

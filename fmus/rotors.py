@@ -1,6 +1,6 @@
-"""Rotors FMU: thrust f = c_f |w| w of thesis Eq. 3.26 (flexfmu.rotors)."""
-from flexfmu.fmi import RotorsSlave
-from flexfmu.rotors import C_F, thrust_quadratic
+"""Rotors FMU: thrust f = c_f |w| w of thesis Eq. 3.26 (flexfmu.flight.rotors)."""
+from flexfmu.fmu.base import RotorsSlave
+from flexfmu.flight.rotors import C_F, thrust_quadratic
 
 
 class Rotors(RotorsSlave):

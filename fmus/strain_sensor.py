@@ -1,6 +1,6 @@
-"""StrainSensor FMU: Strain sensor of one arm, linear baseline (thesis Eqs. 3.12, 5.1; flexfmu.strain_sensor)."""
-from flexfmu.bench_fmus import StrainSensorSlave
+"""StrainSensor FMU: Strain sensor of one arm, linear baseline (thesis Eqs. 3.12, 5.1; flexfmu.sensing.strain_sensor)."""
+from flexfmu.fmu.sensing import StrainSensorSlave
 
 
 class StrainSensor(StrainSensorSlave):
-    variant, description = "linear", "Strain sensor of one arm, linear baseline (thesis Eqs. 3.12, 5.1; flexfmu.strain_sensor)"
+    variant, description = "linear", "Strain sensor of one arm, linear baseline (thesis Eqs. 3.12, 5.1; flexfmu.sensing.strain_sensor)"

@@ -1,6 +1,6 @@
-"""StrainSensorCreep FMU: Strain sensor with Prony-series creep (flexfmu.strain_sensor)."""
-from flexfmu.bench_fmus import StrainSensorSlave
+"""StrainSensorCreep FMU: Strain sensor with Prony-series creep (flexfmu.sensing.strain_sensor)."""
+from flexfmu.fmu.sensing import StrainSensorSlave
 
 
 class StrainSensorCreep(StrainSensorSlave):
-    variant, description = "creep", "Strain sensor with Prony-series creep (flexfmu.strain_sensor)"
+    variant, description = "creep", "Strain sensor with Prony-series creep (flexfmu.sensing.strain_sensor)"

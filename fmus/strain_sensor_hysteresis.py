@@ -1,6 +1,6 @@
-"""StrainSensorHysteresis FMU: Strain sensor with rate-independent Prandtl-Ishlinskii hysteresis (flexfmu.strain_sensor)."""
-from flexfmu.bench_fmus import StrainSensorSlave
+"""StrainSensorHysteresis FMU: Strain sensor with rate-independent Prandtl-Ishlinskii hysteresis (flexfmu.sensing.strain_sensor)."""
+from flexfmu.fmu.sensing import StrainSensorSlave
 
 
 class StrainSensorHysteresis(StrainSensorSlave):
-    variant, description = "hysteresis", "Strain sensor with rate-independent Prandtl-Ishlinskii hysteresis (flexfmu.strain_sensor)"
+    variant, description = "hysteresis", "Strain sensor with rate-independent Prandtl-Ishlinskii hysteresis (flexfmu.sensing.strain_sensor)"

@@ -1,6 +1,6 @@
-"""StrainSensorHysteresisCreep FMU: Strain sensor with creep then hysteresis (flexfmu.strain_sensor)."""
-from flexfmu.bench_fmus import StrainSensorSlave
+"""StrainSensorHysteresisCreep FMU: Strain sensor with creep then hysteresis (flexfmu.sensing.strain_sensor)."""
+from flexfmu.fmu.sensing import StrainSensorSlave
 
 
 class StrainSensorHysteresisCreep(StrainSensorSlave):
-    variant, description = "hysteresis_creep", "Strain sensor with creep then hysteresis (flexfmu.strain_sensor)"
+    variant, description = "hysteresis_creep", "Strain sensor with creep then hysteresis (flexfmu.sensing.strain_sensor)"

@@ -1,6 +1,6 @@
-"""Trajectory FMU: the rest-to-rest reference of thesis Eq. 3.46 (flexfmu.trajectory)."""
-from flexfmu.fmi import FlexSlave
-from flexfmu.trajectory import Trajectory as Model
+"""Trajectory FMU: the rest-to-rest reference of thesis Eq. 3.46 (flexfmu.flight.trajectory)."""
+from flexfmu.fmu.base import FlexSlave
+from flexfmu.flight.trajectory import Trajectory as Model
 
 
 class Trajectory(FlexSlave):

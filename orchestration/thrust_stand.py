@@ -53,9 +53,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from tqdm import tqdm
 
-    from flexfmu.analysis.diagnose import run_diagnosis
+    from flexfmu.diagnosis.diagnose import run_diagnosis
     from flexfmu.errors import FlexError
-    from flexfmu.measurement import read
+    from flexfmu.sensing.measurement import read
 
     files = sorted(p for p in args.data.glob("*.csv") if not args.only or p.stem in args.only)
     if not files:

@@ -14,13 +14,13 @@ import pytest  # noqa: E402
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.build import build_all
+from flexfmu.fmu.build import build_all
 
 
 @pytest.fixture(scope="session")
 def fmu_dir():
     d = Path(tempfile.mkdtemp(prefix="flexfmu_test_fmus_"))
-    build_all(d, force=True)
+    build_all(d)      # from the content-hash cache: always the current code
     yield d
     shutil.rmtree(d, ignore_errors=True)
 

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu import _flexible_eom as eom
-from flexfmu.flexible import FlexibleAirframe, fastest_rates, hover_equilibrium
-from flexfmu.params import EQUIVALENT_RIGID, FlexibleParams, RigidParams, THESIS_RIGID, equivalent_rigid
-from flexfmu.rigid import RigidAirframe
+from flexfmu.flight import _flexible_eom as eom
+from flexfmu.flight.flexible import FlexibleAirframe, fastest_rates, hover_equilibrium
+from flexfmu.flight.params import EQUIVALENT_RIGID, FlexibleParams, RigidParams, THESIS_RIGID, equivalent_rigid
+from flexfmu.flight.rigid import RigidAirframe
 from flexfmu.errors import FlexError
 
 

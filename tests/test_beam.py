@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu import beam
+from flexfmu.sensing import beam
 from flexfmu.errors import FlexError
 
 D2 = beam.PRESETS["design2"]

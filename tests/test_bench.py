@@ -1,7 +1,9 @@
 import numpy as np
 import pytest
 
-from flexfmu import bench, characterise
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import characterise
 from flexfmu.errors import FlexError
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from flexfmu import master
+from flexfmu.cosim import master
 from flexfmu.commands.bench import make_system
 
 #: communication points per sine period at both rates, so the grid is identical in phase

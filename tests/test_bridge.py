@@ -3,10 +3,12 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu import bridge, characterise
-from flexfmu.bridge import Readout, ReadoutStepper, record
+from flexfmu.sensing import bridge
+
+from flexfmu.sensing import characterise
+from flexfmu.sensing.bridge import Readout, ReadoutStepper, record
 from flexfmu.errors import FlexError
-from flexfmu.gauge import gauge_resistance_change
+from flexfmu.sensing.gauge import gauge_resistance_change
 
 GF = -4.6741
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from flexfmu.build import DEFAULT_OUT, build_one
+from flexfmu.fmu.build import default_out, build_one
 
 HERE = Path(__file__).resolve().parent
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
@@ -41,7 +41,7 @@ def host(tmp_path_factory):
 def _extract(name, tmp):
     from fmpy import read_model_description
 
-    fmu = build_one(name, DEFAULT_OUT)
+    fmu = build_one(name, default_out())
     md = read_model_description(str(fmu))
     d = tmp / name
     with zipfile.ZipFile(fmu) as zf:

@@ -3,9 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu import beam, bench, bridge, characterise as ch
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import bridge
+
+from flexfmu.sensing import characterise as ch
 from flexfmu.errors import FlexError
-from flexfmu.strain_sensor import StrainSensor
+from flexfmu.sensing.strain_sensor import StrainSensor
 
 
 def _bench_sine(readout, duration=50.0):

@@ -7,10 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from flexfmu import bench, bridge
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import bridge
 from flexfmu.cli import main
 from flexfmu.commands.characterise import record_kind
-from flexfmu.strain_sensor import StrainSensor, StrainSensorParams
+from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
 GF = -4.6741
 #: relative sensitivity of the half bridge with Table 4.5's gauges against Eq. 5.2

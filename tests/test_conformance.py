@@ -13,13 +13,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-import flexfmu.fmi as fmi
-from flexfmu.build import DEFAULT_OUT, FMU_SOURCES, MODELS, PACKAGE_DIR, build_all
+import flexfmu.fmu.base as fmi
+from flexfmu.fmu.build import MODELS, PACKAGE_DIR, build_all, default_out, wrapper_script
 
 
 @pytest.fixture(scope="module")
 def fmus():
-    return {p.stem: p for p in build_all(DEFAULT_OUT, names=list(MODELS))}
+    return {p.stem: p for p in build_all(default_out(), names=list(MODELS))}
 
 
 class _Run:
@@ -142,7 +142,7 @@ def test_fmu_state_needs_the_model_in_the_state(tmp_path, monkeypatch):
 
     path = tmp_path / "FlexibleAirframe.fmu"
     with contextlib.redirect_stdout(io.StringIO()):
-        FmuBuilder.build_FMU(FMU_SOURCES / MODELS["FlexibleAirframe"], dest=path,
+        FmuBuilder.build_FMU(wrapper_script("FlexibleAirframe"), dest=path,
                              project_files=[PACKAGE_DIR], needsExecutionTool="false",
                              canHandleVariableCommunicationStepSize="true",
                              canGetAndSetFMUstate="true")

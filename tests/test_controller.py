@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu.controller import control
-from flexfmu.params import ControllerParams, EQUIVALENT_RIGID
+from flexfmu.flight.controller import control
+from flexfmu.flight.params import ControllerParams, EQUIVALENT_RIGID
 
 
 def test_hover_command_at_zero_error():

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from flexfmu import creep
-from flexfmu.characterise import loop_area
+from flexfmu.sensing import creep
+from flexfmu.sensing.characterise import loop_area
 from flexfmu.errors import FlexError
 
 

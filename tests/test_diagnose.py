@@ -12,8 +12,8 @@ import json
 import numpy as np
 import pytest
 
-from flexfmu.analysis.diagnose import diagnose, run_diagnosis
-from flexfmu.measurement import read
+from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
+from flexfmu.sensing.measurement import read
 
 from hidden_effects import record
 
@@ -94,10 +94,11 @@ def test_run_diagnosis_through_the_fmus(tmp_path, fmu_dir):
 
 def test_extended_system_file_reruns(tmp_path, fmu_dir):
     """The written extended.toml is an ordinary system file: the master runs it again."""
-    from flexfmu import master, system
+    from flexfmu.cosim import loader, master
+    from flexfmu.cosim import system
     csv, _ = record(tmp_path / "rec", "delay", 3, "sine", 1.0, fmu_dir=fmu_dir)
     out = tmp_path / "dg"
     run_diagnosis(read(csv), out, fmu_dir=fmu_dir, plots=False)
-    r = master.simulate(system.load(out / "extended.toml"), fmu_dir=fmu_dir)
+    r = master.simulate(loader.load(out / "extended.toml"), fmu_dir=fmu_dir)
     ext = np.loadtxt(out / "extended.csv", delimiter=",", skiprows=1)[:, 1]
     np.testing.assert_allclose(r["voltage"][::5], ext, rtol=0, atol=1e-12)

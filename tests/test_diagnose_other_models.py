@@ -16,10 +16,12 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from flexfmu import beam, bench
-from flexfmu.analysis.diagnose import diagnose
-from flexfmu.analysis.extensions import BenchChain, Config
-from flexfmu.measurement import read, write_bench
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import rig as bench
+from flexfmu.diagnosis.diagnose import diagnose
+from flexfmu.diagnosis.candidates import BenchChain, Config
+from flexfmu.sensing.measurement import read, write_bench
 
 NOISE = 5.75e-6 * 10          # ten times the thesis' -104.8 dB
 

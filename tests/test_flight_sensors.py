@@ -12,12 +12,20 @@ same for the bench rig as for the flexible airframe.
 import numpy as np
 import pytest
 
-from flexfmu import beam, bridge, flexible, master, system
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import bridge
+
+from flexfmu.flight import flexible
+
+from flexfmu.cosim import loader, master
+
+from flexfmu.cosim import system
 from flexfmu.analysis import flight
-from flexfmu.gauge import gauge_resistance_change
-from flexfmu.params import EQUIVALENT_RIGID, FlexibleParams
-from flexfmu.scenario import Options, run
-from flexfmu.strain_sensor import StrainSensor
+from flexfmu.sensing.gauge import gauge_resistance_change
+from flexfmu.flight.params import EQUIVALENT_RIGID, FlexibleParams
+from flexfmu.cosim.scenario import Options, run
+from flexfmu.sensing.strain_sensor import StrainSensor
 
 DESIGN = beam.design("design2")
 P = FlexibleParams()
@@ -86,7 +94,7 @@ def test_voltages_track_the_thrusts_in_the_manoeuvre(t3):
     assert np.ptp(f1 - f2) > 0.015                # T3 does turn the craft
     assert np.corrcoef(vb1 - vb2, f1 - f2)[0, 1] > 0.999
     assert np.corrcoef(vb1 + vb2, f1 + f2)[0, 1] > 0.999
-    # Newton-Euler on the arm beyond the hinge (flexfmu.rigid): the motor masses
+    # Newton-Euler on the arm beyond the hinge (flexfmu.flight.rigid): the motor masses
     # take up 1 - (1 - 2 m_a/m) of a collective change and most of a difference
     rp = EQUIVALENT_RIGID
     L, la = rp.L, P.l_a
@@ -116,7 +124,7 @@ def test_bench_rig_gives_the_same_reading_for_the_same_moment(t3, fmu_dir):
     """The bench chain (ForceProfile -> ClampedArm -> StrainSensor -> Readout FMUs)
     loaded with the force that makes the flight's hover moment reads as the flight."""
     m_hover = float(t3["moment1"][0])
-    s = system.load("bench")
+    s = loader.load("bench")
     lever = beam.lever_arm(DESIGN)                 # ClampedArm default lever
     F = m_hover / lever
     s.components["profile"].parameters.update(profile_id=0, f_min=F, f_max=F)

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from flexfmu import hysteresis as hy
-from flexfmu.characterise import loop_area
+from flexfmu.sensing import hysteresis as hy
+from flexfmu.sensing.characterise import loop_area
 from flexfmu.errors import FlexError
 
 MODEL = hy.PrandtlIshlinskii((0.0, 0.1, 0.2, 0.3, 0.4), (0.6, 0.15, 0.1, 0.1, 0.05))

@@ -20,7 +20,7 @@ With FMUs that evaluate their outputs in Initialization Mode the two masters
 agree to ~1e-14 of range. ``conformant_init`` below applies that behaviour to
 ``FlexSlave`` in this process (an FMU run in-process imports the host's
 already-imported ``flexfmu`` rather than its bundled copy, so the patch
-reaches the FMUs) unless ``flexfmu.fmi`` does it already; it is the change
+reaches the FMUs) unless ``flexfmu.fmu.base`` does it already; it is the change
 proposed for ``flexfmu/fmi.py``.
 
 fmpy.ssp never reads outputs after initialisation: every connector starts at
@@ -36,10 +36,12 @@ import math
 import numpy as np
 import pytest
 
-import flexfmu.fmi as fmi
-from flexfmu import master, ssp, system
-from flexfmu.build import DEFAULT_OUT, build_all
-from flexfmu.cosim import run_libcosim
+import flexfmu.fmu.base as fmi
+from flexfmu.cosim import loader, master
+from flexfmu.cosim import ssp
+from flexfmu.cosim import system
+from flexfmu.fmu.build import default_out, build_all
+from flexfmu.cosim.libcosim import run_libcosim
 from flexfmu.errors import FlexError
 
 pytest.importorskip("libcosimpy")
@@ -51,8 +53,8 @@ FIXED_IN_FMI = "enter_initialization_mode" in fmi.FlexSlave.__dict__
 
 @pytest.fixture(scope="module")
 def t3(tmp_path_factory):
-    build_all(DEFAULT_OUT)
-    s = system.load("traj3")
+    build_all(default_out())
+    s = loader.load("traj3")
     s.set_fmu("airframe", "FlexibleAirframe")
     return ssp.export_ssp(s, tmp_path_factory.mktemp("cosim") / "t3.ssp")
 
@@ -94,7 +96,7 @@ def conformant_init(monkeypatch):
 
 
 def _project(path, stop=STOP):
-    s = system.load(path)
+    s = loader.load(path)
     s.stop, s.algorithm = stop, "jacobi"
     return master.simulate(s)
 
@@ -111,7 +113,7 @@ def test_libcosim_matches_project_jacobi(t3, conformant_init):
         assert _rel(lc[c], ref[c], ref[c]) < 1e-6, c
 
 
-@pytest.mark.skipif(FIXED_IN_FMI, reason="flexfmu.fmi evaluates outputs in Initialization Mode")
+@pytest.mark.skipif(FIXED_IN_FMI, reason="flexfmu.fmu.base evaluates outputs in Initialization Mode")
 def test_libcosim_first_step_with_start_value_outputs(t3):
     """Documents the current FMUs: libcosim's airframe starts on zero thrust."""
     lc = run_libcosim(t3, stop=0.005, record=["rotors.f1", "airframe.z"])
@@ -124,7 +126,7 @@ def test_libcosim_first_step_with_start_value_outputs(t3):
 def test_fmpy_ssp(t3, conformant_init):
     from fmpy.ssp.simulation import simulate_ssp
 
-    s = system.load(t3)
+    s = loader.load(t3)
     ref = _project(t3)
     res = simulate_ssp(str(t3), stop_time=STOP, step_size=s.step,
                        parameter_set=ssp.ssp_parameter_set(s))
@@ -143,7 +145,7 @@ def test_fmpy_ssp(t3, conformant_init):
 
 
 def test_run_libcosim_takes_a_system_and_checks_before_loading(tmp_path, conformant_init):
-    s = system.load("traj3")
+    s = loader.load("traj3")
     s.set_fmu("airframe", "RigidAirframe")
     r = run_libcosim(s, stop=0.05, record=["airframe.z", "trajectory.z_ref"])
     assert len(r["time"]) == 51 and r["time"][-1] == pytest.approx(0.05)
@@ -165,7 +167,7 @@ BENCH_COLS = {"force": "profile.force", "beta": "arm.beta", "v_bridge": "readout
 
 @pytest.fixture(scope="module")
 def bench_ssp(tmp_path_factory, fmu_dir):
-    return ssp.export_ssp(system.load("bench"), tmp_path_factory.mktemp("cosim") / "bench.ssp",
+    return ssp.export_ssp(loader.load("bench"), tmp_path_factory.mktemp("cosim") / "bench.ssp",
                           fmu_dir=fmu_dir)
 
 
@@ -184,6 +186,6 @@ def test_libcosim_bench_matches_project_jacobi(bench_ssp, conformant_init):
     assert np.max(np.abs(ref["voltage"] - ref["v_bridge"])) > 0       # noise and ADC are on
     assert _rel(lc["voltage"], ref["voltage"], ref["voltage"]) < 1e-6
     # Gauss-Seidel differs by a step's delay (~2e-3 of range): the comparison can tell them apart
-    gs = system.load(bench_ssp)
+    gs = loader.load(bench_ssp)
     gs.stop, gs.algorithm = STOP, "gauss-seidel"
     assert _rel(master.simulate(gs)["beta"], ref["beta"], ref["beta"]) > 1e-4

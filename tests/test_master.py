@@ -3,14 +3,17 @@
 import numpy as np
 import pytest
 
-from flexfmu import master, system
+from flexfmu import resources
+from flexfmu.cosim import loader, master
+
+from flexfmu.cosim import system
 from flexfmu.cli import main
 from flexfmu.errors import FlexError, SimulationError
-from flexfmu.scenario import Options, configure
+from flexfmu.cosim.scenario import Options, configure
 
 
 def test_swap_is_one_line():
-    text = (system.SYSTEMS_DIR / "traj3.toml").read_text()
+    text = (resources.systems_dir() / "traj3.toml").read_text()
     lines = [ln for ln in text.splitlines() if "FlexibleAirframe" in ln and not ln.startswith("#")]
     assert len(lines) == 1
     rigid = system.parse(__import__("tomllib").loads(text.replace('"FlexibleAirframe"', '"RigidAirframe"')))
@@ -18,7 +21,7 @@ def test_swap_is_one_line():
 
 
 def test_execution_order_breaks_loop_at_first_listed():
-    s = system.load("traj1")
+    s = loader.load("traj1")
     # the loop is broken at the controller; each arm's sensor and readout follow the airframe
     assert s.execution_order() == ["trajectory", "controller", "rotors", "airframe",
                                    "sensor1", "readout1", "sensor2", "readout2"]
@@ -35,7 +38,7 @@ def test_bad_system_files(tmp_path, text, msg):
     p = tmp_path / "bad.toml"
     p.write_text(text)
     with pytest.raises(FlexError, match=msg) as e:
-        system.load(p)
+        loader.load(p)
     assert str(p) in str(e.value)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flexfmu.errors import FlexError
-from flexfmu.measurement import read, write_bench
+from flexfmu.sensing.measurement import read, write_bench
 
 DATA = Path(__file__).parent / "data" / "thrust-stand"
 BENCH_TOML = 'setup = "bench"\nsensor = "design2"\n[columns]\ntime = "t"\nforce = "F"\nvoltage = "V"\n' \

@@ -1,4 +1,4 @@
-"""Playback / PlaybackCommand (issue 3): the CSV reader and play() of flexfmu.playback, both FMUs
+"""Playback / PlaybackCommand (issue 3): the CSV reader and play() of flexfmu.sensing.playback, both FMUs
 through fmpy against the library, String/Boolean parameters in system files, the master and SSP."""
 from __future__ import annotations
 
@@ -10,7 +10,13 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu import master, playback, ssp, system
+from flexfmu.cosim import loader, master
+
+from flexfmu.sensing import playback
+
+from flexfmu.cosim import ssp
+
+from flexfmu.cosim import system
 from flexfmu.errors import FlexError, SimulationError
 
 H = 1e-3
@@ -160,7 +166,7 @@ u2 = "cmd.u2"
 def test_master_string_and_bool_parameters_relative_file(fmu_dir, tmp_path, monkeypatch):
     p = _system(tmp_path, 'file = "../data/f.csv", column = "force"')
     monkeypatch.chdir(tmp_path / "sys")                   # not where the CSV is
-    s = system.load(p)
+    s = loader.load(p)
     assert s.components["play"].parameters["file"] == str((tmp_path / "data" / "f.csv").resolve())
     r = master.simulate(s, fmu_dir=fmu_dir)
     t = r.time
@@ -173,7 +179,7 @@ def test_master_string_and_bool_parameters_relative_file(fmu_dir, tmp_path, monk
 def test_master_bad_recording_fails_with_file_and_row(fmu_dir, tmp_path):
     p = _system(tmp_path, 'file = "../data/f.csv", column = "nope"')
     with pytest.raises(SimulationError, match=r"play \(Playback.fmu\).*f.csv: no column 'nope'") as e:
-        master.simulate(system.load(p), fmu_dir=fmu_dir)
+        master.simulate(loader.load(p), fmu_dir=fmu_dir)
     assert "\n" not in str(e.value)
 
 
@@ -185,13 +191,13 @@ def test_master_bad_recording_fails_with_file_and_row(fmu_dir, tmp_path):
 def test_parameter_type_errors_name_file_and_key(fmu_dir, tmp_path, params, msg):
     p = _system(tmp_path, params)
     with pytest.raises(FlexError, match=msg) as e:
-        master.simulate(system.load(p), fmu_dir=fmu_dir)
+        master.simulate(loader.load(p), fmu_dir=fmu_dir)
     assert str(p) in str(e.value)
 
 
 def test_ssp_carries_string_parameters(fmu_dir, tmp_path):
     p = _system(tmp_path, 'file = "../data/f.csv", column = "force"')
-    s = system.load(p)
+    s = loader.load(p)
     out = ssp.export_ssp(s, tmp_path / "play.ssp", fmu_dir=fmu_dir)
     with zipfile.ZipFile(out) as zf:
         root = ET.fromstring(zf.read("SystemStructure.ssd"))

@@ -3,18 +3,29 @@ speed profile, and orchestration/systems/propeller_bench.toml on the project mas
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from flexfmu import beam, bench, master, playback, system
-from flexfmu.rotors import speed_to_command, thrust_polynomial
+from flexfmu import resources
+from flexfmu.sensing import beam
 
-DATA = system.ORCHESTRATION / "data"
+from flexfmu.sensing import rig as bench
+
+from flexfmu.cosim import loader, master
+
+from flexfmu.sensing import playback
+
+from flexfmu.cosim import system
+from flexfmu.flight.rotors import speed_to_command, thrust_polynomial
+
+ORCHESTRATION = Path(__file__).resolve().parents[1] / "orchestration"
+DATA = resources.systems_dir() / "data"
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("propeller_sine", DATA / "propeller_sine.py")
+    spec = importlib.util.spec_from_file_location("propeller_sine", ORCHESTRATION / "propeller_sine.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -64,7 +75,7 @@ def test_idle_speed_parameter(runner):
 
 @pytest.fixture(scope="module")
 def prop_run(fmu_dir):
-    s = system.load("propeller_bench")
+    s = loader.load("propeller_bench")
     assert s.components["command"].parameters["file"] == str((DATA / "propeller_sine.csv").resolve())
     s.stop = 5.0                                            # one period of the 0.2 Hz sine
     return master.simulate(s, fmu_dir=fmu_dir)

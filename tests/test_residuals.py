@@ -13,8 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from flexfmu.analysis.report import plot_residuals, write_report
-from flexfmu.analysis.residuals import diagnostics, ljung_box, xcorr
+from flexfmu.diagnosis.report import plot_residuals, write_report
+from flexfmu.diagnosis.residuals import diagnostics, ljung_box, xcorr
 
 FS = 1000.0
 SENS = 2.1e-3     # V/N

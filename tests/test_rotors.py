@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from flexfmu.rotors import (C_F, command_for_thrust, command_to_speed, speed_to_command,
+from flexfmu.flight.rotors import (C_F, command_for_thrust, command_to_speed, speed_to_command,
                             thrust_polynomial, thrust_quadratic)
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from flexfmu.analysis.flight import converged, fit_thrust_map, score_thrust_map
 from flexfmu.cli import main
-from flexfmu.scenario import Options, run
+from flexfmu.cosim.scenario import Options, run
 
 ENDS = {"traj1": (1.0, 2.0), "traj2": (2.0, 1.0), "traj3": (2.0, 2.0)}
 
@@ -88,7 +88,7 @@ def test_cli_run_writes_results(tmp_path, capsys, fmu_dir):
 
 def test_swap_drops_the_other_airframes_parameters(tmp_path, fmu_dir):
     """A rigid run with its flexible reference, and a K/c run with its rigid one."""
-    from flexfmu.scenario import configure
+    from flexfmu.cosim.scenario import configure
     rigid = configure("traj3", Options(airframe="rigid"))
     assert {"J", "m", "L"} <= set(rigid.components["airframe"].parameters)
     flex = configure(rigid, Options(airframe="flexible"))

@@ -7,9 +7,17 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu import beam, bench, bridge, master, system
-from flexfmu.build import DEFAULT_OUT, build_one
-from flexfmu.strain_sensor import StrainSensor, StrainSensorParams
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import bridge
+
+from flexfmu.cosim import loader, master
+
+from flexfmu.cosim import system
+from flexfmu.fmu.build import default_out, build_one
+from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
 SENSORS = {"StrainSensor": "linear", "StrainSensorHysteresis": "hysteresis",
            "StrainSensorCreep": "creep", "StrainSensorHysteresisCreep": "hysteresis_creep"}
@@ -23,7 +31,7 @@ TE = np.concatenate((T[:1], T[:-1] + H))
 
 @pytest.fixture(scope="module")
 def fmus():
-    return {n: build_one(n, DEFAULT_OUT) for n in NAMES}
+    return {n: build_one(n, default_out()) for n in NAMES}
 
 
 _RUNS = iter(range(10**6))
@@ -162,7 +170,7 @@ def test_force_profile_fmu_equals_library(fmus, tmp_path, pid, name, params, kw)
 
 @pytest.fixture(scope="module")
 def bench_run(fmus):
-    s = system.load("bench")
+    s = loader.load("bench")
     s.stop = 2.6                       # the 0.2 Hz sine peaks (12 N) at 2.5 s
     return s, master.simulate(s)
 
@@ -198,7 +206,7 @@ def test_bench_system_equals_library_chain(bench_run):
 
 
 def test_bench_same_seed_identical(fmus):
-    s = system.load("bench")
+    s = loader.load("bench")
     s.stop = 0.5
     s.set_parameter("readout", "sample_rate", 0.0)      # every point: many noise draws
     a, b = master.simulate(s), master.simulate(s)
@@ -211,7 +219,7 @@ def test_bench_same_seed_identical(fmus):
 
 
 def test_bench_sensor_variant_by_fmu_line(fmus):
-    s = system.load("bench")
+    s = loader.load("bench")
     s.stop = 0.5
     s.set_fmu("sensor", "StrainSensorHysteresisCreep")
     r = master.simulate(s)

@@ -1,4 +1,4 @@
-"""SSP export and import (flexfmu.ssp, ``flexfmu export-ssp``)."""
+"""SSP export and import (flexfmu.cosim.ssp, ``flexfmu export-ssp``)."""
 from __future__ import annotations
 
 import zipfile
@@ -7,8 +7,12 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from flexfmu import master, ssp, system
-from flexfmu.build import DEFAULT_OUT, build_all
+from flexfmu.cosim import loader, master
+
+from flexfmu.cosim import ssp
+
+from flexfmu.cosim import system
+from flexfmu.fmu.build import default_out, build_all
 from flexfmu.cli import main
 from flexfmu.errors import FlexError
 
@@ -17,7 +21,7 @@ NS = ssp.NS
 
 @pytest.fixture(scope="module")
 def fmus():
-    return build_all(DEFAULT_OUT)
+    return build_all(default_out())
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +57,7 @@ def test_connectors_units_connections_parameters_step(t3_ssp):
     from fmpy import read_model_description
 
     root, _ = _ssd(t3_ssp)
-    md = read_model_description(str(DEFAULT_OUT / "FlexibleAirframe.fmu"))
+    md = read_model_description(str(default_out() / "FlexibleAirframe.fmu"))
     units = {v.name: v.unit for v in md.modelVariables}
     air = next(c for c in root.iter(f"{{{NS['ssd']}}}Component") if c.get("name") == "airframe")
     conns = {c.get("name"): c for c in air.find("ssd:Connectors", NS)}
@@ -79,7 +83,7 @@ def test_connectors_units_connections_parameters_step(t3_ssp):
 
 
 def test_round_trip_gives_the_same_system(t3_ssp):
-    a, b = system.load("traj3"), system.load(t3_ssp)
+    a, b = loader.load("traj3"), loader.load(t3_ssp)
     assert list(a.components) == list(b.components)
     for n in a.components:
         assert a.components[n].parameters == b.components[n].parameters
@@ -90,7 +94,7 @@ def test_round_trip_gives_the_same_system(t3_ssp):
 
 
 def test_project_master_runs_the_ssp_like_the_toml(t3_ssp):
-    a, b = system.load("traj3"), system.load(t3_ssp)
+    a, b = loader.load("traj3"), loader.load(t3_ssp)
     for s in (a, b):
         s.stop = 0.2
     ra, rb = master.simulate(a), master.simulate(b)
@@ -104,7 +108,7 @@ def test_rigid_swap(fmus, tmp_path):
     root, names = _ssd(out)
     assert "resources/RigidAirframe.fmu" in names
     assert "resources/FlexibleAirframe.fmu" not in names
-    s = system.load(out)
+    s = loader.load(out)
     assert s.components["airframe"].fmu.endswith("RigidAirframe.fmu")
 
 
@@ -119,7 +123,7 @@ def test_errors(fmus, tmp_path, capsys):
         ssp.load_ssp(bad)
     # an archive whose SSD names an FMU it does not carry
     src = tmp_path / "ok.ssp"
-    ssp.export_ssp(system.load("traj3"), src)
+    ssp.export_ssp(loader.load("traj3"), src)
     broken = tmp_path / "broken.ssp"
     with zipfile.ZipFile(src) as zi, zipfile.ZipFile(broken, "w") as zo:
         for n in zi.namelist():
@@ -127,7 +131,7 @@ def test_errors(fmus, tmp_path, capsys):
                 zo.writestr(n, zi.read(n))
     with pytest.raises(FlexError, match="Rotors.fmu is not in the archive"):
         ssp.load_ssp(broken)
-    s = system.load("traj3")
+    s = loader.load("traj3")
     s.set_parameter("airframe", "nope", 1.0)
     with pytest.raises(FlexError, match="no variable 'nope'"):
         ssp.export_ssp(s, tmp_path / "p.ssp")

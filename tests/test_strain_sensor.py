@@ -1,10 +1,14 @@
 import numpy as np
 import pytest
 
-from flexfmu import beam, bench, bridge
-from flexfmu.characterise import loop_area
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import bridge
+from flexfmu.sensing.characterise import loop_area
 from flexfmu.errors import FlexError
-from flexfmu.strain_sensor import VARIANTS, StrainSensor, StrainSensorParams
+from flexfmu.sensing.strain_sensor import VARIANTS, StrainSensor, StrainSensorParams
 
 D2 = beam.PRESETS["design2"]
 LEVER = beam.lever_arm(D2)

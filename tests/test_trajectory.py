@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from flexfmu.errors import FlexError
-from flexfmu.trajectory import Trajectory, shape
+from flexfmu.flight.trajectory import Trajectory, shape
 
 
 def test_shape_is_rest_to_rest():

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .errors import FlexError
+from flexfmu.errors import FlexError
 
 
 def scalar(name: str, value, *, positive: bool = False, nonneg: bool = False,

@@ -12,8 +12,8 @@ import importlib
 import pkgutil
 import sys
 
-from . import __version__, commands
-from .errors import FlexError
+from flexfmu import __version__, commands
+from flexfmu.errors import FlexError
 
 
 def build_parser() -> argparse.ArgumentParser:

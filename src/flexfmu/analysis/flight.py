@@ -12,7 +12,7 @@ What the arm sensors measure in flight
 --------------------------------------
 The gauges read the moment the hinge carries. For the part of the arm beyond
 the hinge (motor mass ``m_a`` at ``l_a``, inertia ``J_a``), Newton-Euler gives
-(:mod:`flexfmu.rigid`) ``moment_i = l_a (f_i - m_a a_n,i) +- J_a alpha``, with
+(:mod:`flexfmu.flight.rigid`) ``moment_i = l_a (f_i - m_a a_n,i) +- J_a alpha``, with
 ``a_n,i`` the specific force along the thrust axis at the motor. In hover
 ``a_n = g``, so a sensor balanced at zero moment reads the thrust *minus the
 motor's weight*, ``f - m_a g`` (0.981 N of the 2.256 N hover thrust), times
@@ -27,12 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import beam
-from ..bridge import Readout, bridge_output
-from ..gauge import gauge_resistance_change
-from ..params import FlexibleParams
+from flexfmu.sensing import beam
+from flexfmu.sensing.bridge import Readout, bridge_output
+from flexfmu.sensing.gauge import gauge_resistance_change
+from flexfmu.flight.params import FlexibleParams
 
-#: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.bench_fmus)
+#: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.fmu.sensing)
 _DESIGN_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
 
 
@@ -144,7 +144,7 @@ def sensor_calibration(system, arm: int = 1) -> dict:
     """Static calibration of one arm's sensor chain, from the system's parameters.
 
     ``sensitivity_V_per_N``: Eqs. 5.3/5.4 (linearised bridge, equal gauges),
-    :func:`flexfmu.beam.sensitivity` at the readout's excitation, times its gain
+    :func:`flexfmu.sensing.beam.sensitivity` at the readout's excitation, times its gain
     (design 2 at 5 V: 2.104 mV/N). ``bridge_slope_V_per_N``: the slope at zero
     load of the readout's own exact bridge (Table 4.5 base resistances, so
     4 R_t R_b/(R_t + R_b)^2 = 0.985 of the sensitivity), times the gain: what a

@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .flight import implied_thrust, rel_percent, sensor_calibration  # noqa: E402
+from flexfmu.analysis.flight import implied_thrust, rel_percent, sensor_calibration  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:

@@ -14,10 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import bench as bench_lib
-from .. import bridge, master, measurement, system
-from ..bench_fmus import PROFILE_IDS
-from ..errors import FlexError
+from flexfmu.sensing import rig as bench_lib
+from flexfmu.sensing import bridge
+from flexfmu.cosim import loader, master
+from flexfmu.sensing import measurement
+from flexfmu.cosim import system
+from flexfmu.fmu.sensing import PROFILE_IDS
+from flexfmu.errors import FlexError
 
 SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
                "creep": "StrainSensorCreep", "hysteresis_creep": "StrainSensorHysteresisCreep"}
@@ -57,7 +60,7 @@ def make_system(profile: str, sensor: str, seed: int = 0, stop: float | None = N
                 step: float = 1e-3, sample_rate: float = 50.0, excitation: float = 5.0,
                 gain: float = 1.0) -> system.System:
     """The bench system configured for one measurement."""
-    s = system.load("bench")
+    s = loader.load("bench")
     s.set_fmu("sensor", SENSOR_FMUS[sensor])
     s.set_parameter("profile", "profile_id", PROFILE_IDS.index(profile))
     s.set_parameter("readout", "seed", seed)

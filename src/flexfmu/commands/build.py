@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..build import DEFAULT_OUT, MODELS, build_all
+from flexfmu.fmu.build import MODELS, build_all
 
 
 def register(sub):
@@ -12,8 +12,9 @@ def register(sub):
         description="Build DIR/<ModelName>.fmu for every FMU of the project with pythonfmu. "
                     "Each FMU bundles the flexfmu code it needs (numpy and scipy must be "
                     f"importable by the host Python). Models: {', '.join(MODELS)}.")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
-                   help=f"output folder (default {DEFAULT_OUT})")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="output folder (default: the FMU cache, $FLEXFMU_CACHE or "
+                        "~/.cache/flexfmu, /fmus/<code hash>/)")
     p.add_argument("--only", nargs="+", metavar="MODEL", help="build only these models")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.set_defaults(func=run)

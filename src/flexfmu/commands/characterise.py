@@ -1,8 +1,8 @@
 """``flexfmu characterise DATA.csv [--rig DATA.toml] --out DIR``: the thesis' sensor characterisation (ch. 5).
 
 Reads a bench measurement (``shared/spec/measured-data.md``, reader
-:func:`flexfmu.measurement.read`), decides what kind of record it is from
-the force signal, and computes with :mod:`flexfmu.characterise`:
+:func:`flexfmu.sensing.measurement.read`), decides what kind of record it is from
+the force signal, and computes with :mod:`flexfmu.sensing.characterise`:
 
 * ``gauge_factor`` (Eqs. 5.5, 5.6, least squares of voltage on force) for a
   sine/sweep or a stair. Eq. 5.2 assumes equal gauge resistances; if the rig
@@ -18,10 +18,10 @@ the force signal, and computes with :mod:`flexfmu.characterise`:
   level (level mean removed) for a stair, of the residual of the
   fundamental sine fit (noise + distortion) for a sine;
 * ``natural_frequency_hz``, ``log_decrement`` and ``zeta`` (Eq. 3.25) of an
-  impulse response (:func:`~flexfmu.characterise.impulse_metrics` on the
+  impulse response (:func:`~flexfmu.sensing.characterise.impulse_metrics` on the
   voltage after a zero-phase low-pass at 5x the ringing frequency, so noise
   makes no false peaks; zero phase leaves frequency and decrement alone);
-* ``stiffness`` (Sec. 5.2.2, :func:`~flexfmu.characterise.stiffness_from_deflection`)
+* ``stiffness`` (Sec. 5.2.2, :func:`~flexfmu.sensing.characterise.stiffness_from_deflection`)
   when the rig file names a ``deflection`` column [m] (tip deflection at the
   motor position): the least-squares deflection per newton at the largest force.
 
@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import characterise as ch
-from ..errors import FlexError
+from flexfmu.sensing import characterise as ch
+from flexfmu.errors import FlexError
 
 KINDS = ("auto", "sine", "stair", "impulse", "quiet")
 
@@ -152,7 +152,7 @@ def _bridge_ratio(m):
 
 
 def analyse(m, kind: str = "auto", deflection=None) -> tuple[dict, dict]:
-    """Characterisation of a bench :class:`flexfmu.measurement.Measurement`.
+    """Characterisation of a bench :class:`flexfmu.sensing.measurement.Measurement`.
 
     Returns (result dict for the JSON, arrays for the plots).
     """
@@ -222,13 +222,13 @@ def _deflection(m):
         return None
     if not isinstance(name, str):
         raise FlexError(f"{m.rig_path}: [columns] deflection must be a column name (text)")
-    from ..measurement import column, read_table
+    from flexfmu.sensing.measurement import column, read_table
     header, rows = read_table(m.csv_path)
     return column(m.csv_path, header, rows, name, "tip deflection [m]")
 
 
 def run(args):
-    from ..measurement import read
+    from flexfmu.sensing.measurement import read
 
     m = read(args.csv, args.rig)
     if m.setup != "bench":

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from .. import beam
+from flexfmu.sensing import beam
 
 _FIELDS = [
     ("Ls", "gauge / flexible-section length [m]"),

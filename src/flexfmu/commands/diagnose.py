@@ -6,15 +6,15 @@ candidate extensions on the first 70 % of the record (rotor: two rows in
 three), scores them on the rest, picks the cause with parsimony, runs the
 extended system through the FMUs and writes ``diagnosis.json``,
 ``baseline.csv``, ``extended.csv``, the two system files, the plots and
-``report.md`` into DIR (:mod:`flexfmu.analysis.diagnose`).
+``report.md`` into DIR (:mod:`flexfmu.diagnosis.diagnose`).
 """
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-from ..analysis.diagnose import run_diagnosis
-from ..measurement import read
+from flexfmu.diagnosis.diagnose import run_diagnosis
+from flexfmu.sensing.measurement import read
 
 
 def register(sub):

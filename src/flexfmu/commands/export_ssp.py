@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import FlexError
+from flexfmu.errors import FlexError
 
 AIRFRAMES = {"rigid": "RigidAirframe", "flexible": "FlexibleAirframe"}
 
@@ -29,8 +29,8 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..ssp import export_ssp
-    from ..system import load
+    from flexfmu.cosim.ssp import export_ssp
+    from flexfmu.cosim.loader import load
 
     if args.out.suffix != ".ssp":
         raise FlexError(f"--out {args.out}: the archive name must end in .ssp")

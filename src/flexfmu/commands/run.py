@@ -7,9 +7,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ..errors import FlexError
-from ..scenario import AIRFRAMES, Options, configure
-from .. import master
+from flexfmu.errors import FlexError
+from flexfmu.cosim.scenario import AIRFRAMES, Options, configure
+from flexfmu.cosim import master
 
 
 def register(sub):
@@ -60,7 +60,7 @@ def _progress(label):
 
 
 def run(args):
-    from ..analysis import flight, plots
+    from flexfmu.analysis import flight, plots
 
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
                    step=args.step, stop=args.stop, algorithm=args.algorithm,

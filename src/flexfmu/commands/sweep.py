@@ -1,12 +1,12 @@
-"""``flexfmu sweep``: run a system over a grid of parameter values (flexfmu.sweep)."""
+"""``flexfmu sweep``: run a system over a grid of parameter values (flexfmu.sweep.runner)."""
 from __future__ import annotations
 
 import argparse
 import os
 from pathlib import Path
 
-from ..errors import FlexError
-from ..scenario import AIRFRAMES
+from flexfmu.errors import FlexError
+from flexfmu.cosim.scenario import AIRFRAMES
 
 DESCRIPTION = """\
 Co-simulate a system (a scenario name such as traj3, or a system .toml/.ssp file)
@@ -83,7 +83,7 @@ def register(sub):
 
 
 def run(args):
-    from ..sweep import parse_axis, run_sweep
+    from flexfmu.sweep.runner import parse_axis, run_sweep
 
     axes = [parse_axis(t) for t in args.param]
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)

@@ -1,0 +1,325 @@
+"""Candidate model extensions and their fit, on the vectorised form of the replay system.
+
+The replay system of a bench measurement is ``Playback -> ClampedArm ->
+StrainSensor -> Readout`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
+is the same chain called as library functions (``bench.ClampedArm.simulate``,
+``strain_sensor.StrainSensor.simulate``, ``bridge.record``) on the master's
+grid, so a candidate fitted here runs unchanged through the FMUs: each
+candidate is a *configuration* (which StrainSensor FMU, which parameters of
+``arm``, ``sensor`` and ``readout`` are unlocked) that the extended system
+file takes as it is.
+
+Candidates (bench setup)
+------------------------
+============  =======================================================  ==========
+cause         change of the system                                     parameters
+============  =======================================================  ==========
+gain          ``sensor.GF`` scaled by ``gain``                          1
+offset_drift  ``readout.offset`` [V] and ``readout.drift`` [V/s]        2
+delay         ``readout.delay`` [s] (transport delay)                   1
+nonlinearity  ``sensor.GF`` scale and ``sensor.nonlinearity2/3``        3
+hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          3
+              ``hysteresis_span``, ``hysteresis_shape``
+              (Prandtl-Ishlinskii, 8 plays)
+creep         StrainSensorCreep: ``creep_amplitude``, ``creep_tau``     2
+              (one Prony term)
+resonance     ``arm.f_d`` [Hz], ``arm.log_decrement`` of the rig         2
+============  =======================================================  ==========
+
+``nonlinearity`` contains ``gain`` (nested); the others are not nested.
+
+Fitting: least squares of the simulated output against the measured one on
+the fitting part of the record (:func:`fit`): a coarse grid over the
+nonlinear parameters, then ``scipy.optimize.least_squares`` (bounded, from
+the best grid point). Every evaluation is a full vectorised run of the
+chain; the arm's response is cached (only ``resonance`` changes it).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from flexfmu.sensing import beam
+
+from flexfmu.sensing import rig as bench
+
+from flexfmu.sensing import bridge
+
+from flexfmu.sensing import strain_sensor
+from flexfmu.sensing.beam import SensorDesign
+
+#: StrainSensor variant -> FMU name
+SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
+               "creep": "StrainSensorCreep", "hysteresis_creep": "StrainSensorHysteresisCreep"}
+
+BENCH_CAUSES = ("gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep", "resonance")
+#: cause -> causes it contains (an extension that can reproduce the other exactly)
+NESTED = {"nonlinearity": ("gain",)}
+
+
+@dataclass
+class Config:
+    """What the extended system changes: sensor variant and parameters per instance."""
+
+    sensor_variant: str = "linear"
+    arm: dict = field(default_factory=dict)       # ClampedArm FMU parameters
+    sensor: dict = field(default_factory=dict)    # StrainSensor FMU parameters
+    readout: dict = field(default_factory=dict)   # Readout FMU parameters
+
+    @property
+    def sensor_fmu(self) -> str:
+        return SENSOR_FMUS[self.sensor_variant]
+
+    def system_parameters(self) -> dict:
+        """``{"instance.variable": value}`` for the extended system file."""
+        out = {}
+        for inst in ("arm", "sensor", "readout"):
+            out.update({f"{inst}.{k}": float(v) for k, v in getattr(self, inst).items()})
+        return out
+
+
+class BenchChain:
+    """Vectorised replay of a bench record: force -> arm -> sensor -> readout voltage [V].
+
+    ``t``: the master's grid (uniform, step h); ``force`` [N] on it. The
+    readout is the replay readout: every grid point sampled, no noise, no ADC
+    (the baseline predicts the noiseless voltage).
+    """
+
+    def __init__(self, t, force, design: SensorDesign, excitation: float = 5.0, gain: float = 1.0,
+                 every: int = 1, bridge_fields: dict | None = None):
+        self.bridge_fields = dict(bridge_fields or {})   # r_top, r_bottom, r_pot of the rig [ohm]
+        self.every = int(every)      # grid points per record sample (coarse evaluation, see voltage)
+        self.t = np.asarray(t, float)
+        self.force = np.asarray(force, float)
+        self.design = design
+        self.excitation = float(excitation)
+        self.gain = float(gain)
+        self.lever = beam.lever_arm(design)
+        self._arm_cache: dict = {}
+        self.evaluations = 0
+
+    def replay_readout(self, **changes) -> bridge.Readout:
+        return bridge.Readout(excitation=self.excitation, gain=self.gain, sample_rate=None, adc_bits=None,
+                              noise_db=None, **{**self.bridge_fields, **changes})
+
+    def moment(self, arm: dict) -> np.ndarray:
+        key = tuple(sorted(arm.items()))
+        m = self._arm_cache.get(key)
+        if m is None:
+            model = bench.ClampedArm(bench.ClampedArmParams(lever=self.lever, **arm))
+            m = model.simulate(self.t, self.force)["moment"]
+            if len(self._arm_cache) > 8:
+                self._arm_cache.clear()
+            self._arm_cache[key] = m
+        return m
+
+    def sensor_params(self, cfg: Config) -> strain_sensor.StrainSensorParams:
+        s = dict(cfg.sensor)
+        design = self.design
+        if "GF" in s:
+            design = design.replace(GF=s.pop("GF"))
+        kw = dict(variant=cfg.sensor_variant, design=design)
+        if "creep_amplitude" in s:
+            kw["creep_amplitudes"] = (s.pop("creep_amplitude"),)
+        if "creep_tau" in s:
+            kw["creep_taus"] = (s.pop("creep_tau"),)
+        if "hysteresis_thresholds" in s:
+            kw["hysteresis_thresholds"] = int(round(s.pop("hysteresis_thresholds")))
+        kw.update(s)
+        return strain_sensor.StrainSensorParams(**kw)
+
+    def voltage(self, cfg: Config, coarse: bool = False) -> np.ndarray:
+        """Recorded voltage [V] on the grid for the configuration ``cfg``.
+
+        ``coarse``: the arm on the grid, sensor and readout only at every
+        ``every``-th point (the record's samples): what fitting uses. The
+        sensor's filters then see the moment at the record's samples
+        instead of every grid point, a small approximation; the reported
+        prediction and the FMU run use the full grid.
+        """
+        self.evaluations += 1
+        m = self.moment(cfg.arm)
+        t = self.t
+        if coarse and self.every > 1:
+            t, m = t[::self.every], m[::self.every]
+        top, bot, _ = strain_sensor.StrainSensor(self.sensor_params(cfg)).simulate(t, m)
+        _, v = bridge.record(t, top, bot, self.replay_readout(**cfg.readout))
+        return v
+
+
+@dataclass
+class Fit:
+    """A fitted candidate: its configuration, parameters and prediction on the grid."""
+
+    cause: str
+    n_params: int
+    parameters: dict            # short names, the ones reported (e.g. tau, amplitude)
+    config: Config
+    prediction: np.ndarray      # on the grid
+    train_rmse: float = math.nan
+    ok: bool = True
+    message: str = ""
+
+
+@dataclass
+class _Spec:
+    cause: str
+    names: tuple                       # parameter vector names
+    bounds: tuple                      # (lo array, hi array)
+    grid: list                         # starting points
+    to_config: object                  # theta -> Config
+    report: object                     # theta -> parameters dict
+
+
+def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
+    GF = chain.design.GF
+    fs = 1.0 / h
+    d_max = max(2 * h, min(1.0, 0.2 * duration))
+    specs = {
+        "gain": _Spec(
+            "gain", ("gain",), ([0.2], [5.0]), [[1.0]],
+            lambda th: Config(sensor={"GF": GF * th[0]}),
+            lambda th: {"gain": th[0], "GF": GF * th[0]}),
+        "offset_drift": _Spec(
+            "offset_drift", ("offset", "drift"), ([-1.0, -1.0], [1.0, 1.0]), [[0.0, 0.0]],        # [V], [V/s]
+            lambda th: Config(readout={"offset": th[0], "drift": th[1]}),
+            lambda th: {"offset": th[0], "drift": th[1]}),
+        "delay": _Spec(
+            "delay", ("delay",), ([0.0], [d_max]),
+            [[d] for d in np.unique(np.concatenate(([0.0], np.geomspace(h, d_max, 24))))],
+            lambda th: Config(readout={"delay": max(0.0, th[0])}),
+            lambda th: {"delay": max(0.0, th[0])}),
+        "nonlinearity": _Spec(
+            "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
+            lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
+            lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
+        "hysteresis": _Spec(
+            "hysteresis", ("fraction", "span", "shape"), ([-1.0, 0.005, -3.0], [1.0, 2.0, 3.0]),
+            [[f, s, q] for s in (0.03, 0.1, 0.3, 0.8) for f in (-0.1, 0.05, 0.2) for q in (0.0, -1.5)],
+            lambda th: Config(sensor_variant="hysteresis",
+                              sensor={"hysteresis_fraction": th[0], "hysteresis_span": th[1],
+                                      "hysteresis_shape": th[2]}),
+            lambda th: {"fraction": th[0], "span": th[1], "shape": th[2]}),
+        "creep": _Spec(
+            "creep", ("amplitude", "log10_tau"),
+            ([-0.5, math.log10(2 * h)], [0.9, math.log10(max(4 * h, 2.0 * duration))]),
+            [[a, math.log10(tau)] for tau in np.geomspace(max(3 * h, 0.02), max(4 * h, duration), 10)
+             for a in (0.03,)],
+            lambda th: Config(sensor_variant="creep",
+                              sensor={"creep_amplitude": th[0], "creep_tau": 10.0 ** th[1]}),
+            lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1]}),
+        "resonance": _Spec(
+            "resonance", ("f_d", "log_decrement"), ([0.3, 0.003], [fs / 2.5, 3.0]),
+            [[f, d] for f in np.unique(np.concatenate((np.geomspace(0.5, min(200.0, fs / 3.0), 32),
+                                                       [x for x in hints.get("frequencies", ())
+                                                        if 0.3 < x < fs / 2.5])))
+             for d in (0.05, 0.25, 0.8)],
+            lambda th: Config(arm={"f_d": th[0], "log_decrement": th[1]}),
+            lambda th: {"f_d": th[0], "log_decrement": th[1],
+                        "zeta": float(th[1] / math.sqrt(4 * math.pi**2 + th[1] ** 2))}),
+    }
+    return specs
+
+
+def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None) -> Fit:
+    """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record).
+
+    ``to_record`` maps a prediction on the chain's grid to the record's
+    samples (identity if the grid is the record's). ``hints``:
+    ``{"frequencies": [...]}`` spectral peaks of the baseline residual [Hz],
+    added to the resonance grid (the misfit of a ringing is very
+    oscillatory in the frequency).
+    """
+    to_record = to_record or (lambda v: v)
+    coarse = chain.every > 1
+    h = float(chain.t[1] - chain.t[0])
+    spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[cause]
+    y = np.asarray(y_record, float)[train]
+    lo, hi = np.asarray(spec.bounds[0], float), np.asarray(spec.bounds[1], float)
+    scale = max(float(np.std(y)), 1e-12)
+
+    def residual(th):
+        try:
+            if coarse:
+                v = chain.voltage(spec.to_config(th), coarse=True)[train]
+            else:
+                v = to_record(chain.voltage(spec.to_config(th)))[train]
+        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
+            return np.full(y.size, 1e3)
+        r = (v - y) / scale
+        return np.where(np.isfinite(r), r, 1e3)
+
+    best, best_cost = None, math.inf
+    grid = spec.grid if cause != "hysteresis" else _hysteresis_starts(chain, y, train, coarse, to_record)
+    for g in grid:
+        th = np.clip(np.asarray(g, float), lo, hi)
+        c = float(np.sum(residual(th) ** 2))
+        if c < best_cost:
+            best, best_cost = th, c
+    x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
+    if cause == "offset_drift":
+        x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)])
+    try:
+        res = least_squares(residual, best, bounds=(lo, hi), x_scale=x_scale, method="trf",
+                            max_nfev=(12 if cause == "hysteresis" else 25) * len(best), xtol=1e-8, ftol=1e-10)
+        th = res.x if float(np.sum(res.fun ** 2)) <= best_cost else best
+        ok, msg = True, ""
+    except Exception as exc:  # noqa: BLE001
+        th, ok, msg = best, False, str(exc)
+    cfg = spec.to_config(th)
+    pred = chain.voltage(cfg)
+    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
+    params = {k: float(v) for k, v in spec.report(th).items()}
+    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok, msg)
+
+
+def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2) -> list:
+    """Good starting points for the hysteresis fit, cheaply.
+
+    The play outputs depend on the span only, the weights' shape only
+    reweights them, and the output is nearly linear in the fraction. So the
+    plays are computed once per span of a log grid (``hysteresis.play_outputs``
+    on the elastic strain, the sensor's own operator), every shape of a grid
+    is tried by reweighting, and the fraction comes from a linear fit of the
+    voltage between fraction 0 and 0.1 (exact voltages from the chain's
+    gauges and bridge). The ``n_best`` best (fraction, span, shape) are
+    returned for the full evaluations and the refinement.
+    """
+    from flexfmu.sensing import gauge
+    from flexfmu.sensing import hysteresis
+    params = chain.sensor_params(Config(sensor_variant="hysteresis"))
+    model = strain_sensor.StrainSensor(params)
+    t = chain.t
+    m = chain.moment({})
+    if coarse and chain.every > 1:
+        t, m = t[::chain.every], m[::chain.every]
+    eps = model._elastic(m)
+    ro = chain.replay_readout()
+
+    def volts(e):
+        top, bot = gauge.gauge_resistance_change(e, params.design.GF)
+        v = bridge.record(t, top, bot, ro)[1]
+        return (v if coarse else to_record(v))[train]
+
+    v0 = volts(eps)
+    scored = []
+    n = int(params.hysteresis_thresholds)
+    for span in (0.01, 0.02, 0.04, 0.07, 0.12, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5):
+        r = hysteresis.threshold_grid(n, span * abs(params.strain_ref))
+        W = hysteresis.play_outputs(eps, r, np.full(r.shape, eps[0]))
+        for shape in (-2.0, -1.0, 0.0, 1.0, 2.0):
+            p = np.asarray(hysteresis.uniform_model(1.0, r[-1] * n / (n - 1) if n > 1 else 1.0, n, shape).p)
+            H = hysteresis.weighted_sum(W, p)                   # the fully hysteretic strain
+            dv = (volts(0.9 * eps + 0.1 * H) - v0) / 0.1
+            den = float(dv @ dv)
+            if den <= 0:
+                continue
+            f = float(np.clip(dv @ (y - v0) / den, -1.0, 1.0))
+            cost = float(np.sum((y - v0 - f * dv) ** 2))
+            scored.append((cost, [f, span, shape]))
+    scored.sort(key=lambda c: c[0])
+    return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0]]

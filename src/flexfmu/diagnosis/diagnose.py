@@ -1,0 +1,347 @@
+"""What the simulation gets wrong about a measurement: diagnose, extend, measure the gain.
+
+:func:`diagnose` takes a :class:`flexfmu.sensing.measurement.Measurement` and
+
+1. replays its input through the baseline model (vectorised form of the
+   replay system, :mod:`flexfmu.diagnosis.candidates`);
+2. fits every candidate extension on the **fitting part** (bench: the first
+   70 % of the record in time; rotor: every row whose index is not 2 mod 3)
+   and scores it on the **held-out part** (bench: the last 30 %; rotor: rows
+   2, 5, 8, ...: every third operating point across the whole speed range);
+3. picks the cause with parsimony (below), and returns the result in the
+   ``diagnosis.json`` form of ``shared/spec/measured-data.md``.
+
+:func:`run_diagnosis` adds the co-simulation: it writes the baseline and
+the extended system files, runs both through the fmpy master (the FMUs),
+and writes ``baseline.csv``, ``extended.csv``, ``diagnosis.json``, the
+plots and ``report.md``.
+
+Selection (bench)
+-----------------
+``sigma`` is the noise rms, estimated from the baseline residual with a
+robust second-difference estimator (MAD of r_{k+1} - 2 r_k + r_{k-1},
+divided by sqrt(6)), which ignores the slow structure a model error leaves;
+at least 1e-5 of the output span (a noiseless record still carries the
+replay's discretisation error, about 1e-7 of the span at a 1 ms step).
+On the held-out part, with mean squared errors MSE_0 (baseline) and MSE_c
+(candidate c) over N_h samples:
+
+* **noise explains it**: an improvement MSE_0 - MSE_c smaller than
+  ``sigma^2 * max(0.1, 6 sqrt(2/N_h))`` (six standard deviations of the
+  mean square of N_h white-noise samples, at least 10 % of the noise power
+  for an imperfect noise estimate) does not count. No candidate beyond
+  that: cause ``none``.
+* **near-equal**: a candidate whose held-out MSE exceeds the best one's
+  by less than the significance threshold above, or by less than 10 % of
+  what the best one leaves unexplained beyond noise (0.1 (MSE_best -
+  sigma^2)), explains the data about as well; among those the one with the
+  fewest parameters wins (ties: the lower MSE).
+
+``confidence`` = E_c * (0.5 + 0.5 S): E_c the fraction of the baseline's
+excess error (MSE_0 - sigma^2) the chosen cause removes on held-out data,
+S its separation from the best other cause (not one containing it):
+1 - (MSE_c - sigma^2) / (MSE_other - sigma^2). For ``none``: 1 minus half the
+largest improvement as a fraction of the significance threshold.
+``score`` in the ranking is the held-out gain 1 - rmse_c / rmse_0.
+
+Rotor: the baseline is the quadratic through the origin f = c_f |w| w with
+c_f fitted on the fitting rows (Eq. 3.26, what the thesis simulated);
+``thrust_curve`` is the measured-curve form of Eq. 5.7, f = p2 n^2 + p1 n
++ p0 (n in rev/s), also fitted by least squares on the fitting rows. Its
+noise level is the fitting residual of the curve; the same significance
+rule applies.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexfmu.errors import FlexError
+from flexfmu.sensing.measurement import Measurement
+from flexfmu.diagnosis import candidates as extensions
+from flexfmu.diagnosis import replay
+from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
+
+FIT_FRACTION = 0.7
+SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
+ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
+
+
+def noise_rms(r) -> float:
+    """Robust white-noise rms of a residual: MAD of second differences / sqrt(6)."""
+    r = np.asarray(r, float)
+    if r.size < 5:
+        return float(np.std(r))
+    d2 = r[2:] - 2.0 * r[1:-1] + r[:-2]
+    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    return 1.482602218505602 * mad / math.sqrt(6.0)
+
+
+def residual_peaks(t, r, n: int = 4) -> list:
+    """Frequencies [Hz] of the ``n`` largest local maxima of the residual's Welch spectrum above 0.5 Hz."""
+    from scipy.signal import find_peaks, welch
+    t = np.asarray(t, float)
+    if t.size < 64:
+        return []
+    fs = 1.0 / float(np.median(np.diff(t)))
+    f, P = welch(np.asarray(r, float) - np.mean(r), fs=fs, nperseg=min(t.size, int(8 * fs)))
+    keep = f > 0.5
+    f, P = f[keep], P[keep]
+    if f.size < 3:
+        return []
+    idx, _ = find_peaks(P)
+    idx = idx[np.argsort(P[idx])[::-1][:n]]
+    return [float(x) for x in f[idx]]
+
+
+def _metrics(y, p, span) -> dict:
+    rmse = float(np.sqrt(np.mean((np.asarray(y) - np.asarray(p)) ** 2)))
+    return {"rmse": rmse, "nrmse": rmse / span if span > 0 else math.nan}
+
+
+@dataclass
+class Diagnosis:
+    """Result of :func:`diagnose` (``as_json()`` is the spec's diagnosis.json)."""
+
+    measurement: Measurement
+    cause: str
+    confidence: float
+    parameters: dict
+    baseline_pred: np.ndarray          # vectorised baseline on the record times
+    extended_pred: np.ndarray          # vectorised extended model on the record times
+    heldout_mask: np.ndarray           # on the record
+    ranking: list
+    noise: float
+    fits: dict = field(default_factory=dict)       # cause -> Fit / rotor fit
+    config: object = None              # Config (bench) or RotorConfig (rotor) of the extension
+    baseline_config: object = None
+    grid: replay.Grid | None = None
+    extras: dict = field(default_factory=dict)
+
+    def metrics(self, pred) -> dict:
+        y = self.measurement.y[self.heldout_mask]
+        span = float(np.ptp(y)) if y.size else 0.0
+        return _metrics(y, np.asarray(pred)[self.heldout_mask], span)
+
+    def heldout_span(self) -> list:
+        t = self.measurement.t[self.heldout_mask]
+        return [float(t[0]), float(t[-1])]
+
+    def as_json(self) -> dict:
+        b = self.metrics(self.baseline_pred)
+        e = self.metrics(self.extended_pred)
+        gain = 1.0 - e["rmse"] / b["rmse"] if b["rmse"] > 0 else 0.0
+        out = {"cause": self.cause, "confidence": round(float(self.confidence), 4),
+               "parameters": {k: float(v) for k, v in self.parameters.items()},
+               "baseline": b, "extended": e, "gain": float(gain), "heldout": self.heldout_span(),
+               "ranking": self.ranking, "noise_rms": float(self.noise),
+               "setup": self.measurement.setup, "measurement": str(self.measurement.csv_path)}
+        if self.config is not None:
+            out["system_parameters"] = self.config.system_parameters()
+            if isinstance(self.config, Config):
+                out["sensor_fmu"] = self.config.sensor_fmu
+            else:
+                out["rotor_fmu"] = self.config.fmu
+        if self.measurement.setup == "rotor":
+            out["heldout_rows"] = [int(i) + 1 for i in np.flatnonzero(self.heldout_mask)]
+        out.update(self.extras)
+        return out
+
+
+def _select(mse0: float, mses: dict, n_params: dict, sigma2: float, n_h: int):
+    """The parsimony rule of the module docstring -> (cause, confidence, significant set)."""
+    thr = sigma2 * max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))
+    sig = {c: m for c, m in mses.items() if mse0 - m > thr}
+    if not sig:
+        best_impr = max([mse0 - m for m in mses.values()] + [0.0])
+        return "none", float(np.clip(1.0 - 0.5 * best_impr / thr, 0.0, 1.0)), sig, thr
+    best = min(sig, key=sig.get)
+    tol = max(thr, 0.1 * (sig[best] - sigma2))
+    near = [c for c in sig if sig[c] <= sig[best] + tol]
+    chosen = min(near, key=lambda c: (n_params[c], sig[c]))
+    excess = max(mse0 - sigma2, 1e-300)
+    e_c = float(np.clip((mse0 - sig[chosen]) / excess, 0.0, 1.0))
+    others = [m for c, m in mses.items() if c != chosen and chosen not in NESTED.get(c, ())]
+    if others:
+        ex_c = max(sig[chosen] - sigma2, 0.0)
+        ex_o = max(min(others) - sigma2, 1e-300)
+        sep = float(np.clip(1.0 - ex_c / ex_o, 0.0, 1.0))
+    else:
+        sep = 1.0
+    return chosen, e_c * (0.5 + 0.5 * sep), sig, thr
+
+
+def _ranking(mse0, mses, n_params, sig, chosen):
+    rows = [{"cause": "none", "score": 0.0, "rmse": math.sqrt(mse0), "n_params": 0, "significant": False}]
+    for c, m in mses.items():
+        rows.append({"cause": c, "score": 1.0 - math.sqrt(m) / math.sqrt(mse0) if mse0 > 0 else 0.0,
+                     "rmse": math.sqrt(m), "n_params": n_params[c], "significant": c in sig})
+    rows.sort(key=lambda r: (r["cause"] != chosen, -r["score"]))
+    for r in rows:
+        r["score"] = round(float(r["score"]), 6)
+    return rows
+
+
+def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagnosis:
+    grid = replay.bench_grid(m)
+    replay.sensor_parameters(m.design)       # a supported sensor, or a clear error
+    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
+                       bridge_fields=m.readout)
+    n = m.t.size
+    split_t = m.t[0] + FIT_FRACTION * (m.t[-1] - m.t[0])
+    held = m.t > split_t
+    train = ~held
+    if held.sum() < 10 or train.sum() < 10:
+        raise FlexError(f"{m.csv_path}: too short to diagnose ({n} samples; needs 10 in each part)")
+    base = chain.voltage(Config())
+    base_rec = grid.to_record(base)
+    # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
+    # replay's discretisation (~1e-7 of the span at 1 ms, first-order hold), which no cause explains
+    sigma = max(noise_rms(m.y - base_rec), SIGMA_FLOOR * float(np.ptp(m.y)))
+    hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
+    fits = {}
+    for i, c in enumerate(causes):
+        fits[c] = extensions.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints)
+        if progress:
+            progress(c, (i + 1) / len(causes))
+    y_h = m.y[held]
+    mse0 = float(np.mean((y_h - base_rec[held]) ** 2))
+    preds = {c: grid.to_record(f.prediction) for c, f in fits.items()}
+    mses = {c: float(np.mean((y_h - p[held]) ** 2)) for c, p in preds.items()}
+    n_params = {c: f.n_params for c, f in fits.items()}
+    # the noise level: the estimator, unless a model leaves less on held-out data
+    sigma2 = sigma ** 2
+    cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, int(held.sum()))
+    ranking = _ranking(mse0, mses, n_params, sig, cause)
+    if cause == "none":
+        ext, params, cfg = base_rec, {}, Config()
+    else:
+        ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
+    return Diagnosis(m, cause, conf, params, base_rec, ext, held, ranking, sigma, fits, cfg, Config(), grid,
+                     extras={"significance_threshold_mse": thr, "evaluations": chain.evaluations})
+
+
+def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
+    grid = replay.rotor_grid(m)
+    n = m.t.size
+    idx = np.arange(n)
+    held = idx % ROTOR_HOLDOUT_EVERY == ROTOR_HOLDOUT_EVERY - 1
+    train = ~held
+    if train.sum() < 4 or held.sum() < 2:
+        raise FlexError(f"{m.csv_path}: {n} rows are too few to diagnose a rotor (needs at least 6)")
+    w = m.u
+    # baseline: f = c_f |w| w through the origin, c_f fitted on the fitting rows
+    X0 = (np.abs(w) * w)[:, None]
+    c_f = float(np.linalg.lstsq(X0[train], m.y[train], rcond=None)[0][0])
+    base_cfg = replay.RotorConfig("Rotors", {"c_f": c_f})
+    base = replay.rotor_thrust(w, base_cfg)
+    # thrust_curve: f = p2 n^2 + p1 n + p0 (n in rev/s, the Eq. 5.7 form), no idle clip on a stand
+    n_hz = w / (2.0 * math.pi)
+    X = np.column_stack([n_hz ** 2, n_hz, np.ones_like(n_hz)])
+    p2, p1, p0 = (float(v) for v in np.linalg.lstsq(X[train], m.y[train], rcond=None)[0])
+    cfg = replay.RotorConfig("PropellerRotors", {"p2": p2, "p1": p1, "p0": p0, "idle_speed": 0.0})
+    ext = replay.rotor_thrust(w, cfg)
+    dof = max(int(train.sum()) - 3, 1)
+    sigma = float(np.sqrt(np.sum((m.y[train] - ext[train]) ** 2) / dof))
+    y_h = m.y[held]
+    mse0 = float(np.mean((y_h - base[held]) ** 2))
+    mses = {"thrust_curve": float(np.mean((y_h - ext[held]) ** 2))}
+    cause, conf, sig, thr = _select(mse0, mses, {"thrust_curve": 3}, sigma ** 2, int(held.sum()))
+    ranking = _ranking(mse0, mses, {"thrust_curve": 3}, sig, cause)
+    if progress:
+        progress("thrust_curve", 1.0)
+    params = {"p2": p2, "p1": p1, "p0": p0} if cause != "none" else {}
+    extras = {"significance_threshold_mse": thr, "baseline_parameters": {"c_f": c_f},
+              "units": {"speed": "rad/s (input converted from " + m.units.get("speed", "?") + ")",
+                        "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"}}
+    return Diagnosis(m, cause, conf, params, base, ext if cause != "none" else base, held, ranking, sigma,
+                     {"thrust_curve": cfg}, cfg if cause != "none" else base_cfg, base_cfg, grid, extras)
+
+
+def diagnose(m: Measurement, progress=None) -> Diagnosis:
+    """Diagnose a measurement (vectorised models only; :func:`run_diagnosis` adds the FMU runs)."""
+    if m.setup == "bench":
+        return diagnose_bench(m, progress=progress)
+    if m.setup == "rotor":
+        return diagnose_rotor(m, progress=progress)
+    raise FlexError(f"{m.rig_path}: setup {m.setup!r} cannot be diagnosed")
+
+
+def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots: bool = True,
+                  progress=None) -> tuple[Diagnosis, dict]:
+    """Diagnose, run baseline and extended system through the FMUs, write everything into ``out``.
+
+    Nothing is written to ``out`` if anything fails (the files are made in a
+    temporary folder beside it and moved at the end).
+    """
+    d = diagnose(m, progress=progress)
+    out = Path(out)
+    parent = out.parent if out.parent.exists() else None
+    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_diagnose_", dir=parent))
+    try:
+        name = m.output_name
+        if m.setup == "bench":
+            sb = replay.write_bench_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
+                                           f"Baseline model of {m.name}")
+            se = replay.write_bench_system(tmp / "extended.toml", m, d.grid, d.config,
+                                           f"Extended model of {m.name}: cause {d.cause}")
+        else:
+            sb = replay.write_rotor_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
+                                           f"Baseline model of {m.name} (quadratic through the origin)")
+            se = replay.write_rotor_system(tmp / "extended.toml", m, d.grid, d.config,
+                                           f"Extended model of {m.name}: cause {d.cause}")
+        fb = replay.run(sb, d.grid, name, fmu_dir)
+        fe = replay.run(se, d.grid, name, fmu_dir)
+        for fn, v in (("baseline.csv", fb), ("extended.csv", fe)):
+            np.savetxt(tmp / fn, np.column_stack([m.t, v]), delimiter=",", header=f"time,{name}",
+                       comments="", fmt="%.12g")
+        # the co-simulation is the result; the vectorised fit must agree with it
+        scale = max(float(np.ptp(m.y)), 1e-300)
+        dev = max(float(np.max(np.abs(fb - d.baseline_pred))), float(np.max(np.abs(fe - d.extended_pred))))
+        d.baseline_pred, d.extended_pred = fb, fe
+        result = d.as_json()
+        result["fmu_vs_vectorised_max_relative"] = dev / scale
+        if plots:
+            from flexfmu.diagnosis import report
+            from flexfmu.diagnosis.residuals import diagnostics
+            diag = diagnostics(m.t, m.u, m.y, fb, noise_rms=d.noise, y_ext=fe)
+            result["diagnostics"] = _jsonable(diag)
+            units = {"force": "N", "voltage": "V", "speed": "rad/s", "thrust": "N"}
+            pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, tmp, f"{m.input_name} [{units[m.input_name]}]",
+                                         f"{name} [{units[name]}]", diag)
+            if m.setup == "rotor":
+                pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause))
+            report.write_report(tmp / "report.md", result, diag, pngs, m.name)
+        (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
+        out.mkdir(parents=True, exist_ok=True)
+        for f in tmp.iterdir():
+            target = out / f.name
+            if target.is_dir():
+                shutil.rmtree(target)
+            shutil.move(str(f), target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return d, result
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x

@@ -1,0 +1,155 @@
+"""Parameter sets of the two airframes (thesis Table 6.1) and the controller.
+
+Two inconsistencies of Table 6.1 are made explicit here (see
+``docs/thesis-inconsistencies.md``):
+
+(a) The rigid inertia 0.0146 kg m2 is Eq. 6.1 for a uniform 0.46 kg, 616 mm
+    beam. The flexible model puts 0.13 kg at each motor, 308 mm from the
+    centre, so its inertia about the centre of mass in the undeformed pose is
+    ``J_b + 2 (J_a + m_a (l_h + l_a)^2) = 0.02678 kg m2``.
+    :data:`THESIS_RIGID` keeps the thesis value, :func:`equivalent_rigid`
+    gives the rigid body with the flexible model's mass distribution (the
+    rigid limit K -> inf of the flexible airframe). The rigid-vs-flexible
+    comparison uses the equivalent set, so the difference it shows is the
+    flexibility and nothing else.
+
+(b) Section 5.3 computes c = 2 zeta omega_n m = 0.606 with the arm *mass*
+    (kg). A rotational hinge needs the inertia about the hinge:
+    c = 2 zeta sqrt(K I) with I = K / omega_n^2 from the measured 21.3 Hz,
+    i.e. c = 2 zeta K / omega_n = 0.0218 N m s/rad.
+    :data:`C_THESIS` is the default, :data:`C_CONSISTENT` the consistent one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from flexfmu.errors import FlexError
+
+G = 9.81  # gravitational acceleration [m/s2], Table 6.1
+
+#: measured hinge stiffness (5.2.2) [N m/rad]
+K_MEASURED = 83.9
+#: measured natural frequency of the arm with motor (5.3) [Hz]
+FN_MEASURED = 21.3
+#: measured logarithmic decrement (5.3) [-]
+LOGDEC_MEASURED = 0.1094
+
+
+def zeta_from_logdec(delta: float) -> float:
+    """Damping ratio from a logarithmic decrement, Eq. 3.25."""
+    return delta / math.sqrt(delta**2 + (2 * math.pi) ** 2)
+
+
+ZETA_MEASURED = zeta_from_logdec(LOGDEC_MEASURED)  # 0.0174
+_OMEGA_N = 2 * math.pi * FN_MEASURED                # Eq. 3.24
+#: thesis damping (5.3): 2 zeta omega_n m with m = 0.13 kg [reported as N m s/rad]
+C_THESIS = 0.606
+#: damping consistent with K, f_n and the log decrement: 2 zeta K / omega_n [N m s/rad]
+C_CONSISTENT = 2 * ZETA_MEASURED * K_MEASURED / _OMEGA_N
+
+
+def _check_positive(obj, names):
+    for n in names:
+        v = getattr(obj, n)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise FlexError(f"parameter {n} = {v!r} must be a positive finite number")
+
+
+@dataclass(frozen=True)
+class RigidParams:
+    """Rigid 2D multirotor, Eq. 3.36."""
+
+    m: float = 0.46        # total mass [kg]
+    J: float = 0.0146      # inertia about the centre of mass [kg m2]
+    L: float = 0.308       # centre to motor (half of 616 mm) [m]
+    g: float = G           # gravity [m/s2]
+
+    def __post_init__(self):
+        _check_positive(self, ("m", "J", "L", "g"))
+
+
+@dataclass(frozen=True)
+class FlexibleParams:
+    """Flexible 2D multirotor with elastic hinges, Eqs. 3.37-3.45, Table 6.1."""
+
+    m_b: float = 0.2         # body mass at the body centre [kg]
+    J_b: float = 0.0016      # body inertia about its centre [kg m2]
+    m_a: float = 0.13        # arm mass, lumped at the motor [kg]
+    J_a: float = 0.00026     # arm inertia about the motor point [kg m2]
+    l_h: float = 0.1538      # body centre to hinge [m]
+    l_a: float = 0.1542      # hinge to motor [m]
+    K: float = K_MEASURED    # hinge stiffness [N m/rad]
+    c: float = C_THESIS      # hinge damping [N m s/rad]
+    g: float = G             # gravity [m/s2]
+
+    def __post_init__(self):
+        _check_positive(self, ("m_b", "J_b", "m_a", "l_h", "l_a", "K", "g"))
+        for n in ("J_a", "c"):
+            v = getattr(self, n)
+            if not (math.isfinite(v) and v >= 0):
+                raise FlexError(f"parameter {n} = {v!r} must be a non-negative finite number")
+
+    def as_tuple(self) -> tuple:
+        """Parameters in the order of ``_flexible_eom.PARAMS``."""
+        return (self.m_b, self.J_b, self.m_a, self.J_a, self.l_h, self.l_a, self.K, self.c, self.g)
+
+    @property
+    def total_mass(self) -> float:
+        return self.m_b + 2 * self.m_a
+
+    def with_(self, **kw) -> "FlexibleParams":
+        return replace(self, **kw)
+
+
+def equivalent_rigid(p: FlexibleParams = FlexibleParams()) -> RigidParams:
+    """The rigid body the flexible model becomes when K -> inf (inconsistency a)."""
+    L = p.l_h + p.l_a
+    J = p.J_b + 2 * (p.J_a + p.m_a * L**2)
+    return RigidParams(m=p.total_mass, J=J, L=L, g=p.g)
+
+
+#: Table 6.1 as printed (rigid inertia of a uniform beam, Eq. 6.1)
+THESIS_RIGID = RigidParams()
+#: rigid set with the flexible model's mass distribution
+EQUIVALENT_RIGID = equivalent_rigid()
+
+RIGID_SETS = {"thesis": THESIS_RIGID, "equivalent": EQUIVALENT_RIGID}
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """PD gains of the planar geometric controller (3.5.1), see controller.py.
+
+    Position loop: a_cmd = a_ref + kp e_p + kd e_v  (per unit mass)
+    Attitude loop: alpha_cmd = kr e_phi + kw e_omega (per unit inertia)
+    Defaults: position natural frequency 2 rad/s, attitude 12 rad/s, both
+    critically damped (zeta = 1), a 6x bandwidth separation.
+    """
+
+    kp: float = 4.0      # [1/s2]
+    kd: float = 4.0      # [1/s]
+    kr: float = 144.0    # [1/s2]
+    kw: float = 24.0     # [1/s]
+
+    def __post_init__(self):
+        _check_positive(self, ("kp", "kd", "kr", "kw"))
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """The controller's own rigid model (it knows nothing of the hinges)."""
+
+    m: float = EQUIVALENT_RIGID.m     # [kg]
+    J: float = EQUIVALENT_RIGID.J     # [kg m2]
+    L: float = EQUIVALENT_RIGID.L     # [m]
+    c_f: float = 12.5e-4              # lift coefficient [N s2/rad2], Eq. 3.26
+    g: float = G                      # [m/s2]
+    u_min: float = 0.0                # lowest rotor command [rad2/s2]
+    u_max: float = 1.0e5              # highest rotor command [rad2/s2]
+    gains: ControllerGains = field(default_factory=ControllerGains)
+
+    def __post_init__(self):
+        _check_positive(self, ("m", "J", "L", "c_f", "g"))
+        if not self.u_max > self.u_min:
+            raise FlexError(f"u_max = {self.u_max} must exceed u_min = {self.u_min}")

@@ -1,0 +1,68 @@
+"""Rest-to-rest reference trajectory, thesis Eq. 3.46.
+
+p_ref = p_start + (p_end - p_start) s(tau),  tau = (t - t_start) / T,
+s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9,
+
+which is Eq. 3.46 written in the normalised time tau (the thesis writes it
+with t^5 (126 T^4 - 420 T^3 t + ...)/T^9). s has zero first to fourth
+derivatives at both ends, so the reference starts and ends at rest.
+Before ``t_start`` the reference holds the start, after ``t_start + T`` the end.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexfmu.errors import FlexError
+
+_C = np.array([126.0, -420.0, 540.0, -315.0, 70.0])  # coefficients of tau^5..tau^9
+
+
+def shape(tau):
+    """s, ds/dtau, d2s/dtau2 of Eq. 3.46 for tau in [0, 1] (clipped outside)."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    s = sum(c * tau ** (5 + k) for k, c in enumerate(_C))
+    ds = sum(c * (5 + k) * tau ** (4 + k) for k, c in enumerate(_C))
+    dds = sum(c * (5 + k) * (4 + k) * tau ** (3 + k) for k, c in enumerate(_C))
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Planar rest-to-rest move (Eq. 3.46)."""
+
+    x_start: float = 1.0   # [m]
+    z_start: float = 1.0   # [m]
+    x_end: float = 1.0     # [m]
+    z_end: float = 1.0     # [m]
+    t_start: float = 1.0   # [s]
+    duration: float = 5.0  # [s]
+
+    def __post_init__(self):
+        for n in ("x_start", "z_start", "x_end", "z_end", "t_start", "duration"):
+            if not math.isfinite(getattr(self, n)):
+                raise FlexError(f"trajectory parameter {n} = {getattr(self, n)!r} is not finite")
+        if not self.duration > 0:
+            raise FlexError(f"trajectory parameter duration = {self.duration} must be > 0 s")
+
+    def evaluate(self, t):
+        """Return (x, z, vx, vz, ax, az) of the reference at time(s) t."""
+        T = self.duration
+        tau = (np.asarray(t, dtype=float) - self.t_start) / T
+        inside = (tau > 0) & (tau < 1)
+        s, ds, dds = shape(tau)
+        ds = np.where(inside, ds, 0.0)
+        dds = np.where(inside, dds, 0.0)
+        dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
+        return (self.x_start + dx * s, self.z_start + dz * s,
+                dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
+
+
+#: the three trajectories of thesis 6.1, from the hover at (1, 1)
+SCENARIOS = {
+    "traj1": dict(x_end=1.0, z_end=2.0),   # T1: +1 m in z
+    "traj2": dict(x_end=2.0, z_end=1.0),   # T2: +1 m in x
+    "traj3": dict(x_end=2.0, z_end=2.0),   # T3: diagonal to (2, 2)
+}

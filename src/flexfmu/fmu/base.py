@@ -1,0 +1,317 @@
+"""Thin layer over pythonfmu for the FMU wrappers in ``fmus/``.
+
+pythonfmu 0.7 writes neither units nor unit definitions. :class:`FlexSlave`
+adds both: every port is declared with :meth:`FlexSlave.port` (name,
+causality, unit, description, start), the ``<Real unit=...>`` attribute is
+written, and ``<UnitDefinitions>`` (with SI base-unit exponents) is inserted
+where FMI 2.0 wants it. A wrapper declares ports, builds its library model in
+``exit_initialization_mode`` from the parameter values, and delegates
+``do_step`` to it. Errors raised by the model are logged through the FMI
+logger with the instance name, variable and time, and the step returns
+fmi2Error (pythonfmu turns the exception into the status).
+"""
+from __future__ import annotations
+
+import copy
+import math
+import sys
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
+
+# SI base-unit exponents of the units the project uses (FMI 2.0 BaseUnit)
+UNITS = {
+    "s": dict(s=1), "m": dict(m=1), "rad": dict(rad=1), "kg": dict(kg=1),
+    "m/s": dict(m=1, s=-1), "m/s2": dict(m=1, s=-2), "rad/s": dict(rad=1, s=-1),
+    "rad/s2": dict(rad=1, s=-2), "rad2/s2": dict(rad=2, s=-2), "N": dict(kg=1, m=1, s=-2),
+    "N.m": dict(kg=1, m=2, s=-2), "N.s": dict(kg=1, m=1, s=-1), "N.s2": dict(kg=1, m=1), "N.m/rad": dict(kg=1, m=2, s=-2, rad=-1),
+    "N.m.s/rad": dict(kg=1, m=2, s=-1, rad=-1), "kg.m2": dict(kg=1, m=2),
+    "N.s2/rad2": dict(kg=1, m=1, rad=-2), "1/s": dict(s=-1), "1/s2": dict(s=-2),
+    "V": dict(kg=1, m=2, s=-3, A=-1), "V/s": dict(kg=1, m=2, s=-4, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),
+    "1": dict(), "dB": dict(), "Pa": dict(kg=1, m=-1, s=-2),
+}
+
+_CAUS = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
+         "parameter": Fmi2Causality.parameter, "local": Fmi2Causality.local}
+
+
+class ReportedError(RuntimeError):
+    """An error already logged through the FMI logger (see FlexSlave.fail)."""
+
+
+class UnitReal(Real):
+    """A Real that writes its ``unit`` attribute."""
+
+    def __init__(self, name, unit: str, **kw):
+        super().__init__(name, **kw)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        node.find("Real").set("unit", self.unit)
+        return node
+
+
+#: references to the wrapper modules' globals, one per class statement (see FlexSlave)
+_WRAPPER_GLOBALS: list = []
+
+
+class FlexSlave(Fmi2Slave):
+    """Base of every flexfmu FMU: declared ports with units, clear errors."""
+
+    def __init_subclass__(cls, **kw):
+        # pythonfmu 0.7's C++ findClass re-executes the wrapper module on every
+        # fmi2Instantiate and then Py_DECREFs the module dict it only borrowed
+        # (PyModule_GetDict). Each instantiation thus drops one reference to the
+        # wrapper module's globals; a wrapper without functions of its own loses
+        # them at the first instantiation (the next instance in the process fails
+        # with "module has no attribute ..." or crashes). The re-execution runs
+        # the class statement, so holding one reference per class statement
+        # balances the extra decref exactly.
+        super().__init_subclass__(**kw)
+        mod = sys.modules.get(cls.__module__)
+        if mod is not None:
+            _WRAPPER_GLOBALS.append(vars(mod))
+
+    author = "flexfmu"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._units: set[str] = set()
+        self._outputs: list[str] = []
+        self._reals: dict[int, str] = {}    # value reference -> attribute of every Real port
+        self.time = 0.0
+
+    def port(self, name: str, causality: str, unit: str, description: str, start: float = 0.0):
+        """Declare a Real port backed by the attribute ``name`` (start value ``start``)."""
+        if unit not in UNITS:
+            raise ValueError(f"{type(self).__name__}.{name}: unknown unit {unit!r}")
+        setattr(self, name, float(start))
+        kw = {}
+        if causality == "parameter":
+            kw["variability"] = Fmi2Variability.fixed
+        elif causality == "output":
+            self._outputs.append(name)
+        self._units.add(unit)
+        var = UnitReal(name, unit, causality=_CAUS[causality], description=description, **kw)
+        self.register_variable(var)
+        self._reals[var.value_reference] = name
+
+    def flag(self, name: str, description: str, start: bool):
+        """Declare a Boolean parameter backed by the attribute ``name``."""
+        setattr(self, name, bool(start))
+        self.register_variable(Boolean(name, causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description=description))
+
+    def text(self, name: str, description: str, start: str):
+        """Declare a String parameter backed by the attribute ``name`` (a file path, a column name)."""
+        setattr(self, name, str(start))
+        self.register_variable(String(name, causality=Fmi2Causality.parameter,
+                                      variability=Fmi2Variability.fixed,
+                                      description=description))
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._dirty = True
+
+    # -- direct feedthrough -----------------------------------------------------
+    #: algebraic FMUs set this and implement compute(): outputs then follow the
+    #: inputs at every get, also before the first step (initial propagation)
+    feedthrough = False
+    _dirty = True
+
+    def compute(self) -> None:  # pragma: no cover - overridden by algebraic FMUs
+        pass
+
+    def set_real(self, vrs, values):
+        # the ports are plain attributes: set them directly (pythonfmu's per-variable
+        # getter/setter lambdas and type checks cost more than the models' own steps)
+        names = self._reals
+        try:
+            for vr, value in zip(vrs, values):
+                setattr(self, names[vr], value)
+        except KeyError:
+            super().set_real(vrs, values)   # not a Real port: pythonfmu's own error
+        self._dirty = True
+
+    _in_init = False
+
+    def enter_initialization_mode(self):
+        self._in_init = True
+        self._dirty = True
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._dirty = True
+
+    def get_real(self, vrs):
+        # FMI 2.0: outputs are computable in Initialization Mode (libcosim reads
+        # them there to propagate initial values): build the model on demand
+        if self._in_init and self._dirty:
+            self._dirty = False
+            self.guarded(self.initialise, what="initialisation", t=self.time)
+        elif self.feedthrough and self._dirty and self._initialised:
+            self._dirty = False
+            self.guarded(self.compute, what="output evaluation", t=self.time)
+        names = self._reals
+        try:
+            return [float(getattr(self, names[vr])) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)    # not a Real port: pythonfmu's own error
+
+    _initialised = False
+
+    def exit_initialization_mode(self):
+        self._in_init = False
+        self.guarded(self.initialise, what="initialisation", t=self.time)
+        self._initialised = True
+        self._dirty = True
+
+    def initialise(self) -> None:  # pragma: no cover - overridden
+        """Build the library model from the parameters (called once)."""
+
+    def do_step(self, current_time, step_size):
+        """Algebraic FMUs (``feedthrough``): the outputs at the end of the step are
+        ``compute()`` of the inputs held over it. FMUs with state override this."""
+        self.time = current_time + step_size
+        self.compute()
+        self._dirty = False
+        return True
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = float(start_time)
+
+    # -- FMU state (canGetAndSetFMUstate): the declared variables plus the model
+    _STATE_KEYS = ("model", "time", "_dirty", "_initialised", "_in_init")
+
+    def _get_fmu_state(self):
+        return {"vars": super()._get_fmu_state(),
+                "py": copy.deepcopy({k: self.__dict__[k] for k in self._STATE_KEYS
+                                     if k in self.__dict__})}
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state["vars"])
+        self.__dict__.update(copy.deepcopy(state["py"]))
+
+    def to_xml(self, model_options=dict()) -> Element:
+        root = super().to_xml(model_options)
+        # FMI 2.0: every output with initial="calculated" is an InitialUnknown
+        structure = root.find("ModelStructure")
+        outs = structure.find("Outputs")
+        if outs is not None:
+            init = SubElement(structure, "InitialUnknowns")
+            for u in outs:
+                SubElement(init, "Unknown", index=u.get("index"))
+        ud = Element("UnitDefinitions")
+        for u in sorted(self._units):
+            un = SubElement(ud, "Unit", name=u)
+            if UNITS[u]:
+                SubElement(un, "BaseUnit", {k: str(v) for k, v in UNITS[u].items()})
+        idx = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(idx, ud)
+        return root
+
+    # -- errors -----------------------------------------------------------------
+    def fail(self, message: str) -> None:
+        """Log ``message`` (prefixed with the instance) as an FMI error and raise."""
+        text = f"{self.instance_name}: {message}"
+        self.log(text, status=Fmi2Status.error, category="logStatusError")
+        raise ReportedError(text)
+
+    def check_outputs(self, t: float) -> None:
+        """Fail with the variable name and time if an output is not finite."""
+        if math.isfinite(sum([getattr(self, n) for n in self._outputs])):
+            return                          # the common case: one check (a sum of finite values)
+        for n in self._outputs:             # a NaN/inf somewhere (or the sum overflowed): name it
+            v = getattr(self, n)
+            if not math.isfinite(v):
+                self.fail(f"output {n} = {v} is not finite at t = {t:g} s")
+
+    def guarded(self, fn, *args, what: str = "step", t: float = float("nan")):
+        """Call ``fn``; turn any exception into a logged FMI error naming ``what`` and ``t``."""
+        try:
+            return fn(*args)
+        except ReportedError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
+            self.fail(f"{what} failed at t = {t:g} s: {exc}")
+
+
+class RotorsSlave(FlexSlave):
+    """Ports shared by the Rotors variants (interface contract): ``u1``, ``u2`` [rad2/s2],
+    ``height`` [m] in, ``f1``, ``f2`` [N] out. Subclasses declare their parameters, call
+    :meth:`rotor_ports` and implement ``thrust(u)`` (one rotor, a library call)."""
+
+    feedthrough = True
+
+    def rotor_ports(self, hover_u: float, model: str = ""):
+        self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
+        self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
+        self.port("height", "input", "m", "height above ground (unused by this model)", 1.0)
+        self.port("f1", "output", "N", "thrust of rotor 1 (left)" + model)
+        self.port("f2", "output", "N", "thrust of rotor 2 (right)" + model)
+
+    def thrust(self, u: float) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def initialise(self):
+        self.compute()
+
+    def compute(self):
+        self.f1 = self.thrust(self.u1)
+        self.f2 = self.thrust(self.u2)
+        self.check_outputs(self.time)
+
+
+_AIRFRAME_OUT = (
+    ("x", "m", "body centre x"), ("z", "m", "body centre z"),
+    ("phi", "rad", "body pitch angle (Eq. 3.33, counter-clockwise with x right, z up)"),
+    ("vx", "m/s", "body velocity x"), ("vz", "m/s", "body velocity z"),
+    ("omega", "rad/s", "body angular velocity"),
+    ("beta1", "rad", "hinge angle arm 1 (left), positive tip up"),
+    ("beta2", "rad", "hinge angle arm 2 (right), positive tip up"),
+    ("beta1_dot", "rad/s", "hinge rate arm 1"), ("beta2_dot", "rad/s", "hinge rate arm 2"),
+    ("moment1", "N.m", "bending moment carried by hinge 1"),
+    ("moment2", "N.m", "bending moment carried by hinge 2"),
+)
+
+
+class AirframeSlave(FlexSlave):
+    """Ports shared by RigidAirframe and FlexibleAirframe (interface contract).
+
+    Subclasses declare their parameters, then call :meth:`airframe_ports`,
+    and implement ``make_model()`` returning a :class:`flexfmu.flight.airframe.Airframe`.
+    """
+
+    def airframe_ports(self):
+        self.port("x0", "parameter", "m", "initial x", 1.0)
+        self.port("z0", "parameter", "m", "initial z", 1.0)
+        self.port("phi0", "parameter", "rad", "initial pitch angle", 0.0)
+        self.port("f1", "input", "N", "thrust of rotor 1 (left)", 0.46 * 9.81 / 2)
+        self.port("f2", "input", "N", "thrust of rotor 2 (right)", 0.46 * 9.81 / 2)
+        for n, u, d in _AIRFRAME_OUT:
+            self.port(n, "output", u, d)
+        self.model = None
+
+    def make_model(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def initialise(self):
+        self.model = self.make_model()
+        self._publish()
+
+    def _publish(self):
+        for k, v in self.model.outputs(self.f1, self.f2).items():
+            setattr(self, k, v)
+
+    def do_step(self, current_time, step_size):
+        t = current_time
+        self.guarded(self.model.step, self.f1, self.f2, step_size, t, what="airframe step", t=t)
+        self.time = current_time + step_size
+        self._publish()
+        self.check_outputs(self.time)
+        return True

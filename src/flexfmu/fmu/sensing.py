@@ -1,0 +1,403 @@
+"""FMU wrapper bases of the sensor chain and the bench rigs (thin: all physics in the library).
+
+The wrappers in ``fmus/`` (StrainSensor, StrainSensorHysteresis,
+StrainSensorCreep, StrainSensorHysteresisCreep, Readout, ClampedArm,
+ForceProfile) are a few lines each: they subclass a class of this module.
+
+Timing (the library steppers' rule)
+-----------------------------------
+``fmi2DoStep(t, h)`` calls the library stepper with the inputs held over
+[t, t + h] and publishes its outputs at t + h:
+
+* StrainSensor: ``StrainSensor.step(t, h, beta, moment)``;
+* ClampedArm: ``ClampedArm.step(t, h, force)``;
+* Readout: ``ReadoutStepper.step(t + h, dr_top, dr_bottom)`` (algebraic
+  plus sample-and-hold, evaluated at the end of the step);
+* ForceProfile: ``force_profile(name, t + h)``.
+
+Before the first step the outputs are those of the library's first call
+(``step(t0, 0, inputs)``: state at rest under the inputs, the first Readout
+sample at t0). Until the first ``fmi2DoStep`` the FMU re-initialises (library
+``reset()`` then the first call) whenever its inputs are changed, so a
+master's initial propagation (set inputs, get outputs, possibly twice) gives
+the same start as one direct library call on the final initial inputs. On
+the master's Gauss-Seidel grid a chain of these FMUs therefore equals the
+library's vectorised ``simulate`` on the same grid.
+
+ForceProfile selects its profile by the Real parameter ``profile_id``:
+0 = sine, 1 = sweep, 2 = stair, 3 = impulse (:data:`PROFILE_IDS`); one FMU,
+so a system file switches the profile with one parameter.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from flexfmu import _checks
+
+from flexfmu.sensing import beam
+from flexfmu.sensing.rig import IDLE_SPEED, ClampedArmParams, force_profile, speed_for_thrust
+from flexfmu.sensing.rig import ClampedArm as ArmModel
+from flexfmu.sensing.bridge import Readout as ReadoutParams
+from flexfmu.sensing.bridge import ReadoutStepper
+from flexfmu.errors import FlexError
+from flexfmu.fmu.base import FlexSlave, RotorsSlave
+from flexfmu.flight.rotors import POLY_57, command_to_speed, speed_to_command, thrust_polynomial
+from flexfmu.sensing.strain_sensor import StrainSensor as SensorModel
+from flexfmu.sensing.strain_sensor import StrainSensorParams
+
+#: StrainSensor ``strain_model`` -> strain model of :mod:`flexfmu.sensing.beam`
+STRAIN_MODEL_IDS = beam.STRAIN_MODELS
+#: ForceProfile ``profile_id`` -> profile name of :func:`flexfmu.sensing.rig.force_profile`
+PROFILE_IDS = ("sine", "sweep", "stair", "impulse")
+
+
+class StepperSlave(FlexSlave):
+    """A library stepper behind an FMU (timing rule in the module docstring).
+
+    Subclasses declare ports, set ``inputs``/``outputs`` (attribute names in
+    the order of the library call and its result), and implement
+    ``make_model()`` and ``advance(t, dt)`` (one library call).
+    """
+
+    feedthrough = True      # lets a changed initial input re-initialise before the first step
+    _STATE_KEYS = tuple(getattr(FlexSlave, "_STATE_KEYS", ())) + ("_stepped",)
+    inputs: tuple = ()
+    outputs: tuple = ()
+
+    def make_model(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def advance(self, t: float, dt: float):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _in(self):
+        return [getattr(self, n) for n in self.inputs]
+
+    def _publish(self, values):
+        for n, v in zip(self.outputs, values):
+            setattr(self, n, float(v))
+        self.check_outputs(self.time)
+
+    def initialise(self):
+        self.model = self.make_model()
+        self._stepped = False
+        self.compute()
+
+    def compute(self):
+        if self._stepped:
+            return
+        self.model.reset()
+        self._publish(self.advance(self.time, 0.0))
+
+    def do_step(self, current_time, step_size):
+        self._stepped = True
+        self._dirty = False
+        vals = self.guarded(self.advance, current_time, step_size,
+                            what=f"{type(self).__name__} step", t=current_time)
+        self.time = current_time + step_size
+        self._publish(vals)
+        return True
+
+
+# ------------------------------------------------------------------ StrainSensor
+
+class StrainSensorSlave(StepperSlave):
+    """StrainSensor FMUs: ``variant`` is fixed per FMU (class attribute)."""
+
+    variant = "linear"
+    inputs = ("beta", "moment")
+    outputs = ("dr_top", "dr_bottom", "strain")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        p = StrainSensorParams(variant=self.variant)
+        d = p.design
+        self.port("Ls", "parameter", "m", "gauge (flexible section) length", d.Ls)
+        self.port("Lc", "parameter", "m", "rigid rod from the flexible section to the motor", d.Lc)
+        self.port("b", "parameter", "m", "width of the section", d.b)
+        self.port("d", "parameter", "m", "height of the section", d.d)
+        self.port("e", "parameter", "m", "gauge to neutral axis", d.e)
+        self.port("E", "parameter", "Pa", "Young's modulus", d.E)
+        self.port("GF", "parameter", "1", "gauge factor (Eq. 5.1)", d.GF)
+        self.port("force_ref", "parameter", "N", "full-scale force at the motor (hysteresis thresholds)",
+                  p.force_ref)
+        self.port("strain_model", "parameter", "1",
+                  "strain model: 0 = thesis Eq. 3.8/3.12 (default), 1 = beam e*M/(E*I), 2 = slope",
+                  float(STRAIN_MODEL_IDS.index(p.strain_model)))
+        self.port("nonlinearity2", "parameter", "1", "quadratic term n2 of the static gauge nonlinearity "
+                  "eps*(1 + n2 s + n3 s^2), s = eps/full-scale strain", p.nonlinearity2)
+        self.port("nonlinearity3", "parameter", "1", "cubic term n3 of the static gauge nonlinearity",
+                  p.nonlinearity3)
+        if "hysteresis" in self.variant:
+            self.port("hysteresis_fraction", "parameter", "1", "hysteretic share of the PI response",
+                      p.hysteresis_fraction)
+            self.port("hysteresis_span", "parameter", "1", "largest play threshold / full-scale strain",
+                      p.hysteresis_span)
+            self.port("hysteresis_thresholds", "parameter", "1", "number of plays (integer)",
+                      p.hysteresis_thresholds)
+            self.port("hysteresis_shape", "parameter", "1", "spread of the hysteretic weights over the "
+                      "plays, p_i ~ (i/(n-1))^shape (0 = equal, < 0 = on the small thresholds)",
+                      p.hysteresis_shape)
+        if "creep" in self.variant:
+            self.port("creep_amplitude", "parameter", "1", "Prony amplitude c_1", p.creep_amplitudes[0])
+            self.port("creep_tau", "parameter", "s", "Prony time constant tau_1", p.creep_taus[0])
+        self.port("beta", "input", "rad", "hinge angle (checked, not used: the strain follows the moment)")
+        self.port("moment", "input", "N.m", "bending moment carried by the hinge")
+        self.port("dr_top", "output", "1", "relative resistance change of the top gauge")
+        self.port("dr_bottom", "output", "1", "relative resistance change of the bottom gauge")
+        self.port("strain", "output", "1", "strain the gauges respond to")
+        self.model = None
+
+    def sensor_params(self) -> StrainSensorParams:
+        design = beam.design("design2", Ls=self.Ls, Lc=self.Lc, b=self.b, d=self.d, e=self.e,
+                             E=self.E, GF=self.GF)
+        i = self.strain_model
+        if i != round(i) or not 0 <= i < len(STRAIN_MODEL_IDS):
+            raise FlexError(f"strain_model must be one of 0..{len(STRAIN_MODEL_IDS) - 1} "
+                            f"({', '.join(STRAIN_MODEL_IDS)}), got {i}")
+        kw = dict(variant=self.variant, design=design, force_ref=self.force_ref,
+                  strain_model=STRAIN_MODEL_IDS[int(round(i))],
+                  nonlinearity2=self.nonlinearity2, nonlinearity3=self.nonlinearity3)
+        if "hysteresis" in self.variant:
+            kw.update(hysteresis_fraction=self.hysteresis_fraction, hysteresis_span=self.hysteresis_span,
+                      hysteresis_shape=self.hysteresis_shape,
+                      hysteresis_thresholds=int(round(self.hysteresis_thresholds)))
+        if "creep" in self.variant:
+            kw.update(creep_amplitudes=(self.creep_amplitude,), creep_taus=(self.creep_tau,))
+        return StrainSensorParams(**kw)
+
+    def make_model(self):
+        return SensorModel(self.sensor_params())
+
+    def advance(self, t, dt):
+        return self.model.step(t, dt, self.beta, self.moment)
+
+
+# ------------------------------------------------------------------ Readout
+
+class ReadoutSlave(StepperSlave):
+    """Readout FMU. FMI has no 'None': ``sample_rate`` 0 = sample every communication
+    point, ``adc_bits`` 0 = no quantisation, ``noise_db`` <= -300 = no noise,
+    ``pot_setting`` < 0 = balanced potentiometer."""
+
+    inputs = ("dr_top", "dr_bottom")
+    outputs = ("v_out", "v_bridge")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = ReadoutParams()
+        self.port("excitation", "parameter", "V", "bridge excitation (5 V Arduino, 2 V oscilloscope)", d.excitation)
+        self.port("gain", "parameter", "1", "amplifier gain (1, or 50 on the oscilloscope)", d.gain)
+        self.port("sample_rate", "parameter", "Hz", "sample rate (50 Keithley, 10e3 scope); 0 = every step",
+                  d.sample_rate)
+        self.port("adc_bits", "parameter", "1", "ADC resolution [bit]; 0 = no quantisation", d.adc_bits)
+        self.port("adc_range", "parameter", "V", "ADC full scale +- at the ADC input", d.adc_range)
+        self.port("noise_db", "parameter", "dB", "white noise power 10 log10(V_rms^2) at the bridge; "
+                  "<= -300 = off", d.noise_db)
+        self.port("r_top", "parameter", "Ohm", "base resistance of the top gauge (Table 4.5)", d.r_top)
+        self.port("r_bottom", "parameter", "Ohm", "base resistance of the bottom gauge (Table 4.5)", d.r_bottom)
+        self.port("r_pot", "parameter", "Ohm", "balancing potentiometer", d.r_pot)
+        self.port("pot_setting", "parameter", "1", "wiper fraction of V_ex; < 0 = balanced", -1.0)
+        self.flag("linearised", "use Eq. 5.2 instead of the exact bridge", d.linearised)
+        self.port("offset", "parameter", "V", "bridge imbalance referred to the bridge output", d.offset)
+        self.port("drift", "parameter", "V/s", "drift of the imbalance from the first time point", d.drift)
+        self.port("delay", "parameter", "s", "transport delay of the acquisition (0..10 s)", d.delay)
+        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
+        self.port("dr_top", "input", "1", "relative resistance change of the top gauge")
+        self.port("dr_bottom", "input", "1", "relative resistance change of the bottom gauge")
+        self.port("v_out", "output", "V", "recorded voltage (gain, noise, sample-and-hold, ADC)")
+        self.port("v_bridge", "output", "V", "noiseless bridge output")
+        self.model = None
+
+    def readout_params(self) -> ReadoutParams:
+        def whole(name):
+            v = getattr(self, name)
+            if v != round(v):
+                raise FlexError(f"{name} must be an integer, got {v}")
+            return int(round(v))
+
+        return ReadoutParams(
+            excitation=self.excitation, gain=self.gain,
+            sample_rate=self.sample_rate if self.sample_rate > 0 else None,
+            adc_bits=whole("adc_bits") if self.adc_bits > 0 else None,
+            adc_range=self.adc_range, noise_db=self.noise_db if self.noise_db > -300 else None,
+            r_top=self.r_top, r_bottom=self.r_bottom, r_pot=self.r_pot,
+            pot_setting=self.pot_setting if self.pot_setting >= 0 else None,
+            linearised=bool(self.linearised), seed=whole("seed"),
+            offset=self.offset, drift=self.drift, delay=self.delay)
+
+    def make_model(self):
+        return ReadoutStepper(self.readout_params())
+
+    def advance(self, t, dt):
+        return self.model.step(t + dt, self.dr_top, self.dr_bottom)
+
+
+# ------------------------------------------------------------------ bench rigs
+
+class ClampedArmSlave(StepperSlave):
+    inputs = ("force",)
+    outputs = ("beta", "moment", "tip_deflection")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = ClampedArmParams()
+        self.port("K", "parameter", "N.m/rad", "hinge stiffness (measured 83.9)", d.K)
+        self.port("f_d", "parameter", "Hz", "measured (damped) natural frequency", d.f_d)
+        self.port("log_decrement", "parameter", "1", "logarithmic decrement of the impulse response",
+                  d.log_decrement)
+        self.port("lever", "parameter", "m", "hinge to force distance", d.lever)
+        self.port("force", "input", "N", "force at the motor position")
+        self.port("beta", "output", "rad", "hinge angle, positive tip up")
+        self.port("moment", "output", "N.m", "bending moment the hinge carries, K beta + c beta'")
+        self.port("tip_deflection", "output", "m", "motor point deflection, lever sin(beta)")
+        self.model = None
+
+    def make_model(self):
+        return ArmModel(ClampedArmParams(K=self.K, f_d=self.f_d, log_decrement=self.log_decrement,
+                                         lever=self.lever))
+
+    def advance(self, t, dt):
+        return self.model.step(t, dt, self.force)
+
+
+class _Profile:
+    """A named force profile with fixed keyword arguments (library: force_profile)."""
+
+    def __init__(self, name, **kw):
+        self.name, self.kw = name, kw
+        force_profile(name, np.zeros(1), **kw)  # validates the arguments
+
+    def reset(self):
+        pass
+
+    def __call__(self, t):
+        return (float(force_profile(self.name, np.array([t]), **self.kw)[0]),)
+
+
+class ForceProfileSlave(StepperSlave):
+    """ForceProfile FMU: ``profile_id`` 0 sine, 1 sweep, 2 stair, 3 impulse."""
+
+    outputs = ("force",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("profile_id", "parameter", "1", "0 = sine, 1 = sweep, 2 = stair, 3 = impulse", 0.0)
+        self.port("t0", "parameter", "s", "start of the sine, sweep and stair", 0.0)
+        self.port("frequency", "parameter", "Hz", "sine frequency", 0.2)
+        self.port("f_min", "parameter", "N", "lowest force of the sine and sweep", 0.0)
+        self.port("f_max", "parameter", "N", "highest force of the sine and sweep", 12.0)
+        self.port("cycles", "parameter", "1", "sweep: periods per period length (integer)", 4.0)
+        self.port("low", "parameter", "N", "stair: first and last level", 2.0)
+        self.port("high", "parameter", "N", "stair: top level", 12.0)
+        self.port("stair_step", "parameter", "N", "stair: level increment", 2.0)
+        self.port("dwell", "parameter", "s", "stair: time per level", 5.0)
+        self.port("amplitude", "parameter", "N", "impulse: pulse height above the baseline", 5.0)
+        self.port("width", "parameter", "s", "impulse: pulse length", 2e-3)
+        self.port("impulse_time", "parameter", "s", "impulse: pulse start", 0.05)
+        self.port("baseline", "parameter", "N", "impulse: force outside the pulse", 0.0)
+        self.port("force", "output", "N", "force at the motor position")
+        self.model = None
+
+    def profile_kwargs(self) -> tuple[str, dict]:
+        i = self.profile_id
+        if i != round(i) or not 0 <= i < len(PROFILE_IDS):
+            raise FlexError(f"profile_id must be one of 0..{len(PROFILE_IDS) - 1} "
+                            f"({', '.join(PROFILE_IDS)}), got {i}")
+        name = PROFILE_IDS[int(round(i))]
+        kw = {"sine": dict(frequency=self.frequency, f_min=self.f_min, f_max=self.f_max, t0=self.t0),
+              "sweep": dict(cycles=int(round(self.cycles)), f_min=self.f_min, f_max=self.f_max, t0=self.t0),
+              "stair": dict(low=self.low, high=self.high, step=self.stair_step, dwell=self.dwell, t0=self.t0),
+              "impulse": dict(amplitude=self.amplitude, width=self.width, t0=self.impulse_time,
+                              baseline=self.baseline)}[name]
+        return name, kw
+
+    def make_model(self):
+        name, kw = self.profile_kwargs()
+        return _Profile(name, **kw)
+
+    def advance(self, t, dt):
+        return self.model(t + dt)
+
+
+# ------------------------------------------------------------------ playback, propeller bench
+# (Playback, PlaybackCommand, PropellerRotors; appended for issue 3)
+
+class _PlaybackSlave(StepperSlave):
+    """A CSV column played back (:class:`flexfmu.sensing.playback.Player`): every output is
+    ``scale * value(t + h)`` after ``doStep(t, h)`` (the StepperSlave timing rule).
+    An empty ``file`` (the default) plays nothing: the outputs are 0."""
+
+    out_unit = "N"
+    out_descriptions: tuple = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.text("file", "CSV file (header row, comma separated); relative paths: to the "
+                  "host's working directory, or in a system file to that file; empty = outputs 0", "")
+        self.text("column", "CSV column to play", self.default_column)
+        self.text("time_column", "CSV column holding the time [s], strictly increasing", "time")
+        self.port("scale", "parameter", "1", "factor applied to the played value", 1.0)
+        self.flag("hold", "true: zero-order hold (last row with time <= t); false: linear "
+                  "interpolation. Outside the recording the first/last value is held", False)
+        for name, desc in zip(self.outputs, self.out_descriptions):
+            self.port(name, "output", self.out_unit, desc)
+        self.model = None
+
+    def make_model(self):
+        from flexfmu.sensing.playback import Player
+        return Player(self.file, self.column, self.time_column, self.scale, self.hold)
+
+    def advance(self, t, dt):
+        v = self.model(t + dt)
+        return (v,) * len(self.outputs)
+
+
+class PlaybackSlave(_PlaybackSlave):
+    """Playback FMU: output ``force`` [N] = scale * column(t)."""
+
+    default_column = "force"
+    outputs = ("force",)
+    out_descriptions = ("force at the motor position: scale * recorded column",)
+
+
+class PlaybackCommandSlave(_PlaybackSlave):
+    """PlaybackCommand FMU: outputs ``u1`` = ``u2`` [rad2/s2] = scale * column(t), to drive Rotors."""
+
+    default_column = "u"
+    out_unit = "rad2/s2"
+    outputs = ("u1", "u2")
+    out_descriptions = ("rotor 1 command |w| w: scale * recorded column",
+                        "rotor 2 command |w| w: scale * recorded column")
+
+
+class PropellerRotorsSlave(RotorsSlave):
+    """Rotors with the bench-measured thrust curve Eq. 5.7 and idle clipping (thesis 5.3).
+
+    The command u = |w| w [rad2/s2] (w [rad/s], the Rotors contract) is turned
+    into the motor speed in Hz, |w| / (2 pi) (:func:`flexfmu.flight.rotors.command_to_speed`;
+    a negative command runs the motor at idle), and the thrust is
+    :func:`flexfmu.flight.rotors.thrust_polynomial` at that speed clipped at
+    ``idle_speed`` (16 Hz: F = 0.322 N, the thesis' "0.33 N"). The curve's
+    coefficients ``p2, p1, p0`` default to Eq. 5.7; the diagnosis of a
+    thrust-stand record sets them to the fitted curve. Algebraic
+    (direct feedthrough), like Rotors.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("idle_speed", "parameter", "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
+                  IDLE_SPEED)
+        self.port("p2", "parameter", "N.s2", "quadratic coefficient of the thrust curve, N per (rev/s)^2 "
+                  "(Eq. 5.7: 0.0016)", POLY_57[0])
+        self.port("p1", "parameter", "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)", POLY_57[1])
+        self.port("p0", "parameter", "N", "constant term (Eq. 5.7: 0.24)", POLY_57[2])
+        self.rotor_ports(float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2))), ", Eq. 5.7")
+
+    def initialise(self):
+        _checks.scalar("idle_speed", self.idle_speed, nonneg=True)
+        self.compute()
+
+    def thrust(self, u):
+        return float(thrust_polynomial(command_to_speed(u) / (2 * np.pi), (self.p2, self.p1, self.p0),
+                                       idle_hz=self.idle_speed))

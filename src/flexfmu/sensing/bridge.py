@@ -1,0 +1,336 @@
+"""Readout electronics: half Wheatstone bridge, amplifier, sampling, ADC, noise.
+
+Circuit (thesis Fig. 5.1, Sec. 5.1)
+-----------------------------------
+The two gauges form one half of the bridge: ``R_top`` from +V_ex to the mid
+node, ``R_bottom`` from the mid node to ground, so the gauge node sits at
+
+    V_g = V_ex * R_b / (R_t + R_b),   R_t = R_t0 (1 + dr_top),  R_b = R_b0 (1 + dr_bottom)
+
+The other half is the 200 kOhm balancing potentiometer (R1, R2 of Fig. 5.1)
+whose wiper sits at the fraction ``k`` of V_ex; it is set before a
+measurement so that V_o = 0 at zero load, ``k = R_b0 / (R_t0 + R_b0)``. The
+bridge output is
+
+    V_o = V_g - k V_ex                                     (exact bridge)
+
+With the gauges' own base resistances (Table 4.5, design 2: bottom 84.5 kOhm,
+top 108.5 kOhm) and opposite changes ``dr_bottom = -dr_top`` its slope at
+zero load is ``R_t0 R_b0/(R_t0+R_b0)^2 = 0.2461`` per unit ``-dr_top`` instead
+of the 1/4 of equal resistances. For equal base resistances and
+``dr_bottom = -dr_top`` the exact bridge is *exactly* linear and equals the
+thesis' Eq. 5.2:
+
+    V_o / V_ex = -(Delta R/R) / 2 = -GF eps / 2,   Delta R/R = dr_top     (Eq. 5.2)
+
+(general linearisation: ``V_o/V_ex = (dr_bottom - dr_top)/4``). The sign
+convention of ``dr_top``/``dr_bottom`` is in :mod:`flexfmu.sensing.gauge`: positive
+thrust gives a positive voltage with GF < 0.
+
+Recording chain
+---------------
+``v_bridge`` is the noiseless bridge output. The recorded ``v_out`` is
+
+    v_out = ADC( gain * (v_bridge(t - delay) + offset + drift (t - t0) + n) )  sampled and held
+
+* ``n``: white Gaussian noise referred to the bridge output, one independent
+  draw per sample, rms ``sqrt(10**(noise_db/10))``. The noise level is a
+  power in dB re 1 V^2: ``noise_db = 10*log10(V_rms^2) = 20*log10(V_rms)``;
+  the default -104.8 dB (Fig. 5.11, 60 s quiet record on the Keithley) is
+  5.75 uV rms. :func:`flexfmu.sensing.characterise.noise_power_db` uses the same
+  convention.
+* sampling: samples at ``t0 + n/sample_rate`` (``t0`` the first time seen).
+  A sample is taken at the first time point at or after each sampling
+  instant; between samples the output holds (sample-and-hold). On a grid
+  coarser than the sample period every time point is a sample.
+* ``offset`` [V], ``drift`` [V/s]: an imbalance of the bridge and its slow
+  thermal drift, referred to the bridge output (zero in the baseline; the
+  ``offset_drift`` extension of the diagnosis unlocks them).
+* ``delay`` [s]: a transport delay of the acquisition (zero in the
+  baseline; the ``delay`` extension): the sample at t shows the bridge
+  output at ``t - delay``, linearly interpolated between the bridge values
+  at the time points seen so far, held at the first value before ``t0``
+  (:func:`delayed`).
+* ADC: mid-tread quantiser with step ``2*adc_range/2**adc_bits``, clipped to
+  ``+-adc_range`` (range at the ADC input, after the gain).
+
+Reproducibility: the noise comes from ``numpy.random.default_rng(seed)``; the
+vectorised :func:`record` and the stepper :class:`ReadoutStepper` draw the
+same numbers in the same order, so on the same grid and seed they give
+identical output.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from flexfmu import _checks
+from flexfmu.errors import FlexError
+
+_SAMPLE_TOL = 1e-9  # [sample periods] tolerance when deciding a sampling instant is reached
+
+
+@dataclass(frozen=True)
+class Readout:
+    """Parameters of the readout chain (defaults: Arduino 5 V + Keithley 2000, Sec. 5.2)."""
+
+    excitation: float = 5.0          # bridge excitation V_ex [V] (5 V Arduino, 2 V oscilloscope)
+    gain: float = 1.0                # amplifier gain between bridge and ADC [-] (1, or 50 on the scope)
+    sample_rate: float | None = 50.0  # [Hz] (50 Keithley, 10e3 scope); None = sample every time point
+    adc_bits: int | None = 21        # ADC resolution [bit]; None = no quantisation
+    adc_range: float = 0.1           # ADC full scale +- [V] at the ADC input
+    noise_db: float | None = -104.8  # white noise power 10*log10(V_rms^2) [dB re 1 V^2] at the bridge output; None = off
+    r_top: float = 108.5e3           # base resistance of the top gauge [ohm] (Table 4.5, design 2)
+    r_bottom: float = 84.5e3         # base resistance of the bottom gauge [ohm] (Table 4.5, design 2)
+    r_pot: float = 200e3             # balancing potentiometer [ohm] (Sec. 5.1)
+    pot_setting: float | None = None  # wiper fraction k of V_ex [-]; None = balanced (V_o = 0 at zero load)
+    linearised: bool = False         # True: Eq. 5.2 instead of the exact bridge
+    seed: int = 0                    # noise seed
+    offset: float = 0.0              # bridge imbalance referred to the bridge output [V]
+    drift: float = 0.0               # drift of that imbalance [V/s] (from the first time point)
+    delay: float = 0.0               # transport delay of the acquisition [s]
+
+    def __post_init__(self):
+        _checks.scalar("excitation", self.excitation, positive=True)
+        _checks.scalar("gain", self.gain, positive=True)
+        if self.sample_rate is not None:
+            _checks.scalar("sample_rate", self.sample_rate, positive=True)
+        if self.adc_bits is not None:
+            if int(self.adc_bits) != self.adc_bits or not 1 <= int(self.adc_bits) <= 32:
+                raise FlexError(f"adc_bits must be an integer in 1..32, got {self.adc_bits}")
+        _checks.scalar("adc_range", self.adc_range, positive=True)
+        if self.noise_db is not None:
+            _checks.scalar("noise_db", self.noise_db, hi=0.0)
+        _checks.scalar("r_top", self.r_top, positive=True)
+        _checks.scalar("r_bottom", self.r_bottom, positive=True)
+        _checks.scalar("r_pot", self.r_pot, positive=True)
+        if self.pot_setting is not None:
+            _checks.scalar("pot_setting", self.pot_setting, lo=0.0, hi=1.0)
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
+        _checks.scalar("offset", self.offset)
+        _checks.scalar("drift", self.drift)
+        _checks.scalar("delay", self.delay, nonneg=True, hi=10.0)
+
+    @property
+    def wiper(self) -> float:
+        """Potentiometer wiper fraction k [-] (balanced unless ``pot_setting`` is given)."""
+        if self.pot_setting is not None:
+            return float(self.pot_setting)
+        return self.r_bottom / (self.r_top + self.r_bottom)
+
+    @property
+    def noise_rms(self) -> float:
+        """Noise rms [V] at the bridge output from ``noise_db`` (0 if off)."""
+        return 0.0 if self.noise_db is None else math.sqrt(10.0 ** (self.noise_db / 10.0))
+
+    @property
+    def lsb(self) -> float:
+        """ADC step [V] at the ADC input (0 if no quantisation)."""
+        return 0.0 if self.adc_bits is None else 2.0 * self.adc_range / 2.0 ** int(self.adc_bits)
+
+    def replace(self, **changes) -> "Readout":
+        return replace(self, **changes)
+
+
+#: Presets: the thesis' two acquisition set-ups.
+READOUT_PRESETS: dict[str, Readout] = {
+    # Sec. 5.2: Arduino UNO 5 V excitation, Keithley 2000 (0.1 uV resolution, 50 Hz)
+    "keithley": Readout(),
+    # Sec. 5.3: TiePie HS5, 2 V supply, x50 analog gain, 10 kHz (16 bit, +-0.8 V assumed)
+    "oscilloscope": Readout(excitation=2.0, gain=50.0, sample_rate=10e3, adc_bits=16, adc_range=0.8),
+}
+
+
+def readout_preset(name: str, **overrides) -> Readout:
+    """A copy of a preset (``keithley``, ``oscilloscope``) with fields replaced."""
+    if name not in READOUT_PRESETS:
+        raise FlexError(f"readout preset {name!r} unknown; choose from {', '.join(READOUT_PRESETS)}")
+    return READOUT_PRESETS[name].replace(**overrides)
+
+
+def linearised_output(dr_top, dr_bottom, excitation: float):
+    """Linearised half-bridge output [V] (Eq. 5.2): ``V_ex (dr_bottom - dr_top)/4``.
+
+    With ``dr_bottom = -dr_top = -GF eps`` this is ``-V_ex GF eps / 2`` (Eq. 5.2).
+    """
+    ex = _checks.scalar("excitation", excitation, positive=True)
+    return ex * (np.asarray(dr_bottom, float) - np.asarray(dr_top, float)) / 4.0
+
+
+def bridge_output(dr_top, dr_bottom, readout: Readout):
+    """Noiseless bridge output V_o [V] for the given resistance changes.
+
+    Exact half-bridge equation with the base resistances and the potentiometer
+    of ``readout`` (module docstring), or Eq. 5.2 if ``readout.linearised``.
+    """
+    dt_ = _checks.array("dr_top", dr_top)
+    db_ = _checks.array("dr_bottom", dr_bottom)
+    if readout.linearised:
+        return linearised_output(dt_, db_, readout.excitation)
+    if np.any(dt_ <= -1) or np.any(db_ <= -1):
+        raise FlexError("dr_top/dr_bottom must be > -1 (a gauge resistance would be <= 0)")
+    rt = readout.r_top * (1.0 + dt_)
+    rb = readout.r_bottom * (1.0 + db_)
+    return readout.excitation * (rb / (rt + rb) - readout.wiper)
+
+
+def _adc(v: np.ndarray | float, readout: Readout):
+    """Clip to the ADC range and quantise (mid-tread)."""
+    r = readout.adc_range
+    v = np.clip(v, -r, r)
+    if readout.adc_bits is None:
+        return v
+    q = readout.lsb
+    top = 2 ** (int(readout.adc_bits) - 1)
+    return np.clip(np.round(v / q), -top, top - 1) * q
+
+
+def _sample_index(t, t0: float, readout: Readout):
+    return np.floor((np.asarray(t, float) - t0) * readout.sample_rate + _SAMPLE_TOL)
+
+
+def delayed(t, v, tq):
+    """Value of the series (t, v) at the times ``tq`` [s]: linear interpolation.
+
+    ``t`` strictly increasing where it matters (repeated times keep the last
+    value); before ``t[0]`` the first value, after ``t[-1]`` the last. The
+    formula ``v_i + (v_{i+1} - v_i) * ((tq - t_i) / (t_{i+1} - t_i))`` is the
+    one :class:`ReadoutStepper` evaluates per step, so both agree bit for bit.
+    """
+    t = np.asarray(t, float)
+    v = np.asarray(v, float)
+    tq = np.asarray(tq, float)
+    i = np.searchsorted(t, tq, side="right") - 1
+    inside = (i >= 0) & (i < t.size - 1)
+    out = np.where(i < 0, v[0], v[np.clip(i, 0, t.size - 1)])
+    j = np.clip(i, 0, t.size - 2)
+    if t.size > 1:
+        frac = (tq - t[j]) / np.where(inside, t[j + 1] - t[j], 1.0)
+        out = np.where(inside, v[j] + (v[j + 1] - v[j]) * frac, out)
+    return out
+
+
+def acquired(t, v_bridge, readout: Readout):
+    """The voltage reaching the amplifier [V]: delay, offset and drift applied (module docstring)."""
+    t = np.asarray(t, float)
+    v = np.asarray(v_bridge, float)
+    if readout.delay > 0:
+        v = delayed(t, v, t - readout.delay)
+    if readout.offset != 0.0 or readout.drift != 0.0:
+        v = v + (readout.offset + readout.drift * (t - t[0]))
+    return v
+
+
+def record(t, dr_top, dr_bottom, readout: Readout | None = None):
+    """Vectorised readout over a time grid.
+
+    t : 1-D non-decreasing [s]; dr_top, dr_bottom : same shape [-].
+    Returns ``(v_bridge, v_out)`` [V]: the noiseless bridge output and the
+    recorded voltage (noise, gain, sample-and-hold, ADC; module docstring).
+    Identical to :class:`ReadoutStepper` on the same grid and seed.
+    """
+    readout = readout or Readout()
+    t = _checks.time_grid("t", t)
+    dtop = _checks.array("dr_top", dr_top)
+    dbot = _checks.array("dr_bottom", dr_bottom)
+    _checks.same_length(t, dr_top=dtop, dr_bottom=dbot)
+    v_bridge = bridge_output(dtop, dbot, readout)
+    if readout.sample_rate is None:
+        taken = np.ones(t.size, bool)
+    else:
+        n = _sample_index(t, t[0], readout)
+        prev = np.concatenate(([-1.0], np.maximum.accumulate(n)[:-1]))
+        taken = n > prev
+    idx = np.flatnonzero(taken)
+    rng = np.random.default_rng(readout.seed)
+    noise = rng.standard_normal(idx.size) * readout.noise_rms
+    v_acq = acquired(t, v_bridge, readout)
+    samples = _adc(readout.gain * (v_acq[idx] + noise), readout)
+    # hold: each time point shows the latest sample taken at or before it
+    which = np.cumsum(taken) - 1
+    return v_bridge, np.asarray(samples)[which]
+
+
+class ReadoutStepper:
+    """Stateful readout for co-simulation; same output as :func:`record`.
+
+    ``step(t, dr_top, dr_bottom) -> (v_out, v_bridge)`` at time ``t`` [s]
+    (times must not decrease). The first call fixes the sampling origin t0.
+    ``reset()`` restarts the noise generator and the sample-and-hold.
+    """
+
+    def __init__(self, readout: Readout | None = None):
+        self.readout = readout or Readout()
+        self.reset()
+
+    def reset(self) -> None:
+        self._wiper = self.readout.wiper
+        self._lsb = self.readout.lsb
+        self._rng = np.random.default_rng(self.readout.seed)
+        self._t0: float | None = None
+        self._t_last = -math.inf
+        self._n_last = -1.0
+        self._held = 0.0
+        self._hist_t: list[float] = []
+        self._hist_v: list[float] = []
+
+    def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
+        r = self.readout
+        t = _checks.scalar("t", t)
+        if t < self._t_last:
+            raise FlexError(f"t must not decrease: {t:g} after {self._t_last:g}")
+        a = _checks.scalar("dr_top", dr_top)
+        b = _checks.scalar("dr_bottom", dr_bottom)
+        # scalar form of bridge_output / _adc / _sample_index: the same IEEE
+        # operations in the same order, so the result equals record() bit for bit
+        if r.linearised:
+            v_bridge = r.excitation * (b - a) / 4.0
+        else:
+            if a <= -1 or b <= -1:
+                raise FlexError("dr_top/dr_bottom must be > -1 (a gauge resistance would be <= 0)")
+            rt = r.r_top * (1.0 + a)
+            rb = r.r_bottom * (1.0 + b)
+            v_bridge = r.excitation * (rb / (rt + rb) - self._wiper)
+        if self._t0 is None:
+            self._t0 = t
+        v_acq = v_bridge
+        if r.delay > 0:
+            if self._hist_t and t == self._hist_t[-1]:
+                self._hist_v[-1] = v_bridge
+            else:
+                self._hist_t.append(t)
+                self._hist_v.append(v_bridge)
+            v_acq = self._delayed(t - r.delay)
+        if r.offset != 0.0 or r.drift != 0.0:
+            v_acq = v_acq + (r.offset + r.drift * (t - self._t0))
+        if r.sample_rate is None:
+            take = True
+        else:
+            n = float(math.floor((t - self._t0) * r.sample_rate + _SAMPLE_TOL))
+            take = n > self._n_last
+            if take:
+                self._n_last = n
+        if take:
+            noise = self._rng.standard_normal() * r.noise_rms
+            v = min(max(r.gain * (v_acq + noise), -r.adc_range), r.adc_range)
+            if r.adc_bits is not None:
+                top = 2 ** (int(r.adc_bits) - 1)
+                v = min(max(float(round(v / self._lsb)), -top), top - 1) * self._lsb
+            self._held = float(v)
+        self._t_last = t
+        return self._held, v_bridge
+
+    def _delayed(self, tq: float) -> float:
+        """Scalar form of :func:`delayed` on the history seen so far."""
+        ts, vs = self._hist_t, self._hist_v
+        i = bisect.bisect_right(ts, tq) - 1
+        if i < 0:
+            return vs[0]
+        if i >= len(ts) - 1:
+            return vs[-1]
+        frac = (tq - ts[i]) / (ts[i + 1] - ts[i])
+        return vs[i] + (vs[i + 1] - vs[i]) * frac

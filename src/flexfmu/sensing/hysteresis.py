@@ -1,0 +1,200 @@
+"""Rate-independent hysteresis: the Prandtl-Ishlinskii (PI) model.
+
+Equations
+---------
+A play (backlash) operator of threshold ``r >= 0`` maps an input history
+u(t) to w(t); on a sampled input
+
+    w_k = max(u_k - r, min(u_k + r, w_{k-1})),     w_{-1} = w0 (default 0)
+
+i.e. w follows u at a distance of at most r and stays put while the input
+reverses inside the dead band. The PI model is a weighted sum of plays on a
+fixed threshold grid ``0 = r_0 < r_1 < ... < r_{n-1}``:
+
+    y_k = sum_i p_i w_{i,k}                (the r_0 = 0 play is u itself)
+
+Properties: the output depends only on the sequence of input values, not on
+their timing (rate independence); it has return-point memory (a minor loop
+closes where it started and wipes out its own history); on a long monotone
+branch its slope is ``sum p_i``, right after a reversal it is ``p_0`` and the
+slope grows back as the reversal passes each ``2 r_i``. For fixed
+thresholds the output is linear in the weights, so they are fitted by
+(non-negative) least squares on the matrix of play outputs (:func:`fit`).
+With all ``p_i >= 0`` and ``p_0 > 0`` the model is invertible and its
+inverse is again a PI model (compensation, thesis 7.3.2).
+
+Sampling: the play is exact at the samples given; a continuous input is
+represented as well as its samples catch the reversals.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from flexfmu import _checks
+from flexfmu.errors import FlexError
+
+
+@dataclass(frozen=True)
+class PrandtlIshlinskii:
+    """PI model: thresholds r_i [input units] and weights p_i [output/input units]."""
+
+    thresholds: tuple   # play thresholds r_i >= 0, strictly increasing [input units]
+    weights: tuple      # weights p_i [output units / input units]
+
+    def __post_init__(self):
+        r = _checks.array("thresholds", self.thresholds, ndim1=True, nonneg=True)
+        p = _checks.array("weights", self.weights, ndim1=True)
+        if r.size != p.size:
+            raise FlexError(f"thresholds ({r.size}) and weights ({p.size}) must have the same length")
+        if r.size > 1 and np.any(np.diff(r) <= 0):
+            raise FlexError("thresholds must be strictly increasing")
+        object.__setattr__(self, "thresholds", tuple(float(x) for x in r))
+        object.__setattr__(self, "weights", tuple(float(x) for x in p))
+
+    @property
+    def r(self) -> np.ndarray:
+        return np.asarray(self.thresholds)
+
+    @property
+    def p(self) -> np.ndarray:
+        return np.asarray(self.weights)
+
+    @property
+    def branch_gain(self) -> float:
+        """Slope on a long monotone branch, ``sum p_i``."""
+        return float(self.p.sum())
+
+
+def threshold_grid(n: int, r_max: float) -> np.ndarray:
+    """Uniform grid ``r_i = r_max * i / n``, i = 0..n-1 (r_0 = 0 is the linear term)."""
+    if int(n) != n or n < 1:
+        raise FlexError(f"n (number of thresholds) must be a positive integer, got {n}")
+    r_max = _checks.scalar("r_max", r_max, positive=True)
+    return r_max * np.arange(int(n)) / int(n)
+
+
+def uniform_model(fraction: float, r_max: float, n: int = 8, shape: float = 0.0) -> PrandtlIshlinskii:
+    """A unity-branch-gain PI model: ``p_0 = 1 - fraction``, the rest spread over n-1 plays.
+
+    ``fraction`` [-] is the share of the response that is hysteretic; the
+    loop of a 0..U cycle (U >= 2 r_max) then opens by about
+    ``fraction * r_max`` (a reversal lags by up to 2 r_i on play i).
+    ``shape`` [-] sets how the hysteretic share is spread: ``p_i ~ (i /
+    (n - 1))**shape`` for i = 1..n-1; 0 (default) spreads it equally, a
+    negative value puts it on the small thresholds (a sharp knee after a
+    reversal), a positive one on the large ones. A negative ``fraction``
+    (down to -1) gives negative play weights: the slope is largest right
+    after a reversal and falls as the plays engage (a softening branch, as
+    in a Bouc-Wen loop with beta > 0).
+    """
+    fraction = _checks.scalar("fraction", fraction, lo=-1.0, hi=1.0)
+    shape = _checks.scalar("shape", shape, lo=-5.0, hi=5.0)
+    r = threshold_grid(n, r_max)
+    if r.size == 1:
+        return PrandtlIshlinskii(tuple(r), (1.0,))
+    if shape == 0.0:
+        p = np.full(r.size, fraction / (r.size - 1))
+    else:
+        w = np.zeros(r.size)
+        w[1:] = (np.arange(1, r.size) / (r.size - 1)) ** shape
+        p = fraction * w / w[1:].sum()
+    p[0] = 1.0 - fraction
+    return PrandtlIshlinskii(tuple(r), tuple(p))
+
+
+def play_update(w: np.ndarray, u: float, r: np.ndarray) -> np.ndarray:
+    """One sample of the play operators: ``max(u - r, min(u + r, w))``."""
+    return np.maximum(u - r, np.minimum(u + r, w))
+
+
+def _initial(r: np.ndarray, w0) -> np.ndarray:
+    if w0 is None:
+        return np.zeros_like(r)
+    w = _checks.array("w0", w0)
+    if w.shape != r.shape:
+        raise FlexError(f"w0 must have one value per threshold ({r.size}), got shape {w.shape}")
+    return w.astype(float).copy()
+
+
+def play_outputs(u, thresholds, w0=None) -> np.ndarray:
+    """Play outputs for an input sequence: array (len(u), len(thresholds)).
+
+    This is the regressor matrix of the PI model (``y = play_outputs @ p``).
+    """
+    u = _checks.array("u", u, ndim1=True)
+    r = _checks.array("thresholds", thresholds, ndim1=True, nonneg=True)
+    w = _initial(r, w0)
+    out = np.empty((u.size, r.size))
+    ul = u.tolist()
+    # one threshold at a time in Python floats: the same IEEE operations as
+    # play_update (max(u - r, min(u + r, w))), many times faster than a numpy
+    # call per sample
+    for i, ri in enumerate(r.tolist()):
+        wi = float(w[i])
+        col = [0.0] * len(ul)
+        for k, uk in enumerate(ul):
+            lo = uk - ri
+            hi = uk + ri
+            wi = hi if hi < wi else wi
+            wi = lo if lo > wi else wi
+            col[k] = wi
+        out[:, i] = col
+    return out
+
+
+def weighted_sum(W: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``sum_i p_i W[..., i]`` in a fixed order (so stepper and vectorised forms agree bit for bit)."""
+    y = p[0] * W[..., 0]
+    for i in range(1, p.size):
+        y = y + p[i] * W[..., i]
+    return y
+
+
+def simulate(model: PrandtlIshlinskii, u, w0=None) -> np.ndarray:
+    """PI output for an input sequence (vectorised over thresholds); same as :class:`PIStepper`."""
+    return weighted_sum(play_outputs(u, model.r, w0), model.p)
+
+
+class PIStepper:
+    """Stateful PI model: ``step(u) -> y``; identical to :func:`simulate` sample by sample."""
+
+    def __init__(self, model: PrandtlIshlinskii, w0=None):
+        self.model = model
+        self._w0 = w0
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = _initial(self.model.r, self._w0)
+
+    def step(self, u: float) -> float:
+        u = _checks.scalar("u", u)
+        self.state = play_update(self.state, u, self.model.r)
+        return float(weighted_sum(self.state, self.model.p))
+
+
+def fit(u, y, thresholds=None, n: int = 10, r_max: float | None = None,
+        nonneg: bool = True) -> PrandtlIshlinskii:
+    """Fit the PI weights to an input/output record by (non-negative) least squares.
+
+    ``thresholds`` default to :func:`threshold_grid` (n, r_max) with
+    ``r_max = (max(u) - min(u)) / 2``. ``nonneg`` uses NNLS (keeps the model
+    invertible); otherwise ordinary least squares.
+    """
+    u = _checks.array("u", u, ndim1=True)
+    y = _checks.array("y", y, ndim1=True)
+    if u.shape != y.shape:
+        raise FlexError(f"u and y must have the same length, got {u.size} and {y.size}")
+    if thresholds is None:
+        span = float(u.max() - u.min())
+        if span <= 0:
+            raise FlexError("u is constant; cannot fit hysteresis weights")
+        thresholds = threshold_grid(n, r_max if r_max is not None else span / 2)
+    A = play_outputs(u, thresholds)
+    if nonneg:
+        p, _ = nnls(A, y)
+    else:
+        p = np.linalg.lstsq(A, y, rcond=None)[0]
+    return PrandtlIshlinskii(tuple(np.asarray(thresholds, float)), tuple(p))

@@ -1,0 +1,237 @@
+"""Reader of measured data (``shared/spec/measured-data.md``): ``NAME.csv`` + ``NAME.toml``.
+
+A measurement is two files side by side. The CSV has one header row and one
+row per sample; a UTF-8 byte-order mark, empty cells and trailing commas
+occur (the thrust-stand files have all three). The TOML names the setup, the
+columns that hold each signal, the sensor geometry and the readout:
+
+* ``setup = "bench"``: the clamped arm pushed at the motor position (thesis
+  5.2). Signals ``time`` [s], ``force`` [N] (input), ``voltage`` [V] (output).
+* ``setup = "rotor"``: a static thrust stand (thesis 5.3, Eq. 5.7). Signals
+  ``time`` [s], ``speed`` (input) and ``thrust`` (output); a ``[units]``
+  table gives their units: speed ``rpm``, ``hz`` (revolutions per second) or
+  ``rad/s``; thrust ``N`` or ``gf`` (gram-force, 9.80665e-3 N). The reader
+  converts to rad/s and N.
+
+Every problem is a :class:`flexfmu.errors.FlexError` with one line that names
+the file, the column or row (1-based data row, the header is row 0 of the
+file) and what is wrong: missing file or column, empty cell or NaN in a used
+column, non-numeric text, non-increasing time, unknown setup, unit or
+sensor preset, a rig field out of range.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexfmu.sensing import beam
+from flexfmu.errors import FlexError
+from flexfmu.cosim.system import toml_value
+
+SETUPS = ("bench", "rotor")
+#: signals per setup: (input, output)
+SIGNALS = {"bench": ("force", "voltage"), "rotor": ("speed", "thrust")}
+#: unit -> factor to SI (rad/s for speeds, N for forces)
+SPEED_UNITS = {"rpm": 2.0 * math.pi / 60.0, "hz": 2.0 * math.pi, "rad/s": 1.0}
+FORCE_UNITS = {"n": 1.0, "gf": 9.80665e-3, "kgf": 9.80665}
+_SENSOR_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
+#: optional [readout] fields of a bench rig: the gauges' base resistances and the potentiometer [ohm]
+READOUT_EXTRA = ("r_top", "r_bottom", "r_pot")
+
+
+@dataclass
+class Measurement:
+    """A measurement in SI units: ``t`` [s], ``u`` the input, ``y`` the output."""
+
+    name: str
+    setup: str                      # bench | rotor
+    csv_path: Path
+    rig_path: Path
+    t: np.ndarray                   # [s], strictly increasing
+    u: np.ndarray                   # bench: force [N]; rotor: speed [rad/s]
+    y: np.ndarray                   # bench: voltage [V]; rotor: thrust [N]
+    design: beam.SensorDesign | None = None   # bench: the sensor geometry
+    excitation: float = 5.0         # bench: bridge excitation [V]
+    gain: float = 1.0               # bench: amplifier gain [-]
+    readout: dict = field(default_factory=dict)  # bench: optional bridge fields (r_top, r_bottom, r_pot [ohm])
+    units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
+    rig: dict = field(default_factory=dict)    # the TOML as read
+
+    @property
+    def input_name(self) -> str:
+        return SIGNALS[self.setup][0]
+
+    @property
+    def output_name(self) -> str:
+        return SIGNALS[self.setup][1]
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+
+def _read_toml(path: Path) -> dict:
+    if not path.is_file():
+        raise FlexError(f"{path}: rig file not found (give --rig or put NAME.toml beside the CSV)")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except tomllib.TOMLDecodeError as exc:
+        raise FlexError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise FlexError(f"{path}: not UTF-8 text") from None
+
+
+def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a CSV (BOM stripped, blank lines skipped, trailing commas kept as '')."""
+    path = Path(path)
+    if not path.is_file():
+        raise FlexError(f"{path}: file not found")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise FlexError(f"{path}: not UTF-8 text") from None
+    rows = [r for r in csv.reader(io.StringIO(text))]
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise FlexError(f"{path}: empty file (no header row)")
+    header = [h.strip() for h in rows[0]]
+    return header, rows[1:]
+
+
+def column(path: Path, header: list[str], rows: list[list[str]], name: str, what: str) -> np.ndarray:
+    """One numeric column by header name; errors name the file, column and row."""
+    if name not in header:
+        shown = ", ".join(repr(h) for h in header if h)
+        raise FlexError(f"{path}: column {name!r} ({what}) not found; the header has {shown}")
+    j = header.index(name)
+    out = np.empty(len(rows))
+    for i, r in enumerate(rows):
+        cell = r[j].strip() if j < len(r) else ""
+        if cell == "":
+            raise FlexError(f"{path}: row {i + 1}, column {name!r}: empty cell")
+        try:
+            v = float(cell)
+        except ValueError:
+            raise FlexError(f"{path}: row {i + 1}, column {name!r}: {cell!r} is not a number") from None
+        if not math.isfinite(v):
+            raise FlexError(f"{path}: row {i + 1}, column {name!r}: {cell} is not a finite number")
+        out[i] = v
+    return out
+
+
+def _unit(rig_path: Path, units: dict, signal: str, table: dict, default: str) -> tuple[str, float]:
+    u = units.get(signal, default)
+    if not isinstance(u, str) or u.strip().lower() not in table:
+        raise FlexError(f"{rig_path}: [units] {signal} = {u!r} is not a unit it can convert; "
+                        f"use one of {', '.join(sorted(table))}")
+    return u, table[u.strip().lower()]
+
+
+def _number(rig_path: Path, where: str, value, positive: bool = False, nonzero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise FlexError(f"{rig_path}: {where} = {value!r} must be a finite number")
+    if positive and value <= 0:
+        raise FlexError(f"{rig_path}: {where} = {value!r} must be > 0")
+    if nonzero and value == 0:
+        raise FlexError(f"{rig_path}: {where} must be non-zero")
+    return float(value)
+
+
+def read(csv_path, rig_path=None) -> Measurement:
+    """Read ``csv_path`` with its rig file (default: the .toml beside it)."""
+    csv_path = Path(csv_path)
+    rig_path = Path(rig_path) if rig_path is not None else csv_path.with_suffix(".toml")
+    if not csv_path.is_file():
+        raise FlexError(f"{csv_path}: file not found")
+    rig = _read_toml(rig_path)
+    setup = rig.get("setup")
+    if setup not in SETUPS:
+        extra = " (the flight setup is not supported yet)" if setup == "flight" else ""
+        raise FlexError(f"{rig_path}: setup = {setup!r} unknown{extra}; use one of {', '.join(SETUPS)}")
+    cols = rig.get("columns", {})
+    if not isinstance(cols, dict):
+        raise FlexError(f"{rig_path}: [columns] must be a table")
+    inp, out = SIGNALS[setup]
+    names = {s: cols.get(s, s) for s in ("time", inp, out)}
+    for s, n in names.items():
+        if not isinstance(n, str):
+            raise FlexError(f"{rig_path}: [columns] {s} must be a column name (text), got {n!r}")
+    header, rows = read_table(csv_path)
+    if len(rows) < 2:
+        raise FlexError(f"{csv_path}: needs at least two data rows, has {len(rows)}")
+    t = column(csv_path, header, rows, names["time"], "time [s]")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0])
+        raise FlexError(f"{csv_path}: row {i + 2}, column {names['time']!r}: time {t[i + 1]:g} s does not "
+                        f"increase (previous row {t[i]:g} s)")
+    u = column(csv_path, header, rows, names[inp], inp)
+    y = column(csv_path, header, rows, names[out], out)
+    m = Measurement(name=csv_path.stem, setup=setup, csv_path=csv_path, rig_path=rig_path, t=t, u=u, y=y,
+                    rig=rig)
+    if setup == "rotor":
+        units = rig.get("units", {})
+        if not isinstance(units, dict):
+            raise FlexError(f"{rig_path}: [units] must be a table")
+        su, sf = _unit(rig_path, units, "speed", SPEED_UNITS, "rad/s")
+        tu, tf = _unit(rig_path, units, "thrust", FORCE_UNITS, "N")
+        m.u, m.y, m.units = u * sf, y * tf, {"speed": su, "thrust": tu}
+        return m
+    # bench: the sensor geometry and the readout
+    preset = rig.get("sensor", "design2")
+    if isinstance(preset, dict):       # a [sensor] table alone: design 2 with overrides
+        overrides, preset = preset, preset.get("preset", "design2")
+    else:
+        overrides = rig.get("sensor_overrides", {})
+    if not isinstance(preset, str) or preset not in beam.PRESETS:
+        raise FlexError(f"{rig_path}: sensor = {preset!r} unknown; use one of {', '.join(beam.PRESETS)}")
+    kw = {}
+    for k, v in overrides.items():
+        if k == "preset":
+            continue
+        if k not in _SENSOR_FIELDS:
+            raise FlexError(f"{rig_path}: [sensor] {k} is not a sensor field; use {', '.join(_SENSOR_FIELDS)}")
+        kw[k] = _number(rig_path, f"[sensor] {k}", v, positive=k != "GF", nonzero=k == "GF")
+    try:
+        m.design = beam.design(preset, **kw)
+    except FlexError as exc:
+        raise FlexError(f"{rig_path}: [sensor] {exc}") from None
+    ro = rig.get("readout", {})
+    if not isinstance(ro, dict):
+        raise FlexError(f"{rig_path}: [readout] must be a table")
+    m.excitation = _number(rig_path, "[readout] excitation", ro.get("excitation", 5.0), positive=True)
+    m.gain = _number(rig_path, "[readout] gain", ro.get("gain", 1.0), positive=True)
+    for k in READOUT_EXTRA:
+        if k in ro:
+            m.readout[k] = _number(rig_path, f"[readout] {k}", ro[k], positive=True)
+    return m
+
+
+def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, gain: float = 1.0,
+                sensor: str = "design2", simulation: dict | None = None, readout: dict | None = None) -> Path:
+    """Write a bench measurement ``out_dir/name.csv`` + ``.toml`` (the format :func:`read` reads).
+
+    ``simulation``: an optional ``[simulation]`` table saying how the record
+    was made; ``readout``: more ``[readout]`` fields (e.g. the gauges' base
+    resistances ``r_top``, ``r_bottom`` [ohm]). Returns the CSV path.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv_path = out_dir / f"{name}.csv"
+    data = np.column_stack([np.asarray(t, float), np.asarray(force, float), np.asarray(voltage, float)])
+    np.savetxt(csv_path, data, delimiter=",", header="time,force,voltage", comments="", fmt="%.10g")
+    lines = ['setup = "bench"', f'sensor = "{sensor}"', "",
+             "[columns]", 'time = "time"', 'force = "force"', 'voltage = "voltage"', "",
+             "[readout]", f"excitation = {float(excitation)!r}", f"gain = {float(gain)!r}"]
+    lines += [f"{k} = {float(v)!r}" for k, v in (readout or {}).items()]
+    if simulation:
+        lines += ["", "[simulation]                # how this measurement was made"]
+        lines += [f"{k} = {toml_value(v)}" for k, v in simulation.items()]
+    (out_dir / f"{name}.toml").write_text("\n".join(lines) + "\n")
+    return csv_path
