@@ -45,14 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import scenario
-
-from flexfmu.cosim import ssp
-
-from flexfmu.cosim import system
-from flexfmu.fmu.build import default_out, build_all, fmu_path
+from flexfmu.cosim import loader, master, scenario, ssp, system
+from flexfmu.fmu.build import build_all, default_out, fmu_path
 
 FLIGHT = ("trajectory", "controller", "rotors", "airframe")
 

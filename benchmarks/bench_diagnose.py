@@ -31,13 +31,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
-    from flexfmu.sensing import beam
-    from flexfmu.sensing import rig as bench
     from flexfmu.diagnosis import diagnose as D
     from flexfmu.diagnosis import report
     from flexfmu.diagnosis.candidates import BenchChain, Config
     from flexfmu.diagnosis.residuals import diagnostics
     from flexfmu.fmu.build import build_all
+    from flexfmu.sensing import beam
+    from flexfmu.sensing import rig as bench
     from flexfmu.sensing.measurement import read, write_bench
 
     build_all()                                  # FMU builds are not part of the diagnosis time

@@ -1,6 +1,6 @@
 """Controller FMU: planar geometric PD controller on the rigid model (flexfmu.flight.controller)."""
-from flexfmu.flight.controller import control
 from flexfmu.fmu.base import FlexSlave
+from flexfmu.flight.controller import control
 from flexfmu.flight.params import ControllerGains, ControllerParams
 
 

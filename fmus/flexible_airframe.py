@@ -4,7 +4,7 @@ Equations from the Lagrangian of thesis Eq. 3.40 (derived with sympy, see
 flexfmu/derive.py), hinge damping Eq. 3.44, RK4 with substeps sized for the
 hinge mode at the K and c set.
 """
-from flexfmu.fmu.base import AirframeSlave
+from flexfmu.fmu.flight import AirframeSlave
 from flexfmu.flight.flexible import FlexibleAirframe as Model
 from flexfmu.flight.params import FlexibleParams
 

@@ -1,5 +1,5 @@
 """RigidAirframe FMU: the rigid 2D multirotor of thesis Eq. 3.36 (flexfmu.flight.rigid)."""
-from flexfmu.fmu.base import AirframeSlave
+from flexfmu.fmu.flight import AirframeSlave
 from flexfmu.flight.params import EQUIVALENT_RIGID, RigidParams
 from flexfmu.flight.rigid import RigidAirframe as Model
 

@@ -1,5 +1,6 @@
 """Rotors FMU: thrust f = c_f |w| w of thesis Eq. 3.26 (flexfmu.flight.rotors)."""
-from flexfmu.fmu.base import RotorsSlave
+from flexfmu.fmu.flight import RotorsSlave
+from flexfmu.flight.params import hover_thrust
 from flexfmu.flight.rotors import C_F, thrust_quadratic
 
 
@@ -9,7 +10,7 @@ class Rotors(RotorsSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient", C_F)
-        self.rotor_ports(0.46 * 9.81 / 2 / C_F)
+        self.rotor_ports(hover_thrust() / C_F)
 
     def thrust(self, u):
         return float(thrust_quadratic(u, self.c_f))

@@ -21,9 +21,9 @@ import numpy as np
 from tqdm import tqdm
 
 from flexfmu.analysis import flight, plots
+from flexfmu.cosim.scenario import Options, run, try_run
 from flexfmu.flight.flexible import hover_equilibrium
 from flexfmu.flight.params import C_CONSISTENT, C_THESIS, FlexibleParams
-from flexfmu.cosim.scenario import Options, run, try_run
 
 THESIS = {"hover_thrust_sum_N": 4.5126, "K_min": 0.4, "c_min": 0.18,
           "thrust_map_error_percent": 0.5, "max_position_diff_percent": 0.01,

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.sensing.rig import propeller_sine_speed
 from flexfmu.flight.rotors import speed_to_command
+from flexfmu.sensing.rig import propeller_sine_speed
 
 HERE = Path(__file__).resolve().parent / "systems" / "data"
 STEP, STOP = 0.01, 10.0

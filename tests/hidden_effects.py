@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexfmu.cosim import master
-
-from flexfmu.sensing import measurement
 from flexfmu.commands.bench import make_system
+from flexfmu.cosim import master
+from flexfmu.sensing import measurement
 
 NOISE_DB = -104.8          # thesis Fig. 5.11; "10x" is -84.8 dB
 GF = -4.6741

@@ -4,11 +4,17 @@ import math
 import numpy as np
 import pytest
 
+from flexfmu.errors import FlexError
 from flexfmu.flight import _flexible_eom as eom
 from flexfmu.flight.flexible import FlexibleAirframe, fastest_rates, hover_equilibrium
-from flexfmu.flight.params import EQUIVALENT_RIGID, FlexibleParams, RigidParams, THESIS_RIGID, equivalent_rigid
+from flexfmu.flight.params import (
+    EQUIVALENT_RIGID,
+    THESIS_RIGID,
+    FlexibleParams,
+    RigidParams,
+    equivalent_rigid,
+)
 from flexfmu.flight.rigid import RigidAirframe
-from flexfmu.errors import FlexError
 
 
 def test_rigid_free_fall_and_hover():

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu.sensing import beam
 from flexfmu.errors import FlexError
+from flexfmu.sensing import beam, design_checks
 
 D2 = beam.PRESETS["design2"]
 
@@ -125,7 +125,7 @@ def test_table41_heights_and_hypothesis():
     # a single factor of 2 (E/2, delta/2 or 2F) reproduces the printed 30.1 and 24.4
     assert beam.height_for_deflection(0.308, 14.0, 0.004, 1.15e9, b=0.013) * 1e3 == pytest.approx(30.1, abs=0.05)
     assert beam.height_for_deflection(0.308, 14.0, 0.002, 2.3e9) * 1e3 == pytest.approx(24.4, abs=0.05)
-    chk = beam.table41_check()
+    chk = design_checks.table41_check()
     for k in ("tall", "square"):
         assert chk[k]["I_ratio"] == pytest.approx(2.0, abs=0.02)
     # the minis follow from the table's heights with e = d/2, not e = b/2
@@ -135,7 +135,7 @@ def test_table41_heights_and_hypothesis():
 
 
 def test_k6209_hypothesis():
-    chk = beam.k6209_check()
+    chk = design_checks.k6209_check()
     assert chk["K_b49"] == pytest.approx(5.82e4, rel=0.01)
     assert chk["K_b_eq71"] == pytest.approx(5.6e4, rel=0.01)
     assert chk["b_square_needed"] * 1e3 == pytest.approx(28.0, abs=0.01)

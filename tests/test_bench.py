@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import characterise
 from flexfmu.errors import FlexError
+from flexfmu.sensing import characterise
+from flexfmu.sensing import rig as bench
 
 
 def test_impulse_frequency_and_decrement():

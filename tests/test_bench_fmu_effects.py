@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from flexfmu.cosim import master
 from flexfmu.commands.bench import make_system
+from flexfmu.cosim import master
 
 #: communication points per sine period at both rates, so the grid is identical in phase
 PER_PERIOD = 1000

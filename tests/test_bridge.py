@@ -3,11 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu.sensing import bridge
-
-from flexfmu.sensing import characterise
-from flexfmu.sensing.bridge import Readout, ReadoutStepper, record
 from flexfmu.errors import FlexError
+from flexfmu.sensing import bridge, characterise
+from flexfmu.sensing.bridge import Readout, ReadoutStepper, record
 from flexfmu.sensing.gauge import gauge_resistance_change
 
 GF = -4.6741

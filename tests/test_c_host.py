@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from flexfmu.fmu.build import default_out, build_one
+from flexfmu.fmu.build import build_one, default_out
 
 HERE = Path(__file__).resolve().parent
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")

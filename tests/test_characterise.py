@@ -3,14 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import bridge
-
-from flexfmu.sensing import characterise as ch
 from flexfmu.errors import FlexError
+from flexfmu.sensing import beam, bridge
+from flexfmu.sensing import characterise as ch
+from flexfmu.sensing import rig as bench
 from flexfmu.sensing.strain_sensor import StrainSensor
 
 

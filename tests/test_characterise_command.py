@@ -7,11 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import bridge
 from flexfmu.cli import main
 from flexfmu.commands.characterise import record_kind
+from flexfmu.sensing import bridge
+from flexfmu.sensing import rig as bench
 from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
 GF = -4.6741

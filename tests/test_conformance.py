@@ -14,7 +14,13 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 import flexfmu.fmu.base as fmi
-from flexfmu.fmu.build import MODELS, PACKAGE_DIR, build_all, default_out, wrapper_script
+from flexfmu.fmu.build import (
+    MODELS,
+    PACKAGE_DIR,
+    build_all,
+    default_out,
+    wrapper_script,
+)
 
 
 @pytest.fixture(scope="module")

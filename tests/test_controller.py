@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flexfmu.flight.controller import control
-from flexfmu.flight.params import ControllerParams, EQUIVALENT_RIGID
+from flexfmu.flight.params import EQUIVALENT_RIGID, ControllerParams
 
 
 def test_hover_command_at_zero_error():

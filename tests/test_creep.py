@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
+from flexfmu.errors import FlexError
 from flexfmu.sensing import creep
 from flexfmu.sensing.characterise import loop_area
-from flexfmu.errors import FlexError
 
 
 def test_step_relaxes_with_tau():

@@ -11,11 +11,10 @@ import json
 
 import numpy as np
 import pytest
+from hidden_effects import record
 
 from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
 from flexfmu.sensing.measurement import read
-
-from hidden_effects import record
 
 #: relative tolerance of each fitted parameter against the truth (abs floor in the second slot)
 TOL = {"gain": (0.01, 0), "offset": (0.1, 2e-5), "drift": (0.25, 2e-6), "delay": (0.1, 1e-3),
@@ -95,7 +94,6 @@ def test_run_diagnosis_through_the_fmus(tmp_path, fmu_dir):
 def test_extended_system_file_reruns(tmp_path, fmu_dir):
     """The written extended.toml is an ordinary system file: the master runs it again."""
     from flexfmu.cosim import loader, master
-    from flexfmu.cosim import system
     csv, _ = record(tmp_path / "rec", "delay", 3, "sine", 1.0, fmu_dir=fmu_dir)
     out = tmp_path / "dg"
     run_diagnosis(read(csv), out, fmu_dir=fmu_dir, plots=False)

@@ -16,11 +16,10 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import rig as bench
-from flexfmu.diagnosis.diagnose import diagnose
 from flexfmu.diagnosis.candidates import BenchChain, Config
+from flexfmu.diagnosis.diagnose import diagnose
+from flexfmu.sensing import beam
+from flexfmu.sensing import rig as bench
 from flexfmu.sensing.measurement import read, write_bench
 
 NOISE = 5.75e-6 * 10          # ten times the thesis' -104.8 dB

@@ -12,19 +12,13 @@ same for the bench rig as for the flexible airframe.
 import numpy as np
 import pytest
 
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import bridge
-
-from flexfmu.flight import flexible
-
-from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import system
 from flexfmu.analysis import flight
-from flexfmu.sensing.gauge import gauge_resistance_change
-from flexfmu.flight.params import EQUIVALENT_RIGID, FlexibleParams
+from flexfmu.cosim import loader, master
 from flexfmu.cosim.scenario import Options, run
+from flexfmu.flight import flexible
+from flexfmu.flight.params import EQUIVALENT_RIGID, FlexibleParams
+from flexfmu.sensing import beam, bridge
+from flexfmu.sensing.gauge import gauge_resistance_change
 from flexfmu.sensing.strain_sensor import StrainSensor
 
 DESIGN = beam.design("design2")

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
+from flexfmu.errors import FlexError
 from flexfmu.sensing import hysteresis as hy
 from flexfmu.sensing.characterise import loop_area
-from flexfmu.errors import FlexError
 
 MODEL = hy.PrandtlIshlinskii((0.0, 0.1, 0.2, 0.3, 0.4), (0.6, 0.15, 0.1, 0.1, 0.05))
 

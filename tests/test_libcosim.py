@@ -37,12 +37,10 @@ import numpy as np
 import pytest
 
 import flexfmu.fmu.base as fmi
-from flexfmu.cosim import loader, master
-from flexfmu.cosim import ssp
-from flexfmu.cosim import system
-from flexfmu.fmu.build import default_out, build_all
+from flexfmu.cosim import loader, master, ssp
 from flexfmu.cosim.libcosim import run_libcosim
 from flexfmu.errors import FlexError
+from flexfmu.fmu.build import build_all, default_out
 
 pytest.importorskip("libcosimpy")
 STOP = 2.0

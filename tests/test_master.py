@@ -4,12 +4,10 @@ import numpy as np
 import pytest
 
 from flexfmu import resources
-from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import system
 from flexfmu.cli import main
-from flexfmu.errors import FlexError, SimulationError
+from flexfmu.cosim import loader, master, system
 from flexfmu.cosim.scenario import Options, configure
+from flexfmu.errors import FlexError, SimulationError
 
 
 def test_swap_is_one_line():

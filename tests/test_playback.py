@@ -10,14 +10,9 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.cosim import loader, master
-
-from flexfmu.sensing import playback
-
-from flexfmu.cosim import ssp
-
-from flexfmu.cosim import system
+from flexfmu.cosim import loader, master, ssp
 from flexfmu.errors import FlexError, SimulationError
+from flexfmu.sensing import playback
 
 H = 1e-3
 N = 300

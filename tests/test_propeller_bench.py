@@ -9,16 +9,10 @@ import numpy as np
 import pytest
 
 from flexfmu import resources
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import rig as bench
-
 from flexfmu.cosim import loader, master
-
-from flexfmu.sensing import playback
-
-from flexfmu.cosim import system
 from flexfmu.flight.rotors import speed_to_command, thrust_polynomial
+from flexfmu.sensing import beam, playback
+from flexfmu.sensing import rig as bench
 
 ORCHESTRATION = Path(__file__).resolve().parents[1] / "orchestration"
 DATA = resources.systems_dir() / "data"

@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
 
-from flexfmu.flight.rotors import (C_F, command_for_thrust, command_to_speed, speed_to_command,
-                            thrust_polynomial, thrust_quadratic)
+from flexfmu.flight.rotors import (
+    C_F,
+    command_for_thrust,
+    command_to_speed,
+    speed_to_command,
+    thrust_polynomial,
+    thrust_quadratic,
+)
 
 
 def test_quadratic_eq_3_26():

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import bridge
-
-from flexfmu.sensing import strain_sensor
 from test_sensor_fmus import TE, T, run_fmu
+
+from flexfmu.sensing import beam, bridge, strain_sensor
 
 MOMENT = 1.2 * np.sin(2 * np.pi * 3 * T) + 0.6       # [N m]
 

@@ -7,16 +7,10 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import bridge
-
 from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import system
-from flexfmu.fmu.build import default_out, build_one
+from flexfmu.fmu.build import build_one, default_out
+from flexfmu.sensing import beam, bridge
+from flexfmu.sensing import rig as bench
 from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
 SENSORS = {"StrainSensor": "linear", "StrainSensorHysteresis": "hysteresis",

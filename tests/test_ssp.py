@@ -7,14 +7,10 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import ssp
-
-from flexfmu.cosim import system
-from flexfmu.fmu.build import default_out, build_all
 from flexfmu.cli import main
+from flexfmu.cosim import loader, master, ssp
 from flexfmu.errors import FlexError
+from flexfmu.fmu.build import build_all, default_out
 
 NS = ssp.NS
 

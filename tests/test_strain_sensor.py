@@ -1,13 +1,10 @@
 import numpy as np
 import pytest
 
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import bridge
-from flexfmu.sensing.characterise import loop_area
 from flexfmu.errors import FlexError
+from flexfmu.sensing import beam, bridge
+from flexfmu.sensing import rig as bench
+from flexfmu.sensing.characterise import loop_area
 from flexfmu.sensing.strain_sensor import VARIANTS, StrainSensor, StrainSensorParams
 
 D2 = beam.PRESETS["design2"]

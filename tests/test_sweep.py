@@ -19,7 +19,8 @@ import pytest
 
 from flexfmu.cli import main
 from flexfmu.errors import FlexError
-from flexfmu.sweep.runner import Axis, grid, parse_axis, run_sweep
+from flexfmu.sweep.axes import Axis, grid, parse_axis
+from flexfmu.sweep.runner import run_sweep
 
 AXES = ["airframe.K=0.3,83.9", "airframe.c=0.1:0.606:2"]
 STOP = 0.1

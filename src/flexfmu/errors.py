@@ -12,4 +12,22 @@ class FlexError(Exception):
 
 
 class SimulationError(FlexError):
-    """A co-simulation stopped: an FMU failed or produced a non-finite value."""
+    """A co-simulation stopped: an FMU failed or produced a non-finite value.
+
+    ``instance`` (the component's name), ``variable`` (the output or input at
+    fault, if one is known) and ``time`` [s] (the communication point, if known)
+    say where; the message says the same in one line."""
+
+    def __init__(self, message: str, *, instance: str | None = None, variable: str | None = None,
+                 time: float | None = None):
+        super().__init__(message)
+        self.instance = instance
+        self.variable = variable
+        self.time = time
+
+    def __reduce__(self):            # picklable with its attributes (sweep worker processes)
+        return (_rebuild_simulation_error, (str(self), self.instance, self.variable, self.time))
+
+
+def _rebuild_simulation_error(message, instance, variable, time):
+    return SimulationError(message, instance=instance, variable=variable, time=time)

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexfmu.flight.params import FlexibleParams
 from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import Readout, bridge_output
 from flexfmu.sensing.gauge import gauge_resistance_change
-from flexfmu.flight.params import FlexibleParams
 
 #: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.fmu.sensing)
 _DESIGN_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")

@@ -14,13 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.sensing import rig as bench_lib
-from flexfmu.sensing import bridge
-from flexfmu.cosim import loader, master
-from flexfmu.sensing import measurement
-from flexfmu.cosim import system
-from flexfmu.fmu.sensing import PROFILE_IDS
+from flexfmu.cosim import loader, master, system
 from flexfmu.errors import FlexError
+from flexfmu.fmu.sensing import PROFILE_IDS
+from flexfmu.sensing import bridge, measurement
+from flexfmu.sensing import rig as bench_lib
 
 SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
                "creep": "StrainSensorCreep", "hysteresis_creep": "StrainSensorHysteresisCreep"}

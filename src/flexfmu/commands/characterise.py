@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.sensing import characterise as ch
 from flexfmu.errors import FlexError
+from flexfmu.sensing import characterise as ch
 
 KINDS = ("auto", "sine", "stair", "impulse", "quiet")
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from flexfmu.sensing import beam
+from flexfmu.sensing import beam, design_checks
 
 _FIELDS = [
     ("Ls", "gauge / flexible-section length [m]"),
@@ -51,8 +51,8 @@ def _fmt(v, unit="", scale=1.0, digits=4):
 def run(args) -> int:
     overrides = {name: getattr(args, name) for name, _ in _FIELDS}
     d = beam.design(args.sensor, **overrides)
-    rep = beam.design_report(d, args.excitation, args.force, args.strain_model)
-    rep["thesis_checks"] = beam.thesis_checks()
+    rep = design_checks.design_report(d, args.excitation, args.force, args.strain_model)
+    rep["thesis_checks"] = design_checks.thesis_checks()
     if args.json:
         print(json.dumps(rep, indent=2, sort_keys=True))
         return 0

@@ -29,8 +29,8 @@ def register(sub):
 
 
 def run(args) -> int:
-    from flexfmu.cosim.ssp import export_ssp
     from flexfmu.cosim.loader import load
+    from flexfmu.cosim.ssp import export_ssp
 
     if args.out.suffix != ".ssp":
         raise FlexError(f"--out {args.out}: the archive name must end in .ssp")

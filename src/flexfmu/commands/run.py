@@ -7,9 +7,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from flexfmu.errors import FlexError
-from flexfmu.cosim.scenario import AIRFRAMES, Options, configure
 from flexfmu.cosim import master
+from flexfmu.cosim.scenario import AIRFRAMES, Options, configure
+from flexfmu.errors import FlexError
 
 
 def register(sub):

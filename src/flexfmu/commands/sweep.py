@@ -5,8 +5,8 @@ import argparse
 import os
 from pathlib import Path
 
-from flexfmu.errors import FlexError
 from flexfmu.cosim.scenario import AIRFRAMES
+from flexfmu.errors import FlexError
 
 DESCRIPTION = """\
 Co-simulate a system (a scenario name such as traj3, or a system .toml/.ssp file)
@@ -83,7 +83,8 @@ def register(sub):
 
 
 def run(args):
-    from flexfmu.sweep.runner import parse_axis, run_sweep
+    from flexfmu.sweep.axes import parse_axis
+    from flexfmu.sweep.runner import run_sweep
 
     axes = [parse_axis(t) for t in args.param]
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)

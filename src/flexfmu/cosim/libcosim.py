@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.errors import FlexError, SimulationError
 from flexfmu.cosim.system import System
+from flexfmu.errors import FlexError, SimulationError
 
 NS_PER_S = 1_000_000_000
 

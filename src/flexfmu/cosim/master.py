@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import math
+import re
 import shutil
 import tempfile
 from ctypes import byref
@@ -32,13 +33,17 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real,
-                       fmi2ValueReference)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
 
-from flexfmu.fmu.build import fmu_path
-from flexfmu.errors import FlexError, SimulationError
 from flexfmu.cosim.system import System, parameter_variables
-
+from flexfmu.errors import FlexError, SimulationError
+from flexfmu.fmu.build import fmu_path
 
 #: logger callbacks handed to FMUs stay referenced for the life of the process
 _KEEP_ALIVE: list = []
@@ -127,7 +132,8 @@ class _Instance:
                 raise FMICallException(function="fmi2SetReal", status=res)
 
 
-def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None):
+def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None,
+          variable: str | None = None):
     """Raise a one-line SimulationError naming the instance, what failed and when,
     preferring the FMU's own message (flexfmu FMUs log "<instance>: <what> at t = ...")."""
     inst.failed = True
@@ -138,7 +144,10 @@ def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None):
         msgs = [m for m in inst.log if m]
         detail = f": {msgs[-1]}" if msgs else (f": {exc}" if exc else "")
         text = f"{inst.name} ({inst.path.name}) {what} failed at t = {t:g} s{detail}"
-    raise SimulationError(" ".join(text.split()))
+    text = " ".join(text.split())
+    if variable is None and (m := re.search(r"\b(?:output|input|parameter) (\w+) = ", text)):
+        variable = m.group(1)
+    raise SimulationError(text, instance=inst.name, variable=variable, time=t)
 
 
 def simulate(system: System, fmu_dir: Path | None = None, progress=None,
@@ -226,7 +235,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                     else:
                         ins.slave.setReal([var.valueReference], [float(v)])
                 except FMICallException as exc:
-                    _fail(ins, f"setting parameter {k} = {v}", t0, exc)
+                    _fail(ins, f"setting parameter {k} = {v}", t0, exc, variable=k)
 
         def gather(ins):
             return [seq[i].values[j] for i, j in ins.in_src]
@@ -342,4 +351,5 @@ def _check_finite(seq, t):
         for name, v in zip(ins.out_names, ins.values):
             if not math.isfinite(v):
                 raise SimulationError(f"{ins.name} ({ins.path.name}): output {name} = {v} "
-                                      f"is not finite at t = {t:g} s")
+                                      f"is not finite at t = {t:g} s",
+                                      instance=ins.name, variable=name, time=t)

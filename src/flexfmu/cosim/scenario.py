@@ -15,9 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from flexfmu.cosim import loader, master
-
-from flexfmu.cosim import system
+from flexfmu.cosim import loader, master, system
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight.params import RIGID_SETS
 

@@ -33,10 +33,10 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from flexfmu.fmu.build import fmu_path
+from flexfmu.cosim.system import Component, System, parameter_variables, validate
 from flexfmu.errors import FlexError
 from flexfmu.fmu.base import UNITS
-from flexfmu.cosim.system import Component, System, parameter_variables, validate
+from flexfmu.fmu.build import fmu_path
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -40,7 +40,6 @@ from flexfmu._toml import inline_table, toml_value
 from flexfmu.errors import FlexError
 
 
-
 @dataclass
 class Component:
     name: str

@@ -42,13 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from flexfmu.sensing import beam
-
+from flexfmu.sensing import beam, bridge, strain_sensor
 from flexfmu.sensing import rig as bench
-
-from flexfmu.sensing import bridge
-
-from flexfmu.sensing import strain_sensor
 from flexfmu.sensing.beam import SensorDesign
 
 #: StrainSensor variant -> FMU name
@@ -289,8 +284,7 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
     gauges and bridge). The ``n_best`` best (fraction, span, shape) are
     returned for the full evaluations and the refinement.
     """
-    from flexfmu.sensing import gauge
-    from flexfmu.sensing import hysteresis
+    from flexfmu.sensing import gauge, hysteresis
     params = chain.sensor_params(Config(sensor_variant="hysteresis"))
     model = strain_sensor.StrainSensor(params)
     t = chain.t

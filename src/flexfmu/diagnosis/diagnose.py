@@ -62,25 +62,16 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.errors import FlexError
-from flexfmu.sensing.measurement import Measurement
 from flexfmu.diagnosis import candidates as extensions
 from flexfmu.diagnosis import replay
 from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
+from flexfmu.diagnosis.statistics import noise_rms
+from flexfmu.errors import FlexError
+from flexfmu.sensing.measurement import Measurement
 
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
-
-
-def noise_rms(r) -> float:
-    """Robust white-noise rms of a residual: MAD of second differences / sqrt(6)."""
-    r = np.asarray(r, float)
-    if r.size < 5:
-        return float(np.std(r))
-    d2 = r[2:] - 2.0 * r[1:-1] + r[:-2]
-    mad = float(np.median(np.abs(d2 - np.median(d2))))
-    return 1.482602218505602 * mad / math.sqrt(6.0)
 
 
 def residual_peaks(t, r, n: int = 4) -> list:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.diagnosis import residuals as R
+from flexfmu.diagnosis import signals as R
 
 _MAX_POINTS = 20000   # scatter plots are thinned to this many points
 

@@ -1,41 +1,12 @@
 """Residual diagnostics: which signature does ``r = y - y0`` carry?
 
-Pure functions on arrays, independent of the diagnosis pipeline. ``t`` [s] is
-the record's time grid (increasing, possibly non-uniform), ``u`` the input
-(bench: force [N]; rotor: speed), ``y`` the measured output, ``y0`` the
-baseline simulated output on the same grid. :func:`diagnostics` returns a
-nested, JSON-serialisable dict of statistics (floats, ints, strings, lists,
-``None`` where a statistic cannot be computed on this record), one section
-per signature of the field notes' "Telling causes apart" table:
-
-========== =================================================================
-noise      sensor noise from the residual, independent of slow structure;
-           how many noise levels the residual is
-drift      residual against time and the offset at low input, start vs end
-gain       residual against the baseline output: relative gain error and
-           curvature, and the variance each explains
-loop       residual against input split by the direction of change of the
-           input (loading/unloading): branch difference and loop area, per
-           cycle (rate dependence)
-creep      exponential tails at constant input after steps; correlation with
-           the input's recent change
-delay      cross-correlation lag of y against y0 and of r against du/dt;
-           phase of y/y0 against frequency
-resonance  residual spectral peak and its prominence; ringing after input
-           transients (frequency, logarithmic decrement)
-whiteness  Ljung-Box on the residual (and on y - y_ext if given)
-========== =================================================================
-
-The time-series sections (loop, creep, delay, resonance) work on a uniform
-grid with the median sample period; a non-uniform record is linearly
-interpolated onto it for those sections only. Noise, drift, gain and
-whiteness use the samples as recorded (interpolation would average noise).
-
-Each section is computed on its own; a section that fails numerically on an
-odd record returns ``{"error": message}`` instead of stopping the others.
-The helpers :func:`uniform`, :func:`input_direction`, :func:`xcorr`,
-:func:`transfer`, :func:`residual_psd`, :func:`branch_curves` are public so
-the report plots show exactly what the statistics measure.
+One section per signature of the field notes' "Telling causes apart" table
+(noise, drift, gain, loop, creep, delay, resonance, whiteness), each computed
+on its own; a section that fails on an odd record returns ``{"error": ...}``.
+The specification of every statistic is in ``docs/diagnosis.md``; the signal
+helpers are in :mod:`flexfmu.diagnosis.signals`, the noise and whiteness
+statistics in :mod:`flexfmu.diagnosis.statistics`, the tail and ringing fits
+in :mod:`flexfmu.diagnosis.fits`.
 """
 from __future__ import annotations
 
@@ -43,307 +14,69 @@ import math
 
 import numpy as np
 from scipy import signal as _sig
-from scipy.ndimage import median_filter, uniform_filter1d
-from scipy.optimize import minimize, minimize_scalar
-from scipy.stats import chi2
+from scipy.ndimage import median_filter
 
 from flexfmu import _checks
+from flexfmu.diagnosis._numeric import _clean, _corr, _dot, _lstsq, _mv, _span
+from flexfmu.diagnosis.fits import _damped_sine_fit, _fit_exp_tail
+from flexfmu.diagnosis.signals import (
+    DEFAULTS,
+    _parabolic,
+    _runs,
+    branch_curves,
+    first_order_lag,
+    input_direction,
+    residual_psd,
+    transfer,
+    uniform,
+    xcorr,
+)
+from flexfmu.diagnosis.statistics import ljung_box, noise_d2
 from flexfmu.errors import FlexError
-
-#: Default settings (seconds unless noted). Passed as ``settings=`` overrides.
-DEFAULTS = {
-    "smooth": 0.025,        # width of the moving average before du/dt [s]
-    "max_lag": 0.5,         # largest |lag| searched by the cross-correlations [s]
-    "plateau_min": 1.0,     # shortest constant-input stretch that counts as a plateau [s]
-    "creep_skip": 0.1,      # start of the tail fit after the step [s]
-    "ring_min": 0.25,       # shortest constant-input stretch after a transient for ringing [s]
-    "ring_window": 1.0,     # length of the ringing fit window [s]
-    "ring_fmin": 2.0,       # lowest ringing frequency searched [Hz]
-    "resonance_fmin": 1.0,  # lowest frequency of the residual spectral-peak search [Hz]
-    "psd_segment": 4.0,     # Welch segment length of the residual spectrum [s]
-    "lags": 20,             # Ljung-Box lags [samples]
-    "n_bins": 20,           # input bins of the loop branch difference
-    "recent_taus": (0.1, 0.3, 1.0, 3.0, 10.0),  # low-pass time constants of the recent-change test [s]
-}
 
 _SECTIONS = ("noise", "drift", "gain", "loop", "creep", "delay", "resonance", "whiteness")
 
 
 # ---------------------------------------------------------------- small helpers
 
-def _f(x):
-    """float or None (for NaN/inf) - JSON-safe."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return _f(obj)
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    return obj
 
 
-def _dot(a, b) -> float:
-    """1-D dot product without BLAS (multithreaded BLAS stalls on a loaded machine for long vectors)."""
-    return float(np.einsum("i,i->", a, b))
 
 
-def _lstsq(X, y):
-    """Least squares for a tall, thin X by its (column-scaled) normal equations, without threaded BLAS."""
-    nrm = np.sqrt(np.einsum("ij,ij->j", X, X))
-    nrm[nrm == 0] = 1.0
-    Xs = X / nrm
-    G = np.einsum("ij,ik->jk", Xs, Xs)
-    h = np.einsum("ij,i->j", Xs, y)
-    sol = np.linalg.lstsq(G, h, rcond=None)[0]
-    return sol / nrm
 
 
-def _mv(X, s):
-    return np.einsum("ij,j->i", X, s)
 
 
-def _corr(a, b):
-    a = a - a.mean()
-    b = b - b.mean()
-    den = math.sqrt(_dot(a, a) * _dot(b, b))
-    return _dot(a, b) / den if den > 0 else None
 
 
-def _span(x):
-    """Robust span: 99.5th minus 0.5th percentile (the full span for short records)."""
-    if x.size < 50:
-        return float(np.ptp(x))
-    lo, hi = np.percentile(x, [0.5, 99.5])
-    return float(hi - lo)
 
 
-def noise_d2(x) -> tuple[float | None, float | None]:
-    """White-noise rms of ``x`` from its second differences: (rms estimator, MAD estimator).
-
-    ``d2 = x[i+1] - 2 x[i] + x[i-1]`` has variance ``6 sigma^2`` for white
-    noise and nearly none from slow structure (a sine of frequency f loses a
-    factor (2 pi f dt)^2). ``sqrt(mean(d2^2)/6)`` and the robust
-    ``1.4826 MAD(d2)/sqrt(6)`` (insensitive to the spikes steps leave).
-    """
-    x = np.asarray(x, dtype=float)
-    if x.size < 5:
-        return None, None
-    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
-    rms = math.sqrt(float(np.mean(d2**2)) / 6.0)
-    mad = 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))) / math.sqrt(6.0)
-    return rms, mad
 
 
-def uniform(t, *xs, rtol: float = 1e-3):
-    """``(tg, dt, [xg...])``: the arrays on a uniform grid of the median sample period.
-
-    Returns the inputs unchanged when the grid is already uniform to
-    ``rtol`` of the median step; otherwise linear interpolation.
-    """
-    t = np.asarray(t, dtype=float)
-    dts = np.diff(t)
-    dt = float(np.median(dts)) if dts.size else 1.0
-    if dt <= 0:
-        pos = dts[dts > 0]
-        dt = float(np.median(pos)) if pos.size else 1.0
-    if dts.size == 0 or np.all(np.abs(dts - dt) <= rtol * dt):
-        return t, dt, [np.asarray(x, dtype=float) for x in xs]
-    n = int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
-    tg = t[0] + dt * np.arange(n)
-    # np.interp needs strictly increasing abscissae: drop repeated times
-    keep = np.concatenate(([True], np.diff(t) > 0))
-    return tg, dt, [np.interp(tg, t[keep], np.asarray(x, dtype=float)[keep]) for x in xs]
 
 
-def _smooth_width(dt, settings):
-    m = int(round(settings["smooth"] / dt))
-    return max(1, m | 1)  # odd
 
 
-def input_direction(t, u, settings: dict | None = None):
-    """``(us, du, direction, threshold)`` on a uniform grid ``t``.
-
-    ``us`` is ``u`` smoothed by a moving average of ``settings["smooth"]``
-    seconds, ``du`` its derivative [u/s]; ``direction`` is +1 (loading),
-    -1 (unloading) or 0 (still) with a dead band ``threshold`` = max(5 x the
-    noise of du, 2 % of the input span per second) so noise does not flip
-    the direction.
-    """
-    s = {**DEFAULTS, **(settings or {})}
-    t = np.asarray(t, dtype=float)
-    u = np.asarray(u, dtype=float)
-    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
-    m = _smooth_width(dt, s)
-    us = uniform_filter1d(u, size=m, mode="nearest") if m > 1 else u.copy()
-    du = np.gradient(us, dt) if u.size > 1 else np.zeros_like(u)
-    _, sig_u = noise_d2(u)
-    if not sig_u:
-        sig_u = noise_d2(u)[0] or 0.0
-    sig_du = sig_u / (m * dt) * math.sqrt(2.0)
-    thr = max(5.0 * sig_du, 0.02 * _span(u), 1e-300)
-    direction = np.where(du > thr, 1, np.where(du < -thr, -1, 0)).astype(int)
-    return us, du, direction, thr
 
 
-def xcorr(a, b, maxlag: int):
-    """Cross-correlation coefficient of ``a`` with ``b`` shifted, for lags |k| <= maxlag.
-
-    ``c[k]`` is the Pearson correlation of ``a[i]`` with ``b[i - k]`` over the
-    fixed central window ``maxlag <= i < n - maxlag`` (so every lag uses the
-    same number of samples and there is no overlap bias pulling the peak to
-    zero). Positive k: ``a`` lags ``b``. Returns (lags [samples], c).
-    """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    n = a.size
-    L = int(max(0, min(maxlag, (n - 2) // 2)))
-    m = n - 2 * L
-    aw = a[L:n - L] - np.mean(a[L:n - L])
-    bc = b - np.mean(b)
-    num = _sig.fftconvolve(bc, aw[::-1], mode="valid")  # num[p] = sum_j aw[j] bc[p + j], p = 0..2L
-    cs1 = np.concatenate(([0.0], np.cumsum(bc)))
-    cs2 = np.concatenate(([0.0], np.cumsum(bc * bc)))
-    p = np.arange(2 * L + 1)
-    s1 = cs1[p + m] - cs1[p]
-    s2 = cs2[p + m] - cs2[p]
-    var_b = np.maximum(s2 - s1 * s1 / m, 0.0)
-    den = np.sqrt(_dot(aw, aw) * var_b)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-    lags = L - p
-    return lags[::-1], c[::-1]
 
 
-def _parabolic(c, k):
-    """Sub-sample offset of an extremum at index k of c by a parabola through 3 points."""
-    if 0 < k < c.size - 1:
-        a, b, d = c[k - 1], c[k], c[k + 1]
-        den = a - 2.0 * b + d
-        if den != 0:
-            return float(np.clip(0.5 * (a - d) / den, -0.5, 0.5))
-    return 0.0
 
 
-def _nperseg(n, target):
-    p = int(min(n, max(16, target)))
-    return max(2, p)
 
 
-def transfer(t, y0, y, settings: dict | None = None):
-    """Cross-spectral estimate ``H = P_{y0 y} / P_{y0 y0}`` on a uniform grid.
-
-    Returns ``(f, H, coherence, band, p_y0)`` where ``band`` marks the
-    frequencies where the baseline output has power (> 1e-3 of its largest
-    non-DC value) and the coherence is > 0.5. Welch segments of a quarter
-    of the record (so a 0.2 Hz input is resolved in a 60 s record).
-    """
-    t = np.asarray(t, dtype=float)
-    dt = float(t[1] - t[0])
-    n = t.size
-    nper = _nperseg(n, 1 << int(round(math.log2(max(16, n / 4)))))
-    f, pxy = _sig.csd(y0, y, fs=1.0 / dt, nperseg=nper)
-    _, pxx = _sig.welch(y0, fs=1.0 / dt, nperseg=nper)
-    _, pyy = _sig.welch(y, fs=1.0 / dt, nperseg=nper)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = np.where(pxx > 0, pxy / pxx, 0.0)
-        coh = np.where((pxx > 0) & (pyy > 0), np.abs(pxy) ** 2 / (pxx * pyy), 0.0)
-    band = np.zeros(f.size, dtype=bool)
-    if f.size > 2:
-        ref = float(np.max(pxx[1:]))
-        band[1:] = (pxx[1:] > 1e-3 * ref) & (coh[1:] > 0.5) if ref > 0 else False
-    return f, H, coh, band, pxx
 
 
-def residual_psd(t, r, settings: dict | None = None):
-    """Welch power spectral density of ``r`` on a uniform grid: (f [Hz], P [units^2/Hz])."""
-    s = {**DEFAULTS, **(settings or {})}
-    t = np.asarray(t, dtype=float)
-    dt = float(t[1] - t[0])
-    nper = _nperseg(t.size, 1 << int(round(math.log2(max(16, s["psd_segment"] / dt)))))
-    return _sig.welch(r, fs=1.0 / dt, nperseg=nper)
 
 
-def branch_curves(u, r, direction, n_bins: int = 20):
-    """Binned mean of ``r`` against ``u`` on loading and unloading: (centres, mean_load, mean_unload, n_load, n_unload).
-
-    Bins span the 2nd..98th percentile of the input where it moves; empty
-    bins are NaN.
-    """
-    moving = direction != 0
-    if moving.sum() < 4:
-        e = np.full(n_bins, np.nan)
-        return e, e, e, np.zeros(n_bins, int), np.zeros(n_bins, int)
-    lo, hi = np.percentile(u[moving], [2, 98])
-    if hi <= lo:
-        hi = lo + 1e-12
-    edges = np.linspace(lo, hi, n_bins + 1)
-    k = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, n_bins - 1)
-    inside = (u >= lo) & (u <= hi)
-    out = []
-    for d in (1, -1):
-        sel = inside & (direction == d)
-        cnt = np.bincount(k[sel], minlength=n_bins)
-        sm = np.bincount(k[sel], weights=r[sel], minlength=n_bins)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out.append((np.where(cnt > 0, sm / np.maximum(cnt, 1), np.nan), cnt))
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    return centres, out[0][0], out[1][0], out[0][1], out[1][1]
 
 
-def _runs(mask):
-    """(start, stop) index pairs of the True runs of a boolean array (stop exclusive)."""
-    m = np.concatenate(([False], np.asarray(mask, bool), [False]))
-    d = np.diff(m.astype(np.int8))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
 
 
-def first_order_lag(x, tau: float, dt: float):
-    """First-order low-pass ``tau x_f' = x - x_f`` (exact for a held input), starting at rest at x[0]."""
-    a = math.exp(-dt / tau)
-    zi = np.array([a * x[0]])
-    out, _ = _sig.lfilter([1.0 - a], [1.0, -a], x, zi=zi)
-    return out
 
 
-def ljung_box(x, lags: int = 20) -> dict:
-    """Ljung-Box portmanteau test of whiteness.
-
-    ``Q = n (n + 2) sum_{k=1..h} rho_k^2 / (n - k)`` with ``rho_k`` the
-    sample autocorrelation; under whiteness Q ~ chi2(h). Returns ``q``,
-    ``lags`` (h), ``p`` (chi2 survival), ``log10_p`` (for p below double
-    precision), ``rho1``.
-    """
-    x = np.asarray(x, dtype=float)
-    n = x.size
-    h = int(min(lags, n // 5))
-    if h < 1:
-        return {"q": None, "lags": 0, "p": None, "log10_p": None, "rho1": None}
-    x = x - x.mean()
-    den = _dot(x, x)
-    if den <= 0:
-        return {"q": 0.0, "lags": h, "p": 1.0, "log10_p": 0.0, "rho1": 0.0}
-    nfft = 1 << int(math.ceil(math.log2(2 * n)))
-    X = np.fft.rfft(x, nfft)
-    ac = np.fft.irfft(X * np.conj(X), nfft)[: h + 1] / den
-    rho = ac[1:]
-    q = n * (n + 2) * float(np.sum(rho**2 / (n - np.arange(1, h + 1))))
-    lp = float(chi2.logsf(q, h))
-    if not math.isfinite(lp):  # beyond double precision: leading term of the upper incomplete gamma
-        lp = (h / 2 - 1) * math.log(q / 2) - q / 2 - math.lgamma(h / 2)
-    return {"q": q, "lags": h, "p": float(chi2.sf(q, h)), "log10_p": lp / math.log(10), "rho1": float(rho[0])}
 
 
 # ---------------------------------------------------------------- sections
@@ -494,42 +227,6 @@ def _loop(c):
     return out
 
 
-def _fit_exp_tail(tt, rr, tau_lo, tau_hi):
-    """Least squares ``rr = a + b exp(-tt/tau)``: (a, b, tau, sse, sse_const)."""
-    if tt.size > 400:
-        m = tt.size // 400
-        k = (tt.size // m) * m
-        tt = tt[:k].reshape(-1, m).mean(1)
-        rr = rr[:k].reshape(-1, m).mean(1)
-    rc = rr - rr.mean()
-    sst = _dot(rc, rc)
-
-    def fit(tau):
-        e = np.exp(-tt / tau)
-        ec = e - e.mean()
-        see = _dot(ec, ec)
-        if see <= 0:
-            return sst, 0.0, float(rr.mean())
-        b = _dot(ec, rc) / see
-        return sst - b * _dot(ec, rc), b, float(rr.mean()) - b * float(e.mean())
-
-    taus = np.geomspace(tau_lo, tau_hi, 48)
-    E = np.exp(-tt[None, :] / taus[:, None])
-    Ec = E - E.mean(1, keepdims=True)
-    see = np.einsum("ij,ij->i", Ec, Ec)
-    ser = _mv(Ec, rc)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sse = np.where(see > 0, sst - ser**2 / see, sst)
-    k = int(np.argmin(sse))
-    lo, hi = math.log(taus[max(k - 1, 0)]), math.log(taus[min(k + 1, taus.size - 1)])
-    if hi > lo:
-        res = minimize_scalar(lambda q: fit(math.exp(q))[0], bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-4})
-        tau = math.exp(float(res.x))
-    else:
-        tau = float(taus[k])
-    s_, b, a = fit(tau)
-    return a, b, tau, s_, sst
 
 
 def _plateaus(c):
@@ -683,56 +380,6 @@ def _delay(c):
     return out
 
 
-def _damped_sine_fit(tt, x, f_guess, f_lo, f_hi):
-    """``x = exp(-sigma tt) (A cos 2 pi f tt + B sin 2 pi f tt) + c0``: (f, sigma, amplitude, r2).
-
-    Variable projection: Nelder-Mead on (f, log sigma), the linear part by
-    its 3 x 3 normal equations.
-    """
-    n = tt.size
-    xc = x - x.mean()
-    sst = _dot(xc, xc)
-    sx = float(x.sum())
-    xx = _dot(x, x)
-
-    def solve(f, sig):
-        e = np.exp(-sig * tt)
-        w = 2 * math.pi * f * tt
-        ec, es = e * np.cos(w), e * np.sin(w)
-        G = np.array([[_dot(ec, ec), _dot(ec, es), ec.sum()],
-                      [0.0, _dot(es, es), es.sum()],
-                      [0.0, 0.0, float(n)]])
-        G[1, 0], G[2, 0], G[2, 1] = G[0, 1], G[0, 2], G[1, 2]
-        rhs = np.array([_dot(ec, x), _dot(es, x), sx])
-        try:
-            sol = np.linalg.solve(G, rhs)
-        except np.linalg.LinAlgError:
-            return sst, np.zeros(3)
-        return max(xx - float(np.sum(sol * rhs)), 0.0), sol
-
-    def sse(p):
-        f, ls = p
-        if not (f_lo <= f <= f_hi) or not (-20 < ls < 20):
-            return sst * 10 + 1.0
-        return solve(f, math.exp(ls))[0]
-
-    T = float(tt[-1] - tt[0]) if n > 1 else 1.0
-    h = n // 2
-    r1 = math.sqrt(float(np.mean(xc[:h] ** 2)) + 1e-300)
-    r2_ = math.sqrt(float(np.mean(xc[h:] ** 2)) + 1e-300)
-    sig0 = min(max(2.0 * math.log(max(r1 / r2_, 1.0001)) / T, 0.2 / T), 50.0 / T)
-    best = None
-    for s0 in (sig0, 5.0 / T):
-        res = minimize(sse, [f_guess, math.log(s0)], method="Nelder-Mead",
-                       options={"xatol": 1e-5, "fatol": 1e-10 * max(sst, 1e-300), "maxiter": 200})
-        if best is None or res.fun < best.fun:
-            best = res
-        if sst > 0 and best.fun < 0.5 * sst:  # a good fit from the envelope guess: done
-            break
-    f, ls = best.x
-    sig = math.exp(ls)
-    e_, sol = solve(f, sig)
-    return float(f), sig, float(math.hypot(sol[0], sol[1])), 1.0 - e_ / sst if sst > 0 else 0.0
 
 
 def _resonance(c):
@@ -861,125 +508,13 @@ _FUNCS = {"noise": _noise, "drift": _drift, "gain": _gain, "loop": _loop, "creep
 def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, settings: dict | None = None) -> dict:
     """Statistics of the residual ``r = y - y0`` that tell the causes apart.
 
-    Parameters: ``t`` [s] increasing time grid (non-uniform allowed; the
-    median step is the sample period), ``u`` input, ``y`` measured output,
-    ``y0`` baseline output, ``noise_rms`` the known output noise rms (else
-    estimated), ``y_ext`` optionally the extended model's output (for the
-    whiteness of the remaining residual), ``settings`` overrides of
-    :data:`DEFAULTS`. "span" below is the robust span of y0 (99.5 - 0.5
-    percentile), "noise" the given noise rms or the MAD estimate.
-
-    Returns ``{section: {key: value}}`` (JSON-serialisable, None = not
-    computable on this record):
-
-    ``noise`` - sensor noise. ``rms_d2`` sqrt(mean(d2^2)/6) and ``rms_mad``
-    1.4826 MAD(d2)/sqrt 6 of the second difference d2 of r (blind to slow
-    structure), ``estimate`` (the MAD one), ``given``, ``used`` (given or
-    estimate), ``residual_rms``/``residual_std``/``residual_mean``,
-    ``ratio`` = rms(r)/noise (about 1: the baseline explains the data to
-    within its noise; every cause makes it larger), ``ratio_std``,
-    ``residual_rms_frac`` = rms(r)/span.
-
-    ``drift`` - offset drift (correlates with time, present at zero load).
-    ``slope`` [y/s] and ``intercept`` of r against t, ``corr_t``, ``total``
-    = slope x duration and ``total_frac`` (/span); ``slope_partial`` and
-    ``total_partial_frac``: the time slope with y0 also in the regression
-    (so a gain error on a trending input is not taken for drift);
-    ``offset_low`` mean r where u is in the lowest 10 % of its range,
-    ``offset_start``/``offset_end`` the same in the first/last 20 % of the
-    record, ``offset_change`` (end - start), ``offset_change_noise`` and
-    ``offset_change_frac`` (/span), ``n_low_start``/``n_low_end`` sample
-    counts; ``offset_settled`` True when the record has constant-input
-    plateaus at low input at both ends and only their last 30 % is used
-    (so a creep tail after the last unloading is not taken for drift).
-
-    ``gain`` - static gain or curvature (a single-valued function of the
-    output, no lag). Fit ``r = c + a y0 + b y0^2``: ``a`` slope at y0 = 0
-    (relative gain error for a pure gain), ``b`` [1/y] curvature, ``c``;
-    ``a_linear``/``c_linear`` of ``r = c + a y0`` alone; ``r2_linear`` the
-    fraction of var(r) the gain term explains, ``r2_quadratic`` with the
-    curvature, ``r2_curvature`` their difference (what the curvature adds),
-    ``curvature_rel`` = b ptp(y0)/4 (largest departure of the parabola from
-    its chord, relative to the span), ``corr_y0``.
-
-    ``loop`` - hysteresis/lag loop: r against the smoothed input split by
-    direction of change (:func:`input_direction`). ``moving_frac`` fraction
-    of samples with the input moving; ``branch_diff`` mean over input bins
-    of (r loading - r unloading) [y] (negative: output lags), ``_frac``
-    (/span), ``_noise`` (/noise), ``branch_diff_rms_frac``;
-    ``loop_area_frac`` = area between the branches / (input span x span),
-    positive for a lagging loop; ``n_bins`` bins with both branches.
-    Cycles from one input minimum to the next with an input swing > 30 %
-    of its span: ``n_cycles``, ``cycles`` [{t0, period, amplitude_u,
-    area_frac}] (area -oint r du / (swing x span), positive when lagging),
-    ``cycle_area_median``, ``cycle_area_corr_logperiod`` and
-    ``cycle_area_short_over_long`` (median area of the faster over the
-    slower half of the periods; about 1 for rate-independent hysteresis,
-    far from 1 for creep or delay) when the periods differ by > 1.5x.
-    None everywhere when the input moves in < 5 % of the samples per
-    direction.
-
-    ``creep`` - tails at constant input after steps. Plateaus: still
-    stretches of the input (``plateau_min`` s or longer, smoothed input
-    within 2 x tol, tol = max(2 % input span, 5 x input noise)) that follow
-    a step larger than 2 tol. Within each, from ``creep_skip`` s after the
-    step, ``r = offset + amplitude exp(-(t - t_step)/tau)``; ``plateaus``
-    [{t_step, t_end, step_u, step_y, tau, amplitude, offset, amplitude_rel
-    = amplitude / step_y, tail_change, r2, bounded (tau at a grid end:
-    no decay seen), significant (tail change > 3 noise and r2 > 0.5)}];
-    ``n_plateaus``, ``n_fitted`` (significant, not bounded), ``tau_median``
-    [s], ``amplitude_rel_median`` (about -c for a creeping fraction c: the
-    output starts short of its final value by c x step),
-    ``amplitude_rel_sign_agreement`` (fraction of plateaus with the median's
-    sign: near 1 for creep on up and down steps, about 0.5 for a drift),
-    ``tail_frac_median``. ``recent_change``: {tau, corr, corr_partial,
-    coef, by_tau} the correlation of r with x = lowpass_tau(y0) - y0 (the
-    baseline output's recent change; the input's, scaled, on the bench)
-    for the ``recent_taus``, the one with the largest |corr_partial|
-    (constant and y0 regressed out of both, so a gain error does not
-    count); ``coef`` the coefficient of x in ``r ~ 1 + y0 + x`` (the creep
-    fraction c for y = y0 + c (lag(y0) - y0)). A delay d also correlates,
-    at the smallest tau with coef about d/tau.
-
-    ``delay`` - pure delay (cross-correlation peak at a positive lag, phase
-    -w d with flat magnitude). ``lag`` [s] of the peak of the cross-correlation
-    coefficient of detrended y against shifted y0 (:func:`xcorr`, parabolic
-    sub-sample refinement, positive = y lags; trust it when ``lag_corr`` is
-    near 1), ``lag_corr``, ``max_lag`` searched; creep and hysteresis also
-    give a positive lag, but one that changes with the input's rate;
-    ``r_du_lag``/``r_du_corr`` the peak (largest |c|) of the correlation of
-    r with du/dt (a delay d gives a negative peak near d/2). From
-    ``H = P_{y0 y}/P_{y0 y0}`` over ``band`` [f0, f1] (``n_band`` bins where
-    y0 has power and the coherence > 0.5): ``phase_delay`` = -slope of the
-    phase against angular frequency through the origin (coherence weighted),
-    ``phase_slope_delay``/``phase_intercept`` with a free intercept (when
-    the band spans > 2x), ``phase_rms_dev`` [rad] departure from the
-    pure-delay line, ``mag_mean`` and ``mag_rel_spread`` of |H| (flat for a
-    delay; 1 + a for a gain error). Under a single tone the phase estimate
-    leans on leakage bins and is good to some 5 %; ``lag`` is the sharper.
-
-    ``resonance`` - spectral peak of the residual (Welch, ``psd_segment``
-    s) between ``resonance_fmin`` Hz and 0.8 Nyquist: ``peak_freq`` [Hz]
-    where the PSD over its local median (+-half an octave) is largest,
-    ``prominence`` that ratio (white noise: about 1.5-2.5; a resonance: >>
-    3), ``prominence_global`` over the median of the band, ``peak_rms``
-    the rms of the peak's excess power, ``peak_rms_noise`` (/noise),
-    ``search_band``. ``ringing``: after every input transient followed by
-    ``ring_min`` s of constant input, a damped sine fitted to r (quadratic
-    trend removed) over ``ring_window`` s: {n_events, n_ringing
-    (amplitude > 4 noise and r2 > 0.3), frequency [Hz], log_decrement
-    (sigma/f, Eq. 3.25), zeta, amplitude_rel (/ y0 change over the
-    transient), events [{t, frequency, log_decrement, amplitude,
-    amplitude_rel, r2, significant}]}.
-
-    ``whiteness`` - ``baseline``: Ljung-Box on r with ``lags`` lags
-    (:func:`ljung_box`: q, lags, p, log10_p, rho1; p < 0.01: not white);
-    ``extended`` the same on y - y_ext when given; ``input_xcorr_max`` the
-    largest |normalised cross-correlation| of r with u within max_lag
-    (residual-input independence, like MATLAB ``resid``).
-
-    ``record`` - n, duration [s], dt (median step), uniform (grid was
-    uniform), span_y, span_u, du_threshold (dead band of the direction).
+    ``t`` [s] increasing (non-uniform allowed), ``u`` input, ``y`` measured,
+    ``y0`` baseline output, ``noise_rms`` the known noise rms (else estimated
+    by :func:`flexfmu.diagnosis.statistics.noise_d2`), ``y_ext`` the extended
+    model's output (whiteness of what remains), ``settings`` overrides of
+    :data:`flexfmu.diagnosis.signals.DEFAULTS`. Returns ``{section: {key:
+    value}}``, JSON-serialisable, ``None`` where not computable. Every key is
+    specified in ``docs/diagnosis.md`` ("Residual diagnostics: the keys").
     """
     t = _checks.time_grid("t", t)
     u = _checks.array("u", u, ndim1=True)

@@ -22,9 +22,9 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 from scipy.optimize import brentq
 
+from flexfmu.errors import FlexError
 from flexfmu.flight import _flexible_eom as eom
 from flexfmu.flight.airframe import Airframe
-from flexfmu.errors import FlexError
 from flexfmu.flight.integrate import substeps_for
 from flexfmu.flight.params import FlexibleParams
 

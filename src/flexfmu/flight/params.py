@@ -69,6 +69,11 @@ class RigidParams:
         _check_positive(self, ("m", "J", "L", "g"))
 
 
+def hover_thrust(p: RigidParams = RigidParams()) -> float:
+    """Thrust of each rotor [N] that holds the rigid craft level (Eq. 3.36 at rest): m g / 2."""
+    return p.m * p.g / 2.0
+
+
 @dataclass(frozen=True)
 class FlexibleParams:
     """Flexible 2D multirotor with elastic hinges, Eqs. 3.37-3.45, Table 6.1."""

@@ -33,15 +33,26 @@ from __future__ import annotations
 import numpy as np
 
 from flexfmu import _checks
-
+from flexfmu.errors import FlexError
+from flexfmu.flight.params import hover_thrust
+from flexfmu.flight.rotors import (
+    POLY_57,
+    command_to_speed,
+    speed_to_command,
+    thrust_polynomial,
+)
+from flexfmu.fmu.base import FlexSlave
+from flexfmu.fmu.flight import RotorsSlave
 from flexfmu.sensing import beam
-from flexfmu.sensing.rig import IDLE_SPEED, ClampedArmParams, force_profile, speed_for_thrust
-from flexfmu.sensing.rig import ClampedArm as ArmModel
 from flexfmu.sensing.bridge import Readout as ReadoutParams
 from flexfmu.sensing.bridge import ReadoutStepper
-from flexfmu.errors import FlexError
-from flexfmu.fmu.base import FlexSlave, RotorsSlave
-from flexfmu.flight.rotors import POLY_57, command_to_speed, speed_to_command, thrust_polynomial
+from flexfmu.sensing.rig import (
+    IDLE_SPEED,
+    ClampedArmParams,
+    force_profile,
+    speed_for_thrust,
+)
+from flexfmu.sensing.rig import ClampedArm as ArmModel
 from flexfmu.sensing.strain_sensor import StrainSensor as SensorModel
 from flexfmu.sensing.strain_sensor import StrainSensorParams
 
@@ -392,7 +403,7 @@ class PropellerRotorsSlave(RotorsSlave):
                   "(Eq. 5.7: 0.0016)", POLY_57[0])
         self.port("p1", "parameter", "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)", POLY_57[1])
         self.port("p0", "parameter", "N", "constant term (Eq. 5.7: 0.24)", POLY_57[2])
-        self.rotor_ports(float(speed_to_command(2 * np.pi * speed_for_thrust(0.46 * 9.81 / 2))), ", Eq. 5.7")
+        self.rotor_ports(float(speed_to_command(2 * np.pi * speed_for_thrust(hover_thrust()))), ", Eq. 5.7")
 
     def initialise(self):
         _checks.scalar("idle_speed", self.idle_speed, nonneg=True)

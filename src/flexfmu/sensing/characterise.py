@@ -31,10 +31,8 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from flexfmu import _checks
-
-from flexfmu.sensing import beam
 from flexfmu.errors import FlexError
-
+from flexfmu.sensing import beam
 
 # ---------------------------------------------------------------- gauge factor
 

@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.sensing import beam
+from flexfmu._toml import toml_value
 from flexfmu.errors import FlexError
-from flexfmu.cosim.system import toml_value
+from flexfmu.sensing import beam
 
 SETUPS = ("bench", "rotor")
 #: signals per setup: (input, output)

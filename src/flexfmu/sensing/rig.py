@@ -57,10 +57,9 @@ from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from flexfmu import _checks
-
-from flexfmu.sensing import beam
 from flexfmu.errors import FlexError
 from flexfmu.flight.rotors import POLY_57, thrust_polynomial
+from flexfmu.sensing import beam
 
 #: Period sequence of the thesis' sweep (Sec. 5.2.2) [s].
 SWEEP_PERIODS = (10.0, 8.0, 6.0, 4.0, 2.0, 1.0, 0.67, 0.5, 0.4)

@@ -52,13 +52,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from flexfmu import _checks
-
-from flexfmu.sensing import beam
-
-from flexfmu.sensing import creep
-
-from flexfmu.sensing import hysteresis
 from flexfmu.errors import FlexError
+from flexfmu.sensing import beam, creep, hysteresis
 from flexfmu.sensing.gauge import gauge_resistance_change
 
 VARIANTS = ("linear", "hysteresis", "creep", "hysteresis_creep")

@@ -63,133 +63,28 @@ import sys
 import time
 import traceback
 from dataclasses import dataclass, field
-from itertools import product
 from pathlib import Path
 
-from flexfmu import _checks
 from flexfmu.errors import FlexError, SimulationError
+from flexfmu.sweep.axes import Axis, _fmt, check_axes, grid, parse_axis
+from flexfmu.sweep.stability_map import plot_map
 
-AXIS_HELP = ("INSTANCE.PARAMETER=START:STOP:N[:lin|log] or INSTANCE.PARAMETER=V1,V2,...")
 RESULT_COLUMNS = ("status", "converged", "final_error_m", "max_abs_beta_rad", "wall_time_s",
                   "error")
 STATUSES = ("converged", "not converged", "diverged", "ok", "error")
 
-#: the thesis' two stability statements (6.2) and this project's limits (chapter 6, README)
-THESIS_POINTS = {"thesis: converges at K = 0.4 (c = 0.606)": (0.4, 0.606),
-                 "thesis: converges at c = 0.18 (K = 83.9)": (83.9, 0.18)}
-PROJECT_LIMITS = {"flexfmu: lowest K = 1.71 (c = 0.606)": (1.71, 0.606),
-                  "flexfmu: lowest c = 0.0017 (K = 83.9)": (83.9, 0.0017)}
 
 
 # -- axes ---------------------------------------------------------------------
 
-@dataclass
-class Axis:
-    """One swept parameter: ``instance.name`` over ``values``."""
-
-    instance: str
-    name: str
-    values: list
-    log: bool = False
-    spec: str = ""
-
-    @property
-    def key(self) -> str:
-        return f"{self.instance}.{self.name}"
 
 
-def parse_axis(text: str) -> Axis:
-    """Parse ``INSTANCE.PARAMETER=SPEC`` (module docstring); errors are one-line FlexErrors."""
-    import numpy as np
-
-    where = f"--param {text}"
-    key, eq, spec = text.partition("=")
-    key, spec = key.strip(), spec.strip()
-    if not eq or not spec:
-        raise FlexError(f"{where}: give {AXIS_HELP}")
-    inst, dot, name = key.partition(".")
-    if not dot or not inst or not name or "." in name:
-        raise FlexError(f"{where}: {key!r} is not INSTANCE.PARAMETER (e.g. airframe.K)")
-    if ":" in spec:
-        parts = spec.split(":")
-        if len(parts) not in (3, 4):
-            raise FlexError(f"{where}: a range is START:STOP:N[:lin|log], got {spec!r}")
-        start, stop = _checks.parse_number(parts[0], where), _checks.parse_number(parts[1], where)
-        try:
-            n = int(parts[2])
-        except ValueError:
-            raise FlexError(f"{where}: N = {parts[2]!r} is not a whole number") from None
-        scale = parts[3].strip().lower() if len(parts) == 4 else "lin"
-        if scale not in ("lin", "log"):
-            raise FlexError(f"{where}: scale {parts[3]!r}: use lin or log")
-        if n < 1:
-            raise FlexError(f"{where}: N = {n} must be at least 1")
-        if n > 1 and start == stop:
-            raise FlexError(f"{where}: START = STOP = {start:g} with N = {n}")
-        if scale == "log":
-            if start <= 0 or stop <= 0:
-                raise FlexError(f"{where}: a log range needs START and STOP > 0")
-            vals = np.logspace(math.log10(start), math.log10(stop), n)
-            vals[0], vals[-1] = start, stop          # exact end points
-        else:
-            vals = np.linspace(start, stop, n)
-        values = [float(v) for v in vals]
-        log = scale == "log"
-    else:
-        values = [_checks.parse_number(v.strip(), where) for v in spec.split(",") if v.strip()]
-        if not values:
-            raise FlexError(f"{where}: empty list")
-        log = False
-    if len(set(values)) != len(values):
-        raise FlexError(f"{where}: repeated values")
-    return Axis(inst, name, values, log, spec)
 
 
-def check_axes(s, axes: list[Axis], fmu_dir: Path | None = None) -> dict:
-    """Check every axis names a Real (or Integer) parameter of a component of
-    ``s``; returns ``instance -> resolved FMU path`` (FMUs built on demand)."""
-    from fmpy import read_model_description
-
-    from flexfmu.fmu.build import fmu_path
-
-    if not axes:
-        raise FlexError("give at least one --param " + AXIS_HELP)
-    seen = set()
-    for a in axes:
-        if a.key in seen:
-            raise FlexError(f"--param {a.key}: given twice")
-        seen.add(a.key)
-        if a.instance not in s.components:
-            raise FlexError(f"--param {a.key}: {s.label} has no component {a.instance!r} "
-                            f"(have {', '.join(s.components)})")
-    paths, mds = {}, {}
-    for inst, comp in s.components.items():
-        p = fmu_path(comp.fmu, fmu_dir, s.base).resolve()
-        paths[inst] = p
-        if p not in mds:
-            mds[p] = {v.name: v for v in read_model_description(str(p), validate=False).modelVariables}
-    for a in axes:
-        p = paths[a.instance]
-        v = mds[p].get(a.name)
-        if v is None:
-            params = sorted(n for n, x in mds[p].items() if x.causality == "parameter")
-            raise FlexError(f"--param {a.key}: {p.name} has no variable {a.name!r} "
-                            f"(parameters: {', '.join(params)})")
-        if v.causality not in ("parameter", "input"):
-            art = "an" if v.causality[0] in "aeiou" else "a"
-            raise FlexError(f"--param {a.key}: {a.name!r} is {art} {v.causality}, not a parameter")
-        if v.type not in ("Real", "Integer"):
-            raise FlexError(f"--param {a.key}: {a.name!r} is a {v.type}; only numbers are swept")
-    return paths
 
 
-def grid(axes: list[Axis]) -> list[tuple]:
-    """Every point of the sweep: a tuple of values, one per axis, last axis fastest."""
-    return list(product(*(a.values for a in axes)))
 
 
-def _fmt(v: float) -> str:
-    return repr(float(v))
 
 
 def _point_key(values) -> tuple:
@@ -224,7 +119,7 @@ def _ensure_fmus(task: Task):
     if missing:
         import fcntl
 
-        from flexfmu.fmu.build import default_out, build_one
+        from flexfmu.fmu.build import build_one, default_out
 
         out = Path(task.fmu_dir) if task.fmu_dir else default_out()
         out.mkdir(parents=True, exist_ok=True)
@@ -627,121 +522,9 @@ def _execute_dask(tasks, scheduler):
 
 # -- the map --------------------------------------------------------------------
 
-_COLOURS = {"converged": "#2ca02c", "ok": "#2ca02c", "not converged": "#ff7f0e",
-            "diverged": "#d62728", "error": "#7f7f7f"}
 
 
-def _edges(values, log):
-    import numpy as np
-
-    v = np.asarray(sorted(values), dtype=float)
-    if len(v) == 1:
-        return (np.array([v[0] / 1.5, v[0] * 1.5]) if log and v[0] > 0
-                else np.array([v[0] - 0.5, v[0] + 0.5]))
-    if log and v[0] > 0:
-        lv = np.log10(v)
-        mid = (lv[1:] + lv[:-1]) / 2
-        return 10 ** np.concatenate([[lv[0] - (mid[0] - lv[0])], mid, [lv[-1] + (lv[-1] - mid[-1])]])
-    mid = (v[1:] + v[:-1]) / 2
-    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
 
-def _widen(ax, which: str, v: float, log: bool) -> None:
-    """Widen a log axis to show a mark up to a decade outside the swept range."""
-    lo, hi = ax.get_xlim() if which == "x" else ax.get_ylim()
-    if not log or lo <= v <= hi or v <= 0 or not (lo / 10 <= v <= hi * 10):
-        return
-    lo, hi = min(lo, v / 1.3), max(hi, v * 1.3)
-    (ax.set_xlim if which == "x" else ax.set_ylim)(lo, hi)
 
 
-def plot_map(rows, axes, path: Path, title: str = "") -> Path:
-    """Heatmap of the first two axes (the first on x): green converged (or ran,
-    for a non-flight system), orange flew but did not converge, red diverged,
-    grey error, white not run. With more axes each cell shows the fraction of
-    converged points over the others. For K x c of the flexible airframe the
-    thesis' two points and the project's limits are marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-    from matplotlib.colors import ListedColormap
-
-    ax_x = axes[0]
-    ax_y = axes[1] if len(axes) > 1 else None
-    xs = sorted(ax_x.values)
-    ys = sorted(ax_y.values) if ax_y else [0.0]
-    xi = {_fmt(v): i for i, v in enumerate(xs)}
-    yi = {_fmt(v): i for i, v in enumerate(ys)}
-    cats = list(_COLOURS)
-    good = np.zeros((len(ys), len(xs)))
-    total = np.zeros((len(ys), len(xs)))
-    cat = np.full((len(ys), len(xs)), np.nan)
-    for r in rows:
-        i = xi[_fmt(float(r[ax_x.key]))]
-        j = yi[_fmt(float(r[ax_y.key]))] if ax_y else 0
-        total[j, i] += 1
-        good[j, i] += r["status"] in ("converged", "ok")
-        cat[j, i] = cats.index(r["status"])
-    fig, ax = plt.subplots(figsize=(7.5, 5.6) if ax_y else (7.5, 2.6), constrained_layout=True)
-    ex, ey = _edges(xs, ax_x.log), _edges(ys, ax_y.log if ax_y else False)
-    if len(axes) > 2:
-        frac = np.where(total > 0, good / np.maximum(total, 1), np.nan)
-        m = ax.pcolormesh(ex, ey, frac, cmap="RdYlGn", vmin=0, vmax=1, shading="flat")
-        fig.colorbar(m, ax=ax, label=f"fraction converged over {', '.join(a.key for a in axes[2:])}")
-    else:
-        cmap = ListedColormap([_COLOURS[c] for c in cats])
-        ax.pcolormesh(ex, ey, np.ma.masked_invalid(cat), cmap=cmap, vmin=-0.5,
-                      vmax=len(cats) - 0.5, shading="flat", edgecolors="white", linewidth=0.3)
-        from matplotlib.patches import Patch
-
-        present = sorted({r["status"] for r in rows}, key=cats.index)
-        handles = [Patch(color=_COLOURS[c], label=c) for c in present]
-    if ax_x.log:
-        ax.set_xscale("log")
-    if ax_y and ax_y.log:
-        ax.set_yscale("log")
-    ax.set_xlim(ex[0], ex[-1])
-    ax.set_ylim(ey[0], ey[-1])
-    ax.set_xlabel(ax_x.key)
-    if ax_y:
-        ax.set_ylabel(ax_y.key)
-    else:
-        ax.set_yticks([])
-    keys = [a.key for a in axes[:2]]
-    if keys in (["airframe.K", "airframe.c"], ["airframe.c", "airframe.K"]):
-        flip = keys[0] == "airframe.c"
-        for labels, style in ((THESIS_POINTS, dict(marker="*", s=200, c="k")),
-                              (PROJECT_LIMITS, dict(marker="o", s=70, facecolors="none",
-                                                    edgecolors="k", linewidths=1.6))):
-            for k, (K, c) in labels.items():
-                x, y = (c, K) if flip else (K, c)
-                _widen(ax, "x", x, ax_x.log)
-                _widen(ax, "y", y, ax_y.log)
-                ax.scatter([x], [y], zorder=5, **style)
-                short = k.split(": ")[1].split(" (")[0].replace("converges at ", "")
-                who = "thesis" if labels is THESIS_POINTS else "flexfmu"
-                ax.annotate(f"{who}: {short}", (x, y), textcoords="offset points",
-                            xytext=(7, 6 if labels is THESIS_POINTS else -11), fontsize=7.5,
-                            zorder=6, annotation_clip=True)
-        from matplotlib.lines import Line2D
-
-        extra = [Line2D([], [], marker="*", color="k", ls="", ms=11,
-                        label="thesis: converges (6.2)"),
-                 Line2D([], [], marker="o", color="k", mfc="none", ls="",
-                        label="flexfmu: lowest converging\n(chapter 6 bisection)")]
-    else:
-        extra = []
-    if len(axes) <= 2:
-        ax.legend(handles=handles + extra, loc="upper left", bbox_to_anchor=(1.01, 1),
-                  fontsize=8, frameon=False)
-    elif extra:
-        ax.legend(handles=extra, loc="lower right", fontsize=8)
-    n_run = int(total.sum())
-    ax.set_title(f"{title}\n{n_run} of {len(xs) * len(ys) if len(axes) <= 2 else len(rows)} "
-                 f"points", fontsize=9)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path

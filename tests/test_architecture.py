@@ -1,0 +1,141 @@
+"""The folder tree is the block diagram: no import cycles, arrows point down to
+the physics, every module is in the README's layout table, and the wheel's
+package list is the tree's."""
+from __future__ import annotations
+
+import ast
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "flexfmu"
+PHYSICS = ("flexfmu.flight", "flexfmu.sensing")
+#: what physics may import besides itself: the error type and the small helpers
+BASE = ("flexfmu.errors", "flexfmu._checks", "flexfmu._toml")
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(SRC.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every flexfmu module ``path`` imports, at any depth of the file (lazy imports too)."""
+    name = _module_name(path)
+    pkg = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("flexfmu")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if not mod.startswith("flexfmu"):
+                continue
+            for a in node.names:          # "from pkg import module" names a module
+                sub = f"{mod}.{a.name}"
+                out.add(sub if _exists(sub) else mod)
+    out.discard(name)
+    return out
+
+
+def _exists(mod: str) -> bool:
+    p = SRC.parent / Path(*mod.split("."))
+    return p.with_suffix(".py").exists() or (p / "__init__.py").exists()
+
+
+def _graph() -> dict[str, set[str]]:
+    return {_module_name(p): _imports(p) for p in SRC.rglob("*.py")}
+
+
+def test_no_import_cycles():
+    g = _graph()
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n):
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(g.get(n, ())):
+            if m not in g:
+                continue
+            if state.get(m) == 1:
+                cycle = stack[stack.index(m):] + [m]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if m not in state:
+                visit(m)
+        stack.pop()
+        state[n] = 2
+
+    for n in sorted(g):
+        if n not in state:
+            visit(n)
+    assert len(g) > 40        # the walk saw the whole package
+
+
+def test_physics_imports_no_fmu_master_or_cli_code():
+    g = _graph()
+    physics = {n for n in g if n.startswith(PHYSICS)}
+    assert {"flexfmu.flight.flexible", "flexfmu.sensing.hysteresis"} <= physics
+    for n in sorted(physics):
+        bad = {m for m in g[n] if not m.startswith(PHYSICS + BASE)}
+        assert not bad, f"{n} imports {sorted(bad)}"
+
+
+def test_the_fmu_layer_and_master_import_no_commands():
+    g = _graph()
+    for n, deps in g.items():
+        if n.startswith(("flexfmu.fmu", "flexfmu.cosim", "flexfmu.flight", "flexfmu.sensing")):
+            assert not any(m.startswith(("flexfmu.commands", "flexfmu.cli")) for m in deps), n
+
+
+def test_wrappers_import_the_fmu_layer_first():
+    """A wrapper that imports numpy/scipy (via the physics) before pythonfmu crashes a C host
+    at interpreter finalisation (SIGSEGV in Py_FinalizeEx, seen with FlexibleAirframe in
+    tests/test_c_host.py); pythonfmu first does not. So each wrapper imports flexfmu.fmu first."""
+    for p in sorted((ROOT / "fmus").glob("*.py")):
+        if p.name == "__init__.py":
+            continue
+        tree = ast.parse(p.read_text())
+        first = next(n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom)))
+        assert isinstance(first, ast.ImportFrom) and first.module.startswith("flexfmu.fmu."), p.name
+
+
+def test_readme_layout_lists_every_module():
+    readme = (ROOT / "README.md").read_text()
+    table = readme[readme.index("## Layout"):]
+    table = table[: table.index("\n## ", 5)]
+    missing = []
+    for p in sorted(SRC.rglob("*.py")):
+        if p.name == "__init__.py":
+            continue
+        if f"`{p.name}`" not in table and f"`{p.stem}`" not in table:
+            missing.append(str(p.relative_to(SRC)))
+    for p in sorted((ROOT / "fmus").glob("*.py")):
+        if p.name != "__init__.py" and f"`{p.name}`" not in table:
+            missing.append(f"fmus/{p.name}")
+    assert not missing, f"README layout table does not list {missing}"
+    for d in sorted(q for q in SRC.iterdir() if (q / "__init__.py").exists()):
+        assert f"`{d.name}/`" in table, d.name
+
+
+def test_pyproject_packages_are_the_tree():
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    tree = {_module_name(p.parent / "__init__.py") for p in SRC.rglob("__init__.py")}
+    mapped = set(cfg["package-dir"]) - {""}
+    assert set(cfg["packages"]) == tree | mapped
+    for pkg, folder in cfg["package-dir"].items():
+        if pkg:
+            assert (ROOT / folder / "__init__.py").exists(), folder
+    for pkg, globs in cfg.get("package-data", {}).items():   # only package data that exists
+        folder = ROOT / cfg["package-dir"].get(pkg, "src/" + pkg.replace(".", "/"))
+        for g in globs:
+            assert list(folder.glob(g)), f"{pkg}: {g} matches nothing"
