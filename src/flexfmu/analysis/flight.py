@@ -55,6 +55,18 @@ def converged(result, tol: float = 0.01, window: float = 1.0) -> bool:
     return bool(ex < tol and ez < tol and np.abs(result["phi"][sel]).max() < 0.05)
 
 
+def convergence_reason(result, tol: float = 0.01, window: float = 1.0) -> str:
+    """Why :func:`converged` is False, in one line: the worst errors over the last window."""
+    t = result.time
+    sel = t >= t[-1] - window
+    xe, ze = _end(result)
+    ex = float(np.abs(result["x"][sel] - xe).max())
+    ez = float(np.abs(result["z"][sel] - ze).max())
+    ph = float(np.abs(result["phi"][sel]).max())
+    return (f"over the last {window:g} s of {t[-1]:g} s, |x - x_end| reaches {ex:.3g} m, "
+            f"|z - z_end| {ez:.3g} m and |phi| {ph:.3g} rad (limits {tol:g} m, {tol:g} m, 0.05 rad)")
+
+
 def rel_percent(a, ref):
     """Relative error of the thesis' plots: 100 (a - ref) / ref (ref != 0 here, 6.1)."""
     return 100.0 * (np.asarray(a) - np.asarray(ref)) / np.asarray(ref)
@@ -76,6 +88,8 @@ def summary(result, reference=None) -> dict:
         "max_abs_beta_rad": float(max(np.abs(r["beta1"]).max(), np.abs(r["beta2"]).max())),
         "converged": converged(r),
     }
+    if not out["converged"]:
+        out["not_converged_reason"] = convergence_reason(r)
     sensors = sensor_summary(r)
     if sensors:
         out["sensors"] = sensors

@@ -8,8 +8,6 @@ setup "bench", plus a ``[simulation]`` table saying how it was made).
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +15,7 @@ import numpy as np
 from flexfmu.cosim import loader, master, system
 from flexfmu.errors import FlexError
 from flexfmu.fmu.sensing import PROFILE_IDS
+from flexfmu.outdir import output_dir
 from flexfmu.sensing import bridge, measurement
 from flexfmu.sensing import rig as bench_lib
 
@@ -92,8 +91,7 @@ def run(args):
     every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
     r = master.simulate(s, record_every=every)
     out = Path(args.out)
-    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_bench_", dir=out.parent if out.parent.exists() else None))
-    try:
+    with output_dir(out, "bench") as tmp:
         sim = {"system": "orchestration/systems/bench.toml", "profile": args.profile,
                "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
                "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate,
@@ -101,11 +99,6 @@ def run(args):
         ro = bridge.Readout()
         measurement.write_bench(tmp, name, r.time, r["force"], r["voltage"], args.excitation, args.gain,
                                 simulation=sim, readout={"r_top": ro.r_top, "r_bottom": ro.r_bottom})
-        out.mkdir(parents=True, exist_ok=True)
-        for f in tmp.iterdir():
-            shutil.move(str(f), out / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     print(f"wrote {out / name}.csv and .toml ({len(r.time)} samples, {s.stop:g} s, "
           f"max |voltage| {np.max(np.abs(r['voltage'])) * 1e3:.3f} mV)")
     return 0

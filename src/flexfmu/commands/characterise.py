@@ -35,13 +35,12 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from flexfmu.errors import FlexError
+from flexfmu.outdir import output_dir
 from flexfmu.sensing import characterise as ch
 
 KINDS = ("auto", "sine", "stair", "impulse", "quiet")
@@ -240,9 +239,7 @@ def run(args):
         msg = str(exc)
         raise FlexError(msg if msg.startswith(str(m.csv_path)) else f"{m.csv_path}: {msg}") from None
     out = Path(args.out)
-    parent = out.parent if out.parent.exists() else None
-    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_characterise_", dir=parent))
-    try:
+    with output_dir(out, "characterise") as tmp:
         label = f"{m.name} ({res['kind']})"
         plots = [ch.plot_force_vs_measured(arr["t"], arr["force"], arr["measured"],
                                            tmp / "force_vs_measured.png",
@@ -255,11 +252,6 @@ def run(args):
                                        title=f"Stair with creep: {m.name}"))
         res["plots"] = [p.name for p in plots]
         (tmp / "characterisation.json").write_text(json.dumps(res, indent=2) + "\n")
-        out.mkdir(parents=True, exist_ok=True)
-        for f in tmp.iterdir():
-            shutil.move(str(f), out / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     parts = [f"kind {res['kind']}"]
     if res["gauge_factor"] is not None:
         parts.append(f"GF {res['gauge_factor']:.4f}")

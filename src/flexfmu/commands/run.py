@@ -2,14 +2,11 @@
 from __future__ import annotations
 
 import json
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-from flexfmu.cosim import master
-from flexfmu.cosim.scenario import AIRFRAMES, Options, configure
-from flexfmu.errors import FlexError
+from flexfmu.cosim.scenario import AIRFRAMES, Options, fly
+from flexfmu.outdir import check_target, output_dir
 
 
 def register(sub):
@@ -61,31 +58,17 @@ def _progress(label):
 
 def run(args):
     from flexfmu.analysis import flight, plots
+    from flexfmu.flight.params import FlexibleParams
 
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
                    step=args.step, stop=args.stop, algorithm=args.algorithm,
                    sensors=not args.no_sensors)
-    sysm = configure(args.system, opts)
-    if "airframe" not in sysm.components:
-        raise FlexError(f"{sysm.label}: a flight system needs a component named 'airframe'")
-    fmu = sysm.components["airframe"].fmu
-    kind = "flexible" if "Flexible" in fmu else "rigid"
-    runs = {}
-    cb, bar = _progress(f"{kind}")
-    runs[kind] = master.simulate(sysm, progress=cb)
-    bar.close()
-    ref = None
-    if not args.no_reference:
-        other = "rigid" if kind == "flexible" else "flexible"
-        ref_sys = configure(sysm, Options(airframe=other, rigid_set=args.rigid_set,
-                                          sensors=opts.sensors))
-        cb, bar = _progress(other)
-        ref = runs[other] = master.simulate(ref_sys, progress=cb)
-        bar.close()
-    # write everything into a temporary folder first: no partial output on failure
+    check_target(Path(args.out))                  # refuse a bad --out before flying
+    sysm, runs = fly(args.system, opts, reference=not args.no_reference, progress=_progress)
+    kind = next(iter(runs))
+    ref = runs.get("rigid" if kind == "flexible" else "flexible")
     out = Path(args.out)
-    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_run_", dir=out.parent if out.parent.exists() else None))
-    try:
+    with output_dir(out, "run") as tmp:          # no partial output on failure
         runs[kind].write_csv(tmp / "results.csv")
         if ref is not None:
             ref.write_csv(tmp / "reference.csv")
@@ -93,9 +76,9 @@ def run(args):
         summ["system"] = sysm.label
         summ["options"] = {k: v for k, v in vars(opts).items() if v is not None}
         if kind == "flexible":
-            s = sysm.components["airframe"].parameters
-            summ["K"] = s.get("K", 83.9)
-            summ["c"] = s.get("c", 0.606)
+            s, d = sysm.components["airframe"].parameters, FlexibleParams()
+            summ["K"] = s.get("K", d.K)
+            summ["c"] = s.get("c", d.c)
         (tmp / "summary.json").write_text(json.dumps(summ, indent=2))
         if not args.no_plots:
             name = Path(str(args.system)).stem
@@ -110,15 +93,13 @@ def run(args):
                 plots.thrust_vs_joint_angle(runs["flexible"], tmp / "thrust_vs_joint_angle.png", name)
             if flight.has_sensors(runs[kind]):
                 plots.bridge_voltages(runs[kind], tmp / "bridge_voltages.png", f"{name} {kind}")
-        out.mkdir(parents=True, exist_ok=True)
-        for f in tmp.iterdir():
-            shutil.move(str(f), out / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     line = {k: summ[k] for k in ("airframe", "hover_thrust_sum_N", "max_abs_error_x_m",
                                  "max_abs_error_z_m", "converged", "wall_time_s")}
     if "sensors" in summ:
         line.update({f"hover_v{i}_V": summ["sensors"][f"arm{i}"]["hover_v_out_V"] for i in (1, 2)})
     print(json.dumps(line))
     print(f"wrote {out}/results.csv, summary.json and plots")
+    if summ.get("converged") is False:
+        print(f"flexfmu: note: the flight did not reach its goal: {summ.get('not_converged_reason', 'the craft is not within 1 cm of the end of the trajectory with |phi| < 0.05 rad over the last second')}",
+              file=sys.stderr)
     return 0

@@ -20,6 +20,8 @@ from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight.params import RIGID_SETS
 
 AIRFRAMES = {"rigid": "RigidAirframe", "flexible": "FlexibleAirframe"}
+#: airframe model name -> kind
+AIRFRAME_KINDS = {v: k for k, v in AIRFRAMES.items()}
 #: parameters one airframe has and the other has not (dropped when swapping)
 _OWN_PARAMETERS = {"RigidAirframe": ("m", "J", "L"), "FlexibleAirframe": ("K", "c")}
 #: model names of the measuring chain (StrainSensor and its variants, Readout)
@@ -36,6 +38,24 @@ class Options:
     stop: float | None = None         # stop time [s]
     algorithm: str | None = None      # gauss-seidel | jacobi
     sensors: bool = True              # False: drop the arm sensors and readouts
+
+
+def model_name(fmu: str, base: Path | None = None) -> str:
+    """The model name of a component's ``fmu`` entry: the name itself, or an ``.fmu``
+    file's ``modelName`` (read from its model description)."""
+    if not fmu.endswith(".fmu"):
+        return fmu
+    from fmpy import read_model_description
+
+    from flexfmu.fmu.build import fmu_path
+    return read_model_description(str(fmu_path(fmu, None, base))).modelName
+
+
+def airframe_kind(s: system.System) -> str | None:
+    """``"rigid"`` or ``"flexible"`` for a flight system's ``airframe`` component, else None."""
+    if "airframe" not in s.components:
+        return None
+    return AIRFRAME_KINDS.get(model_name(s.components["airframe"].fmu, s.base))
 
 
 def _is_sensor(fmu: str) -> bool:
@@ -75,8 +95,8 @@ def configure(ref, opts: Options = Options()) -> system.System:
                 for k in _OWN_PARAMETERS.get(old, ()):
                     s.components["airframe"].parameters.pop(k, None)
             s.set_fmu("airframe", new)
-        fmu = s.components["airframe"].fmu
-        flexible = "Flexible" in fmu
+        kind = airframe_kind(s)
+        flexible = kind == "flexible"
         if opts.K is not None or opts.c is not None:
             if not flexible:
                 raise FlexError("K and c apply to the flexible airframe only")
@@ -87,7 +107,7 @@ def configure(ref, opts: Options = Options()) -> system.System:
         if opts.rigid_set not in RIGID_SETS:
             raise FlexError(f"rigid set {opts.rigid_set!r}: use thesis or equivalent")
         rp = RIGID_SETS[opts.rigid_set]
-        if "Rigid" in fmu:
+        if kind == "rigid":
             s.set_parameter("airframe", "J", rp.J)
             s.set_parameter("airframe", "m", rp.m)
             s.set_parameter("airframe", "L", rp.L)
@@ -108,6 +128,34 @@ def configure(ref, opts: Options = Options()) -> system.System:
 def run(ref, opts: Options = Options(), fmu_dir: Path | None = None, progress=None):
     """Configure and simulate; returns a :class:`flexfmu.cosim.master.Result`."""
     return master.simulate(configure(ref, opts), fmu_dir=fmu_dir, progress=progress)
+
+
+def fly(ref, opts: Options = Options(), reference: bool = True, fmu_dir: Path | None = None,
+        progress=None) -> tuple[system.System, dict]:
+    """Fly a flight system and, with ``reference``, the same flight with the other airframe.
+
+    Returns ``(system, {kind: Result})`` with kind ``"rigid"``/``"flexible"``; the system's
+    own airframe comes first. ``progress(label)`` may return a callback taking the
+    fraction done (and a ``close()``-able bar), as the command line's progress bars do."""
+    s = configure(ref, opts)
+    kind = airframe_kind(s)
+    if kind is None:
+        raise FlexError(f"{s.label}: a flight system needs a component named 'airframe' with "
+                        f"the FMU RigidAirframe or FlexibleAirframe")
+    plan = [(kind, s)]
+    if reference:
+        other = "rigid" if kind == "flexible" else "flexible"
+        plan.append((other, configure(s, Options(airframe=other, rigid_set=opts.rigid_set,
+                                                 sensors=opts.sensors))))
+    runs = {}
+    for k, sk in plan:
+        cb, bar = progress(k) if progress else (None, None)
+        try:
+            runs[k] = run(sk, fmu_dir=fmu_dir, progress=cb)
+        finally:
+            if bar is not None:
+                bar.close()
+    return s, runs
 
 
 def try_run(ref, opts: Options = Options(), fmu_dir: Path | None = None):

@@ -55,8 +55,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +65,7 @@ from flexfmu.diagnosis import replay
 from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
+from flexfmu.outdir import check_target, output_dir
 from flexfmu.sensing.measurement import Measurement
 
 FIT_FRACTION = 0.7
@@ -271,11 +270,9 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
     Nothing is written to ``out`` if anything fails (the files are made in a
     temporary folder beside it and moved at the end).
     """
+    check_target(Path(out))                  # refuse a bad --out before the long work
     d = diagnose(m, progress=progress)
-    out = Path(out)
-    parent = out.parent if out.parent.exists() else None
-    tmp = Path(tempfile.mkdtemp(prefix=".flexfmu_diagnose_", dir=parent))
-    try:
+    with output_dir(out, "diagnose") as tmp:
         name = m.output_name
         if m.setup == "bench":
             sb = replay.write_bench_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
@@ -310,14 +307,6 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
                 pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause))
             report.write_report(tmp / "report.md", result, diag, pngs, m.name)
         (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
-        out.mkdir(parents=True, exist_ok=True)
-        for f in tmp.iterdir():
-            target = out / f.name
-            if target.is_dir():
-                shutil.rmtree(target)
-            shutil.move(str(f), target)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return d, result
 
 
