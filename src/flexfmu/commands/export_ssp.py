@@ -24,7 +24,7 @@ def register(sub):
     p.add_argument("--out", "-o", required=True, type=Path, metavar="FILE.ssp",
                    help="archive to write")
     p.add_argument("--fmu-dir", type=Path, default=None,
-                   help="where FMUs named by model are built (default build/fmus)")
+                   help="where FMUs named by model are built (default: the FMU cache, ~/.cache/flexfmu/fmus/<code hash>)")
     p.set_defaults(func=run)
 
 

@@ -75,7 +75,7 @@ def register(sub):
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--fmu-dir", type=Path, metavar="DIR",
-                   help="where FMUs are built and read (default build/fmus)")
+                   help="where FMUs are built and read (default: the FMU cache, ~/.cache/flexfmu/fmus/<code hash>)")
     p.add_argument("--no-plot", action="store_true", help="skip stability_map.png")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr (default: when stderr is a terminal)")

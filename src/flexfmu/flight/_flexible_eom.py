@@ -4,7 +4,7 @@ Eq. 3.40 (see flexfmu/flight/derive.py). Do not edit by hand.
 M(q) qdd = h(q, qd) + B(q) (f1, f2): Eq. 3.42 with D of Eq. 3.44 in h and
 the thrust wrench of Eq. 3.43 obtained by virtual work in B.
 """
-from math import cos, sin
+from math import sin, cos
 
 PARAMS = ('m_b', 'J_b', 'm_a', 'J_a', 'l_h', 'l_a', 'K', 'c', 'g')
 

@@ -44,11 +44,11 @@ Where the points run:
   points are tasks on a Dask distributed cluster. Its workers need this
   package installed (``pip install -e '.[cluster]'``); a worker that cannot
   see ``DIR/fmus`` (no shared file system) builds its own FMUs into its
-  ``build/fmus`` (under a file lock).
+  FMU cache (keyed by the code's hash, written atomically).
 
 The parent builds the FMUs (:func:`flexfmu.fmu.build.fmu_path`, default
-``build/fmus``) and copies them into ``DIR/fmus`` once; every point, and a
-resumed sweep, runs those copies, so a rebuild of ``build/fmus`` during the
+the FMU cache) and copies them into ``DIR/fmus`` once; every point, and a
+resumed sweep, runs those copies, so a rebuild of the FMUs during the
 sweep (an edited source) neither races the workers nor mixes two model
 versions in one sweep. Delete ``DIR/fmus`` to resume with rebuilt FMUs. Run workers with one thread each (``--nthreads 1``): the
   FMUs run Python code, so threads of one process share one GIL.
@@ -386,7 +386,7 @@ def run_sweep(system_ref, axes: list, out: Path, *, stop=None, step=None, algori
 
 def _snapshot(paths: dict, dest: Path) -> dict:
     """Copy the FMUs into ``DIR/fmus`` once; every point (and a resumed sweep)
-    runs these files, so a rebuild of ``build/fmus`` meanwhile changes nothing."""
+    runs these files, so a rebuild of the FMUs meanwhile changes nothing."""
     import shutil
 
     dest.mkdir(exist_ok=True)
