@@ -41,6 +41,9 @@ MODELS = {
     "Playback": "playback.py",
     "PlaybackCommand": "playback_command.py",
     "PropellerRotors": "propeller_rotors.py",
+    "RotorsLag": "rotors_lag.py",
+    "RotorsGroundEffect": "rotors_ground_effect.py",
+    "RotorsEffects": "rotors_effects.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees

@@ -2,7 +2,11 @@
 (``../shared/spec/interfaces.md``), shared by their variants."""
 from __future__ import annotations
 
+import math
+
 from flexfmu.flight.params import hover_thrust
+from flexfmu.flight.rotor_effects import RotorEffects, RotorEffectsParams
+from flexfmu.flight.rotors import C_F
 from flexfmu.fmu.base import FlexSlave
 
 
@@ -13,10 +17,11 @@ class RotorsSlave(FlexSlave):
 
     feedthrough = True
 
-    def rotor_ports(self, hover_u: float, model: str = ""):
+    def rotor_ports(self, hover_u: float, model: str = "",
+                    height: str = "height above ground (unused by this model)"):
         self.port("u1", "input", "rad2/s2", "rotor 1 (left) command |w1| w1", hover_u)
         self.port("u2", "input", "rad2/s2", "rotor 2 (right) command |w2| w2", hover_u)
-        self.port("height", "input", "m", "height above ground (unused by this model)", 1.0)
+        self.port("height", "input", "m", height, 1.0)
         self.port("f1", "output", "N", "thrust of rotor 1 (left)" + model)
         self.port("f2", "output", "N", "thrust of rotor 2 (right)" + model)
 
@@ -30,6 +35,63 @@ class RotorsSlave(FlexSlave):
         self.f1 = self.thrust(self.u1)
         self.f2 = self.thrust(self.u2)
         self.check_outputs(self.time)
+
+
+#: FMI parameter value meaning "no speed saturation" (an XML start value cannot be inf)
+NO_SATURATION = 0.0
+
+#: parameter ports of the rotor effects: name -> (unit, description, neutral value)
+_EFFECT_PORTS = {
+    "tau_m": ("s", "motor time constant on the rotor speed (first order, exact per step); 0: no lag",
+              0.0),
+    "R": ("m", "rotor radius for the Cheeseman-Bennett ground effect 1/(1-(R/4z)^2); 0: off", 0.0),
+    "z_min_ratio": ("1", "ground effect evaluated at max(height, z_min_ratio R) (> 0.25)", 0.5),
+    "k1": ("1", "thrust-coefficient factor of rotor 1 (left); a worn propeller: 0.85", 1.0),
+    "k2": ("1", "thrust-coefficient factor of rotor 2 (right)", 1.0),
+    "w_max": ("rad/s", "rotor speed saturation; 0: none", NO_SATURATION),
+}
+
+
+class RotorEffectsSlave(RotorsSlave):
+    """Rotors (Eq. 3.26) with motor lag, ground effect, thrust factors and speed saturation
+    (:mod:`flexfmu.flight.rotor_effects`). ``effects`` names the parameter ports a variant
+    declares; ``defaults`` overrides their start values (the others stay neutral). At the
+    neutral values the outputs equal Rotors' bit for bit. With ``tau_m > 0`` the thrust is
+    that of the lagged speed (the state), stepped exactly over each communication step;
+    it still follows ``height`` without delay."""
+
+    effects: tuple = tuple(_EFFECT_PORTS)
+    defaults: dict = {}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient (Eq. 3.26)", C_F)
+        for name, (unit, desc, neutral) in _EFFECT_PORTS.items():
+            if name in self.effects:
+                self.port(name, "parameter", unit, desc, self.defaults.get(name, neutral))
+            else:
+                setattr(self, name, neutral)
+        self.rotor_ports(hover_thrust() / C_F, ", Eq. 3.26 with rotor effects",
+                         height="height of the rotors above the ground (ground effect)")
+        self.model = None
+
+    def params(self) -> RotorEffectsParams:
+        w_max = math.inf if self.w_max == NO_SATURATION else self.w_max
+        return RotorEffectsParams(c_f=self.c_f, tau_m=self.tau_m, R=self.R,
+                                  z_min_ratio=self.z_min_ratio, k1=self.k1, k2=self.k2, w_max=w_max)
+
+    def initialise(self):
+        self.model = RotorEffects(self.params(), (self.u1, self.u2))
+        self.compute()
+
+    def compute(self):
+        self.f1, self.f2 = self.model.thrust(self.u1, self.u2, self.height)
+        self.check_outputs(self.time)
+
+    def do_step(self, current_time, step_size):
+        t = current_time
+        self.guarded(self.model.step, self.u1, self.u2, step_size, what="rotor step", t=t)
+        return super().do_step(current_time, step_size)
 
 
 _AIRFRAME_OUT = (
