@@ -153,7 +153,7 @@ def test_stiff_limit_equals_equivalent_rigid():
 def _fmu_vs_library(runner, name, lib, params, n=300, h=1e-3):
     r = runner(name, params)
     outs = ("x", "z", "phi", "vx", "vz", "omega", "beta1", "beta2", "beta1_dot",
-            "beta2_dot", "moment1", "moment2")
+            "beta2_dot", "moment1", "moment2", "ax", "az", "omega_dot")
     for i in range(n):
         f1, f2 = 2.3 + 0.2 * math.sin(9 * i * h), 2.2
         r.set(f1=f1, f2=f2)

@@ -12,9 +12,11 @@ import math
 from flexfmu.errors import SimulationError
 from flexfmu.flight.integrate import rk4
 
-#: airframe outputs of the port contract, in this order
+#: airframe outputs of the port contract, in this order; ``ax``, ``az``, ``omega_dot`` are the
+#: body centre's acceleration and angular acceleration from the equations of motion at the
+#: current state and thrusts (at a step end: the thrusts held over that step), for an Imu
 OUTPUTS = ("x", "z", "phi", "vx", "vz", "omega", "beta1", "beta2",
-           "beta1_dot", "beta2_dot", "moment1", "moment2")
+           "beta1_dot", "beta2_dot", "moment1", "moment2", "ax", "az", "omega_dot")
 
 
 class Airframe:

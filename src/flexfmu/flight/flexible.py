@@ -137,8 +137,10 @@ class FlexibleAirframe(Airframe):
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = self.state
         m1, m2 = hinge_moments((b1, b2), (bd1, bd2), self.p)
+        acc = accelerations(self.state[:5], self.state[5:], (f1, f2), self._pt)   # Eq. 3.45
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
-                    beta1_dot=bd1, beta2_dot=bd2, moment1=m1, moment2=m2)
+                    beta1_dot=bd1, beta2_dot=bd2, moment1=m1, moment2=m2,
+                    ax=float(acc[0]), az=float(acc[1]), omega_dot=float(acc[2]))
 
     def energy(self) -> float:
         return energy(self.state[:5], self.state[5:], self.p)

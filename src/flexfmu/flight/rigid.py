@@ -44,4 +44,5 @@ class RigidAirframe(Airframe):
         m1 = la * (f1 - self.m_a * (a_n - alpha * L)) + self.J_a * alpha
         m2 = la * (f2 - self.m_a * (a_n + alpha * L)) - self.J_a * alpha
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=0.0, beta2=0.0,
-                    beta1_dot=0.0, beta2_dot=0.0, moment1=m1, moment2=m2)
+                    beta1_dot=0.0, beta2_dot=0.0, moment1=m1, moment2=m2,
+                    ax=ax, az=az, omega_dot=alpha)

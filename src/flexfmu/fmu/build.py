@@ -44,6 +44,7 @@ MODELS = {
     "RotorsLag": "rotors_lag.py",
     "RotorsGroundEffect": "rotors_ground_effect.py",
     "RotorsEffects": "rotors_effects.py",
+    "Imu": "imu.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees

@@ -104,6 +104,9 @@ _AIRFRAME_OUT = (
     ("beta1_dot", "rad/s", "hinge rate arm 1"), ("beta2_dot", "rad/s", "hinge rate arm 2"),
     ("moment1", "N.m", "bending moment carried by hinge 1"),
     ("moment2", "N.m", "bending moment carried by hinge 2"),
+    ("ax", "m/s2", "body centre acceleration x (equations of motion at the step end, thrusts held)"),
+    ("az", "m/s2", "body centre acceleration z (equations of motion at the step end, thrusts held)"),
+    ("omega_dot", "rad/s2", "body angular acceleration (equations of motion at the step end)"),
 )
 
 

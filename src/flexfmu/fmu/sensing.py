@@ -46,6 +46,7 @@ from flexfmu.fmu.flight import RotorsSlave
 from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import Readout as ReadoutParams
 from flexfmu.sensing.bridge import ReadoutStepper
+from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
     IDLE_SPEED,
     ClampedArmParams,
@@ -242,6 +243,61 @@ class ReadoutSlave(StepperSlave):
 
     def advance(self, t, dt):
         return self.model.step(t + dt, self.dr_top, self.dr_bottom)
+
+
+# ------------------------------------------------------------------ Imu
+
+class ImuSlave(StepperSlave):
+    """Imu FMU (flexfmu.sensing.imu): a planar accelerometer and gyro on the body at
+    (r_x, r_z), fed by an airframe's ``phi``, ``omega``, ``ax``, ``az``, ``omega_dot``.
+    Defaults: TDK ICM-42688-P (DS-000347) at 1 kHz; ``ideal`` drops noise and bias.
+    Samples at the step ends (sample-and-hold between), like Readout."""
+
+    inputs = ("phi", "omega", "ax", "az", "omega_dot")
+    outputs = ("acc_x", "acc_z", "gyro")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = ImuParams()
+        self.port("r_x", "parameter", "m", "mounting point from the body centre along body x", d.r_x)
+        self.port("r_z", "parameter", "m", "mounting point from the body centre along body z", d.r_z)
+        self.port("acc_noise_density", "parameter", "m/s2/Hz0.5",
+                  "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))", d.acc_noise_density)
+        self.port("gyro_noise_density", "parameter", "rad/s/Hz0.5",
+                  "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", d.gyro_noise_density)
+        self.port("acc_bias_x", "parameter", "m/s2", "accelerometer bias, body x (ICM-42688-P zero-g "
+                  "offset 20 mg)", d.acc_bias_x)
+        self.port("acc_bias_z", "parameter", "m/s2", "accelerometer bias, body z (20 mg)", d.acc_bias_z)
+        self.port("gyro_bias", "parameter", "rad/s", "gyro bias (ICM-42688-P zero-rate offset 0.5 dps)",
+                  d.gyro_bias)
+        self.port("sample_rate", "parameter", "Hz", "output data rate (12.5 Hz .. 32 kHz)", d.sample_rate)
+        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
+        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
+        self.flag("ideal", "no noise and no bias (the exact kinematics)", d.ideal)
+        self.port("phi", "input", "rad", "body pitch angle")
+        self.port("omega", "input", "rad/s", "body angular velocity")
+        self.port("ax", "input", "m/s2", "body centre acceleration x")
+        self.port("az", "input", "m/s2", "body centre acceleration z")
+        self.port("omega_dot", "input", "rad/s2", "body angular acceleration")
+        self.port("acc_x", "output", "m/s2", "specific force along body x at the mounting point")
+        self.port("acc_z", "output", "m/s2", "specific force along body z (+g at hover)")
+        self.port("gyro", "output", "rad/s", "measured body rate")
+        self.model = None
+
+    def imu_params(self) -> ImuParams:
+        if self.seed != round(self.seed):
+            raise FlexError(f"seed must be an integer, got {self.seed}")
+        return ImuParams(r_x=self.r_x, r_z=self.r_z, acc_noise_density=self.acc_noise_density,
+                         gyro_noise_density=self.gyro_noise_density, acc_bias_x=self.acc_bias_x,
+                         acc_bias_z=self.acc_bias_z, gyro_bias=self.gyro_bias,
+                         sample_rate=self.sample_rate, g=self.g, seed=int(round(self.seed)),
+                         ideal=bool(self.ideal))
+
+    def make_model(self):
+        return ImuStepper(self.imu_params())
+
+    def advance(self, t, dt):
+        return self.model.step(t + dt, *self._in())
 
 
 # ------------------------------------------------------------------ bench rigs
