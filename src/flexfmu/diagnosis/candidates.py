@@ -80,13 +80,20 @@ class BenchChain:
     """Vectorised replay of a bench record: force -> arm -> sensor -> readout voltage [V].
 
     ``t``: the master's grid (uniform, step h); ``force`` [N] on it. The
-    readout is the replay readout: every grid point sampled, no noise, no ADC
-    (the baseline predicts the noiseless voltage).
+    readout is the replay readout: no noise (the baseline predicts the
+    noiseless voltage), the record's acquisition otherwise (``adc_range``,
+    ``adc_bits``, ``sample_rate``: :func:`flexfmu.diagnosis.replay.bench_readout`;
+    the defaults are the Readout's +-0.1 V range, every grid point sampled, no
+    quantisation). The fit calls :meth:`voltage` with ``quantise=False``.
     """
 
     def __init__(self, t, force, design: SensorDesign, excitation: float = 5.0, gain: float = 1.0,
-                 every: int = 1, bridge_fields: dict | None = None):
+                 every: int = 1, bridge_fields: dict | None = None, adc_range: float | None = None,
+                 adc_bits: int | None = None, sample_rate: float | None = None):
         self.bridge_fields = dict(bridge_fields or {})   # r_top, r_bottom, r_pot of the rig [ohm]
+        self.adc_range = float(adc_range) if adc_range is not None else bridge.Readout().adc_range
+        self.adc_bits = None if adc_bits is None else int(adc_bits)
+        self.sample_rate = None if sample_rate is None else float(sample_rate)
         self.every = int(every)      # grid points per record sample (coarse evaluation, see voltage)
         self.t = np.asarray(t, float)
         self.force = np.asarray(force, float)
@@ -97,8 +104,9 @@ class BenchChain:
         self._arm_cache: dict = {}
         self.evaluations = 0
 
-    def replay_readout(self, **changes) -> bridge.Readout:
-        return bridge.Readout(excitation=self.excitation, gain=self.gain, sample_rate=None, adc_bits=None,
+    def replay_readout(self, quantise: bool = False, **changes) -> bridge.Readout:
+        return bridge.Readout(excitation=self.excitation, gain=self.gain, sample_rate=self.sample_rate,
+                              adc_bits=self.adc_bits if quantise else None, adc_range=self.adc_range,
                               noise_db=None, **{**self.bridge_fields, **changes})
 
     def moment(self, arm: dict) -> np.ndarray:
@@ -127,8 +135,11 @@ class BenchChain:
         kw.update(s)
         return strain_sensor.StrainSensorParams(**kw)
 
-    def voltage(self, cfg: Config, coarse: bool = False) -> np.ndarray:
+    def voltage(self, cfg: Config, coarse: bool = False, quantise: bool = True) -> np.ndarray:
         """Recorded voltage [V] on the grid for the configuration ``cfg``.
+
+        ``quantise=False``: no ADC step (the fit: a quantised output is not
+        differentiable; clipping at the range stays).
 
         ``coarse``: the arm on the grid, sensor and readout only at every
         ``every``-th point (the record's samples): what fitting uses. The
@@ -142,7 +153,7 @@ class BenchChain:
         if coarse and self.every > 1:
             t, m = t[::self.every], m[::self.every]
         top, bot, _ = strain_sensor.StrainSensor(self.sensor_params(cfg)).simulate(t, m)
-        _, v = bridge.record(t, top, bot, self.replay_readout(**cfg.readout))
+        _, v = bridge.record(t, top, bot, self.replay_readout(quantise, **cfg.readout))
         return v
 
 
@@ -240,9 +251,9 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     def residual(th):
         try:
             if coarse:
-                v = chain.voltage(spec.to_config(th), coarse=True)[train]
+                v = chain.voltage(spec.to_config(th), coarse=True, quantise=False)[train]
             else:
-                v = to_record(chain.voltage(spec.to_config(th)))[train]
+                v = to_record(chain.voltage(spec.to_config(th), quantise=False))[train]
         except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
             return np.full(y.size, 1e3)
         r = (v - y) / scale
@@ -257,7 +268,8 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
             best, best_cost = th, c
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
     if cause == "offset_drift":
-        x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)])
+        # offset and drift are referred to the bridge output: the recorded scale over the gain
+        x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)]) / chain.gain
     try:
         res = least_squares(residual, best, bounds=(lo, hi), x_scale=x_scale, method="trf",
                             max_nfev=(12 if cause == "hysteresis" else 25) * len(best), xtol=1e-8, ftol=1e-10)

@@ -22,7 +22,11 @@ Selection (bench)
 robust second-difference estimator (MAD of r_{k+1} - 2 r_k + r_{k-1},
 divided by sqrt(6)), which ignores the slow structure a model error leaves;
 at least 1e-5 of the output span (a noiseless record still carries the
-replay's discretisation error, about 1e-7 of the span at a 1 ms step).
+replay's discretisation error, about 1e-7 of the span at a 1 ms step) and
+at least the rig's ``[readout] noise_rms`` where given. The replay's
+acquisition (ADC range and bits, sample rate) is the record's
+(:func:`flexfmu.diagnosis.replay.bench_readout`), so a record at any
+excitation and gain gets the same cause and held-out gain.
 On the held-out part, with mean squared errors MSE_0 (baseline) and MSE_c
 (candidate c) over N_h samples:
 
@@ -114,6 +118,7 @@ class Diagnosis:
     baseline_config: object = None
     grid: replay.Grid | None = None
     extras: dict = field(default_factory=dict)
+    readout: replay.ReplayReadout | None = None   # bench: the replay's acquisition
 
     def metrics(self, pred) -> dict:
         y = self.measurement.y[self.heldout_mask]
@@ -182,8 +187,9 @@ def _ranking(mse0, mses, n_params, sig, chosen):
 def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagnosis:
     grid = replay.bench_grid(m)
     replay.sensor_parameters(m.design)       # a supported sensor, or a clear error
+    acq = replay.bench_readout(m, grid)      # the record's acquisition, never narrower than the record
     chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
-                       bridge_fields=m.readout)
+                       bridge_fields=m.readout, **acq.chain_fields())
     n = m.t.size
     split_t = m.t[0] + FIT_FRACTION * (m.t[-1] - m.t[0])
     held = m.t > split_t
@@ -194,7 +200,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     base_rec = grid.to_record(base)
     # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
     # replay's discretisation (~1e-7 of the span at 1 ms, first-order hold), which no cause explains
-    sigma = max(noise_rms(m.y - base_rec), SIGMA_FLOOR * float(np.ptp(m.y)))
+    sigma = max(noise_rms(m.y - base_rec), SIGMA_FLOOR * float(np.ptp(m.y)), acq.noise_rms or 0.0)
     hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
     fits = {}
     for i, c in enumerate(causes):
@@ -215,7 +221,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     return Diagnosis(m, cause, conf, params, base_rec, ext, held, ranking, sigma, fits, cfg, Config(), grid,
-                     extras={"significance_threshold_mse": thr, "evaluations": chain.evaluations})
+                     extras={"significance_threshold_mse": thr, "evaluations": chain.evaluations,
+                             "readout": acq.as_json()},
+                     readout=acq)
 
 
 def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
@@ -279,9 +287,9 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
         name = m.output_name
         if m.setup == "bench":
             sb = replay.write_bench_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
-                                           f"Baseline model of {m.name}")
+                                           f"Baseline model of {m.name}", readout=d.readout)
             se = replay.write_bench_system(tmp / "extended.toml", m, d.grid, d.config,
-                                           f"Extended model of {m.name}: cause {d.cause}")
+                                           f"Extended model of {m.name}: cause {d.cause}", readout=d.readout)
         else:
             sb = replay.write_rotor_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
                                            f"Baseline model of {m.name} (quadratic through the origin)")

@@ -43,6 +43,10 @@ FORCE_UNITS = {"n": 1.0, "gf": 9.80665e-3, "kgf": 9.80665}
 _SENSOR_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
 #: optional [readout] fields of a bench rig: the gauges' base resistances and the potentiometer [ohm]
 READOUT_EXTRA = ("r_top", "r_bottom", "r_pot")
+#: optional [readout] keys of the acquisition (spec): ADC range +- [V] at the ADC input, ADC bits,
+#: sample rate [Hz], noise rms [V] of the recorded voltage. Absent keys are taken from the record
+#: (:func:`flexfmu.diagnosis.replay.bench_readout`), never narrower than what the record shows.
+ACQUISITION = ("adc_range", "adc_bits", "sample_rate", "noise_rms")
 
 
 @dataclass
@@ -60,6 +64,7 @@ class Measurement:
     excitation: float = 5.0         # bench: bridge excitation [V]
     gain: float = 1.0               # bench: amplifier gain [-]
     readout: dict = field(default_factory=dict)  # bench: optional bridge fields (r_top, r_bottom, r_pot [ohm])
+    acquisition: dict = field(default_factory=dict)  # bench: the [readout] ACQUISITION keys the rig gives
     units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
     rig: dict = field(default_factory=dict)    # the TOML as read
 
@@ -210,6 +215,15 @@ def read(csv_path, rig_path=None) -> Measurement:
     for k in READOUT_EXTRA:
         if k in ro:
             m.readout[k] = _number(rig_path, f"[readout] {k}", ro[k], positive=True)
+    for k in ACQUISITION:
+        if k not in ro:
+            continue
+        v = _number(rig_path, f"[readout] {k}", ro[k], positive=k != "noise_rms")
+        if k == "noise_rms" and v < 0:
+            raise FlexError(f"{rig_path}: [readout] noise_rms = {v!r} must be >= 0")
+        if k == "adc_bits" and (v != int(v) or not 1 <= v <= 32):
+            raise FlexError(f"{rig_path}: [readout] adc_bits = {ro[k]!r} must be a whole number in 1..32")
+        m.acquisition[k] = int(v) if k == "adc_bits" else v
     return m
 
 
