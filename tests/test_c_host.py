@@ -82,14 +82,53 @@ def test_rigid_airframe_free_fall(host, tmp_path):
     assert z == pytest.approx(1.0 - 9.81 / 2, abs=1e-9)
 
 
+def _in_process(fmu, step, n, out, sets=()):
+    """The same extracted FMU run the same way (sets before initialisation, n steps of
+    ``step``) in this Python process through fmpy: the reference for the C host."""
+    from fmpy.fmi2 import FMU2Slave
+
+    so, guid, _, vrs = fmu
+    slave = FMU2Slave(guid=guid, unzipDirectory=str(so.parents[2]), modelIdentifier=so.stem,
+                      instanceName="in_process")
+    slave.instantiate()
+    try:
+        slave.setupExperiment(startTime=0.0, stopTime=n * step)
+        for k, v in sets:
+            slave.setReal([vrs[k]], [v])
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        for k in range(n):
+            slave.doStep(k * step, step)
+        return slave.getReal([vrs[out]])[0]
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+
+
+def _library(n, step, out):
+    """The library model the FMU wraps, at the FMU's defaults, stepped the same way."""
+    from flexfmu.flight.flexible import FlexibleAirframe
+    from flexfmu.flight.params import hover_thrust
+
+    model, f = FlexibleAirframe(), hover_thrust()
+    for k in range(n):
+        model.step(f, f, step, k * step)
+    return model.outputs(f, f)[out]
+
+
 def test_flexible_airframe_needs_numpy_scipy(host, tmp_path):
-    """FlexibleAirframe imports numpy and scipy inside the FMU."""
+    """FlexibleAirframe imports numpy and scipy inside the FMU. The C host must give the
+    numbers the same FMU gives in-process and the library model gives: the same Python
+    code on the same numpy/scipy, so they agree to rounding. 1e-12 leaves room for a
+    different BLAS path only; z ~ 1 m and beta1 ~ 1.8e-3 rad, so a wrong step count, a
+    lost parameter or a different start (beta = 0 instead of the hover deflection,
+    1.8e-3 rad) is many orders of magnitude larger."""
     fmu = _extract("FlexibleAirframe", tmp_path)
-    t, z = _value(_run(host, fmu, 0.001, 200, "z", env=_env(**FULL)))
-    assert t == pytest.approx(0.2)
-    assert abs(z - 1.0) < 0.2                       # default hover-ish thrust, no blow-up
-    t, b = _value(_run(host, fmu, 0.001, 10, "beta1", env=_env(**FULL)))
-    assert 0.0 < b < 0.01                           # the hover deflection, tip up
+    for n, out in ((200, "z"), (10, "beta1")):
+        t, v = _value(_run(host, fmu, 0.001, n, out, env=_env(**FULL)))
+        assert t == pytest.approx(n * 0.001, abs=1e-12)
+        assert v == pytest.approx(_in_process(fmu, 0.001, n, out), abs=1e-12, rel=0)
+        assert v == pytest.approx(_library(n, 0.001, out), abs=1e-12, rel=0)
 
 
 def test_what_fails_without_the_environment(host, tmp_path):
