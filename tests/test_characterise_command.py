@@ -3,13 +3,15 @@ simulated bench measurements (``flexfmu bench``), record kinds, and clean failur
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
 
+from closed_forms import half_bridge_slope
 from flexfmu.cli import main
 from flexfmu.commands.characterise import record_kind
-from flexfmu.sensing import bridge
+from flexfmu.sensing import beam, bridge
 from flexfmu.sensing import rig as bench
 from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
@@ -17,6 +19,19 @@ GF = -4.6741
 #: relative sensitivity of the half bridge with Table 4.5's gauges against Eq. 5.2
 RATIO = 4 * 108.5e3 * 84.5e3 / (108.5e3 + 84.5e3) ** 2
 PNG = b"\x89PNG\r\n\x1a\n"
+D2 = beam.PRESETS["design2"]
+SPN = beam.strain_per_newton(D2)
+#: the exact half bridge's slope at the sine's mid-force 6 N over its slope at zero load (Table 4.5
+#: resistances): 1.001257. A least-squares line through a symmetric sine has the slope at the mid
+#: point (the curvature term is uncorrelated with F), so the fitted gauge factor is this much high
+CURVATURE = half_bridge_slope(6 * SPN, GF, 5.0, 108.5e3, 84.5e3) / half_bridge_slope(0.0, GF, 5.0, 108.5e3, 84.5e3)
+#: the clamped arm's in-phase gain at 0.2 Hz, 1 + (f/f_n)^2 (f_n = 21.3 Hz)
+ARM_GAIN = 1 + (0.2 / 21.3) ** 2
+#: the 12 N sine's fundamental at the bridge: 6 N at 2.0739 mV/N (the slope at 6 N), -41.11 dB re 1 V^2
+SIGNAL_DB = 10 * math.log10((6 * half_bridge_slope(6 * SPN, GF, 5.0, 108.5e3, 84.5e3) * SPN) ** 2 / 2)
+#: the bridge's second harmonic: V = B'(e_m) [(e - e_m) + (B''/2B')(e - e_m)^2], B''/B' = 2 |GF| (R_t -
+#: R_b)/(R_t + R_b), on e - e_m = -6 N * SPN cos: 3.14e-4 of the fundamental, -70.0 dBc
+HARMONIC_DBC = 20 * math.log10(abs(GF) * (108.5 - 84.5) / (108.5 + 84.5) * 6 * SPN / 2)
 
 
 def _char(csv, out, *extra):
@@ -37,13 +52,26 @@ def test_sine_gauge_factor_sinad_noise_plots(sine_meas, tmp_path, capsys):
     # flexfmu bench writes the gauges' base resistances into [readout]: the exact bridge's slope is
     # divided out and the gauge factor comes back within 0.5 %; the plain Eq. 5.2 fit is biased by RATIO
     assert res["bridge_ratio"] == pytest.approx(RATIO, rel=1e-12)
-    assert res["gauge_factor"] == pytest.approx(GF, rel=0.005)
-    assert res["gauge_factor_eq52"] == pytest.approx(GF * RATIO, rel=0.005)
-    assert res["gauge_fit"]["r2"] > 0.9999
-    # -104.8 dB noise on a 12 N sine at 2.1 mV/N: the thesis' "potential" 63.1 dB SINAD
-    assert 60 < res["sinad_db"] < 66
-    assert res["snr_db"] >= res["sinad_db"]
-    assert res["noise_power_db"] == pytest.approx(-104.8, abs=1.0)
+    # measured GF / -4.6741 = 1.001348; derived CURVATURE * ARM_GAIN = 1.001345; the noise on the slope
+    # of 251 samples is 5.75 uV / (std(F) sqrt(251) slope) = 4.2e-5: 4 sigma = 1.7e-4
+    assert res["gauge_factor"] == pytest.approx(GF * CURVATURE * ARM_GAIN, rel=1.7e-4)
+    assert res["gauge_factor_eq52"] == pytest.approx(GF * RATIO * CURVATURE * ARM_GAIN, rel=1.7e-4)
+    # SNR (harmonics excluded): -41.11 dB signal over -104.8 dB noise = 63.69 dB (measured 63.78); a
+    # power estimated from 251 samples has a relative standard error sqrt(2/251) = 9 %, 0.37 dB:
+    # 3 sigma = 1.2 dB (the thesis' "potential" SINAD is 63.1 dB)
+    snr_noise = SIGNAL_DB - (-104.8)
+    assert res["snr_db"] == pytest.approx(snr_noise, abs=1.2)
+    # SINAD adds the exact bridge's -70.0 dBc second harmonic to the noise: at most 0.91 dB below
+    # the SNR (less when the free-frequency fit of a one-period record absorbs part of it: measured
+    # 63.47 dB, 0.31 dB below)
+    most = 10 * math.log10(1 + 10 ** ((snr_noise + HARMONIC_DBC) / 10))
+    assert most == pytest.approx(0.91, abs=0.01)
+    assert 0 <= res["snr_db"] - res["sinad_db"] <= most
+    # r2: 1 - r2 is that residual over the signal, 10^(-6.35) = 4.5e-7 (measured 5.1e-7)
+    assert 1 - res["gauge_fit"]["r2"] < 10 ** (-(snr_noise - most - 1.2) / 10)
+    # the noise power is the fundamental fit's residual: the noise (-104.8 +- 1.2 dB) and up to the
+    # whole harmonic (+0.91 dB); measured -104.58 dB
+    assert -104.8 - 1.2 < res["noise_power_db"] < -104.8 + most + 1.2
     assert res["natural_frequency_hz"] is None and res["log_decrement"] is None
     assert sorted(res["plots"]) == ["force_vs_measured.png", "spectrum.png"]
     for p in res["plots"]:
@@ -57,16 +85,21 @@ def test_gauge_factor_without_the_bridge_resistances(sine_meas, tmp_path):
     (tmp_path / "r.toml").write_text(rig)
     res = _char(sine_meas, tmp_path / "c", "--rig", str(tmp_path / "r.toml"))
     assert res["bridge_ratio"] is None
-    assert res["gauge_factor"] == res["gauge_factor_eq52"] == pytest.approx(GF * RATIO, rel=0.005)
+    # Eq. 5.2's bias RATIO, the bridge's curvature and the arm's gain as above: 4 sigma = 1.7e-4
+    assert res["gauge_factor"] == res["gauge_factor_eq52"] == pytest.approx(GF * RATIO * CURVATURE * ARM_GAIN,
+                                                                           rel=1.7e-4)
 
 
 def test_impulse_frequency_and_decrement(fmu_dir, tmp_path):
     assert main(["bench", "--profile", "impulse", "--out", str(tmp_path)]) == 0
     res = _char(tmp_path / "bench_impulse_linear.csv", tmp_path / "c")
     assert res["kind"] == "impulse"
-    assert res["natural_frequency_hz"] == pytest.approx(21.3, abs=0.3)
-    assert res["log_decrement"] == pytest.approx(0.109, abs=0.005)
-    assert res["zeta"] == pytest.approx(0.0174, abs=0.001)
+    # the arm is set to f_d = 21.3 Hz and decrement 0.1094, zeta = 0.1094 / sqrt(4 pi^2 + 0.1094^2)
+    # = 0.017409. Measured (seed 0) 21.2975 Hz, 0.10948, 0.017422; over seeds 0-7 the estimates
+    # scatter by 0.0036 Hz, 3.0e-4 and 4.8e-5 (standard deviations, noise on the peaks): ~4 sigma
+    assert res["natural_frequency_hz"] == pytest.approx(21.3, abs=0.015)
+    assert res["log_decrement"] == pytest.approx(0.1094, abs=0.0013)
+    assert res["zeta"] == pytest.approx(0.1094 / math.sqrt(4 * math.pi**2 + 0.1094**2), abs=2e-4)
     assert res["gauge_factor"] is None and res["sinad_db"] is None
     assert res["noise_power_db"] == pytest.approx(-104.8, abs=1.5)   # 50 samples before the pulse
 

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from closed_forms import prony_continuous, prony_zoh, sine_loop_area
 from flexfmu.errors import FlexError
 from flexfmu.sensing import creep
 from flexfmu.sensing.characterise import loop_area
@@ -34,12 +35,22 @@ def test_rate_dependent_loop():
     m = creep.from_creep((0.05,), (2.0,))
     areas = []
     for f in (0.1, 1.0):
-        t = np.arange(0, 4 / f, 1 / (400 * f))
+        # 40 s at both rates: the start-up transient (states at rest at u = 0, mean 0.5) has
+        # decayed to exp(-20) = 2e-9 in the last period
+        t = np.arange(0, 40.0, 1 / (400 * f))
         u = 0.5 * (1 - np.cos(2 * np.pi * f * t))
         y = creep.simulate(m, t, u)
         n = 400
         areas.append(loop_area(u[-n:], y[-n:]))
-    assert areas[0] > 3 * areas[1]
+        # y = G u + c x: G u draws no loop; c x on 400 samples per period has exactly the area
+        # c A^2 (N sin(2 pi/N)/2) |Im H_zoh| (tests/closed_forms.py); measured 7e-8 and 5e-9 off
+        assert areas[-1] == pytest.approx(0.05 * sine_loop_area(0.5, n, prony_zoh(f, 2.0, n)), rel=1e-6)
+    # continuous time: loop ~ w tau / (1 + (w tau)^2), 0.487 at 0.1 Hz and 0.0791 at 1 Hz, ratio
+    # 6.1615; the zero-order hold's half-step lead (w h / 2 = pi/400) lowers it to 6.133
+    # (measured 6.1326): within 1 % of the continuous value
+    cont = prony_continuous(0.1, 2.0).imag / prony_continuous(1.0, 2.0).imag
+    assert cont == pytest.approx(6.1615, rel=1e-4)
+    assert areas[0] / areas[1] == pytest.approx(cont, rel=0.01)
 
 
 def test_stepper_identical_variable_dt():

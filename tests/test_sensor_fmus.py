@@ -126,7 +126,12 @@ def test_readout_fmu_equals_library(fmus, tmp_path, case):
         np.testing.assert_array_equal(got["v_out"], got["v_bridge"])
         np.testing.assert_allclose(got["v_bridge"], bridge.linearised_output(top, bot, 5.0), rtol=1e-12)
     else:
-        assert len(np.unique(got["v_out"])) < N / 3          # 200 Hz sample-and-hold on 1 kHz
+        # 200 Hz sample-and-hold on 1 kHz: the output changes only at the sampling instants, every
+        # 5th point, and (noise 31.6 uV rms against a 0.5 uV ADC step at the bridge) at all but
+        # rare ones of the 80 after t = 0 whose two samples quantise alike (measured 79)
+        changes = np.flatnonzero(np.diff(got["v_out"])) + 1
+        assert np.all(changes % 5 == 0)
+        assert 76 <= changes.size <= N // 5
 
 
 def test_clamped_arm_fmu_equals_library(fmus, tmp_path):
@@ -162,6 +167,18 @@ def test_force_profile_fmu_equals_library(fmus, tmp_path, pid, name, params, kw)
 
 # ------------------------------------------------------------------ bench system
 
+NOISE_RMS = 10 ** (-104.8 / 20)      # the readout's default noise [V rms]
+
+
+def _exact_bridge(force, r_top=108.5e3, r_bottom=84.5e3, excitation=5.0):
+    """Bridge output [V] for a static force [N] at the motor, written from the docstrings: strain
+    (Eq. 3.12), dr_top = GF eps = -dr_bottom (Eq. 5.1), V_ex (R_b/(R_t + R_b) - k), k balanced."""
+    d2 = beam.PRESETS["design2"]
+    e = beam.strain_per_newton(d2) * force
+    rt, rb = r_top * (1 + d2.GF * e), r_bottom * (1 - d2.GF * e)
+    return excitation * (rb / (rt + rb) - r_bottom / (r_top + r_bottom))
+
+
 @pytest.fixture(scope="module")
 def bench_run(fmus):
     s = loader.load("bench")
@@ -176,12 +193,20 @@ def test_bench_system_linear_voltage_at_12N(bench_run):
     k = int(np.argmax(r["force"]))
     assert r["force"][k] == pytest.approx(12.0)
     sens = beam.sensitivity(beam.PRESETS["design2"], 5.0)
-    assert sens == pytest.approx(2.104e-3, rel=5e-3)
+    assert sens == pytest.approx(2.104e-3, abs=0.5e-6)                   # the thesis' 2.104 mV/N, rounded
     factor = 108.5e3 * 84.5e3 / (108.5e3 + 84.5e3) ** 2 * 4    # Table 4.5 resistances
     assert factor == pytest.approx(0.9845, abs=1e-4)
-    assert r["v_bridge"][k] == pytest.approx(12 * sens * factor, rel=5e-3)
+    # the exact half bridge at the moment's peak: the arm's in-phase gain at 0.2 Hz, 1 + (f/f_n)^2,
+    # makes it 6 + 6 * 1.000088 = 12.00053 N at the motor. Measured 7e-8 off (the start-up ringing
+    # left at 2.5 s, exp(-2.3/s 2.5 s) of it): 1e-6
+    assert r["v_bridge"][k] == pytest.approx(_exact_bridge(6 + 6 * (1 + (0.2 / 21.3) ** 2)), rel=1e-6)
+    # the bridge's curvature: V(12 N) = 12 N times its slope at 6 N, 1.001257 of the linearised
+    # 12 * sens * factor (quadratic to 1e-6)
+    assert _exact_bridge(12.0) / (12 * sens * factor) == pytest.approx(1.001257, rel=1e-5)
     assert r["v_bridge"][k] == pytest.approx(25e-3, abs=0.5e-3)
-    assert r["voltage"][k] == pytest.approx(r["v_bridge"][k], abs=1e-4)   # noise 5.75 uV, 50 Hz hold
+    # 2.5 s is a 50 Hz sampling instant, so the held value is this point's: the noise (5.75 uV rms)
+    # and the 21-bit ADC's 0.1 uV step; measured -4.4 uV: 4 sigma
+    assert r["voltage"][k] == pytest.approx(r["v_bridge"][k], abs=4 * NOISE_RMS + 1e-7)
 
 
 def test_bench_system_equals_library_chain(bench_run):
@@ -245,6 +270,12 @@ def test_bench_command_writes_a_measurement(fmus, tmp_path):
     assert data.dtype.names == ("time", "force", "voltage")
     np.testing.assert_allclose(np.diff(data["time"]), 0.02, rtol=1e-9)    # 50 Hz samples
     assert np.all(data["force"] == 2.0)
-    assert np.mean(data["voltage"]) == pytest.approx(2 * 2.104e-3 * 0.9845, rel=0.05)
+    # the creep sensor starts relaxed at its first input and the arm at its static equilibrium, so
+    # at a constant 2 N the bridge holds the exact 4.1434 mV; the mean of the 51 samples carries the
+    # noise 5.75 uV / sqrt(51) = 0.81 uV (measured +0.77 uV): 4 sigma
+    n = data["voltage"].size
+    assert n == 51
+    assert np.mean(data["voltage"]) == pytest.approx(_exact_bridge(2.0), abs=4 * NOISE_RMS / np.sqrt(n))
+    assert _exact_bridge(2.0) == pytest.approx(2 * 2.104e-3 * 0.9845, rel=1e-3)   # Eq. 5.2, linearised
     assert csv.read_bytes() == (tmp_path / "b" / "bench_stair_creep.csv").read_bytes()
     assert csv.read_bytes() != (tmp_path / "c" / "bench_stair_creep.csv").read_bytes()

@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+from closed_forms import (pi_cycle_area, pi_first_cycle_gap, pi_uniform, prony_continuous, prony_zoh,
+                          sine_loop_area)
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam, bridge
 from flexfmu.sensing import rig as bench
@@ -55,8 +57,8 @@ def test_same_moment_bench_or_flight():
     np.testing.assert_allclose(eps_bench, eps_flight, rtol=1e-12)
 
 
-def _loop(variant, f):
-    t = np.arange(0, 3 / f, 1 / (500 * f))
+def _loop(variant, f, periods=3):
+    t = np.arange(0, periods / f, 1 / (500 * f))
     F = bench.sine(t, f, 0, 12)
     s = StrainSensor(variant=variant)
     eps = s.simulate(t, F * LEVER)[2]
@@ -65,11 +67,27 @@ def _loop(variant, f):
 
 
 def test_hysteresis_rate_independent_creep_not():
+    # the PI output depends only on the input sequence, and both rates sample the same 500
+    # points per period: equal to rounding
     h1, h2 = _loop("hysteresis", 0.1), _loop("hysteresis", 1.0)
-    assert h1 > 0 and h1 == pytest.approx(h2, rel=1e-3)
-    c1, c2 = _loop("creep", 0.1), _loop("creep", 1.0)
-    assert c1 > 3 * c2
-    assert _loop("linear", 0.2) < 1e-3 * h1
+    assert h1 == pytest.approx(h2, rel=1e-12)
+    # the settled cycle (the third) of the default model (fraction 0.1, 8 plays up to 0.3 of full
+    # scale): sum p_i 2 r_i (U - 2 r_i) = 0.01875 U^2, 4.8610e-4 N in (force, strain); measured
+    # 1.8e-5 below it (the polygon cuts the parallelograms' corners, O(1/N^2)): 1e-4
+    spn = beam.strain_per_newton(D2)
+    r, p = pi_uniform(0.1, 0.3 * 12.0, 8)
+    assert h1 == pytest.approx(spn * pi_cycle_area(r, p, 12.0), rel=1e-4)
+    # creep (c = 0.03, tau = 2 s): the Prony term's loop on the grid, c A^2 (N sin(2 pi/N)/2)
+    # |Im H_zoh| with A = 6 N; 40 s so the start-up transient is gone (exp(-20)); measured
+    # 7e-8 and 5e-9 off: 1e-6
+    c1, c2 = _loop("creep", 0.1, 4), _loop("creep", 1.0, 40)
+    for c, f in ((c1, 0.1), (c2, 1.0)):
+        assert c == pytest.approx(spn * 0.03 * sine_loop_area(6.0, 500, prony_zoh(f, 2.0, 500)), rel=1e-6)
+    # ratio 6.16 in continuous time (w tau / (1 + (w tau)^2)), 6.133 on the grid (measured 6.133)
+    assert c1 / c2 == pytest.approx(prony_continuous(0.1, 2.0).imag / prony_continuous(1.0, 2.0).imag,
+                                    rel=0.01)
+    # the linear sensor draws no loop: 3.6e-15 of h1 is rounding
+    assert _loop("linear", 0.2) < 1e-12 * h1
 
 
 def test_hysteresis_magnitude_a_few_percent():
@@ -80,7 +98,13 @@ def test_hysteresis_magnitude_a_few_percent():
     up = slice(0, 250)
     down = slice(250, 500)
     gap = np.interp(6.0, F[down][::-1], eps[down][::-1]) - np.interp(6.0, F[up], eps[up])
-    assert 0.01 < gap / fs_strain < 0.06
+    # first cycle from rest, at half scale: play i opens by min(2 r_i, U/2) (tests/closed_forms.py),
+    # (0.1/7)(0.075 * 21 + 0.5) = 0.029643 of full scale. The samples hit 6 N and 12 N and the
+    # branches are piecewise linear between play corners, so it is exact to rounding (measured
+    # 1e-15 off): 1e-9
+    r, p = pi_uniform(0.1, 0.3, 8)
+    assert pi_first_cycle_gap(r, p, 1.0) == pytest.approx(0.1 / 7 * (0.075 * 21 + 0.5), rel=1e-12)
+    assert gap / fs_strain == pytest.approx(pi_first_cycle_gap(r, p, 1.0), rel=1e-9)
 
 
 def test_stair_creep_relaxes_with_tau():
