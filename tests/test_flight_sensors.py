@@ -25,6 +25,19 @@ DESIGN = beam.design("design2")
 P = FlexibleParams()
 #: the flight readout of traj1-3.toml (5 V, gain 1, every step, 21 bit, -104.8 dB)
 READOUT = {1: bridge.Readout(sample_rate=None, seed=1), 2: bridge.Readout(sample_rate=None, seed=2)}
+#: Eq. 3.12 (as printed): mean gauge strain per newton at the motor of design 2, e (3 Ls + 8 Lc) / (8 E I)
+#: with I = b d^3 / 12 (Eq. 3.3), written here from the design's numbers
+STRAIN_PER_N = DESIGN.e * (3 * DESIGN.Ls + 8 * DESIGN.Lc) / (8 * DESIGN.E * DESIGN.b * DESIGN.d**3 / 12)
+#: Eqs. 5.1 + 5.2: dR/R = GF eps on the top gauge, -GF eps on the bottom, V_o = -V_ex GF eps / 2 (5 V)
+SENSITIVITY = -DESIGN.GF * 5.0 / 2 * STRAIN_PER_N
+
+
+def _exact_bridge(force, r_top=108.5e3, r_bottom=84.5e3, excitation=5.0):
+    """The exact half bridge (flexfmu.sensing.bridge's docstring) for a force [N] at the motor:
+    V_ex (R_b / (R_t + R_b) - k), R_t = r_top (1 + GF eps), R_b = r_bottom (1 - GF eps), k balanced."""
+    e = STRAIN_PER_N * force
+    rt, rb = r_top * (1 + DESIGN.GF * e), r_bottom * (1 - DESIGN.GF * e)
+    return excitation * (rb / (rt + rb) - r_bottom / (r_top + r_bottom))
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +61,7 @@ def test_hover_voltage_is_the_library_prediction(t3):
     m_hover = P.K * beta_hover                    # K beta + c beta', beta' = 0 in hover
     np.testing.assert_allclose(t3["moment1"][h], m_hover, rtol=1e-5)
     v_pred = float(_library_bridge(m_hover))
+    assert v_pred == pytest.approx(_exact_bridge(m_hover / beam.lever_arm(DESIGN)), rel=1e-12)
     assert 2.0e-3 < v_pred < 2.1e-3              # positive thrust, positive voltage [V]
     for arm in (1, 2):
         np.testing.assert_allclose(t3[f"v_bridge{arm}"][h], v_pred, rtol=1e-5)
@@ -59,23 +73,40 @@ def test_hover_voltage_is_the_library_prediction(t3):
     # against the sensitivity: 2.104 mV/N (Eqs. 5.3/5.4), times the exact bridge's
     # factor for the unequal base resistances (Table 4.5), times the force the
     # hinge carries in hover: the thrust minus the motor's weight
-    S = beam.sensitivity(DESIGN, 5.0)
-    assert S == pytest.approx(2.104e-3, rel=5e-3)
+    S = SENSITIVITY
+    assert beam.sensitivity(DESIGN, 5.0) == pytest.approx(S, rel=1e-12)
+    assert S == pytest.approx(2.104e-3, abs=0.5e-6)          # the thesis' 2.104 mV/N, rounded
     rt, rb = READOUT[1].r_top, READOUT[1].r_bottom
     factor = 4 * rt * rb / (rt + rb) ** 2
     f_eq = f_hover - P.m_a * P.g                  # 0.981 N of the 2.256 N thrust
+    # the hinge carries l_a (f - m_a g cos beta) (cos beta = 1 - 1.6e-6) = K beta; the sensor reads it
+    # as the force moment / lever at its own lever arm, 154.195 mm (Eq. 3.19) against l_a = 154.2 mm
+    f_sensor = m_hover / beam.lever_arm(DESIGN)
+    assert f_sensor == pytest.approx(f_eq * P.l_a / beam.lever_arm(DESIGN), rel=3e-6)
+    # the exact bridge is above the linearised S factor F by its curvature: V = S factor F
+    # (1 + |GF| (R_t - R_b)/(R_t + R_b) eps + O(eps^2)), 1.03e-4 at 0.98 N (third order ~1e-8)
+    curv = abs(DESIGN.GF) * (rt - rb) / (rt + rb) * STRAIN_PER_N * f_sensor
+    assert _exact_bridge(f_sensor) / (S * factor * f_sensor) == pytest.approx(1 + curv, rel=1e-7)
     for arm in (1, 2):
-        v_hover = t3[f"v{arm}"][h].mean()
-        assert v_hover == pytest.approx(S * factor * f_eq, rel=1e-3)
-        assert v_hover < 0.5 * S * f_hover         # not sensitivity x thrust: the motor hangs on the arm
-    # the summary's static calibration gives the hover thrust back within 1 %
+        v = t3[f"v{arm}"][h]
+        # the mean of the n = 1000 hover samples carries the noise 5.75 uV / sqrt(n) = 0.18 uV
+        # (measured -1.7 and -0.7 sigma): 4 sigma, and the ADC step
+        assert v.mean() == pytest.approx(_exact_bridge(f_sensor), rel=0,
+                                         abs=4 * READOUT[arm].noise_rms / np.sqrt(v.size) + READOUT[arm].lsb)
+        assert v.mean() < 0.5 * S * f_hover        # not sensitivity x thrust: the motor hangs on the arm
     summ = flight.summary(t3)["sensors"]
-    assert summ["sensitivity_V_per_N"] == pytest.approx(S)
-    assert summ["bridge_slope_V_per_N"] == pytest.approx(S * factor, rel=1e-3)
+    assert summ["sensitivity_V_per_N"] == pytest.approx(S, rel=1e-12)
+    # the slope at zero load from a 1 mN difference: S factor (1 + curvature over 0.5 mN, 1e-7)
+    assert summ["bridge_slope_V_per_N"] == pytest.approx(S * factor, rel=1e-6)
+    # the summary's static calibration gives the hover thrust back, v / slope + m_a g = f_sensor
+    # (1 + curv) + m_a g: 1.3e-4 N above the thrust (lever and curvature), plus the noise above
     for arm in (1, 2):
         a = summ[f"arm{arm}"]
+        v = t3[f"v{arm}"][h]
+        noise_n = (4 * READOUT[arm].noise_rms / np.sqrt(v.size) + READOUT[arm].lsb) / (S * factor)   # [N]
         assert a["hover_thrust_N"] == pytest.approx(f_hover, rel=1e-6)
-        assert a["hover_thrust_from_voltage_N"] == pytest.approx(f_hover, rel=0.01)
+        assert a["hover_thrust_from_voltage_N"] == pytest.approx(f_sensor * (1 + curv) + P.m_a * P.g,
+                                                                 rel=0, abs=noise_n)
         assert a["hover_v_out_V"] == pytest.approx(t3[f"v{arm}"][h].mean())
         assert a["min_v_bridge_V"] < a["hover_v_bridge_V"] < a["max_v_bridge_V"]
 
