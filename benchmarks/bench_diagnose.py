@@ -61,11 +61,13 @@ def main(argv=None) -> int:
         fe = replay.run(se, d.grid, "voltage")
         t3 = time.perf_counter()
         diag = diagnostics(m.t, m.u, m.y, fb, noise_rms=d.noise, y_ext=fe)
+        t3d = time.perf_counter()
         pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, Path(tmp), "force", "voltage", diag)
         report.write_report(Path(tmp) / "report.md", d.as_json(), diag, pngs, m.name)
         t4 = time.perf_counter()
     out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
            "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
+           "residuals_s": t3d - t3,
            "fmu_steps": int(d.grid.t.size - 1), "machine": f"{platform.processor() or platform.machine()}, "
            f"{os.cpu_count()} cpus, Python {platform.python_version()}"}
     print(f"diagnose a {args.length:g} s record at {args.rate:g} Hz ({t.size} samples) -> {d.cause}")
@@ -73,6 +75,8 @@ def main(argv=None) -> int:
         print(f"  {k[:-2]:>9s}: {out[k]:7.2f} s   ({out[k] / out['total_s']:.0%})")
     print(f"  FMU co-simulation: 2 runs x {out['fmu_steps']} steps x 4 FMUs, "
           f"{out['fmu_runs_s'] / (2 * out['fmu_steps']) * 1e6:.0f} us per macro step")
+    print(f"  residual diagnostics (part of report): {out['residuals_s']:.2f} s "
+          f"(target under 1 s on one core -> ratio {out['residuals_s']:.2f})")
     print(f"  target: under 60 s on one core -> ratio total / 60 s = {out['total_s'] / 60:.2f}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

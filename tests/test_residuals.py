@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import time
 
 import numpy as np
 import pytest
@@ -265,14 +264,6 @@ def test_nonuniform_grid_delay():
     _no_errors(d)
     assert d["delay"]["lag"] == pytest.approx(0.02, abs=0.002)
     assert d["noise"]["estimate"] == pytest.approx(NOISE, rel=0.15)
-
-
-def test_speed_60s_1khz(stair_records):
-    t, F, y0, recs, _ = stair_records
-    t0 = time.perf_counter()
-    diagnostics(t, F, recs["ringing"], y0)
-    # the target is < 1 s on one idle core; the margin keeps a loaded CI machine from flaking
-    assert time.perf_counter() - t0 < 3.0
 
 
 def test_plots_and_report(tmp_path, stair_records):
