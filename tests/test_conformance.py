@@ -2,9 +2,6 @@
 repeated and concurrent instances in one process, truthful capability flags."""
 from __future__ import annotations
 
-import contextlib
-import copy
-import io
 import shutil
 
 import numpy as np
@@ -14,13 +11,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 import flexfmu.fmu.base as fmi
-from flexfmu.fmu.build import (
-    MODELS,
-    PACKAGE_DIR,
-    build_all,
-    default_out,
-    wrapper_script,
-)
+from flexfmu.fmu.build import MODELS, build_all, default_out
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +54,8 @@ def test_capabilities_declared(fmus, name):
     cs = read_model_description(str(fmus[name])).coSimulation
     assert cs.needsExecutionTool is False                  # runs in any FMI host with libpython
     assert cs.canHandleVariableCommunicationStepSize is True
-    # truthful only once FlexSlave puts its model into the state (see the test below)
-    assert cs.canGetAndSetFMUstate is ("_get_fmu_state" in fmi.FlexSlave.__dict__)
+    # truthful because FlexSlave puts its model into the state (see the test below)
+    assert cs.canGetAndSetFMUstate is True
 
 
 @pytest.mark.parametrize("name", list(MODELS))
@@ -108,23 +99,6 @@ def test_two_instances_at_once(fmus, name, inputs, tmp_path):
     assert not np.allclose(got_a, got_b)
 
 
-def _model_state_patch(monkeypatch):
-    """FlexSlave state = pythonfmu's variable values + a deep copy of the Python model
-    (the change proposed for flexfmu/fmi.py before declaring canGetAndSetFMUstate)."""
-    keep = ("model", "time", "_dirty", "_initialised")
-
-    def get(self):
-        return {"vars": fmi.Fmi2Slave._get_fmu_state(self),
-                "py": copy.deepcopy({k: self.__dict__[k] for k in keep if k in self.__dict__})}
-
-    def set_(self, state):
-        fmi.Fmi2Slave._set_fmu_state(self, state["vars"])
-        self.__dict__.update(copy.deepcopy(state["py"]))
-
-    monkeypatch.setattr(fmi.FlexSlave, "_get_fmu_state", get, raising=False)
-    monkeypatch.setattr(fmi.FlexSlave, "_set_fmu_state", set_, raising=False)
-
-
 def _rollback_error(path, tmp_path, tag):
     md = read_model_description(str(path))
     r = _Run(path, tag, extract(str(path), unzipdir=str(tmp_path / tag)))
@@ -140,19 +114,18 @@ def _rollback_error(path, tmp_path, tag):
     return float(np.max(np.abs(np.array(a) - np.array(b))))
 
 
-def test_fmu_state_needs_the_model_in_the_state(tmp_path, monkeypatch):
+def test_fmu_state_needs_the_model_in_the_state(fmus, tmp_path, monkeypatch):
     """pythonfmu --handle-state saves only the registered variables; the airframe's
     integrator state lives in ``self.model``, so a rollback is silently wrong unless
-    FlexSlave adds the model to the state."""
-    from pythonfmu import FmuBuilder
-
-    path = tmp_path / "FlexibleAirframe.fmu"
-    with contextlib.redirect_stdout(io.StringIO()):
-        FmuBuilder.build_FMU(wrapper_script("FlexibleAirframe"), dest=path,
-                             project_files=[PACKAGE_DIR], needsExecutionTool="false",
-                             canHandleVariableCommunicationStepSize="true",
-                             canGetAndSetFMUstate="true")
-    if "_get_fmu_state" not in fmi.FlexSlave.__dict__:
-        assert _rollback_error(path, tmp_path, "plain") > 1e-3      # wrong by centimetres
-        _model_state_patch(monkeypatch)
-    assert _rollback_error(path, tmp_path, "model") == 0.0
+    FlexSlave adds the model to the state (``FlexSlave._get_fmu_state``). Both halves on
+    the shipped FMU: with pythonfmu's own state functions put back on FlexSlave (the FMU
+    runs in this process and uses this process' flexfmu, so the patch reaches it) the
+    rollback is wrong by centimetres; with FlexSlave's it replays bit for bit."""
+    assert "_get_fmu_state" in fmi.FlexSlave.__dict__ and "_set_fmu_state" in fmi.FlexSlave.__dict__
+    path = fmus["FlexibleAirframe"]
+    with monkeypatch.context() as m:
+        m.setattr(fmi.FlexSlave, "_get_fmu_state", fmi.Fmi2Slave._get_fmu_state)
+        m.setattr(fmi.FlexSlave, "_set_fmu_state", fmi.Fmi2Slave._set_fmu_state)
+        assert _rollback_error(path, tmp_path, "variables_only") > 1e-3
+    assert fmi.FlexSlave._get_fmu_state is not fmi.Fmi2Slave._get_fmu_state      # undone
+    assert _rollback_error(path, tmp_path, "with_model") == 0.0
