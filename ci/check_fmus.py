@@ -1,6 +1,5 @@
 """Validate every FMU in a folder with fmpy and run each in a Python where the installed
 flexfmu is refused (only the copy bundled inside the FMU may load)."""
-import importlib.machinery
 import subprocess
 import sys
 from pathlib import Path

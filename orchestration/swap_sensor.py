@@ -1,4 +1,5 @@
 import matplotlib.pyplot as plt
+
 import flexfmu
 
 s = flexfmu.load_system("traj3")                  # shipped T3 system (or a .toml / .ssp)

@@ -11,10 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from closed_forms import (
+    clamped_arm_foh,
+    half_bridge_slope,
+    pi_cycle_area,
+    pi_uniform,
+    prony_continuous,
+    prony_zoh,
+    sine_loop_area,
+)
 from scipy.optimize import curve_fit
 
-from closed_forms import (clamped_arm_foh, half_bridge_slope, pi_cycle_area, pi_uniform,
-                          prony_continuous, prony_zoh, sine_loop_area)
 from flexfmu.commands.bench import make_system
 from flexfmu.cosim import master
 from flexfmu.sensing import beam

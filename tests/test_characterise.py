@@ -2,14 +2,13 @@ import math
 
 import numpy as np
 import pytest
-
 from closed_forms import half_bridge_slope
+
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam, bridge
 from flexfmu.sensing import characterise as ch
 from flexfmu.sensing import rig as bench
 from flexfmu.sensing.strain_sensor import StrainSensor
-
 
 #: the clamped arm's in-phase gain at 0.2 Hz, 1 + (f/f_n)^2 (f_n = 21.3 Hz): the moment's sine is
 #: that much larger than the force's, and so is the fitted gauge factor

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-
 from closed_forms import half_bridge_slope
+
 from flexfmu.cli import main
 from flexfmu.commands.characterise import record_kind
 from flexfmu.sensing import beam, bridge

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from closed_forms import prony_continuous, prony_zoh, sine_loop_area
+
 from flexfmu.errors import FlexError
 from flexfmu.sensing import creep
 from flexfmu.sensing.characterise import loop_area

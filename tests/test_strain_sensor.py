@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
+from closed_forms import (
+    pi_cycle_area,
+    pi_first_cycle_gap,
+    pi_uniform,
+    prony_continuous,
+    prony_zoh,
+    sine_loop_area,
+)
 
-from closed_forms import (pi_cycle_area, pi_first_cycle_gap, pi_uniform, prony_continuous, prony_zoh,
-                          sine_loop_area)
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam, bridge
 from flexfmu.sensing import rig as bench

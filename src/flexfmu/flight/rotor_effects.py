@@ -57,7 +57,12 @@ import numpy as np
 
 from flexfmu import _checks
 from flexfmu.errors import FlexError
-from flexfmu.flight.rotors import C_F, command_to_speed, speed_to_command, thrust_quadratic
+from flexfmu.flight.rotors import (
+    C_F,
+    command_to_speed,
+    speed_to_command,
+    thrust_quadratic,
+)
 
 TAU_M_THESIS = 0.08             # motor time constant from thesis 5.3 [s] (see the module docstring)
 R_THESIS = 13 * 0.0254 / 2      # radius of the thesis' 13 inch propeller (5.3) [m]
