@@ -99,7 +99,7 @@ def run(args):
         line.update({f"hover_v{i}_V": summ["sensors"][f"arm{i}"]["hover_v_out_V"] for i in (1, 2)})
     print(json.dumps(line))
     print(f"wrote {out}/results.csv, summary.json and plots")
-    if summ.get("converged") is False:
-        print(f"flexfmu: note: the flight did not reach its goal: {summ.get('not_converged_reason', 'the craft is not within 1 cm of the end of the trajectory with |phi| < 0.05 rad over the last second')}",
+    if not summ["converged"]:
+        print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
               file=sys.stderr)
     return 0

@@ -64,8 +64,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.diagnosis import candidates as extensions
-from flexfmu.diagnosis import replay
+from flexfmu.diagnosis import candidates, replay
 from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
@@ -203,7 +202,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
     fits = {}
     for i, c in enumerate(causes):
-        fits[c] = extensions.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints)
+        fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints)
         if progress:
             progress(c, (i + 1) / len(causes))
     y_h = m.y[held]

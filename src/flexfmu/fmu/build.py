@@ -108,12 +108,22 @@ def build_one(name: str, out: Path | None = None, force: bool = False) -> Path:
     except OSError as exc:
         raise FlexError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
     target = out / f"{name}.fmu"
-    if not force and target.exists() and target.read_bytes() == built.read_bytes():
+    if not force and _same_file_stamp(target, built):
         return target
     part = out / f".{name}.fmu.part"
-    shutil.copyfile(built, part)
+    shutil.copy2(built, part)             # keeps the cache's mtime: the stamp of this build
     os.replace(part, target)
     return target
+
+
+def _same_file_stamp(target: Path, built: Path) -> bool:
+    """``target`` is a copy of ``built`` (same size and modification time, as copy2 leaves it):
+    no 1 MB byte comparison per FMU and simulation."""
+    try:
+        a, b = target.stat(), built.stat()
+    except FileNotFoundError:
+        return False
+    return a.st_size == b.st_size and a.st_mtime_ns == b.st_mtime_ns
 
 
 def build_all(out: Path | None = None, force: bool = False, names=None) -> list[Path]:
