@@ -5,7 +5,7 @@ import pytest
 
 from flexfmu.errors import FlexError
 from flexfmu.sensing import bridge, characterise
-from flexfmu.sensing.bridge import Readout, ReadoutStepper, record
+from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper, record
 from flexfmu.sensing.gauge import gauge_resistance_change
 
 GF = -4.6741
@@ -17,7 +17,7 @@ def test_gauge_sign_convention():
 
 
 def test_equal_resistances_exact_equals_eq52():
-    r = Readout(r_top=100e3, r_bottom=100e3)
+    r = ReadoutParams(r_top=100e3, r_bottom=100e3)
     eps = np.linspace(0, 3e-3, 11)
     top, bottom = gauge_resistance_change(eps, GF)
     v = bridge.bridge_output(top, bottom, r)
@@ -27,7 +27,7 @@ def test_equal_resistances_exact_equals_eq52():
 
 
 def test_table45_balanced_and_slope():
-    r = Readout()  # Table 4.5: 108.5 / 84.5 kOhm, balanced pot
+    r = ReadoutParams()  # Table 4.5: 108.5 / 84.5 kOhm, balanced pot
     assert float(bridge.bridge_output([0.0], [0.0], r)[0]) == pytest.approx(0.0, abs=1e-15)
     x = 1e-6
     v = float(bridge.bridge_output([x], [-x], r)[0])
@@ -62,16 +62,16 @@ def test_stepper_identical_to_vectorised(preset, extra):
 
 def test_seed_reproducible_and_distinct():
     t, top, bottom = _grid()
-    a = record(t, top, bottom, Readout(seed=1))[1]
-    b = record(t, top, bottom, Readout(seed=1))[1]
-    c = record(t, top, bottom, Readout(seed=2))[1]
+    a = record(t, top, bottom, ReadoutParams(seed=1))[1]
+    b = record(t, top, bottom, ReadoutParams(seed=1))[1]
+    c = record(t, top, bottom, ReadoutParams(seed=2))[1]
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
 def test_sample_and_hold_and_quantisation():
     t = np.arange(0, 2, 1e-3)
     top, bottom = gauge_resistance_change(1e-3 * t, GF)
-    r = Readout(sample_rate=50.0, noise_db=None, adc_bits=12, adc_range=0.05)
+    r = ReadoutParams(sample_rate=50.0, noise_db=None, adc_bits=12, adc_range=0.05)
     vb, vo = record(t, top, bottom, r)
     assert np.unique(vo).size == pytest.approx(100, abs=1)      # 50 Hz for 2 s
     assert np.all(vo[:20] == vo[0]) and vo[20] != vo[0]         # held for 20 ms
@@ -85,7 +85,7 @@ def test_sample_and_hold_and_quantisation():
 
 
 def test_noise_level_convention():
-    r = Readout(sample_rate=None, adc_bits=None, seed=3)
+    r = ReadoutParams(sample_rate=None, adc_bits=None, seed=3)
     n = 20000
     t = np.arange(n) * 0.02
     vo = record(t, np.zeros(n), np.zeros(n), r)[1]
@@ -96,7 +96,7 @@ def test_noise_level_convention():
 def test_gain_applies():
     t = np.arange(0, 1, 1e-3)
     top, bottom = gauge_resistance_change(np.full(t.size, 1e-3), GF)
-    r1 = Readout(noise_db=None, adc_bits=None, sample_rate=None, adc_range=10)
+    r1 = ReadoutParams(noise_db=None, adc_bits=None, sample_rate=None, adc_range=10)
     v1 = record(t, top, bottom, r1)[1]
     v50 = record(t, top, bottom, r1.replace(gain=50.0))[1]
     np.testing.assert_allclose(v50, 50 * v1)
@@ -104,9 +104,9 @@ def test_gain_applies():
 
 def test_errors():
     with pytest.raises(FlexError, match="excitation"):
-        Readout(excitation=0)
+        ReadoutParams(excitation=0)
     with pytest.raises(FlexError, match="adc_bits"):
-        Readout(adc_bits=2.5)
+        ReadoutParams(adc_bits=2.5)
     with pytest.raises(FlexError, match="dr_top"):
         record([0, 1], [0, math.nan], [0, 0])
     with pytest.raises(FlexError, match="non-decreasing"):

@@ -29,7 +29,7 @@ def _bench_sine(readout, duration=50.0):
 
 
 def test_gauge_factor_recovered_equal_resistances():
-    r = bridge.Readout(r_top=100e3, r_bottom=100e3, seed=5)
+    r = bridge.ReadoutParams(r_top=100e3, r_bottom=100e3, seed=5)
     t, F, v = _bench_sine(r)
     g = ch.gauge_factor(F, v, excitation=5.0)
     # equal base resistances: the exact bridge is exactly linear; measured 1.0000845 of the GF,
@@ -42,7 +42,7 @@ def test_gauge_factor_recovered_equal_resistances():
 
 def test_gauge_factor_table45_bridge_bias():
     # with the gauges' own base resistances the Eq. 5.2 fit sees 0.9845 of the GF
-    t, F, v = _bench_sine(bridge.Readout(seed=5))
+    t, F, v = _bench_sine(bridge.ReadoutParams(seed=5))
     g = ch.gauge_factor(F, v, excitation=5.0)
     # the least-squares slope through a symmetric sine is the exact bridge's slope at the mid-force
     # 6 N (its curvature term is uncorrelated with F): 0.98454 * 1.001257 * ARM_GAIN = 0.985861 of the

@@ -119,7 +119,7 @@ def test_stair_with_creep_and_stiffness_from_a_deflection_column(tmp_path):
     F = bench.stair(t, dwell=2.0)
     arm = bench.ClampedArm().simulate(t, F)
     top, bot, _ = StrainSensor(StrainSensorParams(variant="creep")).simulate(t, arm["moment"])
-    ro = bridge.Readout(r_top=1e5, r_bottom=1e5, seed=3)
+    ro = bridge.ReadoutParams(r_top=1e5, r_bottom=1e5, seed=3)
     v = bridge.record(t, top, bot, ro)[1]
     k = slice(0, None, 20)
     csv = _write(tmp_path, "stair", t[k], F[k], v[k])
@@ -138,7 +138,7 @@ def test_stair_with_creep_and_stiffness_from_a_deflection_column(tmp_path):
 
 def test_quiet_record_noise_power(tmp_path):
     t = np.arange(0, 20, 0.02)
-    v = bridge.record(t, np.zeros_like(t), np.zeros_like(t), bridge.Readout(seed=1))[1]
+    v = bridge.record(t, np.zeros_like(t), np.zeros_like(t), bridge.ReadoutParams(seed=1))[1]
     res = _char(_write(tmp_path, "quiet", t, np.full_like(t, 3.0), v), tmp_path / "c")
     assert res["kind"] == "quiet" and res["gauge_factor"] is None
     assert res["noise_power_db"] == pytest.approx(-104.8, abs=0.5)

@@ -24,7 +24,7 @@ from flexfmu.sensing.strain_sensor import StrainSensor
 DESIGN = beam.design("design2")
 P = FlexibleParams()
 #: the flight readout of traj1-3.toml (5 V, gain 1, every step, 21 bit, -104.8 dB)
-READOUT = {1: bridge.Readout(sample_rate=None, seed=1), 2: bridge.Readout(sample_rate=None, seed=2)}
+READOUT = {1: bridge.ReadoutParams(sample_rate=None, seed=1), 2: bridge.ReadoutParams(sample_rate=None, seed=2)}
 #: Eq. 3.12 (as printed): mean gauge strain per newton at the motor of design 2, e (3 Ls + 8 Lc) / (8 E I)
 #: with I = b d^3 / 12 (Eq. 3.3), written here from the design's numbers
 STRAIN_PER_N = DESIGN.e * (3 * DESIGN.Ls + 8 * DESIGN.Lc) / (8 * DESIGN.E * DESIGN.b * DESIGN.d**3 / 12)
@@ -146,7 +146,7 @@ def test_reading_is_the_library_chain_on_the_flight_moment(t3):
 
 
 def test_bench_rig_gives_the_same_reading_for_the_same_moment(t3, fmu_dir):
-    """The bench chain (ForceProfile -> ClampedArm -> StrainSensor -> Readout FMUs)
+    """The bench chain (ForceProfile -> ClampedArm -> StrainSensor -> ReadoutParams FMUs)
     loaded with the force that makes the flight's hover moment reads as the flight."""
     m_hover = float(t3["moment1"][0])
     s = loader.load("bench")

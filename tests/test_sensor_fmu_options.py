@@ -40,7 +40,7 @@ def test_readout_offset_drift_delay_through_fmpy(fmu_dir, tmp_path):
     params = {"offset": 2e-4, "drift": 3e-5, "delay": 0.0123, "sample_rate": 0.0, "adc_bits": 0.0,
               "noise_db": -400.0}
     got = run_fmu(fmu_dir / "Readout.fmu", tmp_path, params, {"dr_top": dr, "dr_bottom": -dr})
-    ro = bridge.Readout(offset=2e-4, drift=3e-5, delay=0.0123, sample_rate=None, adc_bits=None, noise_db=None)
+    ro = bridge.ReadoutParams(offset=2e-4, drift=3e-5, delay=0.0123, sample_rate=None, adc_bits=None, noise_db=None)
     v_bridge, v_out = bridge.record(TE, dr, -dr, ro)
     np.testing.assert_allclose(got["v_out"], v_out, rtol=0, atol=1e-15)
     # the delay: the output at t is the bridge at t - 12.3 ms (linear interpolation), plus offset + drift

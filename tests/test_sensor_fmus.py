@@ -109,11 +109,11 @@ def test_readout_fmu_equals_library(fmus, tmp_path, case):
     if case == "scope":
         params = dict(excitation=2.0, gain=50.0, sample_rate=200.0, adc_bits=16, adc_range=0.8,
                       noise_db=-90.0, seed=7, r_top=100e3, r_bottom=90e3)
-        lib = bridge.Readout(**params)
+        lib = bridge.ReadoutParams(**params)
         flags = None
     else:       # FMI encodings of the library's None: every point, no ADC, no noise; Eq. 5.2
         params = dict(sample_rate=0.0, adc_bits=0.0, noise_db=-400.0)
-        lib = bridge.Readout(sample_rate=None, adc_bits=None, noise_db=None, linearised=True)
+        lib = bridge.ReadoutParams(sample_rate=None, adc_bits=None, noise_db=None, linearised=True)
         flags = {"linearised": True}
     got = run_fmu(fmus["Readout"], tmp_path, params, {"dr_top": top, "dr_bottom": bot}, flags)
     st = bridge.ReadoutStepper(lib)
@@ -220,7 +220,7 @@ def test_bench_system_equals_library_chain(bench_run):
     np.testing.assert_allclose(r["moment"], arm["moment"], rtol=1e-12, atol=1e-15)
     top, bot, eps = StrainSensor().simulate(t, r["moment"], r["beta"])
     np.testing.assert_array_equal(r["strain"], eps)
-    v_bridge, v_out = bridge.record(te, top, bot, bridge.Readout())
+    v_bridge, v_out = bridge.record(te, top, bot, bridge.ReadoutParams())
     np.testing.assert_array_equal(r["voltage"], v_out)
 
 

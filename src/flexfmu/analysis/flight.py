@@ -29,7 +29,7 @@ import numpy as np
 
 from flexfmu.flight.params import FlexibleParams
 from flexfmu.sensing import beam
-from flexfmu.sensing.bridge import Readout, bridge_output
+from flexfmu.sensing.bridge import ReadoutParams, bridge_output
 from flexfmu.sensing.gauge import gauge_resistance_change
 
 #: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.fmu.sensing)
@@ -173,9 +173,9 @@ def sensor_calibration(system, arm: int = 1) -> dict:
     rp = system.components[readout].parameters
     design = beam.design("design2", **{k: float(sp[k]) for k in _DESIGN_FIELDS if k in sp})
     pot = float(rp.get("pot_setting", -1.0))
-    ro = Readout(excitation=float(rp.get("excitation", 5.0)), gain=float(rp.get("gain", 1.0)),
-                 r_top=float(rp.get("r_top", Readout.r_top)),
-                 r_bottom=float(rp.get("r_bottom", Readout.r_bottom)),
+    ro = ReadoutParams(excitation=float(rp.get("excitation", 5.0)), gain=float(rp.get("gain", 1.0)),
+                 r_top=float(rp.get("r_top", ReadoutParams.r_top)),
+                 r_bottom=float(rp.get("r_bottom", ReadoutParams.r_bottom)),
                  pot_setting=pot if pot >= 0 else None, linearised=bool(rp.get("linearised", False)))
     spn = beam.strain_per_newton(design)
     dF = 1e-3                                           # [N] small signal: bridge nonlinearity ~1e-7

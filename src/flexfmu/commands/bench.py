@@ -1,7 +1,7 @@
 """``flexfmu bench``: a simulated bench measurement (thesis 5.2) in the measured-data format.
 
 Runs ``orchestration/systems/bench.toml`` (ForceProfile -> ClampedArm ->
-StrainSensor -> Readout) on the fmpy master with the chosen profile and
+StrainSensor -> ReadoutParams) on the fmpy master with the chosen profile and
 sensor variant and writes ``DIR/<name>.csv`` (time, force, voltage, one row
 per readout sample) and ``DIR/<name>.toml`` (shared/spec/measured-data.md,
 setup "bench", plus a ``[simulation]`` table saying how it was made).
@@ -96,7 +96,7 @@ def run(args):
                "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
                "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate,
                **{f"set_{k}": v for k, v in (i.partition("=")[::2] for i in args.set)}}
-        ro = bridge.Readout()
+        ro = bridge.ReadoutParams()
         measurement.write_bench(tmp, name, r.time, r["force"], r["voltage"], args.excitation, args.gain,
                                 simulation=sim, readout={"r_top": ro.r_top, "r_bottom": ro.r_bottom})
     print(f"wrote {out / name}.csv and .toml ({len(r.time)} samples, {s.stop:g} s, "

@@ -1,7 +1,7 @@
 """Candidate model extensions and their fit, on the vectorised form of the replay system.
 
 The replay system of a bench measurement is ``Playback -> ClampedArm ->
-StrainSensor -> Readout`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
+StrainSensor -> ReadoutParams`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
 is the same chain called as library functions (``bench.ClampedArm.simulate``,
 ``strain_sensor.StrainSensor.simulate``, ``bridge.record``) on the master's
 grid, so a candidate fitted here runs unchanged through the FMUs: each
@@ -91,7 +91,7 @@ class BenchChain:
                  every: int = 1, bridge_fields: dict | None = None, adc_range: float | None = None,
                  adc_bits: int | None = None, sample_rate: float | None = None):
         self.bridge_fields = dict(bridge_fields or {})   # r_top, r_bottom, r_pot of the rig [ohm]
-        self.adc_range = float(adc_range) if adc_range is not None else bridge.Readout().adc_range
+        self.adc_range = float(adc_range) if adc_range is not None else bridge.ReadoutParams().adc_range
         self.adc_bits = None if adc_bits is None else int(adc_bits)
         self.sample_rate = None if sample_rate is None else float(sample_rate)
         self.every = int(every)      # grid points per record sample (coarse evaluation, see voltage)
@@ -104,8 +104,8 @@ class BenchChain:
         self._arm_cache: dict = {}
         self.evaluations = 0
 
-    def replay_readout(self, quantise: bool = False, **changes) -> bridge.Readout:
-        return bridge.Readout(excitation=self.excitation, gain=self.gain, sample_rate=self.sample_rate,
+    def replay_readout(self, quantise: bool = False, **changes) -> bridge.ReadoutParams:
+        return bridge.ReadoutParams(excitation=self.excitation, gain=self.gain, sample_rate=self.sample_rate,
                               adc_bits=self.adc_bits if quantise else None, adc_range=self.adc_range,
                               noise_db=None, **{**self.bridge_fields, **changes})
 

@@ -1,6 +1,6 @@
 """Replay a measurement through the co-simulation: the input drives the FMUs, the output is compared.
 
-Bench (thesis 5.2): ``Playback -> ClampedArm -> StrainSensor -> Readout``;
+Bench (thesis 5.2): ``Playback -> ClampedArm -> StrainSensor -> ReadoutParams``;
 rotor (thesis 5.3): ``PlaybackCommand -> Rotors`` (baseline, Eq. 3.26) or
 ``PropellerRotors`` (the measured curve, Eq. 5.7 form).
 
@@ -66,7 +66,7 @@ from flexfmu.sensing import beam
 from flexfmu.sensing.measurement import Measurement
 from flexfmu.sensing.playback import play
 
-#: Readout settings of a replay without a record: sample every step, no ADC, no noise (FMI has no None)
+#: ReadoutParams settings of a replay without a record: sample every step, no ADC, no noise (FMI has no None)
 REPLAY_READOUT = {"sample_rate": 0.0, "adc_bits": 0.0, "noise_db": -400.0}
 #: ADC range of a replay whose rig gives none, as a multiple of the record's largest |voltage|
 RANGE_MARGIN = 1.25
@@ -267,7 +267,7 @@ def write_bench_system(path: Path, m: Measurement, grid: Grid, cfg: Config, titl
                **readout_.fmu_parameters(), **cfg.readout}
     return _write_system(
         path, [title, f"Replay of {m.csv_path.name} (setup bench): Playback -> ClampedArm -> StrainSensor "
-                      f"-> Readout."], grid,
+                      f"-> ReadoutParams."], grid,
         {"playback": ("Playback", play), "arm": ("ClampedArm", arm), "sensor": (cfg.sensor_fmu, sensor),
          "readout": ("Readout", readout)},
         {"arm.force": "playback.force", "sensor.beta": "arm.beta", "sensor.moment": "arm.moment",

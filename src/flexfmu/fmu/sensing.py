@@ -44,8 +44,7 @@ from flexfmu.flight.rotors import (
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight import RotorsSlave
 from flexfmu.sensing import beam
-from flexfmu.sensing.bridge import Readout as ReadoutParams
-from flexfmu.sensing.bridge import ReadoutStepper
+from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
     IDLE_SPEED,

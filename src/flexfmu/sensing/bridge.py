@@ -74,7 +74,7 @@ _SAMPLE_TOL = 1e-9  # [sample periods] tolerance when deciding a sampling instan
 
 
 @dataclass(frozen=True)
-class Readout:
+class ReadoutParams:
     """Parameters of the readout chain (defaults: Arduino 5 V + Keithley 2000, Sec. 5.2)."""
 
     excitation: float = 5.0          # bridge excitation V_ex [V] (5 V Arduino, 2 V oscilloscope)
@@ -132,20 +132,20 @@ class Readout:
         """ADC step [V] at the ADC input (0 if no quantisation)."""
         return 0.0 if self.adc_bits is None else 2.0 * self.adc_range / 2.0 ** int(self.adc_bits)
 
-    def replace(self, **changes) -> "Readout":
+    def replace(self, **changes) -> "ReadoutParams":
         return replace(self, **changes)
 
 
 #: Presets: the thesis' two acquisition set-ups.
-READOUT_PRESETS: dict[str, Readout] = {
+READOUT_PRESETS: dict[str, ReadoutParams] = {
     # Sec. 5.2: Arduino UNO 5 V excitation, Keithley 2000 (0.1 uV resolution, 50 Hz)
-    "keithley": Readout(),
+    "keithley": ReadoutParams(),
     # Sec. 5.3: TiePie HS5, 2 V supply, x50 analog gain, 10 kHz (16 bit, +-0.8 V assumed)
-    "oscilloscope": Readout(excitation=2.0, gain=50.0, sample_rate=10e3, adc_bits=16, adc_range=0.8),
+    "oscilloscope": ReadoutParams(excitation=2.0, gain=50.0, sample_rate=10e3, adc_bits=16, adc_range=0.8),
 }
 
 
-def readout_preset(name: str, **overrides) -> Readout:
+def readout_preset(name: str, **overrides) -> ReadoutParams:
     """A copy of a preset (``keithley``, ``oscilloscope``) with fields replaced."""
     if name not in READOUT_PRESETS:
         raise FlexError(f"readout preset {name!r} unknown; choose from {', '.join(READOUT_PRESETS)}")
@@ -161,7 +161,7 @@ def linearised_output(dr_top, dr_bottom, excitation: float):
     return ex * (np.asarray(dr_bottom, float) - np.asarray(dr_top, float)) / 4.0
 
 
-def bridge_output(dr_top, dr_bottom, readout: Readout):
+def bridge_output(dr_top, dr_bottom, readout: ReadoutParams):
     """Noiseless bridge output V_o [V] for the given resistance changes.
 
     Exact half-bridge equation with the base resistances and the potentiometer
@@ -178,7 +178,7 @@ def bridge_output(dr_top, dr_bottom, readout: Readout):
     return readout.excitation * (rb / (rt + rb) - readout.wiper)
 
 
-def _adc(v: np.ndarray | float, readout: Readout):
+def _adc(v: np.ndarray | float, readout: ReadoutParams):
     """Clip to the ADC range and quantise (mid-tread)."""
     r = readout.adc_range
     v = np.clip(v, -r, r)
@@ -189,7 +189,7 @@ def _adc(v: np.ndarray | float, readout: Readout):
     return np.clip(np.round(v / q), -top, top - 1) * q
 
 
-def _sample_index(t, t0: float, readout: Readout):
+def _sample_index(t, t0: float, readout: ReadoutParams):
     return np.floor((np.asarray(t, float) - t0) * readout.sample_rate + _SAMPLE_TOL)
 
 
@@ -214,7 +214,7 @@ def delayed(t, v, tq):
     return out
 
 
-def acquired(t, v_bridge, readout: Readout):
+def acquired(t, v_bridge, readout: ReadoutParams):
     """The voltage reaching the amplifier [V]: delay, offset and drift applied (module docstring)."""
     t = np.asarray(t, float)
     v = np.asarray(v_bridge, float)
@@ -225,7 +225,7 @@ def acquired(t, v_bridge, readout: Readout):
     return v
 
 
-def record(t, dr_top, dr_bottom, readout: Readout | None = None):
+def record(t, dr_top, dr_bottom, readout: ReadoutParams | None = None):
     """Vectorised readout over a time grid.
 
     t : 1-D non-decreasing [s]; dr_top, dr_bottom : same shape [-].
@@ -233,7 +233,7 @@ def record(t, dr_top, dr_bottom, readout: Readout | None = None):
     recorded voltage (noise, gain, sample-and-hold, ADC; module docstring).
     Identical to :class:`ReadoutStepper` on the same grid and seed.
     """
-    readout = readout or Readout()
+    readout = readout or ReadoutParams()
     t = _checks.time_grid("t", t)
     dtop = _checks.array("dr_top", dr_top)
     dbot = _checks.array("dr_bottom", dr_bottom)
@@ -263,8 +263,8 @@ class ReadoutStepper:
     ``reset()`` restarts the noise generator and the sample-and-hold.
     """
 
-    def __init__(self, readout: Readout | None = None):
-        self.readout = readout or Readout()
+    def __init__(self, readout: ReadoutParams | None = None):
+        self.readout = readout or ReadoutParams()
         self.reset()
 
     def reset(self) -> None:
