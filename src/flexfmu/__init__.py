@@ -37,7 +37,7 @@ _API = {
     "System": ("flexfmu.cosim.system", "System"),
     "simulate": ("flexfmu.cosim.master", "simulate"),
     "Result": ("flexfmu.cosim.master", "Result"),
-    "read_measurement": ("flexfmu.sensing.measurement", "read"),
+    "read_measurement": ("flexfmu.sensing.records", "read"),
     "Measurement": ("flexfmu.sensing.measurement", "Measurement"),
     "diagnose": ("flexfmu.diagnosis.api", "diagnose"),
     "build_fmus": ("flexfmu.fmu.build", "build_all"),

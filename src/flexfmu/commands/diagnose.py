@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from flexfmu.diagnosis.diagnose import run_diagnosis
-from flexfmu.sensing.measurement import read
+from flexfmu.sensing.records import read
 
 
 def register(sub):
@@ -23,7 +23,8 @@ def register(sub):
         description=(
             "Replay a measurement's input through the baseline co-simulation, find what the "
             "simulation gets wrong (bench: gain, offset_drift, delay, nonlinearity, hysteresis, "
-            "creep, resonance; rotor: thrust_curve; or none), extend the model with the matching "
+            "creep, resonance; rotor: thrust_curve; flight: thrust_coefficient, rotor_lag, ground_effect, "
+            "mass, cog_offset, drag, sensor_gain; two joined by '+', unexplained or none), extend the model with the matching "
             "FMU variant or parameter, and measure the improvement on held-out data. Writes "
             "diagnosis.json, baseline.csv, extended.csv, baseline.toml/extended.toml (system files "
             "that re-run the replay), PNG plots and report.md into DIR. Nothing is written if the "
@@ -53,6 +54,15 @@ def run(args):
             bar.n = int(100 * frac)
             bar.refresh()
 
+    if m.setup == "flight":
+        from flexfmu.diagnosis.flight import run_flight_diagnosis
+        result = run_flight_diagnosis(m, args.out, plots=not args.no_plots, progress=progress)
+        if bar is not None:
+            bar.close()
+        print(f"{m.name}: cause {result['cause']} (confidence {result['confidence']:.2f}), held-out "
+              f"rms residual {result['baseline']['rmse']:.4g} -> {result['extended']['rmse']:.4g} noise "
+              f"levels (gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md")
+        return 0
     d, result = run_diagnosis(m, args.out, plots=not args.no_plots, progress=progress)
     if bar is not None:
         bar.close()

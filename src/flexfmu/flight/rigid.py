@@ -15,8 +15,35 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from flexfmu.flight.airframe import Airframe
 from flexfmu.flight.params import RigidParams
+
+
+def rates(phi, vx, vz, omega, f1, f2, p: RigidParams, drag: float = 0.0, cog: float = 0.0,
+          sin=np.sin, cos=np.cos):
+    """(vx', vz', omega') of Eq. 3.36, optionally with a linear drag ``drag`` [N s/m] on the
+    body velocity and the centre of mass ``cog`` [m] along body x from the geometric centre
+    (toward rotor 2): rotor 1 then acts at -(L + cog), rotor 2 at L - cog. Works on floats
+    (``sin=math.sin``, the FMU's per-step path) and on arrays (many windows at once, the
+    flight diagnosis); with drag = cog = 0 it is Eq. 3.36 to the last bit."""
+    T = f1 + f2
+    ax = -sin(phi) * T / p.m - drag * vx / p.m
+    az = cos(phi) * T / p.m - p.g - drag * vz / p.m
+    alpha = (p.L * (f2 - f1) - cog * T) / p.J
+    return ax, az, alpha
+
+
+def arm_moments(phi, ax, az, alpha, f1, f2, L: float, g: float, m_a: float, J_a: float, l_a: float,
+                sin=np.sin, cos=np.cos):
+    """Bending moments [N m] at the two hinge sections: Newton-Euler on the part of each arm
+    beyond the section (motor mass ``m_a`` and inertia ``J_a`` at ``l_a``), with the body's
+    acceleration (ax, az), angular acceleration alpha and the thrusts (module docstring)."""
+    a_n = -ax * sin(phi) + (az + g) * cos(phi)      # specific force along the thrust axis
+    m1 = l_a * (f1 - m_a * (a_n - alpha * L)) + J_a * alpha
+    m2 = l_a * (f2 - m_a * (a_n + alpha * L)) - J_a * alpha
+    return m1, m2
 
 
 class RigidAirframe(Airframe):
@@ -28,21 +55,15 @@ class RigidAirframe(Airframe):
 
     def derivatives(self, y, f1, f2):
         """Eq. 3.36 as a first-order system (x, z, phi, vx, vz, omega)."""
-        p = self.p
         _, _, phi, vx, vz, om = y
-        T = f1 + f2
-        return [vx, vz, om, -math.sin(phi) * T / p.m, math.cos(phi) * T / p.m - p.g,
-                p.L * (f2 - f1) / p.J]
+        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, sin=math.sin, cos=math.cos)
+        return [vx, vz, om, ax, az, alpha]
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, vx, vz, om = self.state
-        d = self.derivatives(self.state, f1, f2)
-        ax, az, alpha = d[3], d[4], d[5]
-        # specific force along the thrust axis b_z = (-sin phi, cos phi)
-        a_n = -ax * math.sin(phi) + (az + self.p.g) * math.cos(phi)
-        L, la = self.p.L, self.l_a
-        m1 = la * (f1 - self.m_a * (a_n - alpha * L)) + self.J_a * alpha
-        m2 = la * (f2 - self.m_a * (a_n + alpha * L)) - self.J_a * alpha
+        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, sin=math.sin, cos=math.cos)
+        m1, m2 = arm_moments(phi, ax, az, alpha, f1, f2, self.p.L, self.p.g, self.m_a, self.J_a,
+                             self.l_a, sin=math.sin, cos=math.cos)
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=0.0, beta2=0.0,
                     beta1_dot=0.0, beta2_dot=0.0, moment1=m1, moment2=m2,
                     ax=ax, az=az, omega_dot=alpha)

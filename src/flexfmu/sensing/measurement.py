@@ -149,16 +149,19 @@ def _number(rig_path: Path, where: str, value, positive: bool = False, nonzero: 
 
 
 def read(csv_path, rig_path=None) -> Measurement:
-    """Read ``csv_path`` with its rig file (default: the .toml beside it)."""
+    """Read a bench or rotor record ``csv_path`` with its rig file (default: the .toml beside
+    it); :func:`flexfmu.sensing.records.read` reads every setup, flights included."""
     csv_path = Path(csv_path)
     rig_path = Path(rig_path) if rig_path is not None else csv_path.with_suffix(".toml")
     if not csv_path.is_file():
         raise FlexError(f"{csv_path}: file not found")
     rig = _read_toml(rig_path)
     setup = rig.get("setup")
+    if setup == "flight":                 # a recorded flight: flexfmu.sensing.records.read
+        raise FlexError(f"{rig_path}: setup = 'flight' is a flight record: read it with "
+                        f"flexfmu.sensing.records.read (flexfmu.read_measurement)")
     if setup not in SETUPS:
-        extra = " (the flight setup is not supported yet)" if setup == "flight" else ""
-        raise FlexError(f"{rig_path}: setup = {setup!r} unknown{extra}; use one of {', '.join(SETUPS)}")
+        raise FlexError(f"{rig_path}: setup = {setup!r} unknown; use one of {', '.join(SETUPS + ('flight',))}")
     cols = rig.get("columns", {})
     if not isinstance(cols, dict):
         raise FlexError(f"{rig_path}: [columns] must be a table")

@@ -1,0 +1,356 @@
+"""Diagnosis of a recorded flight: what the flight model gets wrong, named, fixed, measured.
+
+The baseline is the replay of :mod:`flexfmu.diagnosis.flight_model` with the record's
+airframe preset. Each candidate is that replay with a few parameters free:
+
+=====================  =========================  =====================================
+cause                  parameters                 outputs that can show it
+=====================  =========================  =====================================
+``thrust_coefficient`` k1, k2 (per rotor)         motion, IMU, arm voltages
+``rotor_lag``          tau_m [s]                  motion, IMU, arm voltages
+``ground_effect``      R [m] (Cheeseman-Bennett)  as above, only with flight below 3 R
+``mass``               m [kg]                     motion, IMU, arm voltages
+``cog_offset``         cog [m] along body x       motion (phi), gyro, voltages
+``drag``               drag [N s/m]               motion, IMU
+``sensor_gain``        sensor_gain [-]            arm voltages only
+=====================  =========================  =====================================
+
+A cause is fitted on the windows in the first 70 % of the flight and scored on the
+windows after it, with the bench's rule (:func:`flexfmu.diagnosis.diagnose._select`) on
+the mean over the outputs of the squared residual in units of each output's noise (so
+every output weighs by its information). Two causes are searched greedily (the best
+single, then the best second given it, kept only if significant on the held-out windows).
+If the baseline misses by more than noise and nothing removes half of the excess, the
+cause is ``unexplained``. The IMU's biases are nuisance offsets of every model (their mean
+residual over the fit windows), and so are the windows' start states
+(:class:`flexfmu.diagnosis.flight_model.StartStateFit`: 6 per window, refined on the
+window's own samples, held-out windows included, while the cause's parameters stay those
+fitted on the first 70 %). Causes the record's outputs cannot show are not fitted
+(``not_identifiable``): ``sensor_gain`` without v1/v2; ``ground_effect`` without flight
+below 3 R_max; ``arm_stiffness`` always, since this replay has no hinge dynamics.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from flexfmu.diagnosis import flight_model as fm
+from flexfmu.diagnosis.diagnose import FIT_FRACTION, _select
+from flexfmu.diagnosis.statistics import noise_rms
+from flexfmu.errors import FlexError
+
+R_MAX = 0.3   # largest rotor radius the ground-effect candidate may fit [m]
+
+#: cause -> (parameters, start values, lower bounds, upper bounds)
+CANDIDATES = {
+    "thrust_coefficient": (("k1", "k2"), (1.0, 1.0), (0.3, 0.3), (2.0, 2.0)),
+    "rotor_lag": (("tau_m",), (0.02,), (0.0,), (0.5,)),
+    "ground_effect": (("R",), (0.1,), (0.0,), (R_MAX,)),
+    "mass": (("mass",), (None,), (None,), (None,)),
+    "cog_offset": (("cog",), (0.0,), (-0.1,), (0.1,)),
+    "drag": (("drag",), (0.05,), (0.0,), (5.0,)),
+    "sensor_gain": (("sensor_gain",), (1.0,), (0.2,), (5.0,)),
+}
+FLIGHT_CAUSES = tuple(CANDIDATES) + ("arm_stiffness",)
+
+
+@dataclass
+class FlightDiagnosis:
+    record: object
+    cause: str
+    confidence: float
+    parameters: dict
+    baseline: dict              # output -> prediction on the record's grid
+    extended: dict
+    heldout_mask: np.ndarray
+    noise: dict
+    window: float
+    window_why: str
+    state_estimation: str
+    ranking: list
+    evidence: dict = field(default_factory=dict)
+    contributions: dict = field(default_factory=dict)
+    not_identifiable: dict = field(default_factory=dict)
+    scores: dict = field(default_factory=dict)
+
+    def as_json(self) -> dict:
+        h = self.heldout_mask
+        y = self.record.outputs
+
+        def metrics(pred):
+            per = {}
+            for k in y:
+                r = y[k][h] - pred[k][h]
+                rmse = float(np.sqrt(np.mean(r * r)))
+                span = float(np.ptp(y[k][h]))
+                per[k] = {"rmse": rmse, "nrmse": rmse / span if span > 0 else None}
+            norm = float(np.sqrt(np.mean([(per[k]["rmse"] / self.noise[k]) ** 2 for k in y])))
+            return {"rmse": norm, "nrmse": None, "unit": "noise levels (rms over the outputs)",
+                    "outputs": per}
+
+        b, e = metrics(self.baseline), metrics(self.extended)
+        gain = 1.0 - e["rmse"] / b["rmse"] if b["rmse"] > 0 else 0.0
+        t = self.record.t[h]
+        return {
+            "cause": self.cause, "confidence": round(float(self.confidence), 4),
+            "parameters": {k: float(v) for k, v in self.parameters.items()},
+            "baseline": b, "extended": e, "gain": float(gain),
+            "gain_per_output": {k: (1.0 - e["outputs"][k]["rmse"] / b["outputs"][k]["rmse"]
+                                    if b["outputs"][k]["rmse"] > 0 else 0.0) for k in y},
+            "heldout": [float(t[0]), float(t[-1])],
+            "contributions": self.contributions, "evidence": self.evidence,
+            "not_identifiable": self.not_identifiable, "ranking": self.ranking,
+            "noise_rms": {k: float(v) for k, v in self.noise.items()},
+            "window_s": self.window, "window_choice": self.window_why,
+            "state_estimation": self.state_estimation, "setup": "flight",
+            "airframe": self.record.airframe, "measurement": str(self.record.csv_path),
+            "findings": [],
+        }
+
+
+def _noise(record) -> dict:
+    out = {}
+    for k, y in record.outputs.items():
+        out[k] = max(noise_rms(y), 1e-5 * float(np.ptp(y)), 1e-12)
+    return out
+
+
+def _identifiable(record) -> dict:
+    """cause -> why it cannot be seen in this record (absent: it can)."""
+    y = record.outputs
+    no = {"arm_stiffness": "the flight replay has no hinge dynamics (the ~90 Hz mode): the "
+                           "static hinge moment, and so the voltage, does not depend on K"}
+    if "v1" not in y:
+        no["sensor_gain"] = "not identifiable from these outputs: needs the arm voltages v1, v2"
+    if "z" not in y or float(np.min(y["z"])) > 3 * R_MAX:
+        no["ground_effect"] = (f"not identifiable from these outputs: the craft never flies below "
+                               f"{3 * R_MAX:g} m, where the ground effect would exceed 0.6 %")
+    return no
+
+
+def _params_of(base: fm.FlightModelParams, names, values) -> fm.FlightModelParams:
+    return base.with_(**dict(zip(names, values)))
+
+
+def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
+    """Diagnose a :class:`flexfmu.sensing.flight_record.FlightRecord`."""
+    y = record.outputs
+    missing = [k for k in fm.MOTION if k not in y]
+    if missing:
+        raise FlexError(f"{record.csv_path}: the flight replay restarts each window from the recorded "
+                        f"pose and needs x, z and phi (motion capture); missing {', '.join(missing)}")
+    dts = np.diff(record.t)
+    if np.ptp(dts) > 1e-6 * np.median(dts) + 1e-12:
+        raise FlexError(f"{record.csv_path}: the flight diagnosis needs a uniform time grid "
+                        f"(steps from {dts.min():g} to {dts.max():g} s)")
+    noise = _noise(record)
+    window, why = fm.choose_window(record.t, y, noise)
+    win = fm.window_starts(record.t, y, window)
+    names = list(y)
+    base = fm.baseline_params(record)
+    n = len(record.t)
+    t_split = record.t[0] + FIT_FRACTION * record.duration
+    wend = np.minimum(win.starts + win.length - 1, n - 1)
+    fit_w = record.t[wend] <= t_split
+    held_w = record.t[win.starts] > t_split
+    if fit_w.sum() < 2 or held_w.sum() < 1:
+        raise FlexError(f"{record.csv_path}: {record.duration:g} s is too short for {window:g} s windows "
+                        f"(needs 2 windows to fit and 1 to score)")
+
+    def mask(wsel):
+        m = np.zeros(n, bool)
+        for s0 in win.starts[wsel]:
+            m[s0:min(s0 + win.length, n)] = True
+        return m
+
+    fit_m, held_m = mask(fit_w), mask(held_w)
+    def resid(pred, m):
+        return np.concatenate([(y[k][m] - pred[k][m]) / noise[k] for k in names])
+
+    def mse(pred, m):
+        r = resid(pred, m)
+        return float(np.mean(r * r))
+
+    imu = [k for k in ("acc_x", "acc_z", "gyro") if k in names]
+    starts = fm.StartStateFit(record, base, win, names, noise)
+
+    def predict(params):
+        """The replay with the IMU biases as nuisance offsets (the mean residual over the fit
+        windows: every IMU has a bias, 20 mg and 0.5 dps for the ICM-42688-P)."""
+        pr = fm.replay(record, params, win, names)
+        for k in imu:
+            pr[k] = pr[k] + float(np.mean(y[k][fit_m] - pr[k][fit_m]))
+        return starts.correct(y, pr)
+
+    p0 = predict(base)
+    mse0_h = mse(p0, held_m)
+    no = _identifiable(record)
+    todo = [c for c in (causes or CANDIDATES) if c in CANDIDATES and c not in no]
+
+    def spec(c):
+        pn, x0, lo, hi = CANDIDATES[c]
+        if c == "mass":
+            m0 = base.body.m
+            return pn, (m0,), (0.3 * m0,), (3.0 * m0,)
+        return pn, x0, lo, hi
+
+    def fit(cs, start=None):
+        pn, x0, lo, hi = [], [], [], []
+        for c in cs:
+            a, b, cl, ch = spec(c)
+            pn += a
+            x0 += b
+            lo += cl
+            hi += ch
+        if start:
+            x0 = [start.get(k, v) for k, v in zip(pn, x0)]
+        scale = np.maximum(np.abs(np.array(hi) - np.array(lo)), 1e-6)
+
+        def f(z):
+            return resid(predict(_params_of(base, pn, z)), fit_m)
+
+        sol = least_squares(f, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale=scale, diff_step=1e-4,
+                            max_nfev=60)
+        par = dict(zip(pn, map(float, sol.x)))
+        return par, predict(_params_of(base, pn, sol.x))
+
+    fits = {}
+    for i, c in enumerate(todo):
+        if progress:
+            progress(c, i / max(len(todo), 1))
+        fits[c] = fit([c])
+    mses = {c: mse(pr, held_m) for c, (_, pr) in fits.items()}
+    n_params = {c: len(CANDIDATES[c][0]) for c in fits}
+    n_h = int(held_m.sum()) * len(names)
+    cause, conf, sigset, thr = _select(mse0_h, mses, n_params, 1.0, n_h)
+    params, ext = {}, p0
+    contributions = {}
+    if cause != "none":
+        params, ext = fits[cause]
+        # a second cause, given the first
+        best2, best2_fit = None, None
+        for c in todo:
+            if c == cause:
+                continue
+            par2, pr2 = fit([cause, c], start=params)
+            if mses[cause] - mse(pr2, held_m) > thr and (best2_fit is None or mse(pr2, held_m) < best2_fit[2]):
+                best2, best2_fit = c, (par2, pr2, mse(pr2, held_m))
+        if best2 is not None:
+            par2, pr2, m12 = best2_fit
+            g_first = 1 - math.sqrt(m12) / math.sqrt(mses[best2]) if mses[best2] > 0 else 0.0
+            g_second = 1 - math.sqrt(m12) / math.sqrt(mses[cause]) if mses[cause] > 0 else 0.0
+            first, second = (cause, best2) if g_first >= g_second else (best2, cause)
+            contributions = {cause: float(g_first), best2: float(g_second)}
+            cause = f"{first}+{second}"
+            params, ext = par2, pr2
+        excess = mse0_h - 1.0
+        if excess > 0 and (mse0_h - mse(ext, held_m)) < 0.5 * excess and mse0_h > 1.0 + thr:
+            cause = "unexplained"
+    elif mse0_h > 1.0 + thr:
+        best = min(mses.values()) if mses else mse0_h
+        if mse0_h - best < 0.5 * (mse0_h - 1.0):
+            cause, conf = "unexplained", 0.5
+    evidence = {}
+    if cause not in ("none", "unexplained"):
+        for k in names:
+            m0k = float(np.mean(((y[k] - p0[k])[held_m] / noise[k]) ** 2))
+            m1k = float(np.mean(((y[k] - ext[k])[held_m] / noise[k]) ** 2))
+            evidence[k] = {"heldout_mse_baseline": m0k, "heldout_mse_extended": m1k,
+                           "carries_evidence": bool(m0k - m1k > 1.0 * max(0.1, 6 * math.sqrt(2 / held_m.sum())))}
+    ranking = [{"cause": "none", "score": 0.0, "heldout_mse": mse0_h}]
+    for c, m in sorted(mses.items(), key=lambda kv: kv[1]):
+        ranking.append({"cause": c, "score": 1.0 - math.sqrt(m / mse0_h) if mse0_h > 0 else 0.0,
+                        "heldout_mse": m, "significant": c in sigset,
+                        "parameters": fits[c][0]})
+    if progress:
+        progress("done", 1.0)
+    return FlightDiagnosis(record=record, cause=cause, confidence=conf, parameters=params,
+                           baseline=p0, extended=ext, heldout_mask=held_m, noise=noise,
+                           window=window, window_why=why, state_estimation=win.how,
+                           ranking=ranking, evidence=evidence, contributions=contributions,
+                           not_identifiable=no)
+
+
+def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True) -> dict:
+    """diagnosis.json, baseline.csv, extended.csv (every output column), report.md and plots."""
+    rec = d.record
+    result = d.as_json()
+    names = list(rec.outputs)
+    for fn, pred in (("baseline.csv", d.baseline), ("extended.csv", d.extended)):
+        np.savetxt(tmp / fn, np.column_stack([rec.t] + [pred[k] for k in names]), delimiter=",",
+                   header=",".join(["time"] + names), comments="", fmt="%.12g")
+    pngs = []
+    if plots:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        units = __import__("flexfmu.sensing.flight_record", fromlist=["OUTPUTS"]).OUTPUTS
+        fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.2 * len(names)), sharex=True)
+        axes = np.atleast_1d(axes)
+        for ax, k in zip(axes, names):
+            ax.plot(rec.t, rec.outputs[k], color="0.6", lw=0.8, label="measured")
+            ax.plot(rec.t, d.baseline[k], color="tab:red", lw=0.9, label="baseline")
+            ax.plot(rec.t, d.extended[k], color="tab:blue", lw=0.9, ls="--", label="extended")
+            ax.set_ylabel(f"{k} [{units[k]}]")
+            ax.axvspan(result["heldout"][0], result["heldout"][1], color="0.9", zorder=-1)
+        axes[0].legend(loc="upper right", fontsize=8)
+        axes[0].set_title(f"{rec.name}: cause {d.cause} (held-out gain {result['gain']:.2f}; "
+                          f"grey: held out; windows of {d.window:g} s)")
+        axes[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        fig.savefig(tmp / "outputs.png", dpi=110)
+        plt.close(fig)
+        pngs.append("outputs.png")
+        fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.0 * len(names)), sharex=True)
+        axes = np.atleast_1d(axes)
+        for ax, k in zip(axes, names):
+            ax.plot(rec.t, (rec.outputs[k] - d.baseline[k]) / d.noise[k], color="tab:red", lw=0.6,
+                    label="measured - baseline")
+            ax.plot(rec.t, (rec.outputs[k] - d.extended[k]) / d.noise[k], color="tab:blue", lw=0.6,
+                    label="measured - extended")
+            ax.set_ylabel(f"{k} [noise]")
+        axes[0].legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        fig.savefig(tmp / "residuals.png", dpi=110)
+        plt.close(fig)
+        pngs.append("residuals.png")
+    lines = [f"# Flight diagnosis: {rec.name}", "",
+             f"**Cause: {d.cause}** (confidence {result['confidence']:.2f}); held-out gain "
+             f"{result['gain']:.3f} (rms residual in noise levels {result['baseline']['rmse']:.3g} -> "
+             f"{result['extended']['rmse']:.3g}).", "",
+             f"Fitted parameters: {json.dumps(result['parameters'])}", "",
+             f"Replay: windows of {d.window:g} s ({d.window_why}); {d.state_estimation}.", "",
+             "| output | baseline rmse | extended rmse | held-out gain | carried evidence |",
+             "|---|---|---|---|---|"]
+    for k in names:
+        b, e = result["baseline"]["outputs"][k]["rmse"], result["extended"]["outputs"][k]["rmse"]
+        ev = d.evidence.get(k, {}).get("carries_evidence", False)
+        lines.append(f"| {k} | {b:.4g} | {e:.4g} | {result['gain_per_output'][k]:.3f} | {'yes' if ev else 'no'} |")
+    if d.not_identifiable:
+        lines += ["", "Not fitted (cannot be seen in this record):", ""]
+        lines += [f"- `{c}`: {w}" for c, w in d.not_identifiable.items()]
+    lines += ["", "| rank | cause | held-out score | significant |", "|---|---|---|---|"]
+    for i, r in enumerate(d.ranking):
+        lines.append(f"| {i} | {r['cause']} | {r['score']:.4f} | {r.get('significant', False)} |")
+    lines += [""] + [f"![{p}]({p})" for p in pngs] + [""]
+    (tmp / "report.md").write_text("\n".join(lines))
+    (tmp / "diagnosis.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def run_flight_diagnosis(record, out, plots: bool = True, progress=None) -> dict:
+    """Diagnose and write every output into ``out`` (whole or not at all); returns diagnosis.json."""
+    from flexfmu.outdir import check_target, output_dir
+
+    check_target(Path(out))
+    d = diagnose_flight(record, progress=progress)
+    with output_dir(out, "diagnose") as tmp:
+        result = write_outputs(d, tmp, plots)
+    return result

@@ -1,0 +1,257 @@
+"""The flight replay of the diagnosis: recorded commands -> rotors -> rigid body -> IMU and arm
+voltages, restarted from the recorded state at the start of every window (multiple shooting).
+
+An open-loop replay of an unstable craft drifts, so the record is cut into windows of
+``window`` seconds; each starts from the recorded pose and a velocity estimated from it
+(:func:`window_starts`), and all windows are integrated at once (numpy arrays over the
+windows, RK4 with the thrusts held over each sample interval, as the co-simulation master
+holds them). Every equation is the project's own:
+
+* rotors: :func:`flexfmu.flight.rotor_effects.simulate` (Eq. 3.26 with lag, thrust
+  factors, Cheeseman-Bennett ground effect), run over the whole record (the rotor speeds
+  depend on the commands only);
+* body: :func:`flexfmu.flight.rigid.rates` (Eq. 3.36, with optional linear drag and a
+  centre-of-mass offset), the rigid body equivalent to the flexible preset
+  (:func:`flexfmu.flight.params.equivalent_rigid`): chapter 6 shows the two fly the same
+  to 1e-4 %;
+* IMU: :func:`flexfmu.sensing.imu.specific_force`;
+* arm voltages: :func:`flexfmu.flight.rigid.arm_moments` (the moment each hinge carries,
+  quasi-static), :func:`flexfmu.sensing.beam.moment_to_strain`, Eq. 5.1 and the exact bridge
+  (:func:`flexfmu.sensing.bridge.bridge_output`) at the record's excitation and gain.
+
+The hinge dynamics (the ~90 Hz mode) are not in this replay, so the hinge stiffness is not
+identifiable here (the diagnosis says so).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.signal import savgol_coeffs
+
+from flexfmu.flight.params import FlexibleParams, RigidParams, equivalent_rigid
+from flexfmu.flight.rigid import arm_moments, rates
+from flexfmu.flight.rotor_effects import RotorEffectsParams
+from flexfmu.flight.rotor_effects import simulate as rotor_thrusts
+from flexfmu.flight.rotors import C_F
+from flexfmu.sensing import beam
+from flexfmu.sensing.bridge import ReadoutParams, bridge_output
+from flexfmu.sensing.gauge import gauge_resistance_change
+from flexfmu.sensing.imu import specific_force
+
+MOTION = ("x", "z", "phi")
+
+
+@dataclass(frozen=True)
+class FlightModelParams:
+    """What the flight replay needs; the defaults are the project's baseline."""
+
+    body: RigidParams = equivalent_rigid()   # mass [kg], inertia [kg m2], arm L [m], g [m/s2]
+    c_f: float = C_F           # lift coefficient [N s2/rad2] (Eq. 3.26)
+    k1: float = 1.0            # thrust factor of rotor 1 [-]
+    k2: float = 1.0            # thrust factor of rotor 2 [-]
+    tau_m: float = 0.0         # motor time constant [s]
+    R: float = 0.0             # rotor radius of the ground effect [m] (0: none)
+    drag: float = 0.0          # linear drag on the body velocity [N s/m]
+    cog: float = 0.0           # centre of mass along body x, toward rotor 2 [m]
+    sensor_gain: float = 1.0   # factor on both arm voltages [-]
+    m_a: float = FlexibleParams.m_a      # motor + arm mass beyond the hinge [kg]
+    J_a: float = FlexibleParams.J_a      # its inertia [kg m2]
+    l_a: float = FlexibleParams.l_a      # hinge to motor [m]
+    excitation: float = 5.0    # bridge excitation [V]
+    gain: float = 1.0          # amplifier gain [-]
+    r_x: float = 0.0           # IMU position on the body [m]
+    r_z: float = 0.0
+
+    def with_(self, **kw) -> "FlightModelParams":
+        if "mass" in kw:
+            kw["body"] = replace(self.body, m=kw.pop("mass"))
+        return replace(self, **kw)
+
+
+def baseline_params(record) -> FlightModelParams:
+    """The baseline of a record: its airframe preset with the rig's overrides."""
+    ap = dict(record.airframe_params)
+    if record.airframe == "rigid" and {"m", "J", "L"} & set(ap):
+        base = equivalent_rigid()
+        body = RigidParams(m=ap.get("m", base.m), J=ap.get("J", base.J), L=ap.get("L", base.L),
+                           g=ap.get("g", base.g))
+        fp = FlexibleParams()
+    else:
+        fp = FlexibleParams(**{k: v for k, v in ap.items() if k in FlexibleParams.__dataclass_fields__})
+        body = equivalent_rigid(fp)
+    return FlightModelParams(body=body, m_a=fp.m_a, J_a=fp.J_a, l_a=fp.l_a,
+                             excitation=record.excitation, gain=record.gain,
+                             r_x=record.imu_position[0], r_z=record.imu_position[1])
+
+
+def sg_derivative(y, dt: float, half: int = 25, order: int = 3):
+    """Savitzky-Golay first derivative (window 2 half + 1 samples, cubic) and the filter's
+    noise gain ||c|| / dt (white noise of rms s on y gives s ||c|| / dt on the derivative)."""
+    n = 2 * half + 1
+    c = savgol_coeffs(n, order, deriv=1, delta=dt, use="dot")
+    yp = np.pad(y, half, mode="reflect", reflect_type="odd")
+    d = np.convolve(yp, c[::-1], mode="valid")
+    return d, float(np.sqrt(np.sum(c * c)))
+
+
+@dataclass
+class Windows:
+    starts: np.ndarray      # sample index of each window start
+    length: int             # samples per window (the last may be cut at the record's end)
+    x0: np.ndarray          # (n_windows, 6) start states x, z, phi, vx, vz, omega
+    how: str                # how the start states were estimated
+
+
+def window_starts(t, outputs: dict, window: float) -> Windows:
+    """Window start states from the record: pose as recorded, velocities by a Savitzky-Golay
+    derivative of x and z, the body rate from the gyro where recorded (else from phi)."""
+    dt = float(np.median(np.diff(t)))
+    n = max(int(round(window / dt)), 2)
+    starts = np.arange(0, len(t), n)             # the last window may be short
+    vel = {}
+    for k in MOTION:
+        vel[k], _ = sg_derivative(outputs[k], dt)
+    om = outputs["gyro"] if "gyro" in outputs else vel["phi"]
+    x0 = np.column_stack([outputs["x"][starts], outputs["z"][starts], outputs["phi"][starts],
+                          vel["x"][starts], vel["z"][starts], om[starts]])
+    how = ("pose as recorded; vx, vz from a Savitzky-Golay derivative (51 samples, cubic) of x, z; "
+           + ("omega from the gyro" if "gyro" in outputs else "omega from the derivative of phi"))
+    return Windows(starts=starts, length=n, x0=x0, how=how)
+
+
+def thrusts(record, p: FlightModelParams, z=None):
+    """Rotor thrusts (f1, f2) [N] on the record's grid for the record's commands."""
+    if record.input_kind == "u":
+        u1, u2 = record.inputs["u1"], record.inputs["u2"]
+    else:                               # thrust commands: the command the nominal rotor needs
+        u1, u2 = record.inputs["f1_cmd"] / C_F, record.inputs["f2_cmd"] / C_F
+    if z is None:
+        z = record.outputs.get("z", np.full(record.t.shape, 10.0))
+    rp = RotorEffectsParams(c_f=p.c_f, tau_m=p.tau_m, R=p.R, k1=p.k1, k2=p.k2)
+    return rotor_thrusts(record.t, u1, u2, z, rp)
+
+
+def _arm_voltage(moment, p: FlightModelParams, design):
+    strain = beam.moment_to_strain(moment, design)
+    top, bottom = gauge_resistance_change(strain, design.GF)
+    return p.sensor_gain * bridge_output(top, bottom, ReadoutParams(excitation=p.excitation, gain=p.gain))
+
+
+def replay(record, p: FlightModelParams, win: Windows, names, x0=None) -> dict:
+    """Every output in ``names`` on the record's grid, window by window (module docstring);
+    ``x0`` (windows, 6) replaces the windows' start states."""
+    t = record.t
+    f1, f2 = thrusts(record, p)
+    n, L = len(t), win.length
+    idx = win.starts[:, None] + np.arange(L)[None, :]           # (windows, samples)
+    valid = idx < n
+    idx = np.minimum(idx, n - 1)
+    F1, F2 = f1[idx], f2[idx]
+    dts = np.diff(t)
+    H = np.append(dts, dts[-1])[idx]
+    S = np.empty((L,) + win.x0.shape)
+    s = (win.x0 if x0 is None else x0).T.copy()                   # (6, windows)
+    b = p.body
+
+    def der(y, a1, a2):
+        ax, az, al = rates(y[2], y[3], y[4], y[5], a1, a2, b, p.drag, p.cog)
+        return np.stack([y[3], y[4], y[5], ax, az, al])
+
+    for k in range(L):
+        S[k] = s.T
+        if k + 1 < L:
+            a1, a2, h = F1[:, k], F2[:, k], H[:, k]
+            k1 = der(s, a1, a2)
+            k2 = der(s + 0.5 * h * k1, a1, a2)
+            k3 = der(s + 0.5 * h * k2, a1, a2)
+            k4 = der(s + h * k3, a1, a2)
+            s = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    S = np.transpose(S, (1, 0, 2))                                 # (windows, samples, 6)
+    out = {}
+    x, z, phi, vx, vz, om = (S[..., i] for i in range(6))
+    ax, az, al = rates(phi, vx, vz, om, F1, F2, b, p.drag, p.cog)
+    full = {"x": x, "z": z, "phi": phi, "gyro": om}
+    if {"acc_x", "acc_z"} & set(names):
+        full["acc_x"], full["acc_z"] = specific_force(phi, om, ax, az, al, p.r_x, p.r_z, b.g)
+    if {"v1", "v2"} & set(names):
+        m1, m2 = arm_moments(phi, ax, az, al, F1, F2, b.L, b.g, p.m_a, p.J_a, p.l_a)
+        design = beam.design("design2")
+        full["v1"], full["v2"] = _arm_voltage(m1, p, design), _arm_voltage(m2, p, design)
+    for k in names:
+        y = np.empty(n)
+        y[idx[valid]] = full[k][valid]
+        out[k] = y
+    return out
+
+
+def choose_window(t, outputs: dict, noise: dict, lo: float = 0.1, hi: float = 2.0) -> tuple[float, str]:
+    """Window length [s] from the data: the longest (within [lo, hi]) over which the errors of
+    the start state alone keep the position within three noise levels: the velocity error
+    sigma_v T (sigma_v: the Savitzky-Golay derivative of the position noise), and the attitude
+    rate error acting through gravity, g sigma_omega T^2 / 2 (sigma_omega from the gyro noise,
+    or the derivative of the phi noise)."""
+    dt = float(np.median(np.diff(t)))
+    _, cn = sg_derivative(np.zeros(64), dt)
+    g = 9.81
+    s_om = noise["gyro"] if "gyro" in noise else noise["phi"] * cn
+    limits = {}
+    for k in ("x", "z"):
+        s = max(noise[k], 1e-12)
+        lim_v = 3.0 / cn
+        lim_w = math.sqrt(6.0 * s / (g * s_om)) if s_om > 0 else hi
+        limits[k] = min(lim_v, lim_w)
+    T_raw = min(limits.values())
+    T = float(np.clip(T_raw, lo, hi))
+    T = max(lo, math.floor(T / 0.05 + 1e-9) * 0.05)
+    why = (f"{T:g} s: start-state errors alone (velocity from a 51-sample Savitzky-Golay derivative, "
+           f"body rate {s_om:.3g} rad/s rms) keep x and z within 3 noise levels for {T_raw:.3g} s "
+           f"(clamped to {lo:g}-{hi:g} s, rounded down to 50 ms)")
+    return T, why
+
+
+#: finite-difference steps of the start state (x, z, phi, vx, vz, omega) for its sensitivity
+_X0_STEPS = np.array([1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3])
+
+
+class StartStateFit:
+    """Multiple shooting's nuisance: each window's start state, refined by linear least
+    squares on that window's own samples (all outputs, in noise units). The sensitivity of
+    the outputs to the start state is computed once, by finite differences of the baseline
+    replay; over a short window it hardly depends on the model's parameters, so every
+    candidate's prediction is corrected with the same matrices (one batched 6x6 solve per
+    window)."""
+
+    def __init__(self, record, p: FlightModelParams, win: Windows, names, noise: dict):
+        self.win, self.names = win, list(names)
+        n, L = len(record.t), win.length
+        idx = win.starts[:, None] + np.arange(L)[None, :]
+        self.valid = idx < n
+        self.idx = np.minimum(idx, n - 1)
+        self.scale = np.array([noise[k] for k in self.names])
+        base = self._stack(replay(record, p, win, self.names))
+        J = []
+        for i, h in enumerate(_X0_STEPS):
+            x0 = win.x0.copy()
+            x0[:, i] += h
+            J.append((self._stack(replay(record, p, win, self.names, x0)) - base) / h)
+        self.J = np.stack(J, axis=-1)                                  # (W, L*O, 6)
+        JtJ = np.einsum("wsi,wsj->wij", self.J, self.J)
+        self.JtJ = JtJ + 1e-9 * np.trace(JtJ, axis1=1, axis2=2)[:, None, None] * np.eye(6)
+
+    def _stack(self, pred: dict) -> np.ndarray:
+        """(W, L*O) outputs in noise units, zero where a window runs past the record."""
+        a = np.stack([pred[k][self.idx] / s for k, s in zip(self.names, self.scale)], axis=-1)
+        a[~self.valid] = 0.0
+        return a.reshape(a.shape[0], -1)
+
+    def correct(self, y: dict, pred: dict) -> dict:
+        """``pred`` with each window's start state refined to the data ``y``."""
+        r = self._stack(y) - self._stack(pred)
+        delta = np.linalg.solve(self.JtJ, np.einsum("wsi,ws->wi", self.J, r)[..., None])[..., 0]
+        corr = np.einsum("wsi,wi->ws", self.J, delta).reshape(len(self.win.starts), -1, len(self.names))
+        out = {k: v.copy() for k, v in pred.items()}
+        for j, k in enumerate(self.names):
+            out[k][self.idx[self.valid]] += (corr[..., j] * self.scale[j])[self.valid]
+        return out

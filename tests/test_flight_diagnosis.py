@@ -1,0 +1,213 @@
+"""Diagnosis of recorded flights (issue 13): flight records read with one-line errors; effects
+hidden in co-simulated flights (T3, controller in the loop) and in flights from a rigid-body
+simulator written in this file (scipy solve_ivp, its own PD controller, drag and a
+centre-of-mass offset the project's FMUs do not have) must be named and measured."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexfmu.analysis.recorded_flight import record_flight
+from flexfmu.diagnosis.flight import diagnose_flight
+from flexfmu.errors import FlexError
+from flexfmu.sensing.flight_record import write_flight
+from flexfmu.sensing.records import read
+
+#: (name, effect, noise scale, with voltages, expected cause, {parameter: truth})
+COSIM = [
+    ("k2_weak", {"k2": 0.85}, 1, True, "thrust_coefficient", {"k2": 0.85, "k1": 1.0}),
+    ("k1_weak_n3", {"k1": 0.9}, 3, True, "thrust_coefficient", {"k1": 0.9}),
+    ("k1_weak_nov", {"k1": 0.88}, 1, False, "thrust_coefficient", {"k1": 0.88}),
+    ("mass_up", {"m_b": 0.23}, 1, True, "mass", {"mass": 0.49}),
+    ("mass_down_n3", {"m_b": 0.17}, 3, True, "mass", {"mass": 0.43}),
+    ("mass_up_nov", {"m_b": 0.25}, 1, False, "mass", {"mass": 0.51}),
+    ("gain_up", {"readout_gain": 1.08}, 1, True, "sensor_gain", {"sensor_gain": 1.08}),
+    ("gain_down_n3", {"readout_gain": 0.92}, 3, True, "sensor_gain", {"sensor_gain": 0.92}),
+    ("gain_up2", {"readout_gain": 1.15}, 1, True, "sensor_gain", {"sensor_gain": 1.15}),
+    ("lag_50ms", {"tau_m": 0.05}, 1, True, "rotor_lag", {"tau_m": 0.05}),
+    ("lag_100ms", {"tau_m": 0.1}, 1, True, "rotor_lag", {"tau_m": 0.1}),
+    ("lag_100ms_nov", {"tau_m": 0.1}, 1, False, "rotor_lag", {"tau_m": 0.1}),
+    ("ground_165", {"R": 0.165}, 1, True, "ground_effect", {"R": 0.165}),
+    ("ground_200_n3", {"R": 0.2}, 3, True, "ground_effect", {"R": 0.2}),
+    ("ground_130_nov", {"R": 0.13}, 1, False, "ground_effect", {"R": 0.13}),
+    ("nominal", {}, 1, True, "none", {}),
+    ("nominal_n3_nov", {}, 3, False, "none", {}),
+]
+
+
+@pytest.fixture(scope="module")
+def cosim_results(tmp_path_factory, fmu_dir):
+    d = tmp_path_factory.mktemp("flights")
+    out = {}
+    for i, (name, eff, ns, v, cause, truth) in enumerate(COSIM):
+        low = name.startswith("ground")          # a take-off from 12 cm (T1 shape) for the ground effect
+        p = record_flight(d, name, "traj1" if low else "traj3", effects=eff, noise_scale=ns, voltages=v,
+                          stop=5.0, seed=i, heights=(0.12, 0.7) if low else None)
+        out[name] = (diagnose_flight(read(p)).as_json(), cause, truth)
+    return out
+
+
+def test_cosim_flights_causes_right(cosim_results):
+    wrong = [(n, j["cause"], c) for n, (j, c, _) in cosim_results.items() if j["cause"] != c]
+    print({n: (j["cause"], round(j["gain"], 3)) for n, (j, _, _) in cosim_results.items()})
+    assert len(wrong) <= max(1, len(cosim_results) // 16), wrong
+
+
+def test_cosim_flights_parameters_and_gains(cosim_results):
+    gains = []
+    for name, (j, cause, truth) in cosim_results.items():
+        if j["cause"] != cause or cause == "none":
+            continue
+        gains.append(j["gain"])
+        for k, v in truth.items():
+            # lag: weakly excited by T3's smooth commands; ground effect: R from a 4 % thrust change
+            tol = 0.25 * v if k == "tau_m" else 0.03 * v if k == "R" else 0.01 * abs(v)
+            assert j["parameters"][k] == pytest.approx(v, abs=tol), (name, k, j["parameters"])
+        # recomputed from the predictions: the extended model is closer on the held-out part
+        assert j["extended"]["rmse"] < j["baseline"]["rmse"]
+    assert np.median(gains) >= 0.5, gains
+
+
+def test_outputs_that_carry_the_evidence(cosim_results):
+    j = cosim_results["gain_up"][0]
+    ev = {k: e["carries_evidence"] for k, e in j["evidence"].items()}
+    assert ev["v1"] and ev["v2"]                       # a sensor gain shows in the voltages ...
+    assert not ev["x"] and not ev["z"] and not ev["acc_z"]   # ... and not in the motion
+    j = cosim_results["k2_weak"][0]
+    assert j["evidence"]["gyro"]["carries_evidence"] and j["evidence"]["v2"]["carries_evidence"]
+
+
+def test_sensor_gain_is_not_identifiable_without_voltages(cosim_results):
+    j = cosim_results["k1_weak_nov"][0]
+    assert "sensor_gain" in j["not_identifiable"]
+    assert "arm_stiffness" in j["not_identifiable"]
+    assert all(r["cause"] != "sensor_gain" for r in j["ranking"])
+
+
+def test_nominal_flight_residual_is_noise(cosim_results):
+    j = cosim_results["nominal"][0]
+    assert j["cause"] == "none"
+    assert 0.8 < j["baseline"]["rmse"] < 1.2            # in noise levels: the replay explains it
+
+
+# ----------------------------------------------------------- an independent generator
+M, J, L, G = 0.46, 0.0268, 0.308, 9.81        # a rigid craft (the flexible preset's equivalent)
+CF = 12.5e-4
+
+
+def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0, dt=1e-3, sub=10,
+                        disturbance=0.0, m_true=M):
+    """A move-and-hold flight from a rigid-body simulator written here: PD position and
+    attitude control at 1 kHz (commands held between samples), RK4 with 10 substeps, an
+    accelerometer and gyro from the specific force written out in world axes, white noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, T + dt / 2, dt)
+    x_ref = 1.0 + 0.5 * (1 - np.cos(np.pi * np.clip((t - 0.5) / 5.0, 0, 1)))    # moving until 5.5 s
+    s = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+    rows = []
+
+    def rhs(y, f1, f2, d):
+        p_, vx_, vz_, om_ = y[2], y[3], y[4], y[5]
+        T_ = f1 + f2
+        return np.array([vx_, vz_, om_, (-math.sin(p_) * T_ - drag * vx_) / m_true,
+                         (math.cos(p_) * T_ - drag * vz_) / m_true - G, (L * (f2 - f1) - cog * T_) / J])
+
+    for i, tt in enumerate(t):
+        x, z, phi, vx, vz, om = s
+        ax_d = 4.0 * (x_ref[i] - x) - 4.0 * vx
+        az_d = 4.0 * (1.0 - z) - 4.0 * vz + G
+        phi_d = math.atan2(-ax_d, az_d)
+        Td = M * math.hypot(ax_d, az_d)
+        tau = J * (144.0 * (phi_d - phi) - 24.0 * om)
+        u1, u2 = (Td / 2 - tau / (2 * L)) / CF, (Td / 2 + tau / (2 * L)) / CF
+        f1, f2 = k1 * CF * u1, CF * u2
+        sf_x = (-math.sin(phi) * (f1 + f2) - drag * vx) / m_true      # specific force, world axes
+        sf_z = (math.cos(phi) * (f1 + f2) - drag * vz) / m_true
+        acc_x = math.cos(phi) * sf_x + math.sin(phi) * sf_z      # ... in body axes
+        acc_z = -math.sin(phi) * sf_x + math.cos(phi) * sf_z
+        # a gyro artefact no cause explains (37 Hz, e.g. a motor vibration the gyro picks up)
+        rows.append([tt, u1, u2, x, z, phi, om + disturbance * math.sin(2 * math.pi * 37.0 * tt),
+                     acc_x, acc_z])
+        h = dt / sub
+        d = 0.0
+        for _ in range(sub):
+            k_1 = rhs(s, f1, f2, d)
+            k_2 = rhs(s + 0.5 * h * k_1, f1, f2, d)
+            k_3 = rhs(s + 0.5 * h * k_2, f1, f2, d)
+            k_4 = rhs(s + h * k_3, f1, f2, d)
+            s = s + h / 6 * (k_1 + 2 * k_2 + 2 * k_3 + k_4)
+    a = np.array(rows)
+    noise = {"x": 2e-4, "z": 2e-4, "phi": 1e-3, "gyro": 2e-3, "acc_x": 0.02, "acc_z": 0.02}
+    outs = {k: a[:, j] + rng.normal(0, noise[k], len(t))
+            for j, k in zip(range(3, 9), ("x", "z", "phi", "gyro", "acc_x", "acc_z"))}
+    return write_flight(tmp_path, name, a[:, 0], {"u1": a[:, 1], "u2": a[:, 2]}, outs,
+                        airframe="rigid", airframe_params={"m": M, "J": J, "L": L})
+
+
+@pytest.mark.parametrize("name, kw, cause, key, truth", [
+    ("drag", {"drag": 0.4}, "drag", "drag", 0.4),
+    ("cog", {"cog": 0.01}, "cog_offset", "cog", 0.01),
+    ("weak1", {"k1": 0.9}, "thrust_coefficient", "k1", 0.9),
+    ("none", {}, "none", None, None),
+    ("vibration", {"disturbance": 0.02}, "unexplained", None, None),
+    ("pair", {"drag": 0.4, "m_true": 0.5}, "drag+mass", None, None),
+])
+def test_independent_rigid_flights(tmp_path, name, kw, cause, key, truth):
+    j = diagnose_flight(read(_independent_flight(tmp_path, name, **kw, seed=len(name)))).as_json()
+    assert j["cause"] == cause, (j["cause"], j["ranking"][:3])
+    if "+" in cause:
+        first, second = cause.split("+")
+        assert set(j["contributions"]) == {first, second}
+        assert j["contributions"][first] >= j["contributions"][second]      # the larger first
+        assert j["parameters"]["mass"] == pytest.approx(0.5, rel=0.02)
+        assert j["parameters"]["drag"] == pytest.approx(0.4, rel=0.1)
+    if key:
+        assert j["parameters"][key] == pytest.approx(truth, rel=0.05)
+        assert j["gain"] > 0.5
+
+
+# ----------------------------------------------------------- bad flight files
+GOOD = "time,u1,u2,x,z,phi\n" + "".join(f"{i * 1e-3},1805,1805,1,1,0\n" for i in range(20))
+RIG = 'setup = "flight"\nairframe = "flexible"\n'
+
+
+@pytest.mark.parametrize("csv, rig, words", [
+    (GOOD.replace("u1,u2", "a,b"), RIG, ["no input columns", "u1 and u2"]),
+    (GOOD.replace(",x,z,phi", ",p,q,r"), RIG, ["no output columns"]),
+    (GOOD.replace("0.005,1805", "0.004,1805"), RIG, ["row 6", "does not increase"]),
+    (GOOD.replace("0.003,1805,1805,1", "0.003,nan,1805,1"), RIG, ["row 4", "'u1'", "not a finite number"]),
+    (GOOD, RIG.replace("flexible", "wobbly"), ["airframe = 'wobbly' unknown"]),
+    (GOOD, RIG + "airframe_parameters = { mass = 2.0 }\n", ["mass is not an airframe parameter"]),
+    (GOOD, RIG + "airframe_parameters = { m_b = -1.0 }\n", ["m_b = -1.0 must be > 0"]),
+    ("time,u1,u2,x,z,phi,v1\n0,1,1,1,1,0,0.002\n" * 1, RIG, ["at least 10 data rows"]),
+])
+def test_bad_flight_files_are_one_line_errors(tmp_path, csv, rig, words):
+    p = tmp_path / "f.csv"
+    p.write_text(csv)
+    p.with_suffix(".toml").write_text(rig)
+    with pytest.raises(FlexError) as e:
+        read(p)
+    msg = str(e.value)
+    assert "\n" not in msg and str(p.with_suffix(".toml").name)[:1] in msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_flight_without_motion_capture_is_refused(tmp_path):
+    t = np.arange(0, 1, 1e-3)
+    p = write_flight(tmp_path, "imu_only", t, {"u1": np.full(t.size, 1805.0), "u2": np.full(t.size, 1805.0)},
+                     {"gyro": np.zeros(t.size)})
+    with pytest.raises(FlexError, match="needs x, z and phi"):
+        diagnose_flight(read(p))
+
+
+def test_cli_writes_every_output_column(tmp_path, fmu_dir):
+    from flexfmu.cli import main
+    p = record_flight(tmp_path / "rec", "w", effects={"k2": 0.85}, stop=3.0, seed=5)
+    assert main(["diagnose", str(p), "--out", str(tmp_path / "o")]) == 0
+    header = (tmp_path / "o" / "extended.csv").read_text().splitlines()[0].split(",")
+    assert header == ["time", "x", "z", "phi", "acc_x", "acc_z", "gyro", "v1", "v2"]
+    assert {"report.md", "outputs.png", "residuals.png", "diagnosis.json"} <= {
+        q.name for q in (tmp_path / "o").iterdir()}
