@@ -5,9 +5,10 @@
 1. replays its input through the baseline model (vectorised form of the
    replay system, :mod:`flexfmu.diagnosis.candidates`);
 2. fits every candidate extension on the **fitting part** (bench: the first
-   70 % of the record in time; rotor: every row whose index is not 2 mod 3)
-   and scores it on the **held-out part** (bench: the last 30 %; rotor: rows
-   2, 5, 8, ...: every third operating point across the whole speed range);
+   70 % of the record in time) and scores it on the **held-out part** (bench:
+   the last 30 %). Rotor: rows that are not a steady operating point are
+   found and left out (:mod:`flexfmu.diagnosis.rotor_quality`), and every
+   usable row is scored by leave-one-out (:mod:`flexfmu.diagnosis.rotor`);
 3. picks the cause with parsimony (below), and returns the result in the
    ``diagnosis.json`` form of ``shared/spec/measured-data.md``.
 
@@ -49,11 +50,16 @@ largest improvement as a fraction of the significance threshold.
 ``score`` in the ranking is the held-out gain 1 - rmse_c / rmse_0.
 
 Rotor: the baseline is the quadratic through the origin f = c_f |w| w with
-c_f fitted on the fitting rows (Eq. 3.26, what the thesis simulated);
-``thrust_curve`` is the measured-curve form of Eq. 5.7, f = p2 n^2 + p1 n
-+ p0 (n in rev/s), also fitted by least squares on the fitting rows. Its
-noise level is the fitting residual of the curve; the same significance
-rule applies.
+c_f fitted (Eq. 3.26, what the thesis simulated); ``thrust_curve`` is the
+measured-curve form of Eq. 5.7, f = p2 n^2 + p1 n + p0 (n in rev/s), also
+fitted by least squares. Rows with a speed reading ~0 while the thrust
+shows the motor spinning, and rows at the ESC's current limit (speed falls
+while the command rises), are listed in ``findings`` and excluded. Each of
+the N usable rows is predicted by both models fitted on the other N - 1
+(leave-one-out); MSE_0 and MSE_c are over those N predictions, and the
+same significance rule applies with N_h = N. The noise level is the
+curve's residual on the usable rows (N - 3 degrees of freedom). With fewer
+than 6 usable rows the cause is ``none`` (``none_reason``: too few points).
 """
 from __future__ import annotations
 
@@ -64,7 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.diagnosis import candidates, replay
+from flexfmu.diagnosis import candidates, replay, rotor, rotor_quality
 from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
@@ -73,7 +79,6 @@ from flexfmu.sensing.measurement import Measurement
 
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
-ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
 
 
 def residual_peaks(t, r, n: int = 4) -> list:
@@ -117,6 +122,7 @@ class Diagnosis:
     grid: replay.Grid | None = None
     extras: dict = field(default_factory=dict)
     readout: replay.ReplayReadout | None = None   # bench: the replay's acquisition
+    excluded: np.ndarray | None = None  # rotor: rows left out by the data-quality checks
 
     def metrics(self, pred) -> dict:
         y = self.measurement.y[self.heldout_mask]
@@ -125,7 +131,7 @@ class Diagnosis:
 
     def heldout_span(self) -> list:
         t = self.measurement.t[self.heldout_mask]
-        return [float(t[0]), float(t[-1])]
+        return [float(t[0]), float(t[-1])] if t.size else []
 
     def as_json(self) -> dict:
         b = self.metrics(self.baseline_pred)
@@ -225,40 +231,60 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
 
 
 def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
+    """Rotor: data-quality checks, fits on the usable rows, leave-one-out scores (module docstring)."""
     grid = replay.rotor_grid(m)
-    n = m.t.size
-    idx = np.arange(n)
-    held = idx % ROTOR_HOLDOUT_EVERY == ROTOR_HOLDOUT_EVERY - 1
-    train = ~held
-    if train.sum() < 4 or held.sum() < 2:
-        raise FlexError(f"{m.csv_path}: {n} rows are too few to diagnose a rotor (needs at least 6)")
-    w = m.u
-    # baseline: f = c_f |w| w through the origin, c_f fitted on the fitting rows
-    X0 = (np.abs(w) * w)[:, None]
-    c_f = float(np.linalg.lstsq(X0[train], m.y[train], rcond=None)[0][0])
+    w, y = m.u, m.y
+    excluded, findings = rotor_quality.check(m)
+    rows = np.flatnonzero(~excluded)
+    fit_rows = rows if rows.size else np.arange(w.size)
+    # baseline: f = c_f |w| w through the origin; thrust_curve: f = p2 n^2 + p1 n + p0 (n in rev/s)
+    c_f = rotor.fit_quadratic(w, y, fit_rows)
     base_cfg = replay.RotorConfig("Rotors", {"c_f": c_f})
     base = replay.rotor_thrust(w, base_cfg)
-    # thrust_curve: f = p2 n^2 + p1 n + p0 (n in rev/s, the Eq. 5.7 form), no idle clip on a stand
-    n_hz = w / (2.0 * math.pi)
-    X = np.column_stack([n_hz ** 2, n_hz, np.ones_like(n_hz)])
-    p2, p1, p0 = (float(v) for v in np.linalg.lstsq(X[train], m.y[train], rcond=None)[0])
+    p2, p1, p0 = rotor.fit_curve(w, y, fit_rows) if fit_rows.size >= rotor.N_CURVE else (0.0, 0.0, 0.0)
     cfg = replay.RotorConfig("PropellerRotors", {"p2": p2, "p1": p1, "p0": p0, "idle_speed": 0.0})
     ext = replay.rotor_thrust(w, cfg)
-    dof = max(int(train.sum()) - 3, 1)
-    sigma = float(np.sqrt(np.sum((m.y[train] - ext[train]) ** 2) / dof))
-    y_h = m.y[held]
-    mse0 = float(np.mean((y_h - base[held]) ** 2))
-    mses = {"thrust_curve": float(np.mean((y_h - ext[held]) ** 2))}
-    cause, conf, sig, thr = _select(mse0, mses, {"thrust_curve": 3}, sigma ** 2, int(held.sum()))
-    ranking = _ranking(mse0, mses, {"thrust_curve": 3}, sig, cause)
+    scored = np.zeros(w.size, bool)
+    span = float(np.ptp(y[fit_rows])) if fit_rows.size else 0.0
+    if rows.size >= rotor.MIN_ROWS:
+        scored[rows] = True
+        l0, l1 = rotor.loo(w, y, rows)
+        sigma = rotor.noise(w, y, rows, floor=1e-9 * max(span, 1e-300))
+        y_h = y[rows]
+        mse0 = float(np.mean((y_h - l0) ** 2))
+        mses = {"thrust_curve": float(np.mean((y_h - l1) ** 2))}
+        cause, conf, sig, thr = _select(mse0, mses, {"thrust_curve": rotor.N_CURVE}, sigma ** 2, int(rows.size))
+        reason = None
+        if cause == "none":
+            reason = ("curve no better on left-out points" if mses["thrust_curve"] >= mse0 else
+                      "curve better on left-out points by less than the noise explains")
+    else:                                   # too few usable points to score anything
+        l0 = l1 = y[rows]
+        sigma, mse0, mses, sig, thr = 0.0, 0.0, {"thrust_curve": 0.0}, {}, math.inf
+        cause, conf, reason = "none", 0.0, "too few points"
+    ranking = _ranking(mse0, mses, {"thrust_curve": rotor.N_CURVE}, sig, cause)
     if progress:
         progress("thrust_curve", 1.0)
     params = {"p2": p2, "p1": p1, "p0": p0} if cause != "none" else {}
+    sp = max(float(np.ptp(y[scored])), 0.0) if scored.any() else 0.0
+    b_m = _metrics(y[scored], l0, sp) if scored.any() else {"rmse": math.nan, "nrmse": math.nan}
+    e_m = _metrics(y[scored], l1 if cause != "none" else l0, sp) if scored.any() else b_m
+    gain = 1.0 - e_m["rmse"] / b_m["rmse"] if scored.any() and b_m["rmse"] > 0 else 0.0
     extras = {"significance_threshold_mse": thr, "baseline_parameters": {"c_f": c_f},
               "units": {"speed": "rad/s (input converted from " + m.units.get("speed", "?") + ")",
-                        "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"}}
-    return Diagnosis(m, cause, conf, params, base, ext if cause != "none" else base, held, ranking, sigma,
-                     {"thrust_curve": cfg}, cfg if cause != "none" else base_cfg, base_cfg, grid, extras)
+                        "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"},
+              # leave-one-out scores (vectorised library models; the FMU runs replay the full fits)
+              "baseline": b_m, "extended": e_m, "gain": float(gain),
+              "scoring": (f"leave-one-out over the {int(scored.sum())} usable operating points: each is "
+                          f"predicted by both models fitted on the others" if scored.any() else
+                          f"not scored: {rows.size} usable rows, needs {rotor.MIN_ROWS}"),
+              "findings": findings, "excluded_rows": [int(i) + 1 for i in np.flatnonzero(excluded)],
+              "usable_rows": int(rows.size)}
+    if reason:
+        extras["none_reason"] = reason
+    return Diagnosis(m, cause, conf, params, base, ext if cause != "none" else base, scored, ranking, sigma,
+                     {"thrust_curve": cfg}, cfg if cause != "none" else base_cfg, base_cfg, grid, extras,
+                     excluded=excluded)
 
 
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
@@ -311,7 +337,8 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
             pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, tmp, f"{m.input_name} [{units[m.input_name]}]",
                                          f"{name} [{units[name]}]", diag)
             if m.setup == "rotor":
-                pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause))
+                pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause,
+                                                       excluded=d.excluded))
             report.write_report(tmp / "report.md", result, diag, pngs, m.name)
         (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
     return d, result

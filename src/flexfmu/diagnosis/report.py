@@ -224,24 +224,39 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
 
 # ---------------------------------------------------------------- report.md
 
-def plot_rotor_curve(speed, thrust, base, ext, heldout, out_dir, cause: str) -> Path:
-    """Thrust against speed: the measured points (held-out ones marked), the quadratic through the
-    origin (baseline) and the extended curve, and the residuals of both (rotor setup)."""
+def plot_rotor_curve(speed, thrust, base, ext, heldout, out_dir, cause: str, excluded=None) -> Path:
+    """Thrust against speed: the measured points (scored ones marked, rows the data-quality checks
+    excluded crossed out), the quadratic through the origin (baseline) and the extended curve, and
+    the residuals of both (rotor setup)."""
     plt = _pyplot()
     n = np.asarray(speed, float) / (2 * np.pi)          # rev/s
+    thrust = np.asarray(thrust, float)
     order = np.argsort(n)
     held = np.asarray(heldout, bool)
+    bad = np.zeros(n.size, bool) if excluded is None else np.asarray(excluded, bool)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].plot(n[~held], thrust[~held], "ko", ms=4, label="measured (fitted)")
-    ax[0].plot(n[held], thrust[held], "o", mfc="none", mec="tab:red", ms=7, label="measured (held out)")
+    fitted = ~held & ~bad
+    if fitted.any():
+        ax[0].plot(n[fitted], thrust[fitted], "ko", ms=4, label="measured (fitted)")
+    ax[0].plot(n[held], thrust[held], "o", mfc="none", mec="tab:red", ms=7,
+               label="measured (scored: each left out once)" if excluded is not None else "measured (held out)")
+    if bad.any():
+        ax[0].plot(n[bad], thrust[bad], "x", color="tab:orange", ms=9, mew=2,
+                   label="excluded (data quality)")
+        for i in np.flatnonzero(bad):
+            ax[0].annotate(f"row {i + 1}", (n[i], thrust[i]), textcoords="offset points", xytext=(5, -10),
+                           fontsize=7, color="tab:orange")
     ax[0].plot(n[order], np.asarray(base)[order], "-", color="tab:blue", label="baseline c_f |w| w")
     ax[0].plot(n[order], np.asarray(ext)[order], "--", color="tab:green", label=f"extended ({cause})")
     ax[0].set_xlabel("speed [rev/s]")
     ax[0].set_ylabel("thrust [N]")
     ax[0].legend(fontsize=8)
     ax[0].grid(alpha=0.3)
-    ax[1].plot(n, thrust - base, "o", color="tab:blue", label="measured - baseline")
-    ax[1].plot(n, thrust - ext, "s", mfc="none", color="tab:green", label="measured - extended")
+    ax[1].plot(n[~bad], (thrust - base)[~bad], "o", color="tab:blue", label="measured - baseline")
+    ax[1].plot(n[~bad], (thrust - ext)[~bad], "s", mfc="none", color="tab:green", label="measured - extended")
+    if bad.any():
+        ax[1].plot(n[bad], (thrust - base)[bad], "x", color="tab:orange", ms=9, mew=2,
+                   label="excluded rows (vs baseline)")
     ax[1].axhline(0, color="k", lw=0.6)
     ax[1].set_xlabel("speed [rev/s]")
     ax[1].set_ylabel("residual [N]")
@@ -417,8 +432,18 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
           f"| baseline rmse (nrmse) | {_fmt(b.get('rmse'))} ({_fmt(b.get('nrmse'))}) |",
           f"| extended rmse (nrmse) | {_fmt(e.get('rmse'))} ({_fmt(e.get('nrmse'))}) |",
           f"| held-out gain, 1 - extended/baseline rmse | {_fmt(d.get('gain'))} |", ""]
+    if d.get("scoring"):
+        L += [f"Scoring: {d['scoring']}.", ""]
     if cause == "none":
-        L += ["No extension beat the baseline on the held-out data by more than the noise explains.", ""]
+        why = d.get("none_reason")
+        L += [f"No extension: {why}." if why else
+              "No extension beat the baseline on the held-out data by more than the noise explains.", ""]
+    if d.get("findings"):
+        L += ["## Data quality", "", "| rows | what | treated |", "|---|---|---|"]
+        for fd in d["findings"]:
+            L.append(f"| {', '.join(str(r) for r in fd.get('rows', []))} | {fd.get('what', '')} | "
+                     f"{fd.get('treated', '')} |")
+        L.append("")
 
     ranking = d.get("ranking") or []
     if ranking:

@@ -11,7 +11,11 @@ columns that hold each signal, the sensor geometry and the readout:
   ``time`` [s], ``speed`` (input) and ``thrust`` (output); a ``[units]``
   table gives their units: speed ``rpm``, ``hz`` (revolutions per second) or
   ``rad/s``; thrust ``N`` or ``gf`` (gram-force, 9.80665e-3 N). The reader
-  converts to rad/s and N.
+  converts to rad/s and N. Optional ``[columns]`` ``command`` (the ESC
+  signal), ``voltage`` and ``current`` name auxiliary signals a thrust stand
+  records; they are read as given (no unit conversion) into
+  ``Measurement.aux`` for the data-quality checks
+  (:mod:`flexfmu.diagnosis.rotor_quality`).
 
 Every problem is a :class:`flexfmu.errors.FlexError` with one line that names
 the file, the column or row (1-based data row, the header is row 0 of the
@@ -37,6 +41,8 @@ from flexfmu.sensing import beam
 SETUPS = ("bench", "rotor")
 #: signals per setup: (input, output)
 SIGNALS = {"bench": ("force", "voltage"), "rotor": ("speed", "thrust")}
+#: optional auxiliary signals of a rotor record (read as recorded, for the data-quality checks)
+ROTOR_AUX = ("command", "voltage", "current")
 #: unit -> factor to SI (rad/s for speeds, N for forces)
 SPEED_UNITS = {"rpm": 2.0 * math.pi / 60.0, "hz": 2.0 * math.pi, "rad/s": 1.0}
 FORCE_UNITS = {"n": 1.0, "gf": 9.80665e-3, "kgf": 9.80665}
@@ -67,6 +73,8 @@ class Measurement:
     acquisition: dict = field(default_factory=dict)  # bench: the [readout] ACQUISITION keys the rig gives
     units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
     rig: dict = field(default_factory=dict)    # the TOML as read
+    aux: dict = field(default_factory=dict)    # rotor: ROTOR_AUX signals the rig names, as recorded
+    aux_columns: dict = field(default_factory=dict)  # rotor: their CSV column names
 
     @property
     def input_name(self) -> str:
@@ -187,6 +195,12 @@ def read(csv_path, rig_path=None) -> Measurement:
         su, sf = _unit(rig_path, units, "speed", SPEED_UNITS, "rad/s")
         tu, tf = _unit(rig_path, units, "thrust", FORCE_UNITS, "N")
         m.u, m.y, m.units = u * sf, y * tf, {"speed": su, "thrust": tu}
+        for s in ROTOR_AUX:
+            if s in cols:
+                if not isinstance(cols[s], str):
+                    raise FlexError(f"{rig_path}: [columns] {s} must be a column name (text), got {cols[s]!r}")
+                m.aux[s] = column(csv_path, header, rows, cols[s], s)
+                m.aux_columns[s] = cols[s]
         return m
     # bench: the sensor geometry and the readout
     preset = rig.get("sensor", "design2")
