@@ -5,9 +5,19 @@ For each ``<motor><prop>_<battery>.csv`` of the data folder (default
 writes a rig file (setup ``rotor``: speed ``Motor Electrical Speed (RPM)`` in
 rpm, thrust ``Thrust (gf)`` in gram-force), runs ``flexfmu diagnose`` on it
 (replay through PlaybackCommand -> Rotors / PropellerRotors FMUs) and
-collects the held-out errors of the quadratic through the origin (Eq. 3.26,
-c_f fitted) and of the extended curve (Eq. 5.7 form) into ``DIR/table.md``
-and ``DIR/table.csv``; each file's diagnosis is in ``DIR/<name>/``.
+collects the leave-one-out errors of the quadratic through the origin (Eq.
+3.26, c_f fitted) and of the extended curve (Eq. 5.7 form), the rows the
+data-quality checks excluded, the cause and, for ``none``, why, into
+``DIR/table.md`` and ``DIR/table.csv``; each file's diagnosis is in
+``DIR/<name>/``.
+
+Each verdict is checked against :func:`reference`, an independent
+leave-one-out comparison written here with numpy and scipy only (none of the
+diagnosis' code): its own usable-row rule, ``np.polyfit`` for the curve, and
+a one-sided Wilcoxon signed-rank test (5 %) that the curve's squared
+left-out errors are smaller than the quadratic's. The table gives the
+agreement, and also the agreement with the bare comparison "the curve's
+leave-one-out rmse is lower".
 
 Usage: python orchestration/thrust_stand.py [--data DIR] --out DIR [--only a1_11 ...]
 """
@@ -16,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -32,11 +43,54 @@ setup = "rotor"
 time = "Time (s)"
 speed = "Motor Electrical Speed (RPM)"
 thrust = "Thrust (gf)"
+command = "ESC signal (µs)"
+voltage = "Voltage (V)"
+current = "Current (A)"
 
 [units]
 speed = "rpm"
 thrust = "gf"
 """
+
+
+def reference(speed, thrust, esc=None):
+    """Independent leave-one-out verdict: (verdict, rmse quadratic, rmse curve, p, usable rows).
+
+    Usable rows: a motor at rest (|thrust| within 1 % of the top thrust) or a speed of at least
+    10 % of the top speed, and a speed not below an earlier row's at a higher ESC signal (a
+    ramp that stalls at the current limit). Each usable row is predicted by c n^2 and by
+    np.polyfit(n, f, 2) fitted on the others."""
+    import numpy as np
+    from scipy.stats import wilcoxon
+    n = np.asarray(speed, float) / 60.0
+    f = np.asarray(thrust, float)
+    esc = np.arange(n.size, dtype=float) if esc is None else np.asarray(esc, float)
+    top_n, top_f = n.max(), np.abs(f).max()
+    ok = [(abs(f[i]) <= 0.01 * top_f or n[i] >= 0.1 * top_n)
+          and not any(n[i] < 0.99 * n[j] and esc[i] > esc[j] for j in range(i)) for i in range(n.size)]
+    idx = [i for i in range(n.size) if ok[i]]
+    if len(idx) < 6:
+        return "none", float("nan"), float("nan"), float("nan"), len(idx)
+    e_q, e_c = [], []
+    for i in idx:
+        o = [j for j in idx if j != i]
+        c = float(np.sum(n[o] ** 2 * f[o]) / np.sum(n[o] ** 4))
+        e_q.append(f[i] - c * n[i] ** 2)
+        e_c.append(f[i] - np.polyval(np.polyfit(n[o], f[o], 2), n[i]))
+    e_q, e_c = np.array(e_q) ** 2, np.array(e_c) ** 2
+    p = float(wilcoxon(e_q, e_c, alternative="greater").pvalue)
+    verdict = "thrust_curve" if p < 0.05 else "none"
+    return verdict, float(np.sqrt(e_q.mean())), float(np.sqrt(e_c.mean())), p, len(idx)
+
+
+def raw_columns(path):
+    """Speed [rpm], thrust [gf], ESC signal [us] of an RC Benchmark CSV (csv module only)."""
+    import csv as _csv
+    with open(path, encoding="utf-8-sig", newline="") as fh:
+        rows = [r for r in _csv.reader(fh) if any(c.strip() for c in r)]
+    h = [c.strip() for c in rows[0]]
+    col = lambda name: [float(r[h.index(name)]) for r in rows[1:]]  # noqa: E731
+    return col("Motor Electrical Speed (RPM)"), col("Thrust (gf)"), col("ESC signal (µs)")
 
 
 def curve_rmse(j: dict) -> float:
@@ -72,26 +126,41 @@ def main(argv=None) -> int:
         except FlexError as exc:
             print(f"thrust_stand: {exc}", file=sys.stderr)
             return 2
+        ref, ref_q, ref_c, ref_p, ref_n = reference(*raw_columns(f))
         rows.append({"file": f.stem, "motor": MOTORS.get(f.stem[0], "?"), "propeller": PROPS.get(f.stem[1], "?"),
                      "battery_V": {"7": 7.4, "11": 11.1}.get(f.stem.split("_")[1], ""),
-                     "rows": len(d.measurement.t), "cause": j["cause"], "confidence": j["confidence"],
+                     "rows": len(d.measurement.t), "scored": len(j.get("heldout_rows", [])),
+                     "excluded_rows": " ".join(str(r) for r in j.get("excluded_rows", [])),
+                     "cause": j["cause"], "why": j.get("none_reason", ""), "confidence": j["confidence"],
                      "baseline_rmse_N": j["baseline"]["rmse"], "curve_rmse_N": curve_rmse(j),
-                     "curve_gain": 1.0 - curve_rmse(j) / j["baseline"]["rmse"], "gain": j["gain"]})
+                     "curve_gain": 1.0 - curve_rmse(j) / j["baseline"]["rmse"], "gain": j["gain"],
+                     "reference": ref, "reference_p": ref_p, "reference_rmse_quadratic_N": ref_q * 9.80665e-3,
+                     "reference_rmse_curve_N": ref_c * 9.80665e-3, "agrees": ref == j["cause"],
+                     "lower_loo_rmse": bool(ref_c < ref_q)})
     with open(args.out / "table.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    n_curve = sum(r["cause"] == "thrust_curve" for r in rows)
-    lines = ["| file | motor | propeller | V | held-out rmse, quadratic [N] | held-out rmse, curve [N] | "
-             "curve gain | cause |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| file | motor | propeller | V | excluded rows | scored | LOO rmse, quadratic [N] | "
+             "LOO rmse, curve [N] | curve gain | cause | why none | reference (p) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        mark = "" if r["agrees"] else " **differs**"
         lines.append(f"| {r['file']} | {r['motor']} | {r['propeller']} | {r['battery_V']} | "
+                     f"{r['excluded_rows'] or '-'} | {r['scored']} | "
                      f"{r['baseline_rmse_N']:.4f} | {r['curve_rmse_N']:.4f} | {r['curve_gain']:.2f} | "
-                     f"{r['cause']} |")
+                     f"{r['cause']} | {r['why'] or '-'} | {r['reference']} ({r['reference_p']:.3f}){mark} |")
+    count = Counter(r["cause"] for r in rows)
+    why = Counter(r["why"] for r in rows if r["cause"] == "none")
+    agree = sum(r["agrees"] for r in rows)
+    lower = sum((r["cause"] == "thrust_curve") == r["lower_loo_rmse"] for r in rows)
     cg = sorted(r["curve_gain"] for r in rows)
-    summary = (f"{len(rows)} records: cause thrust_curve in {n_curve}, none in {len(rows) - n_curve} "
-               f"(the curve's held-out gain is not above what the noise explains); held-out gain of the "
-               f"curve: median {cg[len(cg) // 2]:.2f}, range {cg[0]:.2f} to {cg[-1]:.2f}.")
+    summary = (f"{len(rows)} records: cause " + ", ".join(f"{c} in {k}" for c, k in sorted(count.items())) +
+               ". none because: " + (", ".join(f"{w} ({k})" for w, k in sorted(why.items())) or "-") +
+               f". Leave-one-out gain of the curve: median {cg[len(cg) // 2]:.2f}, range {cg[0]:.2f} to "
+               f"{cg[-1]:.2f}. The verdict agrees with the independent reference (leave-one-out, Wilcoxon "
+               f"5 %) in {agree} of {len(rows)} ({100 * agree / len(rows):.0f} %), and with the bare "
+               f"\"curve's leave-one-out rmse is lower\" in {lower} ({100 * lower / len(rows):.0f} %).")
     (args.out / "table.md").write_text("\n".join(lines) + "\n\n" + summary + "\n")
     print(summary)
     print(f"wrote {args.out / 'table.md'} and {args.out / 'table.csv'}")

@@ -126,6 +126,8 @@ class Diagnosis:
 
     def metrics(self, pred) -> dict:
         y = self.measurement.y[self.heldout_mask]
+        if not y.size:
+            return {"rmse": math.nan, "nrmse": math.nan}
         span = float(np.ptp(y)) if y.size else 0.0
         return _metrics(y, np.asarray(pred)[self.heldout_mask], span)
 
