@@ -117,8 +117,9 @@ def test_synthetic_quadratic_through_origin_is_none(tmp_path, seed):
 
 
 def test_outlier_rows_would_hide_the_curve_without_the_checks(tmp_path):
-    """The defect the checks remove: the same records with the rows kept (no rig columns for them,
-    and the zero-speed row replaced by one the reader cannot tell) score the curve worse."""
+    """What the rows cost when they stay in: the same record without the command and current
+    columns keeps its current-limit rows (they cannot be told from a down-ramp), and they raise
+    the noise level the significance threshold is measured in."""
     esc, rpm, gf, volt, cur, truth = synthetic(3)
     m = read(write(tmp_path, "with", esc, rpm, gf, volt, cur))
     j = diagnose(m).as_json()
@@ -126,8 +127,7 @@ def test_outlier_rows_would_hide_the_curve_without_the_checks(tmp_path):
     # without the aux columns the zero-speed row is still found (speed and thrust suffice) ...
     j2 = diagnose(read(write(tmp_path, "noaux", esc, rpm, gf, volt, cur, aux=False))).as_json()
     assert j2["excluded_rows"] == truth["zero"]
-    # ... but the current-limit rows are not (a falling speed alone may be a down-ramp), and they
-    # raise the noise level the significance threshold is measured in
+    # ... but the current-limit rows are not, and they raise the noise level
     assert j2["noise_rms"] > 1.5 * j["noise_rms"]
 
 
