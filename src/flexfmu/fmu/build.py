@@ -45,6 +45,7 @@ MODELS = {
     "RotorsGroundEffect": "rotors_ground_effect.py",
     "RotorsEffects": "rotors_effects.py",
     "Imu": "imu.py",
+    "ThrustObserver": "thrust_observer.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees

@@ -56,6 +56,7 @@ from flexfmu.sensing.rig import (
 from flexfmu.sensing.rig import ClampedArm as ArmModel
 from flexfmu.sensing.strain_sensor import StrainSensor as SensorModel
 from flexfmu.sensing.strain_sensor import StrainSensorParams
+from flexfmu.sensing.thrust_observer import ThrustObserver, ThrustObserverParams
 
 #: StrainSensor ``strain_model`` -> strain model of :mod:`flexfmu.sensing.beam`
 STRAIN_MODEL_IDS = beam.STRAIN_MODELS
@@ -298,6 +299,66 @@ class ImuSlave(StepperSlave):
 
     def advance(self, t, dt):
         return self.model.step(t + dt, *self._in())
+
+
+# ------------------------------------------------------------------ ThrustObserver
+
+#: ThrustObserver parameter ports: name -> (unit, description); all bench or datasheet values
+_OBSERVER_PORTS = {
+    "m_b": ("kg", "body mass (weighed)"),
+    "J_b": ("kg.m2", "body inertia about its centre"),
+    "m_a": ("kg", "arm and motor mass, lumped at the motor (weighed)"),
+    "J_a": ("kg.m2", "arm inertia about the motor point"),
+    "l_h": ("m", "body centre to hinge (measured)"),
+    "l_a": ("m", "hinge to motor (measured)"),
+    "K": ("N.m/rad", "hinge stiffness (bench static load, 5.2.2)"),
+    "c": ("N.m.s/rad", "hinge damping (bench impulse, 5.3)"),
+    "g": ("m/s2", "gravitational acceleration"),
+    "sensitivity": ("V/N", "bridge output per newton at the lever (bench calibration)"),
+    "lever": ("m", "hinge to the calibration force (Eq. 3.19)"),
+    "v_noise_rms": ("V", "recorded voltage noise rms per sample (bench quiet record)"),
+    "acc_noise_density": ("m/s2/Hz0.5", "accelerometer noise density (datasheet)"),
+    "gyro_noise_density": ("rad/s/Hz0.5", "gyro noise density (datasheet)"),
+    "imu_rate": ("Hz", "IMU output data rate"),
+    "acc_bias_x": ("m/s2", "accelerometer offset body x (level calibration)"),
+    "acc_bias_z": ("m/s2", "accelerometer offset body z (level calibration)"),
+    "gyro_bias": ("rad/s", "gyro offset (calibration at rest)"),
+    "r_x": ("m", "IMU position from the body centre, body x"),
+    "r_z": ("m", "IMU position from the body centre, body z"),
+    "q_f": ("N2/s", "thrust random-walk intensity of the Kalman filter (tuning)"),
+    "q_model": ("rad2/s3", "model-error intensity on beta'' and omega' (tuning)"),
+}
+
+
+class ThrustObserverSlave(StepperSlave):
+    """ThrustObserver FMU (flexfmu.sensing.thrust_observer): f1_hat, f2_hat from the arm
+    voltages v1, v2 and the Imu's acc_x, acc_z, gyro, by an augmented Kalman filter on the
+    flexible model. Takes the samples at t and outputs the prediction at t + h."""
+
+    inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
+    outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = ThrustObserverParams()
+        for name, (unit, desc) in _OBSERVER_PORTS.items():
+            self.port(name, "parameter", unit, desc, getattr(d, name))
+        self.port("v1", "input", "V", "recorded bridge voltage of arm 1 (left)")
+        self.port("v2", "input", "V", "recorded bridge voltage of arm 2 (right)")
+        self.port("acc_x", "input", "m/s2", "Imu specific force along body x")
+        self.port("acc_z", "input", "m/s2", "Imu specific force along body z", d.g)
+        self.port("gyro", "input", "rad/s", "Imu body rate")
+        self.port("f1_hat", "output", "N", "estimated thrust of rotor 1 (left)")
+        self.port("f2_hat", "output", "N", "estimated thrust of rotor 2 (right)")
+        self.port("beta1_hat", "output", "rad", "estimated hinge angle of arm 1")
+        self.port("beta2_hat", "output", "rad", "estimated hinge angle of arm 2")
+        self.model = None
+
+    def make_model(self):
+        return ThrustObserver(ThrustObserverParams(**{n: getattr(self, n) for n in _OBSERVER_PORTS}))
+
+    def advance(self, t, dt):
+        return self.model.step(*self._in(), dt)
 
 
 # ------------------------------------------------------------------ bench rigs

@@ -1,0 +1,248 @@
+"""In-flight thrust observer: each rotor's thrust from the two arm bridge voltages and the IMU.
+
+What is measured (thesis chapter 6, 7.3.2)
+------------------------------------------
+The gauges read the moment its hinge carries, ``M_i = K beta_i + c beta_i'`` (the
+spring and damper of Eq. 3.44), through the bench sensitivity ``S`` [V per N at the
+lever ``lever``]: ``M_i = v_i lever / S``. The hinge balance of arm i (motor mass
+``m_a`` at ``l_a`` beyond the hinge, inertia ``J_a`` about the motor, i.e.
+``I_h = J_a + m_a l_a^2`` about the hinge; s_1 = -1 for the left arm, s_2 = +1),
+written in body axes where gravity and the body's acceleration appear together as
+the specific force that the accelerometer reads:
+
+    l_a f_i = M_i + I_h (beta_i'' + s_i omega') + m_a l_a (cos beta_i a_z,i - s_i sin beta_i a_x,i)
+
+with ``(a_x,i, a_z,i) = (acc_x - s_i omega^2 l_h, acc_z + s_i omega' l_h)`` the specific
+force at hinge i (IMU at the body centre). In hover ``a_z = g`` and the sensor reads
+``f - m_a g`` (:func:`flexfmu.analysis.flight.implied_thrust`, the static calibration);
+in a manoeuvre the motor mass's inertial load changes with the body's acceleration and
+rotation, which is why the static calibration under-reads a collective change (43 %
+reaches the hinges) and almost all of a differential one (4 %): the observer adds
+those terms back from the IMU. Eqs. 6.2-6.6 (the thesis' empirical map) fit the same
+thing from a flight with known thrust, which a bench does not give.
+
+Estimator
+---------
+The hinge balance needs ``beta''`` and ``omega'``, derivatives of noisy signals. They
+come from a Kalman filter on the flexible model itself (Eqs. 3.37-3.45, the generated
+equations of :mod:`flexfmu.flight._flexible_eom`) with the unknown thrusts as
+random-walk states: the *augmented Kalman filter* for input estimation of Lourens et
+al. (2012), "An augmented Kalman filter for force identification in structural
+dynamics", Mech. Syst. Signal Process. 27, 446-460. The state is
+
+    s = (beta1, beta2, beta1', beta2', omega, f1, f2)
+
+and the measurements ``(M1, M2, gyro, acc_x, acc_z)``. Uniform gravity drops out of
+the relative motion (the craft's dynamics in body axes do not depend on phi, x, z),
+so the model is the equations of motion at phi = 0 with the accelerometer reading
+``(x'', z'' + g)``. It is linearised about the hover equilibrium of the bench
+parameters (:func:`flexfmu.flight.flexible.hover_equilibrium`), where the deviations
+in a manoeuvre (beta within a few mrad, omega below 1 rad/s) leave second-order
+errors below 1e-4 N; discretised exactly (zero-order hold, Van Loan for the process
+noise) for the step, with the steady-state gain of the discrete Riccati equation.
+
+Parameters are what a bench gives: masses, inertias and lengths (weighed and
+measured), K and c (static load and impulse, 5.2-5.3), the bridge sensitivity and
+noise (a calibration and a quiet record, chapter 5), the IMU's datasheet noise and its
+level-calibration offsets. Never the rotor model or a thrust: ``q_f`` only says how
+fast a thrust may change.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.linalg import expm, solve_discrete_are
+
+from flexfmu import _checks
+from flexfmu.errors import FlexError
+from flexfmu.flight import _flexible_eom as eom
+from flexfmu.flight.flexible import hover_equilibrium
+from flexfmu.flight.params import C_THESIS, G, K_MEASURED, FlexibleParams
+from flexfmu.sensing import beam
+from flexfmu.sensing.bridge import Readout, bridge_output
+from flexfmu.sensing.gauge import gauge_resistance_change
+from flexfmu.sensing.imu import ICM42688P_ACC_DENSITY, ICM42688P_GYRO_DENSITY
+
+
+def bench_sensitivity(design: str = "design2", excitation: float = 5.0, gain: float = 1.0) -> float:
+    """Bridge slope at zero load [V per N at the lever] of the flight readout (exact bridge with
+    the Table 4.5 base resistances), what a bench calibration with known weights gives."""
+    d = beam.design(design)
+    spn = beam.strain_per_newton(d)
+    dF = 1e-3
+    top, bottom = gauge_resistance_change(np.array([0.0, spn * dF]), d.GF)
+    v = bridge_output(top, bottom, Readout(excitation=excitation, gain=gain))
+    return float(v[1] - v[0]) / dF
+
+
+_FP = FlexibleParams()
+_SENS = bench_sensitivity()
+_LEVER = beam.lever_arm(beam.design("design2"))
+
+
+@dataclass(frozen=True)
+class ThrustObserverParams:
+    """Bench quantities of the craft, its arm sensors and its IMU, and the filter tuning."""
+
+    m_b: float = _FP.m_b            # body mass [kg] (weighed)
+    J_b: float = _FP.J_b            # body inertia about its centre [kg m2]
+    m_a: float = _FP.m_a            # arm + motor mass, lumped at the motor [kg] (weighed)
+    J_a: float = _FP.J_a            # arm inertia about the motor point [kg m2]
+    l_h: float = _FP.l_h            # body centre to hinge [m] (measured)
+    l_a: float = _FP.l_a            # hinge to motor [m] (measured)
+    K: float = K_MEASURED           # hinge stiffness [N m/rad] (static load, 5.2.2)
+    c: float = C_THESIS             # hinge damping [N m s/rad] (impulse, 5.3)
+    g: float = G                    # gravity [m/s2]
+    sensitivity: float = _SENS      # bridge output per newton at the lever [V/N] (bench calibration)
+    lever: float = _LEVER           # hinge to calibration force [m] (Eq. 3.19)
+    v_noise_rms: float = 5.75e-6    # recorded voltage noise [V] rms per sample (quiet record, -104.8 dB)
+    acc_noise_density: float = ICM42688P_ACC_DENSITY    # [m/s2/sqrt(Hz)] (datasheet)
+    gyro_noise_density: float = ICM42688P_GYRO_DENSITY  # [rad/s/sqrt(Hz)] (datasheet)
+    imu_rate: float = 1000.0        # IMU output data rate [Hz]
+    acc_bias_x: float = 0.0         # accelerometer offset, body x [m/s2] (level calibration)
+    acc_bias_z: float = 0.0         # accelerometer offset, body z [m/s2] (level calibration)
+    gyro_bias: float = 0.0          # gyro offset [rad/s] (calibration at rest)
+    r_x: float = 0.0                # IMU position from the body centre, body x [m]
+    r_z: float = 0.0                # IMU position from the body centre, body z [m]
+    q_f: float = 0.01               # thrust random-walk intensity [N2/s] (tuning: T3 rms 2 %, lag <= 5 ms)
+    q_model: float = 1e-4           # model-error intensity on beta'' and omega' [rad2/s3]
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
+                _checks.scalar(f.name, v)
+            elif f.name in ("J_a", "c", "v_noise_rms", "acc_noise_density", "gyro_noise_density",
+                            "q_model"):
+                _checks.scalar(f.name, v, nonneg=True)
+            else:
+                _checks.scalar(f.name, v, positive=True)
+
+    def flexible(self) -> FlexibleParams:
+        return FlexibleParams(m_b=self.m_b, J_b=self.J_b, m_a=self.m_a, J_a=self.J_a, l_h=self.l_h,
+                              l_a=self.l_a, K=self.K, c=self.c, g=self.g)
+
+
+#: names of the state and measurement vectors
+STATE = ("beta1", "beta2", "beta1_dot", "beta2_dot", "omega", "f1", "f2")
+MEASUREMENTS = ("M1", "M2", "gyro", "acc_x", "acc_z")
+
+
+def model(s, p: ThrustObserverParams):
+    """(ds/dt, y): the flexible model in body axes at state ``s`` (module docstring)."""
+    b1, b2, bd1, bd2, om, f1, f2 = s
+    pt = p.flexible().as_tuple()
+    q, qd = (0.0, 0.0, 0.0, b1, b2), (0.0, 0.0, om, bd1, bd2)
+    M = np.array(eom.mass_matrix(*q, *pt), dtype=float)
+    h = np.array(eom.bias(*q, *qd, *pt), dtype=float)
+    B = np.array(eom.thrust_map(*q, *pt), dtype=float)
+    a = np.linalg.solve(M, h + B @ np.array([f1, f2]))          # Eq. 3.45 at phi = 0
+    ax, az, al = a[0], a[1] + p.g, a[2]
+    acc_x = ax - al * p.r_z - om * om * p.r_x                   # flexfmu.sensing.imu.specific_force
+    acc_z = az + al * p.r_x - om * om * p.r_z
+    ds = np.array([bd1, bd2, a[3], a[4], al, 0.0, 0.0])
+    y = np.array([p.K * b1 + p.c * bd1, p.K * b2 + p.c * bd2, om, acc_x, acc_z])
+    return ds, y
+
+
+def hinge_thrust(moment, beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: int,
+                 p: ThrustObserverParams = ThrustObserverParams()):
+    """Thrust [N] of rotor ``arm`` from the hinge balance (module docstring), all inputs known."""
+    s = -1.0 if arm == 1 else 1.0
+    I_h = p.J_a + p.m_a * p.l_a ** 2
+    axh = acc_x - s * omega ** 2 * p.l_h
+    azh = acc_z + s * omega_dot * p.l_h
+    return (moment + I_h * (beta_ddot + s * omega_dot)
+            + p.m_a * p.l_a * (np.cos(beta) * azh - s * np.sin(beta) * axh)) / p.l_a
+
+
+class ThrustObserver:
+    """The steady-state augmented Kalman filter (module docstring).
+
+    ``step(v1, v2, acc_x, acc_z, gyro, h)`` takes the measurements at t, updates and
+    predicts to t + h; returns (f1_hat, f2_hat, beta1_hat, beta2_hat) at t + h."""
+
+    def __init__(self, p: ThrustObserverParams = ThrustObserverParams()):
+        self.p = p
+        f_h, b_h = hover_equilibrium(p.flexible())
+        self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h])
+        _, self.y0 = model(self.s0, p)
+        self.A, self.C = self._jacobians()
+        self._h = None
+        self.reset()
+
+    def _jacobians(self):
+        n = len(self.s0)
+        A, C = np.zeros((n, n)), np.zeros((5, n))
+        scale = np.array([1e-5, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
+        for j in range(n):
+            d = np.zeros(n)
+            d[j] = scale[j]
+            fp, yp = model(self.s0 + d, self.p)
+            fm, ym = model(self.s0 - d, self.p)
+            A[:, j] = (fp - fm) / (2 * scale[j])
+            C[:, j] = (yp - ym) / (2 * scale[j])
+        return A, C
+
+    def reset(self) -> None:
+        self.x = np.zeros(len(self.s0))          # deviation from the hover point
+
+    def _discretise(self, h: float) -> None:
+        p, n = self.p, len(self.s0)
+        Qc = np.diag([0.0, 0.0, p.q_model, p.q_model, p.q_model, p.q_f, p.q_f])
+        # Van Loan: exact ZOH transition and process-noise covariance
+        V = np.zeros((2 * n, 2 * n))
+        V[:n, :n], V[:n, n:], V[n:, n:] = -self.A, Qc, self.A.T
+        E = expm(V * h)
+        Ad = E[n:, n:].T
+        Qd = Ad @ E[:n, n:]
+        Qd = 0.5 * (Qd + Qd.T) + 1e-18 * np.eye(n)
+        sig_m = p.v_noise_rms * p.lever / p.sensitivity
+        k = math.sqrt(p.imu_rate / 2.0)
+        R = np.diag([sig_m, sig_m, p.gyro_noise_density * k,
+                     p.acc_noise_density * k, p.acc_noise_density * k]) ** 2
+        R += np.eye(5) * 1e-16
+        try:
+            P = solve_discrete_are(Ad.T, self.C.T, Qd, R)     # a priori covariance
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise FlexError(f"thrust observer: no steady-state Kalman gain ({exc})") from None
+        S = self.C @ P @ self.C.T + R
+        self.L = np.linalg.solve(S, self.C @ P).T           # Kalman gain
+        self.Ad = Ad
+        self.P = P
+        self._h = h
+
+    def measurements(self, v1, v2, acc_x, acc_z, gyro) -> np.ndarray:
+        p = self.p
+        k = p.lever / p.sensitivity
+        return np.array([v1 * k, v2 * k, gyro - p.gyro_bias, acc_x - p.acc_bias_x,
+                         acc_z - p.acc_bias_z])
+
+    def estimate(self):
+        s = self.s0 + self.x
+        return float(s[5]), float(s[6]), float(s[0]), float(s[1])
+
+    def step(self, v1, v2, acc_x, acc_z, gyro, h: float):
+        if h <= 0:
+            return self.estimate()
+        if h != self._h:
+            self._discretise(h)
+        y = self.measurements(v1, v2, acc_x, acc_z, gyro) - self.y0
+        self.x = self.x + self.L @ (y - self.C @ self.x)       # update with the samples at t
+        self.x = self.Ad @ self.x                              # predict to t + h
+        return self.estimate()
+
+
+def observe(v1, v2, acc_x, acc_z, gyro, h: float, p: ThrustObserverParams = ThrustObserverParams()):
+    """The observer over a record on a uniform grid of step ``h`` [s]; the FMU's outputs at the
+    same grid (row k: the estimate at t_k from the samples up to t_(k-1); row 0: hover)."""
+    obs = ThrustObserver(p)
+    cols = [np.asarray(c, dtype=float) for c in (v1, v2, acc_x, acc_z, gyro)]
+    n = len(cols[0])
+    out = np.empty((n, 4))
+    out[0] = obs.estimate()
+    for k in range(n - 1):
+        out[k + 1] = obs.step(*(c[k] for c in cols), h)
+    return out[:, 0], out[:, 1], out[:, 2], out[:, 3]
