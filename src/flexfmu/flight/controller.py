@@ -29,14 +29,8 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def control(ref, state, p: ControllerParams = ControllerParams()):
-    """One controller evaluation.
-
-    ref = (x_ref, z_ref, vx_ref, vz_ref, ax_ref, az_ref),
-    state = (x, z, phi, vx, vz, omega).
-    Returns (u1, u2, f1_cmd, f2_cmd): rotor commands [rad2/s2] and the
-    thrusts [N] they stand for (after clipping).
-    """
+def allocate(ref, state, p: ControllerParams = ControllerParams()):
+    """Steps 1-5: the thrusts (f1, f2) [N] the rigid model allocates (before Eq. 3.26 and clipping)."""
     xr, zr, vxr, vzr, axr, azr = ref
     x, z, phi, vx, vz, om = state
     k = p.gains
@@ -45,8 +39,18 @@ def control(ref, state, p: ControllerParams = ControllerParams()):
     phi_d = math.atan2(-Fx, Fz)
     T = -Fx * math.sin(phi) + Fz * math.cos(phi)
     tau = p.J * (k.kr * _wrap(phi_d - phi) - k.kw * om)
-    f1 = 0.5 * (T - tau / p.L)
-    f2 = 0.5 * (T + tau / p.L)
+    return 0.5 * (T - tau / p.L), 0.5 * (T + tau / p.L)
+
+
+def control(ref, state, p: ControllerParams = ControllerParams()):
+    """One controller evaluation.
+
+    ref = (x_ref, z_ref, vx_ref, vz_ref, ax_ref, az_ref),
+    state = (x, z, phi, vx, vz, omega).
+    Returns (u1, u2, f1_cmd, f2_cmd): rotor commands [rad2/s2] and the
+    thrusts [N] they stand for (after clipping).
+    """
+    f1, f2 = allocate(ref, state, p)
     u1 = min(max(f1 / p.c_f, p.u_min), p.u_max)
     u2 = min(max(f2 / p.c_f, p.u_min), p.u_max)
     return u1, u2, u1 * p.c_f, u2 * p.c_f

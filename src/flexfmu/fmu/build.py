@@ -28,6 +28,7 @@ PACKAGE_DIR = resources.PACKAGE_DIR
 MODELS = {
     "Trajectory": "trajectory.py",
     "Controller": "controller.py",
+    "ControllerThrustFeedback": "controller_thrust_feedback.py",
     "Rotors": "rotors.py",
     "RigidAirframe": "rigid_airframe.py",
     "FlexibleAirframe": "flexible_airframe.py",

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
-from flexfmu.flight.params import hover_thrust
+from flexfmu.flight.controller import control
+from flexfmu.flight.params import ControllerGains, ControllerParams, hover_thrust
 from flexfmu.flight.rotor_effects import RotorEffects, RotorEffectsParams
 from flexfmu.flight.rotors import C_F
+from flexfmu.flight.thrust_feedback import ThrustFeedback, ThrustFeedbackGains, control_with_feedback
 from flexfmu.fmu.base import FlexSlave
 
 
@@ -144,4 +146,93 @@ class AirframeSlave(FlexSlave):
         self.time = current_time + step_size
         self._publish()
         self.check_outputs(self.time)
+        return True
+
+
+class ControllerSlave(FlexSlave):
+    """The Controller port contract (interface): six references and the measured state in,
+    ``u1``, ``u2``, ``f1_cmd``, ``f2_cmd`` out; the rigid model and the gains as parameters
+    (flexfmu.flight.controller)."""
+
+    feedthrough = True
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d, g = ControllerParams(), ControllerGains()
+        self.port("m", "parameter", "kg", "mass of the controller's rigid model", d.m)
+        self.port("J", "parameter", "kg.m2", "inertia of the controller's rigid model", d.J)
+        self.port("L", "parameter", "m", "centre-to-motor distance of the rigid model", d.L)
+        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient (Eq. 3.26)", d.c_f)
+        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
+        self.port("u_min", "parameter", "rad2/s2", "lowest rotor command", d.u_min)
+        self.port("u_max", "parameter", "rad2/s2", "highest rotor command", d.u_max)
+        self.port("kp", "parameter", "1/s2", "position proportional gain (per unit mass)", g.kp)
+        self.port("kd", "parameter", "1/s", "position derivative gain (per unit mass)", g.kd)
+        self.port("kr", "parameter", "1/s2", "attitude proportional gain (per unit inertia)", g.kr)
+        self.port("kw", "parameter", "1/s", "attitude derivative gain (per unit inertia)", g.kw)
+        self._refs = ("x_ref", "z_ref", "vx_ref", "vz_ref", "ax_ref", "az_ref")
+        self._states = ("x", "z", "phi", "vx", "vz", "omega")
+        starts = dict(x_ref=1.0, z_ref=1.0, x=1.0, z=1.0)
+        for n, u in zip(self._refs, ("m", "m", "m/s", "m/s", "m/s2", "m/s2")):
+            self.port(n, "input", u, f"reference {n[:-4]}", starts.get(n, 0.0))
+        for n, u in zip(self._states, ("m", "m", "rad", "m/s", "m/s", "rad/s")):
+            self.port(n, "input", u, f"measured {n}", starts.get(n, 0.0))
+        self.port("u1", "output", "rad2/s2", "rotor 1 (left) command |w1| w1")
+        self.port("u2", "output", "rad2/s2", "rotor 2 (right) command |w2| w2")
+        self.port("f1_cmd", "output", "N", "thrust rotor 1 stands for, c_f u1")
+        self.port("f2_cmd", "output", "N", "thrust rotor 2 stands for, c_f u2")
+
+    def controller_params(self) -> ControllerParams:
+        return ControllerParams(
+            m=self.m, J=self.J, L=self.L, c_f=self.c_f, g=self.g, u_min=self.u_min,
+            u_max=self.u_max, gains=ControllerGains(self.kp, self.kd, self.kr, self.kw))
+
+    def initialise(self):
+        self.params = self.controller_params()
+        self.compute()
+
+    def _ref_state(self):
+        return [getattr(self, n) for n in self._refs], [getattr(self, n) for n in self._states]
+
+    def compute(self):
+        ref, st = self._ref_state()
+        self.u1, self.u2, self.f1_cmd, self.f2_cmd = control(ref, st, self.params)
+        self.check_outputs(self.time)
+
+
+class ControllerThrustFeedbackSlave(ControllerSlave):
+    """Controller with the inner thrust loop of flexfmu.flight.thrust_feedback: inputs
+    ``f1_hat``, ``f2_hat`` (a ThrustObserver's), PI gains ``k_p``, ``k_i``, clamp ``i_max``;
+    outputs also ``f1_alloc``, ``f2_alloc``. The integrator steps with the inputs held."""
+
+    _STATE_KEYS = tuple(ControllerSlave._STATE_KEYS) + ("loop",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = ThrustFeedbackGains()
+        self.port("k_p", "parameter", "1", "proportional gain of the thrust loop", d.k_p)
+        self.port("k_i", "parameter", "1/s", "integral gain of the thrust loop", d.k_i)
+        self.port("i_max", "parameter", "N", "integrator clamp (anti-windup)", d.i_max)
+        self.port("f1_hat", "input", "N", "observed thrust of rotor 1 (ThrustObserver)", hover_thrust())
+        self.port("f2_hat", "input", "N", "observed thrust of rotor 2 (ThrustObserver)", hover_thrust())
+        self.port("f1_alloc", "output", "N", "thrust of rotor 1 the rigid model allocates")
+        self.port("f2_alloc", "output", "N", "thrust of rotor 2 the rigid model allocates")
+        self.loop = None
+
+    def initialise(self):
+        self.loop = ThrustFeedback(ThrustFeedbackGains(self.k_p, self.k_i, self.i_max))
+        super().initialise()
+
+    def compute(self):
+        ref, st = self._ref_state()
+        (self.u1, self.u2, self.f1_cmd, self.f2_cmd, self.f1_alloc,
+         self.f2_alloc) = control_with_feedback(ref, st, (self.f1_hat, self.f2_hat), self.loop, self.params)
+        self.check_outputs(self.time)
+
+    def do_step(self, current_time, step_size):
+        self.compute()
+        self.loop.step((self.f1_alloc, self.f2_alloc), (self.f1_hat, self.f2_hat), step_size)
+        self.time = current_time + step_size
+        self.compute()
+        self._dirty = False
         return True

@@ -1,0 +1,113 @@
+"""Thrust observer in flight (issue 12.3): estimated vs true thrust on T1-T3 and T3 with rotor faults.
+
+    python orchestration/thrust_observer.py --out out/thrust-observer [--stop 10] [--jobs 2]
+
+Flies ``traj1_observer``, ``traj2_observer``, ``traj3_observer`` (Imu + ThrustObserver at the
+thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor, with motor lag
+(0.08 s) and with ground effect at a take-off from 5 cm (RotorsEffects). Per rotor: the rms
+thrust error as a percentage of that rotor's thrust change (max - min) for the observer, the
+static calibration (v / slope + m_a g) and the thesis' map (Eqs. 6.2-6.6 fitted on nominal T2
+with its known thrust, on the joint angles the voltages give); the observer's latency (cross-correlation peak). Writes
+``thrust_observer.json``, ``report.md`` and ``<case>_thrust.png`` (estimated vs true thrust).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+CASES = (("T1", 1, "nominal"), ("T2", 2, "nominal"), ("T3", 3, "nominal"),
+         ("T3 weak rotor", 3, "weak"), ("T3 motor lag", 3, "lag"), ("T3 ground effect", 3, "ground"))
+GOAL_PERCENT, GOAL_LATENCY = 5.0, 0.020
+
+
+def fly(case, stop):
+    import flexfmu
+    from flexfmu.analysis import flight, observer
+    label, traj, fault = case
+    r = flexfmu.simulate(observer.flight_system(traj, fault, stop=stop))
+    cols = ("f1", "f2", "f1_hat", "f2_hat", "beta1", "beta2")
+    data = {k: np.asarray(r[k]) for k in cols}
+    data["static1"], data["static2"] = flight.implied_thrust(r, 1), flight.implied_thrust(r, 2)
+    return label, np.asarray(r.time), data, r
+
+
+def score(r, tmap):
+    from flexfmu.analysis import observer
+    return observer.thrust_errors(r, tmap)
+
+
+def fit_map(stop):
+    from flexfmu.analysis import observer
+    return observer.fit_measured_thrust_map(fly(CASES[1], stop)[3])
+
+
+def run_case(args):
+    case, stop, tmap = args
+    label, t, data, r = fly(case, stop)
+    return label, t, data, score(r, tmap)
+
+
+def plot(label, t, d, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for i, a in zip((1, 2), ax):
+        a.plot(t, d[f"f{i}"], "k", lw=1.5, label="true")
+        a.plot(t, d[f"f{i}_hat"], "C0", lw=0.8, label="observer")
+        a.plot(t, d[f"static{i}"], "C3", lw=0.8, alpha=0.7, label="static calibration")
+        a.set_ylabel(f"f{i} [N]")
+        a.legend(loc="best", fontsize=8)
+    ax[0].set_title(f"{label}: estimated vs true thrust")
+    ax[1].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=Path("out/thrust-observer"))
+    ap.add_argument("--stop", type=float, default=10.0, help="flight duration [s]")
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    from flexfmu.fmu.build import build_all
+    build_all()                                   # once, before the workers
+    a.out.mkdir(parents=True, exist_ok=True)
+    # the thesis' map is fitted on nominal T2 (as in chapter6.py)
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as ex:
+        tmap = ex.submit(fit_map, a.stop).result()
+    with ProcessPoolExecutor(a.jobs, mp_context=multiprocessing.get_context("spawn")) as ex:
+        results = list(ex.map(run_case, [(c, a.stop, tmap) for c in CASES]))
+    report = {"thesis_map": tmap, "goal_rms_percent_of_change": GOAL_PERCENT,
+              "goal_latency_s": GOAL_LATENCY, "cases": {}}
+    rows = []
+    for label, t, data, errs in results:
+        report["cases"][label] = errs
+        plot(label, t, data, a.out / f"{label.replace(' ', '_')}_thrust.png")
+        for rot in ("rotor1", "rotor2"):
+            e = errs[rot]
+            rows.append(f"| {label} | {rot[-1]} | {e['thrust_change_N']:.3f} | {e['observer_rms_percent']:.2f} "
+                        f"| {e['static_rms_percent']:.1f} | {e['thesis_map_rms_percent']:.1f} "
+                        f"| {e['thesis_map_true_beta_rms_percent']:.1f} "
+                        f"| {e['observer_latency_s'] * 1e3:.0f} |")
+    ok = all(c[r]["observer_rms_percent"] <= GOAL_PERCENT and c[r]["observer_latency_s"] < GOAL_LATENCY
+             for c in report["cases"].values() for r in ("rotor1", "rotor2"))
+    report["goal_met"] = ok
+    (a.out / "thrust_observer.json").write_text(json.dumps(report, indent=2))
+    md = ["| flight | rotor | thrust change [N] | observer rms [%] | static calibration rms [%] "
+          "| thesis map rms [%] | thesis map on true beta [%] | observer latency [ms] |",
+          "|---|---|---|---|---|---|---|---|", *rows,
+          "", f"goal: observer rms <= {GOAL_PERCENT:g} % of the change, latency < {GOAL_LATENCY * 1e3:g} ms: "
+          + ("met" if ok else "NOT met")]
+    (a.out / "report.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
