@@ -1,0 +1,135 @@
+"""ThrustObserver (flexfmu.sensing.thrust_observer): the hinge balance against the equations of
+motion, the FMU against the library, bench-only parameters, and the observer on flights with known
+thrust (T3 nominal and with rotor faults, short runs, fixed seeds) against the issue's bounds."""
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+import flexfmu
+from flexfmu.analysis import observer as obs_analysis
+from flexfmu.flight.flexible import accelerations
+from flexfmu.flight.params import FlexibleParams
+from flexfmu.sensing.thrust_observer import (
+    ThrustObserver,
+    ThrustObserverParams,
+    hinge_thrust,
+    model,
+    observe,
+)
+
+H = 1e-3
+INPUTS = ("v1", "v2", "acc_x", "acc_z", "gyro")
+#: quantities of a thrust or rotor model the observer must not be given
+THRUST_MODEL = {"c_f", "tau_m", "k1", "k2", "R", "w_max", "z_min_ratio", "u1", "u2", "f1", "f2",
+                "hover_thrust", "thrust", "a", "b", "d", "poly"}
+
+
+def test_hinge_balance_is_the_equations_of_motion():
+    """f_i from the hinge balance with the true moment, beta'', omega, omega' and specific force
+    equals the thrust the flexible equations of motion were driven with (any pose and rates)."""
+    p = FlexibleParams()
+    op = ThrustObserverParams()
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = [0.3, 1.2, rng.uniform(-0.5, 0.5), *rng.uniform(-0.05, 0.05, 2)]
+        qd = [*rng.uniform(-1, 1, 3), *rng.uniform(-2, 2, 2)]
+        f = rng.uniform(1.0, 4.0, 2)
+        a = accelerations(q, qd, f, p)
+        c, s = np.cos(q[2]), np.sin(q[2])
+        acc_x = c * a[0] + s * (a[1] + p.g)              # specific force in body axes (Imu)
+        acc_z = -s * a[0] + c * (a[1] + p.g)
+        for arm in (1, 2):
+            b, bd = q[2 + arm], qd[2 + arm]
+            m = p.K * b + p.c * bd
+            fh = hinge_thrust(m, b, a[2 + arm], qd[2], a[2], acc_x, acc_z, arm, op)
+            assert fh == pytest.approx(f[arm - 1], rel=1e-10)
+
+
+def test_body_axis_model_is_rotation_and_gravity_free():
+    """The observer's model (phi = 0) gives the same specific force and rates as the full
+    equations at another pitch: gravity drops out of the relative motion."""
+    p = FlexibleParams()
+    s = np.array([0.004, -0.002, 0.3, -0.1, 0.2, 2.5, 2.0])
+    ds, y = model(s, ThrustObserverParams())
+    phi = 0.4
+    a = accelerations([0, 0, phi, s[0], s[1]], [0.1, -0.2, s[4], s[2], s[3]], s[5:], p)
+    c, sn = np.cos(phi), np.sin(phi)
+    assert y[3] == pytest.approx(c * a[0] + sn * (a[1] + p.g), rel=1e-9)
+    assert y[4] == pytest.approx(-sn * a[0] + c * (a[1] + p.g), rel=1e-9)
+    assert ds[2:5] == pytest.approx([a[3], a[4], a[2]], rel=1e-9)
+
+
+def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
+    """Noiseless measurements of the hover read back the hover thrust; a step in f1 (simulated
+    with the observer's own linear model) is tracked to 1e-4 N within 50 ms."""
+    o = ThrustObserver()
+    v = o.y0[0] * o.p.sensitivity / o.p.lever
+    for _ in range(50):
+        f1, f2, _, _ = o.step(v, v, 0.0, o.p.g, 0.0, H)
+    assert (f1, f2) == pytest.approx((o.s0[5], o.s0[6]), abs=1e-12)
+    o.reset()
+    o._discretise(H)
+    x = np.zeros(7)
+    x[5] = 0.2
+    for k in range(50):
+        y = o.y0 + o.C @ x
+        f1, f2, _, _ = o.step(y[0] * o.p.sensitivity / o.p.lever, y[1] * o.p.sensitivity / o.p.lever,
+                              y[3], y[4], y[2], H)
+        x = o.Ad @ x
+    assert f1 == pytest.approx(o.s0[5] + 0.2, abs=1e-4)
+    assert f2 == pytest.approx(o.s0[6], abs=1e-4)
+
+
+def test_parameters_are_bench_quantities_only(fmu_dir):
+    md = read_model_description(str(fmu_dir / "ThrustObserver.fmu"))
+    params = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    assert params and not params & THRUST_MODEL, params & THRUST_MODEL
+    fields = set(ThrustObserverParams.__dataclass_fields__)
+    assert fields == params and not fields & THRUST_MODEL
+    assert {v.name for v in md.modelVariables if v.causality == "input"} == set(INPUTS)
+
+
+def test_fmu_equals_the_library(runner):
+    rng = np.random.default_rng(4)
+    n = 300
+    o = ThrustObserver()
+    v0 = o.y0[0] * o.p.sensitivity / o.p.lever
+    cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
+            0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
+    params = {"q_f": 0.02, "acc_bias_z": 0.1}
+    ref = observe(*cols, H, ThrustObserverParams(**params))
+    r = runner("ThrustObserver", params)
+    outs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
+    assert r.get(*outs) == pytest.approx([c[0] for c in ref], abs=1e-13)
+    for k in range(n - 1):
+        r.set(**{name: c[k] for name, c in zip(INPUTS, cols)})
+        r.step(H)
+        assert r.get(*outs) == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
+
+
+@pytest.fixture(scope="module")
+def t3_runs(fmu_dir):
+    """T3 (observer system) for 3.5 s: the hover and the first 2.5 s of the manoeuvre."""
+    out = {}
+    for fault in ("nominal", "weak", "lag", "ground"):
+        out[fault] = flexfmu.simulate(obs_analysis.flight_system(3, fault, stop=3.5), fmu_dir=fmu_dir)
+    return out
+
+
+@pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground"])
+def test_observer_on_t3_meets_the_bounds(t3_runs, fault):
+    """rms error <= 5 % of each rotor's thrust change (measured 0.4-2.5 %), below the static
+    calibration's (7-13 %), latency < 20 ms (measured <= 8 ms)."""
+    e = obs_analysis.thrust_errors(t3_runs[fault])
+    for rot in ("rotor1", "rotor2"):
+        a = e[rot]
+        assert a["observer_rms_percent"] <= 5.0, (rot, a)
+        assert a["observer_rms_percent"] < 0.5 * a["static_rms_percent"], (rot, a)
+        assert a["observer_latency_s"] < 0.020, (rot, a)
+
+
+def test_latency_finds_a_known_delay():
+    t = np.arange(0, 4, H)
+    f = np.sin(2 * np.pi * 0.5 * t) + 0.3 * np.sin(2 * np.pi * 1.3 * t)
+    assert obs_analysis.latency(f, f, H) == 0.0
+    assert obs_analysis.latency(f[12:], f[:-12], H) == pytest.approx(0.012)
