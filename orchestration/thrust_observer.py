@@ -7,7 +7,8 @@ thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor,
 (0.08 s) and with ground effect at a take-off from 5 cm (RotorsEffects). Per rotor: the rms
 thrust error as a percentage of that rotor's thrust change (max - min) for the observer, the
 static calibration (v / slope + m_a g) and the thesis' map (Eqs. 6.2-6.6 fitted on nominal T2
-with its known thrust, on the joint angles the voltages give); the observer's latency (cross-correlation peak). Writes
+with its known thrust, on the joint angles the voltages give, and on the true noise-free ones as
+in chapter 6); the observer's latency (cross-correlation peak). Writes
 ``thrust_observer.json``, ``report.md`` and ``<case>_thrust.png`` (estimated vs true thrust).
 """
 from __future__ import annotations
@@ -36,14 +37,15 @@ def fly(case, stop):
     return label, np.asarray(r.time), data, r
 
 
-def score(r, tmap):
+def score(r, tmaps):
     from flexfmu.analysis import observer
-    return observer.thrust_errors(r, tmap)
+    return observer.thrust_errors(r, tmaps[0], thrust_map_true=tmaps[1])
 
 
 def fit_map(stop):
-    from flexfmu.analysis import observer
-    return observer.fit_measured_thrust_map(fly(CASES[1], stop)[3])
+    from flexfmu.analysis import flight, observer
+    r = fly(CASES[1], stop)[3]
+    return observer.fit_measured_thrust_map(r), flight.fit_thrust_map(r)
 
 
 def run_case(args):
@@ -84,7 +86,7 @@ def main(argv=None):
         tmap = ex.submit(fit_map, a.stop).result()
     with ProcessPoolExecutor(a.jobs, mp_context=multiprocessing.get_context("spawn")) as ex:
         results = list(ex.map(run_case, [(c, a.stop, tmap) for c in CASES]))
-    report = {"thesis_map": tmap, "goal_rms_percent_of_change": GOAL_PERCENT,
+    report = {"thesis_map_measured_beta": tmap[0], "thesis_map_true_beta": tmap[1], "goal_rms_percent_of_change": GOAL_PERCENT,
               "goal_latency_s": GOAL_LATENCY, "cases": {}}
     rows = []
     for label, t, data, errs in results:
@@ -101,7 +103,7 @@ def main(argv=None):
     report["goal_met"] = ok
     (a.out / "thrust_observer.json").write_text(json.dumps(report, indent=2))
     md = ["| flight | rotor | thrust change [N] | observer rms [%] | static calibration rms [%] "
-          "| thesis map rms [%] | thesis map on true beta [%] | observer latency [ms] |",
+          "| thesis map rms [%] | thesis map, noise-free beta [%] | observer latency [ms] |",
           "|---|---|---|---|---|---|---|---|", *rows,
           "", f"goal: observer rms <= {GOAL_PERCENT:g} % of the change, latency < {GOAL_LATENCY * 1e3:g} ms: "
           + ("met" if ok else "NOT met")]

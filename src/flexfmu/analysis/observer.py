@@ -81,10 +81,12 @@ def latency(truth, estimate, h: float, max_lag: float = 0.1) -> float:
     return best_k * h
 
 
-def thrust_errors(result, thrust_map: dict | None = None, settle: float = 0.05) -> dict:
+def thrust_errors(result, thrust_map: dict | None = None, settle: float = 0.05,
+                  thrust_map_true: dict | None = None) -> dict:
     """Per rotor: thrust change (max - min) [N]; rms errors [N] and [% of the change] of the
     observer, the static calibration and (given ``thrust_map``, Eq. 6.5 on the measured joint
-    angles, :func:`measured_beta`, and on the true ones: the thesis' best case) the thesis' map; the observer's latency [s]. The first ``settle`` seconds (the filter's
+    angles, :func:`measured_beta`; ``thrust_map_true`` on the true ones, chapter 6's noise-free
+    case) the thesis' map; the observer's latency [s]. The first ``settle`` seconds (the filter's
     start) are left out."""
     t = np.asarray(result.time)
     sel = t >= t[0] + settle
@@ -92,14 +94,15 @@ def thrust_errors(result, thrust_map: dict | None = None, settle: float = 0.05) 
     out = {}
     fmap = (apply_thrust_map(thrust_map, measured_beta(result, 1), measured_beta(result, 2))
             if thrust_map else None)
-    ftrue = (apply_thrust_map(thrust_map, np.asarray(result["beta1"]), np.asarray(result["beta2"]))
-             if thrust_map else None)
+    ftrue = (apply_thrust_map(thrust_map_true, np.asarray(result["beta1"]), np.asarray(result["beta2"]))
+             if thrust_map_true else None)
     for arm in (1, 2):
         f = np.asarray(result[f"f{arm}"])
         change = float(f[sel].max() - f[sel].min())
         est = {"observer": np.asarray(result[f"f{arm}_hat"]), "static": implied_thrust(result, arm)}
         if fmap is not None:
             est["thesis_map"] = fmap[arm - 1]
+        if ftrue is not None:
             est["thesis_map_true_beta"] = ftrue[arm - 1]
         a = {"thrust_change_N": change}
         for k, v in est.items():

@@ -198,3 +198,26 @@ def fit(u, y, thresholds=None, n: int = 10, r_max: float | None = None,
     else:
         p = np.linalg.lstsq(A, y, rcond=None)[0]
     return PrandtlIshlinskii(tuple(np.asarray(thresholds, float)), tuple(p))
+
+
+def inverse(model: PrandtlIshlinskii) -> PrandtlIshlinskii:
+    """The analytic inverse of a PI model, again a PI model (Kuhnen 2003, "Modeling,
+    identification and compensation of complex hysteretic nonlinearities: a modified
+    Prandtl-Ishlinskii approach", Eur. J. Control 9(4); Krejci & Kuhnen 2001):
+
+        r'_i = sum_(j <= i) p_j (r_i - r_j)
+        p'_0 = 1 / p_0,   p'_i = -p_i / ((p_0 + ... + p_i) (p_0 + ... + p_(i-1)))
+
+    valid for p_0 > 0 and p_i >= 0 (i >= 1), both from zero initial states: then
+    ``simulate(inverse(m), simulate(m, u)) == u`` for any input sequence (tested). Used to
+    compensate a gauge's hysteresis before the observer (thesis 7.3.2)."""
+    r, p = model.r, model.p
+    if p[0] <= 0 or np.any(p[1:] < 0):
+        raise FlexError("the analytic PI inverse needs p_0 > 0 and p_i >= 0 (fit with nonneg=True)")
+    cum = np.cumsum(p)
+    r_inv = np.array([float(np.sum(p[:i + 1] * (r[i] - r[:i + 1]))) for i in range(r.size)])
+    p_inv = np.empty(r.size)
+    p_inv[0] = 1.0 / p[0]
+    p_inv[1:] = -p[1:] / (cum[1:] * cum[:-1])
+    keep = np.concatenate([[True], np.diff(r_inv) > 0])     # a zero weight leaves a repeated threshold
+    return PrandtlIshlinskii(tuple(r_inv[keep]), tuple(p_inv[keep]))
