@@ -283,3 +283,28 @@ def plot_spectrum(x, fs: float, path, title: str | None = None):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def loop_width(reference, estimate, bins: int = 20, keep=None) -> float:
+    """Width of a hysteresis loop [units of the estimate]: over ``bins`` equal bins of the
+    reference (the applied force), the largest |mean error on the rising branch - mean error on
+    the falling branch| (error = estimate - reference; the branch is the sign of the reference's
+    last change, so a stair's held levels belong to the branch they were reached on).
+    ``keep`` (boolean, optional) selects the samples used (e.g. settled stair levels)."""
+    ref = _checks.array("reference", reference, ndim1=True)
+    est = _checks.array("estimate", estimate, ndim1=True)
+    _checks.same_length(ref, estimate=est)
+    d = np.sign(np.concatenate([[0.0], np.diff(ref)]))
+    idx_nz = np.where(d != 0, np.arange(d.size), 0)
+    branch = d[np.maximum.accumulate(idx_nz)]                 # last nonzero change, forward-filled
+    sel = branch != 0 if keep is None else (branch != 0) & np.asarray(keep, bool)
+    ref, err, branch = ref[sel], (est - _checks.array("reference", reference))[sel], branch[sel]
+    edges = np.linspace(ref.min(), ref.max(), int(bins) + 1)
+    idx = np.clip(np.digitize(ref, edges) - 1, 0, int(bins) - 1)
+    width = 0.0
+    for b in range(int(bins)):
+        up = (idx == b) & (branch > 0)
+        down = (idx == b) & (branch < 0)
+        if up.any() and down.any():
+            width = max(width, abs(float(err[up].mean() - err[down].mean())))
+    return width
