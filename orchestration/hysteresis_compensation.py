@@ -10,7 +10,9 @@ taken at the readout's 50 Hz samples. Without compensation the force is
 the linear least-squares calibration of the fit record; with it, the inverse PI model
 (:func:`flexfmu.sensing.hysteresis.inverse`) of the PI fit (force -> voltage, NNLS). Reports the
 loop width (:func:`flexfmu.sensing.characterise.loop_width`) and the rms force error, and writes
-``hysteresis_compensation.json``, ``report.md`` and ``<record>_loop.png``.
+``hysteresis_compensation.json``, ``report.md`` and ``<record>_loop.png``. Then flies T3 with
+hysteretic gauges on both arms and runs the ThrustObserver on the raw and on the compensated
+voltages (the compensation applied before the observer, offline on the recorded voltages).
 """
 from __future__ import annotations
 
@@ -43,6 +45,34 @@ def settled(t, F, profile: str):
     change = np.concatenate([[True], np.diff(F) != 0])
     t_last = np.maximum.accumulate(np.where(change, t, -np.inf))
     return t - t_last >= SETTLE
+
+
+def flight_case(inv, k_lin):
+    """T3 (observer system) with hysteretic gauges on both arms: the observer's rms thrust error
+    [% of the change] on the raw voltages and on the voltages compensated by the bench inverse."""
+    import flexfmu
+    from flexfmu.analysis import observer
+    from flexfmu.sensing import hysteresis
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams, observe
+    s = observer.flight_system(3)
+    s.set_fmu("sensor1", "StrainSensorHysteresis")
+    s.set_fmu("sensor2", "StrainSensorHysteresis")
+    r = flexfmu.simulate(s)
+    sp = s.components["observer"].parameters
+    p = ThrustObserverParams(**{k: float(v) for k, v in sp.items()})
+    t = np.asarray(r.time)
+    sel = t >= 0.05
+    h = float(t[1] - t[0])
+    out = {}
+    raw = [np.asarray(r["v1"]), np.asarray(r["v2"])]
+    comp = [p.sensitivity * hysteresis.compensate(inv, v / k_lin) for v in raw]
+    for name, (v1, v2) in (("without", raw), ("with", comp)):
+        f_hat = observe(v1, v2, r["acc_x"], r["acc_z"], r["gyro"], h, p)[:2]
+        for arm in (1, 2):
+            f = np.asarray(r[f"f{arm}"])[sel]
+            e = f_hat[arm - 1][sel] - f
+            out[f"rotor{arm}_rms_percent_{name}"] = float(100 * np.sqrt(np.mean(e ** 2)) / (f.max() - f.min()))
+    return out
 
 
 def main(argv=None):
@@ -83,9 +113,14 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(a.out / f"{prof}_loop.png", dpi=120)
         plt.close(fig)
+    fl = flight_case(inv, k_lin)
+    report["flight_T3_hysteretic_gauges"] = fl
     (a.out / "hysteresis_compensation.json").write_text(json.dumps(report, indent=2))
     md = ["| bench record | loop width without [N] | with [N] | rms force error without [N] | with [N] |",
-          "|---|---|---|---|---|", *rows]
+          "|---|---|---|---|---|", *rows, "",
+          "T3 with hysteretic gauges on both arms, observer rms thrust error [% of the change], rotor 1 / 2: "
+          f"without compensation {fl['rotor1_rms_percent_without']:.1f} / {fl['rotor2_rms_percent_without']:.1f}, "
+          f"with {fl['rotor1_rms_percent_with']:.1f} / {fl['rotor2_rms_percent_with']:.1f}"]
     (a.out / "report.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

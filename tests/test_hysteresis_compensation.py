@@ -47,3 +47,12 @@ def test_compensation_on_a_held_out_record():
     rms = lambda e: float(np.sqrt(np.mean(e ** 2)))                  # noqa: E731
     assert rms(comp - F) * 3 < rms(y - F)
     assert characterise.loop_width(F, comp) * 3 < characterise.loop_width(F, y)
+
+
+def test_compensate_from_a_relaxed_start():
+    """A sensor that settled at its first load (plays at the first input, as StrainSensor
+    starts) is inverted exactly by compensate(), which starts the inverse's plays there."""
+    model = hysteresis.uniform_model(0.2, 2.0, 6)
+    u = 3.0 + np.cumsum(np.random.default_rng(5).standard_normal(2000)) * 0.05
+    y = hysteresis.simulate(model, u, w0=np.full(model.r.shape, u[0]))
+    assert np.abs(hysteresis.compensate(hysteresis.inverse(model), y) - u).max() < 1e-12

@@ -221,3 +221,12 @@ def inverse(model: PrandtlIshlinskii) -> PrandtlIshlinskii:
     p_inv[1:] = -p[1:] / (cum[1:] * cum[:-1])
     keep = np.concatenate([[True], np.diff(r_inv) > 0])     # a zero weight leaves a repeated threshold
     return PrandtlIshlinskii(tuple(r_inv[keep]), tuple(p_inv[keep]))
+
+
+def compensate(inverse_model: PrandtlIshlinskii, reading, relaxed: bool = True) -> np.ndarray:
+    """Apply an inverse PI model (:func:`inverse`) to a sensor reading sequence. ``relaxed``
+    starts every play at the first reading (a sensor that settled at its first load, as
+    :class:`flexfmu.sensing.strain_sensor.StrainSensor` starts); otherwise from zero."""
+    y = _checks.array("reading", reading, ndim1=True)
+    w0 = np.full(inverse_model.r.shape, float(y[0])) if relaxed and y.size else None
+    return simulate(inverse_model, y, w0)
