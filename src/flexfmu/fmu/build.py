@@ -28,6 +28,7 @@ PACKAGE_DIR = resources.PACKAGE_DIR
 MODELS = {
     "Trajectory": "trajectory.py",
     "Controller": "controller.py",
+    "ControllerThrustFeedback": "controller_thrust_feedback.py",
     "Rotors": "rotors.py",
     "RigidAirframe": "rigid_airframe.py",
     "FlexibleAirframe": "flexible_airframe.py",
@@ -45,6 +46,7 @@ MODELS = {
     "RotorsGroundEffect": "rotors_ground_effect.py",
     "RotorsEffects": "rotors_effects.py",
     "Imu": "imu.py",
+    "ThrustObserver": "thrust_observer.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees
