@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from flexfmu.diagnosis.diagnose import run_diagnosis
+from flexfmu.diagnosis.api import diagnose
 from flexfmu.sensing.records import read
 
 
@@ -54,18 +54,14 @@ def run(args):
             bar.n = int(100 * frac)
             bar.refresh()
 
+    result = diagnose(m, args.out, plots=not args.no_plots, progress=progress)
+    if bar is not None:
+        bar.close()
     if m.setup == "flight":
-        from flexfmu.diagnosis.flight import run_flight_diagnosis
-        result = run_flight_diagnosis(m, args.out, plots=not args.no_plots, progress=progress)
-        if bar is not None:
-            bar.close()
         print(f"{m.name}: cause {result['cause']} (confidence {result['confidence']:.2f}), held-out "
               f"rms residual {result['baseline']['rmse']:.4g} -> {result['extended']['rmse']:.4g} noise "
               f"levels (gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md")
         return 0
-    d, result = run_diagnosis(m, args.out, plots=not args.no_plots, progress=progress)
-    if bar is not None:
-        bar.close()
     print(f"{m.name}: cause {result['cause']} (confidence {result['confidence']:.2f}), held-out rmse "
           f"{result['baseline']['rmse']:.4g} -> {result['extended']['rmse']:.4g} "
           f"(gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md")

@@ -299,14 +299,14 @@ def diagnose(m: Measurement, progress=None) -> Diagnosis:
 
 
 def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots: bool = True,
-                  progress=None) -> tuple[Diagnosis, dict]:
+                  progress=None, diagnosis: Diagnosis | None = None) -> tuple[Diagnosis, dict]:
     """Diagnose, run baseline and extended system through the FMUs, write everything into ``out``.
 
     Nothing is written to ``out`` if anything fails (the files are made in a
     temporary folder beside it and moved at the end).
     """
     check_target(Path(out))                  # refuse a bad --out before the long work
-    d = diagnose(m, progress=progress)
+    d = diagnosis if diagnosis is not None else diagnose(m, progress=progress)
     with output_dir(out, "diagnose") as tmp:
         name = m.output_name
         if m.setup == "bench":
