@@ -3,7 +3,7 @@ its analytic inverse applied to the voltage of records not used for the fit.
 
     python orchestration/hysteresis_compensation.py --out out/hysteresis-compensation
 
-Bench (``flexfmu bench``: ForceProfile -> ClampedArm -> StrainSensorHysteresis -> ReadoutParams, 50 Hz
+Bench (``flexfmu bench``: ForceProfile -> ClampedArm -> StrainSensorHysteresis -> Readout, 50 Hz
 Keithley readout with its noise): the fit record is the sine (seed 0); the held-out records are
 the period sweep (seed 1) and the stair (seed 2, minor loops; scored on the levels settled 2 s after each step). The records are
 taken at the readout's 50 Hz samples. Without compensation the force is

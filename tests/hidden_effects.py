@@ -1,7 +1,7 @@
 """Bench records with a known effect hidden in them, made by the bench co-simulation (issue 4 tests).
 
 ``record(tmp, cause, seed, profile, noise)`` runs ``orchestration/systems/bench.toml``
-(ForceProfile -> ClampedArm -> StrainSensor* -> ReadoutParams FMUs, the fmpy master) with the variant
+(ForceProfile -> ClampedArm -> StrainSensor* -> Readout FMUs, the fmpy master) with the variant
 FMU or the parameter that carries the effect, at parameters drawn from a realistic range, and
 writes the measurement (CSV + TOML, the measured-data format). It returns the path and the truth.
 """

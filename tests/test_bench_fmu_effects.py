@@ -1,5 +1,5 @@
 """Hysteresis and creep seen through the bench co-simulation (issue 3): ForceProfile -> ClampedArm ->
-StrainSensor* -> ReadoutParams FMUs on the project master (flexfmu.commands.bench.make_system).
+StrainSensor* -> Readout FMUs on the project master (flexfmu.commands.bench.make_system).
 
 The library models are tested alone in test_hysteresis.py / test_creep.py; here the same effects
 must survive the FMU chain: the hysteresis loop (voltage against force) is rate-independent, the

@@ -146,7 +146,7 @@ def test_reading_is_the_library_chain_on_the_flight_moment(t3):
 
 
 def test_bench_rig_gives_the_same_reading_for_the_same_moment(t3, fmu_dir):
-    """The bench chain (ForceProfile -> ClampedArm -> StrainSensor -> ReadoutParams FMUs)
+    """The bench chain (ForceProfile -> ClampedArm -> StrainSensor -> Readout FMUs)
     loaded with the force that makes the flight's hover moment reads as the flight."""
     m_hover = float(t3["moment1"][0])
     s = loader.load("bench")

@@ -112,7 +112,7 @@ def bench_ssp(tmp_path_factory, fmu_dir):
 
 
 def test_libcosim_bench_matches_project_jacobi(bench_ssp):
-    """The bench (ForceProfile -> ClampedArm -> StrainSensor -> ReadoutParams) in libcosim.
+    """The bench (ForceProfile -> ClampedArm -> StrainSensor -> Readout) in libcosim.
 
     force, beta and the noiseless bridge voltage agree to 1e-6 of their range;
     the readout's v_out (Keithley 50 Hz sample-and-hold, ADC, noise from the

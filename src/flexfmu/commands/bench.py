@@ -1,7 +1,7 @@
 """``flexfmu bench``: a simulated bench measurement (thesis 5.2) in the measured-data format.
 
 Runs ``orchestration/systems/bench.toml`` (ForceProfile -> ClampedArm ->
-StrainSensor -> ReadoutParams) on the fmpy master with the chosen profile and
+StrainSensor -> Readout) on the fmpy master with the chosen profile and
 sensor variant and writes ``DIR/<name>.csv`` (time, force, voltage, one row
 per readout sample) and ``DIR/<name>.toml`` (shared/spec/measured-data.md,
 setup "bench", plus a ``[simulation]`` table saying how it was made).

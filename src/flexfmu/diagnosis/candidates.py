@@ -1,7 +1,7 @@
 """Candidate model extensions and their fit, on the vectorised form of the replay system.
 
 The replay system of a bench measurement is ``Playback -> ClampedArm ->
-StrainSensor -> ReadoutParams`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
+StrainSensor -> Readout`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
 is the same chain called as library functions (``bench.ClampedArm.simulate``,
 ``strain_sensor.StrainSensor.simulate``, ``bridge.record``) on the master's
 grid, so a candidate fitted here runs unchanged through the FMUs: each

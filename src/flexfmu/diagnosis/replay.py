@@ -1,6 +1,6 @@
 """Replay a measurement through the co-simulation: the input drives the FMUs, the output is compared.
 
-Bench (thesis 5.2): ``Playback -> ClampedArm -> StrainSensor -> ReadoutParams``;
+Bench (thesis 5.2): ``Playback -> ClampedArm -> StrainSensor -> Readout``;
 rotor (thesis 5.3): ``PlaybackCommand -> Rotors`` (baseline, Eq. 3.26) or
 ``PropellerRotors`` (the measured curve, Eq. 5.7 form).
 
@@ -267,7 +267,7 @@ def write_bench_system(path: Path, m: Measurement, grid: Grid, cfg: Config, titl
                **readout_.fmu_parameters(), **cfg.readout}
     return _write_system(
         path, [title, f"Replay of {m.csv_path.name} (setup bench): Playback -> ClampedArm -> StrainSensor "
-                      f"-> ReadoutParams."], grid,
+                      f"-> Readout."], grid,
         {"playback": ("Playback", play), "arm": ("ClampedArm", arm), "sensor": (cfg.sensor_fmu, sensor),
          "readout": ("Readout", readout)},
         {"arm.force": "playback.force", "sensor.beta": "arm.beta", "sensor.moment": "arm.moment",
