@@ -12,12 +12,20 @@ import importlib
 import pkgutil
 import sys
 
-from flexfmu import __version__, commands
+from flexfmu import __version__, commands, interrupt
 from flexfmu.errors import FlexError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (``flexfmu COMMAND: error: ...``, exit 2):
+    no usage block in front of the line that says what is wrong."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="flexfmu",
         description=(
             "FMI co-simulation of a 2D multirotor whose arms carry 3D-printed strain "
@@ -36,20 +44,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
     try:
-        rc = args.func(args)
-    except FlexError as exc:
-        print(f"flexfmu: error: {exc}", file=sys.stderr)
-        return 2
+        with interrupt.handling():
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return 2
+            try:
+                rc = args.func(args)
+            except FlexError as exc:
+                interrupt.check()            # a failure caused by a Ctrl-C is the Ctrl-C
+                print(f"flexfmu: error: {' '.join(str(exc).split())}", file=sys.stderr)
+                return 2
+            interrupt.check()
+            return int(rc or 0)
     except KeyboardInterrupt:
         print("flexfmu: interrupted", file=sys.stderr)
         return 130
-    return int(rc or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

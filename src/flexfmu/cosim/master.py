@@ -41,6 +41,7 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
+from flexfmu import interrupt
 from flexfmu.cosim.system import System, parameter_variables
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.fmu.build import fmu_path
@@ -137,6 +138,8 @@ def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None,
     """Raise a one-line SimulationError naming the instance, what failed and when,
     preferring the FMU's own message (flexfmu FMUs log "<instance>: <what> at t = ...")."""
     inst.failed = True
+    if interrupt.caused(inst.log):       # Ctrl-C inside the FMU's Python: not a model failure
+        raise KeyboardInterrupt
     own = [m for m in inst.log if m.startswith(f"{inst.name}: ")]
     if own:
         text = f"{inst.name} ({inst.path.name}): {own[0][len(inst.name) + 2:]}"
@@ -178,6 +181,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         pass
 
     unzipped: dict[Path, tuple] = {}
+    guard, guarded = interrupt.deferred(), False
     insts: dict[str, _Instance] = {}
     started: list[_Instance] = []
     try:
@@ -213,6 +217,9 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
 
         t0, h = system.start, system.step
         n_steps = int(round((system.stop - system.start) / h))
+        interrupt.check()
+        guard.__enter__()                    # from here on a Ctrl-C never reaches an FMU's Python
+        guarded = True
         # instantiate and initialise
         for ins in seq:
             try:
@@ -268,6 +275,9 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             r += 1
 
         record(t0)
+        pending = interrupt.pending
+        if pending():
+            raise KeyboardInterrupt
         jacobi = system.algorithm == "jacobi"
         every = max(1, n_steps // 100)
         for n in range(n_steps):
@@ -292,6 +302,8 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                         _fail(ins, "doStep", t, exc)
                     ins.read()
             t_next = t0 + (n + 1) * h
+            if pending():
+                raise KeyboardInterrupt
             _check_finite(seq, t_next)
             if (n + 1) % record_every == 0:
                 record(t_next)
@@ -314,6 +326,8 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
                 ins.slave.freeInstance()
             except Exception:  # pragma: no cover
                 pass
+        if guarded:
+            guard.__exit__(None, None, None)     # raises KeyboardInterrupt if one came meanwhile
 
 
 #: FMU file (path, mtime, size) -> (model description, unzip folder), for the life of the process
