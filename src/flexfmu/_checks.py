@@ -81,3 +81,34 @@ def same_length(t: np.ndarray, **arrays: np.ndarray) -> None:
     for k, v in arrays.items():
         if v.shape != t.shape:
             raise FlexError(f"{k} has shape {v.shape}, time has {t.shape}")
+
+
+def option(*, positive: bool = False, nonneg: bool = False, nonzero: bool = False,
+           lo: float | None = None, hi: float | None = None, integer: bool = False):
+    """An argparse ``type=`` for a numeric command-line option, range-checked at parsing: every
+    command's numbers go through it, so ``--sample-rate -50`` is refused before anything runs
+    with one line (``flexfmu bench: error: argument --sample-rate: must be > 0, got -50``)."""
+    import argparse
+
+    def convert(text: str):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not a {'whole number' if integer else 'number'}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if positive and v <= 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        if nonneg and v < 0:
+            raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+        if nonzero and v == 0:
+            raise argparse.ArgumentTypeError("must be non-zero")
+        if lo is not None and v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo:g}, got {text}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got {text}")
+        return v
+
+    convert.__name__ = "whole number" if integer else "number"
+    return convert

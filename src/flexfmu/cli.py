@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import sys
 
 from flexfmu import __version__, commands, interrupt
@@ -21,6 +22,9 @@ class _Parser(argparse.ArgumentParser):
     no usage block in front of the line that says what is wrong."""
 
     def error(self, message):
+        m = re.match(r"argument (--?[\w-]+)(?:/\S+)?: (must .*)", message)
+        if m:                             # "argument --E: must be > 0" -> "--E must be > 0"
+            message = f"{m.group(1)} {m.group(2)}"
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
@@ -47,7 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with interrupt.handling():
             parser = build_parser()
-            args = parser.parse_args(argv)
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:     # --help, --version, or a bad option (one line printed)
+                return exc.code if isinstance(exc.code, int) else 2
             if not getattr(args, "func", None):
                 parser.print_help()
                 return 2

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfmu._checks import option, parse_number
 from flexfmu.cosim import loader, master, system
 from flexfmu.errors import FlexError
 from flexfmu.fmu.sensing import PROFILE_IDS
@@ -39,14 +40,14 @@ def register(sub):
                    help="strain-sensor variant (default linear)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--name", help="measurement name (default bench_<profile>_<sensor>)")
-    p.add_argument("--seed", type=int, default=0, help="readout noise seed (default 0)")
-    p.add_argument("--stop", type=float, help="length [s] (default: the whole profile)")
-    p.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
-    p.add_argument("--sample-rate", type=float,
+    p.add_argument("--seed", type=option(integer=True, lo=0, hi=2**32 - 1), default=0, help="readout noise seed (default 0)")
+    p.add_argument("--stop", type=option(positive=True), help="length [s] (default: the whole profile)")
+    p.add_argument("--step", type=option(positive=True, hi=1.0), default=1e-3, help="communication step [s] (default 1e-3)")
+    p.add_argument("--sample-rate", type=option(positive=True, hi=1e6),
                    help="readout sample rate [Hz] (default 50, the Keithley; impulse: 1000, "
                         "so the 21.3 Hz ring-down is resolved)")
-    p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V] (default 5)")
-    p.add_argument("--gain", type=float, default=1.0, help="amplifier gain (default 1)")
+    p.add_argument("--excitation", type=option(positive=True, hi=1000.0), default=5.0, help="bridge excitation [V] (default 5)")
+    p.add_argument("--gain", type=option(positive=True, hi=1e6), default=1.0, help="amplifier gain (default 1)")
     p.add_argument("--set", action="append", default=[], metavar="INST.PARAM=VALUE",
                    help="set a parameter of the bench system, e.g. sensor.creep_tau=3 or "
                         "readout.delay=0.02 or arm.f_d=8 (repeatable): a record with a known effect")
@@ -66,8 +67,7 @@ def make_system(profile: str, sensor: str, seed: int = 0, stop: float | None = N
     s.set_parameter("readout", "gain", gain)
     s.stop = DEFAULT_STOP[profile] if stop is None else stop
     s.step = step
-    if not s.stop > s.start or not step > 0:
-        raise FlexError("--stop must be > 0 and --step > 0")
+    system.validate(s, keys={"stop": "--stop", "step": "--step"})
     return s
 
 
@@ -75,6 +75,9 @@ def run(args):
     name = args.name or f"bench_{args.profile}_{args.sensor}"
     if args.sample_rate is None:
         args.sample_rate = 1000.0 if args.profile == "impulse" else 50.0
+    if args.sample_rate * args.step > 1 + 1e-9:
+        raise FlexError(f"--sample-rate {args.sample_rate:g} Hz is above the communication rate "
+                        f"1/--step = {1 / args.step:g} Hz; lower it or give a smaller --step")
     s = make_system(args.profile, args.sensor, args.seed, args.stop, args.step, args.sample_rate,
                     args.excitation, args.gain)
     for item in args.set:
@@ -83,10 +86,7 @@ def run(args):
         if not eq or not dot or inst not in s.components:
             raise FlexError(f"--set {item!r}: use INSTANCE.PARAMETER=VALUE with an instance of "
                             f"{', '.join(s.components)}")
-        try:
-            s.set_parameter(inst, var, float(value))
-        except ValueError:
-            raise FlexError(f"--set {item!r}: {value!r} is not a number") from None
+        s.set_parameter(inst, var, parse_number(value, f"--set {ref}"))
     ratio = 1.0 / (args.sample_rate * args.step)
     every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
     r = master.simulate(s, record_every=every)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+from flexfmu._checks import option
 from flexfmu.sensing import beam, design_checks
 
 _FIELDS = [
@@ -34,13 +35,13 @@ def register(sub) -> None:
                    help="geometry preset (Tables 4.1, 4.2); default design2")
     p.add_argument("--json", action="store_true", help="print JSON (keys include stiffness [N m/rad], "
                    "hinge_location [m], sensitivity [V/N])")
-    p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V] (default 5)")
-    p.add_argument("--force", type=float, default=12.0, help="force at the motor for the table [N] (default 12)")
+    p.add_argument("--excitation", type=option(positive=True, hi=1000.0), default=5.0, help="bridge excitation [V] (default 5)")
+    p.add_argument("--force", type=option(lo=-1e4, hi=1e4), default=12.0, help="force at the motor for the table [N] (default 12)")
     p.add_argument("--strain-model", default="thesis", choices=beam.STRAIN_MODELS,
                    help="gauge strain model: thesis (Eq. 3.9/3.12, default), beam (e M/(E I)), "
                         "slope (exact mean of Eq. 3.8)")
     for name, text in _FIELDS:
-        p.add_argument(f"--{name}", type=float, default=None, metavar="VALUE", help=f"override {text}")
+        p.add_argument(f"--{name}", type=option(nonzero=True) if name == "GF" else option(positive=True), default=None, metavar="VALUE", help=f"override {text}")
     p.set_defaults(func=run)
 
 

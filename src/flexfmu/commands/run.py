@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+from flexfmu._checks import option
 from flexfmu.cosim.scenario import AIRFRAMES, Options, fly
 from flexfmu.outdir import check_target, output_dir
 
@@ -25,15 +26,15 @@ def register(sub):
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
                    help="swap the airframe FMU (default: as in the system file)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--K", type=float, help="hinge stiffness [N m/rad] (flexible; default 83.9)")
-    p.add_argument("--c", type=float, help="hinge damping [N m s/rad] (flexible; thesis 0.606, "
+    p.add_argument("--K", type=option(positive=True), help="hinge stiffness [N m/rad] (flexible; default 83.9)")
+    p.add_argument("--c", type=option(nonneg=True), help="hinge damping [N m s/rad] (flexible; thesis 0.606, "
                                            "consistent 0.0218)")
     p.add_argument("--rigid-set", choices=["equivalent", "thesis"], default="equivalent",
                    help="rigid inertia: the flexible model's mass distribution (0.02678 kg m2, "
                         "default) or Table 6.1's 0.0146 kg m2; used by the rigid airframe and "
                         "the controller")
-    p.add_argument("--step", type=float, help="communication step [s] (default from the file)")
-    p.add_argument("--stop", type=float, help="stop time [s] (default from the file)")
+    p.add_argument("--step", type=option(positive=True, hi=1.0), help="communication step [s] (default from the file)")
+    p.add_argument("--stop", type=option(positive=True), help="stop time [s] (default from the file)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"],
                    help="master algorithm (default from the file)")
     p.add_argument("--no-sensors", action="store_true",

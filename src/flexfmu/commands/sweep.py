@@ -5,6 +5,7 @@ import argparse
 import os
 from pathlib import Path
 
+from flexfmu._checks import option
 from flexfmu.cosim.scenario import AIRFRAMES
 from flexfmu.errors import FlexError
 
@@ -62,14 +63,14 @@ def register(sub):
     p.add_argument("--param", action="append", required=True, metavar="INST.NAME=SPEC",
                    help="a swept parameter: START:STOP:N[:lin|log] or V1,V2,... (repeatable)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--stop", type=float, help="stop time of each run [s] (default from the file)")
-    p.add_argument("--step", type=float, help="communication step [s] (default from the file)")
+    p.add_argument("--stop", type=option(positive=True), help="stop time of each run [s] (default from the file)")
+    p.add_argument("--step", type=option(positive=True, hi=1.0), help="communication step [s] (default from the file)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"],
                    help="master algorithm (default from the file)")
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
                    help="swap the airframe FMU of a flight system (default: as in the file)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
+    where.add_argument("--workers", type=option(integer=True, lo=0, hi=1024), metavar="N",
                        help=f"local worker processes (default: all cores, {os.cpu_count()} here; "
                             f"0 runs the points in this process, for debugging)")
     where.add_argument("--scheduler", metavar="ADDRESS",

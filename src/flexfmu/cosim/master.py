@@ -21,17 +21,14 @@ and the time (and the FMU's own log message).
 """
 from __future__ import annotations
 
-import atexit
 import math
 import re
-import shutil
-import tempfile
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -41,8 +38,8 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
-from flexfmu import interrupt
-from flexfmu.cosim.system import System, parameter_variables
+from flexfmu import interrupt, unpack
+from flexfmu.cosim.system import System, check_variables, parameter_variables, validate
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.fmu.build import fmu_path
 
@@ -163,6 +160,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     import time as _time
 
     wall0 = _time.perf_counter()
+    validate(system)                         # a step that divides the run, a stop after start
     order = system.execution_order()
     logs: dict[str, list[str]] = {}
 
@@ -186,30 +184,27 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     started: list[_Instance] = []
     try:
         for name, comp in system.components.items():
-            path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
-            if path not in unzipped:
-                unzipped[path] = _unzipped(path)
+            try:
+                path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
+                if path not in unzipped:
+                    unzipped[path] = _unzipped(path)
+            except FlexError as exc:
+                raise FlexError(f"{system.label}: components.{name}.fmu = {comp.fmu!r}: "
+                                f"{exc}") from None
             md, d = unzipped[path]
             insts[name] = _Instance(name, path, md, d, logs.setdefault(name, []))
+        # the whole system against the model descriptions, before any FMU is instantiated
+        check_variables(system, {n: i.vars for n, i in insts.items()},
+                        {n: i.path.name for n, i in insts.items()})
         idx = {n: i for i, n in enumerate(order)}
         # wire inputs
         for dst, dv, src, sv in system.connections:
             di, si = insts[dst], insts[src]
-            what = f"{system.label}: connection {src}.{sv} -> {dst}.{dv}"
-            di.vr(dv, what)
-            si.vr(sv, what)
-            if di.vars[dv].causality not in ("input", "parameter"):
-                raise FlexError(f"{what}: {dst}.{dv} is not an input")
-            if sv not in si.out_names:
-                raise FlexError(f"{what}: {src}.{sv} is not an output")
             di.in_names.append(dv)
             di.in_src.append((idx[src], si.out_names.index(sv)))
         rec_cols = []
         for col, (inst, var) in system.record.items():
             ins = insts[inst]
-            ins.vr(var, f"{system.label}: record.{col}")
-            if var not in ins.out_names:
-                raise FlexError(f"{system.label}: record.{col}: {inst}.{var} is not an output")
             rec_cols.append((col, idx[inst], ins.out_names.index(var)))
         seq = [insts[n] for n in order]
         for ins in seq:
@@ -330,31 +325,29 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             guard.__exit__(None, None, None)     # raises KeyboardInterrupt if one came meanwhile
 
 
-#: FMU file (path, mtime, size) -> (model description, unzip folder), for the life of the process
-_UNZIPPED: dict[tuple, tuple] = {}
-_UNZIP_ROOT: list[Path] = []
+#: FMU content (SHA-256) -> (model description, unzip folder), for the life of the process
+_UNZIPPED: dict[str, tuple] = {}
 
 
 def _unzipped(path: Path) -> tuple:
-    """The FMU's model description and an unzipped copy, extracted once per process and FMU file.
+    """The FMU's model description and an unzipped copy (:mod:`flexfmu.unpack`: one folder in
+    the cache per FMU content, shared by runs and processes, nothing left in /tmp).
 
     The FMU's shared library stays loaded after a run (fmpy does not unload
-    it), so extracting it again for every run would load one more copy of
-    the library per run; a rebuilt FMU (new mtime or size) is extracted anew.
-    """
-    st = path.stat()
-    key = (str(path), st.st_mtime_ns, st.st_size)
+    it), so one folder per content also means one loaded copy of the library
+    per process; a rebuilt FMU (new content) gets a new folder."""
+    key = unpack.digest(path) if path.is_file() else None
     hit = _UNZIPPED.get(key)
     if hit is None:
-        md = read_model_description(str(path))
+        d = unpack.unpacked(path, "fmu", required="modelDescription.xml")
+        try:
+            md = read_model_description(str(d / "modelDescription.xml"))
+        except Exception as exc:
+            raise FlexError(f"{path}: modelDescription.xml cannot be read "
+                            f"({' '.join(str(exc).split())})") from None
         if md.coSimulation is None:
             raise FlexError(f"{path}: not a co-simulation FMU")
-        if not _UNZIP_ROOT:
-            root = Path(tempfile.mkdtemp(prefix="flexfmu_fmus_"))
-            atexit.register(shutil.rmtree, root, True)
-            _UNZIP_ROOT.append(root)
-        hit = (md, extract(str(path), unzipdir=str(_UNZIP_ROOT[0] / str(len(_UNZIPPED)))))
-        _UNZIPPED[key] = hit
+        hit = _UNZIPPED[key] = (md, str(d))
     return hit
 
 

@@ -121,7 +121,8 @@ def configure(ref, opts: Options = Options()) -> system.System:
         s.stop = float(opts.stop)
     if opts.algorithm is not None:
         s.algorithm = opts.algorithm
-    system.validate(s)
+    system.validate(s, keys={k: f"--{k}" for k in ("step", "stop", "algorithm")
+                             if getattr(opts, k) is not None})
     return s
 
 

@@ -25,14 +25,12 @@ The archive validates against the SSP 1.0 schemas shipped with fmpy.
 """
 from __future__ import annotations
 
-import hashlib
 import math
-import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from flexfmu import unpack
 from flexfmu.cosim.system import Component, System, parameter_variables, validate
 from flexfmu.errors import FlexError
 from flexfmu.fmu.base import UNITS
@@ -189,32 +187,21 @@ def export_ssp(system: System, out: Path, fmu_dir: Path | None = None,
 # -- reading -------------------------------------------------------------------
 
 def _extract(path: Path) -> Path:
-    """Unpack ``path`` once into a cache directory keyed by its content."""
-    digest = hashlib.sha1(path.read_bytes()).hexdigest()[:16]
-    dest = Path(tempfile.gettempdir()) / f"flexfmu-ssp-{digest}"
-    if not (dest / "SystemStructure.ssd").exists():
-        part = Path(tempfile.mkdtemp(prefix=f"flexfmu-ssp-{digest}-"))
-        try:
-            with zipfile.ZipFile(path) as zf:
-                for info in zf.infolist():
-                    target = (part / info.filename).resolve()
-                    if not str(target).startswith(str(part.resolve())):
-                        raise FlexError(f"{path}: archive member {info.filename!r} "
-                                        f"points outside the archive")
-                zf.extractall(part)
-            if not (part / "SystemStructure.ssd").exists():
-                raise FlexError(f"{path}: no SystemStructure.ssd in the archive")
-            try:
-                part.rename(dest)
-            except OSError:  # another process unpacked it meanwhile
-                shutil.rmtree(part, ignore_errors=True)
-        except zipfile.BadZipFile:
-            shutil.rmtree(part, ignore_errors=True)
-            raise FlexError(f"{path}: not a zip archive (an .ssp is a zip)") from None
-        except BaseException:
-            shutil.rmtree(part, ignore_errors=True)
-            raise
-    return dest
+    """Unpack ``path`` once into the cache, keyed by its content (:mod:`flexfmu.unpack`)."""
+    return unpack.unpacked(path, "ssp", required="SystemStructure.ssd")
+
+
+def _float_attr(el: ET.Element, attr: str, default, where: str):
+    text = el.get(attr)
+    if text is None:
+        return default
+    try:
+        v = float(text)
+    except ValueError:
+        raise FlexError(f"{where} {attr}={text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise FlexError(f"{where} {attr}={text!r} is not finite")
+    return v
 
 
 def _value(p: ET.Element, where: str):
@@ -294,22 +281,27 @@ def read_ssd(ssd: Path, base: Path, label: str) -> System:
     start, stop, step, algorithm, order, record = 0.0, 10.0, None, "jacobi", None, {}
     de = root.find("ssd:DefaultExperiment", NS)
     if de is not None:
-        start = float(de.get("startTime", 0.0))
-        stop = float(de.get("stopTime", 10.0))
+        where = f"{label}: SystemStructure.ssd: ssd:DefaultExperiment"
+        start = _float_attr(de, "startTime", 0.0, where)
+        stop = _float_attr(de, "stopTime", 10.0, where)
         for ann in de.findall("ssd:Annotations/ssc:Annotation", NS):
             if ann.get("type") == OSP_ANNOTATION:
                 fs = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
                 if fs is not None and step is None:
-                    step = float(fs.get("baseStepSize"))
+                    step = _float_attr(fs, "baseStepSize", None, f"{where} osp:FixedStepAlgorithm")
             elif ann.get("type") == FLEXFMU_ANNOTATION:
                 exp = ann.find("flexfmu:Experiment", NS)
                 if exp is not None:
-                    step = float(exp.get("step", step or 0)) or step
+                    step = _float_attr(exp, "step", None, f"{where} flexfmu:Experiment") or step
                     algorithm = exp.get("algorithm", algorithm)
                     order = exp.get("order", "").split() or None
                     for r in exp.findall("flexfmu:Record", NS):
-                        inst, _, var = r.get("variable", "").partition(".")
-                        record[r.get("column")] = (inst, var)
+                        inst, _, var = (r.get("variable") or "").partition(".")
+                        col = r.get("column")
+                        if not col or not inst or not var:
+                            raise FlexError(f"{where} flexfmu:Record needs column and "
+                                            f"variable=\"instance.variable\"")
+                        record[col] = (inst, var)
     if step is None:
         raise FlexError(f"{label}: no step size (DefaultExperiment annotation "
                         f"osp:FixedStepAlgorithm baseStepSize)")
@@ -320,7 +312,8 @@ def read_ssd(ssd: Path, base: Path, label: str) -> System:
             raise FlexError(f"{label}: recorded column {col}: unknown component {inst!r}")
     s = System(path=None, components=comps, connections=conns, record=record, start=start,
                stop=stop, step=step, algorithm=algorithm, order=order)
-    validate(s)
+    validate(s, keys={"start": "ssd:DefaultExperiment startTime", "stop": "ssd:DefaultExperiment stopTime",
+                      "step": "the step (baseStepSize)", "algorithm": "the flexfmu algorithm"})
     return s
 
 

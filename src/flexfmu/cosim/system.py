@@ -124,22 +124,57 @@ def parameter_variables(s: "System", instance: str, fmu_name: str, variables: di
 
 
 def _split(ref: str, where: str, path) -> tuple[str, str]:
-    if not isinstance(ref, str) or ref.count(".") < 1:
+    if not isinstance(ref, str) or ref.count(".") < 1 or ref.startswith(".") or ref.endswith("."):
         raise FlexError(f"{path}: {where}: {ref!r} is not of the form instance.variable")
     inst, var = ref.split(".", 1)
     return inst, var
 
 
+#: the schema of a system file: top-level tables and the keys of [experiment]
+_TOP = ("experiment", "components", "connections", "record")
+_EXPERIMENT = {"start": "a number [s]", "stop": "a number [s]", "step": "a number [s]",
+               "algorithm": "'gauss-seidel' or 'jacobi'", "order": "a list of component names"}
+_COMPONENT = ("fmu", "parameters")
+
+
+def _table(label: str, where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise FlexError(f"{label}: {where} = {value!r} must be a table ([{where}] or {{...}})")
+    return value
+
+
+def _exp_number(label: str, exp: dict, key: str, default: float) -> float:
+    v = exp.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise FlexError(f"{label}: experiment.{key} = {v!r} must be a finite number ({_EXPERIMENT[key]})")
+    return float(v)
+
+
 def parse(data: dict, path: Path | None = None) -> System:
-    """Build a :class:`System` from the parsed TOML ``data``; errors name the file and key."""
+    """Build a :class:`System` from the parsed TOML ``data``; errors name the file and key.
+
+    The file is checked against its schema (tables, keys, value types) here; against
+    the FMUs' model descriptions by :func:`check_variables` before anything runs."""
     label = str(path) if path else "<system>"
-    exp = data.get("experiment", {})
+    for k in data:
+        if k not in _TOP:
+            raise FlexError(f"{label}: unknown top-level key {k!r}; a system file has "
+                            f"{', '.join(f'[{t}]' for t in _TOP)}")
+    exp = _table(label, "experiment", data.get("experiment", {}))
+    for k in exp:
+        if k not in _EXPERIMENT:
+            raise FlexError(f"{label}: experiment.{k}: unknown key; use {', '.join(_EXPERIMENT)}")
     comps = {}
-    for name, c in (data.get("components") or {}).items():
+    for name, c in _table(label, "components", data.get("components", {})).items():
         if not isinstance(c, dict) or "fmu" not in c:
             raise FlexError(f"{label}: [components.{name}] needs an 'fmu' entry")
-        params = c.get("parameters", {}) or {}
-        params = dict(params)
+        for k in c:
+            if k not in _COMPONENT:
+                raise FlexError(f"{label}: components.{name}.{k}: unknown key; use fmu, parameters")
+        if not isinstance(c["fmu"], str) or not c["fmu"].strip():
+            raise FlexError(f"{label}: components.{name}.fmu = {c['fmu']!r} must be a model name "
+                            f"or an .fmu path (text)")
+        params = dict(_table(label, f"components.{name}.parameters", c.get("parameters", {}) or {}))
         for k, v in params.items():
             if isinstance(v, bool):
                 continue
@@ -150,11 +185,11 @@ def parse(data: dict, path: Path | None = None) -> System:
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise FlexError(f"{label}: components.{name}.parameters.{k} = {v!r} "
                                 f"is not a finite number")
-        comps[name] = Component(name, str(c["fmu"]), dict(params))
+        comps[name] = Component(name, c["fmu"], params)
     if not comps:
         raise FlexError(f"{label}: no [components.*] tables")
     conns = []
-    for dst, src in (data.get("connections") or {}).items():
+    for dst, src in _table(label, "connections", data.get("connections", {})).items():
         di, dv = _split(dst, "connections", label)
         si, sv = _split(src, f"connections.{dst}", label)
         for inst, ref in ((di, dst), (si, src)):
@@ -162,31 +197,99 @@ def parse(data: dict, path: Path | None = None) -> System:
                 raise FlexError(f"{label}: connection {src} -> {dst}: unknown component {inst!r}")
         conns.append((di, dv, si, sv))
     record = {}
-    for col, ref in (data.get("record") or {}).items():
+    for col, ref in _table(label, "record", data.get("record", {})).items():
         inst, var = _split(ref, f"record.{col}", label)
         if inst not in comps:
             raise FlexError(f"{label}: record.{col}: unknown component {inst!r}")
         record[col] = (inst, var)
+    algorithm = exp.get("algorithm", "gauss-seidel")
+    if not isinstance(algorithm, str):
+        raise FlexError(f"{label}: experiment.algorithm = {algorithm!r}: use 'gauss-seidel' or 'jacobi'")
+    order = exp.get("order")
+    if order is not None and (not isinstance(order, list) or not all(isinstance(n, str) for n in order)):
+        raise FlexError(f"{label}: experiment.order = {order!r} must be a list of component names")
     sysm = System(path=path, components=comps, connections=conns, record=record,
-                  start=float(exp.get("start", 0.0)), stop=float(exp.get("stop", 10.0)),
-                  step=float(exp.get("step", 1e-3)),
-                  algorithm=str(exp.get("algorithm", "gauss-seidel")),
-                  order=exp.get("order"))
+                  start=_exp_number(label, exp, "start", 0.0), stop=_exp_number(label, exp, "stop", 10.0),
+                  step=_exp_number(label, exp, "step", 1e-3), algorithm=algorithm, order=order)
     validate(sysm)
     return sysm
 
 
-def validate(s: System) -> None:
+#: option names for the experiment fields when they come from the command line
+FILE_KEYS = {"start": "experiment.start", "stop": "experiment.stop", "step": "experiment.step",
+             "algorithm": "experiment.algorithm"}
+
+
+def n_steps(start: float, stop: float, step: float) -> int | None:
+    """The number of communication steps from ``start`` to ``stop``, or None if the span
+    is not a whole number of steps (to a relative 1e-9)."""
+    n = (stop - start) / step
+    k = round(n)
+    return int(k) if k >= 1 and abs(n - k) <= 1e-9 * max(1.0, n) else None
+
+
+def validate(s: System, keys: dict | None = None) -> None:
+    """The experiment in itself: algorithm, a positive step, a stop that is a whole number of
+    steps after start. ``keys`` names the fields in errors (default: the file's keys)."""
+    k = {**FILE_KEYS, **(keys or {})}
     if s.algorithm not in ("gauss-seidel", "jacobi"):
-        raise FlexError(f"{s.label}: experiment.algorithm = {s.algorithm!r}: use "
+        raise FlexError(f"{s.label}: {k['algorithm']} = {s.algorithm!r}: use "
                         f"'gauss-seidel' or 'jacobi'")
     if not (math.isfinite(s.step) and s.step > 0):
-        raise FlexError(f"{s.label}: experiment.step = {s.step} must be > 0")
-    if not (math.isfinite(s.stop) and s.stop > s.start):
-        raise FlexError(f"{s.label}: experiment.stop = {s.stop} must exceed start = {s.start}")
+        raise FlexError(f"{s.label}: {k['step']} = {s.step:g} must be > 0")
+    if not (math.isfinite(s.start) and math.isfinite(s.stop) and s.stop > s.start):
+        raise FlexError(f"{s.label}: {k['stop']} = {s.stop:g} must exceed start = {s.start:g}")
+    span = s.stop - s.start
+    if s.step > span * (1 + 1e-9):
+        raise FlexError(f"{s.label}: {k['step']} = {s.step:g} s is longer than the run "
+                        f"(stop - start = {span:g} s); give a step of at most {span:g} s")
+    if n_steps(s.start, s.stop, s.step) is None:
+        lo = s.start + math.floor(span / s.step) * s.step
+        hi = s.start + math.ceil(span / s.step) * s.step
+        raise FlexError(f"{s.label}: {k['stop']} = {s.stop:g} s is not a whole number of steps "
+                        f"of {s.step:g} s after start = {s.start:g} s ({span / s.step:.4g} steps); "
+                        f"use stop = {lo:.10g} or {hi:.10g}")
     if s.order:
         if sorted(s.order) != sorted(s.components):
             raise FlexError(f"{s.label}: experiment.order must list every component once")
+
+
+def check_variables(s: System, variables: dict, fmu_names: dict) -> None:
+    """The system against its FMUs' model descriptions, before anything runs: every connection
+    goes from a Real output to a Real input (causality, variability, type), every recorded
+    column is a Real output, every parameter exists and has the right type.
+    ``variables``: instance -> {name: fmpy ScalarVariable}; ``fmu_names``: instance -> FMU file
+    name. Errors name the file, the key and the FMU."""
+    seen: dict[tuple, str] = {}
+    for dst, dv, src, sv in s.connections:
+        what = f"{s.label}: connections.\"{dst}.{dv}\" = \"{src}.{sv}\""
+        for inst, var, role in ((src, sv, "source"), (dst, dv, "input")):
+            if var not in variables[inst]:
+                raise FlexError(f"{what}: {inst} ({fmu_names[inst]}) has no variable {var!r}")
+        a, b = variables[src][sv], variables[dst][dv]
+        if a.causality != "output":
+            raise FlexError(f"{what}: {src}.{sv} is a {a.variability} {a.causality}, not an output; "
+                            f"only outputs can feed an input")
+        if b.causality != "input":
+            raise FlexError(f"{what}: {dst}.{dv} is a {b.causality}, not an input; "
+                            f"a connection must end at an input")
+        for inst, var, v in ((src, sv, a), (dst, dv, b)):
+            if v.type != "Real":
+                raise FlexError(f"{what}: {inst}.{var} is a {v.type}; the master connects Real "
+                                f"variables only")
+        if (dst, dv) in seen:
+            raise FlexError(f"{what}: {dst}.{dv} is already fed by {seen[(dst, dv)]}")
+        seen[(dst, dv)] = f"{src}.{sv}"
+    for col, (inst, var) in s.record.items():
+        v = variables[inst].get(var)
+        if v is None:
+            raise FlexError(f"{s.label}: record.{col} = \"{inst}.{var}\": {inst} "
+                            f"({fmu_names[inst]}) has no variable {var!r}")
+        if v.causality != "output" or v.type != "Real":
+            raise FlexError(f"{s.label}: record.{col} = \"{inst}.{var}\": {inst}.{var} is a "
+                            f"{v.type} {v.causality}, not a Real output")
+    for inst in s.components:
+        parameter_variables(s, inst, fmu_names[inst], variables[inst])
 
 
 def scenarios() -> list[str]:
