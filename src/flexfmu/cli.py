@@ -53,7 +53,9 @@ def main(argv: list[str] | None = None) -> int:
             parser = build_parser()
             try:
                 args = parser.parse_args(argv)
-            except SystemExit as exc:     # --help, --version, or a bad option (one line printed)
+            except SystemExit as exc:     # a bad option: one line printed; --help/--version exit 0
+                if not exc.code:
+                    raise
                 return exc.code if isinstance(exc.code, int) else 2
             if not getattr(args, "func", None):
                 parser.print_help()

@@ -227,12 +227,13 @@ def _deflection(m):
 
 
 def run(args):
-    from flexfmu.sensing.measurement import read
+    from flexfmu.sensing.measurement import check_signals, read
 
     m = read(args.csv, args.rig)
     if m.setup != "bench":
         raise FlexError(f"{m.rig_path}: setup = {m.setup!r}: characterise needs a bench "
                         f"measurement (force and voltage)")
+    check_signals(m, excitation=False)       # a quiet record (constant force) gives the noise power
     try:
         res, arr = analyse(m, args.kind, _deflection(m))
     except FlexError as exc:

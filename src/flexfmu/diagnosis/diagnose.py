@@ -69,7 +69,7 @@ from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Confi
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
 from flexfmu.outdir import check_target, output_dir
-from flexfmu.sensing.measurement import Measurement
+from flexfmu.sensing.measurement import Measurement, check_signals
 
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
@@ -263,6 +263,7 @@ def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
 
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
     """Diagnose a measurement (vectorised models only; :func:`run_diagnosis` adds the FMU runs)."""
+    check_signals(m)                         # a dead sensor, no excitation, a unit mistake: one line
     if m.setup == "bench":
         return diagnose_bench(m, progress=progress)
     if m.setup == "rotor":

@@ -67,6 +67,7 @@ class Measurement:
     acquisition: dict = field(default_factory=dict)  # bench: the [readout] ACQUISITION keys the rig gives
     units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
     rig: dict = field(default_factory=dict)    # the TOML as read
+    columns: dict = field(default_factory=dict)  # signal (time, input, output) -> CSV header name
 
     @property
     def input_name(self) -> str:
@@ -179,7 +180,7 @@ def read(csv_path, rig_path=None) -> Measurement:
     u = column(csv_path, header, rows, names[inp], inp)
     y = column(csv_path, header, rows, names[out], out)
     m = Measurement(name=csv_path.stem, setup=setup, csv_path=csv_path, rig_path=rig_path, t=t, u=u, y=y,
-                    rig=rig)
+                    rig=rig, columns=names)
     if setup == "rotor":
         units = rig.get("units", {})
         if not isinstance(units, dict):
@@ -225,6 +226,54 @@ def read(csv_path, rig_path=None) -> Measurement:
             raise FlexError(f"{rig_path}: [readout] adc_bits = {ro[k]!r} must be a whole number in 1..32")
         m.acquisition[k] = int(v) if k == "adc_bits" else v
     return m
+
+
+#: sampling rates [Hz] a rig can have: the bench's readout (Keithley 50 Hz, 1 kHz impulses) and a
+#: thrust stand's steady points (seconds apart); far outside means a unit mistake in the time column
+RATE_RANGE = {"bench": (5.0, 1e6), "rotor": (1e-3, 1e6)}
+#: magnitudes no record of these rigs can hold (SI, after unit conversion): beyond any motor,
+#: sensor or readout by orders of magnitude
+LIMITS = {"force": (1e4, "N"), "voltage": (1e3, "V"), "speed": (1e5, "rad/s"), "thrust": (1e4, "N"),
+          "time": (1e8, "s")}
+
+
+def check_signals(m: Measurement, excitation: bool = True) -> None:
+    """A record the computations can use: physically possible magnitudes, a sampling rate the
+    rig can have (saying the likely unit mistake), an output that varies (not a dead sensor)
+    and (``excitation``) an input that excites the sensor. One FlexError line naming the file and column."""
+    col = {"time": m.columns.get("time", "time"), "u": m.columns.get(m.input_name, m.input_name),
+           "y": m.columns.get(m.output_name, m.output_name)}
+    for key, sig, a in (("time", "time", m.t), ("u", m.input_name, m.u), ("y", m.output_name, m.y)):
+        lim, unit = LIMITS[sig]
+        bad = np.flatnonzero(~(np.abs(a) <= lim))
+        if bad.size:
+            i = int(bad[0])
+            raise FlexError(f"{m.csv_path}: row {i + 1}, column {col[key]!r}: {sig} {a[i]:.4g} {unit} "
+                            f"is not physically possible for this rig (|{sig}| <= {lim:g} {unit}); "
+                            f"check the column and its unit")
+    dt = float(np.median(np.diff(m.t)))
+    rate, (lo, hi) = 1.0 / dt, RATE_RANGE[m.setup]
+    if not lo <= rate <= hi:
+        if lo <= rate * 1e3 <= hi:
+            hint = "time looks like milliseconds: give it in seconds"
+        elif lo <= rate * 1e6 <= hi:
+            hint = "time looks like microseconds: give it in seconds"
+        elif lo <= rate / 1e3 <= hi:
+            hint = "time looks like kiloseconds: give it in seconds"
+        else:
+            hint = "check the time column and its unit (seconds)"
+        raise FlexError(f"{m.csv_path}: column {col['time']!r}: the sampling rate {rate:.4g} Hz "
+                        f"(median step {dt:.4g}) is outside what a {m.setup} rig can have "
+                        f"({lo:g} Hz to {hi:g} Hz); {hint}")
+    units = {s: LIMITS[s][1] for s in LIMITS}
+    if np.ptp(m.y) <= 1e-12 * max(float(np.max(np.abs(m.y))), 1e-300):
+        raise FlexError(f"{m.csv_path}: column {col['y']!r}: the {m.output_name} is "
+                        f"{m.y[0]:.6g} {units[m.output_name]} in every row: no variation in the "
+                        f"signal (a dead sensor or a disconnected channel); nothing to compare with")
+    if excitation and np.ptp(m.u) <= 1e-12 * max(float(np.max(np.abs(m.u))), 1e-300):
+        raise FlexError(f"{m.csv_path}: column {col['u']!r}: the {m.input_name} is "
+                        f"{m.u[0]:.6g} {units[m.input_name]} in every row: the input never excites "
+                        f"the sensor, so there is nothing to diagnose")
 
 
 def write_bench(out_dir, name: str, t, force, voltage, excitation: float = 5.0, gain: float = 1.0,
