@@ -56,15 +56,52 @@ def converged(result, tol: float = 0.01, window: float = 1.0) -> bool:
 
 
 def convergence_reason(result, tol: float = 0.01, window: float = 1.0) -> str:
-    """Why :func:`converged` is False, in one line: the worst errors over the last window."""
+    """Why :func:`converged` is False, in one line: the worst errors over the last window,
+    and what they mean (a steady offset or a swing; for the flexible airframe, the thrust its
+    static hover needs against what the rigid-model controller commands)."""
     t = result.time
     sel = t >= t[-1] - window
     xe, ze = _end(result)
     ex = float(np.abs(result["x"][sel] - xe).max())
     ez = float(np.abs(result["z"][sel] - ze).max())
     ph = float(np.abs(result["phi"][sel]).max())
-    return (f"over the last {window:g} s of {t[-1]:g} s, |x - x_end| reaches {ex:.3g} m, "
+    text = (f"over the last {window:g} s of {t[-1]:g} s, |x - x_end| reaches {ex:.3g} m, "
             f"|z - z_end| {ez:.3g} m and |phi| {ph:.3g} rad (limits {tol:g} m, {tol:g} m, 0.05 rad)")
+    why = _why(result, sel, xe, ze, tol)
+    return f"{text}: {why}" if why else text
+
+
+def _flexible_params(result) -> FlexibleParams | None:
+    comp = result.system.components.get("airframe")
+    if comp is None or "Flexible" not in str(comp.fmu):
+        return None
+    fields = FlexibleParams.__dataclass_fields__
+    return FlexibleParams(**{k: float(v) for k, v in comp.parameters.items() if k in fields})
+
+
+def _why(result, sel, xe, ze, tol) -> str:
+    from flexfmu.errors import FlexError
+    from flexfmu.flight.flexible import hover_equilibrium
+
+    errs = {"x": result["x"][sel] - xe, "z": result["z"][sel] - ze}
+    name, e = max(errs.items(), key=lambda kv: float(np.abs(kv[1]).max()))
+    mean, swing = float(np.mean(e)), float(np.ptp(e))
+    if not np.all(np.isfinite(e)):
+        return "the flight diverged"
+    if abs(mean) <= tol or swing > abs(mean):
+        return f"{name} still swings by {swing:.3g} m over the window (an oscillation or a divergence)"
+    why = f"{name} settles {mean:+.3g} m from its goal (a steady offset, not a swing)"
+    p = _flexible_params(result)
+    if p is None or name != "z":
+        return why
+    try:
+        f, beta = hover_equilibrium(p)
+    except FlexError:
+        return why + f"; no static hover exists at K = {p.K:g} N m/rad"
+    cmd = float(result["f1"][0] + result["f2"][0])
+    return (why + f": at K = {p.K:g} N m/rad the static hover needs f1 + f2 = {2 * f:.4g} N with the "
+            f"arms at {beta:.3g} rad, the controller (rigid model, PD without integral action) "
+            f"commands {cmd:.4g} N at hover, and the {2 * f - cmd:.3g} N it lacks holds the craft low")
 
 
 def rel_percent(a, ref):
