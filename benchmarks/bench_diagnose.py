@@ -7,6 +7,11 @@ baseline and extended co-simulation through the FMUs, plots and report. Each pha
 
     python benchmarks/bench_diagnose.py            # 60 s at 1 kHz
     python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
+    python benchmarks/bench_diagnose.py --length 160 --rate 10000   # 1.6 M samples (issue 11, 7)
+
+It also prints the time per record second and per sample: a long, fast record is decimated to
+the rig's bandwidth (``flexfmu.diagnosis.diagnose.decimate``), so the time follows the record's
+length, not the logger's rate.
 """
 from __future__ import annotations
 
@@ -53,6 +58,7 @@ def main(argv=None) -> int:
         m = read(csv)
         t1 = time.perf_counter()
         d = D.diagnose(m)
+        m = d.measurement                        # decimated if the record is long and fast
         t2 = time.perf_counter()
         from flexfmu.diagnosis import replay
         sb = replay.write_bench_system(Path(tmp) / "baseline.toml", m, d.grid, d.baseline_config, "b")
@@ -68,7 +74,7 @@ def main(argv=None) -> int:
     out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
            "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
            "residuals_s": t3d - t3,
-           "fmu_steps": int(d.grid.t.size - 1), "machine": f"{platform.processor() or platform.machine()}, "
+           "fmu_steps": int(d.grid.t.size - 1), "decimation": d.extras.get("decimation"), "machine": f"{platform.processor() or platform.machine()}, "
            f"{os.cpu_count()} cpus, Python {platform.python_version()}"}
     print(f"diagnose a {args.length:g} s record at {args.rate:g} Hz ({t.size} samples) -> {d.cause}")
     for k in ("read_s", "fit_s", "fmu_runs_s", "report_s", "total_s"):
@@ -78,6 +84,14 @@ def main(argv=None) -> int:
     print(f"  residual diagnostics (part of report): {out['residuals_s']:.2f} s "
           f"(target under 1 s on one core -> ratio {out['residuals_s']:.2f})")
     print(f"  target: under 60 s on one core -> ratio total / 60 s = {out['total_s'] / 60:.2f}")
+    out["s_per_record_second"] = out["total_s"] / args.length
+    out["us_per_sample"] = out["total_s"] / t.size * 1e6
+    dec = out["decimation"]
+    print(f"  time per record: {out['s_per_record_second']:.3f} s per record second, "
+          f"{out['us_per_sample']:.1f} us per sample "
+          + (f"(decimated x{dec['factor']} to {dec['rate_used_hz']:g} Hz, {dec['samples_used']} samples: "
+             f"the rig's bandwidth)" if dec else "(not decimated: at most "
+             f"{D.DECIMATE_SAMPLES} samples or {2 * D.DECIMATE_RATE:g} Hz)"))
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0

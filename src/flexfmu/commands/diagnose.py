@@ -17,6 +17,10 @@ from flexfmu.diagnosis.diagnose import run_diagnosis
 from flexfmu.sensing.measurement import read
 
 
+#: records longer than this (samples) report their progress on stderr even when it is not a terminal
+LONG_RECORD = 100_000
+
+
 def register(sub):
     p = sub.add_parser(
         "diagnose", help="diagnose a measurement: the cause of the misfit, the extended model, the gain",
@@ -47,11 +51,18 @@ def run(args):
     except ImportError:  # pragma: no cover
         bar = None
 
-    def progress(cause, frac):
+    # on a terminal a bar; otherwise, for a long record, a line per stage and every 25 %
+    lines = not sys.stderr.isatty() and m.t.size > LONG_RECORD
+    said = {}
+
+    def progress(stage, frac):
         if bar is not None:
-            bar.set_postfix_str(cause)
+            bar.set_postfix_str(stage)
             bar.n = int(100 * frac)
             bar.refresh()
+        if lines and said.get(stage, -1) < int(4 * frac):
+            said[stage] = int(4 * frac)
+            print(f"flexfmu: diagnose {m.name}: {stage} {frac:.0%}", file=sys.stderr, flush=True)
 
     d, result = run_diagnosis(m, args.out, plots=not args.no_plots, progress=progress)
     if bar is not None:

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -204,7 +204,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     for i, c in enumerate(causes):
         fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints)
         if progress:
-            progress(c, (i + 1) / len(causes))
+            progress(f"fitting {c}", (i + 1) / len(causes))
     y_h = m.y[held]
     mse0 = float(np.mean((y_h - base_rec[held]) ** 2))
     preds = {c: grid.to_record(f.prediction) for c, f in fits.items()}
@@ -261,11 +261,48 @@ def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
                      {"thrust_curve": cfg}, cfg if cause != "none" else base_cfg, base_cfg, grid, extras)
 
 
+#: the bench rig's bandwidth: the clamped arm rings at 21.3 Hz and the readout samples at 50 Hz
+#: (1 kHz for impulses). A long record (more than DECIMATE_SAMPLES samples) sampled faster than
+#: 2 x DECIMATE_RATE is decimated (every k-th sample, as if the readout sampled slower) to about
+#: DECIMATE_RATE before the fits and replays, which then cost what the bandwidth needs, not what
+#: the logger's rate makes them cost; diagnosis.json and report.md say so ("decimation").
+DECIMATE_RATE = 1000.0
+DECIMATE_SAMPLES = 200_000
+
+
+def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
+    """``m`` itself, or every k-th sample of a long, fast bench record, with what was done."""
+    n = m.t.size
+    rate = 1.0 / float(np.median(np.diff(m.t)))
+    k = int(rate // DECIMATE_RATE)
+    if m.setup != "bench" or n <= DECIMATE_SAMPLES or k < 2:
+        return m, None
+    u = m.u[::k]
+    if replay.piecewise_constant(m.u):      # held input: a jump lands on the nearest kept sample
+        u = m.u[np.minimum(np.arange(0, n, k) + k // 2, n - 1)]   # (no bias: no sham delay)
+    d = replace(m, t=m.t[::k].copy(), u=u.copy(), y=m.y[::k].copy())
+    info = {"factor": k, "samples_in_record": int(n), "samples_used": int(d.t.size),
+            "record_rate_hz": rate, "rate_used_hz": rate / k,
+            "reason": (f"the record has {n} samples at {rate:.4g} Hz; the rig's bandwidth (21.3 Hz arm "
+                       f"resonance, 50 Hz readout) needs {DECIMATE_RATE:g} Hz, so every {k}th sample "
+                       f"is used")}
+    return d, info
+
+
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
-    """Diagnose a measurement (vectorised models only; :func:`run_diagnosis` adds the FMU runs)."""
+    """Diagnose a measurement (vectorised models only; :func:`run_diagnosis` adds the FMU runs).
+
+    A long, fast bench record is decimated to the rig's bandwidth first (:func:`decimate`);
+    the returned diagnosis holds the measurement it used and says so in ``as_json()``."""
     check_signals(m)                         # a dead sensor, no excitation, a unit mistake: one line
+    m, info = decimate(m)
+    if info and progress:
+        progress(f"decimated {info['samples_in_record']} -> {info['samples_used']} samples", 0.0)
     if m.setup == "bench":
-        return diagnose_bench(m, progress=progress)
+        d = diagnose_bench(m, progress=progress)
+        if info:
+            d.extras["decimation"] = info
+        return d
     if m.setup == "rotor":
         return diagnose_rotor(m, progress=progress)
     raise FlexError(f"{m.rig_path}: setup {m.setup!r} cannot be diagnosed")
@@ -280,6 +317,7 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
     """
     check_target(Path(out))                  # refuse a bad --out before the long work
     d = diagnose(m, progress=progress)
+    m = d.measurement                        # decimated if the record was long and fast
     with output_dir(out, "diagnose") as tmp:
         name = m.output_name
         if m.setup == "bench":
@@ -292,8 +330,11 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
                                            f"Baseline model of {m.name} (quadratic through the origin)")
             se = replay.write_rotor_system(tmp / "extended.toml", m, d.grid, d.config,
                                            f"Extended model of {m.name}: cause {d.cause}")
-        fb = replay.run(sb, d.grid, name, fmu_dir)
-        fe = replay.run(se, d.grid, name, fmu_dir)
+        def stage(label):
+            return (lambda f: progress(label, f)) if progress else None
+
+        fb = replay.run(sb, d.grid, name, fmu_dir, progress=stage("co-simulating the baseline"))
+        fe = replay.run(se, d.grid, name, fmu_dir, progress=stage("co-simulating the extension"))
         for fn, v in (("baseline.csv", fb), ("extended.csv", fe)):
             np.savetxt(tmp / fn, np.column_stack([m.t, v]), delimiter=",", header=f"time,{name}",
                        comments="", fmt="%.12g")

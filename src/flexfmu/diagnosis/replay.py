@@ -310,10 +310,11 @@ def write_rotor_system(path: Path, m: Measurement, grid: Grid, cfg: RotorConfig,
         {"u": "playback.u1", "thrust": "rotors.f1"})
 
 
-def run(path: Path, grid: Grid, output: str, fmu_dir: Path | None = None) -> np.ndarray:
-    """Run a replay system file on the fmpy master; the output on the record's times."""
+def run(path: Path, grid: Grid, output: str, fmu_dir: Path | None = None, progress=None) -> np.ndarray:
+    """Run a replay system file on the fmpy master; the output on the record's times.
+    ``progress(fraction)`` is called now and then if given."""
     s = loader.load(path)
-    r = master.simulate(s, fmu_dir=fmu_dir)
+    r = master.simulate(s, fmu_dir=fmu_dir, progress=progress)
     v = np.asarray(r[output], float)
     if v.size != grid.t.size:
         raise FlexError(f"{path}: the replay returned {v.size} points, the grid has {grid.t.size}")

@@ -417,6 +417,9 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
           f"| baseline rmse (nrmse) | {_fmt(b.get('rmse'))} ({_fmt(b.get('nrmse'))}) |",
           f"| extended rmse (nrmse) | {_fmt(e.get('rmse'))} ({_fmt(e.get('nrmse'))}) |",
           f"| held-out gain, 1 - extended/baseline rmse | {_fmt(d.get('gain'))} |", ""]
+    if d.get("decimation"):
+        L += [f"Decimated: {d['decimation']['reason']} "
+              f"({d['decimation']['samples_used']} samples at {_fmt(d['decimation']['rate_used_hz'])} Hz).", ""]
     if cause == "none":
         L += ["No extension beat the baseline on the held-out data by more than the noise explains.", ""]
 
