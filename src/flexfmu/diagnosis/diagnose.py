@@ -274,7 +274,7 @@ def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
     """``m`` itself, or every k-th sample of a long, fast bench record, with what was done."""
     n = m.t.size
     rate = 1.0 / float(np.median(np.diff(m.t)))
-    k = int(rate // DECIMATE_RATE)
+    k = int(rate / DECIMATE_RATE + 1e-6)     # 9999.9999 Hz is 10 kHz
     if m.setup != "bench" or n <= DECIMATE_SAMPLES or k < 2:
         return m, None
     u = m.u[::k]

@@ -116,7 +116,14 @@ def column(path: Path, header: list[str], rows: list[list[str]], name: str, what
         shown = ", ".join(repr(h) for h in header if h)
         raise FlexError(f"{path}: column {name!r} ({what}) not found; the header has {shown}")
     j = header.index(name)
-    out = np.empty(len(rows))
+    cells = [r[j] if j < len(r) else "" for r in rows]
+    try:                                 # fast path: numpy parses the text (a 1.6 M-row record)
+        out = np.array(cells, dtype=float)
+        if np.all(np.isfinite(out)):
+            return out
+    except ValueError:
+        pass
+    out = np.empty(len(rows))            # the slow path finds the row and says what is wrong
     for i, r in enumerate(rows):
         cell = r[j].strip() if j < len(r) else ""
         if cell == "":
