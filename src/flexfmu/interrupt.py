@@ -9,7 +9,9 @@ model failure. Two mechanisms stop that, at the root:
   handler that records the interrupt; inside :func:`deferred` (the master's
   FMU calls) the handler only records it, so no FMU ever sees it, and the
   master raises KeyboardInterrupt at its next safe point (:func:`check`);
-  outside, the handler raises KeyboardInterrupt at once, as Python's does;
+  outside, the handler raises KeyboardInterrupt at once, as Python's does
+  (and so does a second Ctrl-C, should an FMU's step never return; the
+  FMU's resulting error is then recognised by :func:`caused`);
 * :func:`caused` tells the master whether an FMU failure is an interrupt in
   disguise (a SIGINT was recorded, or the FMU's log names KeyboardInterrupt),
   for callers that did not install the handler (the Python API).
@@ -26,8 +28,9 @@ _state = {"pending": False, "defer": 0, "installed": False}
 
 
 def _handler(signum, frame):
+    again = _state["pending"]
     _state["pending"] = True
-    if not _state["defer"]:
+    if not _state["defer"] or again:     # a second Ctrl-C breaks out of an FMU that never returns
         raise KeyboardInterrupt
 
 
