@@ -202,3 +202,15 @@ def test_unpack_is_keyed_by_content_and_removes_parts_of_killed_processes(tmp_pa
     with pytest.raises(FlexError, match="no modelDescription.xml"):
         unpack.unpacked(d, "fmu", required="modelDescription.xml")
     assert {p.name for p in unpack.root().glob(".part-*")} == {mine.name}   # a failed unpack leaves none
+
+
+def test_killed_builds_leave_nothing_behind(tmp_path):
+    from flexfmu.fmu import build
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".build_Rotors_{dead.pid}_x_y"
+    live = tmp_path / f".build_Rotors_{os.getpid()}_abc"
+    stale.mkdir()
+    live.mkdir()
+    build._sweep_stale_builds(tmp_path)
+    assert not stale.exists() and live.exists()

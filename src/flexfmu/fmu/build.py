@@ -15,6 +15,7 @@ import contextlib
 import io
 import logging
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -82,7 +83,8 @@ def _build_into_cache(name: str) -> Path:
     script = wrapper_script(name)
     cache.mkdir(parents=True, exist_ok=True)
     logging.getLogger("pythonfmu").setLevel(logging.WARNING)
-    with tempfile.TemporaryDirectory(prefix=f".build_{name}_", dir=cache) as tmp:
+    _sweep_stale_builds(cache)
+    with tempfile.TemporaryDirectory(prefix=f".build_{name}_{os.getpid()}_", dir=cache) as tmp:
         tmp = Path(tmp)
         part = tmp / f"{name}.fmu"
         with contextlib.redirect_stdout(io.StringIO()):
@@ -91,6 +93,21 @@ def _build_into_cache(name: str) -> Path:
                                  canHandleVariableCommunicationStepSize="true")
         os.replace(part, target)            # atomic: a concurrent builder wrote the same bytes
     return target
+
+
+def _sweep_stale_builds(cache: Path) -> None:
+    """Remove the build folders of killed builds (``.build_<name>_<pid>_*`` whose process is gone)."""
+    for p in cache.glob(".build_*"):
+        m = re.match(r"\.build_[A-Za-z0-9]+_(\d+)_", p.name)
+        if not m:
+            continue
+        pid = int(m.group(1))
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(p, ignore_errors=True)
+        except PermissionError:
+            pass
 
 
 def build_one(name: str, out: Path | None = None, force: bool = False) -> Path:
