@@ -434,6 +434,9 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
           f"| held-out gain, 1 - extended/baseline rmse | {_fmt(d.get('gain'))} |", ""]
     if d.get("scoring"):
         L += [f"Scoring: {d['scoring']}.", ""]
+    if d.get("decimation"):
+        L += [f"Decimated: {d['decimation']['reason']} "
+              f"({d['decimation']['samples_used']} samples at {_fmt(d['decimation']['rate_used_hz'])} Hz).", ""]
     if cause == "none":
         why = d.get("none_reason")
         L += [f"No extension: {why}." if why else
