@@ -37,12 +37,14 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("command", ["diagnose", "characterise"])
+# a constant force is characterise's quiet record (its noise power), so that pair is not an error
+PAIRS = [(c, cmd) for c in CASES for cmd in ("diagnose", "characterise")
+         if not (cmd == "characterise" and c == "zero_force")]
+
+
+@pytest.mark.parametrize("case, command", PAIRS)
 def test_degenerate_bench_record_is_one_line(tmp_path, capsys, case, command):
     edit, needles = CASES[case]
-    if command == "characterise" and case == "zero_force":
-        pytest.skip("a constant force is characterise's quiet record (noise power)")
     csv_path = _bench(tmp_path, case, edit)
     out = tmp_path / "out"
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}

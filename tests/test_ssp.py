@@ -37,7 +37,7 @@ def test_archive_layout_and_schema(t3_ssp):
 
     root, names = _ssd(t3_ssp)
     assert sorted(names) == ["SystemStructure.ssd", "resources/Controller.fmu",
-                             "resources/FlexibleAirframe.fmu", "resources/ReadoutParams.fmu",
+                             "resources/FlexibleAirframe.fmu", "resources/Readout.fmu",
                              "resources/Rotors.fmu", "resources/StrainSensor.fmu",
                              "resources/Trajectory.fmu"]     # one FMU file per model, shared
     ssd = read_ssd(str(t3_ssp))            # validates against the SSP 1.0 schema
