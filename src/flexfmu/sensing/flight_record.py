@@ -31,7 +31,7 @@ import numpy as np
 
 from flexfmu._toml import inline_table, toml_value
 from flexfmu.errors import FlexError
-from flexfmu.sensing.measurement import column, read_table
+from flexfmu.sensing.measurement import column, columns_table, read_table, time_column
 
 #: inputs: rotor commands or thrust commands
 INPUTS = {"u": ("u1", "u2"), "f": ("f1_cmd", "f2_cmd")}
@@ -77,12 +77,7 @@ def _number(rig_path, where, value, positive=False) -> float:
 
 def read_flight(csv_path: Path, rig_path: Path, rig: dict) -> FlightRecord:
     """Read a flight record whose rig file ``rig`` (already parsed) says ``setup = "flight"``."""
-    cols = rig.get("columns", {})
-    if not isinstance(cols, dict):
-        raise FlexError(f"{rig_path}: [columns] must be a table")
-    for k, v in cols.items():
-        if not isinstance(v, str):
-            raise FlexError(f"{rig_path}: [columns] {k} must be a column name (text), got {v!r}")
+    cols = columns_table(rig_path, rig)
     header, rows = read_table(csv_path)
     if len(rows) < 10:
         raise FlexError(f"{csv_path}: a flight record needs at least 10 data rows, has {len(rows)}")
@@ -92,12 +87,7 @@ def read_flight(csv_path: Path, rig_path: Path, rig: dict) -> FlightRecord:
         raise FlexError(f"{csv_path}: no input columns: a flight record needs u1 and u2 "
                         f"(rotor commands [rad2/s2]) or f1_cmd and f2_cmd (thrust commands [N])")
     kind = kinds[0]
-    t = column(csv_path, header, rows, name_of["time"], "time [s]")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.flatnonzero(dt <= 0)[0])
-        raise FlexError(f"{csv_path}: row {i + 2}, column {name_of['time']!r}: time {t[i + 1]:g} s does not "
-                        f"increase (previous row {t[i]:g} s)")
+    t = time_column(csv_path, header, rows, name_of["time"])
     inputs = {s: column(csv_path, header, rows, name_of[s], s) for s in INPUTS[kind]}
     outputs = {s: column(csv_path, header, rows, name_of[s], f"{s} [{u}]")
                for s, u in OUTPUTS.items() if name_of[s] in header}

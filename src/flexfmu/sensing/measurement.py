@@ -164,6 +164,28 @@ def _number(rig_path: Path, where: str, value, positive: bool = False, nonzero: 
     return float(value)
 
 
+def columns_table(rig_path: Path, rig: dict) -> dict:
+    """The rig's ``[columns]`` table (signal -> CSV header), checked: a table of names."""
+    cols = rig.get("columns", {})
+    if not isinstance(cols, dict):
+        raise FlexError(f"{rig_path}: [columns] must be a table")
+    for k, v in cols.items():
+        if not isinstance(v, str):
+            raise FlexError(f"{rig_path}: [columns] {k} must be a column name (text), got {v!r}")
+    return cols
+
+
+def time_column(path: Path, header, rows, name: str) -> np.ndarray:
+    """The time column [s], checked to increase strictly; the error names the row."""
+    t = column(path, header, rows, name, "time [s]")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0])
+        raise FlexError(f"{path}: row {i + 2}, column {name!r}: time {t[i + 1]:g} s does not "
+                        f"increase (previous row {t[i]:g} s)")
+    return t
+
+
 def read(csv_path, rig_path=None) -> Measurement:
     """Read a bench or rotor record ``csv_path`` with its rig file (default: the .toml beside
     it); :func:`flexfmu.sensing.records.read` reads every setup, flights included."""
@@ -178,23 +200,13 @@ def read(csv_path, rig_path=None) -> Measurement:
                         f"flexfmu.sensing.records.read (flexfmu.read_measurement)")
     if setup not in SETUPS:
         raise FlexError(f"{rig_path}: setup = {setup!r} unknown; use one of {', '.join(SETUPS + ('flight',))}")
-    cols = rig.get("columns", {})
-    if not isinstance(cols, dict):
-        raise FlexError(f"{rig_path}: [columns] must be a table")
+    cols = columns_table(rig_path, rig)
     inp, out = SIGNALS[setup]
     names = {s: cols.get(s, s) for s in ("time", inp, out)}
-    for s, n in names.items():
-        if not isinstance(n, str):
-            raise FlexError(f"{rig_path}: [columns] {s} must be a column name (text), got {n!r}")
     header, rows = read_table(csv_path)
     if len(rows) < 2:
         raise FlexError(f"{csv_path}: needs at least two data rows, has {len(rows)}")
-    t = column(csv_path, header, rows, names["time"], "time [s]")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.flatnonzero(dt <= 0)[0])
-        raise FlexError(f"{csv_path}: row {i + 2}, column {names['time']!r}: time {t[i + 1]:g} s does not "
-                        f"increase (previous row {t[i]:g} s)")
+    t = time_column(csv_path, header, rows, names["time"])
     u = column(csv_path, header, rows, names[inp], inp)
     y = column(csv_path, header, rows, names[out], out)
     m = Measurement(name=csv_path.stem, setup=setup, csv_path=csv_path, rig_path=rig_path, t=t, u=u, y=y,
