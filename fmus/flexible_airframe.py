@@ -37,7 +37,8 @@ class FlexibleAirframe(AirframeSlave):
         p = FlexibleParams(self.m_b, self.J_b, self.m_a, self.J_a, self.l_h, self.l_a,
                            self.K, self.c, self.g)
         b1, b2 = (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
-        return Model(p, x0=self.x0, z0=self.z0, phi0=self.phi0, beta1_0=b1, beta2_0=b2)
+        return Model(p, x0=self.x0, z0=self.z0, phi0=self.phi0, beta1_0=b1, beta2_0=b2,
+                     vx0=self.vx0, vz0=self.vz0, omega0=self.omega0)
 
     def do_step(self, current_time, step_size):
         ok = super().do_step(current_time, step_size)

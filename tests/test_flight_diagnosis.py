@@ -4,6 +4,7 @@ simulator written in this file (scipy solve_ivp, its own PD controller, drag and
 centre-of-mass offset the project's FMUs do not have) must be named and measured."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -209,5 +210,14 @@ def test_cli_writes_every_output_column(tmp_path, fmu_dir):
     assert main(["diagnose", str(p), "--out", str(tmp_path / "o")]) == 0
     header = (tmp_path / "o" / "extended.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", "x", "z", "phi", "acc_x", "acc_z", "gyro", "v1", "v2"]
-    assert {"report.md", "outputs.png", "residuals.png", "diagnosis.json"} <= {
-        q.name for q in (tmp_path / "o").iterdir()}
+    assert {"report.md", "outputs.png", "residuals.png", "diagnosis.json", "baseline.toml",
+            "extended.toml"} <= {q.name for q in (tmp_path / "o").iterdir()}
+    j = json.loads((tmp_path / "o" / "diagnosis.json").read_text())
+    # the CSVs come from the system files on the fmpy master; the scores from the vectorised replay
+    assert j["fmu_vs_vectorised_max"] < 0.5
+    # and the written system file runs again to the same outputs
+    import flexfmu
+    r = flexfmu.simulate(flexfmu.load_system(tmp_path / "o" / "extended.toml"))
+    ext = np.loadtxt(tmp_path / "o" / "extended.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(r["gyro"], ext[:, header.index("gyro")], rtol=0, atol=1e-9)
+    assert "k2" in j["parameters"] and "RotorsEffects" in (tmp_path / "o" / "extended.toml").read_text()

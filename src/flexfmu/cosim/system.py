@@ -179,7 +179,7 @@ def parse(data: dict, path: Path | None = None) -> System:
             if isinstance(v, bool):
                 continue
             if isinstance(v, str):
-                if k == "file" and v and path is not None and not Path(v).is_absolute():
+                if (k == "file" or k.endswith("_file")) and v and path is not None and not Path(v).is_absolute():
                     params[k] = str((Path(path).resolve().parent / v).resolve())   # relative to this file
                 continue
             if not isinstance(v, (int, float)) or not math.isfinite(v):

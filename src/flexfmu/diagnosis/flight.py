@@ -77,6 +77,8 @@ class FlightDiagnosis:
     contributions: dict = field(default_factory=dict)
     not_identifiable: dict = field(default_factory=dict)
     scores: dict = field(default_factory=dict)
+    replays: dict = field(default_factory=dict)    # name -> (model parameters, IMU biases, start states)
+    starts: np.ndarray | None = None              # window start samples
 
     def as_json(self) -> dict:
         h = self.heldout_mask
@@ -179,12 +181,17 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     imu = [k for k in ("acc_x", "acc_z", "gyro") if k in names]
     starts = fm.StartStateFit(record, base, win, names, noise)
 
-    def predict(params):
+    def predict(params, nuisances: bool = False):
         """The replay with the IMU biases as nuisance offsets (the mean residual over the fit
-        windows: every IMU has a bias, 20 mg and 0.5 dps for the ICM-42688-P)."""
+        windows: every IMU has a bias, 20 mg and 0.5 dps for the ICM-42688-P) and the start
+        states refined; with ``nuisances`` also (biases, refined start states)."""
         pr = fm.replay(record, params, win, names)
+        bias = {}
         for k in imu:
-            pr[k] = pr[k] + float(np.mean(y[k][fit_m] - pr[k][fit_m]))
+            bias[k] = float(np.mean(y[k][fit_m] - pr[k][fit_m]))
+            pr[k] = pr[k] + bias[k]
+        if nuisances:
+            return starts.correct(y, pr), bias, win.x0 + starts.refine(y, pr)
         return starts.correct(y, pr)
 
     p0 = predict(base)
@@ -269,18 +276,44 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
                         "parameters": fits[c][0]})
     if progress:
         progress("done", 1.0)
+    p_ext = _params_of(base, list(params), list(params.values())) if params else base
+    _, b0, x00 = predict(base, nuisances=True)
+    _, b1, x01 = predict(p_ext, nuisances=True)
     return FlightDiagnosis(record=record, cause=cause, confidence=conf, parameters=params,
                            baseline=p0, extended=ext, heldout_mask=held_m, noise=noise,
                            window=window, window_why=why, state_estimation=win.how,
                            ranking=ranking, evidence=evidence, contributions=contributions,
-                           not_identifiable=no)
+                           not_identifiable=no,
+                           replays={"baseline": (base, b0, x00), "extended": (p_ext, b1, x01)},
+                           starts=win.starts)
 
 
-def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True) -> dict:
-    """diagnosis.json, baseline.csv, extended.csv (every output column), report.md and plots."""
+def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True, fmus: bool = True,
+                  fmu_dir: Path | None = None) -> dict:
+    """diagnosis.json, baseline.csv, extended.csv (every output column), the replay system
+    files, report.md and plots. With ``fmus`` the CSVs come from the system files run on the
+    fmpy master (:mod:`flexfmu.diagnosis.flight_replay`), and ``fmu_vs_vectorised_max`` says
+    how far they are from the vectorised replay the scores come from (in noise levels)."""
     rec = d.record
     result = d.as_json()
     names = list(rec.outputs)
+    if fmus and d.replays:
+        from flexfmu.diagnosis import flight_replay
+        dev = 0.0
+        for kind in ("baseline", "extended"):
+            params, bias, x0 = d.replays[kind]
+            path = flight_replay.write_system(
+                tmp / f"{kind}.toml", rec, params, d.starts, x0, bias,
+                f"{kind.capitalize()} flight model of {rec.name}" + (f": cause {d.cause}" if kind == "extended" else ""))
+            fmu = flight_replay.run(path, rec, fmu_dir)
+            vec = d.baseline if kind == "baseline" else d.extended
+            dev = max(dev, max(float(np.max(np.abs(fmu[k] - vec[k]))) / d.noise[k] for k in names))
+            if kind == "baseline":
+                d.baseline = fmu
+            else:
+                d.extended = fmu
+        result["fmu_vs_vectorised_max"] = dev
+        result["fmu_vs_vectorised_unit"] = "noise levels (largest over the outputs and samples)"
     for fn, pred in (("baseline.csv", d.baseline), ("extended.csv", d.extended)):
         np.savetxt(tmp / fn, np.column_stack([rec.t] + [pred[k] for k in names]), delimiter=",",
                    header=",".join(["time"] + names), comments="", fmt="%.12g")

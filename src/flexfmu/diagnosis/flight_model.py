@@ -246,10 +246,14 @@ class StartStateFit:
         a[~self.valid] = 0.0
         return a.reshape(a.shape[0], -1)
 
+    def refine(self, y: dict, pred: dict) -> np.ndarray:
+        """(windows, 6): the change of each window's start state that fits ``y`` best."""
+        r = self._stack(y) - self._stack(pred)
+        return np.linalg.solve(self.JtJ, np.einsum("wsi,ws->wi", self.J, r)[..., None])[..., 0]
+
     def correct(self, y: dict, pred: dict) -> dict:
         """``pred`` with each window's start state refined to the data ``y``."""
-        r = self._stack(y) - self._stack(pred)
-        delta = np.linalg.solve(self.JtJ, np.einsum("wsi,ws->wi", self.J, r)[..., None])[..., 0]
+        delta = self.refine(y, pred)
         corr = np.einsum("wsi,wi->ws", self.J, delta).reshape(len(self.win.starts), -1, len(self.names))
         out = {k: v.copy() for k, v in pred.items()}
         for j, k in enumerate(self.names):

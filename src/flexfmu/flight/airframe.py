@@ -31,6 +31,13 @@ class Airframe:
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:  # pragma: no cover
         raise NotImplementedError
 
+    def restart(self, x, z, phi, vx, vz, omega) -> None:
+        """Put the body at a given pose and velocity (multiple shooting); hinge states, if
+        any, are kept."""
+        self.state[:3] = [x, z, phi]
+        n = len(self.state) // 2
+        self.state[n:n + 3] = [vx, vz, omega]
+
     def step(self, f1: float, f2: float, h: float, t: float = float("nan")) -> None:
         """Advance the state by h [s] with constant thrusts f1, f2 [N]."""
         if not (math.isfinite(f1) and math.isfinite(f2)):

@@ -48,20 +48,25 @@ def arm_moments(phi, ax, az, alpha, f1, f2, L: float, g: float, m_a: float, J_a:
 
 class RigidAirframe(Airframe):
     def __init__(self, p: RigidParams = RigidParams(), x0=1.0, z0=1.0, phi0=0.0,
-                 vx0=0.0, vz0=0.0, omega0=0.0, m_a=0.13, J_a=0.00026, l_a=0.1542):
+                 vx0=0.0, vz0=0.0, omega0=0.0, m_a=0.13, J_a=0.00026, l_a=0.1542,
+                 drag: float = 0.0, cog: float = 0.0):
+        """``drag`` [N s/m] and ``cog`` [m] as in :func:`rates` (0: Eq. 3.36)."""
         self.p = p
+        self.drag, self.cog = drag, cog
         self.m_a, self.J_a, self.l_a = m_a, J_a, l_a
         self.state = [x0, z0, phi0, vx0, vz0, omega0]
 
     def derivatives(self, y, f1, f2):
         """Eq. 3.36 as a first-order system (x, z, phi, vx, vz, omega)."""
         _, _, phi, vx, vz, om = y
-        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, sin=math.sin, cos=math.cos)
+        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, self.drag, self.cog,
+                              sin=math.sin, cos=math.cos)
         return [vx, vz, om, ax, az, alpha]
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, vx, vz, om = self.state
-        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, sin=math.sin, cos=math.cos)
+        ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, self.drag, self.cog,
+                              sin=math.sin, cos=math.cos)
         m1, m2 = arm_moments(phi, ax, az, alpha, f1, f2, self.p.L, self.p.g, self.m_a, self.J_a,
                              self.l_a, sin=math.sin, cos=math.cos)
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=0.0, beta2=0.0,

@@ -25,7 +25,7 @@ UNITS = {
     "s": dict(s=1), "m": dict(m=1), "rad": dict(rad=1), "kg": dict(kg=1),
     "m/s": dict(m=1, s=-1), "m/s2": dict(m=1, s=-2), "rad/s": dict(rad=1, s=-1),
     "rad/s2": dict(rad=1, s=-2), "rad2/s2": dict(rad=2, s=-2), "N": dict(kg=1, m=1, s=-2),
-    "N.m": dict(kg=1, m=2, s=-2), "N.s": dict(kg=1, m=1, s=-1), "N.s2": dict(kg=1, m=1), "N.m/rad": dict(kg=1, m=2, s=-2, rad=-1),
+    "N.m": dict(kg=1, m=2, s=-2), "N.s": dict(kg=1, m=1, s=-1), "N.s/m": dict(kg=1, s=-1), "N.s2": dict(kg=1, m=1), "N.m/rad": dict(kg=1, m=2, s=-2, rad=-1),
     "N.m.s/rad": dict(kg=1, m=2, s=-1, rad=-1), "kg.m2": dict(kg=1, m=2),
     "N.s2/rad2": dict(kg=1, m=1, rad=-2), "1/s": dict(s=-1), "1/s2": dict(s=-2),
     "V": dict(kg=1, m=2, s=-3, A=-1), "V/s": dict(kg=1, m=2, s=-4, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from flexfmu.flight.controller import control
 from flexfmu.flight.params import ControllerGains, ControllerParams, hover_thrust
 from flexfmu.flight.rotor_effects import RotorEffects, RotorEffectsParams
@@ -127,6 +129,12 @@ class AirframeSlave(FlexSlave):
         self.port("x0", "parameter", "m", "initial x", 1.0)
         self.port("z0", "parameter", "m", "initial z", 1.0)
         self.port("phi0", "parameter", "rad", "initial pitch angle", 0.0)
+        self.port("vx0", "parameter", "m/s", "initial velocity x", 0.0)
+        self.port("vz0", "parameter", "m/s", "initial velocity z", 0.0)
+        self.port("omega0", "parameter", "rad/s", "initial angular velocity", 0.0)
+        self.text("restarts_file", "multiple shooting: CSV with columns time, x, z, phi, vx, vz, omega; "
+                  "at the end of a step reaching a listed time the body is put at that pose and "
+                  "velocity (hinges kept). Empty (default): no restarts", "")
         self.port("f1", "input", "N", "thrust of rotor 1 (left)", hover_thrust())
         self.port("f2", "input", "N", "thrust of rotor 2 (right)", hover_thrust())
         for n, u, d in _AIRFRAME_OUT:
@@ -138,6 +146,7 @@ class AirframeSlave(FlexSlave):
 
     def initialise(self):
         self.model = self.make_model()
+        self._restarts = _read_restarts(self.restarts_file) if self.restarts_file else None
         self._publish()
 
     def _publish(self):
@@ -148,9 +157,21 @@ class AirframeSlave(FlexSlave):
         t = current_time
         self.guarded(self.model.step, self.f1, self.f2, step_size, t, what="airframe step", t=t)
         self.time = current_time + step_size
+        if self._restarts is not None:
+            times, states = self._restarts
+            i = int(np.searchsorted(times, self.time - 1e-9 * step_size))
+            if i < times.size and abs(times[i] - self.time) <= 1e-9 * max(step_size, 1.0):
+                self.model.restart(*states[i])
         self._publish()
         self.check_outputs(self.time)
         return True
+
+
+def _read_restarts(path: str):
+    """(times, states) of an airframe's multiple-shooting restart file (the ``restarts_file`` parameter)."""
+    from flexfmu.sensing.playback import read_column
+    cols = [read_column(path, c) for c in ("x", "z", "phi", "vx", "vz", "omega")]
+    return cols[0].time, np.column_stack([c.values for c in cols])
 
 
 class ControllerSlave(FlexSlave):
