@@ -18,15 +18,21 @@ gain          ``sensor.GF`` scaled by ``gain``                          1
 offset_drift  ``readout.offset`` [V] and ``readout.drift`` [V/s]        2
 delay         ``readout.delay`` [s] (transport delay)                   1
 nonlinearity  ``sensor.GF`` scale and ``sensor.nonlinearity2/3``        3
-hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          3
-              ``hysteresis_span``, ``hysteresis_shape``
-              (Prandtl-Ishlinskii, 8 plays)
+hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          5
+              ``hysteresis_span``, ``hysteresis_shape`` (Prandtl-
+              Ishlinskii, 8 plays), its branch gain (``sensor.GF``)
+              and the loop's offset (``readout.offset``: the plays'
+              state at the start of a record is not known)
 creep         StrainSensorCreep: ``creep_amplitude``, ``creep_tau``     2
               (one Prony term)
 resonance     ``arm.f_d`` [Hz], ``arm.log_decrement`` of the rig         2
 ============  =======================================================  ==========
 
-``nonlinearity`` contains ``gain`` (nested); the others are not nested.
+``nonlinearity`` and ``hysteresis`` contain ``gain`` (nested); the others are not nested.
+
+Pairs (:func:`fit_pair`): two candidates at once, their changes merged into one configuration
+(hysteresis and creep: StrainSensorHysteresisCreep; two GF scales multiply), fitted jointly
+from the two single fits' parameters.
 
 Fitting: least squares of the simulated output against the measured one on
 the fitting part of the record (:func:`fit`): a coarse grid over the
@@ -52,7 +58,9 @@ SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
 
 BENCH_CAUSES = ("gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep", "resonance")
 #: cause -> causes it contains (an extension that can reproduce the other exactly)
-NESTED = {"nonlinearity": ("gain",)}
+NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
+#: pairs that are one model twice (a gain inside a gain): not tried as pairs
+_NO_PAIR = {frozenset(("gain", "nonlinearity")), frozenset(("gain", "hysteresis"))}
 
 
 @dataclass
@@ -167,6 +175,8 @@ class Fit:
     config: Config
     prediction: np.ndarray      # on the grid
     train_rmse: float = math.nan
+    theta: tuple = ()           # the fitted parameter vector (the start of a pair's fit)
+    parts: tuple = ()           # a pair: the two causes, larger contribution first
     ok: bool = True
     message: str = ""
 
@@ -204,12 +214,15 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
         "hysteresis": _Spec(
-            "hysteresis", ("fraction", "span", "shape"), ([-1.0, 0.005, -3.0], [1.0, 2.0, 3.0]),
-            [[f, s, q] for s in (0.03, 0.1, 0.3, 0.8) for f in (-0.1, 0.05, 0.2) for q in (0.0, -1.5)],
+            "hysteresis", ("fraction", "span", "shape", "branch_gain", "offset"),
+            ([-1.0, 0.005, -3.0, 0.2, -1.0], [1.0, 2.0, 3.0, 5.0, 1.0]),
+            [[f, s, q, 1.0, 0.0] for s in (0.03, 0.1, 0.3, 0.8) for f in (-0.1, 0.05, 0.2) for q in (0.0, -1.5)],
             lambda th: Config(sensor_variant="hysteresis",
                               sensor={"hysteresis_fraction": th[0], "hysteresis_span": th[1],
-                                      "hysteresis_shape": th[2]}),
-            lambda th: {"fraction": th[0], "span": th[1], "shape": th[2]}),
+                                      "hysteresis_shape": th[2], "GF": GF * th[3]},
+                              readout={"offset": th[4]}),
+            lambda th: {"fraction": th[0], "span": th[1], "shape": th[2], "branch_gain": th[3],
+                        "offset": th[4]}),
         "creep": _Spec(
             "creep", ("amplitude", "log10_tau"),
             ([-0.5, math.log10(2 * h)], [0.9, math.log10(max(4 * h, 2.0 * duration))]),
@@ -270,6 +283,8 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     if cause == "offset_drift":
         # offset and drift are referred to the bridge output: the recorded scale over the gain
         x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)]) / chain.gain
+    if cause == "hysteresis":
+        x_scale[4] = scale / chain.gain
     try:
         res = least_squares(residual, best, bounds=(lo, hi), x_scale=x_scale, method="trf",
                             max_nfev=(12 if cause == "hysteresis" else 25) * len(best), xtol=1e-8, ftol=1e-10)
@@ -281,7 +296,7 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     pred = chain.voltage(cfg)
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
     params = {k: float(v) for k, v in spec.report(th).items()}
-    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok, msg)
+    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th))
 
 
 def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2) -> list:
@@ -321,11 +336,108 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
             p = np.asarray(hysteresis.uniform_model(1.0, r[-1] * n / (n - 1) if n > 1 else 1.0, n, shape).p)
             H = hysteresis.weighted_sum(W, p)                   # the fully hysteretic strain
             dv = (volts(0.9 * eps + 0.1 * H) - v0) / 0.1
-            den = float(dv @ dv)
-            if den <= 0:
+            # the fraction and the branch gain, linearly: y - v0 ~ f dv + (g - 1) v0
+            # and the offset of the loop (the play states at the start are not known): a constant
+            X = np.column_stack([dv, v0, np.ones_like(v0)])
+            if float(dv @ dv) <= 0:
                 continue
-            f = float(np.clip(dv @ (y - v0) / den, -1.0, 1.0))
-            cost = float(np.sum((y - v0 - f * dv) ** 2))
-            scored.append((cost, [f, span, shape]))
+            (f, g1, c), *_ = np.linalg.lstsq(X, y - v0, rcond=None)
+            f, g = float(np.clip(f, -1.0, 1.0)), float(np.clip(1.0 + g1, 0.2, 5.0))
+            cost = float(np.sum((y - v0 - f * dv - (g - 1.0) * v0 - c) ** 2))
+            scored.append((cost, [f, span, shape, g, float(np.clip(c / chain.gain, -1.0, 1.0))]))
     scored.sort(key=lambda c: c[0])
-    return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0]]
+    return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0, 1.0, 0.0]]
+
+
+def can_pair(a: str, b: str) -> bool:
+    """True if ``a`` and ``b`` are two different effects (not one containing the other)."""
+    return a != b and frozenset((a, b)) not in _NO_PAIR
+
+
+def merge_configs(a: Config, b: Config, GF0: float) -> Config:
+    """One configuration with the changes of both (hysteresis + creep: the HysteresisCreep sensor)."""
+    variants = {a.sensor_variant, b.sensor_variant} - {"linear"}
+    if variants == {"hysteresis", "creep"} or "hysteresis_creep" in variants:
+        variant = "hysteresis_creep"
+    else:
+        variant = variants.pop() if variants else "linear"
+    sensor = {**a.sensor, **b.sensor}
+    if "GF" in a.sensor and "GF" in b.sensor:            # two scale factors of the gauge factor
+        sensor["GF"] = a.sensor["GF"] * b.sensor["GF"] / GF0
+    readout = {**a.readout, **b.readout}
+    if "offset" in a.readout and "offset" in b.readout:   # two offsets add
+        readout["offset"] = a.readout["offset"] + b.readout["offset"]
+    return Config(variant, {**a.arm, **b.arm}, sensor, readout)
+
+
+def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_record=None,
+             hints: dict | None = None, max_nfev: int = 8) -> Fit:
+    """Fit the two candidates of ``first`` and ``second`` together, from their single fits.
+
+    The parameter vector is the two single vectors side by side; bounded
+    least squares refines them jointly (``max_nfev`` evaluations per
+    parameter). Returns a Fit named ``"a+b"`` (first's cause first) with
+    ``parts`` = (a, b) and the parameters of both (a name both have is
+    prefixed with its cause).
+    """
+    to_record = to_record or (lambda v: v)
+    coarse = chain.every > 1
+    h = float(chain.t[1] - chain.t[0])
+    specs = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})
+    sa, sb = specs[first.cause], specs[second.cause]
+    na = len(sa.names)
+    GF0 = chain.design.GF
+    y = np.asarray(y_record, float)[train]
+    lo = np.concatenate([sa.bounds[0], sb.bounds[0]]).astype(float)
+    hi = np.concatenate([sa.bounds[1], sb.bounds[1]]).astype(float)
+    scale = max(float(np.std(y)), 1e-12)
+
+    def config(th):
+        return merge_configs(sa.to_config(th[:na]), sb.to_config(th[na:]), GF0)
+
+    def residual(th):
+        try:
+            if coarse:
+                v = chain.voltage(config(th), coarse=True, quantise=False)[train]
+            else:
+                v = to_record(chain.voltage(config(th), quantise=False))[train]
+        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
+            return np.full(y.size, 1e3)
+        r = (v - y) / scale
+        return np.where(np.isfinite(r), r, 1e3)
+
+    th0 = np.clip(np.concatenate([first.theta, second.theta]), lo, hi)
+    # the second's single fit explained the first's share too: start it also from a smaller share
+    starts = [th0]
+    best, best_cost = th0, float(np.sum(residual(th0) ** 2))
+    th1 = th0.copy()
+    th1[na:] = np.clip(np.asarray(sb.grid[0], float) if sb.grid else th0[na:], lo[na:], hi[na:])
+    if second.cause == "hysteresis":
+        th1[na:] = th0[na:]
+    c1 = float(np.sum(residual(th1) ** 2))
+    starts.append(th1)
+    if c1 < best_cost:
+        best, best_cost = th1, c1
+    x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
+    for i, c in ((0, first.cause), (na, second.cause)):
+        if c == "offset_drift":
+            x_scale[i:i + 2] = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)]) / chain.gain
+        if c == "hysteresis":
+            x_scale[i + 4] = scale / chain.gain
+    ok, msg = True, ""
+    try:
+        res = least_squares(residual, best, bounds=(lo, hi), x_scale=x_scale, method="trf",
+                            max_nfev=max_nfev * len(best), xtol=1e-8, ftol=1e-10)
+        th = res.x if float(np.sum(res.fun ** 2)) <= best_cost else best
+    except Exception as exc:  # noqa: BLE001
+        th, ok, msg = best, False, str(exc)
+    cfg = config(th)
+    pred = chain.voltage(cfg)
+    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
+    pa, pb = sa.report(th[:na]), sb.report(th[na:])
+    params = {}
+    for cause, p, other in ((first.cause, pa, pb), (second.cause, pb, pa)):
+        for k, v in p.items():
+            params[f"{cause}.{k}" if k in other else k] = float(v)
+    return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
+               theta=tuple(float(v) for v in th), parts=(first.cause, second.cause))

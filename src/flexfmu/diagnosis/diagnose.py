@@ -74,6 +74,10 @@ from flexfmu.sensing.measurement import Measurement
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
+PAIR_SECONDS = 4          # bench: second candidates tried with the first (the significant ones, best first)
+PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
+PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
+UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
 
 
 def residual_peaks(t, r, n: int = 4) -> list:
@@ -212,16 +216,172 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     n_params = {c: f.n_params for c, f in fits.items()}
     # the noise level: the estimator, unless a model leaves less on held-out data
     sigma2 = sigma ** 2
-    cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, int(held.sum()))
-    ranking = _ranking(mse0, mses, n_params, sig, cause)
-    if cause == "none":
+    n_h = int(held.sum())
+    cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, n_h)
+    extras = {"significance_threshold_mse": thr, "readout": acq.as_json()}
+    # item 2: what the holds and the rates say about hysteresis against creep
+    from flexfmu.diagnosis.residuals import diagnostics
+    diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
+    sigs = signatures(m.t, m.u, m.y - base_rec, sigma, diag0)
+    extras["signatures"] = sigs
+    banned = set(sigs["banned"])
+    if cause in banned or (cause in ("hysteresis", "creep") and sigs["prefer"] not in (None, cause)):
+        alt = [c for c in sig if c not in banned and c != cause]
+        pref = sigs["prefer"]
+        if pref in sig and pref not in banned:
+            cause = pref
+        elif alt and cause in banned:
+            sig2 = {c: sig[c] for c in alt}
+            cause, _, _, _ = _select(mse0, sig2, n_params, sigma2, n_h)
+        if cause != "none":
+            conf = _confidence(mse0, mses, cause, sigma2)
+    # item 3: a second effect, greedy: the best second given the first, if significant given it
+    best_single = cause
+    mse_final = mses[cause] if cause != "none" else mse0
+    pair_rows = []
+    if cause != "none" and mses[cause] - sigma2 > thr:
+        seconds = [c for c in sorted(sig, key=sig.get) if candidates.can_pair(cause, c) and c not in banned]
+        for c2 in seconds[:PAIR_SECONDS]:
+            pf = candidates.fit_pair(chain, m.y, train, fits[cause], fits[c2], to_record=grid.to_record,
+                                     hints=hints)
+            pp = grid.to_record(pf.prediction)
+            mse12 = float(np.mean((y_h - pp[held]) ** 2))
+            pair_rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp})
+        pair_rows.sort(key=lambda r: r["mse"])
+        if pair_rows:
+            # near-equal pairs (as for single causes): the fewest parameters
+            tol = max(thr, 0.1 * (pair_rows[0]["mse"] - sigma2))
+            near = [r for r in pair_rows if r["mse"] <= pair_rows[0]["mse"] + tol]
+            best = min(near, key=lambda r: (r["fit"].n_params, r["mse"]))
+            mse12, c2 = best["mse"], best["fit"].parts[1]
+            need = max(thr, PAIR_SHARE * (mses[cause] - sigma2))
+            extras["pair_search"] = {"first": cause, "threshold_mse": need, "tried": [
+                {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
+                 "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[cause]), 6)} for r in pair_rows]}
+            if mses[cause] - mse12 > need and 1.0 - math.sqrt(mse12 / mses[cause]) >= PAIR_MIN_GAIN:
+                contrib = {cause: 1.0 - math.sqrt(mse12 / mses[c2]), c2: 1.0 - math.sqrt(mse12 / mses[cause])}
+                a, b = sorted(contrib, key=contrib.get, reverse=True)
+                fits[f"{a}+{b}"] = best["fit"]
+                preds[f"{a}+{b}"] = best["pred"]
+                mses[f"{a}+{b}"] = mse12
+                n_params[f"{a}+{b}"] = best["fit"].n_params
+                sig[f"{a}+{b}"] = mse12
+                cause = f"{a}+{b}"
+                mse_final = mse12
+                extras["contributions"] = {k: float(v) for k, v in contrib.items()}
+                conf = _confidence(mse0, mses, cause, sigma2)
+    # item 4: the baseline misses by more than noise, but nothing removes half of the excess
+    excess = mse0 - sigma2
+    best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
+    if excess > thr and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
+        extras["partial_cause"] = cause
+        extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
+        cause, conf = "unexplained", float(np.clip(1.0 - (mse0 - best_any) / (UNEXPLAINED_SHARE * excess),
+                                                      0.0, 1.0))
+    ranking = _ranking(mse0, {k: v for k, v in mses.items() if "+" not in k}, n_params, sig, cause)
+    for r in pair_rows:
+        ranking.append({"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
+                        "rmse": math.sqrt(r["mse"]), "n_params": r["fit"].n_params,
+                        "significant": r["cause"] == cause or "+".join(reversed(r["cause"].split("+"))) == cause})
+    if cause in ("none", "unexplained"):
         ext, params, cfg = base_rec, {}, Config()
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
+    extras["best_single"] = best_single
+    extras["evaluations"] = chain.evaluations
     return Diagnosis(m, cause, conf, params, base_rec, ext, held, ranking, sigma, fits, cfg, Config(), grid,
-                     extras={"significance_threshold_mse": thr, "evaluations": chain.evaluations,
-                             "readout": acq.as_json()},
-                     readout=acq)
+                     extras=extras, readout=acq)
+
+
+def _confidence(mse0, mses, chosen, sigma2):
+    """E (0.5 + 0.5 S) of the module docstring for the cause ``chosen``."""
+    excess = max(mse0 - sigma2, 1e-300)
+    e_c = float(np.clip((mse0 - mses[chosen]) / excess, 0.0, 1.0))
+    parts = set(chosen.split("+"))
+    others = [m for c, m in mses.items() if c != chosen and not set(c.split("+")) <= parts
+              and not any(p in NESTED.get(c, ()) for p in parts) and chosen not in NESTED.get(c, ())]
+    if not others:
+        return e_c
+    sep = float(np.clip(1.0 - max(mses[chosen] - sigma2, 0.0) / max(min(others) - sigma2, 1e-300), 0.0, 1.0))
+    return e_c * (0.5 + 0.5 * sep)
+
+
+def signatures(t, u, r, sigma, diag) -> dict:
+    """Hysteresis or creep? What the holds and the rates of the input show in the residual ``r``.
+
+    * **Holds** (a stair: at least 3 plateaus after steps): creep relaxes during a hold, hysteresis
+      stays flat. ``relaxing`` is the share of plateaus whose residual tail changes by more than
+      3 noise rms (an exponential fit, ``residuals`` creep section); ``hold_branch_noise`` the
+      mean difference of the residual at the end of the holds between a level reached from below
+      and the same level reached from above, in noise rms of that mean (hysteresis keeps it, a
+      relaxed creep does not). Relaxing on at least half of the plateaus: creep is there; on
+      fewer than a quarter: creep is not (banned).
+    * **Rates** (cycles of at least two periods 1.5x apart, ``loop`` section): the loop area of
+      the faster over the slower cycles. Between 0.7 and 1.4 the loop does not change with the
+      rate: hysteresis is preferred to creep; outside, creep to hysteresis.
+    """
+    out = {"n_plateaus": 0, "relaxing": None, "hold_branch_noise": None, "area_short_over_long": None,
+           "prefer": None, "banned": []}
+    cr = diag.get("creep", {}) or {}
+    plats = cr.get("plateaus") or []
+    if len(plats) >= 3:
+        out["n_plateaus"] = len(plats)
+        rel = float(np.mean([bool(p.get("significant")) for p in plats]))
+        out["relaxing"] = rel
+        t = np.asarray(t, float)
+        ends, levels, dirs = [], [], []
+        for p in plats:
+            sel = (t > p["t_end"] - 0.2 * (p["t_end"] - p["t_step"])) & (t <= p["t_end"])
+            if sel.sum() >= 3:
+                ends.append(float(np.mean(np.asarray(r)[sel])))
+                levels.append(float(np.mean(np.asarray(u)[sel])))
+                dirs.append(np.sign(p["step_u"]))
+        diffs = []
+        span_u = float(np.ptp(u)) or 1.0
+        for i in range(len(ends)):
+            for j in range(len(ends)):
+                if dirs[i] > 0 > dirs[j] and abs(levels[i] - levels[j]) < 0.05 * span_u:
+                    diffs.append(ends[i] - ends[j])
+        if diffs and sigma > 0:
+            n_per = max(1, int(np.median([((t > p["t_end"] - 0.2 * (p["t_end"] - p["t_step"]))
+                                            & (t <= p["t_end"])).sum() for p in plats])))
+            out["hold_branch_noise"] = float(np.mean(diffs) / (sigma * math.sqrt(2.0 / n_per)
+                                                                 / math.sqrt(len(diffs))))
+        if rel >= 0.5:
+            out["prefer"] = "creep"
+        elif rel < 0.25:
+            out["banned"].append("creep")
+            out["prefer"] = "hysteresis"
+    lp = diag.get("loop", {}) or {}
+    ratio = lp.get("cycle_area_short_over_long")
+    if out["n_plateaus"] < 3 and ratio is not None and lp.get("cycle_area_median"):
+        out["area_short_over_long"] = float(ratio)
+        rate_independent = 0.7 <= ratio <= 1.4
+        out["prefer"] = "hysteresis" if rate_independent else "creep"
+        out["banned"].append("creep" if rate_independent else "hysteresis")
+    return out
+
+
+def describe_residual(t, u, r, sigma, diag) -> dict:
+    """What an unexplained residual looks like: spectrum, input, rate, integral, drift, loop."""
+    t, u, r = (np.asarray(a, float) for a in (t, u, r))
+    du = np.gradient(u, t)
+    iu = np.concatenate(([0.0], np.cumsum(0.5 * (u[1:] + u[:-1] - 2 * np.mean(u)) * np.diff(t))))
+
+    def corr(a, b):
+        a, b = a - a.mean(), b - b.mean()
+        d = math.sqrt(float(a @ a) * float(b @ b))
+        return float(a @ b / d) if d > 0 else 0.0
+
+    slope = float(np.polyfit(t, r, 1)[0]) if t.size > 2 else 0.0
+    lp = diag.get("loop", {}) or {}
+    res = diag.get("resonance", {}) or {}
+    return {"rms": float(np.sqrt(np.mean(r ** 2))), "rms_noise": float(np.sqrt(np.mean(r ** 2)) / sigma),
+            "spectrum_peaks_hz": residual_peaks(t, r),
+            "peak_prominence": res.get("prominence"),
+            "corr_input": corr(r, u), "corr_rate": corr(r, du), "corr_abs_rate": corr(r, np.abs(du)),
+            "corr_integral": corr(r, iu), "drift_per_s": slope, "drift_total": slope * float(t[-1] - t[0]),
+            "loop_area_frac": lp.get("loop_area_frac")}
 
 
 def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
