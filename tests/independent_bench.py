@@ -132,8 +132,8 @@ def draw(cause, rng):
     if cause == "hysteresis":           # Bouc-Wen, no or mild saturation, or a backlash
         kind = rng.integers(3)
         if kind == 0:
-            a, b = float(rng.uniform(0.15, 0.3)), float(rng.uniform(0.05, 0.15))
-            return (lambda t, x, xs: bouc_wen(x, xs, a, b, 0.5 * b)), {"form": "bouc_wen", "a": a, "beta": b}
+            a, b = float(rng.uniform(0.2, 0.3)), float(rng.uniform(0.3, 0.5))      # gamma = -beta: no saturation
+            return (lambda t, x, xs: bouc_wen(x, xs, a, b, -b)), {"form": "bouc_wen", "a": a, "beta": b}
         if kind == 1:
             a, b, g = float(rng.uniform(0.2, 0.35)), float(rng.uniform(0.3, 0.6)), float(rng.uniform(0.1, 0.2))
             return (lambda t, x, xs: bouc_wen(x, xs, a, b, g)), {"form": "bouc_wen_sat", "a": a, "beta": b}

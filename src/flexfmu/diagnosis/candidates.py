@@ -371,7 +371,7 @@ def merge_configs(a: Config, b: Config, GF0: float) -> Config:
 
 
 def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_record=None,
-             hints: dict | None = None, max_nfev: int = 8) -> Fit:
+             hints: dict | None = None, max_nfev: int = 6) -> Fit:
     """Fit the two candidates of ``first`` and ``second`` together, from their single fits.
 
     The parameter vector is the two single vectors side by side; bounded

@@ -74,7 +74,7 @@ from flexfmu.sensing.measurement import Measurement
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
-PAIR_SECONDS = 4          # bench: second candidates tried with the first (the significant ones, best first)
+PAIR_SECONDS = 4          # bench: second candidates tried with the first (best single first)
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
@@ -240,7 +240,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     mse_final = mses[cause] if cause != "none" else mse0
     pair_rows = []
     if cause != "none" and mses[cause] - sigma2 > thr:
-        seconds = [c for c in sorted(sig, key=sig.get) if candidates.can_pair(cause, c) and c not in banned]
+        seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(cause, c) and c not in banned]
         for c2 in seconds[:PAIR_SECONDS]:
             pf = candidates.fit_pair(chain, m.y, train, fits[cause], fits[c2], to_record=grid.to_record,
                                      hints=hints)

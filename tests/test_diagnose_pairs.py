@@ -1,0 +1,121 @@
+"""Issue 10 items 2-4: creep and hysteresis told apart, two effects at once, and `unexplained`.
+
+The records come from ``tests/independent_bench.py``: effects from model forms the project's
+candidates do not have (Bouc-Wen with and without saturation, backlash, one- and two-term creep,
+a quadratic, an interpolated delay, a periodic disturbance, a dead band, a rate term), through the
+thesis' static arm and an ADC of its own. Short records (200 Hz). Gains that a test asserts are
+recomputed from the written ``baseline.csv`` / ``extended.csv``.
+"""
+from __future__ import annotations
+
+import json
+import tomllib
+
+import numpy as np
+import pytest
+
+import independent_bench as ib
+from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
+from flexfmu.sensing.measurement import read
+
+
+def _diag(tmp_path, name, causes, **kw):
+    csv, truth = ib.make_record(tmp_path, name, causes, **kw)
+    m = read(csv)
+    return m, diagnose(m).as_json(), truth
+
+
+# ------------------------------------------------------------------ item 2
+
+@pytest.mark.parametrize("form,seed", [("creep1", 11), ("creep2", 12)])
+def test_creep_on_a_stair_is_creep(tmp_path, form, seed):
+    terms = [(0.05, 1.5)] if form == "creep1" else [(0.03, 0.5), (0.03, 3.0)]
+    fx = (lambda t, x, xs: ib.creep(t, x, terms), {})
+    _, j, _ = _diag(tmp_path, form, ["creep"], seed=seed, effects=[fx])
+    assert j["cause"] == "creep", j["ranking"]
+    assert j["signatures"]["relaxing"] >= 0.5 and j["gain"] > 0.5
+
+
+def test_strongly_saturating_bouc_wen_is_hysteresis(tmp_path, fmu_dir):
+    """The limit docs/diagnosis.md used to list: beta 0.6, gamma 0.2."""
+    fx = (lambda t, x, xs: ib.bouc_wen(x, xs, 0.3, 0.6, 0.2), {})
+    csv, _ = ib.make_record(tmp_path, "bw_sat", ["hysteresis"], seed=21, effects=[fx])
+    m = read(csv)
+    out = tmp_path / "out"
+    run_diagnosis(m, out, fmu_dir=fmu_dir, plots=False)
+    j = json.loads((out / "diagnosis.json").read_text())
+    g = ib.heldout_gain(out, m)
+    assert j["cause"] == "hysteresis", j["ranking"]
+    assert g >= 0.5 and j["gain"] == pytest.approx(g, abs=1e-9)
+
+
+@pytest.mark.parametrize("form", ["bouc_wen", "backlash"])
+def test_rate_independent_loop_at_several_rates_is_hysteresis(tmp_path, form):
+    """A sweep (periods 6 s to 1 s): the loop area does not change with the rate."""
+    if form == "bouc_wen":
+        fx = (lambda t, x, xs: ib.bouc_wen(x, xs, 0.25, 0.4, -0.4), {})
+    else:
+        fx = (lambda t, x, xs: 0.88 * x + 0.12 * ib.backlash(x, 0.07 * xs), {})
+    _, j, _ = _diag(tmp_path, form, ["hysteresis"], seed=31, prof="sweep", effects=[fx])
+    assert j["cause"] == "hysteresis", j["ranking"]
+    assert j["gain"] > 0.5
+
+
+@pytest.mark.parametrize("freq", [0.1, 0.4])
+def test_backlash_on_sines_of_two_rates_is_hysteresis(tmp_path, freq):
+    fx = (lambda t, x, xs: 0.9 * x + 0.1 * ib.backlash(x, 0.08 * xs), {})
+    _, j, _ = _diag(tmp_path, f"bl{freq}", ["hysteresis"], seed=41, freq=freq, effects=[fx])
+    assert j["cause"] == "hysteresis", j["ranking"]
+
+
+# ------------------------------------------------------------------ item 3
+
+PAIRS = list(ib.PAIRS)
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["+".join(p) for p in PAIRS])
+def test_two_effects_are_both_named(tmp_path, pair):
+    _, j, truth = _diag(tmp_path, "_".join(pair), list(pair), seed=51 + PAIRS.index(pair),
+                        noise_rel=1e-3)
+    assert set(j["cause"].split("+")) == set(pair), (j["cause"], j.get("pair_search"), truth)
+    c = j["contributions"]
+    a, b = j["cause"].split("+")
+    assert set(c) == set(pair) and c[a] >= c[b] > 0.2
+    assert j["gain"] > 0.5
+
+
+def test_a_pair_runs_through_the_fmus_with_both_effects(tmp_path, fmu_dir):
+    pair = ["offset_drift", "hysteresis"]
+    csv, _ = ib.make_record(tmp_path, "od_h", pair, seed=3, noise_rel=1e-3)
+    m = read(csv)
+    out = tmp_path / "out"
+    run_diagnosis(m, out, fmu_dir=fmu_dir, plots=False)
+    j = json.loads((out / "diagnosis.json").read_text())
+    assert set(j["cause"].split("+")) == set(pair)
+    g = ib.heldout_gain(out, m)
+    assert g > 0.5 and j["gain"] == pytest.approx(g, abs=1e-9)
+    ext = tomllib.loads((out / "extended.toml").read_text())
+    comps = ext["components"]
+    assert "Hysteresis" in comps["sensor"]["fmu"]
+    assert {"offset", "drift"} <= set(comps["readout"]["parameters"])
+
+
+def test_a_single_effect_is_not_made_a_pair(tmp_path):
+    _, j, _ = _diag(tmp_path, "g", ["gain"], seed=61)
+    assert j["cause"] == "gain" and "contributions" not in j
+
+
+# ------------------------------------------------------------------ item 4
+
+@pytest.mark.parametrize("cause", ["periodic", "dead_band", "rate"])
+def test_nothing_explains_it(tmp_path, cause):
+    _, j, _ = _diag(tmp_path, cause, [cause], seed=71)
+    assert j["cause"] == "unexplained", j["ranking"]
+    r = j["residual"]
+    assert {"spectrum_peaks_hz", "corr_input", "corr_rate", "corr_abs_rate", "corr_integral",
+            "drift_per_s", "loop_area_frac", "rms_noise"} <= set(r)
+    assert r["rms_noise"] > 2
+    if cause == "periodic":
+        assert min(abs(f - 3.7) for f in r["spectrum_peaks_hz"]) < 0.3
+    if cause == "rate":
+        assert abs(r["corr_abs_rate"]) > 0.5
