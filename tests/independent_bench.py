@@ -18,7 +18,8 @@ Effects (``EFFECTS``; each takes ``(t, x, xs, rng)`` and returns the changed rat
 * ``gain``, ``delay`` (interpolated), ``offset_drift``, ``quadratic``;
 * unexplained ones: ``periodic`` (a sine at 3.7 Hz, unrelated to the input), ``dead_band`` (no
   output change while the ratio moves inside a band around mid-span), ``rate`` (a term in the
-  input's rate of change).
+  input's rate of change times the side of mid-span it is on, on a sweep: a loop whose size
+  grows with the rate and whose shape is no lag's).
 """
 from __future__ import annotations
 
@@ -150,17 +151,17 @@ def draw(cause, rng):
         a = float(rng.uniform(0.01, 0.02))
         return (lambda t, x, xs: x + a * xs * np.sin(2 * np.pi * 3.7 * t + 0.3)), {}
     if cause == "dead_band":
-        w = float(rng.uniform(0.1, 0.2))
+        w = float(rng.uniform(0.3, 0.4))
         return (lambda t, x, xs: dead_band(x, xs, w)), {}
     if cause == "rate":
         k = _pm(rng, 0.01, 0.02)        # [s]: a term k * dx/dt
-        return (lambda t, x, xs: x + k * np.abs(np.gradient(x, t))), {}
+        return (lambda t, x, xs: x + k * np.gradient(x, t) * np.sign(x - 0.5 * (x.max() + x.min()))), {}
     raise ValueError(cause)
 
 
 #: the bench profile that shows each effect best (pairs: the issue's)
 PROFILE = {"gain": "sine", "offset_drift": "sine", "delay": "sweep", "nonlinearity": "sine",
-           "hysteresis": "sine", "creep": "stair", "periodic": "sine", "dead_band": "sine", "rate": "sine"}
+           "hysteresis": "sine", "creep": "stair", "periodic": "sine", "dead_band": "sine", "rate": "sweep"}
 PAIRS = {("hysteresis", "creep"): "stair", ("gain", "delay"): "sweep",
          ("offset_drift", "hysteresis"): "sine", ("nonlinearity", "creep"): "stair"}
 

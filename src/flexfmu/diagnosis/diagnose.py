@@ -354,12 +354,53 @@ def signatures(t, u, r, sigma, diag) -> dict:
             out["prefer"] = "hysteresis"
     lp = diag.get("loop", {}) or {}
     ratio = lp.get("cycle_area_short_over_long")
+    if out["n_plateaus"] < 3 and ratio is None and (lp.get("n_cycles") or 0) >= 2:
+        # one rate only (a sine): a lag (creep) of a single tone is that tone; a rate-independent
+        # loop is not linear and puts power into the harmonics of the input
+        h = harmonic_share(t, u, r, sigma)
+        out["harmonic_share"] = h
+        if h is not None and h > 0.01:
+            out["prefer"] = "hysteresis"
+            out["banned"] += ["creep", "delay"]       # a lag of one tone is that tone
+        elif h is not None and h < 0.003:
+            out["prefer"] = "creep"
     if out["n_plateaus"] < 3 and ratio is not None and lp.get("cycle_area_median"):
         out["area_short_over_long"] = float(ratio)
         rate_independent = 0.7 <= ratio <= 1.4
         out["prefer"] = "hysteresis" if rate_independent else "creep"
         out["banned"].append("creep" if rate_independent else "hysteresis")
     return out
+
+
+def harmonic_share(t, u, r, sigma):
+    """Share of the residual's power at 2 and 3 times the input's fundamental, of 1-3 times.
+
+    The fundamental is the input's largest spectral line; the residual (a straight line in time
+    removed) is regressed on sine and cosine at 1, 2, 3 times it. None if the input is no tone
+    (its fundamental's line carries < 80 % of its variance) or the residual's tone parts are
+    below 5 noise rms.
+    """
+    t, u, r = (np.asarray(a, float) for a in (t, u, r))
+    if t.size < 64:
+        return None
+    fs = 1.0 / float(np.median(np.diff(t)))
+    uu = u - u.mean()
+    F = np.fft.rfft(uu * np.hanning(uu.size))
+    k = int(np.argmax(np.abs(F[1:]))) + 1
+    f0 = k * fs / uu.size
+    X1 = np.column_stack([np.sin(2 * np.pi * f0 * t), np.cos(2 * np.pi * f0 * t), np.ones_like(t)])
+    cu = np.linalg.lstsq(X1, u, rcond=None)[0]
+    if np.var(u - X1 @ cu) > 0.2 * np.var(u):
+        return None
+    cols = [np.ones_like(t), t - t.mean()]
+    for m in (1, 2, 3):
+        cols += [np.sin(2 * np.pi * m * f0 * t), np.cos(2 * np.pi * m * f0 * t)]
+    c = np.linalg.lstsq(np.column_stack(cols), r, rcond=None)[0]
+    p = [c[2 + 2 * i] ** 2 + c[3 + 2 * i] ** 2 for i in range(3)]
+    tot = sum(p)
+    if tot <= 0 or math.sqrt(tot / 2) < 5 * sigma / math.sqrt(t.size):
+        return None
+    return float((p[1] + p[2]) / tot)
 
 
 def describe_residual(t, u, r, sigma, diag) -> dict:
