@@ -77,6 +77,7 @@ ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
 PAIR_SECONDS = 4          # bench: second candidates tried with the first (best single first)
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
+SIGNATURE_MARGIN = 1.5    # a signature does not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
 
 
@@ -225,7 +226,17 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sigs = signatures(m.t, m.u, m.y - base_rec, sigma, diag0)
     extras["signatures"] = sigs
     banned = set(sigs["banned"])
-    if cause in banned or (cause in ("hysteresis", "creep") and sigs["prefer"] not in (None, cause)):
+    # a signature decides between candidates that fit about as well, not against a clearly better one
+    if sigs["prefer"] in mses:
+        ex = {c: max(v - sigma2, 1e-300) for c, v in mses.items()}
+        overruled = [c for c in banned if c in ex and SIGNATURE_MARGIN * ex[c] < ex[sigs["prefer"]]]
+        if overruled:
+            banned -= set(overruled)
+            sigs["overruled"] = overruled
+            sigs["prefer"] = None
+    if cause in banned or (cause in ("hysteresis", "creep") and sigs["prefer"] not in (None, cause)
+                           and not (sigs["prefer"] in mses and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0)
+                                    < mses[sigs["prefer"]] - sigma2)):
         alt = [c for c in sig if c not in banned and c != cause]
         pref = sigs["prefer"]
         if pref in sig and pref not in banned:
