@@ -59,6 +59,7 @@ SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
 BENCH_CAUSES = ("gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep", "resonance")
 #: cause -> causes it contains (an extension that can reproduce the other exactly)
 NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
+PAIR_GRID = 24   # at most this many grid points of the second candidate, with the first held
 #: pairs that are one model twice (a gain inside a gain): not tried as pairs
 _NO_PAIR = {frozenset(("gain", "nonlinearity")), frozenset(("gain", "hysteresis"))}
 
@@ -407,17 +408,25 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
         return np.where(np.isfinite(r), r, 1e3)
 
     th0 = np.clip(np.concatenate([first.theta, second.theta]), lo, hi)
-    # the second's single fit explained the first's share too: start it also from a smaller share
-    starts = [th0]
     best, best_cost = th0, float(np.sum(residual(th0) ** 2))
-    th1 = th0.copy()
-    th1[na:] = np.clip(np.asarray(sb.grid[0], float) if sb.grid else th0[na:], lo[na:], hi[na:])
+    # the second given the first: its grid with the first held at its single fit (the second's
+    # single fit explained part of the first's share too). Hysteresis: its cheap starts on the
+    # data less what the first changes.
     if second.cause == "hysteresis":
-        th1[na:] = th0[na:]
-    c1 = float(np.sum(residual(th1) ** 2))
-    starts.append(th1)
-    if c1 < best_cost:
-        best, best_cost = th1, c1
+        v0 = to_record(chain.voltage(Config(), quantise=False))[train]
+        v1 = to_record(first.prediction)[train]
+        g2 = [np.concatenate([_g, [0.0]])[:len(sb.names)]
+              for _g in _hysteresis_starts(chain, y - (v1 - v0), train, coarse, to_record, n_best=3)]
+    else:
+        g2 = list(sb.grid)
+        if len(g2) > PAIR_GRID:
+            g2 = [g2[i] for i in np.unique(np.linspace(0, len(g2) - 1, PAIR_GRID).astype(int))]
+    for g in g2:
+        th = th0.copy()
+        th[na:] = np.clip(np.asarray(g, float), lo[na:], hi[na:])
+        c = float(np.sum(residual(th) ** 2))
+        if c < best_cost:
+            best, best_cost = th, c
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
     for i, c in ((0, first.cause), (na, second.cause)):
         if c == "offset_drift":

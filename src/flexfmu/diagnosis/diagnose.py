@@ -77,7 +77,7 @@ ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
 PAIR_SECONDS = 4          # bench: second candidates tried with the first (best single first)
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
-SIGNATURE_MARGIN = 1.5    # a signature does not overrule a candidate whose excess error is 1.5x smaller
+SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
 
 
@@ -226,26 +226,25 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sigs = signatures(m.t, m.u, m.y - base_rec, sigma, diag0)
     extras["signatures"] = sigs
     banned = set(sigs["banned"])
-    # a signature decides between candidates that fit about as well, not against a clearly better one
-    if sigs["prefer"] in mses:
+    # no relaxation seen in the holds (noise-limited for a slow creep) decides between candidates
+    # that fit about as well, not against a clearly better one
+    if sigs["prefer"] in mses and sigs.get("source") == "holds":
         ex = {c: max(v - sigma2, 1e-300) for c, v in mses.items()}
         overruled = [c for c in banned if c in ex and SIGNATURE_MARGIN * ex[c] < ex[sigs["prefer"]]]
         if overruled:
             banned -= set(overruled)
             sigs["overruled"] = overruled
             sigs["prefer"] = None
-    if cause in banned or (cause in ("hysteresis", "creep") and sigs["prefer"] not in (None, cause)
-                           and not (sigs["prefer"] in mses and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0)
-                                    < mses[sigs["prefer"]] - sigma2)):
-        alt = [c for c in sig if c not in banned and c != cause]
-        pref = sigs["prefer"]
-        if pref in sig and pref not in banned:
-            cause = pref
-        elif alt and cause in banned:
-            sig2 = {c: sig[c] for c in alt}
-            cause, _, _, _ = _select(mse0, sig2, n_params, sigma2, n_h)
-        if cause != "none":
-            conf = _confidence(mse0, mses, cause, sigma2)
+    pref = sigs["prefer"]
+    if cause in banned:                      # the best of the others, by the same rule
+        alt = {c: v for c, v in sig.items() if c not in banned}
+        cause = _select(mse0, alt, n_params, sigma2, n_h)[0] if alt else "none"
+    if (cause in ("hysteresis", "creep") and pref in sig and pref not in (cause, *banned)
+            and not (sigs.get("source") == "holds"
+                     and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
+        cause = pref                         # the signature's choice between the two
+    if cause != "none":
+        conf = _confidence(mse0, mses, cause, sigma2)
     # item 3: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
@@ -358,6 +357,7 @@ def signatures(t, u, r, sigma, diag) -> dict:
                                             & (t <= p["t_end"])).sum() for p in plats])))
             out["hold_branch_noise"] = float(np.mean(diffs) / (sigma * math.sqrt(2.0 / n_per)
                                                                  / math.sqrt(len(diffs))))
+        out["source"] = "holds"
         if rel >= 0.5:
             out["prefer"] = "creep"
         elif rel < 0.25:
@@ -370,6 +370,7 @@ def signatures(t, u, r, sigma, diag) -> dict:
         # loop is not linear and puts power into the harmonics of the input
         h = harmonic_share(t, u, r, sigma)
         out["harmonic_share"] = h
+        out["source"] = "harmonics"
         if h is not None and h > 0.01:
             out["prefer"] = "hysteresis"
             out["banned"] += ["creep", "delay"]       # a lag of one tone is that tone
@@ -377,6 +378,7 @@ def signatures(t, u, r, sigma, diag) -> dict:
             out["prefer"] = "creep"
     if out["n_plateaus"] < 3 and ratio is not None and lp.get("cycle_area_median"):
         out["area_short_over_long"] = float(ratio)
+        out["source"] = "rates"
         rate_independent = 0.7 <= ratio <= 1.4
         out["prefer"] = "hysteresis" if rate_independent else "creep"
         out["banned"].append("creep" if rate_independent else "hysteresis")
