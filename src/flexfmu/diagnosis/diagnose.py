@@ -74,7 +74,8 @@ from flexfmu.sensing.measurement import Measurement
 FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 ROTOR_HOLDOUT_EVERY = 3   # rotor: rows with index % 3 == 2 are held out
-PAIR_SECONDS = 4          # bench: second candidates tried with the first (best single first)
+PAIR_SECONDS = 4          # bench: second candidates tried with each first (best single first)
+PAIR_FIRSTS = 2           # bench: firsts tried: the chosen single cause and the runner-up
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
@@ -249,37 +250,55 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
     pair_rows = []
+    # the holds' ban (no relaxation seen) is about the first cause; a second must earn its place
+    banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
     if cause != "none" and mses[cause] - sigma2 > thr:
-        seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(cause, c) and c not in banned]
-        for c2 in seconds[:PAIR_SECONDS]:
-            pf = candidates.fit_pair(chain, m.y, train, fits[cause], fits[c2], to_record=grid.to_record,
-                                     hints=hints)
-            pp = grid.to_record(pf.prediction)
-            mse12 = float(np.mean((y_h - pp[held]) ** 2))
-            pair_rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp})
-        pair_rows.sort(key=lambda r: r["mse"])
-        if pair_rows:
+        # the first: the chosen single, and the runner-up (a first fitted with a second effect in the
+        # data can be beaten by a simpler one that happens to generalise: a beam of two)
+        firsts = [cause] + [c for c in sorted(sig, key=sig.get) if c != cause and c not in banned
+                            and candidates.can_pair(cause, c)][:PAIR_FIRSTS - 1]
+        accepted = []
+        for c1 in firsts:
+            rows = []
+            seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2]
+            for c2 in seconds[:PAIR_SECONDS]:
+                if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
+                    continue
+                pf = candidates.fit_pair(chain, m.y, train, fits[c1], fits[c2], to_record=grid.to_record,
+                                         hints=hints)
+                pp = grid.to_record(pf.prediction)
+                mse12 = float(np.mean((y_h - pp[held]) ** 2))
+                rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1})
+            pair_rows += rows
+            rows.sort(key=lambda r: r["mse"])
+            if not rows:
+                continue
             # near-equal pairs (as for single causes): the fewest parameters
-            tol = max(thr, 0.1 * (pair_rows[0]["mse"] - sigma2))
-            near = [r for r in pair_rows if r["mse"] <= pair_rows[0]["mse"] + tol]
+            tol = max(thr, 0.1 * (rows[0]["mse"] - sigma2))
+            near = [r for r in rows if r["mse"] <= rows[0]["mse"] + tol]
             best = min(near, key=lambda r: (r["fit"].n_params, r["mse"]))
-            mse12, c2 = best["mse"], best["fit"].parts[1]
-            need = max(thr, PAIR_SHARE * (mses[cause] - sigma2))
-            extras["pair_search"] = {"first": cause, "threshold_mse": need, "tried": [
-                {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
-                 "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[cause]), 6)} for r in pair_rows]}
-            if mses[cause] - mse12 > need and 1.0 - math.sqrt(mse12 / mses[cause]) >= PAIR_MIN_GAIN:
-                contrib = {cause: 1.0 - math.sqrt(mse12 / mses[c2]), c2: 1.0 - math.sqrt(mse12 / mses[cause])}
-                a, b = sorted(contrib, key=contrib.get, reverse=True)
-                fits[f"{a}+{b}"] = best["fit"]
-                preds[f"{a}+{b}"] = best["pred"]
-                mses[f"{a}+{b}"] = mse12
-                n_params[f"{a}+{b}"] = best["fit"].n_params
-                sig[f"{a}+{b}"] = mse12
-                cause = f"{a}+{b}"
-                mse_final = mse12
-                extras["contributions"] = {k: float(v) for k, v in contrib.items()}
-                conf = _confidence(mse0, mses, cause, sigma2)
+            need = max(thr, PAIR_SHARE * (mses[c1] - sigma2))
+            if mses[c1] - best["mse"] > need and 1.0 - math.sqrt(best["mse"] / mses[c1]) >= PAIR_MIN_GAIN:
+                accepted.append(best)
+        pair_rows.sort(key=lambda r: r["mse"])
+        extras["pair_search"] = {"firsts": firsts, "tried": [
+            {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
+             "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6)} for r in pair_rows]}
+        if accepted:
+            best = min(accepted, key=lambda r: r["mse"])
+            mse12 = best["mse"]
+            c1, c2 = best["fit"].parts
+            contrib = {c1: 1.0 - math.sqrt(mse12 / mses[c2]), c2: 1.0 - math.sqrt(mse12 / mses[c1])}
+            a, b = sorted(contrib, key=contrib.get, reverse=True)
+            fits[f"{a}+{b}"] = best["fit"]
+            preds[f"{a}+{b}"] = best["pred"]
+            mses[f"{a}+{b}"] = mse12
+            n_params[f"{a}+{b}"] = best["fit"].n_params
+            sig[f"{a}+{b}"] = mse12
+            cause = f"{a}+{b}"
+            mse_final = mse12
+            extras["contributions"] = {k: float(v) for k, v in contrib.items()}
+            conf = _confidence(mse0, mses, cause, sigma2)
     # item 4: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
     best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
