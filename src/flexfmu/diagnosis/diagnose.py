@@ -277,8 +277,10 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             tol = max(thr, 0.1 * (rows[0]["mse"] - sigma2))
             near = [r for r in rows if r["mse"] <= rows[0]["mse"] + tol]
             best = min(near, key=lambda r: (r["fit"].n_params, r["mse"]))
-            need = max(thr, PAIR_SHARE * (mses[c1] - sigma2))
-            if mses[c1] - best["mse"] > need and 1.0 - math.sqrt(best["mse"] / mses[c1]) >= PAIR_MIN_GAIN:
+            # significant given its first, and better than the chosen single by as much
+            ref = min(mses[c1], mses[cause])
+            need = max(thr, PAIR_SHARE * (ref - sigma2))
+            if ref - best["mse"] > need and 1.0 - math.sqrt(best["mse"] / ref) >= PAIR_MIN_GAIN:
                 accepted.append(best)
         pair_rows.sort(key=lambda r: r["mse"])
         extras["pair_search"] = {"firsts": firsts, "tried": [
