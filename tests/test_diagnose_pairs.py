@@ -86,13 +86,7 @@ def _pair_effects(pair, seed):
     return out
 
 
-GAIN_DELAY = pytest.param(("gain", "delay"), id="gain+delay", marks=pytest.mark.xfail(
-    reason="on the sweep the creep candidate takes the delay's place as the first cause (limit)",
-    strict=False))
-
-
-@pytest.mark.parametrize("pair", [GAIN_DELAY if p == ("gain", "delay") else p for p in PAIRS],
-                         ids=["+".join(p) for p in PAIRS])
+@pytest.mark.parametrize("pair", PAIRS, ids=["+".join(p) for p in PAIRS])
 def test_two_effects_are_both_named(tmp_path, pair):
     seed = 51 + PAIRS.index(pair)
     _, j, truth = _diag(tmp_path, "_".join(pair), list(pair), seed=seed, noise_rel=1e-3,

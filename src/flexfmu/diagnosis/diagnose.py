@@ -270,6 +270,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1})
             pair_rows += rows
+            ids = {id(r) for r in rows}
+            rows += [r for r in pair_rows if c1 in r["fit"].parts and id(r) not in ids]   # fitted from the other first
             rows.sort(key=lambda r: r["mse"])
             if not rows:
                 continue
@@ -287,7 +289,10 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6)} for r in pair_rows]}
         if accepted:
-            best = min(accepted, key=lambda r: r["mse"])
+            # near-equal accepted pairs: the fewest parameters (as within one first)
+            lo_mse = min(r["mse"] for r in accepted)
+            tol = max(thr, 0.1 * (lo_mse - sigma2))
+            best = min((r for r in accepted if r["mse"] <= lo_mse + tol), key=lambda r: (r["fit"].n_params, r["mse"]))
             mse12 = best["mse"]
             c1, c2 = best["fit"].parts
             contrib = {c1: 1.0 - math.sqrt(mse12 / mses[c2]), c2: 1.0 - math.sqrt(mse12 / mses[c1])}
