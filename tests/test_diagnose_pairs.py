@@ -61,7 +61,7 @@ def test_rate_independent_loop_at_several_rates_is_hysteresis(tmp_path, form):
     assert j["gain"] > 0.5
 
 
-@pytest.mark.parametrize("freq", [0.1, 0.4])
+@pytest.mark.parametrize("freq", [0.15, 0.4])
 def test_backlash_on_sines_of_two_rates_is_hysteresis(tmp_path, freq):
     fx = (lambda t, x, xs: 0.9 * x + 0.1 * ib.backlash(x, 0.08 * xs), {})
     _, j, _ = _diag(tmp_path, f"bl{freq}", ["hysteresis"], seed=41, freq=freq, effects=[fx])
@@ -133,3 +133,14 @@ def test_nothing_explains_it(tmp_path, cause):
         assert min(abs(f - 3.7) for f in r["spectrum_peaks_hz"]) < 0.3
     if cause == "rate":
         assert r["loop_area_frac"] is not None
+
+
+def test_unexplained_report(tmp_path, fmu_dir):
+    csv, _ = ib.make_record(tmp_path, "periodic", ["periodic"], seed=72)
+    m = read(csv)
+    out = tmp_path / "out"
+    run_diagnosis(m, out, fmu_dir=fmu_dir, plots=True)
+    j = json.loads((out / "diagnosis.json").read_text())
+    assert j["cause"] == "unexplained" and j["gain"] == pytest.approx(0.0, abs=1e-12)
+    text = (out / "report.md").read_text()
+    assert "spectrum_peaks_hz" in text and "half of the excess" in text

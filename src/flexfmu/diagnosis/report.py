@@ -419,6 +419,19 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
           f"| held-out gain, 1 - extended/baseline rmse | {_fmt(d.get('gain'))} |", ""]
     if cause == "none":
         L += ["No extension beat the baseline on the held-out data by more than the noise explains.", ""]
+    if d.get("contributions"):
+        L += ["Two effects: held-out gain of each given the other: "
+              + ", ".join(f"`{k}` {_fmt(v)}" for k, v in d["contributions"].items()) + ".", ""]
+    if cause == "unexplained":
+        r = d.get("residual") or {}
+        L += ["The baseline misses the data by more than its noise, but no candidate (nor pair) removes "
+              f"half of the excess (best try: `{d.get('partial_cause')}`). The residual:", "",
+              "| | |", "|---|---|"]
+        for k in ("rms_noise", "spectrum_peaks_hz", "peak_prominence", "corr_input", "corr_rate",
+                  "corr_abs_rate", "corr_integral", "drift_per_s", "drift_total", "loop_area_frac"):
+            v = r.get(k)
+            L.append(f"| {k} | {', '.join(_fmt(x) for x in v) if isinstance(v, list) else _fmt(v)} |")
+        L.append("")
 
     ranking = d.get("ranking") or []
     if ranking:
