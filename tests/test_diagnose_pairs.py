@@ -11,10 +11,10 @@ from __future__ import annotations
 import json
 import tomllib
 
+import independent_bench as ib
 import numpy as np
 import pytest
 
-import independent_bench as ib
 from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
 from flexfmu.sensing.measurement import read
 
