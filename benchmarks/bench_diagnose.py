@@ -7,6 +7,10 @@ baseline and extended co-simulation through the FMUs, plots and report. Each pha
 
     python benchmarks/bench_diagnose.py            # 60 s at 1 kHz
     python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
+    python benchmarks/bench_diagnose.py --pair     # hysteresis + creep: the pair search runs in full
+
+Pairs are considered in every run; they are fitted only when the best single cause leaves more
+than the significance threshold (the creep record: it does not).
 """
 from __future__ import annotations
 
@@ -28,6 +32,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=1000.0, help="sample rate [Hz] (default 1000)")
     ap.add_argument("--quick", action="store_true", help="10 s at 500 Hz")
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    ap.add_argument("--pair", action="store_true",
+                    help="hysteresis and creep in the record (the pair search runs in full)")
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
@@ -44,6 +50,10 @@ def main(argv=None) -> int:
     t = np.arange(int(args.length * args.rate) + 1) / args.rate
     f = bench.stair(t, dwell=min(5.0, args.length / 11))
     truth = Config(sensor_variant="creep", sensor={"creep_amplitude": 0.04, "creep_tau": 2.5})
+    if args.pair:
+        truth = Config(sensor_variant="hysteresis_creep",
+                       sensor={"creep_amplitude": 0.04, "creep_tau": 2.5, "hysteresis_fraction": 0.1,
+                               "hysteresis_span": 0.2})
     y = BenchChain(t, f, beam.PRESETS["design2"]).voltage(truth)
     y = y + np.random.default_rng(0).standard_normal(t.size) * 5.75e-6
     out = {}
