@@ -79,6 +79,7 @@ PAIR_FIRSTS = 2           # bench: firsts tried: the chosen single cause and the
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
+UNEXPLAINED_EXCESS = 1.0  # "misses by more than noise": an excess of the noise power (rms 1.41x the noise)
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
 
 
@@ -309,7 +310,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     # item 4: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
     best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
-    if excess > thr and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
+    if excess > max(thr, UNEXPLAINED_EXCESS * sigma2) and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
         extras["partial_cause"] = cause
         extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
         cause, conf = "unexplained", float(np.clip(1.0 - (mse0 - best_any) / (UNEXPLAINED_SHARE * excess),
