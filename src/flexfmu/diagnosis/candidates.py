@@ -59,6 +59,9 @@ SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
 BENCH_CAUSES = ("gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep", "resonance")
 #: cause -> causes it contains (an extension that can reproduce the other exactly)
 NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
+#: causes diagnosed alone: the rig's mode is identified from the ringing after sharp steps; as a
+#: second effect it only took up the modal mismatch of records made without the rig's arm
+_ALONE = {"resonance"}
 PAIR_GRID = 24   # at most this many grid points of the second candidate, with the first held
 #: pairs that are one model twice (a gain inside a gain): not tried as pairs
 _NO_PAIR = {frozenset(("gain", "nonlinearity")), frozenset(("gain", "hysteresis"))}
@@ -352,7 +355,7 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
 
 def can_pair(a: str, b: str) -> bool:
     """True if ``a`` and ``b`` are two different effects (not one containing the other)."""
-    return a != b and frozenset((a, b)) not in _NO_PAIR
+    return a != b and frozenset((a, b)) not in _NO_PAIR and not {a, b} & _ALONE
 
 
 def merge_configs(a: Config, b: Config, GF0: float) -> Config:
