@@ -260,6 +260,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                             and candidates.can_pair(cause, c)][:PAIR_FIRSTS - 1]
         accepted = []
         for c1 in firsts:
+            if accepted:                     # the runner-up only when the first found no second
+                break
             rows = []
             seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2]
             for c2 in seconds[:PAIR_SECONDS]:
