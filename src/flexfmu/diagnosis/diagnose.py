@@ -48,6 +48,13 @@ S its separation from the best other cause (not one containing it):
 largest improvement as a fraction of the significance threshold.
 ``score`` in the ranking is the held-out gain 1 - rmse_c / rmse_0.
 
+Then (issue 10, docs/diagnosis.md): :func:`signatures` tells hysteresis from creep (holds
+relax or not, the loop's area against the rate, the harmonics of a one-tone loop); a second
+effect is searched greedily (:func:`flexfmu.diagnosis.candidates.fit_pair`, the best second
+given the first, counted only if significant on held-out data given it; cause ``a+b`` with
+``contributions``); and a baseline that misses by more than noise with nothing removing half
+of the excess is ``unexplained`` (:func:`describe_residual`).
+
 Rotor: the baseline is the quadratic through the origin f = c_f |w| w with
 c_f fitted on the fitting rows (Eq. 3.26, what the thesis simulated);
 ``thrust_curve`` is the measured-curve form of Eq. 5.7, f = p2 n^2 + p1 n
