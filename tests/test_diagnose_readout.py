@@ -24,6 +24,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from independent_bench import backlash, first_order  # the generator's own effect models
 
 from flexfmu.diagnosis.candidates import BENCH_CAUSES
 from flexfmu.diagnosis.diagnose import run_diagnosis
@@ -61,24 +62,8 @@ def force_profile(kind, t):
     raise ValueError(kind)
 
 
-def backlash(x, r):
-    """One play (backlash) operator of half-width r, relaxed at the start."""
-    out = np.empty_like(x)
-    p = float(x[0])
-    for k, v in enumerate(x):
-        p = min(max(p, v - r), v + r)
-        out[k] = p
-    return out
 
 
-def first_order(t, x, tau):
-    """x through 1/(1 + tau s), x held between samples, starting settled at x[0]."""
-    a = math.exp(-(t[1] - t[0]) / tau)
-    y = np.empty_like(x)
-    y[0] = x[0]
-    for k in range(1, x.size):
-        y[k] = a * y[k - 1] + (1 - a) * x[k - 1]
-    return y
 
 
 def second_order(t, x, f_n, zeta):
