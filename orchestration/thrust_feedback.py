@@ -5,7 +5,7 @@
 Flies ``traj3_observer`` with the Controller (open loop on thrust) and with the
 ControllerThrustFeedback (PI on f_hat from the ThrustObserver, flexfmu.flight.thrust_feedback),
 nominal and under three rotor faults (RotorsEffects): the left rotor 15 % weak, motor lag
-0.08 s, and ground effect at a take-off from 5 cm. Reports the peak and rms position error,
+0.08 s, ground effect at a take-off from 5 cm, and all three at once. Reports the peak and rms position error,
 the peak-error ratio (without / with) and the excess over the nominal peak. Goal: >= 3x less
 peak error under each fault, nominal no worse than 10 % above the open-loop nominal. Writes
 ``thrust_feedback.json``, ``report.md`` and ``<fault>_position_error.png``.
@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-FAULTS = ("nominal", "weak", "lag", "ground")
+FAULTS = ("nominal", "weak", "lag", "ground", "all")
 LABELS = {"nominal": "nominal", "weak": "left rotor 15 % weak", "lag": "motor lag 0.08 s",
-          "ground": "ground effect, take-off from 5 cm"}
+          "ground": "ground effect, take-off from 5 cm",
+          "all": "all three (weak rotor, motor lag, ground effect at take-off)"}
 
 
 def fly(args):

@@ -4,7 +4,7 @@
 
 Flies ``traj1_observer``, ``traj2_observer``, ``traj3_observer`` (Imu + ThrustObserver at the
 thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor, with motor lag
-(0.08 s) and with ground effect at a take-off from 5 cm (RotorsEffects). Per rotor: the rms
+(0.08 s), with ground effect at a take-off from 5 cm, and with all three at once (RotorsEffects). Per rotor: the rms
 thrust error as a percentage of that rotor's thrust change (max - min) for the observer, the
 static calibration (v / slope + m_a g) and the thesis' map (Eqs. 6.2-6.6 fitted on nominal T2
 with its known thrust, on the joint angles the voltages give, and on the true noise-free ones as
@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 CASES = (("T1", 1, "nominal"), ("T2", 2, "nominal"), ("T3", 3, "nominal"),
-         ("T3 weak rotor", 3, "weak"), ("T3 motor lag", 3, "lag"), ("T3 ground effect", 3, "ground"))
+         ("T3 weak rotor", 3, "weak"), ("T3 motor lag", 3, "lag"), ("T3 ground effect", 3, "ground"),
+         ("T3 all three faults", 3, "all"))
 GOAL_PERCENT, GOAL_LATENCY = 5.0, 0.020
 
 

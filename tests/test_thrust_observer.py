@@ -49,7 +49,7 @@ def test_body_axis_model_is_rotation_and_gravity_free():
     """The observer's model (phi = 0) gives the same specific force and rates as the full
     equations at another pitch: gravity drops out of the relative motion."""
     p = FlexibleParams()
-    s = np.array([0.004, -0.002, 0.3, -0.1, 0.2, 2.5, 2.0])
+    s = np.array([0.004, -0.002, 0.3, -0.1, 0.2, 2.5, 2.0, 0.3, -0.2])
     ds, y = model(s, ThrustObserverParams())
     phi = 0.4
     a = accelerations([0, 0, phi, s[0], s[1]], [0.1, -0.2, s[4], s[2], s[3]], s[5:], p)
@@ -57,6 +57,7 @@ def test_body_axis_model_is_rotation_and_gravity_free():
     assert y[3] == pytest.approx(c * a[0] + sn * (a[1] + p.g), rel=1e-9)
     assert y[4] == pytest.approx(-sn * a[0] + c * (a[1] + p.g), rel=1e-9)
     assert ds[2:5] == pytest.approx([a[3], a[4], a[2]], rel=1e-9)
+    assert ds[5:] == pytest.approx([0.3, -0.2, 0.0, 0.0])          # thrust rates integrate
 
 
 def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
@@ -69,13 +70,13 @@ def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
     assert (f1, f2) == pytest.approx((o.s0[5], o.s0[6]), abs=1e-12)
     o.reset()
     o._discretise(H)
-    x = np.zeros(7)
+    x = np.zeros(9)
     x[5] = 0.2
     for k in range(50):
         y = o.y0 + o.C @ x
         f1, f2, _, _ = o.step(y[0] * o.p.sensitivity / o.p.lever, y[1] * o.p.sensitivity / o.p.lever,
                               y[3], y[4], y[2], H)
-        x = o.Ad @ x
+        x = o.Ad[0] @ x
     assert f1 == pytest.approx(o.s0[5] + 0.2, abs=1e-4)
     assert f2 == pytest.approx(o.s0[6], abs=1e-4)
 

@@ -30,6 +30,8 @@ FAULTS = {
     "weak": ({"k1": 0.85}, None),                        # left propeller 15 % weak
     "lag": ({"tau_m": TAU_M_THESIS}, None),              # motor lag 0.08 s (thesis 5.3)
     "ground": ({"R": R_THESIS}, 0.05),                   # ground effect, take-off from z = 5 cm
+    # all three at once (issue 12.3: "motor lag, a 15 % weak rotor and ground effect at take-off")
+    "all": ({"k1": 0.85, "tau_m": TAU_M_THESIS, "R": R_THESIS}, 0.05),
 }
 
 

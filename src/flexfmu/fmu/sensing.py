@@ -324,7 +324,14 @@ _OBSERVER_PORTS = {
     "gyro_bias": ("rad/s", "gyro offset (calibration at rest)"),
     "r_x": ("m", "IMU position from the body centre, body x"),
     "r_z": ("m", "IMU position from the body centre, body z"),
-    "q_f": ("N2/s", "thrust random-walk intensity of the Kalman filter (tuning)"),
+    "q_f": ("N2/s", "cruise mode: thrust white-noise intensity (tuning)"),
+    "q_fdot": ("N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)"),
+    "q_f_fast": ("N2/s", "transient mode: thrust random-walk intensity (tuning)"),
+    "q_fdot_fast": ("N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)"),
+    "rate_to_fast": ("1/s", "IMM switching rate cruise -> transient"),
+    "rate_to_cruise": ("1/s", "IMM switching rate transient -> cruise"),
+    "sigma_f0": ("N", "initial thrust uncertainty (std)"),
+    "sigma_fdot0": ("N/s", "initial thrust-rate uncertainty (std)"),
     "q_model": ("rad2/s3", "model-error intensity on beta'' and omega' (tuning)"),
 }
 

@@ -25,12 +25,12 @@ Estimator
 ---------
 The hinge balance needs ``beta''`` and ``omega'``, derivatives of noisy signals. They
 come from a Kalman filter on the flexible model itself (Eqs. 3.37-3.45, the generated
-equations of :mod:`flexfmu.flight._flexible_eom`) with the unknown thrusts as
-random-walk states: the *augmented Kalman filter* for input estimation of Lourens et
-al. (2012), "An augmented Kalman filter for force identification in structural
-dynamics", Mech. Syst. Signal Process. 27, 446-460. The state is
+equations of :mod:`flexfmu.flight._flexible_eom`) with the unknown thrusts and their
+rates as states: the *augmented Kalman filter* for input estimation of Lourens et al.
+(2012), "An augmented Kalman filter for force identification in structural dynamics",
+Mech. Syst. Signal Process. 27, 446-460. The state is
 
-    s = (beta1, beta2, beta1', beta2', omega, f1, f2)
+    s = (beta1, beta2, beta1', beta2', omega, f1, f2, f1', f2')
 
 and the measurements ``(M1, M2, gyro, acc_x, acc_z)``. Uniform gravity drops out of
 the relative motion (the craft's dynamics in body axes do not depend on phi, x, z),
@@ -39,13 +39,31 @@ so the model is the equations of motion at phi = 0 with the accelerometer readin
 parameters (:func:`flexfmu.flight.flexible.hover_equilibrium`), where the deviations
 in a manoeuvre (beta within a few mrad, omega below 1 rad/s) leave second-order
 errors below 1e-4 N; discretised exactly (zero-order hold, Van Loan for the process
-noise) for the step, with the steady-state gain of the discrete Riccati equation.
+noise) for the step.
+
+The thrust model is the manoeuvre's band, in two modes run as an *interacting multiple
+model* filter (IMM; Blom and Bar-Shalom 1988, "The interacting multiple model algorithm
+for systems with Markovian switching coefficients", IEEE TAC 33(8), 780-783):
+
+* cruise: the thrust *rate* is a random walk of intensity ``q_fdot`` (an integrated
+  random walk on the thrust, white noise ``q_f`` on top): a controller following a smooth
+  trajectory changes its thrust rate slowly, and the filter's band shrinks to that;
+* transient: the thrust itself is a random walk of intensity ``q_f_fast`` (and its
+  rate of ``q_fdot_fast``): a wrong rotor, a take-off out of ground effect, a step.
+
+The modes switch as a Markov chain with rates ``rate_to_fast`` and ``rate_to_cruise``
+[1/s] (per step ``1 - exp(-rate h)``); each mode's filter propagates its own covariance
+(starting from the steady-state Riccati covariance with the initial thrust and rate
+unknown by ``sigma_f0``, ``sigma_fdot0``), and the output is the probability-weighted
+mean. The IMU noise sets the floor: white noise of the gyro (differentiated: the
+differential thrust) and of the accelerometer (the collective) through the filter's
+band, which the cruise mode keeps narrow.
 
 Parameters are what a bench gives: masses, inertias and lengths (weighed and
 measured), K and c (static load and impulse, 5.2-5.3), the bridge sensitivity and
 noise (a calibration and a quiet record, chapter 5), the IMU's datasheet noise and its
-level-calibration offsets. Never the rotor model or a thrust: ``q_f`` only says how
-fast a thrust may change.
+level-calibration offsets. Never the rotor model or a thrust: the ``q_*`` and rates only
+say how fast a thrust and its rate may change.
 """
 from __future__ import annotations
 
@@ -106,8 +124,15 @@ class ThrustObserverParams:
     gyro_bias: float = 0.0          # gyro offset [rad/s] (calibration at rest)
     r_x: float = 0.0                # IMU position from the body centre, body x [m]
     r_z: float = 0.0                # IMU position from the body centre, body z [m]
-    q_f: float = 0.01               # thrust random-walk intensity [N2/s] (tuning: T3 rms 2 %, lag <= 5 ms)
-    q_model: float = 1e-4           # model-error intensity on beta'' and omega' [rad2/s3]
+    q_f: float = 1e-6               # cruise mode: thrust white-noise intensity [N2/s] (tuning)
+    q_fdot: float = 1e-3            # cruise mode: thrust-rate random-walk intensity [N2/s3] (tuning)
+    q_f_fast: float = 0.01          # transient mode: thrust random-walk intensity [N2/s] (tuning)
+    q_fdot_fast: float = 0.1        # transient mode: thrust-rate random-walk intensity [N2/s3]
+    rate_to_fast: float = 0.1       # cruise -> transient switching rate [1/s] (one per 10 s)
+    rate_to_cruise: float = 10.0    # transient -> cruise switching rate [1/s] (lasts 0.1 s)
+    sigma_f0: float = 0.5           # initial thrust uncertainty [N] (std, each rotor)
+    sigma_fdot0: float = 1.0        # initial thrust-rate uncertainty [N/s] (std, each rotor)
+    q_model: float = 1e-6           # model-error intensity on beta'' and omega' [rad2/s3]
 
     def __post_init__(self):
         for f in fields(self):
@@ -115,7 +140,8 @@ class ThrustObserverParams:
             if f.name in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
                 _checks.scalar(f.name, v)
             elif f.name in ("J_a", "c", "v_noise_rms", "acc_noise_density", "gyro_noise_density",
-                            "q_model"):
+                            "q_model", "q_f", "q_fdot", "q_f_fast", "q_fdot_fast", "rate_to_fast",
+                            "rate_to_cruise", "sigma_f0", "sigma_fdot0"):
                 _checks.scalar(f.name, v, nonneg=True)
             else:
                 _checks.scalar(f.name, v, positive=True)
@@ -126,13 +152,14 @@ class ThrustObserverParams:
 
 
 #: names of the state and measurement vectors
-STATE = ("beta1", "beta2", "beta1_dot", "beta2_dot", "omega", "f1", "f2")
+STATE = ("beta1", "beta2", "beta1_dot", "beta2_dot", "omega", "f1", "f2", "f1_dot", "f2_dot")
 MEASUREMENTS = ("M1", "M2", "gyro", "acc_x", "acc_z")
 
 
 def model(s, p: ThrustObserverParams):
-    """(ds/dt, y): the flexible model in body axes at state ``s`` (module docstring)."""
-    b1, b2, bd1, bd2, om, f1, f2 = s
+    """(ds/dt, y): the flexible model in body axes at state ``s`` (module docstring); ``s`` may
+    omit the thrust rates (7 entries: thrusts held)."""
+    b1, b2, bd1, bd2, om, f1, f2 = s[:7]
     pt = p.flexible().as_tuple()
     q, qd = (0.0, 0.0, 0.0, b1, b2), (0.0, 0.0, om, bd1, bd2)
     M = np.array(eom.mass_matrix(*q, *pt), dtype=float)
@@ -142,7 +169,7 @@ def model(s, p: ThrustObserverParams):
     ax, az, al = a[0], a[1] + p.g, a[2]
     acc_x = ax - al * p.r_z - om * om * p.r_x                   # flexfmu.sensing.imu.specific_force
     acc_z = az + al * p.r_x - om * om * p.r_z
-    ds = np.array([bd1, bd2, a[3], a[4], al, 0.0, 0.0])
+    ds = np.array([bd1, bd2, a[3], a[4], al, *s[7:9], *np.zeros(len(s) - 7)])[:len(s)]
     y = np.array([p.K * b1 + p.c * bd1, p.K * b2 + p.c * bd2, om, acc_x, acc_z])
     return ds, y
 
@@ -159,15 +186,17 @@ def hinge_thrust(moment, beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: i
 
 
 class ThrustObserver:
-    """The steady-state augmented Kalman filter (module docstring).
+    """The augmented Kalman filter with two thrust modes, cruise and transient, as an IMM
+    (module docstring).
 
     ``step(v1, v2, acc_x, acc_z, gyro, h)`` takes the measurements at t, updates and
-    predicts to t + h; returns (f1_hat, f2_hat, beta1_hat, beta2_hat) at t + h."""
+    predicts to t + h; returns (f1_hat, f2_hat, beta1_hat, beta2_hat) at t + h.
+    ``mode_probability``: the transient mode's probability after the last update."""
 
     def __init__(self, p: ThrustObserverParams = ThrustObserverParams()):
         self.p = p
         f_h, b_h = hover_equilibrium(p.flexible())
-        self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h])
+        self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h, 0.0, 0.0])
         _, self.y0 = model(self.s0, p)
         self.A, self.C = self._jacobians()
         self._h = None
@@ -176,7 +205,7 @@ class ThrustObserver:
     def _jacobians(self):
         n = len(self.s0)
         A, C = np.zeros((n, n)), np.zeros((5, n))
-        scale = np.array([1e-5, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
+        scale = np.array([1e-5, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
         for j in range(n):
             d = np.zeros(n)
             d[j] = scale[j]
@@ -187,31 +216,42 @@ class ThrustObserver:
         return A, C
 
     def reset(self) -> None:
-        self.x = np.zeros(len(self.s0))          # deviation from the hover point
+        n = len(self.s0)
+        self.xs = [np.zeros(n), np.zeros(n)]     # per mode: deviation from the hover point
+        self.Ps = None                           # per mode: a priori covariance (set at the first step)
+        self.mu = np.array([0.5, 0.5])           # mode probabilities (cruise, transient)
+        self.x = np.zeros(n)                     # the combined deviation
+
+    @property
+    def mode_probability(self) -> float:
+        return float(self.mu[1])
 
     def _discretise(self, h: float) -> None:
         p, n = self.p, len(self.s0)
-        Qc = np.diag([0.0, 0.0, p.q_model, p.q_model, p.q_model, p.q_f, p.q_f])
-        # Van Loan: exact ZOH transition and process-noise covariance
-        V = np.zeros((2 * n, 2 * n))
-        V[:n, :n], V[:n, n:], V[n:, n:] = -self.A, Qc, self.A.T
-        E = expm(V * h)
-        Ad = E[n:, n:].T
-        Qd = Ad @ E[:n, n:]
-        Qd = 0.5 * (Qd + Qd.T) + 1e-18 * np.eye(n)
         sig_m = p.v_noise_rms * p.lever / p.sensitivity
         k = math.sqrt(p.imu_rate / 2.0)
         R = np.diag([sig_m, sig_m, p.gyro_noise_density * k,
                      p.acc_noise_density * k, p.acc_noise_density * k]) ** 2
-        R += np.eye(5) * 1e-16
-        try:
-            P = solve_discrete_are(Ad.T, self.C.T, Qd, R)     # a priori covariance
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise FlexError(f"thrust observer: no steady-state Kalman gain ({exc})") from None
-        S = self.C @ P @ self.C.T + R
-        self.L = np.linalg.solve(S, self.C @ P).T           # Kalman gain
-        self.Ad = Ad
-        self.P = P
+        self.R = R + np.eye(5) * 1e-16
+        self.Ad, self.Qd, self.P_ss = [], [], []
+        for q_f, q_fd in ((p.q_f, p.q_fdot), (p.q_f_fast, p.q_fdot_fast)):
+            Qc = np.diag([0.0, 0.0, p.q_model, p.q_model, p.q_model, q_f, q_f, q_fd, q_fd])
+            # Van Loan: exact ZOH transition and process-noise covariance
+            V = np.zeros((2 * n, 2 * n))
+            V[:n, :n], V[:n, n:], V[n:, n:] = -self.A, Qc, self.A.T
+            E = expm(V * h)
+            Ad = E[n:, n:].T
+            Qd = Ad @ E[:n, n:]
+            Qd = 0.5 * (Qd + Qd.T) + 1e-18 * np.eye(n)
+            try:
+                P = solve_discrete_are(Ad.T, self.C.T, Qd, self.R)     # steady a priori covariance
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                raise FlexError(f"thrust observer: no steady-state Kalman gain ({exc})") from None
+            self.Ad.append(Ad)
+            self.Qd.append(Qd)
+            self.P_ss.append(P)
+        up, down = 1.0 - math.exp(-p.rate_to_fast * h), 1.0 - math.exp(-p.rate_to_cruise * h)
+        self.Pi = np.array([[1.0 - up, up], [down, 1.0 - down]])      # Markov mode transitions
         self._h = h
 
     def measurements(self, v1, v2, acc_x, acc_z, gyro) -> np.ndarray:
@@ -229,9 +269,31 @@ class ThrustObserver:
             return self.estimate()
         if h != self._h:
             self._discretise(h)
+        p, C, n = self.p, self.C, len(self.s0)
+        if self.Ps is None:
+            init = np.diag([0.0] * 5 + [p.sigma_f0 ** 2] * 2 + [p.sigma_fdot0 ** 2] * 2)
+            self.Ps = [P + init for P in self.P_ss]
         y = self.measurements(v1, v2, acc_x, acc_z, gyro) - self.y0
-        self.x = self.x + self.L @ (y - self.C @ self.x)       # update with the samples at t
-        self.x = self.Ad @ self.x                              # predict to t + h
+        c = self.Pi.T @ self.mu                                     # predicted mode probabilities
+        W = self.Pi * self.mu[:, None] / c[None, :]                 # W[i, j] = P(mode i | mode j next)
+        xs, Ps, loglik = [], [], np.zeros(2)
+        eye = np.eye(n)
+        for j in range(2):
+            x0 = W[0, j] * self.xs[0] + W[1, j] * self.xs[1]        # IMM mixing
+            P0 = sum(W[i, j] * (self.Ps[i] + np.outer(self.xs[i] - x0, self.xs[i] - x0)) for i in range(2))
+            S = C @ P0 @ C.T + self.R
+            G = np.linalg.solve(S, C @ P0).T                        # Kalman gain
+            nu = y - C @ x0
+            loglik[j] = -0.5 * (nu @ np.linalg.solve(S, nu) + np.linalg.slogdet(S)[1])
+            IG = eye - G @ C
+            Pu = IG @ P0 @ IG.T + G @ self.R @ G.T                  # Joseph form
+            xs.append(self.Ad[j] @ (x0 + G @ nu))                   # predict to t + h
+            Pn = self.Ad[j] @ Pu @ self.Ad[j].T + self.Qd[j]
+            Ps.append(0.5 * (Pn + Pn.T))
+        mu = np.exp(loglik - loglik.max()) * c
+        self.mu = mu / mu.sum()
+        self.xs, self.Ps = xs, Ps
+        self.x = self.mu[0] * xs[0] + self.mu[1] * xs[1]
         return self.estimate()
 
 
