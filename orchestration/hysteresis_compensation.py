@@ -10,9 +10,10 @@ taken at the readout's 50 Hz samples. Without compensation the force is
 the linear least-squares calibration of the fit record; with it, the inverse PI model
 (:func:`flexfmu.sensing.hysteresis.inverse`) of the PI fit (force -> voltage, NNLS). Reports the
 loop width (:func:`flexfmu.sensing.characterise.loop_width`) and the rms force error, and writes
-``hysteresis_compensation.json``, ``report.md`` and ``<record>_loop.png``. Then flies T3 with
-hysteretic gauges on both arms and runs the ThrustObserver on the raw and on the compensated
-voltages (the compensation applied before the observer, offline on the recorded voltages).
+``hysteresis_compensation.json``, ``compensator_parameters.json`` (the fit as HysteresisCompensator
+parameters), ``report.md`` and ``<record>_loop.png``. Then co-simulates T3 with hysteretic gauges on
+both arms (``systems/traj3_observer_hysteresis.toml``) with the HysteresisCompensator FMUs set to this
+fit between the Readouts and the ThrustObserver, and without them (the observer on the Readouts).
 """
 from __future__ import annotations
 
@@ -47,31 +48,38 @@ def settled(t, F, profile: str):
     return t - t_last >= SETTLE
 
 
-def flight_case(inv, k_lin):
-    """T3 (observer system) with hysteretic gauges on both arms: the observer's rms thrust error
-    [% of the change] on the raw voltages and on the voltages compensated by the bench inverse."""
+def flight_system(pi, k_lin, compensate: bool = True):
+    """``traj3_observer_hysteresis`` (hysteretic gauges on both arms) with the HysteresisCompensator
+    FMUs set to the bench fit ``pi`` (force -> reading [N]) and ``k_lin`` [V/N] between the
+    Readouts and the ThrustObserver; without ``compensate`` the observer reads the Readouts."""
+    from flexfmu.cosim import loader
+    from flexfmu.sensing import hysteresis
+    s = loader.load("traj3_observer_hysteresis")
+    sens = float(s.components["compensator1"].parameters["scale_out"])
+    for c in ("compensator1", "compensator2"):
+        s.components[c].parameters.clear()
+        for k, v in {**hysteresis.to_parameters(pi), "scale_in": k_lin, "scale_out": sens}.items():
+            s.set_parameter(c, k, v)
+    if not compensate:
+        s.connections = [(d, dv, *(("readout" + src[-1], "v_out") if d == "observer" and src.startswith("compensator")
+                                   else (src, sv))) for d, dv, src, sv in s.connections]
+    return s
+
+
+def flight_case(pi, k_lin):
+    """T3 with hysteretic gauges on both arms, co-simulated with the HysteresisCompensator FMUs
+    between the Readouts and the ThrustObserver and without them: the observer's rms thrust
+    error [N] and [% of the change] per rotor (:func:`flexfmu.analysis.observer.thrust_errors`)."""
     import flexfmu
     from flexfmu.analysis import observer
-    from flexfmu.sensing import hysteresis
-    from flexfmu.sensing.thrust_observer import ThrustObserverParams, observe
-    s = observer.flight_system(3)
-    s.set_fmu("sensor1", "StrainSensorHysteresis")
-    s.set_fmu("sensor2", "StrainSensorHysteresis")
-    r = flexfmu.simulate(s)
-    sp = s.components["observer"].parameters
-    p = ThrustObserverParams(**{k: float(v) for k, v in sp.items()})
-    t = np.asarray(r.time)
-    sel = t >= 0.05
-    h = float(t[1] - t[0])
     out = {}
-    raw = [np.asarray(r["v1"]), np.asarray(r["v2"])]
-    comp = [p.sensitivity * hysteresis.compensate(inv, v / k_lin) for v in raw]
-    for name, (v1, v2) in (("without", raw), ("with", comp)):
-        f_hat = observe(v1, v2, r["acc_x"], r["acc_z"], r["gyro"], h, p)[:2]
+    for name, comp in (("without", False), ("with", True)):
+        e = observer.thrust_errors(flexfmu.simulate(flight_system(pi, k_lin, comp)))
         for arm in (1, 2):
-            f = np.asarray(r[f"f{arm}"])[sel]
-            e = f_hat[arm - 1][sel] - f
-            out[f"rotor{arm}_rms_percent_{name}"] = float(100 * np.sqrt(np.mean(e ** 2)) / (f.max() - f.min()))
+            a = e[f"rotor{arm}"]
+            out[f"rotor{arm}_rms_N_{name}"] = a["observer_rms_N"]
+            out[f"rotor{arm}_rms_percent_{name}"] = a["observer_rms_percent"]
+            out[f"rotor{arm}_latency_s_{name}"] = a["observer_latency_s"]
     return out
 
 
@@ -89,6 +97,9 @@ def main(argv=None):
     inv = hysteresis.inverse(pi)
     report = {"linear_calibration_V_per_N": k_lin, "pi_thresholds_N": list(pi.thresholds),
               "pi_weights": list(pi.weights), "records": {}}
+    # the fit as HysteresisCompensator FMU parameters (systems/traj3_observer_hysteresis.toml)
+    (a.out / "compensator_parameters.json").write_text(json.dumps(
+        {**hysteresis.to_parameters(pi), "scale_in": k_lin}, indent=2))
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -113,14 +124,15 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(a.out / f"{prof}_loop.png", dpi=120)
         plt.close(fig)
-    fl = flight_case(inv, k_lin)
+    fl = flight_case(pi, k_lin)
     report["flight_T3_hysteretic_gauges"] = fl
     (a.out / "hysteresis_compensation.json").write_text(json.dumps(report, indent=2))
     md = ["| bench record | loop width without [N] | with [N] | rms force error without [N] | with [N] |",
           "|---|---|---|---|---|", *rows, "",
-          "T3 with hysteretic gauges on both arms, observer rms thrust error [% of the change], rotor 1 / 2: "
-          f"without compensation {fl['rotor1_rms_percent_without']:.1f} / {fl['rotor2_rms_percent_without']:.1f}, "
-          f"with {fl['rotor1_rms_percent_with']:.1f} / {fl['rotor2_rms_percent_with']:.1f}"]
+          "T3 with hysteretic gauges on both arms (co-simulated, HysteresisCompensator FMUs between the "
+          "Readouts and the ThrustObserver), observer rms thrust error [% of the change], rotor 1 / 2: "
+          f"without compensation {fl['rotor1_rms_percent_without']:.2f} / {fl['rotor2_rms_percent_without']:.2f}, "
+          f"with {fl['rotor1_rms_percent_with']:.2f} / {fl['rotor2_rms_percent_with']:.2f}"]
     (a.out / "report.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

@@ -56,3 +56,62 @@ def test_compensate_from_a_relaxed_start():
     u = 3.0 + np.cumsum(np.random.default_rng(5).standard_normal(2000)) * 0.05
     y = hysteresis.simulate(model, u, w0=np.full(model.r.shape, u[0]))
     assert np.abs(hysteresis.compensate(hysteresis.inverse(model), y) - u).max() < 1e-12
+
+
+def _backlash_gauge(F, thresholds, weights, start):
+    """An independent generator of a hysteretic reading: a weighted sum of backlash elements
+    written out here (each output stays within +-r of the force, moving only when pushed)."""
+    out = []
+    w = [start] * len(thresholds)
+    for f in F:
+        for i, r in enumerate(thresholds):
+            if f - w[i] > r:
+                w[i] = f - r
+            elif w[i] - f > r:
+                w[i] = f + r
+        out.append(sum(p * wi for p, wi in zip(weights, w)))
+    return np.array(out)
+
+
+COMP_MODEL = hysteresis.PrandtlIshlinskii((0.0, 0.05, 0.1, 0.2, 0.4), (0.8, 0.05, 0.05, 0.06, 0.04))
+SCALE_IN, SCALE_OUT = 2.05e-3, 2.071e-3       # [V/N]
+
+
+def test_compensator_parameters_round_trip():
+    assert hysteresis.from_parameters(hysteresis.to_parameters(COMP_MODEL)) == COMP_MODEL
+    big = hysteresis.uniform_model(0.1, 1.0, hysteresis.MAX_PLAYS + 1)
+    with pytest.raises(FlexError, match="at most"):
+        hysteresis.to_parameters(big)
+
+
+def test_compensator_fmu_equals_the_library_and_removes_an_independent_gauges_hysteresis(runner):
+    """Through fmpy: the HysteresisCompensator FMU equals compensate_voltage (and the Compensator
+    stepper) sample by sample; on a reading from the independent backlash generator with the
+    same plays, its output over scale_out is the force (to rounding), while the raw reading is
+    up to the loop's half width off."""
+    t = np.arange(0, 3, 1e-3)
+    F = 1.3 + 0.3 * np.sin(2 * np.pi * 1.0 * t) + 0.1 * np.sin(2 * np.pi * 7.0 * t)
+    v = SCALE_IN * _backlash_gauge(F, COMP_MODEL.thresholds, COMP_MODEL.weights, F[0])
+    ref = hysteresis.compensate_voltage(COMP_MODEL, v, SCALE_IN, SCALE_OUT)
+    st = hysteresis.Compensator(COMP_MODEL, SCALE_IN, SCALE_OUT)
+    assert [st.step(x) for x in v[:200]] == pytest.approx(ref[:200], rel=1e-13)
+    params = {**hysteresis.to_parameters(COMP_MODEL), "scale_in": SCALE_IN, "scale_out": SCALE_OUT}
+    r = runner("HysteresisCompensator", params)
+    r.set(v_in=v[0])
+    got = [r.get("v_out")[0]]
+    for x in v[1:]:
+        r.set(v_in=x)
+        r.step(1e-3)
+        got.append(r.get("v_out")[0])
+    got = np.array(got)
+    assert got == pytest.approx(ref, rel=1e-12, abs=1e-15)
+    assert np.abs(got / SCALE_OUT - F).max() < 1e-9
+    assert np.abs(v / SCALE_IN - F).max() > 0.02
+
+
+def test_compensator_fmu_default_passes_the_voltage_through(runner):
+    r = runner("HysteresisCompensator")
+    for x in (1e-3, 2e-3, 1.5e-3):
+        r.set(v_in=x)
+        r.step(1e-3)
+        assert r.get("v_out")[0] == pytest.approx(x, rel=1e-12)

@@ -38,6 +38,7 @@ MODELS = {
     "StrainSensorCreep": "strain_sensor_creep.py",
     "StrainSensorHysteresisCreep": "strain_sensor_hysteresis_creep.py",
     "Readout": "readout.py",
+    "HysteresisCompensator": "hysteresis_compensator.py",
     "ClampedArm": "clamped_arm.py",
     "ForceProfile": "force_profile.py",
     "Playback": "playback.py",

@@ -43,7 +43,7 @@ from flexfmu.flight.rotors import (
 )
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight import RotorsSlave
-from flexfmu.sensing import beam
+from flexfmu.sensing import beam, hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
@@ -243,6 +243,47 @@ class ReadoutSlave(StepperSlave):
 
     def advance(self, t, dt):
         return self.model.step(t + dt, self.dr_top, self.dr_bottom)
+
+
+# ------------------------------------------------------------------ HysteresisCompensator
+
+class HysteresisCompensatorSlave(StepperSlave):
+    """HysteresisCompensator FMU (flexfmu.sensing.hysteresis.Compensator): the analytic
+    Prandtl-Ishlinskii inverse of a gauge's fitted hysteresis applied to the recorded voltage,
+    between a Readout and the ThrustObserver (thesis 7.3.2). Parameters: the fitted forward
+    model (force -> reading [N], ``n_plays`` plays ``r<i>``, ``p<i>``, as
+    ``flexfmu.sensing.hysteresis.to_parameters`` writes them) and the two scales. Memory
+    operator on the samples: each call takes the input at the step end (the initial call the
+    first sample); the default (one play of weight 1) passes the voltage through."""
+
+    inputs = ("v_in",)
+    outputs = ("v_out",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("n_plays", "parameter", "1", f"number of plays of the fitted model (1..{hysteresis.MAX_PLAYS})",
+                  1.0)
+        for i in range(hysteresis.MAX_PLAYS):
+            self.port(f"r{i}", "parameter", "N", f"threshold of play {i} of the fitted model (force units, "
+                      "strictly increasing, r0 = 0)", float(i))
+            self.port(f"p{i}", "parameter", "1", f"weight of play {i} of the fitted model (reading per "
+                      "force, >= 0, p0 > 0)", 1.0 if i == 0 else 0.0)
+        self.port("scale_in", "parameter", "V/N", "linear calibration of the fit: reading = v_in / scale_in "
+                  "(bench record)", 2.071e-3)
+        self.port("scale_out", "parameter", "V/N", "v_out = scale_out x compensated force (the observer's "
+                  "sensitivity)", 2.071e-3)
+        self.flag("relaxed", "start every play at the first reading (a settled sensor)", True)
+        self.port("v_in", "input", "V", "recorded bridge voltage (readout.v_out)")
+        self.port("v_out", "output", "V", "hysteresis-compensated voltage")
+        self.model = None
+
+    def make_model(self):
+        names = ["n_plays"] + [f"{k}{i}" for i in range(hysteresis.MAX_PLAYS) for k in "rp"]
+        forward = hysteresis.from_parameters({n: getattr(self, n) for n in names})
+        return hysteresis.Compensator(forward, self.scale_in, self.scale_out, bool(self.relaxed))
+
+    def advance(self, t, dt):
+        return (self.model.step(self.v_in),)
 
 
 # ------------------------------------------------------------------ Imu

@@ -230,3 +230,65 @@ def compensate(inverse_model: PrandtlIshlinskii, reading, relaxed: bool = True) 
     y = _checks.array("reading", reading, ndim1=True)
     w0 = np.full(inverse_model.r.shape, float(y[0])) if relaxed and y.size else None
     return simulate(inverse_model, y, w0)
+
+
+#: most plays a compensator takes (the HysteresisCompensator FMU's r0..r15, p0..p15 ports)
+MAX_PLAYS = 16
+
+
+class Compensator:
+    """Hysteresis compensation of a bridge voltage in the sensing chain (thesis 7.3.2), one
+    sample at a time: the reading ``v / scale_in`` [N] of a gauge whose hysteresis is the fitted
+    (forward, force -> reading) PI model ``forward`` goes through its analytic inverse
+    (:func:`inverse`), and the compensated force leaves as ``scale_out`` times it [V]:
+
+        v_out_k = scale_out * PI^-1(v_in / scale_in)_k
+
+    ``step(v)`` equals :func:`compensate_voltage` sample by sample (``relaxed``: every play
+    starts at the first reading, as :func:`compensate`)."""
+
+    def __init__(self, forward: PrandtlIshlinskii, scale_in: float, scale_out: float,
+                 relaxed: bool = True):
+        self.inverse = inverse(forward)
+        self.scale_in = _checks.scalar("scale_in", scale_in, positive=True)
+        self.scale_out = _checks.scalar("scale_out", scale_out, positive=True)
+        self.relaxed = bool(relaxed)
+        self.reset()
+
+    def reset(self) -> None:
+        self._pi = None
+
+    def step(self, v: float) -> float:
+        u = _checks.scalar("v_in", v) / self.scale_in
+        if self._pi is None:
+            self._pi = PIStepper(self.inverse, np.full(self.inverse.r.shape, u) if self.relaxed else None)
+        return self.scale_out * self._pi.step(u)
+
+
+def compensate_voltage(forward: PrandtlIshlinskii, v, scale_in: float, scale_out: float,
+                       relaxed: bool = True) -> np.ndarray:
+    """:class:`Compensator` over a voltage record (vectorised over the plays)."""
+    scale_in = _checks.scalar("scale_in", scale_in, positive=True)
+    scale_out = _checks.scalar("scale_out", scale_out, positive=True)
+    return scale_out * compensate(inverse(forward), _checks.array("v", v, ndim1=True) / scale_in, relaxed)
+
+
+def to_parameters(forward: PrandtlIshlinskii) -> dict:
+    """The HysteresisCompensator FMU's play parameters of a fitted PI model: ``n_plays`` and
+    ``r0..``, ``p0..`` (at most :data:`MAX_PLAYS` plays)."""
+    n = forward.r.size
+    if n > MAX_PLAYS:
+        raise FlexError(f"a compensator takes at most {MAX_PLAYS} plays, the model has {n}")
+    out = {"n_plays": float(n)}
+    for i in range(n):
+        out[f"r{i}"], out[f"p{i}"] = float(forward.r[i]), float(forward.p[i])
+    return out
+
+
+def from_parameters(values: dict) -> PrandtlIshlinskii:
+    """The PI model of :func:`to_parameters`' dictionary (``n_plays`` and ``r0..``, ``p0..``)."""
+    n = values["n_plays"]
+    if n != round(n) or not 1 <= n <= MAX_PLAYS:
+        raise FlexError(f"n_plays must be an integer in 1..{MAX_PLAYS}, got {n}")
+    n = int(round(n))
+    return PrandtlIshlinskii(tuple(values[f"r{i}"] for i in range(n)), tuple(values[f"p{i}"] for i in range(n)))
