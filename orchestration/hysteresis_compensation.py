@@ -48,24 +48,6 @@ def settled(t, F, profile: str):
     return t - t_last >= SETTLE
 
 
-def flight_system(pi, k_lin, compensate: bool = True):
-    """``traj3_observer_hysteresis`` (hysteretic gauges on both arms) with the HysteresisCompensator
-    FMUs set to the bench fit ``pi`` (force -> reading [N]) and ``k_lin`` [V/N] between the
-    Readouts and the ThrustObserver; without ``compensate`` the observer reads the Readouts."""
-    from flexfmu.cosim import loader
-    from flexfmu.sensing import hysteresis
-    s = loader.load("traj3_observer_hysteresis")
-    sens = float(s.components["compensator1"].parameters["scale_out"])
-    for c in ("compensator1", "compensator2"):
-        s.components[c].parameters.clear()
-        for k, v in {**hysteresis.to_parameters(pi), "scale_in": k_lin, "scale_out": sens}.items():
-            s.set_parameter(c, k, v)
-    if not compensate:
-        s.connections = [(d, dv, *(("readout" + src[-1], "v_out") if d == "observer" and src.startswith("compensator")
-                                   else (src, sv))) for d, dv, src, sv in s.connections]
-    return s
-
-
 def flight_case(pi, k_lin):
     """T3 with hysteretic gauges on both arms, co-simulated with the HysteresisCompensator FMUs
     between the Readouts and the ThrustObserver and without them: the observer's rms thrust
@@ -74,7 +56,7 @@ def flight_case(pi, k_lin):
     from flexfmu.analysis import observer
     out = {}
     for name, comp in (("without", False), ("with", True)):
-        e = observer.thrust_errors(flexfmu.simulate(flight_system(pi, k_lin, comp)))
+        e = observer.thrust_errors(flexfmu.simulate(observer.hysteresis_flight_system(comp, pi, k_lin)))
         for arm in (1, 2):
             a = e[f"rotor{arm}"]
             out[f"rotor{arm}_rms_N_{name}"] = a["observer_rms_N"]

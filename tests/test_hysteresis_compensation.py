@@ -115,3 +115,19 @@ def test_compensator_fmu_default_passes_the_voltage_through(runner):
         r.set(v_in=x)
         r.step(1e-3)
         assert r.get("v_out")[0] == pytest.approx(x, rel=1e-12)
+
+
+def test_compensator_in_flight_lowers_the_observer_error(fmu_dir):
+    """traj3_observer_hysteresis (hysteretic gauges, the shipped bench fit in HysteresisCompensator
+    FMUs between the Readouts and the ThrustObserver), 3.5 s: the observer's rms thrust error
+    falls with the compensators in the chain (measured 1.5 -> 1.0 mN; on 10 s
+    orchestration/hysteresis_compensation.py reports the % of the change)."""
+    import flexfmu
+    from flexfmu.analysis import observer
+    s = observer.hysteresis_flight_system(stop=3.5)
+    assert ("observer", "v1", "compensator1", "v_out") in s.connections
+    assert ("compensator2", "v_in", "readout2", "v_out") in s.connections
+    e = {c: observer.thrust_errors(flexfmu.simulate(observer.hysteresis_flight_system(c, stop=3.5),
+                                                    fmu_dir=fmu_dir)) for c in (False, True)}
+    for rot in ("rotor1", "rotor2"):
+        assert e[True][rot]["observer_rms_N"] < 0.8 * e[False][rot]["observer_rms_N"], (rot, e)

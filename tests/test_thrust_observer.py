@@ -108,19 +108,54 @@ def test_fmu_equals_the_library(runner):
         assert r.get(*outs) == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
 
 
+def test_noise_floor_at_hover_from_independent_noise():
+    """Hover measurements with white noise drawn here at the thesis' readout noise and the
+    ICM-42688-P densities: the estimate's rms deviation is below 0.6 mN per rotor (5 % of T2's
+    11 mN thrust change; the single random-walk filter of before, q_f = 0.01 N2/s, gave 3.1 mN on
+    T2), the IMM sits in its cruise mode, and the noise does not bias it."""
+    p = ThrustObserverParams()
+    o = ThrustObserver(p)
+    rng = np.random.default_rng(11)
+    n = 4000
+    v0 = o.y0[0] * p.sensitivity / p.lever
+    k = np.sqrt(p.imu_rate / 2)
+    cols = [v0 + p.v_noise_rms * rng.standard_normal(n), v0 + p.v_noise_rms * rng.standard_normal(n),
+            p.acc_noise_density * k * rng.standard_normal(n),
+            p.g + p.acc_noise_density * k * rng.standard_normal(n),
+            p.gyro_noise_density * k * rng.standard_normal(n)]
+    f1, f2, _, _ = observe(*cols, H, p)
+    for f in (f1[1000:], f2[1000:]):
+        assert np.sqrt(np.mean((f - o.s0[5]) ** 2)) < 0.6e-3
+        assert abs(np.mean(f - o.s0[5])) < 0.2e-3
+    for k in range(n - 1):
+        o.step(*(c[k] for c in cols), H)
+    assert o.mode_probability < 0.05
+
+
+def test_observer_on_t2_meets_the_bound(fmu_dir):
+    """T2 (11 mN thrust change) for 6 s, the whole manoeuvre: rms <= 5 % of the change
+    (orchestration/thrust_observer.py measures about 4 % on the 10 s flight), latency < 20 ms."""
+    e = obs_analysis.thrust_errors(flexfmu.simulate(obs_analysis.flight_system(2, stop=6.0), fmu_dir=fmu_dir))
+    for rot in ("rotor1", "rotor2"):
+        a = e[rot]
+        assert a["observer_rms_percent"] <= 5.0, (rot, a)
+        assert a["observer_rms_percent"] < 0.3 * a["static_rms_percent"], (rot, a)
+        assert a["observer_latency_s"] < 0.020, (rot, a)
+
+
 @pytest.fixture(scope="module")
 def t3_runs(fmu_dir):
     """T3 (observer system) for 3.5 s: the hover and the first 2.5 s of the manoeuvre."""
     out = {}
-    for fault in ("nominal", "weak", "lag", "ground"):
+    for fault in ("nominal", "weak", "lag", "ground", "all"):
         out[fault] = flexfmu.simulate(obs_analysis.flight_system(3, fault, stop=3.5), fmu_dir=fmu_dir)
     return out
 
 
-@pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground"])
+@pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground", "all"])
 def test_observer_on_t3_meets_the_bounds(t3_runs, fault):
-    """rms error <= 5 % of each rotor's thrust change (measured 0.4-2.5 %), below the static
-    calibration's (7-13 %), latency < 20 ms (measured <= 8 ms)."""
+    """rms error <= 5 % of each rotor's thrust change (measured 0.3-0.5 % on 10 s), below the
+    static calibration's (6-13 %), latency < 20 ms (measured <= 3 ms)."""
     e = obs_analysis.thrust_errors(t3_runs[fault])
     for rot in ("rotor1", "rotor2"):
         a = e[rot]

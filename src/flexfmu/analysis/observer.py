@@ -60,6 +60,31 @@ def flight_system(traj: int = 3, fault: str = "nominal", feedback: bool = False,
     return s
 
 
+def hysteresis_flight_system(compensate: bool = True, pi=None, k_lin: float | None = None,
+                             stop: float | None = None):
+    """``traj3_observer_hysteresis``: T3 with hysteretic gauges on both arms and a
+    HysteresisCompensator FMU between each Readout and the ThrustObserver (issue 12.4). ``pi``
+    (a :class:`flexfmu.sensing.hysteresis.PrandtlIshlinskii` fit, force -> reading [N]) and
+    ``k_lin`` [V/N] replace the shipped fit; without ``compensate`` the observer reads the
+    Readouts directly (the compensators stay in, unconnected to the observer)."""
+    from flexfmu.sensing import hysteresis
+    s = loader.load("traj3_observer_hysteresis")
+    if stop is not None:
+        s.stop = float(stop)
+    if pi is not None or k_lin is not None:
+        for c in ("compensator1", "compensator2"):
+            par = s.components[c].parameters
+            keep = {"scale_in": k_lin if k_lin is not None else par["scale_in"], "scale_out": par["scale_out"]}
+            fit = pi if pi is not None else hysteresis.from_parameters(par)
+            par.clear()
+            for k, v in {**hysteresis.to_parameters(fit), **keep}.items():
+                s.set_parameter(c, k, v)
+    if not compensate:
+        s.connections = [(d, dv, f"readout{src[-1]}", "v_out") if d == "observer" and src.startswith("compensator")
+                         else (d, dv, src, sv) for d, dv, src, sv in s.connections]
+    return s
+
+
 def measured_beta(result, arm: int) -> np.ndarray:
     """Joint angle [rad] as the arm's voltage gives it in flight: moment / K with the moment
     from the static calibration (``v / slope * lever``); the input of the thesis' map here."""
