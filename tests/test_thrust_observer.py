@@ -169,3 +169,22 @@ def test_latency_finds_a_known_delay():
     f = np.sin(2 * np.pi * 0.5 * t) + 0.3 * np.sin(2 * np.pi * 1.3 * t)
     assert obs_analysis.latency(f, f, H) == 0.0
     assert obs_analysis.latency(f[12:], f[:-12], H) == pytest.approx(0.012)
+
+
+@pytest.mark.parametrize("name", ["traj1_observer", "traj2_observer", "traj3_observer", "traj3_observer_hysteresis"])
+def test_observer_offsets_are_a_rest_calibration(name):
+    """The shipped observers' IMU offsets are what a 2 s level calibration at rest of their Imu
+    measures (flexfmu.sensing.imu.rest_calibration), within 4 sigma / sqrt(samples) of the true
+    offsets but not equal to them (the calibration record has its own noise)."""
+    from flexfmu.cosim import loader
+    from flexfmu.sensing.imu import ImuParams, rest_calibration
+    s = loader.load(name)
+    imu = ImuParams(seed=int(s.components["imu"].parameters["seed"]))
+    cal = rest_calibration(imu)
+    par = s.components["observer"].parameters
+    k = 4 / np.sqrt(2000)
+    for key, true, std in (("acc_bias_x", imu.acc_bias_x, imu.noise_std[0]),
+                           ("acc_bias_z", imu.acc_bias_z, imu.noise_std[1]),
+                           ("gyro_bias", imu.gyro_bias, imu.noise_std[2])):
+        assert par[key] == pytest.approx(cal[key], abs=1e-8), key
+        assert 0 < abs(par[key] - true) < k * std, key

@@ -161,3 +161,17 @@ def record(t, phi, omega, ax, az, omega_dot, p: ImuParams = ImuParams()):
     y = true[idx] + p.bias + noise
     held = y[np.cumsum(take) - 1]
     return held[:, 0], held[:, 1], held[:, 2]
+
+
+def rest_calibration(p: ImuParams = ImuParams(), duration: float = 2.0, seed: int | None = None) -> dict:
+    """The offsets a level calibration at rest (motors off, before take-off) measures: the mean of
+    a ``duration`` [s] rest record minus the kinematics at rest, (0, g) and 0. ``seed``: the
+    record's noise (default: the IMU's seed + 100, a record apart from the flight's). Each offset
+    is off by its noise over sqrt(samples) (ICM-42688-P, 2 s at 1 kHz: 0.34 mm/s2, 2.4e-5 rad/s).
+    Returns ``{"acc_bias_x", "acc_bias_z", "gyro_bias"}`` for the ThrustObserver's parameters."""
+    duration = _checks.scalar("duration", duration, positive=True)
+    q = p.replace(seed=int(p.seed) + 100 if seed is None else seed)
+    t = np.arange(0.0, duration, 1.0 / q.sample_rate)
+    zero = np.zeros_like(t)
+    ax, az, gyro = record(t, zero, zero, zero, zero, zero, q)
+    return {"acc_bias_x": float(ax.mean()), "acc_bias_z": float(az.mean() - q.g), "gyro_bias": float(gyro.mean())}
