@@ -1,6 +1,7 @@
 """Thrust observer in flight (issue 12.3): estimated vs true thrust on T1-T3 and T3 with rotor faults.
 
     python orchestration/thrust_observer.py --out out/thrust-observer [--stop 10] [--jobs 2]
+    python orchestration/thrust_observer.py --budget --out out/thrust-observer-budget
 
 Flies ``traj1_observer``, ``traj2_observer``, ``traj3_observer`` (Imu + ThrustObserver at the
 thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor, with motor lag
@@ -8,8 +9,15 @@ thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor,
 thrust error as a percentage of that rotor's thrust change (max - min) for the observer, the
 static calibration (v / slope + m_a g) and the thesis' map (Eqs. 6.2-6.6 fitted on nominal T2
 with its known thrust, on the joint angles the voltages give, and on the true noise-free ones as
-in chapter 6); the observer's latency (cross-correlation peak). Writes
+in chapter 6); the observer's latency (cross-correlation peak); and, labelled apart, the
+observer's error of the change from the hover before the manoeuvre (field notes). Writes
 ``thrust_observer.json``, ``report.md`` and ``<case>_thrust.png`` (estimated vs true thrust).
+
+``--budget``: T2's observer error split by source and into bias, slow drift and white noise
+(:func:`flexfmu.analysis.observer.error_budget`), for this observer and the single random-walk
+filter of before (:data:`flexfmu.analysis.observer.RANDOM_WALK_FILTER`), with the sensors' noise
+densities in thrust units and the band each source's share implies; writes ``budget.json`` and
+``budget.md``.
 """
 from __future__ import annotations
 
@@ -73,14 +81,54 @@ def plot(label, t, d, path):
     plt.close(fig)
 
 
+def budget(out: Path, stop: float) -> None:
+    import flexfmu
+    from flexfmu.analysis import observer
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams
+    s = observer.flight_system(2, stop=stop)
+    s.record.update(observer.BUDGET_COLUMNS)
+    r = flexfmu.simulate(s)
+    par = {k: float(v) for k, v in s.components["observer"].parameters.items()}
+    dens = observer.noise_densities(ThrustObserverParams(**par))
+    rep = {"noise_densities": dens, "filters": {}}
+    rows = []
+    keys = ("total_rms_N", "total_mean_N", "total_slow_rms_N", "total_fast_rms_N", "deterministic_rms_N",
+            "v1_noise_rms_N", "v2_noise_rms_N", "acc_x_noise_rms_N", "acc_z_noise_rms_N", "gyro_noise_rms_N")
+    for name, p in (("IMM (this observer)", ThrustObserverParams(**par)),
+                    ("random walk (before)", ThrustObserverParams(**{**par, **observer.RANDOM_WALK_FILTER}))):
+        b = observer.error_budget(r, p)
+        b["band_acc_z_Hz"] = [(x / dens["accelerometer_N_per_rtHz"]) ** 2 for x in b["acc_z_noise_rms_N"]]
+        b["band_own_gauge_Hz"] = [(b["v1_noise_rms_N"][0] / dens["gauge_N_per_rtHz"]) ** 2,
+                                  (b["v2_noise_rms_N"][1] / dens["gauge_N_per_rtHz"]) ** 2]
+        rep["filters"][name] = b
+        ch = b["thrust_change_N"]
+        rows.append(f"| {name} | {100 * b['total_rms_N'][0] / ch[0]:.1f} / {100 * b['total_rms_N'][1] / ch[1]:.1f} | "
+                    + " | ".join(f"{b[k][0] * 1e3:.3f} / {b[k][1] * 1e3:.3f}" for k in keys)
+                    + f" | {b['band_acc_z_Hz'][0]:.1f} | {b['band_own_gauge_Hz'][0]:.1f} / {b['band_own_gauge_Hz'][1]:.1f} |")
+    md = ["T2, rotor 1 / 2, all in mN except the first column (% of the thrust change) and the bands [Hz]",
+          "", "| filter | rms [% of change] | total rms | mean (bias) | slow (0.5 s mean) | fast | noise-free inputs "
+          "| v1 noise | v2 noise | acc_x noise | acc_z noise | gyro noise | band acc_z [Hz] | band own gauge [Hz] |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+          f"noise densities in thrust units: gauge {dens['gauge_N_per_rtHz'] * 1e3:.4f} mN/sqrt(Hz), "
+          f"accelerometer on a rotor's mass share {dens['accelerometer_N_per_rtHz'] * 1e3:.4f} mN/sqrt(Hz); "
+          "band = (share / density)^2"]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "budget.json").write_text(json.dumps(rep, indent=2))
+    (out / "budget.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/thrust-observer"))
     ap.add_argument("--stop", type=float, default=10.0, help="flight duration [s]")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--budget", action="store_true", help="T2's error budget only (see above)")
     a = ap.parse_args(argv)
     from flexfmu.fmu.build import build_all
     build_all()                                   # once, before the workers
+    if a.budget:
+        return budget(a.out, a.stop)
     a.out.mkdir(parents=True, exist_ok=True)
     # the thesis' map is fitted on nominal T2 (as in chapter6.py)
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as ex:
@@ -98,14 +146,16 @@ def main(argv=None):
             rows.append(f"| {label} | {rot[-1]} | {e['thrust_change_N']:.3f} | {e['observer_rms_percent']:.2f} "
                         f"| {e['static_rms_percent']:.1f} | {e['thesis_map_rms_percent']:.1f} "
                         f"| {e['thesis_map_true_beta_rms_percent']:.1f} "
-                        f"| {e['observer_latency_s'] * 1e3:.0f} |")
+                        f"| {e['observer_latency_s'] * 1e3:.0f} "
+                        f"| {e.get('observer_change_from_hover_rms_percent', float('nan')):.2f} |")
     ok = all(c[r]["observer_rms_percent"] <= GOAL_PERCENT and c[r]["observer_latency_s"] < GOAL_LATENCY
              for c in report["cases"].values() for r in ("rotor1", "rotor2"))
     report["goal_met"] = ok
     (a.out / "thrust_observer.json").write_text(json.dumps(report, indent=2))
     md = ["| flight | rotor | thrust change [N] | observer rms [%] | static calibration rms [%] "
-          "| thesis map rms [%] | thesis map, noise-free beta [%] | observer latency [ms] |",
-          "|---|---|---|---|---|---|---|---|", *rows,
+          "| thesis map rms [%] | thesis map, noise-free beta [%] | observer latency [ms] "
+          "| observer, change from hover, rms [%] |",
+          "|---|---|---|---|---|---|---|---|---|", *rows,
           "", f"goal: observer rms <= {GOAL_PERCENT:g} % of the change, latency < {GOAL_LATENCY * 1e3:g} ms: "
           + ("met" if ok else "NOT met")]
     (a.out / "report.md").write_text("\n".join(md) + "\n")

@@ -61,13 +61,14 @@ def test_fmu_equals_the_library(runner):
 def runs(fmu_dir):
     return {(f, fb): obs_analysis.position_error(
         flexfmu.simulate(obs_analysis.flight_system(3, f, fb, stop=3.0), fmu_dir=fmu_dir))["peak_m"]
-        for f in ("nominal", "weak", "lag", "ground") for fb in (False, True)}
+        for f in ("nominal", "weak", "lag", "ground", "all") for fb in (False, True)}
 
 
 def test_feedback_directions_on_t3(runs):
-    """Weak rotor and ground effect: >= 3x less peak error (full T3: 12.8x and 7.4x); motor lag:
-    less; nominal: within 10 % of the open loop."""
+    """Weak rotor, ground effect and all three faults at once: >= 3x less peak error (full T3:
+    12.9x, 6.9x, 10.5x); motor lag: less; nominal: within 10 % of the open loop."""
     assert runs["nominal", True] <= 1.1 * runs["nominal", False]
     assert runs["weak", True] * 3 <= runs["weak", False]
     assert runs["ground", True] * 3 <= runs["ground", False]
     assert runs["lag", True] < runs["lag", False]
+    assert runs["all", True] * 3 <= runs["all", False]

@@ -17,6 +17,7 @@ import numpy as np
 from flexfmu.analysis.flight import (
     apply_thrust_map,
     fit_thrust_map,
+    hover_mask,
     implied_thrust,
     sensor_calibration,
 )
@@ -118,8 +119,9 @@ def thrust_errors(result, thrust_map: dict | None = None, settle: float = 0.05,
     """Per rotor: thrust change (max - min) [N]; rms errors [N] and [% of the change] of the
     observer, the static calibration and (given ``thrust_map``, Eq. 6.5 on the measured joint
     angles, :func:`measured_beta`; ``thrust_map_true`` on the true ones, chapter 6's noise-free
-    case) the thesis' map; the observer's latency [s]. The first ``settle`` seconds (the filter's
-    start) are left out."""
+    case) the thesis' map; the observer's latency [s]; and the observer's rms error of the change
+    from the hover before the manoeuvre (``observer_change_from_hover_rms_percent``, both means
+    over the hover removed). The first ``settle`` seconds (the filter's start) are left out."""
     t = np.asarray(result.time)
     sel = t >= t[0] + settle
     h = float(t[1] - t[0])
@@ -142,6 +144,13 @@ def thrust_errors(result, thrust_map: dict | None = None, settle: float = 0.05,
             a[f"{k}_rms_N"] = rms
             a[f"{k}_rms_percent"] = 100.0 * rms / change
         a["observer_latency_s"] = latency(f[sel], est["observer"][sel], h)
+        # scored as changes from the hover before the manoeuvre (field notes: the absolute
+        # value carries the sensitivity convention's offset; this does not)
+        hov = hover_mask(result) & sel
+        if hov.any():
+            ob = est["observer"]
+            d = (ob[sel] - ob[hov].mean()) - (f[sel] - f[hov].mean())
+            a["observer_change_from_hover_rms_percent"] = float(100.0 * np.sqrt(np.mean(d ** 2)) / change)
         out[f"rotor{arm}"] = a
     return out
 
@@ -151,3 +160,82 @@ def position_error(result) -> dict:
     e = np.hypot(np.asarray(result["x"]) - np.asarray(result["x_ref"]),
                  np.asarray(result["z"]) - np.asarray(result["z_ref"]))
     return {"peak_m": float(e.max()), "rms_m": float(np.sqrt(np.mean(e ** 2)))}
+
+
+#: the observer of before (one random-walk thrust model, q_f = 0.01 N2/s, q_model = 1e-4): the
+#: IMM with both modes set to it and no thrust rate (reproduces its T2 rms 27.9 / 26.7 %)
+RANDOM_WALK_FILTER = {"q_f": 0.01, "q_f_fast": 0.01, "q_fdot": 1e-12, "q_fdot_fast": 1e-12,
+                      "sigma_f0": 0.0, "sigma_fdot0": 0.0, "q_model": 1e-4}
+
+
+def noise_densities(p=None) -> dict:
+    """One-sided noise densities [N/sqrt(Hz)] of the thrust as each sensor reads it alone: a
+    gauge (``v_noise_rms`` per sample at ``imu_rate``, through the sensitivity at the lever and
+    the hinge balance's 1 / l_a) and the accelerometer on a rotor's share of the mass,
+    (m_b + 2 m_a) / 2. rms through a band B [Hz]: density sqrt(B)."""
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams
+    p = p or ThrustObserverParams()
+    gauge = p.v_noise_rms / np.sqrt(p.imu_rate / 2) / p.sensitivity * p.lever / p.l_a
+    return {"gauge_N_per_rtHz": float(gauge),
+            "accelerometer_N_per_rtHz": float(p.acc_noise_density * (p.m_b + 2 * p.m_a) / 2)}
+
+
+#: the airframe outputs :func:`error_budget` needs besides a flight system's record
+BUDGET_COLUMNS = {"ax_body": ("airframe", "ax"), "az_body": ("airframe", "az"),
+                  "omega_dot_body": ("airframe", "omega_dot")}
+
+
+def error_budget(result, p=None, settle: float = 0.05, window: float = 0.5) -> dict:
+    """What the observer's thrust error is made of, on a flight recorded with
+    :data:`BUDGET_COLUMNS` (the observer is linear in its inputs about the hover, so the error
+    splits exactly by re-running it offline, :func:`flexfmu.sensing.thrust_observer.observe`):
+
+    * ``deterministic``: on noise-free inputs (the ideal bridge ``v_bridge``, the Imu's exact
+      kinematics plus its offsets as the observer subtracts them): model, linearisation and
+      bridge-convention error and lag;
+    * one entry per noisy input (``v1``, ``v2``, ``acc_x``, ``acc_z``, ``gyro``): that input's
+      noise alone through the filter;
+    * ``total``, split into its mean (a bias), a slow part (``window`` [s] moving mean) and the
+      fast rest (white noise through the filter's band).
+
+    Per rotor: rms [N] (and mean [N] for ``total``). ``p``: the observer's parameters (default:
+    the system's)."""
+    from flexfmu.sensing.imu import ImuParams, specific_force
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams, observe
+    s = result.system
+    if p is None:
+        p = ThrustObserverParams(**{k: float(v) for k, v in s.components["observer"].parameters.items()})
+    ip = s.components["imu"].parameters
+    imu = ImuParams(**{k: float(v) for k, v in ip.items() if k not in ("seed", "ideal")})
+    t = np.asarray(result.time)
+    h = float(t[1] - t[0])
+    sel = t >= t[0] + settle
+    acc_x, acc_z = specific_force(result["phi"], result["omega"], result["ax_body"], result["az_body"],
+                                  result["omega_dot_body"], imu.r_x, imu.r_z, imu.g)
+    clean = {"v1": np.asarray(result["v_bridge1"]), "v2": np.asarray(result["v_bridge2"]),
+             "acc_x": acc_x + imu.acc_bias_x, "acc_z": acc_z + imu.acc_bias_z,
+             "gyro": np.asarray(result["omega"]) + imu.gyro_bias}
+    noisy = {k: np.asarray(result[k]) for k in clean}
+    F = np.array([result["f1"], result["f2"]])
+
+    def run(inp):
+        return np.array(observe(*(inp[k] for k in ("v1", "v2", "acc_x", "acc_z", "gyro")), h, p)[:2])
+
+    def rms(e):
+        return [float(np.sqrt(np.mean(x[sel] ** 2))) for x in e]
+
+    base = run(clean)
+    out = {"deterministic_rms_N": rms(base - F)}
+    for k in clean:
+        out[f"{k}_noise_rms_N"] = rms(run({**clean, k: noisy[k]}) - base)
+    e = run(noisy) - F
+    n = max(1, int(round(window / h)))
+    mean = [float(x[sel].mean()) for x in e]
+    slow = [np.convolve(x[sel] - m, np.ones(n) / n, mode="same") for x, m in zip(e, mean)]
+    out["total_rms_N"] = rms(e)
+    out["total_mean_N"] = mean
+    out["total_slow_rms_N"] = [float(np.sqrt(np.mean(x ** 2))) for x in slow]
+    out["total_fast_rms_N"] = [float(np.sqrt(np.mean((x[sel] - m - sl) ** 2)))
+                               for x, m, sl in zip(e, mean, slow)]
+    out["thrust_change_N"] = [float(np.ptp(x[sel])) for x in F]
+    return out
