@@ -2,6 +2,7 @@
 
     python orchestration/thrust_observer.py --out out/thrust-observer [--stop 10] [--jobs 2]
     python orchestration/thrust_observer.py --budget --out out/thrust-observer-budget
+    python orchestration/thrust_observer.py --seeds 3 --out out/thrust-observer-seeds
 
 Flies ``traj1_observer``, ``traj2_observer``, ``traj3_observer`` (Imu + ThrustObserver at the
 thesis' readout noise and the ICM-42688-P's) and T3 with a 15 % weak left rotor, with motor lag
@@ -18,6 +19,9 @@ observer's error of the change from the hover before the manoeuvre (field notes)
 filter of before (:data:`flexfmu.analysis.observer.RANDOM_WALK_FILTER`), with the sensors' noise
 densities in thrust units and the band each source's share implies; writes ``budget.json`` and
 ``budget.md``.
+
+``--seeds N``: T2 again with N other noise seeds (Imu 10 + k, readouts 20 + k and 30 + k,
+k = 1..N): the observer's rms [% of the change] and latency per seed; writes ``seeds.md``.
 """
 from __future__ import annotations
 
@@ -118,17 +122,38 @@ def budget(out: Path, stop: float) -> None:
     print("\n".join(md))
 
 
+def seeds(out: Path, stop: float, n: int) -> None:
+    import flexfmu
+    from flexfmu.analysis import observer
+    rows = []
+    for k in range(1, n + 1):
+        s = observer.flight_system(2, stop=stop)
+        for comp, seed in (("imu", 10 + k), ("readout1", 20 + k), ("readout2", 30 + k)):
+            s.set_parameter(comp, "seed", seed)
+        e = observer.thrust_errors(flexfmu.simulate(s))
+        rows.append(f"| {k} | " + " | ".join(f"{e[r]['observer_rms_percent']:.2f} | {e[r]['observer_latency_s'] * 1e3:.0f}"
+                                            for r in ("rotor1", "rotor2")) + " |")
+    md = ["| T2 seed set | rotor 1 rms [%] | latency [ms] | rotor 2 rms [%] | latency [ms] |",
+          "|---|---|---|---|---|", *rows]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "seeds.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/thrust-observer"))
     ap.add_argument("--stop", type=float, default=10.0, help="flight duration [s]")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--budget", action="store_true", help="T2's error budget only (see above)")
+    ap.add_argument("--seeds", type=int, default=0, help="T2 with this many other noise seed sets only")
     a = ap.parse_args(argv)
     from flexfmu.fmu.build import build_all
     build_all()                                   # once, before the workers
     if a.budget:
         return budget(a.out, a.stop)
+    if a.seeds:
+        return seeds(a.out, a.stop, a.seeds)
     a.out.mkdir(parents=True, exist_ok=True)
     # the thesis' map is fitted on nominal T2 (as in chapter6.py)
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as ex:
