@@ -169,7 +169,8 @@ def model(s, p: ThrustObserverParams):
     ax, az, al = a[0], a[1] + p.g, a[2]
     acc_x = ax - al * p.r_z - om * om * p.r_x                   # flexfmu.sensing.imu.specific_force
     acc_z = az + al * p.r_x - om * om * p.r_z
-    ds = np.array([bd1, bd2, a[3], a[4], al, *s[7:9], *np.zeros(len(s) - 7)])[:len(s)]
+    fdot = list(s[7:9]) if len(s) > 7 else [0.0, 0.0]                # the thrusts' rates
+    ds = np.array([bd1, bd2, a[3], a[4], al, *fdot, 0.0, 0.0][:len(s)])
     y = np.array([p.K * b1 + p.c * bd1, p.K * b2 + p.c * bd2, om, acc_x, acc_z])
     return ds, y
 
