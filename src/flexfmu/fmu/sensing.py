@@ -380,7 +380,8 @@ _OBSERVER_PORTS = {
 class ThrustObserverSlave(StepperSlave):
     """ThrustObserver FMU (flexfmu.sensing.thrust_observer): f1_hat, f2_hat from the arm
     voltages v1, v2 and the Imu's acc_x, acc_z, gyro, by an augmented Kalman filter on the
-    flexible model. Takes the samples at t and outputs the prediction at t + h."""
+    flexible model with the thrust rates, in a cruise and a transient mode (IMM). Takes the
+    samples at t and outputs the prediction at t + h."""
 
     inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
     outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
