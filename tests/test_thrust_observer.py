@@ -49,7 +49,7 @@ def test_body_axis_model_is_rotation_and_gravity_free():
     """The observer's model (phi = 0) gives the same specific force and rates as the full
     equations at another pitch: gravity drops out of the relative motion."""
     p = FlexibleParams()
-    s = np.array([0.004, -0.002, 0.3, -0.1, 0.2, 2.5, 2.0])
+    s = np.array([0.004, -0.002, 0.3, -0.1, 0.2, 2.5, 2.0, 0.3, -0.2])
     ds, y = model(s, ThrustObserverParams())
     phi = 0.4
     a = accelerations([0, 0, phi, s[0], s[1]], [0.1, -0.2, s[4], s[2], s[3]], s[5:], p)
@@ -57,6 +57,7 @@ def test_body_axis_model_is_rotation_and_gravity_free():
     assert y[3] == pytest.approx(c * a[0] + sn * (a[1] + p.g), rel=1e-9)
     assert y[4] == pytest.approx(-sn * a[0] + c * (a[1] + p.g), rel=1e-9)
     assert ds[2:5] == pytest.approx([a[3], a[4], a[2]], rel=1e-9)
+    assert ds[5:] == pytest.approx([0.3, -0.2, 0.0, 0.0])          # thrust rates integrate
 
 
 def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
@@ -69,13 +70,13 @@ def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
     assert (f1, f2) == pytest.approx((o.s0[5], o.s0[6]), abs=1e-12)
     o.reset()
     o._discretise(H)
-    x = np.zeros(7)
+    x = np.zeros(9)
     x[5] = 0.2
     for k in range(50):
         y = o.y0 + o.C @ x
         f1, f2, _, _ = o.step(y[0] * o.p.sensitivity / o.p.lever, y[1] * o.p.sensitivity / o.p.lever,
                               y[3], y[4], y[2], H)
-        x = o.Ad @ x
+        x = o.Ad[0] @ x
     assert f1 == pytest.approx(o.s0[5] + 0.2, abs=1e-4)
     assert f2 == pytest.approx(o.s0[6], abs=1e-4)
 
@@ -107,19 +108,54 @@ def test_fmu_equals_the_library(runner):
         assert r.get(*outs) == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
 
 
+def test_noise_floor_at_hover_from_independent_noise():
+    """Hover measurements with white noise drawn here at the thesis' readout noise and the
+    ICM-42688-P densities: the estimate's rms deviation is below 0.6 mN per rotor (5 % of T2's
+    11 mN thrust change; the single random-walk filter of before, q_f = 0.01 N2/s, gave 3.1 mN on
+    T2), the IMM sits in its cruise mode, and the noise does not bias it."""
+    p = ThrustObserverParams()
+    o = ThrustObserver(p)
+    rng = np.random.default_rng(11)
+    n = 4000
+    v0 = o.y0[0] * p.sensitivity / p.lever
+    k = np.sqrt(p.imu_rate / 2)
+    cols = [v0 + p.v_noise_rms * rng.standard_normal(n), v0 + p.v_noise_rms * rng.standard_normal(n),
+            p.acc_noise_density * k * rng.standard_normal(n),
+            p.g + p.acc_noise_density * k * rng.standard_normal(n),
+            p.gyro_noise_density * k * rng.standard_normal(n)]
+    f1, f2, _, _ = observe(*cols, H, p)
+    for f in (f1[1000:], f2[1000:]):
+        assert np.sqrt(np.mean((f - o.s0[5]) ** 2)) < 0.6e-3
+        assert abs(np.mean(f - o.s0[5])) < 0.2e-3
+    for k in range(n - 1):
+        o.step(*(c[k] for c in cols), H)
+    assert o.mode_probability < 0.05
+
+
+def test_observer_on_t2_meets_the_bound(fmu_dir):
+    """T2 (11 mN thrust change) for 6 s, the whole manoeuvre: rms <= 5 % of the change
+    (orchestration/thrust_observer.py measures about 4 % on the 10 s flight), latency < 20 ms."""
+    e = obs_analysis.thrust_errors(flexfmu.simulate(obs_analysis.flight_system(2, stop=6.0), fmu_dir=fmu_dir))
+    for rot in ("rotor1", "rotor2"):
+        a = e[rot]
+        assert a["observer_rms_percent"] <= 5.0, (rot, a)
+        assert a["observer_rms_percent"] < 0.3 * a["static_rms_percent"], (rot, a)
+        assert a["observer_latency_s"] < 0.020, (rot, a)
+
+
 @pytest.fixture(scope="module")
 def t3_runs(fmu_dir):
     """T3 (observer system) for 3.5 s: the hover and the first 2.5 s of the manoeuvre."""
     out = {}
-    for fault in ("nominal", "weak", "lag", "ground"):
+    for fault in ("nominal", "weak", "lag", "ground", "all"):
         out[fault] = flexfmu.simulate(obs_analysis.flight_system(3, fault, stop=3.5), fmu_dir=fmu_dir)
     return out
 
 
-@pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground"])
+@pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground", "all"])
 def test_observer_on_t3_meets_the_bounds(t3_runs, fault):
-    """rms error <= 5 % of each rotor's thrust change (measured 0.4-2.5 %), below the static
-    calibration's (7-13 %), latency < 20 ms (measured <= 8 ms)."""
+    """rms error <= 5 % of each rotor's thrust change (measured 0.3-0.5 % on 10 s), below the
+    static calibration's (6-13 %), latency < 20 ms (measured <= 3 ms)."""
     e = obs_analysis.thrust_errors(t3_runs[fault])
     for rot in ("rotor1", "rotor2"):
         a = e[rot]
@@ -133,3 +169,22 @@ def test_latency_finds_a_known_delay():
     f = np.sin(2 * np.pi * 0.5 * t) + 0.3 * np.sin(2 * np.pi * 1.3 * t)
     assert obs_analysis.latency(f, f, H) == 0.0
     assert obs_analysis.latency(f[12:], f[:-12], H) == pytest.approx(0.012)
+
+
+@pytest.mark.parametrize("name", ["traj1_observer", "traj2_observer", "traj3_observer", "traj3_observer_hysteresis"])
+def test_observer_offsets_are_a_rest_calibration(name):
+    """The shipped observers' IMU offsets are what a 2 s level calibration at rest of their Imu
+    measures (flexfmu.sensing.imu.rest_calibration), within 4 sigma / sqrt(samples) of the true
+    offsets but not equal to them (the calibration record has its own noise)."""
+    from flexfmu.cosim import loader
+    from flexfmu.sensing.imu import ImuParams, rest_calibration
+    s = loader.load(name)
+    imu = ImuParams(seed=int(s.components["imu"].parameters["seed"]))
+    cal = rest_calibration(imu)
+    par = s.components["observer"].parameters
+    k = 4 / np.sqrt(2000)
+    for key, true, std in (("acc_bias_x", imu.acc_bias_x, imu.noise_std[0]),
+                           ("acc_bias_z", imu.acc_bias_z, imu.noise_std[1]),
+                           ("gyro_bias", imu.gyro_bias, imu.noise_std[2])):
+        assert par[key] == pytest.approx(cal[key], abs=1e-8), key
+        assert 0 < abs(par[key] - true) < k * std, key

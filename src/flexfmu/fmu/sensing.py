@@ -43,7 +43,7 @@ from flexfmu.flight.rotors import (
 )
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight import RotorsSlave
-from flexfmu.sensing import beam
+from flexfmu.sensing import beam, hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
@@ -245,6 +245,47 @@ class ReadoutSlave(StepperSlave):
         return self.model.step(t + dt, self.dr_top, self.dr_bottom)
 
 
+# ------------------------------------------------------------------ HysteresisCompensator
+
+class HysteresisCompensatorSlave(StepperSlave):
+    """HysteresisCompensator FMU (flexfmu.sensing.hysteresis.Compensator): the analytic
+    Prandtl-Ishlinskii inverse of a gauge's fitted hysteresis applied to the recorded voltage,
+    between a Readout and the ThrustObserver (thesis 7.3.2). Parameters: the fitted forward
+    model (force -> reading [N], ``n_plays`` plays ``r<i>``, ``p<i>``, as
+    ``flexfmu.sensing.hysteresis.to_parameters`` writes them) and the two scales. Memory
+    operator on the samples: each call takes the input at the step end (the initial call the
+    first sample); the default (one play of weight 1) passes the voltage through."""
+
+    inputs = ("v_in",)
+    outputs = ("v_out",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("n_plays", "parameter", "1", f"number of plays of the fitted model (1..{hysteresis.MAX_PLAYS})",
+                  1.0)
+        for i in range(hysteresis.MAX_PLAYS):
+            self.port(f"r{i}", "parameter", "N", f"threshold of play {i} of the fitted model (force units, "
+                      "strictly increasing, r0 = 0)", float(i))
+            self.port(f"p{i}", "parameter", "1", f"weight of play {i} of the fitted model (reading per "
+                      "force, >= 0, p0 > 0)", 1.0 if i == 0 else 0.0)
+        self.port("scale_in", "parameter", "V/N", "linear calibration of the fit: reading = v_in / scale_in "
+                  "(bench record)", 2.071e-3)
+        self.port("scale_out", "parameter", "V/N", "v_out = scale_out x compensated force (the observer's "
+                  "sensitivity)", 2.071e-3)
+        self.flag("relaxed", "start every play at the first reading (a settled sensor)", True)
+        self.port("v_in", "input", "V", "recorded bridge voltage (readout.v_out)")
+        self.port("v_out", "output", "V", "hysteresis-compensated voltage")
+        self.model = None
+
+    def make_model(self):
+        names = ["n_plays"] + [f"{k}{i}" for i in range(hysteresis.MAX_PLAYS) for k in "rp"]
+        forward = hysteresis.from_parameters({n: getattr(self, n) for n in names})
+        return hysteresis.Compensator(forward, self.scale_in, self.scale_out, bool(self.relaxed))
+
+    def advance(self, t, dt):
+        return (self.model.step(self.v_in),)
+
+
 # ------------------------------------------------------------------ Imu
 
 class ImuSlave(StepperSlave):
@@ -324,7 +365,14 @@ _OBSERVER_PORTS = {
     "gyro_bias": ("rad/s", "gyro offset (calibration at rest)"),
     "r_x": ("m", "IMU position from the body centre, body x"),
     "r_z": ("m", "IMU position from the body centre, body z"),
-    "q_f": ("N2/s", "thrust random-walk intensity of the Kalman filter (tuning)"),
+    "q_f": ("N2/s", "cruise mode: thrust white-noise intensity (tuning)"),
+    "q_fdot": ("N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)"),
+    "q_f_fast": ("N2/s", "transient mode: thrust random-walk intensity (tuning)"),
+    "q_fdot_fast": ("N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)"),
+    "rate_to_fast": ("1/s", "IMM switching rate cruise -> transient"),
+    "rate_to_cruise": ("1/s", "IMM switching rate transient -> cruise"),
+    "sigma_f0": ("N", "initial thrust uncertainty (std)"),
+    "sigma_fdot0": ("N/s", "initial thrust-rate uncertainty (std)"),
     "q_model": ("rad2/s3", "model-error intensity on beta'' and omega' (tuning)"),
 }
 
@@ -332,7 +380,8 @@ _OBSERVER_PORTS = {
 class ThrustObserverSlave(StepperSlave):
     """ThrustObserver FMU (flexfmu.sensing.thrust_observer): f1_hat, f2_hat from the arm
     voltages v1, v2 and the Imu's acc_x, acc_z, gyro, by an augmented Kalman filter on the
-    flexible model. Takes the samples at t and outputs the prediction at t + h."""
+    flexible model with the thrust rates, in a cruise and a transient mode (IMM). Takes the
+    samples at t and outputs the prediction at t + h."""
 
     inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
     outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
