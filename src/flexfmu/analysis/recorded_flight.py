@@ -23,7 +23,8 @@ from flexfmu.sensing.flight_record import write_flight
 MOCAP_NOISE = {"x": 2e-4, "z": 2e-4, "phi": 1e-3}    # [m, m, rad] rms
 #: hidden effect -> how it enters the co-simulation (component, parameter)
 EFFECTS = {"k1": ("rotors", "k1"), "k2": ("rotors", "k2"), "tau_m": ("rotors", "tau_m"),
-           "R": ("rotors", "R"), "m_b": ("airframe", "m_b"), "readout_gain": ("readout", "gain")}
+           "R": ("rotors", "R"), "m_b": ("airframe", "m_b"), "K": ("airframe", "K"),
+           "readout_gain": ("readout", "gain")}
 
 
 def flight_system(scenario: str = "traj3", effects: dict | None = None, noise_scale: float = 1.0,

@@ -24,6 +24,13 @@ class Airframe:
 
     state: list
     substeps: int = 1
+    #: external disturbance (fx, fz, m) [N, N, N m]: a force in world axes on the body centre
+    #: and a pitching moment on the body (a gust); held over a step like the thrusts
+    ext: tuple = (0.0, 0.0, 0.0)
+
+    def ext_or_none(self):
+        """``ext``, or None when it is zero (the undisturbed equations, to the last bit)."""
+        return None if not any(self.ext) else self.ext
 
     def derivatives(self, y, f1, f2):  # pragma: no cover - abstract
         raise NotImplementedError

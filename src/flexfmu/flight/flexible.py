@@ -29,14 +29,20 @@ from flexfmu.flight.integrate import substeps_for
 from flexfmu.flight.params import FlexibleParams
 
 
-def accelerations(q, qd, f, p: FlexibleParams | tuple):
-    """q'' of Eq. 3.45, M^-1 (h + B f), for one state (sequences of floats);
-    ``p`` may be the parameters or their tuple ``p.as_tuple()``."""
+def accelerations(q, qd, f, p: FlexibleParams | tuple, ext=None):
+    """q'' of Eq. 3.45, M^-1 (h + B f + Q_ext), for one state (sequences of floats);
+    ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz, m)
+    [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
+    body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0)."""
     pt = p if isinstance(p, tuple) else p.as_tuple()
     M = eom.mass_matrix(*q, *pt)
     h = eom.bias(*q, *qd, *pt)
     B = eom.thrust_map(*q, *pt)
     rhs = [h[i] + B[i][0] * f[0] + B[i][1] * f[1] for i in range(5)]
+    if ext is not None:
+        rhs[0] += ext[0]
+        rhs[1] += ext[1]
+        rhs[2] += ext[2]
     # LAPACK's LU solve (what numpy.linalg.solve calls) without numpy's per-call wrapping: ~5x cheaper
     _, _, x, info = _gesv(M, rhs)
     if info != 0:
@@ -132,15 +138,60 @@ class FlexibleAirframe(Airframe):
 
     def derivatives(self, y, f1, f2):
         qd = y[5:]
-        return [*qd, *accelerations(y[:5], qd, (f1, f2), self._pt).tolist()]
+        return [*qd, *accelerations(y[:5], qd, (f1, f2), self._pt, self.ext_or_none()).tolist()]
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = self.state
         m1, m2 = hinge_moments((b1, b2), (bd1, bd2), self.p)
-        acc = accelerations(self.state[:5], self.state[5:], (f1, f2), self._pt)   # Eq. 3.45
+        acc = accelerations(self.state[:5], self.state[5:], (f1, f2), self._pt,
+                            self.ext_or_none())                                   # Eq. 3.45
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
                     beta1_dot=bd1, beta2_dot=bd2, moment1=m1, moment2=m2,
                     ax=float(acc[0]), az=float(acc[1]), omega_dot=float(acc[2]))
 
     def energy(self) -> float:
         return energy(self.state[:5], self.state[5:], self.p)
+
+
+def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
+    """Effective inertias [kg m2] and shapes of the free craft's two hinge modes.
+
+    Linearised about the hover (:func:`hover_equilibrium`), the mass matrix of Eq. 3.45
+    (the sympy-derived :func:`flexfmu.flight._flexible_eom.mass_matrix`) splits into body
+    rows b = (x, z, phi) and hinge rows h = (beta1, beta2). Eliminating the body's
+    accelerations from the body rows (the craft flies free) leaves, for the hinges,
+
+        I_eff beta'' + c beta' + K beta = M_qs,   I_eff = M_hh - M_hb M_bb^-1 M_bh,
+
+    with M_qs the quasi-static hinge moment (what the hinge carries when beta'' = beta' = 0:
+    l_a f minus the motor mass's inertial load; :func:`flexfmu.flight.rigid.arm_moments`).
+    Uniform gravity drops out (it accelerates every part alike). By the left-right symmetry
+    the modes are the symmetric and the antisymmetric flap; returns (inertias (2,), shapes
+    (2, 2) as columns)."""
+    _, b = hover_equilibrium(p)
+    M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    I_eff = M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
+    w, V = np.linalg.eigh(0.5 * (I_eff + I_eff.T))
+    return w, V
+
+
+def hinge_moments_dynamic(m_qs1, m_qs2, dt: float, p: FlexibleParams = FlexibleParams()):
+    """The moments [N m] the hinges carry, K beta + c beta', for quasi-static moments
+    ``m_qs1``, ``m_qs2`` [N m] sampled every ``dt`` [s] (arrays over time, last axis): each
+    mode of :func:`hinge_mode_inertias`, (K + c s) / (I s^2 + c s + K), discretised exactly
+    for an input linear between samples (first-order hold), starting at rest under the first
+    sample. The static gain is 1: a hinge stiffness shows only in the moments' dynamics."""
+    from scipy.signal import cont2discrete, lfilter, lfilter_zi
+
+    w, V = hinge_mode_inertias(p)
+    u = np.stack([np.asarray(m_qs1, float), np.asarray(m_qs2, float)])       # (2, ..., n)
+    modal = np.tensordot(V.T, u, axes=1)
+    out = np.empty_like(modal)
+    for j, I in enumerate(w):
+        num, den, _ = cont2discrete(([p.c, p.K], [I, p.c, p.K]), dt, method="foh")
+        num = np.atleast_1d(np.squeeze(num))
+        zi = lfilter_zi(num, den)
+        x = modal[j]
+        out[j] = lfilter(num, den, x, axis=-1, zi=zi[(None,) * (x.ndim - 1)] * x[..., :1])[0]
+    m = np.tensordot(V, out, axes=1)
+    return m[0], m[1]

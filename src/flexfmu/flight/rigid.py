@@ -22,16 +22,22 @@ from flexfmu.flight.params import RigidParams
 
 
 def rates(phi, vx, vz, omega, f1, f2, p: RigidParams, drag: float = 0.0, cog: float = 0.0,
-          sin=np.sin, cos=np.cos):
+          sin=np.sin, cos=np.cos, ext=None):
     """(vx', vz', omega') of Eq. 3.36, optionally with a linear drag ``drag`` [N s/m] on the
     body velocity and the centre of mass ``cog`` [m] along body x from the geometric centre
-    (toward rotor 2): rotor 1 then acts at -(L + cog), rotor 2 at L - cog. Works on floats
-    (``sin=math.sin``, the FMU's per-step path) and on arrays (many windows at once, the
-    flight diagnosis); with drag = cog = 0 it is Eq. 3.36 to the last bit."""
+    (toward rotor 2): rotor 1 then acts at -(L + cog), rotor 2 at L - cog. ``ext`` = (fx, fz,
+    m) [N, N, N m] is an external disturbance (a gust): a force in world axes at the centre of
+    mass and a pitching moment (None: none). Works on floats (``sin=math.sin``, the FMU's
+    per-step path) and on arrays (many windows at once, the flight diagnosis); with drag = cog
+    = 0 and no ``ext`` it is Eq. 3.36 to the last bit."""
     T = f1 + f2
     ax = -sin(phi) * T / p.m - drag * vx / p.m
     az = cos(phi) * T / p.m - p.g - drag * vz / p.m
     alpha = (p.L * (f2 - f1) - cog * T) / p.J
+    if ext is not None:
+        ax = ax + ext[0] / p.m
+        az = az + ext[1] / p.m
+        alpha = alpha + ext[2] / p.J
     return ax, az, alpha
 
 
@@ -60,13 +66,13 @@ class RigidAirframe(Airframe):
         """Eq. 3.36 as a first-order system (x, z, phi, vx, vz, omega)."""
         _, _, phi, vx, vz, om = y
         ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, self.drag, self.cog,
-                              sin=math.sin, cos=math.cos)
+                              sin=math.sin, cos=math.cos, ext=self.ext_or_none())
         return [vx, vz, om, ax, az, alpha]
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, vx, vz, om = self.state
         ax, az, alpha = rates(phi, vx, vz, om, f1, f2, self.p, self.drag, self.cog,
-                              sin=math.sin, cos=math.cos)
+                              sin=math.sin, cos=math.cos, ext=self.ext_or_none())
         m1, m2 = arm_moments(phi, ax, az, alpha, f1, f2, self.p.L, self.p.g, self.m_a, self.J_a,
                              self.l_a, sin=math.sin, cos=math.cos)
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=0.0, beta2=0.0,

@@ -137,6 +137,9 @@ class AirframeSlave(FlexSlave):
                   "velocity (hinges kept). Empty (default): no restarts", "")
         self.port("f1", "input", "N", "thrust of rotor 1 (left)", hover_thrust())
         self.port("f2", "input", "N", "thrust of rotor 2 (right)", hover_thrust())
+        self.port("fx_ext", "input", "N", "external force on the body centre, world x (a gust; 0: none)", 0.0)
+        self.port("fz_ext", "input", "N", "external force on the body centre, world z (a gust; 0: none)", 0.0)
+        self.port("m_ext", "input", "N.m", "external pitching moment on the body (a gust; 0: none)", 0.0)
         for n, u, d in _AIRFRAME_OUT:
             self.port(n, "output", u, d)
         self.model = None
@@ -150,11 +153,13 @@ class AirframeSlave(FlexSlave):
         self._publish()
 
     def _publish(self):
+        self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
         for k, v in self.model.outputs(self.f1, self.f2).items():
             setattr(self, k, v)
 
     def do_step(self, current_time, step_size):
         t = current_time
+        self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
         self.guarded(self.model.step, self.f1, self.f2, step_size, t, what="airframe step", t=t)
         self.time = current_time + step_size
         if self._restarts is not None:
