@@ -13,6 +13,8 @@ cause                  parameters                 outputs that can show it
 ``cog_offset``         cog [m] along body x       motion (phi), gyro, voltages
 ``drag``               drag [N s/m]               motion, IMU
 ``sensor_gain``        sensor_gain [-]            arm voltages only
+``arm_stiffness``      K [N m/rad] (both hinges)  arm voltages only, and only where the
+                                                  flight excites the hinge modes
 =====================  =========================  =====================================
 
 A cause is fitted on the windows in the first 70 % of the flight and scored on the
@@ -27,7 +29,14 @@ residual over the fit windows), and so are the windows' start states
 window's own samples, held-out windows included, while the cause's parameters stay those
 fitted on the first 70 %). Causes the record's outputs cannot show are not fitted
 (``not_identifiable``): ``sensor_gain`` without v1/v2; ``ground_effect`` without flight
-below 3 R_max; ``arm_stiffness`` always, since this replay has no hinge dynamics.
+below 3 R_max; ``arm_stiffness`` without v1/v2, with a rigid preset, or when the flight does
+not excite the hinge modes: the gauges read the hinge moment K beta + c beta', whose
+quasi-static part does not depend on K, so K shows only through the modes
+(:mod:`flexfmu.diagnosis.flight_model`). The test: if halving or doubling K changes the
+held-out score (mean square over the outputs, noise units) by less than the significance
+threshold, K is not identifiable from this record, and the report gives both numbers.
+Unlike a sensor gain, which scales the whole voltage (its large static part included), a
+stiffness error leaves the static part alone, so the two never share a signature.
 """
 from __future__ import annotations
 
@@ -55,8 +64,9 @@ CANDIDATES = {
     "cog_offset": (("cog",), (0.0,), (-0.1,), (0.1,)),
     "drag": (("drag",), (0.05,), (0.0,), (5.0,)),
     "sensor_gain": (("sensor_gain",), (1.0,), (0.2,), (5.0,)),
+    "arm_stiffness": (("K",), (None,), (None,), (None,)),
 }
-FLIGHT_CAUSES = tuple(CANDIDATES) + ("arm_stiffness",)
+FLIGHT_CAUSES = tuple(CANDIDATES)
 
 
 @dataclass
@@ -76,6 +86,7 @@ class FlightDiagnosis:
     evidence: dict = field(default_factory=dict)
     contributions: dict = field(default_factory=dict)
     not_identifiable: dict = field(default_factory=dict)
+    hinge_excitation: dict = field(default_factory=dict)   # K x 0.5, K x 2 -> held-out changes
     scores: dict = field(default_factory=dict)
     replays: dict = field(default_factory=dict)    # name -> (model parameters, IMU biases, start states)
     starts: np.ndarray | None = None              # window start samples
@@ -107,6 +118,7 @@ class FlightDiagnosis:
             "heldout": [float(t[0]), float(t[-1])],
             "contributions": self.contributions, "evidence": self.evidence,
             "not_identifiable": self.not_identifiable, "ranking": self.ranking,
+            "hinge_excitation": self.hinge_excitation,
             "noise_rms": {k: float(v) for k, v in self.noise.items()},
             "window_s": self.window, "window_choice": self.window_why,
             "state_estimation": self.state_estimation, "setup": "flight",
@@ -125,10 +137,12 @@ def _noise(record) -> dict:
 def _identifiable(record) -> dict:
     """cause -> why it cannot be seen in this record (absent: it can)."""
     y = record.outputs
-    no = {"arm_stiffness": "the flight replay has no hinge dynamics (the ~90 Hz mode): the "
-                           "static hinge moment, and so the voltage, does not depend on K"}
-    if "v1" not in y:
+    no = {}
+    if "v1" not in y and "v2" not in y:
         no["sensor_gain"] = "not identifiable from these outputs: needs the arm voltages v1, v2"
+        no["arm_stiffness"] = "not identifiable from these outputs: needs the arm voltages v1, v2"
+    elif record.airframe != "flexible":
+        no["arm_stiffness"] = "the record's airframe preset is rigid: it has no hinges"
     if "z" not in y or float(np.min(y["z"])) > 3 * R_MAX:
         no["ground_effect"] = (f"not identifiable from these outputs: the craft never flies below "
                                f"{3 * R_MAX:g} m, where the ground effect would exceed 0.6 %")
@@ -197,6 +211,27 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     p0 = predict(base)
     mse0_h = mse(p0, held_m)
     no = _identifiable(record)
+    n_h = int(held_m.sum()) * len(names)
+    thr0 = max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))       # the significance threshold of _select
+    excitation = {}
+    if "arm_stiffness" not in no and (causes is None or "arm_stiffness" in causes):
+        K0 = base.flex.K
+        vs = [k for k in ("v1", "v2") if k in names]
+        for f in (0.5, 2.0):
+            pk = predict(base.with_(K=f * K0))
+            d = {k: (pk[k] - p0[k])[held_m] / noise[k] for k in names}
+            excitation[f"K x {f:g}"] = {
+                "heldout_mse_change": float(np.mean(np.concatenate(list(d.values())) ** 2)),
+                **{f"{k}_rms_change_noise": float(np.sqrt(np.mean(d[k] ** 2))) for k in vs}}
+        best = max(e["heldout_mse_change"] for e in excitation.values())
+        if best < thr0:
+            ch = "; ".join(f"{w}: " + ", ".join(f"{k} {e[f'{k}_rms_change_noise']:.3g}" for k in vs)
+                           for w, e in excitation.items())
+            no["arm_stiffness"] = (
+                f"not identifiable from this record: the gauges read the hinge moment, whose "
+                f"quasi-static part does not depend on K, and this flight excites the hinge modes "
+                f"too little: halving or doubling K moves the held-out score by at most {best:.2g} "
+                f"(significance threshold {thr0:.2g}; rms change in noise levels, {ch})")
     todo = [c for c in (causes or CANDIDATES) if c in CANDIDATES and c not in no]
 
     def spec(c):
@@ -204,6 +239,9 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         if c == "mass":
             m0 = base.body.m
             return pn, (m0,), (0.3 * m0,), (3.0 * m0,)
+        if c == "arm_stiffness":
+            K0 = base.flex.K
+            return pn, (K0,), (0.2 * K0,), (5.0 * K0,)
         return pn, x0, lo, hi
 
     def fit(cs, start=None):
@@ -233,7 +271,6 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         fits[c] = fit([c])
     mses = {c: mse(pr, held_m) for c, (_, pr) in fits.items()}
     n_params = {c: len(CANDIDATES[c][0]) for c in fits}
-    n_h = int(held_m.sum()) * len(names)
     cause, conf, sigset, thr = _select(mse0_h, mses, n_params, 1.0, n_h)
     params, ext = {}, p0
     contributions = {}
@@ -283,7 +320,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
                            baseline=p0, extended=ext, heldout_mask=held_m, noise=noise,
                            window=window, window_why=why, state_estimation=win.how,
                            ranking=ranking, evidence=evidence, contributions=contributions,
-                           not_identifiable=no,
+                           not_identifiable=no, hinge_excitation=excitation,
                            replays={"baseline": (base, b0, x00), "extended": (p_ext, b1, x01)},
                            starts=win.starts)
 

@@ -19,8 +19,14 @@ holds them). Every equation is the project's own:
   quasi-static), :func:`flexfmu.sensing.beam.moment_to_strain`, Eq. 5.1 and the exact bridge
   (:func:`flexfmu.sensing.bridge.bridge_output`) at the record's excitation and gain.
 
-The hinge dynamics (the ~90 Hz mode) are not in this replay, so the hinge stiffness is not
-identifiable here (the diagnosis says so).
+With the flexible preset, the arm voltages also carry the hinge dynamics: the quasi-static
+moments pass through the free craft's two hinge modes
+(:func:`flexfmu.flight.flexible.hinge_response`, from the sympy-derived mass matrix of
+Eq. 3.45; 36 Hz symmetric, 90 Hz antisymmetric at the measured K), run over the whole record
+(the hinges are stable, they need no restarts); the IMU on the body centre also reads the
+body's reaction to the hinge motion. That is where the hinge stiffness K shows:
+the gauges read the moment K beta + c beta', whose quasi-static value l_a f - m_a l_a a does
+not depend on K, so a stiffness error shows only in the moments' dynamics.
 """
 from __future__ import annotations
 
@@ -30,6 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.signal import savgol_coeffs
 
+from flexfmu.flight.flexible import hinge_response
 from flexfmu.flight.params import FlexibleParams, RigidParams, equivalent_rigid
 from flexfmu.flight.rigid import arm_moments, rates
 from flexfmu.flight.rotor_effects import RotorEffectsParams
@@ -63,10 +70,15 @@ class FlightModelParams:
     gain: float = 1.0          # amplifier gain [-]
     r_x: float = 0.0           # IMU position on the body [m]
     r_z: float = 0.0
+    flex: FlexibleParams | None = None   # the hinges (K [N m/rad], c [N m s/rad]); None: quasi-static
 
     def with_(self, **kw) -> "FlightModelParams":
         if "mass" in kw:
             kw["body"] = replace(self.body, m=kw.pop("mass"))
+            if self.flex is not None:
+                kw["flex"] = replace(self.flex, m_b=kw["body"].m - 2 * self.flex.m_a)
+        if "K" in kw:
+            kw["flex"] = replace(kw.get("flex", self.flex), K=kw.pop("K"))
         return replace(self, **kw)
 
 
@@ -83,7 +95,8 @@ def baseline_params(record) -> FlightModelParams:
         body = equivalent_rigid(fp)
     return FlightModelParams(body=body, m_a=fp.m_a, J_a=fp.J_a, l_a=fp.l_a,
                              excitation=record.excitation, gain=record.gain,
-                             r_x=record.imu_position[0], r_z=record.imu_position[1])
+                             r_x=record.imu_position[0], r_z=record.imu_position[1],
+                             flex=fp if record.airframe == "flexible" else None)
 
 
 def sg_derivative(y, dt: float, half: int = 25, order: int = 3):
@@ -171,12 +184,30 @@ def replay(record, p: FlightModelParams, win: Windows, names, x0=None) -> dict:
     S = np.transpose(S, (1, 0, 2))                                 # (windows, samples, 6)
     out = {}
     x, z, phi, vx, vz, om = (S[..., i] for i in range(6))
-    ax, az, al = rates(phi, vx, vz, om, F1, F2, b, p.drag, p.cog)
+    # what an airframe outputs at a sample is evaluated with the thrusts held over the step that
+    # ended there (the co-simulation's and the FMU replay's convention): the previous sample's
+    P1, P2 = np.append(f1[:1], f1[:-1])[idx], np.append(f2[:1], f2[:-1])[idx]
+    ax, az, al = rates(phi, vx, vz, om, P1, P2, b, p.drag, p.cog)
     full = {"x": x, "z": z, "phi": phi, "gyro": om}
+    hinge = None
+    if p.flex is not None and set(names) & {"v1", "v2", "acc_x", "acc_z", "gyro"}:
+        # the hinge modes over the whole record, each step's load held over it
+        a0 = rates(phi, vx, vz, om, F1, F2, b, p.drag, p.cog)
+        m1, m2 = arm_moments(phi, *a0, F1, F2, b.L, b.g, p.m_a, p.J_a, p.l_a)
+        q1, q2 = np.empty(n), np.empty(n)
+        q1[idx[valid]], q2[idx[valid]] = m1[valid], m2[valid]
+        hinge = {k: v[idx] for k, v in hinge_response(q1, q2, float(np.median(dts)), p.flex).items()}
+        full["gyro"] = om + hinge["domega"]
     if {"acc_x", "acc_z"} & set(names):
         full["acc_x"], full["acc_z"] = specific_force(phi, om, ax, az, al, p.r_x, p.r_z, b.g)
+        if hinge is not None:
+            full["acc_x"] = full["acc_x"] + hinge["dax"]
+            full["acc_z"] = full["acc_z"] + hinge["daz"]
     if {"v1", "v2"} & set(names):
-        m1, m2 = arm_moments(phi, ax, az, al, F1, F2, b.L, b.g, p.m_a, p.J_a, p.l_a)
+        if hinge is None:
+            m1, m2 = arm_moments(phi, ax, az, al, P1, P2, b.L, b.g, p.m_a, p.J_a, p.l_a)
+        else:
+            m1, m2 = hinge["moment1"], hinge["moment2"]
         design = beam.design("design2")
         full["v1"], full["v2"] = _arm_voltage(m1, p, design), _arm_voltage(m2, p, design)
     for k in names:

@@ -2,7 +2,11 @@
 :mod:`flexfmu.diagnosis.flight_model`).
 
 ``PlaybackCommand`` (u1) and ``PlaybackCommand`` (u2) -> ``RotorsEffects`` -> ``RigidAirframe``
--> ``Imu`` and, per arm, ``StrainSensor`` -> ``Readout``, on the record's own time grid.
+-> ``Imu`` and, per arm, ``StrainSensor`` -> ``Readout``, on the record's own time grid. With
+the flexible preset (the hinge dynamics in the voltages) the airframe is ``FlexibleAirframe``
+with the model's K and c (for ``arm_stiffness``: the fitted K), its hinges starting at the hover
+deflection and kept across the restarts; a model with drag or a centre-of-mass offset, which
+FlexibleAirframe has not, keeps ``RigidAirframe`` (quasi-static voltages).
 The commands are played one sample late (the step [t_i, t_i+1] sees the command recorded
 at t_i, as in the co-simulation that made the record). The airframe's ``restarts_file`` restarts the body at every window start with the refined
 start state (multiple shooting); the Imu carries the fitted biases as its bias parameters
@@ -24,6 +28,11 @@ from flexfmu.diagnosis.flight_model import FlightModelParams
 def _csv(path: Path, names, columns) -> None:
     np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names), comments="",
                fmt="%.17g")
+
+
+def flexible(p: FlightModelParams) -> bool:
+    """Whether the replay system of ``p`` uses FlexibleAirframe (module docstring)."""
+    return p.flex is not None and p.drag == 0.0 and p.cog == 0.0
 
 
 def write_system(path: Path, record, p: FlightModelParams, starts, x0, biases: dict, title: str) -> Path:
@@ -51,7 +60,12 @@ def write_system(path: Path, record, p: FlightModelParams, starts, x0, biases: d
         "airframe": ("RigidAirframe", {
             "m": b.m, "J": b.J, "L": b.L, "g": b.g, "m_a": p.m_a, "J_a": p.J_a, "l_a": p.l_a,
             "drag": p.drag, "cog": p.cog, "x0": x0[0][0], "z0": x0[0][1], "phi0": x0[0][2],
-            "vx0": x0[0][3], "vz0": x0[0][4], "omega0": x0[0][5], "restarts_file": rst}),
+            "vx0": x0[0][3], "vz0": x0[0][4], "omega0": x0[0][5], "restarts_file": rst if later.size else ""})
+        if not flexible(p) else
+        ("FlexibleAirframe", {
+            **{k: getattr(p.flex, k) for k in ("m_b", "J_b", "m_a", "J_a", "l_h", "l_a", "K", "c", "g")},
+            "x0": x0[0][0], "z0": x0[0][1], "phi0": x0[0][2],
+            "vx0": x0[0][3], "vz0": x0[0][4], "omega0": x0[0][5], "restarts_file": rst if later.size else ""}),
         "imu": ("Imu", {"r_x": p.r_x, "r_z": p.r_z, "g": b.g, "acc_noise_density": 0.0,
                         "gyro_noise_density": 0.0, "acc_bias_x": biases.get("acc_x", 0.0),
                         "acc_bias_z": biases.get("acc_z", 0.0), "gyro_bias": biases.get("gyro", 0.0),

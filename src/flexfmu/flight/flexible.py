@@ -175,23 +175,38 @@ def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
     return w, V
 
 
-def hinge_moments_dynamic(m_qs1, m_qs2, dt: float, p: FlexibleParams = FlexibleParams()):
-    """The moments [N m] the hinges carry, K beta + c beta', for quasi-static moments
-    ``m_qs1``, ``m_qs2`` [N m] sampled every ``dt`` [s] (arrays over time, last axis): each
-    mode of :func:`hinge_mode_inertias`, (K + c s) / (I s^2 + c s + K), discretised exactly
-    for an input linear between samples (first-order hold), starting at rest under the first
-    sample. The static gain is 1: a hinge stiffness shows only in the moments' dynamics."""
-    from scipy.signal import cont2discrete, lfilter, lfilter_zi
+def hinge_response(m_qs1, m_qs2, dt: float, p: FlexibleParams = FlexibleParams()) -> dict:
+    """The free craft's hinge modes driven by the quasi-static hinge moments ``m_qs1``,
+    ``m_qs2`` [N m] sampled every ``dt`` [s] (1-D arrays over time).
+
+    Each mode of :func:`hinge_mode_inertias`, I eta'' + c eta' + K eta = u, is discretised
+    exactly for an input held over each step (zero-order hold, as the master holds the
+    thrusts: the state at sample k follows from the loads up to sample k - 1), starting at
+    rest under the first sample. Returns ``moment1``, ``moment2`` [N m] (K beta + c beta',
+    the gauges' load; static gain 1, so a stiffness shows only in the dynamics) and the
+    body centre's motion relative to the rigid craft's that the hinge motion causes,
+    -M_bb^-1 M_bh (beta'', beta'): ``dax``, ``daz`` [m/s2] (body axes at hover) and
+    ``domega`` [rad/s] (what an IMU on the body centre reads on top of the rigid body)."""
+    from scipy.signal import cont2discrete, lfilter, lfilter_zi, ss2tf
 
     w, V = hinge_mode_inertias(p)
-    u = np.stack([np.asarray(m_qs1, float), np.asarray(m_qs2, float)])       # (2, ..., n)
-    modal = np.tensordot(V.T, u, axes=1)
-    out = np.empty_like(modal)
+    _, b = hover_equilibrium(p)
+    Mm = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    R = -np.linalg.solve(Mm[:3, :3], Mm[:3, 3:])             # body accelerations per beta''
+    u = V.T @ np.stack([np.asarray(m_qs1, float), np.asarray(m_qs2, float)])   # (2, n)
+    eta, eta_d, eta_dd = np.empty_like(u), np.empty_like(u), np.empty_like(u)
     for j, I in enumerate(w):
-        num, den, _ = cont2discrete(([p.c, p.K], [I, p.c, p.K]), dt, method="foh")
-        num = np.atleast_1d(np.squeeze(num))
-        zi = lfilter_zi(num, den)
-        x = modal[j]
-        out[j] = lfilter(num, den, x, axis=-1, zi=zi[(None,) * (x.ndim - 1)] * x[..., :1])[0]
-    m = np.tensordot(V, out, axes=1)
-    return m[0], m[1]
+        A = np.array([[0.0, 1.0], [-p.K / I, -p.c / I]])
+        Bc = np.array([[0.0], [1.0 / I]])
+        Ad, Bd, *_ = cont2discrete((A, Bc, np.eye(2), np.zeros((2, 1))), dt, method="zoh")
+        for i, dst in enumerate((eta, eta_d)):              # eta, eta' (lfilter: the loop in C)
+            num, den = ss2tf(Ad, Bd, np.eye(2)[i:i + 1], np.zeros((1, 1)))
+            num = num[0]
+            dst[j] = lfilter(num, den, u[j], zi=lfilter_zi(num, den) * u[j, 0])[0]   # at rest under u[0]
+        held = np.append(u[j, :1], u[j, :-1])                 # the load over the step that ended
+        eta_dd[j] = (held - p.K * eta[j] - p.c * eta_d[j]) / I
+    beta, beta_d, beta_dd = V @ eta, V @ eta_d, V @ eta_dd
+    m = p.K * beta + p.c * beta_d
+    acc = R @ beta_dd
+    return {"moment1": m[0], "moment2": m[1], "dax": acc[0], "daz": acc[1],
+            "domega": (R @ beta_d)[2]}

@@ -64,4 +64,4 @@ def write_profile(path, gusts, stop: float, step: float = 1e-3) -> Path:
 #: the gusts of ``orchestration/systems/hover_gust.toml``: one early in the flight (the fit
 #: part of a diagnosis), one late (the held-out part)
 HOVER_GUSTS = (Gust(t0=1.5, duration=0.15, fx=0.4, fz=-0.3, m=0.03),
-               Gust(t0=4.0, duration=0.15, fx=-0.3, fz=0.3, m=-0.03))
+               Gust(t0=4.8, duration=0.15, fx=-0.3, fz=0.3, m=-0.03))
