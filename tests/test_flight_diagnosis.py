@@ -50,10 +50,105 @@ def cosim_results(tmp_path_factory, fmu_dir):
     return out
 
 
-def test_cosim_flights_causes_right(cosim_results):
-    wrong = [(n, j["cause"], c) for n, (j, c, _) in cosim_results.items() if j["cause"] != c]
-    print({n: (j["cause"], round(j["gain"], 3)) for n, (j, _, _) in cosim_results.items()})
-    assert len(wrong) <= max(1, len(cosim_results) // 16), wrong
+#: flights with the gusts of hover_gust (unknown to the diagnosis), T2, and a softer hinge
+EXTRA = [
+    ("gust_k2", "hover_gust", {"k2": 0.9}, 1, True, "thrust_coefficient", {"k2": 0.9, "k1": 1.0}),
+    ("gust_mass_n3", "hover_gust", {"m_b": 0.23}, 3, True, "mass", {"mass": 0.49}),
+    ("t2_k1", "traj2", {"k1": 0.88}, 1, True, "thrust_coefficient", {"k1": 0.88}),
+    ("t2_lag", "traj2", {"tau_m": 0.08}, 1, True, "rotor_lag", {"tau_m": 0.08}),
+    ("gust_only", "hover_gust", {}, 1, True, None, {}),
+    ("t3_soft_hinge", "traj3", {"K": 55.0}, 1, True, "none", {}),
+]
+
+
+@pytest.fixture(scope="module")
+def extra_results(tmp_path_factory, fmu_dir):
+    d = tmp_path_factory.mktemp("flights_extra")
+    out = {}
+    for i, (name, sc, eff, ns, v, cause, truth) in enumerate(EXTRA):
+        p = record_flight(d, name, sc, effects=eff, noise_scale=ns, voltages=v,
+                          stop=6.0 if sc == "hover_gust" else 5.0, seed=40 + i)
+        out[name] = (diagnose_flight(read(p)).as_json(), cause, truth)
+    return out
+
+
+def _summary(results):
+    """Causes right, and per cause the median held-out gain of each output that carried the
+    evidence (issue 13's numbers), printed for the README."""
+    per = {}
+    for n, (j, c, _) in results.items():
+        if c and j["cause"] == c and c != "none":
+            for k, g in j["gain_per_output"].items():
+                if j["evidence"].get(k, {}).get("carries_evidence"):
+                    per.setdefault(c, {}).setdefault(k, []).append(g)
+    return {c: {k: round(float(np.median(v)), 3) for k, v in d.items()} for c, d in per.items()}
+
+
+def test_cosim_flights_causes_right(cosim_results, extra_results):
+    allr = {**cosim_results, **{n: r for n, r in extra_results.items() if r[1]}}
+    wrong = [(n, j["cause"], c) for n, (j, c, _) in allr.items() if j["cause"] != c]
+    print({n: (j["cause"], round(j["gain"], 3)) for n, (j, _, _) in allr.items()})
+    volt = [n for n, (j, _, _) in allr.items() if "v1" in j["noise_rms"]]
+    print(f"causes right: {len(allr) - len(wrong)} of {len(allr)} "
+          f"({sum(n not in dict((w[0], 1) for w in wrong) for n in volt)} of {len(volt)} with voltages); "
+          f"median held-out gain per cause and evidence-carrying output: {_summary(allr)}")
+    assert len(wrong) <= max(1, len(allr) // 16), wrong
+
+
+def test_gust_hover_and_t2_parameters(extra_results):
+    for name, (j, cause, truth) in extra_results.items():
+        if cause in (None, "none"):
+            continue
+        for k, v in truth.items():
+            tol = 0.25 * v if k == "tau_m" else 0.01 * abs(v)
+            assert j["parameters"][k] == pytest.approx(v, abs=tol), (name, k, j["parameters"])
+        assert j["gain"] > 0.3, (name, j["gain"])
+
+
+def test_gust_only_flight_is_not_a_physical_cause(extra_results):
+    """A gust is a real disturbance the replay does not know: the diagnosis must not blame a
+    physical cause for it with confidence."""
+    j = extra_results["gust_only"][0]
+    assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
+
+
+def test_soft_hinge_on_a_smooth_flight_is_reported_not_identifiable(extra_results):
+    j = extra_results["t3_soft_hinge"][0]
+    why = j["not_identifiable"]["arm_stiffness"]
+    assert "not identifiable from this record" in why and "significance threshold" in why
+    assert j["hinge_excitation"]["K x 0.5"]["heldout_mse_change"] < 0.1
+    assert j["cause"] == "none"
+
+
+@pytest.fixture(scope="module")
+def dithered(tmp_path_factory, fmu_dir):
+    """A system-identification flight: T3's closed-loop commands plus a collective 5-30 Hz
+    multisine (2.7 % of the hover command rms), flown open loop by FlexibleAirframe with a
+    softer hinge (K = 55, truth) or the measured one."""
+    from flexfmu.analysis.recorded_flight import multisine, record_open_loop
+    d = tmp_path_factory.mktemp("dither")
+    r = read(record_flight(d, "base", "traj3", stop=4.0, seed=1))
+    dither = multisine(r.t, 5.0, 30.0, 50.0, seed=1)
+    out = {}
+    for name, K in (("soft", 55.0), ("measured", None)):
+        p = record_open_loop(d, name, r.t, r.inputs["u1"] + dither, r.inputs["u2"] + dither, K=K, seed=7)
+        out[name] = diagnose_flight(read(p)).as_json()
+    return out
+
+
+def test_arm_stiffness_found_where_the_flight_excites_the_hinges(dithered):
+    j = dithered["soft"]
+    assert j["cause"] == "arm_stiffness", (j["cause"], j["ranking"][:3])
+    assert j["parameters"]["K"] == pytest.approx(55.0, rel=0.03)
+    ev = {k: e["carries_evidence"] for k, e in j["evidence"].items()}
+    assert ev["v1"] and ev["v2"] and not ev["x"] and not ev["z"]
+    # a sensor gain scales the static voltage too: it does not take the stiffness's place
+    sg = next(r for r in j["ranking"] if r["cause"] == "sensor_gain")
+    ak = next(r for r in j["ranking"] if r["cause"] == "arm_stiffness")
+    assert ak["heldout_mse"] < sg["heldout_mse"]
+    # with the measured hinge the replay explains the flight: nothing to blame
+    assert dithered["measured"]["cause"] == "none"
+    assert 0.8 < dithered["measured"]["baseline"]["rmse"] < 1.2
 
 
 def test_cosim_flights_parameters_and_gains(cosim_results):
@@ -99,7 +194,7 @@ CF = 12.5e-4
 
 
 def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0, dt=1e-3, sub=10,
-                        disturbance=0.0, m_true=M):
+                        disturbance=0.0, m_true=M, gust=0.0):
     """A move-and-hold flight from a rigid-body simulator written here: PD position and
     attitude control at 1 kHz (commands held between samples), RK4 with 10 substeps, an
     accelerometer and gyro from the specific force written out in world axes, white noise."""
@@ -112,8 +207,17 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
     def rhs(y, f1, f2, d):
         p_, vx_, vz_, om_ = y[2], y[3], y[4], y[5]
         T_ = f1 + f2
-        return np.array([vx_, vz_, om_, (-math.sin(p_) * T_ - drag * vx_) / m_true,
-                         (math.cos(p_) * T_ - drag * vz_) / m_true - G, (L * (f2 - f1) - cog * T_) / J])
+        return np.array([vx_, vz_, om_, (-math.sin(p_) * T_ - drag * vx_ + d) / m_true,
+                         (math.cos(p_) * T_ - drag * vz_) / m_true - G, (L * (f2 - f1) - cog * T_ + 0.1 * d) / J])
+
+    def gust_force(tt):
+        """A sideways gust [N] (peak ``gust``) of 0.2 s at 1.5 s and, reversed, at 4.8 s, and the
+        pitching moment it puts on the frame (0.1 m above the centre)."""
+        out = 0.0
+        for t0, sgn in ((1.5, 1.0), (4.8, -1.0)):
+            if t0 <= tt <= t0 + 0.2:
+                out += sgn * gust * math.sin(math.pi * (tt - t0) / 0.2) ** 2
+        return out
 
     for i, tt in enumerate(t):
         x, z, phi, vx, vz, om = s
@@ -124,7 +228,8 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
         tau = J * (144.0 * (phi_d - phi) - 24.0 * om)
         u1, u2 = (Td / 2 - tau / (2 * L)) / CF, (Td / 2 + tau / (2 * L)) / CF
         f1, f2 = k1 * CF * u1, CF * u2
-        sf_x = (-math.sin(phi) * (f1 + f2) - drag * vx) / m_true      # specific force, world axes
+        d = gust_force(tt + dt / 2)                               # held over the step
+        sf_x = (-math.sin(phi) * (f1 + f2) - drag * vx + d) / m_true  # specific force, world axes
         sf_z = (math.cos(phi) * (f1 + f2) - drag * vz) / m_true
         acc_x = math.cos(phi) * sf_x + math.sin(phi) * sf_z      # ... in body axes
         acc_z = -math.sin(phi) * sf_x + math.cos(phi) * sf_z
@@ -132,7 +237,6 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
         rows.append([tt, u1, u2, x, z, phi, om + disturbance * math.sin(2 * math.pi * 37.0 * tt),
                      acc_x, acc_z])
         h = dt / sub
-        d = 0.0
         for _ in range(sub):
             k_1 = rhs(s, f1, f2, d)
             k_2 = rhs(s + 0.5 * h * k_1, f1, f2, d)
@@ -167,6 +271,14 @@ def test_independent_rigid_flights(tmp_path, name, kw, cause, key, truth):
     if key:
         assert j["parameters"][key] == pytest.approx(truth, rel=0.05)
         assert j["gain"] > 0.5
+
+
+def test_independent_gust_flight_is_not_blamed_on_a_physical_cause(tmp_path):
+    """A sideways gust (0.5 N) in a flight of the independent simulator: the replay does not
+    know it, so the diagnosis may say unexplained or none, not name a physical cause with
+    confidence."""
+    j = diagnose_flight(read(_independent_flight(tmp_path, "gust", gust=0.5, seed=3))).as_json()
+    assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
 
 
 # ----------------------------------------------------------- bad flight files

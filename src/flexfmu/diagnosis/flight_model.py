@@ -146,6 +146,16 @@ def thrusts(record, p: FlightModelParams, z=None):
     return rotor_thrusts(record.t, u1, u2, z, rp)
 
 
+def initial_hinge_angles(record, p: FlightModelParams, x0) -> tuple[float, float]:
+    """The hinge angles [rad] at the record's first sample as the replay starts them: at rest
+    under the first quasi-static load (K beta = M_qs), for the start state ``x0`` (6,)."""
+    f1, f2 = thrusts(record, p)
+    _, _, phi, vx, vz, om = x0
+    a = rates(phi, vx, vz, om, f1[0], f2[0], p.body, p.drag, p.cog)
+    m1, m2 = arm_moments(phi, *a, f1[0], f2[0], p.body.L, p.body.g, p.m_a, p.J_a, p.l_a)
+    return float(m1) / p.flex.K, float(m2) / p.flex.K
+
+
 def _arm_voltage(moment, p: FlightModelParams, design):
     strain = beam.moment_to_strain(moment, design)
     top, bottom = gauge_resistance_change(strain, design.GF)

@@ -4,8 +4,8 @@
 ``PlaybackCommand`` (u1) and ``PlaybackCommand`` (u2) -> ``RotorsEffects`` -> ``RigidAirframe``
 -> ``Imu`` and, per arm, ``StrainSensor`` -> ``Readout``, on the record's own time grid. With
 the flexible preset (the hinge dynamics in the voltages) the airframe is ``FlexibleAirframe``
-with the model's K and c (for ``arm_stiffness``: the fitted K), its hinges starting at the hover
-deflection and kept across the restarts; a model with drag or a centre-of-mass offset, which
+with the model's K and c (for ``arm_stiffness``: the fitted K), its hinges starting at rest under
+the first sample's load (as the vectorised replay starts them) and kept across the restarts; a model with drag or a centre-of-mass offset, which
 FlexibleAirframe has not, keeps ``RigidAirframe`` (quasi-static voltages).
 The commands are played one sample late (the step [t_i, t_i+1] sees the command recorded
 at t_i, as in the co-simulation that made the record). The airframe's ``restarts_file`` restarts the body at every window start with the refined
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.cosim import loader, master, system
-from flexfmu.diagnosis.flight_model import FlightModelParams
+from flexfmu.diagnosis.flight_model import FlightModelParams, initial_hinge_angles
 
 
 def _csv(path: Path, names, columns) -> None:
@@ -64,6 +64,8 @@ def write_system(path: Path, record, p: FlightModelParams, starts, x0, biases: d
         if not flexible(p) else
         ("FlexibleAirframe", {
             **{k: getattr(p.flex, k) for k in ("m_b", "J_b", "m_a", "J_a", "l_h", "l_a", "K", "c", "g")},
+            "start_at_hover": False,
+            **dict(zip(("beta1_0", "beta2_0"), initial_hinge_angles(record, p, x0[0]) if flexible(p) else (0, 0))),
             "x0": x0[0][0], "z0": x0[0][1], "phi0": x0[0][2],
             "vx0": x0[0][3], "vz0": x0[0][4], "omega0": x0[0][5], "restarts_file": rst if later.size else ""}),
         "imu": ("Imu", {"r_x": p.r_x, "r_z": p.r_z, "g": b.g, "acc_noise_density": 0.0,

@@ -17,6 +17,7 @@ sets is integrated stably (:func:`fastest_rates`).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
@@ -153,6 +154,7 @@ class FlexibleAirframe(Airframe):
         return energy(self.state[:5], self.state[5:], self.p)
 
 
+@lru_cache(maxsize=64)
 def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
     """Effective inertias [kg m2] and shapes of the free craft's two hinge modes.
 
@@ -175,6 +177,29 @@ def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
     return w, V
 
 
+@lru_cache(maxsize=64)
+def _hinge_filters(p: FlexibleParams, dt: float):
+    """(mode inertias, mode shapes, body accelerations per beta'', per mode the discrete
+    filters load -> eta and load -> eta') of :func:`hinge_response`, cached per (p, dt)."""
+    from scipy.signal import cont2discrete, ss2tf
+
+    w, V = hinge_mode_inertias(p)
+    _, b = hover_equilibrium(p)
+    Mm = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    R = -np.linalg.solve(Mm[:3, :3], Mm[:3, 3:])             # body accelerations per beta''
+    filters = []
+    for I in w:
+        A = np.array([[0.0, 1.0], [-p.K / I, -p.c / I]])
+        Bc = np.array([[0.0], [1.0 / I]])
+        Ad, Bd, *_ = cont2discrete((A, Bc, np.eye(2), np.zeros((2, 1))), dt, method="zoh")
+        pair = []
+        for i in range(2):
+            num, den = ss2tf(Ad, Bd, np.eye(2)[i:i + 1], np.zeros((1, 1)))
+            pair.append((num[0], den))
+        filters.append(pair)
+    return w, V, R, filters
+
+
 def hinge_response(m_qs1, m_qs2, dt: float, p: FlexibleParams = FlexibleParams()) -> dict:
     """The free craft's hinge modes driven by the quasi-static hinge moments ``m_qs1``,
     ``m_qs2`` [N m] sampled every ``dt`` [s] (1-D arrays over time).
@@ -187,21 +212,13 @@ def hinge_response(m_qs1, m_qs2, dt: float, p: FlexibleParams = FlexibleParams()
     body centre's motion relative to the rigid craft's that the hinge motion causes,
     -M_bb^-1 M_bh (beta'', beta'): ``dax``, ``daz`` [m/s2] (body axes at hover) and
     ``domega`` [rad/s] (what an IMU on the body centre reads on top of the rigid body)."""
-    from scipy.signal import cont2discrete, lfilter, lfilter_zi, ss2tf
+    from scipy.signal import lfilter, lfilter_zi
 
-    w, V = hinge_mode_inertias(p)
-    _, b = hover_equilibrium(p)
-    Mm = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
-    R = -np.linalg.solve(Mm[:3, :3], Mm[:3, 3:])             # body accelerations per beta''
+    w, V, R, filters = _hinge_filters(p, float(dt))
     u = V.T @ np.stack([np.asarray(m_qs1, float), np.asarray(m_qs2, float)])   # (2, n)
     eta, eta_d, eta_dd = np.empty_like(u), np.empty_like(u), np.empty_like(u)
     for j, I in enumerate(w):
-        A = np.array([[0.0, 1.0], [-p.K / I, -p.c / I]])
-        Bc = np.array([[0.0], [1.0 / I]])
-        Ad, Bd, *_ = cont2discrete((A, Bc, np.eye(2), np.zeros((2, 1))), dt, method="zoh")
-        for i, dst in enumerate((eta, eta_d)):              # eta, eta' (lfilter: the loop in C)
-            num, den = ss2tf(Ad, Bd, np.eye(2)[i:i + 1], np.zeros((1, 1)))
-            num = num[0]
+        for dst, (num, den) in zip((eta, eta_d), filters[j]):   # eta, eta' (lfilter: the loop in C)
             dst[j] = lfilter(num, den, u[j], zi=lfilter_zi(num, den) * u[j, 0])[0]   # at rest under u[0]
         held = np.append(u[j, :1], u[j, :-1])                 # the load over the step that ended
         eta_dd[j] = (held - p.K * eta[j] - p.c * eta_d[j]) / I
