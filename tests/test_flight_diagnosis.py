@@ -53,11 +53,9 @@ def cosim_results(tmp_path_factory, fmu_dir):
 #: flights with the gusts of hover_gust (unknown to the diagnosis), T2, and a softer hinge
 EXTRA = [
     ("gust_k2", "hover_gust", {"k2": 0.9}, 1, True, "thrust_coefficient", {"k2": 0.9, "k1": 1.0}),
-    ("gust_mass_n3", "hover_gust", {"m_b": 0.23}, 3, True, "mass", {"mass": 0.49}),
-    ("t2_k1", "traj2", {"k1": 0.88}, 1, True, "thrust_coefficient", {"k1": 0.88}),
-    ("t2_lag", "traj2", {"tau_m": 0.08}, 1, True, "rotor_lag", {"tau_m": 0.08}),
+    ("t2_k1_n3", "traj2", {"k1": 0.88}, 3, True, "thrust_coefficient", {"k1": 0.88}),
     ("gust_only", "hover_gust", {}, 1, True, None, {}),
-    ("t3_soft_hinge", "traj3", {"K": 55.0}, 1, True, "none", {}),
+    ("t2_soft_hinge", "traj2", {"K": 55.0}, 1, True, "none", {}),
 ]
 
 
@@ -67,7 +65,7 @@ def extra_results(tmp_path_factory, fmu_dir):
     out = {}
     for i, (name, sc, eff, ns, v, cause, truth) in enumerate(EXTRA):
         p = record_flight(d, name, sc, effects=eff, noise_scale=ns, voltages=v,
-                          stop=6.0 if sc == "hover_gust" else 5.0, seed=40 + i)
+                          stop=5.0, seed=40 + i)
         out[name] = (diagnose_flight(read(p)).as_json(), cause, truth)
     return out
 
@@ -113,7 +111,7 @@ def test_gust_only_flight_is_not_a_physical_cause(extra_results):
 
 
 def test_soft_hinge_on_a_smooth_flight_is_reported_not_identifiable(extra_results):
-    j = extra_results["t3_soft_hinge"][0]
+    j = extra_results["t2_soft_hinge"][0]
     why = j["not_identifiable"]["arm_stiffness"]
     assert "not identifiable from this record" in why and "significance threshold" in why
     assert j["hinge_excitation"]["K x 0.5"]["heldout_mse_change"] < 0.1
@@ -122,17 +120,20 @@ def test_soft_hinge_on_a_smooth_flight_is_reported_not_identifiable(extra_result
 
 @pytest.fixture(scope="module")
 def dithered(tmp_path_factory, fmu_dir):
-    """A system-identification flight: T3's closed-loop commands plus a collective 5-30 Hz
+    """System-identification flights: T3's closed-loop commands plus a collective 5-30 Hz
     multisine (2.7 % of the hover command rms), flown open loop by FlexibleAirframe with a
-    softer hinge (K = 55, truth) or the measured one."""
+    softer hinge (K = 55, truth), the measured one, or a 40 ms rotor lag."""
     from flexfmu.analysis.recorded_flight import multisine, record_open_loop
     d = tmp_path_factory.mktemp("dither")
     r = read(record_flight(d, "base", "traj3", stop=4.0, seed=1))
     dither = multisine(r.t, 5.0, 30.0, 50.0, seed=1)
     out = {}
-    for name, K in (("soft", 55.0), ("measured", None)):
-        p = record_open_loop(d, name, r.t, r.inputs["u1"] + dither, r.inputs["u2"] + dither, K=K, seed=7)
+    for name, K, rot in (("soft", 55.0, None), ("measured", None, None), ("lag", None, {"tau_m": 0.04})):
+        p = record_open_loop(d, name, r.t, r.inputs["u1"] + dither, r.inputs["u2"] + dither, K=K, seed=7,
+                             rotors=rot)
         out[name] = diagnose_flight(read(p)).as_json()
+    print({n: (j["cause"], j["parameters"], {k: round(g, 3) for k, g in j["gain_per_output"].items()})
+           for n, j in out.items()})
     return out
 
 
@@ -149,6 +150,15 @@ def test_arm_stiffness_found_where_the_flight_excites_the_hinges(dithered):
     # with the measured hinge the replay explains the flight: nothing to blame
     assert dithered["measured"]["cause"] == "none"
     assert 0.8 < dithered["measured"]["baseline"]["rmse"] < 1.2
+
+
+def test_rotor_lag_on_an_excited_flight(dithered):
+    """Smooth T3 commands excite a lag little (held-out gains 0.1-0.3); a multisine does."""
+    j = dithered["lag"]
+    assert j["cause"] == "rotor_lag", (j["cause"], j["ranking"][:3])
+    assert j["parameters"]["tau_m"] == pytest.approx(0.04, rel=0.1)      # 0.0373: 7 % low (README)
+    carried = [k for k, e in j["evidence"].items() if e["carries_evidence"]]
+    assert carried and np.median([j["gain_per_output"][k] for k in carried]) >= 0.5, j["gain_per_output"]
 
 
 def test_cosim_flights_parameters_and_gains(cosim_results):

@@ -91,14 +91,15 @@ def multisine(t, f_lo: float, f_hi: float, rms: float, seed: int = 0, n: int = 2
 
 
 def record_open_loop(out_dir, name: str, t, u1, u2, K: float | None = None, noise_scale: float = 1.0,
-                     seed: int = 0, voltages: bool = True):
+                     seed: int = 0, voltages: bool = True, rotors: dict | None = None):
     """Fly recorded rotor commands open loop (PlaybackCommand x2 -> RotorsEffects ->
     FlexibleAirframe with hinge stiffness ``K`` -> Imu, StrainSensor -> Readout, the system of
     :func:`flexfmu.diagnosis.flight_replay.write_system` without restarts), add the noise of
     :func:`record_flight` (motion capture, the IMU datasheet's densities, the thesis' readout
     noise -104.8 dB of the 0.1 V range), and write ``out_dir/name.csv`` + ``.toml``. For
     commands a closed-loop flight gave, plus an excitation (:func:`multisine`): a
-    system-identification flight whose hinge modes show in the arm voltages."""
+    system-identification flight whose hinge modes show in the arm voltages. ``rotors`` sets
+    RotorsEffects parameters (``k1``, ``k2``, ``tau_m``, ``R``) as hidden effects."""
     from pathlib import Path
     from types import SimpleNamespace
 
@@ -115,7 +116,7 @@ def record_open_loop(out_dir, name: str, t, u1, u2, K: float | None = None, nois
     names = ("x", "z", "phi", "acc_x", "acc_z", "gyro") + (("v1", "v2") if voltages else ())
     rec = SimpleNamespace(t=t, input_kind="u", inputs={"u1": u1, "u2": u2}, outputs=dict.fromkeys(names),
                           csv_path=Path(f"{name}.csv"))
-    p = FlightModelParams(body=equivalent_rigid(fp), flex=fp)
+    p = FlightModelParams(body=equivalent_rigid(fp), flex=fp, **(rotors or {}))
     sysfile = write_system(out_dir / f"{name}_sim.toml", rec, p, [0], [[1.0, 1.0, 0.0, 0.0, 0.0, 0.0]], {},
                            f"Open-loop flight {name}")
     from flexfmu.cosim import loader
@@ -127,4 +128,4 @@ def record_open_loop(out_dir, name: str, t, u1, u2, K: float | None = None, nois
     sig = {**MOCAP_NOISE, "acc_x": imu[0], "acc_z": imu[1], "gyro": imu[2], "v1": v, "v2": v}
     outputs = {k: np.asarray(r[k]) + rng.normal(0.0, noise_scale * sig[k], t.shape) for k in names}
     return write_flight(out_dir, name, t, {"u1": u1, "u2": u2}, outputs, airframe="flexible",
-                        simulation={"open_loop": True, "K": fp.K, "noise_scale": float(noise_scale), "seed": int(seed)})
+                        simulation={"open_loop": True, "K": fp.K, **(rotors or {}), "noise_scale": float(noise_scale), "seed": int(seed)})

@@ -238,7 +238,8 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         pn, x0, lo, hi = CANDIDATES[c]
         if c == "mass":
             m0 = base.body.m
-            return pn, (m0,), (0.3 * m0,), (3.0 * m0,)
+            lo = 0.3 * m0 if base.flex is None else max(0.3 * m0, 2 * base.flex.m_a + 0.02)  # m_b > 0
+            return pn, (m0,), (lo,), (3.0 * m0,)
         if c == "arm_stiffness":
             K0 = base.flex.K
             return pn, (K0,), (0.2 * K0,), (5.0 * K0,)
