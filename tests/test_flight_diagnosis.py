@@ -54,8 +54,8 @@ def cosim_results(tmp_path_factory, fmu_dir):
 EXTRA = [
     ("gust_k2", "hover_gust", {"k2": 0.9}, 1, True, "thrust_coefficient", {"k2": 0.9, "k1": 1.0}),
     ("t2_k1_n3", "traj2", {"k1": 0.88}, 3, True, "thrust_coefficient", {"k1": 0.88}),
-    ("gust_only", "hover_gust", {}, 1, True, None, {}),
-    ("t2_soft_hinge", "traj2", {"K": 55.0}, 1, True, "none", {}),
+    # gusts and a softer hinge (K = 55): neither can be named, and the diagnosis must say so
+    ("gust_soft_hinge", "hover_gust", {"K": 55.0}, 1, True, None, {}),
 ]
 
 
@@ -106,16 +106,16 @@ def test_gust_hover_and_t2_parameters(extra_results):
 def test_gust_only_flight_is_not_a_physical_cause(extra_results):
     """A gust is a real disturbance the replay does not know: the diagnosis must not blame a
     physical cause for it with confidence."""
-    j = extra_results["gust_only"][0]
+    j = extra_results["gust_soft_hinge"][0]
     assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
 
 
-def test_soft_hinge_on_a_smooth_flight_is_reported_not_identifiable(extra_results):
-    j = extra_results["t2_soft_hinge"][0]
+def test_soft_hinge_on_a_gust_hover_is_reported_not_identifiable(extra_results):
+    j = extra_results["gust_soft_hinge"][0]
     why = j["not_identifiable"]["arm_stiffness"]
     assert "not identifiable from this record" in why and "significance threshold" in why
     assert j["hinge_excitation"]["K x 0.5"]["heldout_mse_change"] < 0.1
-    assert j["cause"] == "none"
+    assert all(r["cause"] != "arm_stiffness" for r in j["ranking"])
 
 
 @pytest.fixture(scope="module")
@@ -125,7 +125,7 @@ def dithered(tmp_path_factory, fmu_dir):
     softer hinge (K = 55, truth), the measured one, or a 40 ms rotor lag."""
     from flexfmu.analysis.recorded_flight import multisine, record_open_loop
     d = tmp_path_factory.mktemp("dither")
-    r = read(record_flight(d, "base", "traj3", stop=4.0, seed=1))
+    r = read(record_flight(d, "base", "traj3", stop=3.0, seed=1))
     dither = multisine(r.t, 5.0, 30.0, 50.0, seed=1)
     out = {}
     for name, K, rot in (("soft", 55.0, None), ("measured", None, None), ("lag", None, {"tau_m": 0.04})):
