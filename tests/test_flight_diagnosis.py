@@ -112,6 +112,7 @@ def test_gust_only_flight_is_not_a_physical_cause(extra_results):
 
 def test_soft_hinge_on_a_gust_hover_is_reported_not_identifiable(extra_results):
     j = extra_results["gust_soft_hinge"][0]
+    print("gust + soft hinge:", j["cause"], round(j["confidence"], 3), j["hinge_excitation"])
     why = j["not_identifiable"]["arm_stiffness"]
     assert "not identifiable from this record" in why and "significance threshold" in why
     assert j["hinge_excitation"]["K x 0.5"]["heldout_mse_change"] < 0.1
@@ -288,6 +289,7 @@ def test_independent_gust_flight_is_not_blamed_on_a_physical_cause(tmp_path):
     know it, so the diagnosis may say unexplained or none, not name a physical cause with
     confidence."""
     j = diagnose_flight(read(_independent_flight(tmp_path, "gust", gust=0.5, seed=3))).as_json()
+    print("independent gust:", j["cause"], round(j["confidence"], 3), round(j["baseline"]["rmse"], 2))
     assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
 
 

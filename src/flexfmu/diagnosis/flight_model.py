@@ -135,7 +135,11 @@ def window_starts(t, outputs: dict, window: float) -> Windows:
 
 
 def thrusts(record, p: FlightModelParams, z=None):
-    """Rotor thrusts (f1, f2) [N] on the record's grid for the record's commands."""
+    """Rotor thrusts (f1, f2) [N] on the record's grid for the record's commands: element i is
+    the thrust the airframe holds over the step [t_i, t_i+1]. Without lag that is the
+    thrust of the command of t_i; with lag it is the speed at the step's end, reached with
+    that command (the master steps the rotors before the airframe, as in the co-simulation
+    that made the record and in the FMU replay): the library's lagged thrust of t_i+1."""
     if record.input_kind == "u":
         u1, u2 = record.inputs["u1"], record.inputs["u2"]
     else:                               # thrust commands: the command the nominal rotor needs
@@ -143,7 +147,10 @@ def thrusts(record, p: FlightModelParams, z=None):
     if z is None:
         z = record.outputs.get("z", np.full(record.t.shape, 10.0))
     rp = RotorEffectsParams(c_f=p.c_f, tau_m=p.tau_m, R=p.R, k1=p.k1, k2=p.k2)
-    return rotor_thrusts(record.t, u1, u2, z, rp)
+    f1, f2 = rotor_thrusts(record.t, u1, u2, z, rp)
+    if p.tau_m > 0:
+        f1, f2 = np.append(f1[1:], f1[-1:]), np.append(f2[1:], f2[-1:])
+    return f1, f2
 
 
 def initial_hinge_angles(record, p: FlightModelParams, x0) -> tuple[float, float]:
