@@ -12,6 +12,7 @@ from flexfmu.sensing import characterise, hysteresis
     hysteresis.uniform_model(0.1, 0.3, 8),
     hysteresis.uniform_model(0.4, 1.0, 5, shape=-2.0),
     hysteresis.PrandtlIshlinskii((0.0, 0.1, 0.2, 0.5), (0.7, 0.1, 0.0, 0.2)),
+    hysteresis.uniform_model(-0.3, 1.0, 8, shape=0.5),        # negative weights, partial sums > 0
 ])
 def test_inverse_is_exact(model):
     u = np.cumsum(np.random.default_rng(0).standard_normal(3000)) * 0.05
@@ -22,7 +23,7 @@ def test_inverse_is_exact(model):
 
 def test_inverse_needs_an_invertible_model():
     with pytest.raises(FlexError, match="p_0 > 0"):
-        hysteresis.inverse(hysteresis.PrandtlIshlinskii((0.0, 0.1), (1.0, -0.1)))
+        hysteresis.inverse(hysteresis.PrandtlIshlinskii((0.0, 0.1), (1.0, -1.2)))   # a falling branch
 
 
 def test_loop_width_of_a_known_play():

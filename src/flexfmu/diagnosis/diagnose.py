@@ -634,6 +634,11 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
                 pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause,
                                                        excluded=d.excluded))
             report.write_report(tmp / "report.md", result, diag, pngs, m.name)
+        if m.setup == "bench":               # issue 12.4: the hysteresis compensator, if named
+            from flexfmu.diagnosis import compensator
+            comp = compensator.write(d, tmp)
+            if comp:
+                result["compensator"] = comp
         (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
     return d, result
 

@@ -267,7 +267,7 @@ class HysteresisCompensatorSlave(StepperSlave):
             self.port(f"r{i}", "parameter", "N", f"threshold of play {i} of the fitted model (force units, "
                       "strictly increasing, r0 = 0)", float(i))
             self.port(f"p{i}", "parameter", "1", f"weight of play {i} of the fitted model (reading per "
-                      "force, >= 0, p0 > 0)", 1.0 if i == 0 else 0.0)
+                      "force; p0 > 0 and every partial sum p0 + .. + pi > 0)", 1.0 if i == 0 else 0.0)
         self.port("scale_in", "parameter", "V/N", "linear calibration of the fit: reading = v_in / scale_in "
                   "(bench record)", 2.071e-3)
         self.port("scale_out", "parameter", "V/N", "v_out = scale_out x compensated force (the observer's "

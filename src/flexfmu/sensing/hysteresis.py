@@ -208,13 +208,17 @@ def inverse(model: PrandtlIshlinskii) -> PrandtlIshlinskii:
         r'_i = sum_(j <= i) p_j (r_i - r_j)
         p'_0 = 1 / p_0,   p'_i = -p_i / ((p_0 + ... + p_i) (p_0 + ... + p_(i-1)))
 
-    valid for p_0 > 0 and p_i >= 0 (i >= 1), both from zero initial states: then
-    ``simulate(inverse(m), simulate(m, u)) == u`` for any input sequence (tested). Used to
+    valid for p_0 > 0 and every partial sum ``p_0 + ... + p_i > 0`` (every branch rises; this
+    holds for p_i >= 0 and also for negative weights that leave the partial sums positive, a
+    softening loop such as the StrainSensor's negative ``hysteresis_fraction``), both from zero
+    initial states: then ``simulate(inverse(m), simulate(m, u)) == u`` for any input sequence
+    (tested, also with negative weights). Used to
     compensate a gauge's hysteresis before the observer (thesis 7.3.2)."""
     r, p = model.r, model.p
-    if p[0] <= 0 or np.any(p[1:] < 0):
-        raise FlexError("the analytic PI inverse needs p_0 > 0 and p_i >= 0 (fit with nonneg=True)")
     cum = np.cumsum(p)
+    if p[0] <= 0 or np.any(cum <= 0):
+        raise FlexError("the analytic PI inverse needs p_0 > 0 and every partial sum p_0 + ... + p_i > 0 "
+                        "(every branch rising; fit with nonneg=True)")
     r_inv = np.array([float(np.sum(p[:i + 1] * (r[i] - r[:i + 1]))) for i in range(r.size)])
     p_inv = np.empty(r.size)
     p_inv[0] = 1.0 / p[0]

@@ -1,0 +1,71 @@
+"""flexfmu diagnose -> hysteresis compensator (issue 12.4): a bench record from the independent
+generator (tests/independent_bench.py: its own backlash and Bouc-Wen forms, not the project's FMU
+chain) is diagnosed; the compensator file it writes, loaded into the HysteresisCompensator FMU
+through fmpy, shrinks the loop of a held-out record of the same gauge at another sample rate and
+profile (sweep at 100 Hz, fit on a sine at 200 Hz). No file when the cause is not hysteresis."""
+import json
+import tomllib
+
+import independent_bench as ib
+import numpy as np
+import pytest
+
+from flexfmu.diagnosis import compensator
+from flexfmu.diagnosis.diagnose import run_diagnosis
+from flexfmu.sensing import characterise, hysteresis, measurement
+
+FORMS = {   # the gauge's own hysteresis, on the bridge ratio x of span xs
+    "backlash": lambda t, x, xs: 0.88 * x + 0.12 * ib.backlash(x, 0.07 * xs),
+    "bouc_wen": lambda t, x, xs: ib.bouc_wen(x, xs, 0.25, 0.4, -0.4),    # softening: negative weights
+}
+#: loop width on the held-out sweep falls by at least this factor (measured 30x backlash, 47x Bouc-Wen)
+LOOP_FACTOR = 10.0
+
+
+def _fmu_compensate(runner, values, v):
+    r = runner("HysteresisCompensator", compensator.fmu_parameters(values))
+    r.set(v_in=v[0])
+    out = [r.get("v_out")[0]]
+    for x in v[1:]:
+        r.set(v_in=x)
+        r.step(0.01)
+        out.append(r.get("v_out")[0])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("form", list(FORMS))
+def test_diagnose_writes_a_compensator_that_shrinks_a_held_out_loop(tmp_path, fmu_dir, runner, form):
+    fn = FORMS[form]
+    csv, _ = ib.make_record(tmp_path, "fit", ["hysteresis"], seed=1, prof="sine", fs=200.0, effects=[(fn, {})])
+    d, result = run_diagnosis(measurement.read(csv), tmp_path / "diag", fmu_dir=fmu_dir, plots=False)
+    assert d.cause == "hysteresis"
+    out = tmp_path / "diag"
+    assert result["compensator"]["file"] == "compensator_parameters.json"
+    assert json.loads((out / "diagnosis.json").read_text())["compensator"]["system_snippet"] == "compensator.toml"
+    values = json.loads((out / "compensator_parameters.json").read_text())
+    assert values["source"] == "diagnosis"          # the diagnosis' own PI model, inverted
+    snip = tomllib.loads((out / "compensator.toml").read_text())["components"]["compensator"]
+    assert snip["fmu"] == "HysteresisCompensator"
+    assert snip["parameters"] == pytest.approx(compensator.fmu_parameters(values))
+    # a held-out record of the same gauge: another profile, another rate, another noise
+    csv2, _ = ib.make_record(tmp_path, "held", ["hysteresis"], seed=2, prof="sweep", fs=100.0, effects=[(fn, {})])
+    m2 = measurement.read(csv2)
+    F, v = m2.u, m2.y
+    got = _fmu_compensate(runner, values, v)
+    ref = hysteresis.compensate_voltage(hysteresis.from_parameters(values), v, values["scale_in"], values["scale_out"])
+    assert got == pytest.approx(ref, rel=1e-12, abs=1e-15)
+    lin, comp = v / values["scale_in"], got / values["scale_out"]
+    w_lin, w_comp = characterise.loop_width(F, lin), characterise.loop_width(F, comp)
+    assert w_comp * LOOP_FACTOR < w_lin, (w_lin, w_comp)
+    rms = lambda e: float(np.sqrt(np.mean(e ** 2)))     # noqa: E731
+    assert rms(comp - F) * 3 < rms(lin - F)
+
+
+def test_no_compensator_when_the_cause_is_not_hysteresis(tmp_path, fmu_dir):
+    csv, _ = ib.make_record(tmp_path, "gain", ["gain"], seed=3, fs=100.0)
+    d, result = run_diagnosis(measurement.read(csv), tmp_path / "diag", fmu_dir=fmu_dir, plots=False)
+    assert d.cause == "gain"
+    assert "compensator" not in result
+    assert not (tmp_path / "diag" / "compensator_parameters.json").exists()
+    assert not (tmp_path / "diag" / "compensator.toml").exists()
+    assert compensator.parameters(d) is None
