@@ -1,19 +1,27 @@
-"""Hysteresis compensation (issue 12.4): a Prandtl-Ishlinskii model fitted on one bench record,
-its analytic inverse applied to the voltage of records not used for the fit.
+"""Hysteresis compensation (issue 12.4): the compensator ``flexfmu diagnose`` identifies from one
+bench record, co-simulated (the HysteresisCompensator FMU) on records not used for the fit.
 
     python orchestration/hysteresis_compensation.py --out out/hysteresis-compensation
 
 Bench (``flexfmu bench``: ForceProfile -> ClampedArm -> StrainSensorHysteresis -> Readout, 50 Hz
-Keithley readout with its noise): the fit record is the sine (seed 0); the held-out records are
-the period sweep (seed 1) and the stair (seed 2, minor loops; scored on the levels settled 2 s after each step). The records are
-taken at the readout's 50 Hz samples. Without compensation the force is
-the linear least-squares calibration of the fit record; with it, the inverse PI model
-(:func:`flexfmu.sensing.hysteresis.inverse`) of the PI fit (force -> voltage, NNLS). Reports the
-loop width (:func:`flexfmu.sensing.characterise.loop_width`) and the rms force error, and writes
-``hysteresis_compensation.json``, ``compensator_parameters.json`` (the fit as HysteresisCompensator
-parameters), ``report.md`` and ``<record>_loop.png``. Then co-simulates T3 with hysteretic gauges on
-both arms (``systems/traj3_observer_hysteresis.toml``) with the HysteresisCompensator FMUs set to this
-fit between the Readouts and the ThrustObserver, and without them (the observer on the Readouts).
+Keithley readout with its noise). The path:
+
+1. ``flexfmu bench --profile sine --sensor hysteresis --seed 0`` writes the fit record
+   (``OUT/records/fit_sine.csv`` + ``.toml``);
+2. ``flexfmu diagnose`` on it names ``hysteresis`` and writes ``OUT/diagnosis/`` with
+   ``compensator_parameters.json`` and ``compensator.toml`` (:mod:`flexfmu.diagnosis.compensator`:
+   the analytic inverse of the diagnosis' own Prandtl-Ishlinskii fit);
+3. the bench system with a HysteresisCompensator FMU on ``readout.v_out``, set from that file, is
+   co-simulated for the sine (fit, seed 0) and the held-out period sweep (seed 1) and stair (seed 2,
+   minor loops; scored on the levels settled 2 s after each step), at the readout's 50 Hz samples.
+
+Without compensation the force is the linear least-squares calibration (through the origin) of
+the fit record; with it, the compensator's output over its ``scale_out``. Reports the loop width
+(:func:`flexfmu.sensing.characterise.loop_width`) and the rms force error, and writes
+``hysteresis_compensation.json``, ``report.md`` and ``<record>_loop.png``. Then co-simulates T3
+with hysteretic gauges on both arms (``systems/traj3_observer_hysteresis.toml``) with the
+HysteresisCompensator FMUs set to the diagnosed plays between the Readouts and the ThrustObserver,
+and without them (the observer on the Readouts).
 """
 from __future__ import annotations
 
@@ -29,14 +37,38 @@ RECORDS = (("sine", 0, "fit"), ("sweep", 1, "held out"), ("stair", 2, "held out"
 SETTLE = 2.0   # [s] left out after each stair step: the arm rings down (21.3 Hz, zeta 0.017: tau 0.43 s)
 
 
-def bench_record(profile: str, seed: int):
-    """(time, force, voltage) of a simulated bench record at the readout's 50 Hz samples."""
+def diagnose_compensator(out: Path) -> dict:
+    """Steps 1-2 of the module docstring through the command line: the compensator file's content."""
+    from flexfmu import cli
+    rec, diag = out / "records", out / "diagnosis"
+    for argv in (["bench", "--profile", "sine", "--sensor", "hysteresis", "--seed", "0", "--out", str(rec),
+                  "--name", "fit_sine"],
+                 ["diagnose", str(rec / "fit_sine.csv"), "--out", str(diag)]):
+        if cli.main(argv) != 0:
+            raise SystemExit(f"flexfmu {' '.join(argv)} failed")
+    result = json.loads((diag / "diagnosis.json").read_text())
+    if "compensator" not in result:
+        raise SystemExit(f"flexfmu diagnose named {result['cause']!r}, not hysteresis: no compensator")
+    return {**json.loads((diag / result["compensator"]["file"]).read_text()),
+            "diagnosed_cause": result["cause"], "diagnosed_parameters": result["parameters"]}
+
+
+def bench_record(profile: str, seed: int, values: dict | None = None):
+    """(time, force, voltage, compensated voltage) of a co-simulated bench record at the readout's
+    50 Hz samples, a HysteresisCompensator FMU with the compensator file's ``values`` on the
+    Readout (compensated voltage None without ``values``)."""
     from flexfmu.commands.bench import make_system
-    from flexfmu.cosim import master
-    r = master.simulate(make_system(profile, "hysteresis", seed=seed))
+    from flexfmu.cosim import master, system
+    from flexfmu.diagnosis import compensator
+    s = make_system(profile, "hysteresis", seed=seed)
+    if values is not None:
+        s.components["compensator"] = system.Component("compensator", "HysteresisCompensator",
+                                                       compensator.fmu_parameters(values))
+        s.connections.append(("compensator", "v_in", "readout", "v_out"))
+        s.record["compensated"] = ("compensator", "v_out")
+    r = master.simulate(s, record_every=20)
     t, F, v = (np.asarray(x) for x in (r.time, r["force"], r["voltage"]))
-    take = np.floor(t * 50.0 + 1e-9) != np.floor(np.concatenate([[-1.0], t[:-1]]) * 50.0 + 1e-9)
-    return t[take], F[take], v[take]
+    return t, F, v, (np.asarray(r["compensated"]) if values is not None else None)
 
 
 def settled(t, F, profile: str):
@@ -68,28 +100,23 @@ def flight_case(pi, k_lin):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/hysteresis-compensation"))
-    ap.add_argument("--thresholds", type=int, default=10, help="number of plays of the fit")
     a = ap.parse_args(argv)
     from flexfmu.sensing import characterise, hysteresis
     a.out.mkdir(parents=True, exist_ok=True)
-    recs = {p: bench_record(p, s) for p, s, _ in RECORDS}
-    _, F, v = recs["sine"]
+    values = diagnose_compensator(a.out)
+    pi = hysteresis.from_parameters(values)
+    recs = {p: bench_record(p, s, values) for p, s, _ in RECORDS}
+    _, F, v, _ = recs["sine"]
     k_lin = float(np.dot(F, v) / np.dot(F, F))                 # linear calibration [V/N]
-    pi = hysteresis.fit(F, v / k_lin, n=a.thresholds)         # force -> reading [N], NNLS
-    inv = hysteresis.inverse(pi)
-    report = {"linear_calibration_V_per_N": k_lin, "pi_thresholds_N": list(pi.thresholds),
-              "pi_weights": list(pi.weights), "records": {}}
-    # the fit as HysteresisCompensator FMU parameters (systems/traj3_observer_hysteresis.toml)
-    (a.out / "compensator_parameters.json").write_text(json.dumps(
-        {**hysteresis.to_parameters(pi), "scale_in": k_lin}, indent=2))
+    report = {"linear_calibration_V_per_N": k_lin, "compensator": values, "records": {}}
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     rows = []
     for prof, seed, role in RECORDS:
-        t, F, v = recs[prof]
+        t, F, v, vc = recs[prof]
         lin = v / k_lin
-        comp = hysteresis.simulate(inv, lin)
+        comp = vc / values["scale_out"]
         keep = settled(t, F, prof)
         d = {"role": role, "samples": int(keep.sum())}
         for name, est in (("without", lin), ("with", comp)):
@@ -106,7 +133,7 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(a.out / f"{prof}_loop.png", dpi=120)
         plt.close(fig)
-    fl = flight_case(pi, k_lin)
+    fl = flight_case(pi, values["scale_in"])
     report["flight_T3_hysteretic_gauges"] = fl
     (a.out / "hysteresis_compensation.json").write_text(json.dumps(report, indent=2))
     md = ["| bench record | loop width without [N] | with [N] | rms force error without [N] | with [N] |",

@@ -54,12 +54,14 @@ def names_hysteresis(cause: str) -> bool:
 
 
 def static_scale(d) -> float:
-    """Slope [V/N] of the record's chain (fitted gauge factor, the record's bridge and
-    readout, no hysteresis, no offset) against a static force at the motor."""
+    """Slope [V/N] at zero load of the record's chain (fitted gauge factor, the record's bridge
+    and readout, no hysteresis, no offset) against a static force at the motor: the linearised
+    sensitivity, as the observer's ``sensitivity`` is defined (the bridge's own slight
+    curvature is the ``nonlinearity`` cause's, not the compensator's)."""
     from flexfmu.diagnosis.candidates import BenchChain, Config
     m = d.measurement
     fields = {**d.readout.chain_fields(), "sample_rate": None}     # static: every point sampled
-    F = np.linspace(0.0, max(float(np.max(np.abs(m.u))), 1e-6), 9)
+    F = np.linspace(0.0, 1e-3 * max(float(np.max(np.abs(m.u))), 1e-6), 9)   # the slope at zero load
     chain = BenchChain(np.arange(F.size) * 1e-3, F, m.design, m.excitation, m.gain,
                        bridge_fields=m.readout, **fields)
     cfg = Config(sensor={"GF": d.config.sensor["GF"]} if "GF" in d.config.sensor else {})
