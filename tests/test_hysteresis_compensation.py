@@ -121,7 +121,8 @@ def test_compensator_fmu_default_passes_the_voltage_through(runner):
 def test_compensator_in_flight_lowers_the_observer_error(fmu_dir):
     """traj3_observer_hysteresis (hysteretic gauges, the shipped bench fit in HysteresisCompensator
     FMUs between the Readouts and the ThrustObserver), 3.5 s: the observer's rms thrust error
-    falls with the compensators in the chain (measured 1.5 -> 1.0 mN; on 10 s
+    falls with the compensators in the chain (the plays flexfmu diagnose identified on the bench
+    sine; measured 1.48 / 1.46 -> 0.64 / 0.75 mN, rotor 1 / 2; on 10 s
     orchestration/hysteresis_compensation.py reports the % of the change)."""
     import flexfmu
     from flexfmu.analysis import observer
@@ -131,4 +132,4 @@ def test_compensator_in_flight_lowers_the_observer_error(fmu_dir):
     e = {c: observer.thrust_errors(flexfmu.simulate(observer.hysteresis_flight_system(c, stop=3.5),
                                                     fmu_dir=fmu_dir)) for c in (False, True)}
     for rot in ("rotor1", "rotor2"):
-        assert e[True][rot]["observer_rms_N"] < 0.8 * e[False][rot]["observer_rms_N"], (rot, e)
+        assert e[True][rot]["observer_rms_N"] < 0.6 * e[False][rot]["observer_rms_N"], (rot, e)

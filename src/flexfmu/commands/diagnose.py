@@ -30,7 +30,8 @@ def register(sub):
             "mass, cog_offset, drag, sensor_gain; two joined by '+', unexplained or none), extend the model with the matching "
             "FMU variant or parameter, and measure the improvement on held-out data. Writes "
             "diagnosis.json, baseline.csv, extended.csv, baseline.toml/extended.toml (system files "
-            "that re-run the replay), PNG plots and report.md into DIR. Nothing is written if the "
+            "that re-run the replay), PNG plots and report.md into DIR (bench, cause naming hysteresis: "
+            "also compensator_parameters.json and compensator.toml, the HysteresisCompensator). Nothing is written if the "
             "measurement cannot be used."),
         epilog=("Example: flexfmu bench --profile sine --sensor hysteresis --out out/rec && "
                 "flexfmu diagnose out/rec/bench_sine_hysteresis.csv --out out/diagnosis"))
