@@ -69,3 +69,30 @@ def test_no_compensator_when_the_cause_is_not_hysteresis(tmp_path, fmu_dir):
     assert not (tmp_path / "diag" / "compensator_parameters.json").exists()
     assert not (tmp_path / "diag" / "compensator.toml").exists()
     assert compensator.parameters(d) is None
+
+
+def test_a_model_without_analytic_inverse_falls_back_to_an_nnls_fit(tmp_path):
+    """fraction = 1 (no linear share: p_0 = 0, no inverse): the PI model is fitted by NNLS on the
+    record's fitting part instead (source pi_fit), and its inverse still shrinks the loop on the
+    held-out part; a pair naming hysteresis gets a compensator too."""
+    from types import SimpleNamespace
+
+    from flexfmu.diagnosis import replay
+    from flexfmu.diagnosis.candidates import Config
+    csv, _ = ib.make_record(tmp_path, "fit", ["hysteresis"], seed=4, prof="sine", fs=100.0,
+                            effects=[(FORMS["backlash"], {})])
+    m = measurement.read(csv)
+    held = m.t > m.t[0] + 0.7 * (m.t[-1] - m.t[0])
+    cfg = Config("hysteresis_creep", sensor={"hysteresis_fraction": 1.0, "hysteresis_span": 0.1,
+                                             "hysteresis_shape": 0.0, "creep_amplitude": 0.01, "creep_tau": 1.0})
+    d = SimpleNamespace(measurement=m, cause="creep+hysteresis", config=cfg, heldout_mask=held,
+                        readout=replay.bench_readout(m, replay.bench_grid(m)))
+    values = compensator.parameters(d)
+    assert values["source"] == "pi_fit" and values["n_plays"] == compensator.FALLBACK_PLAYS
+    pi = hysteresis.from_parameters(values)
+    F, v = m.u[held], m.y[held]
+    comp = hysteresis.compensate_voltage(pi, v, values["scale_in"], values["scale_out"]) / values["scale_out"]
+    w_lin, w_comp = characterise.loop_width(F, v / values["scale_in"]), characterise.loop_width(F, comp)
+    assert w_comp * 5 < w_lin, (w_lin, w_comp)      # measured 0.207 -> 0.019 N
+    d.cause = "creep"
+    assert compensator.parameters(d) is None

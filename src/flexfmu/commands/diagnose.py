@@ -75,5 +75,7 @@ def run(args):
         return 0
     print(f"{m.name}: cause {result['cause']} (confidence {result['confidence']:.2f}), held-out rmse "
           f"{result['baseline']['rmse']:.4g} -> {result['extended']['rmse']:.4g} "
-          f"(gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md")
+          f"(gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md"
+          + (f", {result['compensator']['file']}, {result['compensator']['system_snippet']}"
+             if "compensator" in result else ""))
     return 0
