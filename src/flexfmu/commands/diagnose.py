@@ -30,7 +30,8 @@ def register(sub):
             "mass, cog_offset, drag, sensor_gain; two joined by '+', unexplained or none), extend the model with the matching "
             "FMU variant or parameter, and measure the improvement on held-out data. Writes "
             "diagnosis.json, baseline.csv, extended.csv, baseline.toml/extended.toml (system files "
-            "that re-run the replay), PNG plots and report.md into DIR. Nothing is written if the "
+            "that re-run the replay), PNG plots and report.md into DIR (bench, cause naming hysteresis: "
+            "also compensator_parameters.json and compensator.toml, the HysteresisCompensator). Nothing is written if the "
             "measurement cannot be used."),
         epilog=("Example: flexfmu bench --profile sine --sensor hysteresis --out out/rec && "
                 "flexfmu diagnose out/rec/bench_sine_hysteresis.csv --out out/diagnosis"))
@@ -74,5 +75,7 @@ def run(args):
         return 0
     print(f"{m.name}: cause {result['cause']} (confidence {result['confidence']:.2f}), held-out rmse "
           f"{result['baseline']['rmse']:.4g} -> {result['extended']['rmse']:.4g} "
-          f"(gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md")
+          f"(gain {result['gain']:.3f}); wrote {args.out}/diagnosis.json, report.md"
+          + (f", {result['compensator']['file']}, {result['compensator']['system_snippet']}"
+             if "compensator" in result else ""))
     return 0
