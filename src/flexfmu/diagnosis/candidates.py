@@ -147,7 +147,7 @@ class BenchChain:
         kw.update(s)
         return strain_sensor.StrainSensorParams(**kw)
 
-    def voltage(self, cfg: Config, coarse: bool = False, quantise: bool = True) -> np.ndarray:
+    def voltage(self, cfg: Config, coarse: bool = False, quantise: bool = True, stride: int = 1) -> np.ndarray:
         """Recorded voltage [V] on the grid for the configuration ``cfg``.
 
         ``quantise=False``: no ADC step (the fit: a quantised output is not
@@ -158,12 +158,17 @@ class BenchChain:
         sensor's filters then see the moment at the record's samples
         instead of every grid point, a small approximation; the reported
         prediction and the FMU run use the full grid.
+
+        ``stride``: sensor and readout at every ``stride``-th of those points only (with
+        ``coarse``: every ``stride``-th record sample): the pair search's decimated fits
+        (:func:`fit_pair`).
         """
         self.evaluations += 1
         m = self.moment(cfg.arm)
         t = self.t
-        if coarse and self.every > 1:
-            t, m = t[::self.every], m[::self.every]
+        step = (self.every if coarse else 1) * max(int(stride), 1)
+        if step > 1:
+            t, m = t[::step], m[::step]
         top, bot, _ = strain_sensor.StrainSensor(self.sensor_params(cfg)).simulate(t, m)
         _, v = bridge.record(t, top, bot, self.replay_readout(quantise, **cfg.readout))
         return v
@@ -303,7 +308,8 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th))
 
 
-def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2) -> list:
+def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2,
+                       stride: int = 1) -> list:
     """Good starting points for the hysteresis fit, cheaply.
 
     The play outputs depend on the span only, the weights' shape only
@@ -313,22 +319,24 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
     is tried by reweighting, and the fraction comes from a linear fit of the
     voltage between fraction 0 and 0.1 (exact voltages from the chain's
     gauges and bridge). The ``n_best`` best (fraction, span, shape) are
-    returned for the full evaluations and the refinement.
+    returned for the full evaluations and the refinement. ``stride`` (``train`` then a mask on
+    the record decimated by it): every ``stride``-th sample only, as :func:`fit_pair`.
     """
     from flexfmu.sensing import gauge, hysteresis
     params = chain.sensor_params(Config(sensor_variant="hysteresis"))
     model = strain_sensor.StrainSensor(params)
     t = chain.t
     m = chain.moment({})
-    if coarse and chain.every > 1:
-        t, m = t[::chain.every], m[::chain.every]
+    step = (chain.every if coarse else 1) * max(int(stride), 1)
+    if step > 1:
+        t, m = t[::step], m[::step]
     eps = model._elastic(m)
     ro = chain.replay_readout()
 
     def volts(e):
         top, bot = gauge.gauge_resistance_change(e, params.design.GF)
         v = bridge.record(t, top, bot, ro)[1]
-        return (v if coarse else to_record(v))[train]
+        return (v if coarse or stride > 1 else to_record(v))[train]
 
     v0 = volts(eps)
     scored = []
@@ -375,7 +383,7 @@ def merge_configs(a: Config, b: Config, GF0: float) -> Config:
 
 
 def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_record=None,
-             hints: dict | None = None, max_nfev: int = 6) -> Fit:
+             hints: dict | None = None, max_nfev: int = 6, stride: int = 1) -> Fit:
     """Fit the two candidates of ``first`` and ``second`` together, from their single fits.
 
     The parameter vector is the two single vectors side by side; bounded
@@ -383,15 +391,30 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     parameter). Returns a Fit named ``"a+b"`` (first's cause first) with
     ``parts`` = (a, b) and the parameters of both (a name both have is
     prefixed with its cause).
+
+    ``stride``: the fit uses every ``stride``-th record sample of ``train`` (the sensor and
+    readout run on those samples only; the arm on the full grid), the prediction is on the
+    full grid. Only for a grid on the record's samples (``to_record`` a plain subsampling).
     """
     to_record = to_record or (lambda v: v)
     coarse = chain.every > 1
+    k = max(int(stride), 1)
     h = float(chain.t[1] - chain.t[0])
     specs = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})
     sa, sb = specs[first.cause], specs[second.cause]
     na = len(sa.names)
     GF0 = chain.design.GF
-    y = np.asarray(y_record, float)[train]
+    train = np.asarray(train, bool)
+    y_full = np.asarray(y_record, float)
+    sel = train[::k]                       # the fitted samples, on the record decimated by k
+    y = y_full[::k][sel]
+
+    def simulate(cfg):
+        if k > 1:
+            return chain.voltage(cfg, coarse=coarse, quantise=False, stride=k)[sel]
+        if coarse:
+            return chain.voltage(cfg, coarse=True, quantise=False)[train]
+        return to_record(chain.voltage(cfg, quantise=False))[train]
     lo = np.concatenate([sa.bounds[0], sb.bounds[0]]).astype(float)
     hi = np.concatenate([sa.bounds[1], sb.bounds[1]]).astype(float)
     scale = max(float(np.std(y)), 1e-12)
@@ -401,10 +424,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
 
     def residual(th):
         try:
-            if coarse:
-                v = chain.voltage(config(th), coarse=True, quantise=False)[train]
-            else:
-                v = to_record(chain.voltage(config(th), quantise=False))[train]
+            v = simulate(config(th))
         except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
             return np.full(y.size, 1e3)
         r = (v - y) / scale
@@ -416,10 +436,11 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     # single fit explained part of the first's share too). Hysteresis: its cheap starts on the
     # data less what the first changes.
     if second.cause == "hysteresis":
-        v0 = to_record(chain.voltage(Config(), quantise=False))[train]
-        v1 = to_record(first.prediction)[train]
+        v0 = simulate(Config())
+        v1 = to_record(first.prediction)[::k][sel]
         g2 = [np.concatenate([_g, [0.0]])[:len(sb.names)]
-              for _g in _hysteresis_starts(chain, y - (v1 - v0), train, coarse, to_record, n_best=3)]
+              for _g in _hysteresis_starts(chain, y - (v1 - v0), sel if k > 1 else train, coarse, to_record,
+                                           n_best=3, stride=k)]
     else:
         g2 = list(sb.grid)
         if len(g2) > PAIR_GRID:
@@ -445,7 +466,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
         th, ok, msg = best, False, str(exc)
     cfg = config(th)
     pred = chain.voltage(cfg)
-    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
+    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y_full[train]) ** 2)))
     pa, pb = sa.report(th[:na]), sb.report(th[na:])
     params = {}
     for cause, p, other in ((first.cause, pa, pb), (second.cause, pb, pa)):

@@ -21,7 +21,9 @@ Selection (bench)
 -----------------
 ``sigma`` is the noise rms, estimated from the baseline residual with a
 robust second-difference estimator (MAD of r_{k+1} - 2 r_k + r_{k-1},
-divided by sqrt(6)), which ignores the slow structure a model error leaves;
+divided by sqrt(6)), which ignores the slow structure a model error leaves,
+plus the variance the replay makes from the recorded input's own noise (the
+arm's mode rings with it: :func:`input_noise_response`);
 at least 1e-5 of the output span (a noiseless record still carries the
 replay's discretisation error, about 1e-7 of the span at a 1 ms step) and
 at least the rig's ``[readout] noise_rms`` where given. The replay's
@@ -89,7 +91,12 @@ SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the outp
 PAIR_SECONDS = 4          # bench: second candidates tried with each first (best single first)
 PAIR_FIRSTS = 2           # bench: firsts tried: the chosen single cause and the runner-up
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
-PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first is at least this
+#: the pair's joint fit uses the record's samples decimated to about this rate [Hz] (every k-th,
+#: k = rate // PAIR_FIT_RATE; the arm still on the full grid) and is scored on all of them: ten
+#: times the arm's 21.3 Hz mode, four times the Keithley's 50 Hz; the effects a pair adds to the
+#: first (creep, hysteresis, drift, gain, a delay of ms interpolated) need no more
+PAIR_FIT_RATE = 200.0
+PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first, on the error beyond noise, is at least this
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_EXCESS = 1.0  # "misses by more than noise": an excess of the noise power (rms 1.41x the noise)
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
@@ -110,6 +117,31 @@ def residual_peaks(t, r, n: int = 4) -> list:
     idx, _ = find_peaks(P)
     idx = idx[np.argsort(P[idx])[::-1][:n]]
     return [float(x) for x in f[idx]]
+
+
+def input_noise_response(m: Measurement, grid, chain: BenchChain, acq) -> dict:
+    """The share of the noise floor that the replay makes from the recorded input's noise.
+
+    The baseline replays the recorded force, its noise included; the clamped arm's lightly
+    damped 21.3 Hz mode rings with that noise, and no cause removes it. Its power is mostly
+    near the mode, where the second-difference estimator of :func:`noise_rms` sees little of
+    it (a factor (2 pi f dt)^2), so it is added here: the input's white-noise rms ``rms_input``
+    (the same estimator, on the force), a white sequence of that rms (seed 0) replayed through
+    the baseline, and the variance of the response less the part the estimator already sees
+    from the residual. A record with a noiseless input (a stair of exact levels) adds 0.
+    """
+    su = noise_rms(m.u)
+    out = {"rms_input": su, "variance": 0.0, "rms_response": 0.0}
+    if not su > 0 or m.u.size < 5:
+        return out
+    n = np.random.default_rng(0).standard_normal(m.u.size) * su
+    noisy = BenchChain(grid.t, grid.from_record(m.u + n), m.design, m.excitation, m.gain, every=grid.every,
+                       bridge_fields=m.readout, **acq.chain_fields())
+    resp = (grid.to_record(noisy.voltage(Config(), quantise=False))
+            - grid.to_record(chain.voltage(Config(), quantise=False)))
+    out["rms_response"] = float(np.std(resp))
+    out["variance"] = max(float(np.var(resp)) - noise_rms(resp) ** 2, 0.0)
+    return out
 
 
 def _metrics(y, p, span) -> dict:
@@ -220,7 +252,10 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     base_rec = grid.to_record(base)
     # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
     # replay's discretisation (~1e-7 of the span at 1 ms, first-order hold), which no cause explains
-    sigma = max(noise_rms(m.y - base_rec), SIGMA_FLOOR * float(np.ptp(m.y)), acq.noise_rms or 0.0)
+    # plus what the replay makes of the recorded input's own noise (input_noise_response)
+    noise_in = input_noise_response(m, grid, chain, acq)
+    sigma = max(math.sqrt(noise_rms(m.y - base_rec) ** 2 + noise_in["variance"]),
+                SIGMA_FLOOR * float(np.ptp(m.y)), acq.noise_rms or 0.0)
     hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
     fits = {}
     for i, c in enumerate(causes):
@@ -236,7 +271,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sigma2 = sigma ** 2
     n_h = int(held.sum())
     cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, n_h)
-    extras = {"significance_threshold_mse": thr, "readout": acq.as_json()}
+    extras = {"significance_threshold_mse": thr, "readout": acq.as_json(),
+              "input_noise": {k: float(v) for k, v in noise_in.items()}}
     # item 2: what the holds and the rates say about hysteresis against creep
     from flexfmu.diagnosis.residuals import diagnostics
     diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
@@ -268,6 +304,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     pair_rows = []
     # the holds' ban (no relaxation seen) is about the first cause; a second must earn its place
     banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
+    # the pair fits on the record decimated to about PAIR_FIT_RATE (scored on every sample)
+    rate = 1.0 / float(np.median(np.diff(m.t)))
+    pair_stride = max(1, int(rate / PAIR_FIT_RATE + 1e-6)) if grid.on_record else 1
     if cause != "none" and mses[cause] - sigma2 > thr:
         # the first: the chosen single, and the runner-up (a first fitted with a second effect in the
         # data can be beaten by a simpler one that happens to generalise: a beam of two)
@@ -283,7 +322,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
                 pf = candidates.fit_pair(chain, m.y, train, fits[c1], fits[c2], to_record=grid.to_record,
-                                         hints=hints)
+                                         hints=hints, stride=pair_stride)
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1})
@@ -300,12 +339,14 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             # significant given its first, and better than the chosen single by as much
             ref = min(mses[c1], mses[cause])
             need = max(thr, PAIR_SHARE * (ref - sigma2))
-            if ref - best["mse"] > need and 1.0 - math.sqrt(best["mse"] / ref) >= PAIR_MIN_GAIN:
+            if ref - best["mse"] > need and _excess_gain(best["mse"], ref, sigma2) >= PAIR_MIN_GAIN:
                 accepted.append(best)
         pair_rows.sort(key=lambda r: r["mse"])
-        extras["pair_search"] = {"firsts": firsts, "tried": [
+        extras["pair_search"] = {"firsts": firsts, "fit_stride": pair_stride, "tried": [
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
-             "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6)} for r in pair_rows]}
+             "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
+             "excess_gain_given_first": round(_excess_gain(r["mse"], mses[r["first"]], sigma2), 6)}
+            for r in pair_rows]}
         if accepted:
             # near-equal accepted pairs: the fewest parameters (as within one first)
             lo_mse = min(r["mse"] for r in accepted)
@@ -345,6 +386,19 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     extras["evaluations"] = chain.evaluations
     return Diagnosis(m, cause, conf, params, base_rec, ext, held, ranking, sigma, fits, cfg, Config(), grid,
                      extras=extras, readout=acq)
+
+
+def _excess_gain(mse, ref, sigma2):
+    """Held-out gain on the error beyond noise: 1 - sqrt((MSE - sigma^2) / (MSE_ref - sigma^2)).
+
+    The rmse gain 1 - sqrt(MSE / MSE_ref) counts the noise, which no cause removes: a second
+    effect that takes a pair down to the noise gains 0.13 in rmse at 3e-3 of the span (a creep
+    of 2 noise rms per hold) but 0.8 on the error beyond noise. Equal to the rmse gain on a
+    noiseless record."""
+    ex_ref = ref - sigma2
+    if ex_ref <= 0:
+        return 0.0
+    return 1.0 - math.sqrt(max(mse - sigma2, 0.0) / ex_ref)
 
 
 def _confidence(mse0, mses, chosen, sigma2):
