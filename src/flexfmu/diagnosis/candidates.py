@@ -253,7 +253,32 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     return specs
 
 
-def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None) -> Fit:
+#: candidates whose sensor operator runs sample by sample (play operators, Prony filters): their
+#: single fits take the ``stride`` of :func:`fit`; the others are vectorised and fitted on every sample
+STRIDED = ("hysteresis", "creep")
+
+
+def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
+    """(measured samples fitted, their mask, cfg -> simulated samples) for every ``stride``-th
+    record sample of ``train`` (the sensor and readout run on those samples only, the arm on the
+    full grid; ``stride`` > 1 needs a grid on the record's samples)."""
+    coarse = chain.every > 1
+    k = max(int(stride), 1)
+    train = np.asarray(train, bool)
+    sel = train[::k]
+    y = np.asarray(y_record, float)[::k][sel]
+
+    def simulate(cfg):
+        if k > 1:
+            return chain.voltage(cfg, coarse=coarse, quantise=False, stride=k)[sel]
+        if coarse:
+            return chain.voltage(cfg, coarse=True, quantise=False)[train]
+        return to_record(chain.voltage(cfg, quantise=False))[train]
+    return y, sel, simulate
+
+
+def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
+        stride: int = 1) -> Fit:
     """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record).
 
     ``to_record`` maps a prediction on the chain's grid to the record's
@@ -261,28 +286,30 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     ``{"frequencies": [...]}`` spectral peaks of the baseline residual [Hz],
     added to the resonance grid (the misfit of a ringing is very
     oscillatory in the frequency).
+
+    ``stride``: for the causes in :data:`STRIDED`, the fit uses every ``stride``-th record
+    sample of ``train`` (:func:`_fit_samples`); the prediction is on the full grid.
     """
     to_record = to_record or (lambda v: v)
     coarse = chain.every > 1
+    k = max(int(stride), 1) if cause in STRIDED else 1
     h = float(chain.t[1] - chain.t[0])
     spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[cause]
-    y = np.asarray(y_record, float)[train]
+    y, sel, simulate = _fit_samples(chain, y_record, train, to_record, k)
     lo, hi = np.asarray(spec.bounds[0], float), np.asarray(spec.bounds[1], float)
     scale = max(float(np.std(y)), 1e-12)
 
     def residual(th):
         try:
-            if coarse:
-                v = chain.voltage(spec.to_config(th), coarse=True, quantise=False)[train]
-            else:
-                v = to_record(chain.voltage(spec.to_config(th), quantise=False))[train]
+            v = simulate(spec.to_config(th))
         except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
             return np.full(y.size, 1e3)
         r = (v - y) / scale
         return np.where(np.isfinite(r), r, 1e3)
 
     best, best_cost = None, math.inf
-    grid = spec.grid if cause != "hysteresis" else _hysteresis_starts(chain, y, train, coarse, to_record)
+    grid = (spec.grid if cause != "hysteresis" else
+            _hysteresis_starts(chain, y, sel if k > 1 else train, coarse, to_record, stride=k))
     for g in grid:
         th = np.clip(np.asarray(g, float), lo, hi)
         c = float(np.sum(residual(th) ** 2))
@@ -303,8 +330,8 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
         th, ok, msg = best, False, str(exc)
     cfg = spec.to_config(th)
     pred = chain.voltage(cfg)
-    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y) ** 2)))
-    params = {k: float(v) for k, v in spec.report(th).items()}
+    rmse = float(np.sqrt(np.mean((to_record(pred)[train] - np.asarray(y_record, float)[train]) ** 2)))
+    params = {n: float(v) for n, v in spec.report(th).items()}
     return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th))
 
 
@@ -406,15 +433,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     GF0 = chain.design.GF
     train = np.asarray(train, bool)
     y_full = np.asarray(y_record, float)
-    sel = train[::k]                       # the fitted samples, on the record decimated by k
-    y = y_full[::k][sel]
-
-    def simulate(cfg):
-        if k > 1:
-            return chain.voltage(cfg, coarse=coarse, quantise=False, stride=k)[sel]
-        if coarse:
-            return chain.voltage(cfg, coarse=True, quantise=False)[train]
-        return to_record(chain.voltage(cfg, quantise=False))[train]
+    y, sel, simulate = _fit_samples(chain, y_record, train, to_record, k)
     lo = np.concatenate([sa.bounds[0], sb.bounds[0]]).astype(float)
     hi = np.concatenate([sa.bounds[1], sb.bounds[1]]).astype(float)
     scale = max(float(np.std(y)), 1e-12)

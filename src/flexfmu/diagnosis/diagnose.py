@@ -91,11 +91,12 @@ SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the outp
 PAIR_SECONDS = 4          # bench: second candidates tried with each first (best single first)
 PAIR_FIRSTS = 2           # bench: firsts tried: the chosen single cause and the runner-up
 PAIR_SHARE = 0.2          # a second counts if it removes this share of what the first leaves (and > threshold)
-#: the pair's joint fit uses the record's samples decimated to about this rate [Hz] (every k-th,
-#: k = rate // PAIR_FIT_RATE; the arm still on the full grid) and is scored on all of them: ten
-#: times the arm's 21.3 Hz mode, four times the Keithley's 50 Hz; the effects a pair adds to the
-#: first (creep, hysteresis, drift, gain, a delay of ms interpolated) need no more
-PAIR_FIT_RATE = 200.0
+#: the pairs' joint fits and the single fits of hysteresis and creep (operators that run sample by
+#: sample, ``candidates.STRIDED``) use the record's samples decimated to about this rate [Hz]
+#: (every k-th, k = rate // FIT_RATE; the arm still on the full grid) and are scored on all of
+#: them: ten times the arm's 21.3 Hz mode, four times the Keithley's 50 Hz; creep, hysteresis,
+#: drift, gain and an interpolated delay of a few ms need no more. A record at up to 400 Hz: all
+FIT_RATE = 200.0
 PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first, on the error beyond noise, is at least this
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_EXCESS = 1.0  # "misses by more than noise": an excess of the noise power (rms 1.41x the noise)
@@ -257,9 +258,12 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sigma = max(math.sqrt(noise_rms(m.y - base_rec) ** 2 + noise_in["variance"]),
                 SIGMA_FLOOR * float(np.ptp(m.y)), acq.noise_rms or 0.0)
     hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
+    # the sample-by-sample candidates and the pairs fit on the record decimated to about FIT_RATE
+    rate = 1.0 / float(np.median(np.diff(m.t)))
+    fit_stride = max(1, int(rate / FIT_RATE + 1e-6)) if grid.on_record else 1
     fits = {}
     for i, c in enumerate(causes):
-        fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints)
+        fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints, stride=fit_stride)
         if progress:
             progress(f"fitting {c}", (i + 1) / len(causes))
     y_h = m.y[held]
@@ -272,7 +276,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     n_h = int(held.sum())
     cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, n_h)
     extras = {"significance_threshold_mse": thr, "readout": acq.as_json(),
-              "input_noise": {k: float(v) for k, v in noise_in.items()}}
+              "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride}
     # item 2: what the holds and the rates say about hysteresis against creep
     from flexfmu.diagnosis.residuals import diagnostics
     diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
@@ -304,9 +308,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     pair_rows = []
     # the holds' ban (no relaxation seen) is about the first cause; a second must earn its place
     banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
-    # the pair fits on the record decimated to about PAIR_FIT_RATE (scored on every sample)
-    rate = 1.0 / float(np.median(np.diff(m.t)))
-    pair_stride = max(1, int(rate / PAIR_FIT_RATE + 1e-6)) if grid.on_record else 1
     if cause != "none" and mses[cause] - sigma2 > thr:
         # the first: the chosen single, and the runner-up (a first fitted with a second effect in the
         # data can be beaten by a simpler one that happens to generalise: a beam of two)
@@ -322,7 +323,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
                 pf = candidates.fit_pair(chain, m.y, train, fits[c1], fits[c2], to_record=grid.to_record,
-                                         hints=hints, stride=pair_stride)
+                                         hints=hints, stride=fit_stride)
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1})
@@ -342,7 +343,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             if ref - best["mse"] > need and _excess_gain(best["mse"], ref, sigma2) >= PAIR_MIN_GAIN:
                 accepted.append(best)
         pair_rows.sort(key=lambda r: r["mse"])
-        extras["pair_search"] = {"firsts": firsts, "fit_stride": pair_stride, "tried": [
+        extras["pair_search"] = {"firsts": firsts, "fit_stride": fit_stride, "tried": [
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
              "excess_gain_given_first": round(_excess_gain(r["mse"], mses[r["first"]], sigma2), 6)}
