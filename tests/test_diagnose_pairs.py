@@ -114,6 +114,29 @@ def test_a_pair_runs_through_the_fmus_with_both_effects(tmp_path, fmu_dir):
     assert {"offset", "drift"} <= set(comps["readout"]["parameters"])
 
 
+def test_a_small_creep_beside_a_backlash_at_high_noise_is_named(tmp_path):
+    """A creep whose relaxation per hold (3.4 % of a 2 N step, 0.2 of the span) is ~2 noise rms
+    at 3e-3 of the span: no single hold shows it, the held-out error beyond noise does."""
+    c, tau, noise = 0.034, 2.1, 3e-3
+    fx = [(lambda t, x, xs: 0.9 * x + 0.1 * ib.backlash(x, 0.09 * xs), {}),
+          (lambda t, x, xs: ib.creep(t, x, [(c, tau)]), {})]
+    assert c * 0.2 / noise < 3.0
+    _, j, _ = _diag(tmp_path, "bl_cr", ["hysteresis", "creep"], seed=72, noise_rel=noise, effects=fx)
+    assert set(j["cause"].split("+")) == {"hysteresis", "creep"}, (j["cause"], j.get("pair_search"))
+    assert j["parameters"]["amplitude"] == pytest.approx(c, rel=0.3)
+
+
+def test_the_replayed_input_noise_is_part_of_the_noise_floor(tmp_path):
+    """The generator's arm is static, the replay's rings at 21.3 Hz with the recorded force's
+    noise (2e-3 N): that share of the residual is noise no cause removes, not a second effect."""
+    fx = (lambda t, x, xs: ib.creep(t, x, [(0.068, 1.12)]), {})
+    _, j, _ = _diag(tmp_path, "cr_in", ["creep"], seed=73, noise_rel=1e-3, effects=[fx])
+    assert j["cause"] == "creep", (j["ranking"], j.get("pair_search"))
+    n = j["input_noise"]
+    assert n["rms_input"] == pytest.approx(ib.FORCE_NOISE, rel=0.1)
+    assert n["variance"] > 0.2 * (j["noise_rms"] ** 2 - n["variance"])   # a share the d2 estimator misses
+
+
 def test_a_single_effect_is_not_made_a_pair(tmp_path):
     _, j, _ = _diag(tmp_path, "g", ["gain"], seed=61)
     assert j["cause"] == "gain" and "contributions" not in j
