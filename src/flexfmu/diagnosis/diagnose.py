@@ -127,11 +127,12 @@ def input_noise_response(m: Measurement, grid, chain: BenchChain, acq) -> dict:
     damped 21.3 Hz mode rings with that noise, and no cause removes it. Its power is mostly
     near the mode, where the second-difference estimator of :func:`noise_rms` sees little of
     it (a factor (2 pi f dt)^2), so it is added here: the input's white-noise rms ``rms_input``
-    (the same estimator, on the force), a white sequence of that rms (seed 0) replayed through
+    (the same estimator on the force's fourth differences, which a smooth force's own curvature
+    does not reach: ``noise_rms(order=4)``), a white sequence of that rms (seed 0) replayed through
     the baseline, and the variance of the response less the part the estimator already sees
     from the residual. A record with a noiseless input (a stair of exact levels) adds 0.
     """
-    su = noise_rms(m.u)
+    su = noise_rms(m.u, order=4)
     out = {"rms_input": su, "variance": 0.0, "rms_response": 0.0}
     if not su > 0 or m.u.size < 5:
         return out

@@ -62,10 +62,17 @@ def ljung_box(x, lags: int = 20) -> dict:
     return {"q": q, "lags": h, "p": float(chi2.sf(q, h)), "log10_p": lp / math.log(10), "rho1": float(rho[0])}
 
 
-def noise_rms(r) -> float:
+def noise_rms(r, order: int = 2) -> float:
     """Robust white-noise rms of a residual: 1.4826 MAD of its second differences / sqrt(6)
-    (:func:`noise_d2`); the plain standard deviation for fewer than 5 samples."""
+    (:func:`noise_d2`); the plain standard deviation for fewer than 5 samples.
+
+    ``order`` 4: of its fourth differences, / sqrt(70) (white noise: variance C(8, 4) sigma^2;
+    a smooth signal of frequency f loses (2 pi f dt)^4): for a signal, like a recorded input,
+    whose own curvature is not small against its noise at the sample rate."""
     r = np.asarray(r, float)
-    if r.size < 5:
+    if r.size < 5 or (order != 2 and r.size < 2 * order + 1):
         return float(np.std(r))
-    return noise_d2(r)[1]
+    if order == 2:
+        return noise_d2(r)[1]
+    d = np.diff(r, n=order)
+    return MAD_TO_SIGMA * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(math.comb(2 * order, order))
