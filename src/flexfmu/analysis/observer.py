@@ -8,7 +8,10 @@
   calibration (:func:`flexfmu.analysis.flight.implied_thrust`) and the thesis' empirical map
   (Eqs. 6.2-6.6 fitted on a flight with known thrust, :func:`fit_measured_thrust_map`), and the observer's
   latency (:func:`latency`);
-* :func:`position_error`: peak and rms distance to the reference.
+* :func:`position_error`: peak and rms distance to the reference;
+* :func:`validation_system`: flights NOT used for the observer's tuning (:data:`VALIDATION`: the
+  hover with gusts, T1 at other noise seeds), and :func:`gust_split`, :func:`hinge_balance_error`
+  to say what the gust flight's error is made of.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ from flexfmu.analysis.flight import (
     sensor_calibration,
 )
 from flexfmu.cosim import loader
+from flexfmu.errors import FlexError
 from flexfmu.flight.params import K_MEASURED
 from flexfmu.flight.rotor_effects import R_THESIS, TAU_M_THESIS
 
@@ -59,6 +63,82 @@ def flight_system(traj: int = 3, fault: str = "nominal", feedback: bool = False,
         for k, v in (gains or {}).items():
             s.set_parameter("controller", k, v)
     return s
+
+
+#: flights not used for the observer's tuning (q_fdot and the IMM rates were chosen on T2 and the
+#: T3 fault flights, seeds 1-3): name -> what it is
+VALIDATION = {
+    "gust": "hover with gusts (hover_gust_observer: 1-cosine gusts unknown to the observer, seeds 41-43)",
+    "t1_seeds": "T1 at other noise seeds (readouts 41, 42, Imu 43, offsets from its own rest calibration)",
+}
+#: the noise seeds of the validation flights (readout1, readout2, imu)
+VALIDATION_SEEDS = (41, 42, 43)
+
+
+def validation_system(name: str, stop: float | None = None):
+    """A validation flight (:data:`VALIDATION`): ``"gust"`` is the shipped ``hover_gust_observer``
+    (its own 6 s unless ``stop`` is shorter), ``"t1_seeds"`` ``traj1_observer`` with the readout
+    and Imu seeds :data:`VALIDATION_SEEDS` and the observer's IMU offsets from that Imu's rest
+    calibration (:func:`flexfmu.sensing.imu.rest_calibration`)."""
+    from flexfmu.sensing.imu import ImuParams, rest_calibration
+    if name == "gust":
+        s = loader.load("hover_gust_observer")
+        if stop is not None:
+            s.stop = min(float(stop), s.stop)
+        return s
+    if name != "t1_seeds":
+        raise FlexError(f"validation flight {name!r}: not one of {', '.join(VALIDATION)}")
+    s = flight_system(1, stop=stop)
+    for comp, seed in zip(("readout1", "readout2", "imu"), VALIDATION_SEEDS):
+        s.set_parameter(comp, "seed", seed)
+    for k, v in rest_calibration(ImuParams(seed=VALIDATION_SEEDS[2])).items():
+        s.set_parameter("observer", k, v)
+    return s
+
+
+def gust_split(result, gusts=None, after: float = 0.35, settle: float = 0.05) -> dict:
+    """Per rotor: rms error [N] of the observer and of the static calibration inside the gust
+    windows (each gust's ``t0`` to its end + ``after`` [s], the controller's response) and
+    outside them, and the fraction of the time inside. ``gusts``: default
+    :data:`flexfmu.flight.gust.HOVER_GUSTS`."""
+    from flexfmu.flight.gust import HOVER_GUSTS
+    t = np.asarray(result.time)
+    sel = t >= t[0] + settle
+    win = np.zeros_like(sel)
+    for g in gusts or HOVER_GUSTS:
+        win |= (t >= g.t0) & (t <= g.t0 + g.duration + after)
+    out = {"fraction_in_gusts": float(win[sel].mean())}
+    for arm in (1, 2):
+        f = np.asarray(result[f"f{arm}"])
+        a = {}
+        for k, v in (("observer", np.asarray(result[f"f{arm}_hat"])), ("static", implied_thrust(result, arm))):
+            for where, m in (("in_gusts", win & sel), ("outside", ~win & sel)):
+                a[f"{k}_{where}_rms_N"] = float(np.sqrt(np.mean((v[m] - f[m]) ** 2)))
+        out[f"rotor{arm}"] = a
+    return out
+
+
+def hinge_balance_error(result, settle: float = 0.05) -> list:
+    """Per rotor: rms error [N] of the hinge balance alone
+    (:func:`flexfmu.sensing.thrust_observer.hinge_thrust`) on the true, noise-free signals of a
+    flight recorded with :data:`BUDGET_COLUMNS` (moment, beta and its second difference, omega,
+    omega', the exact specific force at the body centre). The balance holds whatever pushes the
+    body (a gust included): what it misses is the best an observer built on it could do."""
+    from flexfmu.sensing.imu import specific_force
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams, hinge_thrust
+    p = ThrustObserverParams()
+    t = np.asarray(result.time)
+    h = float(t[1] - t[0])
+    sel = t >= t[0] + settle
+    acc_x, acc_z = specific_force(result["phi"], result["omega"], result["ax_body"], result["az_body"],
+                                  result["omega_dot_body"], 0.0, 0.0, p.g)
+    out = []
+    for arm in (1, 2):
+        b = np.asarray(result[f"beta{arm}"])
+        f = hinge_thrust(np.asarray(result[f"moment{arm}"]), b, np.gradient(np.gradient(b, h), h),
+                         np.asarray(result["omega"]), np.asarray(result["omega_dot_body"]), acc_x, acc_z, arm, p)
+        out.append(float(np.sqrt(np.mean((f - np.asarray(result[f"f{arm}"]))[sel] ** 2))))
+    return out
 
 
 def hysteresis_flight_system(compensate: bool = True, pi=None, k_lin: float | None = None,
