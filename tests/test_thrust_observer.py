@@ -171,7 +171,8 @@ def test_latency_finds_a_known_delay():
     assert obs_analysis.latency(f[12:], f[:-12], H) == pytest.approx(0.012)
 
 
-@pytest.mark.parametrize("name", ["traj1_observer", "traj2_observer", "traj3_observer", "traj3_observer_hysteresis"])
+@pytest.mark.parametrize("name", ["traj1_observer", "traj2_observer", "traj3_observer", "traj3_observer_hysteresis",
+                                  "hover_gust_observer"])
 def test_observer_offsets_are_a_rest_calibration(name):
     """The shipped observers' IMU offsets are what a 2 s level calibration at rest of their Imu
     measures (flexfmu.sensing.imu.rest_calibration), within 4 sigma / sqrt(samples) of the true
@@ -188,3 +189,31 @@ def test_observer_offsets_are_a_rest_calibration(name):
                            ("gyro_bias", imu.gyro_bias, imu.noise_std[2])):
         assert par[key] == pytest.approx(cal[key], abs=1e-8), key
         assert 0 < abs(par[key] - true) < k * std, key
+
+
+def test_observer_on_the_gust_validation_flight(fmu_dir):
+    """Validation, not used for tuning: hover_gust_observer (hover, two 1-cosine gusts unknown to
+    the observer, noise seeds 41-43) through fmpy. orchestration/thrust_observer.py measures
+    rms 4.61 / 6.92 % of the change (static calibration 19.3 / 5.9 %): rotor 2 misses the 5 % goal
+    and, over the whole flight, the static calibration. Outside the gust windows the observer is
+    0.70 / 0.55 mN (static 3.67 / 4.08 mN); inside 12.4 / 15.8 mN, a model error (the filter's body
+    model has no external force), while the hinge balance alone on the true signals holds to
+    0.91 / 0.35 mN."""
+    s = flexfmu.load_system("hover_gust_observer")
+    assert s.stop == 6.0 and {"gust_x", "imu", "observer"} <= set(s.components)
+    s.record.update(obs_analysis.BUDGET_COLUMNS)
+    r = flexfmu.simulate(s, fmu_dir=fmu_dir)
+    e, split = obs_analysis.thrust_errors(r), obs_analysis.gust_split(r)
+    hb = obs_analysis.hinge_balance_error(r)
+    for i, rot in ((1, "rotor1"), (2, "rotor2")):
+        a, g = e[rot], split[rot]
+        assert 0.05 < a["thrust_change_N"] < 0.2, (rot, a)          # the gusts move the thrust
+        assert a["observer_rms_percent"] <= 9.0, (rot, a)
+        assert a["observer_rms_percent"] < 1.5 * a["static_rms_percent"], (rot, a)
+        # away from the gusts: within the goal and 3x better than the static calibration
+        assert g["observer_outside_rms_N"] < 0.015 * a["thrust_change_N"], (rot, g)
+        assert g["observer_outside_rms_N"] < g["static_outside_rms_N"] / 3, (rot, g)
+        # the gust error is the filter's model, not the physics: the balance alone holds
+        assert g["observer_in_gusts_rms_N"] > 5 * g["observer_outside_rms_N"], (rot, g)
+        assert hb[i - 1] < 0.2 * g["observer_in_gusts_rms_N"], (rot, hb)
+    assert e["rotor1"]["observer_rms_percent"] < 0.5 * e["rotor1"]["static_rms_percent"], e
