@@ -217,3 +217,19 @@ def test_observer_on_the_gust_validation_flight(fmu_dir):
         assert g["observer_in_gusts_rms_N"] > 5 * g["observer_outside_rms_N"], (rot, g)
         assert hb[i - 1] < 0.2 * g["observer_in_gusts_rms_N"], (rot, hb)
     assert e["rotor1"]["observer_rms_percent"] < 0.5 * e["rotor1"]["static_rms_percent"], e
+
+
+def test_t1_validation_flight_has_other_seeds_and_its_own_rest_calibration():
+    """validation_system("t1_seeds"): T1 with noise seeds the tuning flights (1, 2, 3) never used,
+    and the observer's offsets from that Imu's rest calibration; an unknown name is one error."""
+    from flexfmu.errors import FlexError
+    from flexfmu.sensing.imu import ImuParams, rest_calibration
+    s = obs_analysis.validation_system("t1_seeds", stop=2.0)
+    seeds = [int(s.components[c].parameters["seed"]) for c in ("readout1", "readout2", "imu")]
+    assert seeds == list(obs_analysis.VALIDATION_SEEDS) and not set(seeds) & {1, 2, 3}
+    cal = rest_calibration(ImuParams(seed=seeds[2]))
+    assert all(s.components["observer"].parameters[k] == pytest.approx(v, abs=1e-12) for k, v in cal.items())
+    assert s.components["trajectory"].parameters["z_end"] == 2.0 and s.stop == 2.0
+    assert obs_analysis.validation_system("gust", stop=20.0).stop == 6.0
+    with pytest.raises(FlexError, match="validation flight 'x'"):
+        obs_analysis.validation_system("x")
