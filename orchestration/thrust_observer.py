@@ -145,12 +145,12 @@ def budget(out: Path, stop: float, flight: str = "T2") -> None:
         md += ["", f"inside the gust windows (each gust to its end + 0.35 s, {100 * split['fraction_in_gusts']:.0f} % "
                "of the time) / outside, rms [mN]:", "",
                "| rotor | observer in gusts | observer outside | static in gusts | static outside | "
-               "hinge balance alone, true signals |", "|---|---|---|---|---|---|"]
+               "hinge balance alone, true signals | observer latency outside [ms] |", "|---|---|---|---|---|---|---|"]
         for i in (1, 2):
             a = split[f"rotor{i}"]
             md.append(f"| {i} | " + " | ".join(f"{a[k] * 1e3:.2f}" for k in (
                 "observer_in_gusts_rms_N", "observer_outside_rms_N", "static_in_gusts_rms_N", "static_outside_rms_N"))
-                + f" | {hb[i - 1] * 1e3:.2f} |")
+                + f" | {hb[i - 1] * 1e3:.2f} | {a['observer_latency_outside_s'] * 1e3:.0f} |")
     out.mkdir(parents=True, exist_ok=True)
     (out / "budget.json").write_text(json.dumps(rep, indent=2))
     (out / "budget.md").write_text("\n".join(md) + "\n")

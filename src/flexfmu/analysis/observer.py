@@ -99,7 +99,8 @@ def validation_system(name: str, stop: float | None = None):
 def gust_split(result, gusts=None, after: float = 0.35, settle: float = 0.05) -> dict:
     """Per rotor: rms error [N] of the observer and of the static calibration inside the gust
     windows (each gust's ``t0`` to its end + ``after`` [s], the controller's response) and
-    outside them, and the fraction of the time inside. ``gusts``: default
+    outside them, the observer's latency [s] on the samples outside (joined), and the fraction of
+    the time inside. ``gusts``: default
     :data:`flexfmu.flight.gust.HOVER_GUSTS`."""
     from flexfmu.flight.gust import HOVER_GUSTS
     t = np.asarray(result.time)
@@ -114,6 +115,8 @@ def gust_split(result, gusts=None, after: float = 0.35, settle: float = 0.05) ->
         for k, v in (("observer", np.asarray(result[f"f{arm}_hat"])), ("static", implied_thrust(result, arm))):
             for where, m in (("in_gusts", win & sel), ("outside", ~win & sel)):
                 a[f"{k}_{where}_rms_N"] = float(np.sqrt(np.mean((v[m] - f[m]) ** 2)))
+        m = ~win & sel
+        a["observer_latency_outside_s"] = latency(f[m], np.asarray(result[f"f{arm}_hat"])[m], float(t[1] - t[0]))
         out[f"rotor{arm}"] = a
     return out
 
