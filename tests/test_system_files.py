@@ -214,3 +214,20 @@ def test_killed_builds_leave_nothing_behind(tmp_path):
     live.mkdir()
     build._sweep_stale_builds(tmp_path)
     assert not stale.exists() and live.exists()
+
+
+def test_every_shipped_system_matches_its_fmus(fmu_dir):
+    """Each shipped system file (hover_gust_observer included) loads and its connections, records
+    and parameters match the FMUs' model descriptions (the check the master makes before running)."""
+    from fmpy import read_model_description
+    names = system.scenarios()
+    assert {"hover_gust", "hover_gust_observer", "traj3_observer"} <= set(names)
+    mds = {}
+    for name in names:
+        s = loader.load(name)
+        system.validate(s)
+        paths = {inst: master.fmu_path(c.fmu, fmu_dir, s.base).resolve() for inst, c in s.components.items()}
+        for p in paths.values():
+            if p not in mds:
+                mds[p] = {v.name: v for v in read_model_description(str(p)).modelVariables}
+        system.check_variables(s, {i: mds[p] for i, p in paths.items()}, {i: p.name for i, p in paths.items()})
