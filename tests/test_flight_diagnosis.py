@@ -82,6 +82,19 @@ def _summary(results):
     return {c: {k: round(float(np.median(v)), 3) for k, v in d.items()} for c, d in per.items()}
 
 
+def _summary_affected(results, miss=3.0):
+    """Per cause, the median held-out gain over the (flight, output) pairs whose baseline misses
+    by more than ``miss`` noise levels beyond the noise (``gain_room_per_output``): the outputs
+    the cause measurably affects; with how many pairs that is."""
+    per = {}
+    for n, (j, c, _) in results.items():
+        if c and j["cause"] == c and c != "none":
+            for k, g in j["gain_per_output"].items():
+                if j["gain_room_per_output"][k]["miss_beyond_noise"] > miss:
+                    per.setdefault(c, []).append(g)
+    return {c: (round(float(np.median(v)), 3), len(v)) for c, v in per.items()}
+
+
 def test_cosim_flights_causes_right(cosim_results, extra_results):
     allr = {**cosim_results, **{n: r for n, r in extra_results.items() if r[1]}}
     wrong = [(n, j["cause"], c) for n, (j, c, _) in allr.items() if j["cause"] != c]
@@ -90,6 +103,9 @@ def test_cosim_flights_causes_right(cosim_results, extra_results):
     print(f"causes right: {len(allr) - len(wrong)} of {len(allr)} "
           f"({sum(n not in dict((w[0], 1) for w in wrong) for n in volt)} of {len(volt)} with voltages); "
           f"median held-out gain per cause and evidence-carrying output: {_summary(allr)}")
+    aff = _summary_affected(allr)
+    print(f"median held-out gain per cause over outputs missed by > 3 noise levels (median, pairs): {aff}")
+    assert all(m >= 0.5 for m, _ in aff.values()), aff
     assert len(wrong) <= max(1, len(allr) // 16), wrong
 
 
@@ -135,7 +151,17 @@ def dithered(tmp_path_factory, fmu_dir):
         out[name] = diagnose_flight(read(p)).as_json()
     print({n: (j["cause"], j["parameters"], {k: round(g, 3) for k, g in j["gain_per_output"].items()})
            for n, j in out.items()})
+    _print_room("dithered", {n: (j, c, None) for (n, j), c in zip(out.items(), ("arm_stiffness", "none", "rotor_lag"))})
     return out
+
+
+def _print_room(label, results):
+    """Per flight the outputs missed by > 3 noise levels (their gain / the largest the noise
+    allows) and, per cause, the median gain over them (for the README)."""
+    print(label, {n: {k: f"{j['gain_per_output'][k]:.3f}/{r['max_gain']:.3f}"
+                      for k, r in j["gain_room_per_output"].items() if r["miss_beyond_noise"] > 3}
+                  for n, (j, _, _) in results.items()},
+          "median over them per cause:", _summary_affected(results))
 
 
 def test_arm_stiffness_found_where_the_flight_excites_the_hinges(dithered):
@@ -197,6 +223,18 @@ def test_nominal_flight_residual_is_noise(cosim_results):
     j = cosim_results["nominal"][0]
     assert j["cause"] == "none"
     assert 0.8 < j["baseline"]["rmse"] < 1.2            # in noise levels: the replay explains it
+    room = j["gain_room_per_output"]
+    assert all(r["baseline_over_noise"] < 1.2 and r["max_gain"] < 0.2 for r in room.values()), room
+
+
+def test_gain_room_names_the_outputs_a_cause_affects(cosim_results):
+    """A sensor gain moves the voltages far beyond their noise and leaves the motion at noise."""
+    j = cosim_results["gain_up"][0]
+    room = j["gain_room_per_output"]
+    assert room["v1"]["miss_beyond_noise"] > 3 and room["v1"]["max_gain"] > 0.9, room["v1"]
+    assert room["x"]["miss_beyond_noise"] < 1 and room["z"]["max_gain"] < 0.3, room
+    for k, r in room.items():                    # the gain reached never exceeds the room (+ noise)
+        assert j["gain_per_output"][k] <= r["max_gain"] + 0.1, (k, j["gain_per_output"][k], r)
 
 
 # ----------------------------------------------------------- an independent generator
@@ -423,6 +461,10 @@ def flex_flights(tmp_path_factory):
         p = write_flight(d, name, fl["t"], {"u1": fl["u1"], "u2": fl["u2"]}, outs, airframe="flexible")
         out[name] = (fl, K, diagnose_flight(read(p)).as_json())
     print({n: (j["cause"], j["parameters"], round(j["baseline"]["rmse"], 3)) for n, (_, _, j) in out.items()})
+    j = out["soft"][2]
+    print("independent flexible, soft hinge: gain / largest gain the noise allows (miss beyond noise):",
+          {k: f"{j['gain_per_output'][k]:.3f}/{r['max_gain']:.3f} ({r['miss_beyond_noise']:.2f})"
+           for k, r in j["gain_room_per_output"].items()})
     return out
 
 

@@ -115,6 +115,7 @@ class FlightDiagnosis:
             "baseline": b, "extended": e, "gain": float(gain),
             "gain_per_output": {k: (1.0 - e["outputs"][k]["rmse"] / b["outputs"][k]["rmse"]
                                     if b["outputs"][k]["rmse"] > 0 else 0.0) for k in y},
+            "gain_room_per_output": {k: gain_room(b["outputs"][k]["rmse"], self.noise[k]) for k in y},
             "heldout": [float(t[0]), float(t[-1])],
             "contributions": self.contributions, "evidence": self.evidence,
             "not_identifiable": self.not_identifiable, "ranking": self.ranking,
@@ -125,6 +126,18 @@ class FlightDiagnosis:
             "airframe": self.record.airframe, "measurement": str(self.record.csv_path),
             "findings": [],
         }
+
+
+def gain_room(baseline_rmse: float, noise: float) -> dict:
+    """How far an output's baseline misses beyond its noise, and so how much held-out gain the
+    noise leaves room for: ``baseline_over_noise`` (held-out baseline rmse / noise rms),
+    ``miss_beyond_noise`` (sqrt(max(ratio^2 - 1, 0)): the rms of the residual's part that is not
+    noise, in noise levels) and ``max_gain`` (1 - noise / baseline rmse, at least 0: the gain of an
+    extended model whose residual is noise alone). An output the cause hardly affects (a miss of
+    1-2 noise levels) has little room (max_gain 0.3-0.55), whatever the model."""
+    r = baseline_rmse / noise if noise > 0 else 0.0
+    return {"baseline_over_noise": float(r), "miss_beyond_noise": float(math.sqrt(max(r * r - 1.0, 0.0))),
+            "max_gain": float(max(1.0 - 1.0 / r, 0.0)) if r > 0 else 0.0}
 
 
 def _noise(record) -> dict:
@@ -398,12 +411,15 @@ def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True, fmus: bool 
              f"{result['extended']['rmse']:.3g}).", "",
              f"Fitted parameters: {json.dumps(result['parameters'])}", "",
              f"Replay: windows of {d.window:g} s ({d.window_why}); {d.state_estimation}.", "",
-             "| output | baseline rmse | extended rmse | held-out gain | carried evidence |",
-             "|---|---|---|---|---|"]
+             "| output | baseline rmse | extended rmse | held-out gain | baseline miss beyond noise "
+             "[noise levels] | largest gain the noise allows | carried evidence |",
+             "|---|---|---|---|---|---|---|"]
     for k in names:
         b, e = result["baseline"]["outputs"][k]["rmse"], result["extended"]["outputs"][k]["rmse"]
         ev = d.evidence.get(k, {}).get("carries_evidence", False)
-        lines.append(f"| {k} | {b:.4g} | {e:.4g} | {result['gain_per_output'][k]:.3f} | {'yes' if ev else 'no'} |")
+        room = result["gain_room_per_output"][k]
+        lines.append(f"| {k} | {b:.4g} | {e:.4g} | {result['gain_per_output'][k]:.3f} | "
+                     f"{room['miss_beyond_noise']:.3g} | {room['max_gain']:.3f} | {'yes' if ev else 'no'} |")
     if d.not_identifiable:
         lines += ["", "Not fitted (cannot be seen in this record):", ""]
         lines += [f"- `{c}`: {w}" for c, w in d.not_identifiable.items()]
