@@ -501,7 +501,8 @@ def test_independent_flexible_simulator_agrees_with_flexible_airframe(flex_fligh
 def test_arm_stiffness_on_an_independent_flexible_flight(flex_flights):
     fl, K, j = flex_flights["soft"]
     assert j["cause"] == "arm_stiffness", (j["cause"], j["ranking"][:3])
-    assert j["parameters"]["K"] == pytest.approx(K, rel=0.03), j["parameters"]
+    # the noise alone spreads K by 0.5 % rms (6 noise seeds on this flight: mean 0.2 % low): 4 sigma
+    assert j["parameters"]["K"] == pytest.approx(K, rel=0.02), j["parameters"]
     assert j["evidence"]["v1"]["carries_evidence"] and j["evidence"]["v2"]["carries_evidence"]
     _, _, j0 = flex_flights["true"]
     assert j0["cause"] == "none", (j0["cause"], j0["ranking"][:3])
