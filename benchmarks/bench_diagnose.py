@@ -93,7 +93,9 @@ def main(argv=None) -> int:
           f"{out['fmu_runs_s'] / (2 * out['fmu_steps']) * 1e6:.0f} us per macro step")
     print(f"  residual diagnostics (part of report): {out['residuals_s']:.2f} s "
           f"(target under 1 s on one core -> ratio {out['residuals_s']:.2f})")
-    print(f"  target: under 60 s on one core -> ratio total / 60 s = {out['total_s'] / 60:.2f}")
+    aim = 30.0 if args.pair else 60.0       # issue 10: a 60 s, 1 kHz record with pairs under 30 s
+    print(f"  target: under {aim:.0f} s on this 2-core machine -> ratio total / {aim:.0f} s = "
+          f"{out['total_s'] / aim:.2f}")
     out["s_per_record_second"] = out["total_s"] / args.length
     out["us_per_sample"] = out["total_s"] / t.size * 1e6
     dec = out["decimation"]
