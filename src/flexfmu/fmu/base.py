@@ -30,6 +30,7 @@ UNITS = {
     "N.s2/rad2": dict(kg=1, m=1, rad=-2), "1/s": dict(s=-1), "1/s2": dict(s=-2),
     "V": dict(kg=1, m=2, s=-3, A=-1), "V/s": dict(kg=1, m=2, s=-4, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2), "Hz": dict(s=-1),
     "V/N": dict(m=1, s=-1, A=-1), "N2/s": dict(kg=2, m=2, s=-5), "N2/s3": dict(kg=2, m=2, s=-7),
+    "N2.m2/s": dict(kg=2, m=4, s=-5),
     "N/s": dict(kg=1, m=1, s=-3), "rad2/s3": dict(rad=2, s=-3),
     "1": dict(), "dB": dict(), "Pa": dict(kg=1, m=-1, s=-2),
     # noise densities: s^-1.5 has no integer FMI BaseUnit exponents, so none is written

@@ -374,6 +374,10 @@ _OBSERVER_PORTS = {
     "sigma_f0": ("N", "initial thrust uncertainty (std)"),
     "sigma_fdot0": ("N/s", "initial thrust-rate uncertainty (std)"),
     "q_model": ("rad2/s3", "model-error intensity on beta'' and omega' (tuning)"),
+    "q_d_force": ("N2/s", "external body force random-walk intensity, body x and z (tuning: how fast "
+                  "an external load may change)"),
+    "q_d_moment": ("N2.m2/s", "external body moment random-walk intensity (tuning: how fast an "
+                   "external load may change)"),
 }
 
 
@@ -391,6 +395,8 @@ class ThrustObserverSlave(StepperSlave):
         d = ThrustObserverParams()
         for name, (unit, desc) in _OBSERVER_PORTS.items():
             self.port(name, "parameter", unit, desc, getattr(d, name))
+        self.flag("disturbance", "estimate an unknown external body force and moment (d_x, d_z, d_m) "
+                  "alongside the thrusts; false: the filter without them", d.disturbance)
         self.port("v1", "input", "V", "recorded bridge voltage of arm 1 (left)")
         self.port("v2", "input", "V", "recorded bridge voltage of arm 2 (right)")
         self.port("acc_x", "input", "m/s2", "Imu specific force along body x")
@@ -403,7 +409,8 @@ class ThrustObserverSlave(StepperSlave):
         self.model = None
 
     def make_model(self):
-        return ThrustObserver(ThrustObserverParams(**{n: getattr(self, n) for n in _OBSERVER_PORTS}))
+        return ThrustObserver(ThrustObserverParams(**{n: getattr(self, n) for n in _OBSERVER_PORTS},
+                                                   disturbance=bool(self.disturbance)))
 
     def advance(self, t, dt):
         return self.model.step(*self._in(), dt)

@@ -133,15 +133,23 @@ class ThrustObserverParams:
     sigma_f0: float = 0.5           # initial thrust uncertainty [N] (std, each rotor)
     sigma_fdot0: float = 1.0        # initial thrust-rate uncertainty [N/s] (std, each rotor)
     q_model: float = 1e-6           # model-error intensity on beta'' and omega' [rad2/s3]
+    disturbance: bool = True        # external body force and moment states (d_x, d_z, d_m) in the filter
+    q_d_force: float = 2.5          # external force random-walk intensity, body x and z [N2/s] (tuning:
+    #                                 how fast an external load may change; 0.5 N in 0.1 s, 0.5^2 / 0.1)
+    q_d_moment: float = 0.06        # external moment random-walk intensity [N2 m2/s] (tuning: that load
+    #                                 at the hinge distance, 0.077 N m in 0.1 s)
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
+            if f.name == "disturbance":
+                if not isinstance(v, (bool, np.bool_)) and v not in (0, 1):
+                    raise FlexError(f"thrust observer: disturbance must be true or false, got {v!r}")
+            elif f.name in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
                 _checks.scalar(f.name, v)
             elif f.name in ("J_a", "c", "v_noise_rms", "acc_noise_density", "gyro_noise_density",
                             "q_model", "q_f", "q_fdot", "q_f_fast", "q_fdot_fast", "rate_to_fast",
-                            "rate_to_cruise", "sigma_f0", "sigma_fdot0"):
+                            "rate_to_cruise", "sigma_f0", "sigma_fdot0", "q_d_force", "q_d_moment"):
                 _checks.scalar(f.name, v, nonneg=True)
             else:
                 _checks.scalar(f.name, v, positive=True)
@@ -152,25 +160,32 @@ class ThrustObserverParams:
 
 
 #: names of the state and measurement vectors
-STATE = ("beta1", "beta2", "beta1_dot", "beta2_dot", "omega", "f1", "f2", "f1_dot", "f2_dot")
+STATE = ("beta1", "beta2", "beta1_dot", "beta2_dot", "omega", "f1", "f2", "f1_dot", "f2_dot", "d_x", "d_z", "d_m")
 MEASUREMENTS = ("M1", "M2", "gyro", "acc_x", "acc_z")
 
 
 def model(s, p: ThrustObserverParams):
     """(ds/dt, y): the flexible model in body axes at state ``s`` (module docstring); ``s`` may
-    omit the thrust rates (7 entries: thrusts held)."""
+    omit the thrust rates (7 entries: thrusts held) and the external load (9 entries: none).
+    The external load (d_x, d_z, d_m) [N, N, N m] in body axes (entries 9-11) enters Eq. 3.45
+    as the airframe's ``fx_ext, fz_ext, m_ext`` do (:func:`flexfmu.flight.flexible.accelerations`,
+    the generalised force (d_x, d_z, d_m, 0, 0): at phi = 0 body and world axes agree); it is a
+    random walk (held in ``ds``)."""
     b1, b2, bd1, bd2, om, f1, f2 = s[:7]
     pt = p.flexible().as_tuple()
     q, qd = (0.0, 0.0, 0.0, b1, b2), (0.0, 0.0, om, bd1, bd2)
     M = np.array(eom.mass_matrix(*q, *pt), dtype=float)
     h = np.array(eom.bias(*q, *qd, *pt), dtype=float)
     B = np.array(eom.thrust_map(*q, *pt), dtype=float)
-    a = np.linalg.solve(M, h + B @ np.array([f1, f2]))          # Eq. 3.45 at phi = 0
+    rhs = h + B @ np.array([f1, f2])
+    if len(s) > 9:
+        rhs[:3] += s[9:12]                                       # the external load, Q_ext
+    a = np.linalg.solve(M, rhs)                                  # Eq. 3.45 at phi = 0
     ax, az, al = a[0], a[1] + p.g, a[2]
     acc_x = ax - al * p.r_z - om * om * p.r_x                   # flexfmu.sensing.imu.specific_force
     acc_z = az + al * p.r_x - om * om * p.r_z
     fdot = list(s[7:9]) if len(s) > 7 else [0.0, 0.0]                # the thrusts' rates
-    ds = np.array([bd1, bd2, a[3], a[4], al, *fdot, 0.0, 0.0][:len(s)])
+    ds = np.array([bd1, bd2, a[3], a[4], al, *fdot, 0.0, 0.0, 0.0, 0.0, 0.0][:len(s)])
     y = np.array([p.K * b1 + p.c * bd1, p.K * b2 + p.c * bd2, om, acc_x, acc_z])
     return ds, y
 
@@ -197,7 +212,7 @@ class ThrustObserver:
     def __init__(self, p: ThrustObserverParams = ThrustObserverParams()):
         self.p = p
         f_h, b_h = hover_equilibrium(p.flexible())
-        self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h, 0.0, 0.0])
+        self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h, 0.0, 0.0] + [0.0] * (3 * bool(p.disturbance)))
         _, self.y0 = model(self.s0, p)
         self.A, self.C = self._jacobians()
         self._h = None
@@ -206,7 +221,7 @@ class ThrustObserver:
     def _jacobians(self):
         n = len(self.s0)
         A, C = np.zeros((n, n)), np.zeros((5, n))
-        scale = np.array([1e-5, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
+        scale = np.array([1e-5, 1e-5] + [1e-3] * (n - 2))
         for j in range(n):
             d = np.zeros(n)
             d[j] = scale[j]
@@ -236,7 +251,8 @@ class ThrustObserver:
         self.R = R + np.eye(5) * 1e-16
         self.Ad, self.Qd, self.P_ss = [], [], []
         for q_f, q_fd in ((p.q_f, p.q_fdot), (p.q_f_fast, p.q_fdot_fast)):
-            Qc = np.diag([0.0, 0.0, p.q_model, p.q_model, p.q_model, q_f, q_f, q_fd, q_fd])
+            Qc = np.diag([0.0, 0.0, p.q_model, p.q_model, p.q_model, q_f, q_f, q_fd, q_fd]
+                         + [p.q_d_force, p.q_d_force, p.q_d_moment][:n - 9])
             # Van Loan: exact ZOH transition and process-noise covariance
             V = np.zeros((2 * n, 2 * n))
             V[:n, :n], V[:n, n:], V[n:, n:] = -self.A, Qc, self.A.T
@@ -272,7 +288,7 @@ class ThrustObserver:
             self._discretise(h)
         p, C, n = self.p, self.C, len(self.s0)
         if self.Ps is None:
-            init = np.diag([0.0] * 5 + [p.sigma_f0 ** 2] * 2 + [p.sigma_fdot0 ** 2] * 2)
+            init = np.diag([0.0] * 5 + [p.sigma_f0 ** 2] * 2 + [p.sigma_fdot0 ** 2] * 2 + [0.0] * (n - 9))
             self.Ps = [P + init for P in self.P_ss]
         y = self.measurements(v1, v2, acc_x, acc_z, gyro) - self.y0
         c = self.Pi.T @ self.mu                                     # predicted mode probabilities
