@@ -70,7 +70,7 @@ def test_observer_holds_the_hover_and_tracks_a_thrust_step_without_noise():
     assert (f1, f2) == pytest.approx((o.s0[5], o.s0[6]), abs=1e-12)
     o.reset()
     o._discretise(H)
-    x = np.zeros(9)
+    x = np.zeros(len(o.s0))
     x[5] = 0.2
     for k in range(50):
         y = o.y0 + o.C @ x
@@ -90,14 +90,15 @@ def test_parameters_are_bench_quantities_only(fmu_dir):
     assert {v.name for v in md.modelVariables if v.causality == "input"} == set(INPUTS)
 
 
-def test_fmu_equals_the_library(runner):
+@pytest.mark.parametrize("params", [{"q_f": 0.02, "acc_bias_z": 0.1},
+                                    {"disturbance": False, "q_d_force": 9.0, "acc_bias_z": 0.1}])
+def test_fmu_equals_the_library(runner, params):
     rng = np.random.default_rng(4)
     n = 300
     o = ThrustObserver()
     v0 = o.y0[0] * o.p.sensitivity / o.p.lever
     cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
             0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
-    params = {"q_f": 0.02, "acc_bias_z": 0.1}
     ref = observe(*cols, H, ThrustObserverParams(**params))
     r = runner("ThrustObserver", params)
     outs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
@@ -106,6 +107,63 @@ def test_fmu_equals_the_library(runner):
         r.set(**{name: c[k] for name, c in zip(INPUTS, cols)})
         r.step(H)
         assert r.get(*outs) == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
+
+
+def test_disturbance_states_are_observable():
+    """(Ad, C) of the filter with the external load (12 states) and without it (9) has a full-rank
+    observability matrix (states scaled to their typical size) and passes the PBH test at every
+    eigenvalue of A; the load states are in the model only when ``disturbance`` is on."""
+    for dist, n in ((True, 12), (False, 9)):
+        o = ThrustObserver(ThrustObserverParams(disturbance=dist))
+        o._discretise(H)
+        assert len(o.s0) == n and o.A.shape == (n, n)
+        T = np.diag([1e-3, 1e-3, 0.1, 0.1, 0.1, 0.1, 0.1, 1.0, 1.0, 0.1, 0.1, 0.01][:n])
+        Ad, C = np.linalg.solve(T, o.Ad[0] @ T), o.C @ T
+        O = np.vstack([C @ np.linalg.matrix_power(Ad, k) for k in range(n)])
+        assert np.linalg.matrix_rank(O, tol=1e-10 * np.linalg.norm(O)) == n, dist
+        for lam in np.linalg.eigvals(o.A):
+            assert np.linalg.matrix_rank(np.vstack([o.A - lam * np.eye(n), o.C])) == n, (dist, lam)
+
+
+def test_external_load_is_not_read_as_thrust():
+    """The full nonlinear equations of motion (flexfmu.flight.flexible.accelerations, RK4 here),
+    hover thrusts held, an unknown external load switched on at 0.1 s (0.2 N along x, -0.3 N along
+    z, 0.01 N m): noise-free measurements. The filter with the load states keeps the thrusts within
+    1 mN after 0.4 s (measured 0.1 mN) and estimates the load (in body axes, pitch 0.03 rad);
+    without them it reads the push as thrust (measured 41 / 44 mN off)."""
+    from flexfmu.flight.flexible import hover_equilibrium
+    p = FlexibleParams()
+    op = ThrustObserverParams()
+    f_h, b_h = hover_equilibrium(p)
+    n, ext = 500, (0.2, -0.3, 0.01)
+    y = np.array([0.0, 0.0, 0.0, b_h, b_h, 0, 0, 0, 0, 0])
+
+    def der(y, e):
+        return np.concatenate([y[5:], accelerations(y[:5], y[5:], (f_h, f_h), p, e)])
+
+    cols = np.empty((n, 5))
+    for k in range(n):
+        e = ext if k * H >= 0.1 else None
+        a = der(y, e)[5:]
+        c, sn = np.cos(y[2]), np.sin(y[2])
+        cols[k] = [(p.K * y[3] + p.c * y[8]) * op.sensitivity / op.lever,
+                   (p.K * y[4] + p.c * y[9]) * op.sensitivity / op.lever,
+                   c * a[0] + sn * (a[1] + p.g), -sn * a[0] + c * (a[1] + p.g), y[7]]
+        k1 = der(y, e)
+        k2 = der(y + H / 2 * k1, e)
+        k3 = der(y + H / 2 * k2, e)
+        k4 = der(y + H * k3, e)
+        y = y + H / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert abs(y[2]) < 0.05                                     # a small pitch over the record
+    for dist, lo, hi in ((True, 0.0, 1e-3), (False, 0.02, np.inf)):
+        o = ThrustObserver(ThrustObserverParams(disturbance=dist))
+        for k in range(n):
+            f1, f2, _, _ = o.step(*cols[k], H)
+        err = max(abs(f1 - f_h), abs(f2 - f_h))
+        assert lo < err < hi, (dist, f1 - f_h, f2 - f_h)
+        if dist:
+            d = (o.s0 + o.x)[9:]
+            assert d[1] == pytest.approx(-0.3, abs=0.03) and d[0] == pytest.approx(0.2, abs=0.03), d
 
 
 def test_noise_floor_at_hover_from_independent_noise():
@@ -134,7 +192,7 @@ def test_noise_floor_at_hover_from_independent_noise():
 
 def test_observer_on_t2_meets_the_bound(fmu_dir):
     """T2 (11 mN thrust change) for 6 s, the whole manoeuvre: rms <= 5 % of the change
-    (orchestration/thrust_observer.py measures about 4 % on the 10 s flight), latency < 20 ms."""
+    (orchestration/thrust_observer.py measures 4.21 / 4.02 % on the 10 s flight), latency < 20 ms."""
     e = obs_analysis.thrust_errors(flexfmu.simulate(obs_analysis.flight_system(2, stop=6.0), fmu_dir=fmu_dir))
     for rot in ("rotor1", "rotor2"):
         a = e[rot]
@@ -154,8 +212,9 @@ def t3_runs(fmu_dir):
 
 @pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground", "all"])
 def test_observer_on_t3_meets_the_bounds(t3_runs, fault):
-    """rms error <= 5 % of each rotor's thrust change (measured 0.3-0.5 % on 10 s), below the
-    static calibration's (6-13 %), latency < 20 ms (measured <= 3 ms)."""
+    """rms error <= 5 % of each rotor's thrust change (measured 0.5-0.9 % on 10 s with the
+    external-load states, 0.3-0.5 % without), below the static calibration's (6-13 %), latency
+    < 20 ms (measured <= 6 ms)."""
     e = obs_analysis.thrust_errors(t3_runs[fault])
     for rot in ("rotor1", "rotor2"):
         a = e[rot]
@@ -194,10 +253,11 @@ def test_observer_offsets_are_a_rest_calibration(name):
 def test_observer_on_the_gust_validation_flight(fmu_dir):
     """Validation, not used for tuning: hover_gust_observer (hover, two 1-cosine gusts unknown to
     the observer, noise seeds 41-43) through fmpy. orchestration/thrust_observer.py measures
-    rms 4.61 / 6.92 % of the change (static calibration 19.3 / 5.9 %): rotor 2 misses the 5 % goal
-    and, over the whole flight, the static calibration. Outside the gust windows the observer is
-    0.70 / 0.55 mN (static 3.67 / 4.08 mN); inside 12.4 / 15.8 mN, a model error (the filter's body
-    model has no external force), while the hinge balance alone on the true signals holds to
+    rms 1.38 / 1.57 % of the change (static calibration 19.3 / 5.9 %), latency 6 / 6 ms: within the
+    goal. Inside the gust windows 2.82 / 3.38 mN (static 51.8 / 10.1 mN), outside 1.10 / 0.56 mN
+    (static 3.67 / 4.08 mN). The filter without the external-load states (``disturbance`` off,
+    re-run offline on the same record) read the gusts as thrust: 4.61 / 6.92 %, 12.4 / 15.8 mN in
+    the gusts, latency 25 / 35 ms; the hinge balance alone on the true signals holds to
     0.91 / 0.35 mN."""
     s = flexfmu.load_system("hover_gust_observer")
     assert s.stop == 6.0 and {"gust_x", "imu", "observer"} <= set(s.components)
@@ -205,18 +265,27 @@ def test_observer_on_the_gust_validation_flight(fmu_dir):
     r = flexfmu.simulate(s, fmu_dir=fmu_dir)
     e, split = obs_analysis.thrust_errors(r), obs_analysis.gust_split(r)
     hb = obs_analysis.hinge_balance_error(r)
+    par = {k: float(v) for k, v in s.components["observer"].parameters.items()}
+    t = np.asarray(r.time)
+    sel = t >= t[0] + 0.05
+    old = observe(*(np.asarray(r[k]) for k in INPUTS), H, ThrustObserverParams(**par, disturbance=False))
     for i, rot in ((1, "rotor1"), (2, "rotor2")):
         a, g = e[rot], split[rot]
         assert 0.05 < a["thrust_change_N"] < 0.2, (rot, a)          # the gusts move the thrust
-        assert a["observer_rms_percent"] <= 9.0, (rot, a)
-        assert a["observer_rms_percent"] < 1.5 * a["static_rms_percent"], (rot, a)
-        # away from the gusts: within the goal and 3x better than the static calibration
+        assert a["observer_rms_percent"] <= 3.0, (rot, a)             # the goal is 5 %
+        assert a["observer_latency_s"] < 0.015, (rot, a)              # the goal is 20 ms
+        assert a["observer_rms_percent"] < 0.5 * a["static_rms_percent"], (rot, a)
+        # in the gusts: within the goal's 5 % and 2x better than the static calibration
+        assert g["observer_in_gusts_rms_N"] < 0.05 * a["thrust_change_N"], (rot, g)
+        assert g["observer_in_gusts_rms_N"] < 0.5 * g["static_in_gusts_rms_N"], (rot, g)
+        # away from the gusts: within 1.5 % of the change and 2x better than the static calibration
         assert g["observer_outside_rms_N"] < 0.015 * a["thrust_change_N"], (rot, g)
-        assert g["observer_outside_rms_N"] < g["static_outside_rms_N"] / 3, (rot, g)
-        # the gust error is the filter's model, not the physics: the balance alone holds
-        assert g["observer_in_gusts_rms_N"] > 5 * g["observer_outside_rms_N"], (rot, g)
-        assert hb[i - 1] < 0.2 * g["observer_in_gusts_rms_N"], (rot, hb)
-    assert e["rotor1"]["observer_rms_percent"] < 0.5 * e["rotor1"]["static_rms_percent"], e
+        assert g["observer_outside_rms_N"] < g["static_outside_rms_N"] / 2, (rot, g)
+        assert hb[i - 1] < 1.5e-3, (rot, hb)                          # the balance the filter now rests on
+        # the filter without the load states reads the gusts as thrust: over twice the error
+        f = np.asarray(r[f"f{i}"])
+        old_rms = float(np.sqrt(np.mean((old[i - 1][sel] - f[sel]) ** 2)))
+        assert old_rms > 2 * a["observer_rms_N"], (rot, old_rms, a)
 
 
 def test_t1_validation_flight_has_other_seeds_and_its_own_rest_calibration():
