@@ -120,16 +120,26 @@ def test_compensator_fmu_default_passes_the_voltage_through(runner):
 
 def test_compensator_in_flight_lowers_the_observer_error(fmu_dir):
     """traj3_observer_hysteresis (hysteretic gauges, the shipped bench fit in HysteresisCompensator
-    FMUs between the Readouts and the ThrustObserver), 3.5 s: the observer's rms thrust error
-    falls with the compensators in the chain (the plays flexfmu diagnose identified on the bench
-    sine; measured 1.48 / 1.46 -> 0.64 / 0.75 mN, rotor 1 / 2; on 10 s
-    orchestration/hysteresis_compensation.py reports the % of the change)."""
+    FMUs between the Readouts and the ThrustObserver), 3.5 s. With the observer's external-load
+    states off (``disturbance`` false: the filter whose error is the gauges' 10 % under-read) the
+    rms thrust error falls with the compensators in the chain (the plays flexfmu diagnose identified
+    on the bench sine; measured 1.48 / 1.46 -> 0.64 / 0.75 mN, rotor 1 / 2). With them on (the
+    default) the filter's own lag on T3's collective (about 1.4 mN) dominates and the compensators
+    are neutral (measured 1.42 / 1.60 mN without, 1.59 / 1.83 mN with, 1.7-2.0 % of the 83 mN
+    change): both within 3 % (orchestration/hysteresis_compensation.py on 10 s: 0.72 / 0.70 %
+    without, 0.85 / 0.82 % with)."""
     import flexfmu
     from flexfmu.analysis import observer
     s = observer.hysteresis_flight_system(stop=3.5)
     assert ("observer", "v1", "compensator1", "v_out") in s.connections
     assert ("compensator2", "v_in", "readout2", "v_out") in s.connections
-    e = {c: observer.thrust_errors(flexfmu.simulate(observer.hysteresis_flight_system(c, stop=3.5),
-                                                    fmu_dir=fmu_dir)) for c in (False, True)}
+    e = {}
+    for dist in (False, True):
+        for c in (False, True):
+            sy = observer.hysteresis_flight_system(c, stop=3.5)
+            sy.set_parameter("observer", "disturbance", dist)
+            e[dist, c] = observer.thrust_errors(flexfmu.simulate(sy, fmu_dir=fmu_dir))
     for rot in ("rotor1", "rotor2"):
-        assert e[True][rot]["observer_rms_N"] < 0.6 * e[False][rot]["observer_rms_N"], (rot, e)
+        assert e[False, True][rot]["observer_rms_N"] < 0.6 * e[False, False][rot]["observer_rms_N"], (rot, e)
+        for c in (False, True):
+            assert e[True, c][rot]["observer_rms_percent"] < 3.0, (rot, c, e[True, c])
