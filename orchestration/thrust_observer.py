@@ -20,7 +20,8 @@ at those other noise seeds; for the gust flight also the error inside and outsid
 Writes ``thrust_observer.json``, ``report.md`` and ``<case>_thrust.png`` (estimated vs true thrust).
 
 ``--budget``: T2's observer error split by source and into bias, slow drift and white noise
-(:func:`flexfmu.analysis.observer.error_budget`), for this observer and the single random-walk
+(:func:`flexfmu.analysis.observer.error_budget`), for this observer (with its external-load states
+d_x, d_z, d_m), the same IMM without them (``disturbance`` off) and the single random-walk
 filter of before (:data:`flexfmu.analysis.observer.RANDOM_WALK_FILTER`), with the sensors' noise
 densities in thrust units and the band each source's share implies; writes ``budget.json`` and
 ``budget.md``. With ``--flight gust`` the same for the hover with gusts, plus the error inside and
@@ -120,8 +121,10 @@ def budget(out: Path, stop: float, flight: str = "T2") -> None:
     rows = []
     keys = ("total_rms_N", "total_mean_N", "total_slow_rms_N", "total_fast_rms_N", "deterministic_rms_N",
             "v1_noise_rms_N", "v2_noise_rms_N", "acc_x_noise_rms_N", "acc_z_noise_rms_N", "gyro_noise_rms_N")
-    for name, p in (("IMM (this observer)", ThrustObserverParams(**par)),
-                    ("random walk (before)", ThrustObserverParams(**{**par, **observer.RANDOM_WALK_FILTER}))):
+    for name, p in (("IMM with external-load states (this observer)", ThrustObserverParams(**par)),
+                    ("IMM without external-load states (before)", ThrustObserverParams(**{**par, "disturbance": False})),
+                    ("random walk, no load states (before that)",
+                     ThrustObserverParams(**{**par, **observer.RANDOM_WALK_FILTER, "disturbance": False}))):
         b = observer.error_budget(r, p)
         b["band_acc_z_Hz"] = [(x / dens["accelerometer_N_per_rtHz"]) ** 2 for x in b["acc_z_noise_rms_N"]]
         b["band_own_gauge_Hz"] = [(b["v1_noise_rms_N"][0] / dens["gauge_N_per_rtHz"]) ** 2,
