@@ -30,9 +30,20 @@ rates as states: the *augmented Kalman filter* for input estimation of Lourens e
 (2012), "An augmented Kalman filter for force identification in structural dynamics",
 Mech. Syst. Signal Process. 27, 446-460. The state is
 
-    s = (beta1, beta2, beta1', beta2', omega, f1, f2, f1', f2')
+    s = (beta1, beta2, beta1', beta2', omega, f1, f2, f1', f2', d_x, d_z, d_m)
 
-and the measurements ``(M1, M2, gyro, acc_x, acc_z)``. Uniform gravity drops out of
+and the measurements ``(M1, M2, gyro, acc_x, acc_z)``. ``d_x, d_z`` [N] (body axes, at the
+body centre) and ``d_m`` [N m] are an unknown external load on the body (a gust, a push, drag),
+applied where the airframe applies ``fx_ext, fz_ext, m_ext`` (the generalised force
+``(d_x, d_z, d_m, 0, 0)`` of :func:`flexfmu.flight.flexible.accelerations`): *disturbance
+states*, random walks of intensity ``q_d_force`` [N2/s] and ``q_d_moment`` [N2 m2/s], which say
+only how fast an external load may change (chosen from physics, not fitted: a gust load of
+0.5 N rising in 0.1 s, 0.5^2 / 0.1 = 2.5 N2/s; that load at the hinge distance l_h, 0.077 N m,
+0.06 N2 m2/s). Without them the filter must explain the IMU by f1, f2 alone and reads a push on
+the body as thrust; with them the thrust is pinned by the hinge balance (the gauges and the motor
+mass's load), which holds whatever pushes the body, and the IMU's unexplained part goes to the
+load. The pair (Ad, C) stays observable (full-rank observability matrix and PBH test with the 12
+states; tested). ``disturbance = False`` drops the three states (the 9-state filter of before). Uniform gravity drops out of
 the relative motion (the craft's dynamics in body axes do not depend on phi, x, z),
 so the model is the equations of motion at phi = 0 with the accelerometer reading
 ``(x'', z'' + g)``. It is linearised about the hover equilibrium of the bench
