@@ -56,6 +56,7 @@ def test_api_names_and_swap(fmu_dir):
                                     "build_fmus", "SimulationError", "FlexError"}
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")   # the overflow is the test
 def test_simulation_error_carries_instance_variable_time(fmu_dir):
     s = flexfmu.load_system("traj1")
     s.stop = 0.05

@@ -61,6 +61,7 @@ def test_fmu_error_names_instance_and_time(fmu_dir):
         master.simulate(s, fmu_dir=fmu_dir)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")   # the overflow is the test
 def test_non_finite_output_names_variable_and_time(fmu_dir):
     s = _hover_system(fmu_dir)
     s.set_parameter("rotors", "c_f", 1e308)          # c_f u overflows to inf
