@@ -83,6 +83,32 @@ def reference(speed, thrust, esc=None):
     return verdict, float(np.sqrt(e_q.mean())), float(np.sqrt(e_c.mean())), p, len(idx)
 
 
+def other_tests(speed, thrust, esc=None) -> dict:
+    """The same leave-one-out squared errors judged by two other one-sided paired tests at 5 %:
+    a paired t-test (assumes normal differences, which squared errors are not) and a sign test
+    (uses only which error is smaller). How much the agreement depends on the test's choice."""
+    import numpy as np
+    from scipy.stats import binomtest, ttest_rel
+    n = np.asarray(speed, float) / 60.0
+    f = np.asarray(thrust, float)
+    esc = np.arange(n.size, dtype=float) if esc is None else np.asarray(esc, float)
+    top_n, top_f = n.max(), np.abs(f).max()
+    idx = [i for i in range(n.size) if (abs(f[i]) <= 0.01 * top_f or n[i] >= 0.1 * top_n)
+           and not any(n[i] < 0.99 * n[j] and esc[i] > esc[j] for j in range(i))]
+    if len(idx) < 6:
+        return {"t_test": "none", "sign_test": "none"}
+    e_q, e_c = [], []
+    for i in idx:
+        o = [j for j in idx if j != i]
+        c = float(np.sum(n[o] ** 2 * f[o]) / np.sum(n[o] ** 4))
+        e_q.append((f[i] - c * n[i] ** 2) ** 2)
+        e_c.append((f[i] - np.polyval(np.polyfit(n[o], f[o], 2), n[i])) ** 2)
+    e_q, e_c = np.array(e_q), np.array(e_c)
+    p_t = float(ttest_rel(e_q, e_c, alternative="greater").pvalue)
+    p_s = float(binomtest(int((e_q > e_c).sum()), len(e_q), alternative="greater").pvalue)
+    return {k: ("thrust_curve" if v < 0.05 else "none") for k, v in (("t_test", p_t), ("sign_test", p_s))}
+
+
 def raw_columns(path):
     """Speed [rpm], thrust [gf], ESC signal [us] of an RC Benchmark CSV (csv module only)."""
     import csv as _csv
@@ -136,7 +162,8 @@ def main(argv=None) -> int:
                      "curve_gain": 1.0 - curve_rmse(j) / j["baseline"]["rmse"], "gain": j["gain"],
                      "reference": ref, "reference_p": ref_p, "reference_rmse_quadratic_N": ref_q * 9.80665e-3,
                      "reference_rmse_curve_N": ref_c * 9.80665e-3, "agrees": ref == j["cause"],
-                     "lower_loo_rmse": bool(ref_c < ref_q)})
+                     "lower_loo_rmse": bool(ref_c < ref_q),
+                     **{f"agrees_{k}": v == j["cause"] for k, v in other_tests(*raw_columns(f)).items()}})
     with open(args.out / "table.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -154,13 +181,18 @@ def main(argv=None) -> int:
     why = Counter(r["why"] for r in rows if r["cause"] == "none")
     agree = sum(r["agrees"] for r in rows)
     lower = sum((r["cause"] == "thrust_curve") == r["lower_loo_rmse"] for r in rows)
+    agree_t = sum(r["agrees_t_test"] for r in rows)
+    agree_s = sum(r["agrees_sign_test"] for r in rows)
     cg = sorted(r["curve_gain"] for r in rows)
     summary = (f"{len(rows)} records: cause " + ", ".join(f"{c} in {k}" for c, k in sorted(count.items())) +
                ". none because: " + (", ".join(f"{w} ({k})" for w, k in sorted(why.items())) or "-") +
                f". Leave-one-out gain of the curve: median {cg[len(cg) // 2]:.2f}, range {cg[0]:.2f} to "
                f"{cg[-1]:.2f}. The verdict agrees with the independent reference (leave-one-out, Wilcoxon "
                f"5 %) in {agree} of {len(rows)} ({100 * agree / len(rows):.0f} %), and with the bare "
-               f"\"curve's leave-one-out rmse is lower\" in {lower} ({100 * lower / len(rows):.0f} %).")
+               f"\"curve's leave-one-out rmse is lower\" in {lower} ({100 * lower / len(rows):.0f} %). With "
+               f"the same leave-one-out errors judged by a paired t-test instead of the Wilcoxon test: "
+               f"{agree_t} ({100 * agree_t / len(rows):.0f} %); by a sign test: {agree_s} "
+               f"({100 * agree_s / len(rows):.0f} %).")
     (args.out / "table.md").write_text("\n".join(lines) + "\n\n" + summary + "\n")
     print(summary)
     print(f"wrote {args.out / 'table.md'} and {args.out / 'table.csv'}")
