@@ -53,42 +53,15 @@ thrust = "gf"
 """
 
 
-def reference(speed, thrust, esc=None):
-    """Independent leave-one-out verdict: (verdict, rmse quadratic, rmse curve, p, usable rows).
+def _loo_squared_errors(speed, thrust, esc=None):
+    """The independent check's leave-one-out squared errors (quadratic, curve) on its usable rows,
+    or None when fewer than 6 rows are usable.
 
     Usable rows: a motor at rest (|thrust| within 1 % of the top thrust) or a speed of at least
     10 % of the top speed, and a speed not below an earlier row's at a higher ESC signal (a
     ramp that stalls at the current limit). Each usable row is predicted by c n^2 and by
     np.polyfit(n, f, 2) fitted on the others."""
     import numpy as np
-    from scipy.stats import wilcoxon
-    n = np.asarray(speed, float) / 60.0
-    f = np.asarray(thrust, float)
-    esc = np.arange(n.size, dtype=float) if esc is None else np.asarray(esc, float)
-    top_n, top_f = n.max(), np.abs(f).max()
-    ok = [(abs(f[i]) <= 0.01 * top_f or n[i] >= 0.1 * top_n)
-          and not any(n[i] < 0.99 * n[j] and esc[i] > esc[j] for j in range(i)) for i in range(n.size)]
-    idx = [i for i in range(n.size) if ok[i]]
-    if len(idx) < 6:
-        return "none", float("nan"), float("nan"), float("nan"), len(idx)
-    e_q, e_c = [], []
-    for i in idx:
-        o = [j for j in idx if j != i]
-        c = float(np.sum(n[o] ** 2 * f[o]) / np.sum(n[o] ** 4))
-        e_q.append(f[i] - c * n[i] ** 2)
-        e_c.append(f[i] - np.polyval(np.polyfit(n[o], f[o], 2), n[i]))
-    e_q, e_c = np.array(e_q) ** 2, np.array(e_c) ** 2
-    p = float(wilcoxon(e_q, e_c, alternative="greater").pvalue)
-    verdict = "thrust_curve" if p < 0.05 else "none"
-    return verdict, float(np.sqrt(e_q.mean())), float(np.sqrt(e_c.mean())), p, len(idx)
-
-
-def other_tests(speed, thrust, esc=None) -> dict:
-    """The same leave-one-out squared errors judged by two other one-sided paired tests at 5 %:
-    a paired t-test (assumes normal differences, which squared errors are not) and a sign test
-    (uses only which error is smaller). How much the agreement depends on the test's choice."""
-    import numpy as np
-    from scipy.stats import binomtest, ttest_rel
     n = np.asarray(speed, float) / 60.0
     f = np.asarray(thrust, float)
     esc = np.arange(n.size, dtype=float) if esc is None else np.asarray(esc, float)
@@ -96,14 +69,40 @@ def other_tests(speed, thrust, esc=None) -> dict:
     idx = [i for i in range(n.size) if (abs(f[i]) <= 0.01 * top_f or n[i] >= 0.1 * top_n)
            and not any(n[i] < 0.99 * n[j] and esc[i] > esc[j] for j in range(i))]
     if len(idx) < 6:
-        return {"t_test": "none", "sign_test": "none"}
+        return None, len(idx)
     e_q, e_c = [], []
     for i in idx:
         o = [j for j in idx if j != i]
         c = float(np.sum(n[o] ** 2 * f[o]) / np.sum(n[o] ** 4))
-        e_q.append((f[i] - c * n[i] ** 2) ** 2)
-        e_c.append((f[i] - np.polyval(np.polyfit(n[o], f[o], 2), n[i])) ** 2)
-    e_q, e_c = np.array(e_q), np.array(e_c)
+        e_q.append(f[i] - c * n[i] ** 2)
+        e_c.append(f[i] - np.polyval(np.polyfit(n[o], f[o], 2), n[i]))
+    return (np.array(e_q) ** 2, np.array(e_c) ** 2), len(idx)
+
+
+def reference(speed, thrust, esc=None):
+    """Independent leave-one-out verdict: (verdict, rmse quadratic, rmse curve, p, usable rows):
+    the curve if a one-sided Wilcoxon signed-rank test on the squared errors
+    (:func:`_loo_squared_errors`) gives p < 5 %."""
+    import numpy as np
+    from scipy.stats import wilcoxon
+    errors, used = _loo_squared_errors(speed, thrust, esc)
+    if errors is None:
+        return "none", float("nan"), float("nan"), float("nan"), used
+    e_q, e_c = errors
+    p = float(wilcoxon(e_q, e_c, alternative="greater").pvalue)
+    verdict = "thrust_curve" if p < 0.05 else "none"
+    return verdict, float(np.sqrt(e_q.mean())), float(np.sqrt(e_c.mean())), p, used
+
+
+def other_tests(speed, thrust, esc=None) -> dict:
+    """The same leave-one-out squared errors judged by two other one-sided paired tests at 5 %:
+    a paired t-test (assumes normal differences, which squared errors are not) and a sign test
+    (uses only which error is smaller). How much the agreement depends on the test's choice."""
+    from scipy.stats import binomtest, ttest_rel
+    errors, _ = _loo_squared_errors(speed, thrust, esc)
+    if errors is None:
+        return {"t_test": "none", "sign_test": "none"}
+    e_q, e_c = errors
     p_t = float(ttest_rel(e_q, e_c, alternative="greater").pvalue)
     p_s = float(binomtest(int((e_q > e_c).sum()), len(e_q), alternative="greater").pvalue)
     return {k: ("thrust_curve" if v < 0.05 else "none") for k, v in (("t_test", p_t), ("sign_test", p_s))}
@@ -152,7 +151,8 @@ def main(argv=None) -> int:
         except FlexError as exc:
             print(f"thrust_stand: {exc}", file=sys.stderr)
             return 2
-        ref, ref_q, ref_c, ref_p, ref_n = reference(*raw_columns(f))
+        raw = raw_columns(f)
+        ref, ref_q, ref_c, ref_p, ref_n = reference(*raw)
         rows.append({"file": f.stem, "motor": MOTORS.get(f.stem[0], "?"), "propeller": PROPS.get(f.stem[1], "?"),
                      "battery_V": {"7": 7.4, "11": 11.1}.get(f.stem.split("_")[1], ""),
                      "rows": len(d.measurement.t), "scored": len(j.get("heldout_rows", [])),
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
                      "reference": ref, "reference_p": ref_p, "reference_rmse_quadratic_N": ref_q * 9.80665e-3,
                      "reference_rmse_curve_N": ref_c * 9.80665e-3, "agrees": ref == j["cause"],
                      "lower_loo_rmse": bool(ref_c < ref_q),
-                     **{f"agrees_{k}": v == j["cause"] for k, v in other_tests(*raw_columns(f)).items()}})
+                     **{f"agrees_{k}": v == j["cause"] for k, v in other_tests(*raw).items()}})
     with open(args.out / "table.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
