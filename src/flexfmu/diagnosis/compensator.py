@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfmu._toml import inline_table
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam, hysteresis, strain_sensor
 
@@ -115,9 +116,7 @@ def fmu_parameters(values: dict) -> dict:
 
 def snippet(values: dict) -> str:
     """``compensator.toml``: the component table and how to connect it."""
-    par = fmu_parameters(values)
-    body = ", ".join(f"{k} = {'true' if v is True else 'false' if v is False else repr(float(v))}"
-                     for k, v in par.items())
+    par = {k: v if isinstance(v, bool) else float(v) for k, v in fmu_parameters(values).items()}
     return (f"# HysteresisCompensator identified by flexfmu diagnose from {values['measurement']}\n"
             f"# (cause {values['cause']}, forward model from: {values['source']}; docs/hysteresis-compensator.md).\n"
             "# Insert it between a Readout and what reads its voltage, e.g. in a flight system:\n"
@@ -126,7 +125,7 @@ def snippet(values: dict) -> str:
             "# and set scale_out to the reader's sensitivity [V/N] (here: the bench's scale_in).\n\n"
             "[components.compensator]\n"
             'fmu = "HysteresisCompensator"\n'
-            f"parameters = {{ {body} }}\n")
+            f"parameters = {inline_table(par)}\n")
 
 
 def write(d, out: Path) -> dict | None:
