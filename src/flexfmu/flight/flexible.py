@@ -155,6 +155,15 @@ class FlexibleAirframe(Airframe):
 
 
 @lru_cache(maxsize=64)
+def _hover_mass_matrix(p: FlexibleParams) -> np.ndarray:
+    """The mass matrix of Eq. 3.45 at the hover (:func:`hover_equilibrium`), body level."""
+    _, b = hover_equilibrium(p)
+    M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    M.flags.writeable = False                    # cached: shared by every caller
+    return M
+
+
+@lru_cache(maxsize=64)
 def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
     """Effective inertias [kg m2] and shapes of the free craft's two hinge modes.
 
@@ -170,8 +179,7 @@ def hinge_mode_inertias(p: FlexibleParams = FlexibleParams()):
     Uniform gravity drops out (it accelerates every part alike). By the left-right symmetry
     the modes are the symmetric and the antisymmetric flap; returns (inertias (2,), shapes
     (2, 2) as columns)."""
-    _, b = hover_equilibrium(p)
-    M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    M = _hover_mass_matrix(p)
     I_eff = M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
     w, V = np.linalg.eigh(0.5 * (I_eff + I_eff.T))
     return w, V
@@ -184,8 +192,7 @@ def _hinge_filters(p: FlexibleParams, dt: float):
     from scipy.signal import cont2discrete, ss2tf
 
     w, V = hinge_mode_inertias(p)
-    _, b = hover_equilibrium(p)
-    Mm = np.array(eom.mass_matrix(0.0, 0.0, 0.0, b, b, *p.as_tuple()), dtype=float)
+    Mm = _hover_mass_matrix(p)
     R = -np.linalg.solve(Mm[:3, :3], Mm[:3, 3:])             # body accelerations per beta''
     filters = []
     for I in w:
