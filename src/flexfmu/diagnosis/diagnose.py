@@ -204,9 +204,15 @@ class Diagnosis:
         return out
 
 
+def significance_threshold(sigma2: float, n_h: int) -> float:
+    """The least held-out mean-square improvement that counts (module docstring): noise power
+    sigma2 times max(0.1, 6 sqrt(2 / N_h)) for N_h scored samples."""
+    return sigma2 * max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))
+
+
 def _select(mse0: float, mses: dict, n_params: dict, sigma2: float, n_h: int):
     """The parsimony rule of the module docstring -> (cause, confidence, significant set)."""
-    thr = sigma2 * max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))
+    thr = significance_threshold(sigma2, n_h)
     sig = {c: m for c, m in mses.items() if mse0 - m > thr}
     if not sig:
         best_impr = max([mse0 - m for m in mses.values()] + [0.0])

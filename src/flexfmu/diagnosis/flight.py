@@ -49,7 +49,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flexfmu.diagnosis import flight_model as fm
-from flexfmu.diagnosis.diagnose import FIT_FRACTION, _select
+from flexfmu.diagnosis.diagnose import FIT_FRACTION, _select, significance_threshold
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
 
@@ -225,7 +225,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     mse0_h = mse(p0, held_m)
     no = _identifiable(record)
     n_h = int(held_m.sum()) * len(names)
-    thr0 = max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))       # the significance threshold of _select
+    thr0 = significance_threshold(1.0, n_h)                  # outputs in noise units
     excitation = {}
     if "arm_stiffness" not in no and (causes is None or "arm_stiffness" in causes):
         K0 = base.flex.K
