@@ -2,5 +2,5 @@
 from flexfmu.fmu.sensing import ReadoutSlave
 
 
-class ReadoutParams(ReadoutSlave):
+class Readout(ReadoutSlave):
     description = "Half Wheatstone bridge, amplifier, sample-and-hold, ADC and seeded noise (thesis 5.1; flexfmu.sensing.bridge)"

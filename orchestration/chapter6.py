@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from flexfmu.analysis import flight, plots
+from flexfmu.analysis import flight_metrics as flight
+from flexfmu.analysis import plots
 from flexfmu.cosim.scenario import Options, run, try_run
 from flexfmu.flight.flexible import hover_equilibrium
 from flexfmu.flight.params import C_CONSISTENT, C_THESIS, FlexibleParams

@@ -38,14 +38,12 @@ SETTLE = 2.0   # [s] left out after each stair step: the arm rings down (21.3 Hz
 
 
 def diagnose_compensator(out: Path) -> dict:
-    """Steps 1-2 of the module docstring through the command line: the compensator file's content."""
-    from flexfmu import cli
-    rec, diag = out / "records", out / "diagnosis"
-    for argv in (["bench", "--profile", "sine", "--sensor", "hysteresis", "--seed", "0", "--out", str(rec),
-                  "--name", "fit_sine"],
-                 ["diagnose", str(rec / "fit_sine.csv"), "--out", str(diag)]):
-        if cli.main(argv) != 0:
-            raise SystemExit(f"flexfmu {' '.join(argv)} failed")
+    """Steps 1-2 of the module docstring through the library: the compensator file's content."""
+    import flexfmu
+    from flexfmu.analysis.recorded_bench import record_bench
+    diag = out / "diagnosis"
+    csv, _, _ = record_bench(out / "records", "fit_sine", "sine", "hysteresis", seed=0)
+    flexfmu.diagnose(csv, out=diag)
     result = json.loads((diag / "diagnosis.json").read_text())
     if "compensator" not in result:
         raise SystemExit(f"flexfmu diagnose named {result['cause']!r}, not hysteresis: no compensator")
@@ -57,10 +55,9 @@ def bench_record(profile: str, seed: int, values: dict | None = None):
     """(time, force, voltage, compensated voltage) of a co-simulated bench record at the readout's
     50 Hz samples, a HysteresisCompensator FMU with the compensator file's ``values`` on the
     Readout (compensated voltage None without ``values``)."""
-    from flexfmu.commands.bench import make_system
-    from flexfmu.cosim import master, system
+    from flexfmu.cosim import builders, master, system
     from flexfmu.diagnosis import compensator
-    s = make_system(profile, "hysteresis", seed=seed)
+    s = builders.bench(profile, "hysteresis", seed=seed)
     if values is not None:
         s.components["compensator"] = system.Component("compensator", "HysteresisCompensator",
                                                        compensator.fmu_parameters(values))
@@ -109,9 +106,8 @@ def main(argv=None):
     _, F, v, _ = recs["sine"]
     k_lin = float(np.dot(F, v) / np.dot(F, F))                 # linear calibration [V/N]
     report = {"linear_calibration_V_per_N": k_lin, "compensator": values, "records": {}}
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexfmu.plotting import pyplot
+    plt = pyplot()
     rows = []
     for prof, seed, role in RECORDS:
         t, F, v, vc = recs[prof]

@@ -47,9 +47,8 @@ def main(argv=None):
     jobs = [(f, fb, a.stop) for f in FAULTS for fb in (False, True)]
     with ProcessPoolExecutor(a.jobs, mp_context=multiprocessing.get_context("spawn")) as ex:
         runs = {(f, fb): (t, e, pe) for f, fb, t, e, pe in ex.map(fly, jobs)}
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexfmu.plotting import pyplot
+    plt = pyplot()
     nominal = runs["nominal", False][2]["peak_m"]
     report, rows = {"open_loop_nominal_peak_m": nominal, "faults": {}}, []
     for f in FAULTS:

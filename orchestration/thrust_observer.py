@@ -60,7 +60,7 @@ def system(case, stop):
 
 def fly(case, stop):
     import flexfmu
-    from flexfmu.analysis import flight
+    from flexfmu.analysis import flight_metrics as flight
     label = case[0]
     r = flexfmu.simulate(system(case, stop))
     cols = ("f1", "f2", "f1_hat", "f2_hat", "beta1", "beta2")
@@ -75,7 +75,8 @@ def score(r, tmaps):
 
 
 def fit_map(stop):
-    from flexfmu.analysis import flight, observer
+    from flexfmu.analysis import flight_metrics as flight
+    from flexfmu.analysis import observer
     r = fly(CASES[1], stop)[3]
     return observer.fit_measured_thrust_map(r), flight.fit_thrust_map(r)
 

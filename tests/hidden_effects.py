@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexfmu.commands.bench import make_system
 from flexfmu.cosim import master
+from flexfmu.cosim.builders import bench as make_system
 from flexfmu.sensing import measurement
 
 NOISE_DB = -104.8          # thesis Fig. 5.11; "10x" is -84.8 dB

@@ -1,6 +1,6 @@
 """The folder tree is the block diagram: no import cycles, arrows point down to
-the physics, every module is in the README's layout table, and the wheel's
-package list is the tree's."""
+the physics, every module is in the layout table of ``docs/architecture.md``, no private
+name is imported across modules, and the wheel's package list is the tree's."""
 from __future__ import annotations
 
 import ast
@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "flexfmu"
 PHYSICS = ("flexfmu.flight", "flexfmu.sensing")
 #: what physics may import besides itself: the error type and the small helpers
-BASE = ("flexfmu.errors", "flexfmu._checks", "flexfmu._toml")
+BASE = ("flexfmu.errors", "flexfmu._checks", "flexfmu._toml", "flexfmu.thesis")
 
 
 def _module_name(path: Path) -> str:
@@ -109,10 +109,13 @@ def test_wrappers_import_the_fmu_layer_first():
         assert isinstance(first, ast.ImportFrom) and first.module.startswith("flexfmu.fmu."), p.name
 
 
-def test_readme_layout_lists_every_module():
-    readme = (ROOT / "README.md").read_text()
-    table = readme[readme.index("## Layout"):]
-    table = table[: table.index("\n## ", 5)]
+LAYOUT_DOC = ROOT / "docs" / "architecture.md"
+
+
+def test_layout_doc_lists_every_module():
+    doc = LAYOUT_DOC.read_text()
+    table = doc[doc.index("## Layout"):]
+    table = table[: table.index("\n## ", 5)] if "\n## " in table[5:] else table
     missing = []
     for p in sorted(SRC.rglob("*.py")):
         if p.name == "__init__.py":
@@ -122,9 +125,100 @@ def test_readme_layout_lists_every_module():
     for p in sorted((ROOT / "fmus").glob("*.py")):
         if p.name != "__init__.py" and f"`{p.name}`" not in table:
             missing.append(f"fmus/{p.name}")
-    assert not missing, f"README layout table does not list {missing}"
+    assert not missing, f"docs/architecture.md layout table does not list {missing}"
     for d in sorted(q for q in SRC.iterdir() if (q / "__init__.py").exists()):
         assert f"`{d.name}/`" in table, d.name
+
+
+def test_layout_doc_names_only_modules_that_exist():
+    """A row naming a module that was renamed or removed is caught too (``name.py`` in backticks)."""
+    import re
+    doc = LAYOUT_DOC.read_text()
+    table = doc[doc.index("## Layout"):]
+    names = {p.name for p in SRC.rglob("*.py")} | {p.name for p in (ROOT / "fmus").glob("*.py")} \
+        | {p.name for p in (ROOT / "orchestration").glob("*.py")}
+    stale = sorted(set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*\.py)`", table)) - names)
+    assert not stale, f"docs/architecture.md names modules that do not exist: {stale}"
+
+
+#: private names (``_x``) still imported across modules: (importing module, "module.name") -> owner.
+#: The lead empties this list at merge; a new private import across modules fails the test.
+PRIVATE_IMPORTS_ALLOWED = {
+    ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
+    ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
+    ("flexfmu.diagnosis.flight", "flexfmu.diagnosis.diagnose._select"): "h-diagflight",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._clean"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._lstsq"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._span"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.fits._damped_sine_fit"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.fits._fit_exp_tail"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._parabolic"): "h-diagbench",
+    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._runs"): "h-diagbench",
+    ("flexfmu.diagnosis.rotor_series", "flexfmu.diagnosis.diagnose._ranking"): "h-diagbench",
+    ("flexfmu.diagnosis.rotor_series", "flexfmu.diagnosis.diagnose._select"): "h-diagbench",
+    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
+    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
+    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._span"): "h-diagbench",
+    ("flexfmu.diagnosis.statistics", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
+    ("flexfmu.sensing.records", "flexfmu.sensing.measurement._read_toml"): "h-diagflight",
+}
+
+
+def _private_imports(source: str, name: str, package: bool = False) -> set[tuple[str, str]]:
+    """(name, "module.private") for every private name the module ``name`` (its ``source``)
+    takes from another flexfmu module: ``from m import _x`` (a name, not a submodule) or
+    ``m._x`` on an imported module."""
+    pkg = name if package else name.rsplit(".", 1)[0]
+    tree = ast.parse(source)
+    modules, out = {}, set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if not mod.startswith("flexfmu"):
+                continue
+            for a in node.names:
+                if _exists(f"{mod}.{a.name}"):
+                    modules[a.asname or a.name] = f"{mod}.{a.name}"
+                elif a.name.startswith("_") and not a.name.startswith("__"):
+                    out.add((name, f"{mod}.{a.name}"))
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith("flexfmu"):
+                    modules[a.asname or a.name.split(".")[0]] = a.name if a.asname else a.name.split(".")[0]
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+                and isinstance(node.value, ast.Name) and node.value.id in modules):
+            out.add((name, f"{modules[node.value.id]}.{node.attr}"))
+    return out
+
+
+def test_no_private_name_imported_across_modules():
+    files = [(p, _module_name(p)) for p in SRC.rglob("*.py")]
+    files += [(p, f"{p.parent.name}/{p.name}") for d in ("fmus", "orchestration", "benchmarks")
+              for p in (ROOT / d).glob("*.py")]
+    found = set().union(*(_private_imports(p.read_text(), n, p.name == "__init__.py") for p, n in files))
+    new = sorted(found - set(PRIVATE_IMPORTS_ALLOWED))
+    assert not new, f"private names imported across modules (make them public): {new}"
+    gone = sorted(set(PRIVATE_IMPORTS_ALLOWED) - found)
+    assert not gone, f"allow-list entries no longer needed (remove them): {gone}"
+
+
+def test_private_import_check_sees_both_forms():
+    """The check above is not vacuous: both spellings of a private import are found, a
+    private module (``_checks``) imported as a module is not a private name."""
+    src = ("from flexfmu.sensing.beam import _hidden\nfrom flexfmu.sensing import beam\nbeam._other()\n"
+           "from flexfmu import _checks\n_checks.array\nfrom . import beam as b\nb._third\n")
+    got = _private_imports(src, "flexfmu.sensing.probe")
+    assert got == {("flexfmu.sensing.probe", "flexfmu.sensing.beam._hidden"),
+                   ("flexfmu.sensing.probe", "flexfmu.sensing.beam._other"),
+                   ("flexfmu.sensing.probe", "flexfmu.sensing.beam._third")}
 
 
 def test_pyproject_packages_are_the_tree():

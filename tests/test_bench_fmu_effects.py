@@ -1,5 +1,5 @@
 """Hysteresis and creep seen through the bench co-simulation (issue 3): ForceProfile -> ClampedArm ->
-StrainSensor* -> Readout FMUs on the project master (flexfmu.commands.bench.make_system).
+StrainSensor* -> Readout FMUs on the project master (flexfmu.cosim.builders.bench).
 
 The library models are tested alone in test_hysteresis.py / test_creep.py; here the same effects
 must survive the FMU chain: the hysteresis loop (voltage against force) is rate-independent, the
@@ -22,8 +22,8 @@ from closed_forms import (
 )
 from scipy.optimize import curve_fit
 
-from flexfmu.commands.bench import make_system
 from flexfmu.cosim import master
+from flexfmu.cosim.builders import bench as make_system
 from flexfmu.sensing import beam
 from flexfmu.sensing.rig import ClampedArmParams
 

@@ -121,11 +121,12 @@ def test_measured_force_inverts_sensitivity():
 
 
 def test_plots(tmp_path):
+    from flexfmu.analysis import plots
     t = np.arange(0, 10, 0.02)
     F = bench.sine(t)
     meas = F * 1.02 + 0.1 * np.sin(2 * np.pi * 0.2 * t + 1)
-    for fn, args in ((ch.plot_force_vs_measured, (t, F, meas)), (ch.plot_stair, (t, F, meas))):
+    for fn, args in ((plots.force_vs_measured, (t, F, meas)), (plots.stair, (t, F, meas))):
         p = fn(*args, tmp_path / f"{fn.__name__}.png")
         assert p.read_bytes()[:4] == b"\x89PNG"
-    p = ch.plot_spectrum(meas, 50.0, tmp_path / "spec.png")
+    p = plots.spectrum(meas, 50.0, tmp_path / "spec.png")
     assert p.stat().st_size > 1000

@@ -10,9 +10,9 @@ import pytest
 from closed_forms import half_bridge_slope
 
 from flexfmu.cli import main
-from flexfmu.commands.characterise import record_kind
 from flexfmu.sensing import beam, bridge
 from flexfmu.sensing import rig as bench
+from flexfmu.sensing.characterise import record_kind
 from flexfmu.sensing.strain_sensor import StrainSensor, StrainSensorParams
 
 GF = -4.6741

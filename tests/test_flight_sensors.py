@@ -1,7 +1,7 @@
 """Flight with sensors (issue 3 item 7): T3 on the fmpy master with a
 StrainSensor and a Readout per arm (orchestration/systems/traj3.toml).
 
-What the hinge sensors measure in flight (flexfmu.analysis.flight docstring):
+What the hinge sensors measure in flight (flexfmu.analysis.flight_metrics docstring):
 the hinge moment, ``l_a (f - m_a a_n) +- J_a alpha``. In hover that is the
 thrust minus the motor's weight; in a manoeuvre the motor masses' inertia
 takes a part of every thrust change. The tests check the hover reading against
@@ -12,7 +12,7 @@ same for the bench rig as for the flexible airframe.
 import numpy as np
 import pytest
 
-from flexfmu.analysis import flight
+from flexfmu.analysis import flight_metrics as flight
 from flexfmu.cosim import loader, master
 from flexfmu.cosim.scenario import Options, run
 from flexfmu.flight import flexible

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from flexfmu.analysis.flight import converged, fit_thrust_map, score_thrust_map
+from flexfmu.analysis.flight_metrics import converged, fit_thrust_map, score_thrust_map
 from flexfmu.cli import main
 from flexfmu.cosim.scenario import Options, run
 

@@ -5,7 +5,7 @@
   observer's ``f1_hat``, ``f2_hat``;
 * :func:`thrust_errors`: per rotor, the rms error of an estimate as a percentage of that
   rotor's thrust change (max - min) in the manoeuvre, for the observer, the static
-  calibration (:func:`flexfmu.analysis.flight.implied_thrust`) and the thesis' empirical map
+  calibration (:func:`flexfmu.analysis.flight_metrics.implied_thrust`) and the thesis' empirical map
   (Eqs. 6.2-6.6 fitted on a flight with known thrust, :func:`fit_measured_thrust_map`), and the observer's
   latency (:func:`latency`);
 * :func:`position_error`: peak and rms distance to the reference;
@@ -17,83 +17,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexfmu.analysis.flight import (
+from flexfmu.analysis.flight_metrics import (
     apply_thrust_map,
     fit_thrust_map,
     hover_mask,
     implied_thrust,
     sensor_calibration,
 )
-from flexfmu.cosim import loader
-from flexfmu.errors import FlexError
+from flexfmu.cosim import builders
+from flexfmu.cosim.builders import FAULTS, VALIDATION, VALIDATION_SEEDS  # noqa: F401 (their home)
 from flexfmu.flight.params import K_MEASURED
-from flexfmu.flight.rotor_effects import R_THESIS, TAU_M_THESIS
-
-#: fault name -> (RotorsEffects parameters, take-off start height [m] or None)
-FAULTS = {
-    "nominal": ({}, None),
-    "weak": ({"k1": 0.85}, None),                        # left propeller 15 % weak
-    "lag": ({"tau_m": TAU_M_THESIS}, None),              # motor lag 0.08 s (thesis 5.3)
-    "ground": ({"R": R_THESIS}, 0.05),                   # ground effect, take-off from z = 5 cm
-    # all three at once (issue 12.3: "motor lag, a 15 % weak rotor and ground effect at take-off")
-    "all": ({"k1": 0.85, "tau_m": TAU_M_THESIS, "R": R_THESIS}, 0.05),
-}
 
 
 def flight_system(traj: int = 3, fault: str = "nominal", feedback: bool = False, stop: float | None = None,
                   gains: dict | None = None):
-    """``traj<traj>_observer`` with ``fault`` (RotorsEffects; "nominal" keeps Rotors) and,
-    with ``feedback``, the ControllerThrustFeedback fed by the observer (``gains``: its
-    ``k_p``, ``k_i``, ``i_max``). "ground" starts the craft and the trajectory at 5 cm."""
-    params, z_ground = FAULTS[fault]
-    s = loader.load(f"traj{traj}_observer")
-    if stop is not None:
-        s.stop = float(stop)
-    if fault != "nominal":
-        s.set_fmu("rotors", "RotorsEffects")
-        for k, v in params.items():
-            s.set_parameter("rotors", k, v)
-    if z_ground is not None:
-        s.set_parameter("trajectory", "z_start", z_ground)
-        s.set_parameter("airframe", "z0", z_ground)
-    if feedback:
-        s.set_fmu("controller", "ControllerThrustFeedback")
-        s.connections.append(("controller", "f1_hat", "observer", "f1_hat"))
-        s.connections.append(("controller", "f2_hat", "observer", "f2_hat"))
-        for k, v in (gains or {}).items():
-            s.set_parameter("controller", k, v)
-    return s
-
-
-#: flights not used for the observer's tuning (q_fdot and the IMM rates were chosen on T2 and the
-#: T3 fault flights, seeds 1-3): name -> what it is
-VALIDATION = {
-    "gust": "hover with gusts (hover_gust_observer: 1-cosine gusts unknown to the observer, seeds 41-43)",
-    "t1_seeds": "T1 at other noise seeds (readouts 41, 42, Imu 43, offsets from its own rest calibration)",
-}
-#: the noise seeds of the validation flights (readout1, readout2, imu)
-VALIDATION_SEEDS = (41, 42, 43)
+    """:func:`flexfmu.cosim.builders.observer_flight`."""
+    return builders.observer_flight(traj, fault, feedback, stop, gains)
 
 
 def validation_system(name: str, stop: float | None = None):
-    """A validation flight (:data:`VALIDATION`): ``"gust"`` is the shipped ``hover_gust_observer``
-    (its own 6 s unless ``stop`` is shorter), ``"t1_seeds"`` ``traj1_observer`` with the readout
-    and Imu seeds :data:`VALIDATION_SEEDS` and the observer's IMU offsets from that Imu's rest
-    calibration (:func:`flexfmu.sensing.imu.rest_calibration`)."""
-    from flexfmu.sensing.imu import ImuParams, rest_calibration
-    if name == "gust":
-        s = loader.load("hover_gust_observer")
-        if stop is not None:
-            s.stop = min(float(stop), s.stop)
-        return s
-    if name != "t1_seeds":
-        raise FlexError(f"validation flight {name!r}: not one of {', '.join(VALIDATION)}")
-    s = flight_system(1, stop=stop)
-    for comp, seed in zip(("readout1", "readout2", "imu"), VALIDATION_SEEDS):
-        s.set_parameter(comp, "seed", seed)
-    for k, v in rest_calibration(ImuParams(seed=VALIDATION_SEEDS[2])).items():
-        s.set_parameter("observer", k, v)
-    return s
+    """:func:`flexfmu.cosim.builders.observer_validation`."""
+    return builders.observer_validation(name, stop)
 
 
 def gust_split(result, gusts=None, after: float = 0.35, settle: float = 0.05) -> dict:
@@ -146,27 +90,8 @@ def hinge_balance_error(result, settle: float = 0.05) -> list:
 
 def hysteresis_flight_system(compensate: bool = True, pi=None, k_lin: float | None = None,
                              stop: float | None = None):
-    """``traj3_observer_hysteresis``: T3 with hysteretic gauges on both arms and a
-    HysteresisCompensator FMU between each Readout and the ThrustObserver (issue 12.4). ``pi``
-    (a :class:`flexfmu.sensing.hysteresis.PrandtlIshlinskii` fit, force -> reading [N]) and
-    ``k_lin`` [V/N] replace the shipped fit; without ``compensate`` the observer reads the
-    Readouts directly (the compensators stay in, unconnected to the observer)."""
-    from flexfmu.sensing import hysteresis
-    s = loader.load("traj3_observer_hysteresis")
-    if stop is not None:
-        s.stop = float(stop)
-    if pi is not None or k_lin is not None:
-        for c in ("compensator1", "compensator2"):
-            par = s.components[c].parameters
-            keep = {"scale_in": k_lin if k_lin is not None else par["scale_in"], "scale_out": par["scale_out"]}
-            fit = pi if pi is not None else hysteresis.from_parameters(par)
-            par.clear()
-            for k, v in {**hysteresis.to_parameters(fit), **keep}.items():
-                s.set_parameter(c, k, v)
-    if not compensate:
-        s.connections = [(d, dv, f"readout{src[-1]}", "v_out") if d == "observer" and src.startswith("compensator")
-                         else (d, dv, src, sv) for d, dv, src, sv in s.connections]
-    return s
+    """:func:`flexfmu.cosim.builders.observer_hysteresis_flight`."""
+    return builders.observer_hysteresis_flight(compensate, pi, k_lin, stop)
 
 
 def measured_beta(result, arm: int) -> np.ndarray:

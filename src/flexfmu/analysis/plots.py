@@ -1,14 +1,20 @@
-"""PNG plots of the kinds of thesis chapter 6 (Figs. 6.2-6.15)."""
+"""PNG plots of the kinds of thesis chapters 5 (Figs. 5.6, 5.8, 5.10, 5.14) and 6 (Figs. 6.2-6.15)."""
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from flexfmu._checks import array
+from flexfmu.analysis.flight_metrics import (
+    implied_thrust,
+    rel_percent,
+    sensor_calibration,
+)
+from flexfmu.plotting import pyplot
+from flexfmu.sensing import characterise
 
-from flexfmu.analysis.flight import implied_thrust, rel_percent, sensor_calibration  # noqa: E402
+plt = pyplot()
 
 
 def _save(fig, path: Path) -> Path:
@@ -139,7 +145,7 @@ def bridge_voltages(result, path: Path, title: str = "") -> Path:
       bridge outputs v_bridge1, v_bridge2 over time;
     * each rotor's thrust f1, f2 next to the thrust its recorded voltage implies
       with the static calibration (``v / bridge slope + m_a g``,
-      :func:`flexfmu.analysis.flight.implied_thrust`);
+      :func:`flexfmu.analysis.flight_metrics.implied_thrust`);
     * the difference of the bridge outputs next to the thrust difference f1 - f2.
     """
     fig, ax = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
@@ -178,3 +184,53 @@ def bridge_voltages(result, path: Path, title: str = "") -> Path:
 __all__ = ["trajectory_errors", "flexible_vs_rigid", "thrust_difference",
            "thrust_vs_joint_angle", "flight_path", "stability_runs", "thrust_map_errors",
            "bridge_voltages"]
+
+
+# ---------------------------------------------------------------- the bench (thesis chapter 5)
+
+def force_vs_measured(t, force, measured, path, title: str = "Actuated vs measured force"):
+    """Figs. 5.6/5.8: measured force against actuated force, coloured by time. Returns the path."""
+    t = array("t", t, ndim1=True)
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    sc = ax.scatter(force, measured, c=t, s=3, cmap="viridis")
+    lo = float(min(np.min(force), np.min(measured)))
+    hi = float(max(np.max(force), np.max(measured)))
+    ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    ax.set_xlabel("actuated force [N]")
+    ax.set_ylabel("measured force [N]")
+    ax.set_title(title)
+    fig.colorbar(sc, ax=ax, label="time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def stair(t, force, measured, path, title: str = "Stair with creep"):
+    """Fig. 5.14: actuated (blue) and measured (orange) force over time. Returns the path."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(t, force, color="tab:blue", label="actuated")
+    ax.plot(t, measured, color="tab:orange", label="measured")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def spectrum(x, fs: float, path, title: str | None = None):
+    """Fig. 5.10: amplitude spectrum in dB with the SINAD in the title. Returns the path."""
+    f, X = characterise.spectrum(x, fs)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.semilogx(f[1:], 20 * np.log10(X[1:] + 1e-300))
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("amplitude [dB re 1 V]")
+    ax.set_title(title or f"SINAD: {characterise.sinad(x, fs):.2f} dB")
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

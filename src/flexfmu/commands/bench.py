@@ -13,18 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu._checks import option, parse_number
-from flexfmu.cosim import loader, master, system
+from flexfmu.analysis.recorded_bench import record_bench
+from flexfmu.cosim import builders
 from flexfmu.errors import FlexError
 from flexfmu.fmu.sensing import PROFILE_IDS
 from flexfmu.outdir import output_dir
-from flexfmu.sensing import bridge, measurement
-from flexfmu.sensing import rig as bench_lib
 
-SENSOR_FMUS = {"linear": "StrainSensor", "hysteresis": "StrainSensorHysteresis",
-               "creep": "StrainSensorCreep", "hysteresis_creep": "StrainSensorHysteresisCreep"}
-#: default run length per profile [s]: two sine periods, the whole sweep, the whole stair, 1 s impulse
-DEFAULT_STOP = {"sine": 10.0, "sweep": round(bench_lib.sweep_duration(), 3) + 2.0,
-                "stair": 55.0 + 5.0, "impulse": 1.0}
+SENSOR_FMUS = builders.SENSOR_FMUS
+DEFAULT_STOP = builders.DEFAULT_STOP
 
 
 def register(sub):
@@ -54,51 +50,18 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def make_system(profile: str, sensor: str, seed: int = 0, stop: float | None = None,
-                step: float = 1e-3, sample_rate: float = 50.0, excitation: float = 5.0,
-                gain: float = 1.0) -> system.System:
-    """The bench system configured for one measurement."""
-    s = loader.load("bench")
-    s.set_fmu("sensor", SENSOR_FMUS[sensor])
-    s.set_parameter("profile", "profile_id", PROFILE_IDS.index(profile))
-    s.set_parameter("readout", "seed", seed)
-    s.set_parameter("readout", "sample_rate", sample_rate)
-    s.set_parameter("readout", "excitation", excitation)
-    s.set_parameter("readout", "gain", gain)
-    s.stop = DEFAULT_STOP[profile] if stop is None else stop
-    s.step = step
-    system.validate(s, keys={"stop": "--stop", "step": "--step"})
-    return s
-
-
 def run(args):
     name = args.name or f"bench_{args.profile}_{args.sensor}"
-    if args.sample_rate is None:
-        args.sample_rate = 1000.0 if args.profile == "impulse" else 50.0
-    if args.sample_rate * args.step > 1 + 1e-9:
-        raise FlexError(f"--sample-rate {args.sample_rate:g} Hz is above the communication rate "
-                        f"1/--step = {1 / args.step:g} Hz; lower it or give a smaller --step")
-    s = make_system(args.profile, args.sensor, args.seed, args.stop, args.step, args.sample_rate,
-                    args.excitation, args.gain)
+    sets = {}
     for item in args.set:
         ref, eq, value = item.partition("=")
-        inst, dot, var = ref.partition(".")
-        if not eq or not dot or inst not in s.components:
-            raise FlexError(f"--set {item!r}: use INSTANCE.PARAMETER=VALUE with an instance of "
-                            f"{', '.join(s.components)}")
-        s.set_parameter(inst, var, parse_number(value, f"--set {ref}"))
-    ratio = 1.0 / (args.sample_rate * args.step)
-    every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
-    r = master.simulate(s, record_every=every)
+        if not eq or "." not in ref:
+            raise FlexError(f"--set {item!r}: use INSTANCE.PARAMETER=VALUE")
+        sets[ref] = parse_number(value, f"--set {ref}")
     out = Path(args.out)
     with output_dir(out, "bench") as tmp:
-        sim = {"system": "orchestration/systems/bench.toml", "profile": args.profile,
-               "sensor": args.sensor, "sensor_fmu": SENSOR_FMUS[args.sensor], "seed": args.seed,
-               "step": args.step, "stop": s.stop, "sample_rate": args.sample_rate,
-               **{f"set_{k}": v for k, v in (i.partition("=")[::2] for i in args.set)}}
-        ro = bridge.ReadoutParams()
-        measurement.write_bench(tmp, name, r.time, r["force"], r["voltage"], args.excitation, args.gain,
-                                simulation=sim, readout={"r_top": ro.r_top, "r_bottom": ro.r_bottom})
+        _, s, r = record_bench(tmp, name, args.profile, args.sensor, args.seed, args.stop, args.step,
+                            args.sample_rate, args.excitation, args.gain, sets)
     print(f"wrote {out / name}.csv and .toml ({len(r.time)} samples, {s.stop:g} s, "
           f"max |voltage| {np.max(np.abs(r['voltage'])) * 1e3:.3f} mV)")
     return 0

@@ -58,7 +58,8 @@ def _progress(label):
 
 
 def run(args):
-    from flexfmu.analysis import flight, plots
+    from flexfmu.analysis import flight_metrics as flight
+    from flexfmu.analysis import plots
     from flexfmu.flight.params import FlexibleParams
 
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,

@@ -24,16 +24,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from flexfmu import thesis
 from flexfmu.errors import FlexError
-
-G = 9.81  # gravitational acceleration [m/s2], Table 6.1
-
-#: measured hinge stiffness (5.2.2) [N m/rad]
-K_MEASURED = 83.9
-#: measured natural frequency of the arm with motor (5.3) [Hz]
-FN_MEASURED = 21.3
-#: measured logarithmic decrement (5.3) [-]
-LOGDEC_MEASURED = 0.1094
+from flexfmu.thesis import FN_MEASURED, K_MEASURED, LOGDEC_MEASURED, G  # noqa: F401 (5.2.2, 5.3, Table 6.1)
 
 
 def zeta_from_logdec(delta: float) -> float:
@@ -44,7 +37,7 @@ def zeta_from_logdec(delta: float) -> float:
 ZETA_MEASURED = zeta_from_logdec(LOGDEC_MEASURED)  # 0.0174
 _OMEGA_N = 2 * math.pi * FN_MEASURED                # Eq. 3.24
 #: thesis damping (5.3): 2 zeta omega_n m with m = 0.13 kg [reported as N m s/rad]
-C_THESIS = 0.606
+C_THESIS = thesis.C_PRINTED
 #: damping consistent with K, f_n and the log decrement: 2 zeta K / omega_n [N m s/rad]
 C_CONSISTENT = 2 * ZETA_MEASURED * K_MEASURED / _OMEGA_N
 

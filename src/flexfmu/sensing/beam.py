@@ -71,7 +71,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from flexfmu import _checks
+from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
 from flexfmu.sensing.bridge import linearised_output
 from flexfmu.sensing.gauge import gauge_resistance_change
@@ -156,14 +156,16 @@ PRESETS: dict[str, SensorDesign] = {
                             E=2.3e9, GF=-4.6741, L=None),
 }
 
-#: Numbers printed in the thesis, for comparison.
+#: Numbers printed in the thesis, for comparison (each from :mod:`flexfmu.thesis`).
 THESIS = {
-    "table41_height_tall": 0.0301, "table41_height_square": 0.0244,
-    "table41_height_tall_mini": 0.0085, "table41_height_square_mini": 0.0069,
-    "K_design2": 288.48, "K_required": 6209.0, "b_required": 0.049,
-    "dr_required": 1.94e-4, "snr_db": 25.0, "noise_db": -104.8,
-    "K_measured": 83.9, "f_n": 21.3, "log_decrement": 0.1094, "zeta": 0.0174,
-    "c_thesis": 0.606, "m_arm": 0.13, "lever_table61": 0.1542,
+    "table41_height_tall": thesis.TABLE41_HEIGHTS["tall"], "table41_height_square": thesis.TABLE41_HEIGHTS["square"],
+    "table41_height_tall_mini": thesis.TABLE41_HEIGHTS["tall_mini"],
+    "table41_height_square_mini": thesis.TABLE41_HEIGHTS["square_mini"],
+    "K_design2": thesis.K_DESIGN2, "K_required": thesis.K_REQUIRED, "b_required": thesis.B_REQUIRED,
+    "dr_required": thesis.DR_REQUIRED, "snr_db": thesis.SNR_DB, "noise_db": thesis.NOISE_DB,
+    "K_measured": thesis.K_MEASURED, "f_n": thesis.FN_MEASURED, "log_decrement": thesis.LOGDEC_MEASURED,
+    "zeta": thesis.ZETA_PRINTED, "c_thesis": thesis.C_PRINTED, "m_arm": thesis.M_ARM,
+    "lever_table61": thesis.LEVER_TABLE61,
 }
 
 
@@ -175,7 +177,8 @@ def design(name: str = "design2", **overrides) -> SensorDesign:
     return PRESETS[name].replace(**overrides) if overrides else PRESETS[name]
 
 
-def _strain_model(strain_model: str) -> str:
+def check_strain_model(strain_model: str) -> str:
+    """``strain_model`` if it is one of :data:`STRAIN_MODELS`, else a one-line error."""
     if strain_model not in STRAIN_MODELS:
         raise FlexError(f"strain_model {strain_model!r} unknown; choose from {', '.join(STRAIN_MODELS)}")
     return strain_model
@@ -302,7 +305,7 @@ def strain_per_newton(design: SensorDesign, strain_model: str = "thesis") -> flo
     exact mean of ``e beta(x)/x`` (Eq. 3.8) by quadrature. See the module
     docstring.
     """
-    m = _strain_model(strain_model)
+    m = check_strain_model(strain_model)
     e, E, I, Ls = design.e, design.E, design.I, design.Ls
     if m == "beam":
         return float(e * (design.x_force - Ls / 2.0) / (E * I))
@@ -509,8 +512,8 @@ def inertia_from_stiffness(K: float, omega_n: float) -> float:
     return K / omega_n**2
 
 
-def thesis_damping(K: float = 83.9, f_n: float = 21.3, log_decrement: float = 0.1094,
-                   mass: float = 0.13) -> dict:
+def thesis_damping(K: float = thesis.K_MEASURED, f_n: float = thesis.FN_MEASURED,
+                   log_decrement: float = thesis.LOGDEC_MEASURED, mass: float = thesis.M_ARM) -> dict:
     """Both damping numbers of Sec. 5.3: the thesis' c = 2 zeta omega_n m and the consistent one."""
     zeta = float(damping_ratio(log_decrement))
     wn = float(natural_angular_frequency(f_n))

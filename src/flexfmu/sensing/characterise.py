@@ -20,8 +20,9 @@
   both the same data give 73.7 N m/rad.
 * :func:`impulse_metrics` - damped natural frequency and logarithmic
   decrement (Eq. 3.25) of an impulse response from its interpolated peaks.
-* Plots (matplotlib, Agg, PNG): force vs measured force coloured by time
-  (Figs. 5.6, 5.8), stair with creep (Fig. 5.14), spectrum (Fig. 5.10).
+* :func:`record_kind`, :func:`characterise_record` - what a bench record is (quiet, impulse,
+  stair, sine) and its chapter-5 numbers, as ``flexfmu characterise`` writes them; the plots
+  are :func:`flexfmu.analysis.plots.force_vs_measured`, ``stair`` and ``spectrum``.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from scipy.optimize import minimize_scalar
 from flexfmu import _checks
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam
+from flexfmu.sensing.measurement import column, read_table
 
 # ---------------------------------------------------------------- gauge factor
 
@@ -225,66 +227,6 @@ def loop_area(x, y) -> float:
     return abs(float(np.sum(0.5 * (yc[1:] + yc[:-1]) * np.diff(xc))))
 
 
-# ---------------------------------------------------------------- plots
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def plot_force_vs_measured(t, force, measured, path, title: str = "Actuated vs measured force"):
-    """Figs. 5.6/5.8: measured force against actuated force, coloured by time. Returns the path."""
-    plt = _pyplot()
-    t = _checks.array("t", t, ndim1=True)
-    fig, ax = plt.subplots(figsize=(5, 4.5))
-    sc = ax.scatter(force, measured, c=t, s=3, cmap="viridis")
-    lo = float(min(np.min(force), np.min(measured)))
-    hi = float(max(np.max(force), np.max(measured)))
-    ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
-    ax.set_xlabel("actuated force [N]")
-    ax.set_ylabel("measured force [N]")
-    ax.set_title(title)
-    fig.colorbar(sc, ax=ax, label="time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def plot_stair(t, force, measured, path, title: str = "Stair with creep"):
-    """Fig. 5.14: actuated (blue) and measured (orange) force over time. Returns the path."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(t, force, color="tab:blue", label="actuated")
-    ax.plot(t, measured, color="tab:orange", label="measured")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("force [N]")
-    ax.set_title(title)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def plot_spectrum(x, fs: float, path, title: str | None = None):
-    """Fig. 5.10: amplitude spectrum in dB with the SINAD in the title. Returns the path."""
-    plt = _pyplot()
-    f, X = spectrum(x, fs)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.semilogx(f[1:], 20 * np.log10(X[1:] + 1e-300))
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("amplitude [dB re 1 V]")
-    ax.set_title(title or f"SINAD: {sinad(x, fs):.2f} dB")
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
 def loop_width(reference, estimate, bins: int = 20, keep=None) -> float:
     """Width of a hysteresis loop [units of the estimate]: over ``bins`` equal bins of the
     reference (the applied force), the largest |mean error on the rising branch - mean error on
@@ -308,3 +250,159 @@ def loop_width(reference, estimate, bins: int = 20, keep=None) -> float:
         if up.any() and down.any():
             width = max(width, abs(float(err[up].mean() - err[down].mean())))
     return width
+
+
+# ---------------------------------------------------------------- a bench record's characterisation (flexfmu characterise)
+
+#: the kinds of bench record :func:`record_kind` tells apart
+RECORD_KINDS = ("sine", "stair", "impulse", "quiet")
+
+
+def record_kind(force) -> str:
+    """``quiet`` (constant force), ``impulse`` (one level holds >= 95 % of the
+    samples), ``stair`` (held levels: the force changes at < 2 % of the
+    samples) or ``sine`` (anything else: sine, sweep, arbitrary)."""
+    F = np.asarray(force, dtype=float)
+    if np.ptp(F) == 0:
+        return "quiet"
+    changes = np.count_nonzero(np.diff(F))
+    if changes < 0.02 * (F.size - 1):
+        vals, counts = np.unique(F, return_counts=True)
+        return "impulse" if counts.max() >= 0.95 * F.size else "stair"
+    return "sine"
+
+
+def _uniform(t, *signals):
+    """(fs, signals on a uniform grid): resampled linearly if the sample times jitter by > 1 %."""
+    dt = np.diff(t)
+    h = float(np.median(dt))
+    if np.max(np.abs(dt - h)) <= 0.01 * h:
+        return 1.0 / h, signals, False
+    tu = t[0] + np.arange(int(math.floor((t[-1] - t[0]) / h)) + 1) * h
+    return 1.0 / h, tuple(np.interp(tu, t, s) for s in signals), True
+
+
+def _levels(F):
+    """(start, stop) index ranges of the constant stretches of F."""
+    edges = np.flatnonzero(np.diff(F)) + 1
+    bounds = np.concatenate(([0], edges, [F.size]))
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _impulse(t, V, F, fs):
+    """Impulse metrics of the voltage after the pulse (sign-normalised, zero-phase low-passed)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    base_level = np.median(F)
+    pulse = np.flatnonzero(F != base_level)
+    i0, i1 = int(pulse[0]), int(pulse[-1]) + 1
+    pre = V[:i0]
+    baseline = float(np.mean(pre)) if pre.size else float(V[0])
+    y = V[i1:] - baseline
+    ty = t[i1:]
+    if y.size < 16:
+        raise FlexError("the record ends too soon after the pulse to see the ringing")
+    sign = 1.0 if np.max(y) >= -np.min(y) else -1.0
+    y = sign * y
+    f, X = spectrum(y, fs)
+    f_ring = float(f[1 + int(np.argmax(X[1:]))])
+    cut = min(5.0 * f_ring, 0.4 * fs)
+    if cut > 0 and y.size > 30:
+        y = sosfiltfilt(butter(4, cut, fs=fs, output="sos"), y)
+    m = impulse_metrics(ty, y, baseline=0.0)
+    noise = noise_power_db(pre) if pre.size >= 16 else None
+    return m, noise, "the samples before the pulse" if noise is not None else None
+
+
+def _bridge_ratio(m):
+    """4 R_t R_b / (R_t + R_b)^2 from ``[readout] r_top, r_bottom`` [ohm] of the rig file, else None.
+
+    The half bridge with unequal base resistances (Table 4.5) is that much less
+    sensitive than Eq. 5.2 assumes (d/d(dR/R) of R_b / (R_t + R_b)); the
+    gauge factor is the Eq. 5.2 fit divided by it.
+    """
+    ro = m.rig.get("readout") or {}
+    if "r_top" not in ro and "r_bottom" not in ro:
+        return None
+    r = []
+    for k in ("r_top", "r_bottom"):
+        v = ro.get(k)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise FlexError(f"{m.rig_path}: [readout] {k} = {v!r} must be a resistance > 0 [ohm] "
+                            f"(give both r_top and r_bottom, or neither)")
+        r.append(float(v))
+    return 4.0 * r[0] * r[1] / (r[0] + r[1]) ** 2
+
+
+def characterise_record(m, kind: str = "auto", deflection=None) -> tuple[dict, dict]:
+    """Characterisation of a bench :class:`flexfmu.sensing.measurement.Measurement`.
+
+    Returns (result dict for the JSON, arrays for the plots).
+    """
+    t, F, V = m.t, m.u, m.y
+    kind = record_kind(F) if kind == "auto" else kind
+    fs, (Fu, Vu), resampled = _uniform(t, F, V)
+    res = {"measurement": str(m.csv_path), "rig": str(m.rig_path), "kind": kind,
+           "samples": int(t.size), "duration_s": float(t[-1] - t[0]), "sample_rate_hz": fs,
+           "resampled": resampled, "sensor": m.design.name, "excitation_v": m.excitation,
+           "gain": m.gain, "gauge_factor": None, "gauge_fit": None, "sinad_db": None, "snr_db": None,
+           "gauge_factor_eq52": None, "bridge_ratio": None,
+           "noise_power_db": None, "noise_from": None, "natural_frequency_hz": None,
+           "log_decrement": None, "zeta": None, "stiffness": None}
+    cal = None
+    if kind in ("sine", "stair"):
+        g = gauge_factor(F, V, m.design, m.excitation, m.gain)
+        ratio = _bridge_ratio(m)
+        res["gauge_factor"] = g["GF"] / (ratio or 1.0)
+        res["gauge_factor_eq52"] = g["GF"]
+        res["bridge_ratio"] = ratio
+        res["gauge_fit"] = {"slope_v_per_n": g["slope"], "offset_v": g["offset"], "r2": g["r2"]}
+        cal = (g["slope"], g["offset"])
+    if kind == "sine":
+        res["sinad_db"] = sinad(Vu, fs)
+        res["snr_db"] = snr(Vu, fs)
+        fit = sine_fit(Vu, fs)
+        res["noise_power_db"] = 10.0 * math.log10(float(np.mean(fit["residual"] ** 2)))
+        res["noise_from"] = "the residual of the fundamental sine fit (noise + distortion)"
+        res["fundamental_hz"] = fit["frequency"]
+    elif kind == "stair":
+        parts = [V[(a + b) // 2:b] - np.mean(V[(a + b) // 2:b]) for a, b in _levels(F) if b - a >= 4]
+        if parts:
+            res["noise_power_db"] = noise_power_db(np.concatenate(parts), remove_mean=False)
+            res["noise_from"] = "the second half of every level, level mean removed"
+    elif kind == "impulse":
+        if np.ptp(F) == 0:
+            raise FlexError(f"{m.csv_path}: --kind impulse, but the force is constant")
+        im, noise, where = _impulse(t, V, F, fs)
+        res.update(natural_frequency_hz=im["frequency"], log_decrement=im["log_decrement"],
+                   zeta=im["zeta"], impulse_peaks=int(len(im["peak_times"])),
+                   noise_power_db=noise, noise_from=where)
+    else:  # quiet
+        res["noise_power_db"] = noise_power_db(V)
+        res["noise_from"] = "the whole record (constant force)"
+    if deflection is not None:
+        A = np.column_stack([F, np.ones_like(F)])
+        per_newton = float(np.linalg.lstsq(A, deflection, rcond=None)[0][0])
+        fmax = float(np.max(np.abs(F)))
+        if per_newton <= 0 or fmax <= 0:
+            raise FlexError(f"{m.csv_path}: the deflection does not grow with the force "
+                            f"({per_newton:g} m/N); cannot compute a stiffness")
+        k = stiffness_from_deflection(per_newton * fmax, fmax)
+        res["stiffness"] = {"K_nm_per_rad": k["K"], "deflection_m_per_n": per_newton,
+                            "at_force_n": fmax}
+    if cal is not None:
+        measured = (V / m.gain - cal[1]) / cal[0]
+    else:
+        measured = measured_force(V, m.design, m.excitation, m.gain)
+    return res, {"t": t, "force": F, "measured": measured, "voltage_uniform": Vu, "fs": fs}
+
+
+def deflection_column(m):
+    """The rig file's ``[columns] deflection`` (tip deflection [m]) of ``m``, or None."""
+    name = (m.rig.get("columns") or {}).get("deflection")
+    if name is None:
+        return None
+    if not isinstance(name, str):
+        raise FlexError(f"{m.rig_path}: [columns] deflection must be a column name (text)")
+    header, rows = read_table(m.csv_path)
+    return column(m.csv_path, header, rows, name, "tip deflection [m]")

@@ -56,7 +56,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import lfilter
 
-from flexfmu import _checks
+from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
 from flexfmu.flight.rotors import POLY_57, thrust_polynomial
 from flexfmu.sensing import beam
@@ -71,9 +71,9 @@ MAX_SPEED = 90.0    # highest characterised speed [Hz] (Sec. 5.3)
 class ClampedArmParams:
     """Parameters of the clamped-arm rig (defaults: thesis design 2 measurements)."""
 
-    K: float = 83.9                       # hinge stiffness [N m/rad] (Sec. 5.2.2)
-    f_d: float = 21.3                     # measured (damped) natural frequency [Hz] (Sec. 5.3)
-    log_decrement: float = 0.1094         # logarithmic decrement [-] (Sec. 5.3)
+    K: float = thesis.K_MEASURED          # hinge stiffness [N m/rad] (Sec. 5.2.2)
+    f_d: float = thesis.FN_MEASURED       # measured (damped) natural frequency [Hz] (Sec. 5.3)
+    log_decrement: float = thesis.LOGDEC_MEASURED  # logarithmic decrement [-] (Sec. 5.3)
     lever: float = beam.lever_arm(beam.PRESETS["design2"])  # hinge -> force distance [m] (154.2 mm)
     inertia: float | None = None          # override I [kg m^2]; None = K / omega_n^2
     c: float | None = None                # override c [N m s/rad]; None = 2 zeta sqrt(K I)

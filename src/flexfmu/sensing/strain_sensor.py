@@ -81,7 +81,7 @@ class StrainSensorParams:
             raise FlexError(f"variant {self.variant!r} unknown; choose from {', '.join(VARIANTS)}")
         if not isinstance(self.design, beam.SensorDesign):
             raise FlexError("design must be a flexfmu.sensing.beam.SensorDesign")
-        beam._strain_model(self.strain_model)
+        beam.check_strain_model(self.strain_model)
         _checks.scalar("force_ref", self.force_ref, positive=True)
         _checks.scalar("hysteresis_fraction", self.hysteresis_fraction, lo=-1.0, hi=1.0)
         _checks.scalar("hysteresis_span", self.hysteresis_span, positive=True)

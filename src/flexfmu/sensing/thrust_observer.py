@@ -14,7 +14,7 @@ the specific force that the accelerometer reads:
 
 with ``(a_x,i, a_z,i) = (acc_x - s_i omega^2 l_h, acc_z + s_i omega' l_h)`` the specific
 force at hinge i (IMU at the body centre). In hover ``a_z = g`` and the sensor reads
-``f - m_a g`` (:func:`flexfmu.analysis.flight.implied_thrust`, the static calibration);
+``f - m_a g`` (:func:`flexfmu.analysis.flight_metrics.implied_thrust`, the static calibration);
 in a manoeuvre the motor mass's inertial load changes with the body's acceleration and
 rotation, which is why the static calibration under-reads a collective change (43 %
 reaches the hinges) and almost all of a differential one (4 %): the observer adds

@@ -124,5 +124,6 @@ def grid(axes: list[Axis]) -> list[tuple]:
     return list(product(*(a.values for a in axes)))
 
 
-def _fmt(v: float) -> str:
+def value_key(v: float) -> str:
+    """A point value as text, exactly (``repr`` of the float): the key of a point in the files."""
     return repr(float(v))

@@ -18,7 +18,7 @@ max_abs_beta_rad, wall_time_s, error``
 
 * ``status`` (an ``error`` point, e.g. a missing FMU, runs again on resume):
   ``converged`` / ``not converged`` (a flight system:
-  :func:`flexfmu.analysis.flight.converged`, the craft within 1 cm of the
+  :func:`flexfmu.analysis.flight_metrics.converged`, the craft within 1 cm of the
   end of the trajectory over the last second), ``diverged`` (the run
   stopped with a :class:`~flexfmu.errors.SimulationError`: an FMU failed or
   an output was not finite; the message is in ``error``), ``ok`` (a system
@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexfmu.errors import FlexError, SimulationError
-from flexfmu.sweep.axes import Axis, _fmt, check_axes, grid, parse_axis
+from flexfmu.sweep.axes import Axis, check_axes, grid, parse_axis, value_key
 from flexfmu.sweep.stability_map import plot_map
 
 RESULT_COLUMNS = ("status", "converged", "final_error_m", "max_abs_beta_rad", "wall_time_s",
@@ -88,7 +88,7 @@ STATUSES = ("converged", "not converged", "diverged", "ok", "error")
 
 
 def _point_key(values) -> tuple:
-    return tuple(_fmt(v) for v in values)
+    return tuple(value_key(v) for v in values)
 
 
 # -- one point ------------------------------------------------------------------
@@ -160,7 +160,7 @@ def evaluate(result) -> dict:
     """status, converged, final_error_m, max_abs_beta_rad of one finished run."""
     import numpy as np
 
-    from flexfmu.analysis import flight
+    from flexfmu.analysis import flight_metrics as flight
 
     cols = result.columns
     row = {"status": "ok", "converged": "", "final_error_m": "", "max_abs_beta_rad": ""}
@@ -214,7 +214,7 @@ def _columns(axes) -> list[str]:
 
 def _cell(v) -> str:
     if isinstance(v, float):
-        return _fmt(v)
+        return value_key(v)
     return str(v)
 
 
@@ -278,7 +278,7 @@ class SweepResult:
 
 
 def _definition(s, axes, opts) -> dict:
-    return {"system": s.label, "axes": {a.key: [_fmt(v) for v in a.values] for a in axes},
+    return {"system": s.label, "axes": {a.key: [value_key(v) for v in a.values] for a in axes},
             "stop": s.stop, "step": s.step, "algorithm": s.algorithm,
             "components": {n: c.fmu for n, c in s.components.items()},
             "parameters": {n: {k: (v if isinstance(v, (bool, str)) else float(v))

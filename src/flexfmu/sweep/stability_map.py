@@ -7,15 +7,19 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.sweep.axes import _fmt
+from flexfmu import thesis
+from flexfmu.sweep.axes import value_key
 
 #: the thesis' two stability statements (6.2) and this project's limits (chapter 6, README)
-THESIS_POINTS = {"thesis: converges at K = 0.4 (c = 0.606)": (0.4, 0.606),
-                 "thesis: converges at c = 0.18 (K = 83.9)": (83.9, 0.18)}
+THESIS_POINTS = {
+    f"thesis: converges at K = {thesis.K_STABLE_PRINTED:g} (c = {thesis.C_PRINTED:g})":
+        (thesis.K_STABLE_PRINTED, thesis.C_PRINTED),
+    f"thesis: converges at c = {thesis.C_STABLE_PRINTED:g} (K = {thesis.K_MEASURED:g})":
+        (thesis.K_MEASURED, thesis.C_STABLE_PRINTED)}
 
 
 PROJECT_LIMITS = {"flexfmu: lowest K = 1.71 (c = 0.606)": (1.71, 0.606),
-                  "flexfmu: lowest c = 0.0017 (K = 83.9)": (83.9, 0.0017)}
+                  f"flexfmu: lowest c = 0.0017 (K = {thesis.K_MEASURED:g})": (thesis.K_MEASURED, 0.0017)}
 
 
 _COLOURS = {"converged": "#2ca02c", "ok": "#2ca02c", "not converged": "#ff7f0e",
@@ -51,25 +55,24 @@ def plot_map(rows, axes, path: Path, title: str = "") -> Path:
     grey error, white not run. With more axes each cell shows the fraction of
     converged points over the others. For K x c of the flexible airframe the
     thesis' two points and the project's limits are marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
+
+    from flexfmu.plotting import pyplot
+    plt = pyplot()
 
     ax_x = axes[0]
     ax_y = axes[1] if len(axes) > 1 else None
     xs = sorted(ax_x.values)
     ys = sorted(ax_y.values) if ax_y else [0.0]
-    xi = {_fmt(v): i for i, v in enumerate(xs)}
-    yi = {_fmt(v): i for i, v in enumerate(ys)}
+    xi = {value_key(v): i for i, v in enumerate(xs)}
+    yi = {value_key(v): i for i, v in enumerate(ys)}
     cats = list(_COLOURS)
     good = np.zeros((len(ys), len(xs)))
     total = np.zeros((len(ys), len(xs)))
     cat = np.full((len(ys), len(xs)), np.nan)
     for r in rows:
-        i = xi[_fmt(float(r[ax_x.key]))]
-        j = yi[_fmt(float(r[ax_y.key]))] if ax_y else 0
+        i = xi[value_key(float(r[ax_x.key]))]
+        j = yi[value_key(float(r[ax_y.key]))] if ax_y else 0
         total[j, i] += 1
         good[j, i] += r["status"] in ("converged", "ok")
         cat[j, i] = cats.index(r["status"])
