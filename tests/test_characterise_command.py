@@ -160,7 +160,7 @@ def _cell(line, i, text):
 
 
 @pytest.mark.parametrize("edit,msg", [
-    (lambda lines: lines[:5] + [_cell(lines[5], 1, "nan")] + lines[6:], r"row 5, column 'force'.*not a finite"),
+    (lambda lines: lines[:5] + [_cell(lines[5], 1, "nan")] + lines[6:], r"row 5, column 'force'.*is not finite"),
     (lambda lines: [lines[0].replace("voltage", "volts")] + lines[1:], r"column 'voltage'.*not found"),
     (lambda lines: lines[:3] + [lines[2]] + lines[3:], r"row 3, column 'time'.*does not increase"),
 ])

@@ -518,7 +518,7 @@ RIG = 'setup = "flight"\nairframe = "flexible"\n'
     (GOOD.replace("u1,u2", "a,b"), RIG, ["no input columns", "u1 and u2"]),
     (GOOD.replace(",x,z,phi", ",p,q,r"), RIG, ["no output columns"]),
     (GOOD.replace("0.005,1805", "0.004,1805"), RIG, ["row 6", "does not increase"]),
-    (GOOD.replace("0.003,1805,1805,1", "0.003,nan,1805,1"), RIG, ["row 4", "'u1'", "not a finite number"]),
+    (GOOD.replace("0.003,1805,1805,1", "0.003,nan,1805,1"), RIG, ["row 4", "'u1'", "is not finite"]),
     (GOOD, RIG.replace("flexible", "wobbly"), ["airframe = 'wobbly' unknown"]),
     (GOOD, RIG + "airframe_parameters = { mass = 2.0 }\n", ["mass is not an airframe parameter"]),
     (GOOD, RIG + "airframe_parameters = { m_b = -1.0 }\n", ["m_b = -1.0 must be > 0"]),

@@ -59,7 +59,7 @@ def test_sensor_table_overrides(tmp_path):
 @pytest.mark.parametrize("csv, toml, words", [
     ("t,F\n0,1\n1,2\n", BENCH_TOML, ["column 'V'", "not found"]),
     ("t,F,V\n0,1,0\n0,2,0\n", BENCH_TOML, ["row 2", "'t'", "does not increase"]),
-    ("t,F,V\n0,1,0\n1,nan,0\n", BENCH_TOML, ["row 2", "'F'", "not a finite number"]),
+    ("t,F,V\n0,1,0\n1,nan,0\n", BENCH_TOML, ["row 2", "'F'", "is not finite"]),
     ("t,F,V\n0,1,0\n1,,0\n", BENCH_TOML, ["row 2", "'F'", "empty cell"]),
     ("t,F,V\n0,1,0\n1,x,0\n", BENCH_TOML, ["row 2", "'F'", "not a number"]),
     ("t,F,V\n0,1,0\n1,2,0\n", BENCH_TOML.replace('"bench"', '"wind"'), ["setup", "'wind'", "unknown"]),

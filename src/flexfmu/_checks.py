@@ -35,17 +35,23 @@ def scalar(name: str, value, *, positive: bool = False, nonneg: bool = False,
     return v
 
 
-def parse_number(text: str, where: str) -> float:
-    """A finite float from text (a CSV cell, a command-line value); ``where`` names it in the error."""
+def parse_number(text: str, where: str, *, shown: str | None = None, empty: str | None = None) -> float:
+    """A finite float from text (a CSV cell, a command-line value, an XML attribute), or a
+    one-line error: the one "text -> finite number" of the project.
+
+    ``where`` names the value; ``shown`` is how the value appears in the error (default
+    ``where = 'text'``) and ``empty`` the error for an empty text (default ``where is empty``).
+    """
     s = text.strip()
     if not s:
-        raise FlexError(f"{where} is empty")
+        raise FlexError(empty or f"{where} is empty")
+    label = shown or f"{where} = {s!r}"
     try:
         v = float(s)
     except ValueError:
-        raise FlexError(f"{where} = {s!r} is not a number") from None
+        raise FlexError(f"{label} is not a number") from None
     if not math.isfinite(v):
-        raise FlexError(f"{where} = {s!r} is not finite")
+        raise FlexError(f"{label} is not finite")
     return v
 
 

@@ -31,6 +31,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from flexfmu import unpack
+from flexfmu._checks import parse_number
 from flexfmu.cosim.system import Component, System, parameter_variables, validate
 from flexfmu.errors import FlexError
 from flexfmu.fmu.base import UNITS
@@ -195,13 +196,7 @@ def _float_attr(el: ET.Element, attr: str, default, where: str):
     text = el.get(attr)
     if text is None:
         return default
-    try:
-        v = float(text)
-    except ValueError:
-        raise FlexError(f"{where} {attr}={text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise FlexError(f"{where} {attr}={text!r} is not finite")
-    return v
+    return parse_number(text, f"{where} {attr}", shown=f"{where} {attr}={text!r}")
 
 
 def _value(p: ET.Element, where: str):

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfmu._checks import parse_number
 from flexfmu._toml import toml_value
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam
@@ -133,16 +134,8 @@ def column(path: Path, header: list[str], rows: list[list[str]], name: str, what
         pass
     out = np.empty(len(rows))            # the slow path finds the row and says what is wrong
     for i, r in enumerate(rows):
-        cell = r[j].strip() if j < len(r) else ""
-        if cell == "":
-            raise FlexError(f"{path}: row {i + 1}, column {name!r}: empty cell")
-        try:
-            v = float(cell)
-        except ValueError:
-            raise FlexError(f"{path}: row {i + 1}, column {name!r}: {cell!r} is not a number") from None
-        if not math.isfinite(v):
-            raise FlexError(f"{path}: row {i + 1}, column {name!r}: {cell} is not a finite number")
-        out[i] = v
+        at, cell = f"{path}: row {i + 1}, column {name!r}", (r[j].strip() if j < len(r) else "")
+        out[i] = parse_number(cell, at, shown=f"{at}: {cell!r}", empty=f"{at}: empty cell")
     return out
 
 
