@@ -1,11 +1,11 @@
-"""Benchmarks of issue 5: what the FMU boundary, the master and the workers cost.
+"""Benchmarks: what the FMU boundary, the master and the workers cost.
 
     .venv/bin/python benchmarks/bench_cosim.py            # full size (about 5 min on 2 cores)
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
 
-It prints a table of wall times and ratios (not pass/fail; the aims of the
-issue are printed next to them):
+It prints a table of wall times and ratios (not pass/fail; the aims are
+printed next to them):
 
 (a) T3 flexible (Trajectory -> Controller -> Rotors -> FlexibleAirframe, the
     flight loop of orchestration/systems/traj3.toml without its sensor and

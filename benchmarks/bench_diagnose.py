@@ -1,13 +1,13 @@
-"""Benchmark: time to diagnose a bench record (issue 4, item 7). Prints times and ratios, asserts nothing.
+"""Benchmark: time to diagnose a bench record. Prints times and ratios, asserts nothing.
 
-A record of ``--length`` seconds at ``--rate`` Hz (default 60 s at 1 kHz: the issue's size) with a
+A record of ``--length`` seconds at ``--rate`` Hz (default 60 s at 1 kHz) with a
 creep effect on the thesis' stair is made with the library chain, written in the measured-data
 format, and diagnosed like ``flexfmu diagnose`` does: read, vectorised fits of every candidate,
 baseline and extended co-simulation through the FMUs, plots and report. Each phase is timed.
 
     python benchmarks/bench_diagnose.py            # 60 s at 1 kHz
     python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
-    python benchmarks/bench_diagnose.py --length 160 --rate 10000   # 1.6 M samples (issue 11, 7)
+    python benchmarks/bench_diagnose.py --length 160 --rate 10000   # 1.6 M samples
     python benchmarks/bench_diagnose.py --pair     # hysteresis + creep: the pair search runs in full
 
 It also prints the time per record second and per sample: a long, fast record is decimated to
@@ -93,7 +93,7 @@ def main(argv=None) -> int:
           f"{out['fmu_runs_s'] / (2 * out['fmu_steps']) * 1e6:.0f} us per macro step")
     print(f"  residual diagnostics (part of report): {out['residuals_s']:.2f} s "
           f"(target under 1 s on one core -> ratio {out['residuals_s']:.2f})")
-    aim = 30.0 if args.pair else 60.0       # issue 10: a 60 s, 1 kHz record with pairs under 30 s
+    aim = 30.0 if args.pair else 60.0       # a 60 s, 1 kHz record with pairs: under 30 s
     print(f"  target: under {aim:.0f} s on this 2-core machine -> ratio total / {aim:.0f} s = "
           f"{out['total_s'] / aim:.2f}")
     out["s_per_record_second"] = out["total_s"] / args.length

@@ -1,4 +1,4 @@
-"""Hit rates of `diagnose` on independent-generator records (issue 10 items 2-4). Prints, asserts nothing.
+"""Hit rates of `diagnose` on independent-generator records. Prints, asserts nothing.
 
 Every single cause (gain, offset_drift, delay, nonlinearity, hysteresis, creep), every pair a bench
 profile can show (hysteresis+creep on the stair, gain+delay on the sweep, offset_drift+hysteresis

@@ -1,4 +1,4 @@
-"""Spread of the fitted hinge stiffness from noise alone (issue 13). Prints, asserts nothing.
+"""Spread of the fitted hinge stiffness from noise alone. Prints, asserts nothing.
 
 One dithered flight of the independent flexible simulator in ``tests/test_flight_diagnosis.py``
 (K = 0.6 x 83.9, the test's soft flight), recorded ``--seeds`` times with fresh noise of the

@@ -25,6 +25,7 @@ from flexfmu.analysis import plots
 from flexfmu.cosim.scenario import Options, run, try_run
 from flexfmu.flight.flexible import hover_equilibrium
 from flexfmu.flight.params import C_CONSISTENT, C_THESIS, FlexibleParams
+from flexfmu.thesis import K_MEASURED
 
 THESIS = {"hover_thrust_sum_N": 4.5126, "K_min": 0.4, "c_min": 0.18,
           "thrust_map_error_percent": 0.5, "max_position_diff_percent": 0.01,
@@ -84,8 +85,8 @@ def main(argv=None):
         r, err = try_run("traj3", Options(airframe="flexible", stop=args.stop, **kw))
         return flight.converged(r), r
 
-    k_min, k_fail, k_runs = bisect(lambda K: t3_ok(K=K, c=C_THESIS), 0.05, 83.9, iters, "K bisection")
-    c_min, c_fail, c_runs = bisect(lambda c: t3_ok(K=83.9, c=c), 1e-5, C_THESIS, iters, "c bisection")
+    k_min, k_fail, k_runs = bisect(lambda K: t3_ok(K=K, c=C_THESIS), 0.05, K_MEASURED, iters, "K bisection")
+    c_min, c_fail, c_runs = bisect(lambda c: t3_ok(K=K_MEASURED, c=c), 1e-5, C_THESIS, iters, "c bisection")
     report["stability_T3"] = {
         "K_min_converging_at_c_0.606": k_min, "K_highest_failing": k_fail,
         "c_min_converging_at_K_83.9": c_min, "c_highest_failing": c_fail,
@@ -96,7 +97,7 @@ def main(argv=None):
     plots.stability_runs({f"K = {k_min:.3g}": k_runs.get(k_min) or t3_ok(K=k_min, c=C_THESIS)[1],
                           f"K = {k_fail:.3g} (fails)": k_runs.get(k_fail)},
                          out / "traj3_lowest_K.png", "T3 at the lowest stiffness (Fig. 6.11)")
-    plots.stability_runs({f"c = {c_min:.3g}": c_runs.get(c_min) or t3_ok(K=83.9, c=c_min)[1],
+    plots.stability_runs({f"c = {c_min:.3g}": c_runs.get(c_min) or t3_ok(K=K_MEASURED, c=c_min)[1],
                           f"c = {c_fail:.3g} (fails)": c_runs.get(c_fail)},
                          out / "traj3_lowest_c.png", "T3 at the lowest damping (Fig. 6.12)")
 

@@ -1,4 +1,4 @@
-"""Hysteresis compensation (issue 12.4): the compensator ``flexfmu diagnose`` identifies from one
+"""Hysteresis compensation: the compensator ``flexfmu diagnose`` identifies from one
 bench record, co-simulated (the HysteresisCompensator FMU) on records not used for the fit.
 
     python orchestration/hysteresis_compensation.py --out out/hysteresis-compensation

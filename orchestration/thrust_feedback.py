@@ -1,4 +1,4 @@
-"""Thrust feedback in flight (issue 12.5): T3 with and without the inner loop on the observed thrust.
+"""Thrust feedback in flight: T3 with and without the inner loop on the observed thrust.
 
     python orchestration/thrust_feedback.py --out out/thrust-feedback [--stop 10] [--jobs 2]
 

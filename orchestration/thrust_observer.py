@@ -1,4 +1,4 @@
-"""Thrust observer in flight (issue 12.3): estimated vs true thrust on T1-T3 and T3 with rotor faults.
+"""Thrust observer in flight: estimated vs true thrust on T1-T3 and T3 with rotor faults.
 
     python orchestration/thrust_observer.py --out out/thrust-observer [--stop 10] [--jobs 2]
     python orchestration/thrust_observer.py --budget --out out/thrust-observer-budget

@@ -1,4 +1,4 @@
-"""Diagnose every real thrust-stand record as a rotor measurement (issue 4, item 8).
+"""Diagnose every real thrust-stand record as a rotor measurement.
 
 For each ``<motor><prop>_<battery>.csv`` of the data folder (default
 ``../shared/data/thrust-stand``, RC Benchmark 1520 stand, MIT licence) this

@@ -1,4 +1,4 @@
-"""Issue 11, class 6: what README says about soft hinges is what the code does, and a flight
+"""What docs/chapter6.md says about soft hinges is what the code does, and a flight
 that does not converge says why on stderr."""
 from __future__ import annotations
 

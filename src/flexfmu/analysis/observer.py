@@ -1,4 +1,4 @@
-"""Thrust observer and thrust feedback in flight (issue 12 items 3 and 5).
+"""Thrust observer and thrust feedback in flight.
 
 * :func:`flight_system`: a shipped ``traj<n>_observer`` system with a rotor fault
   (:data:`FAULTS`) and, optionally, the ControllerThrustFeedback closing the loop on the

@@ -1,4 +1,4 @@
-"""The hysteresis compensator a bench diagnosis identifies (issue 12.4, thesis 7.3.2).
+"""The hysteresis compensator a bench diagnosis identifies (thesis 7.3.2).
 
 When :func:`flexfmu.diagnosis.diagnose.run_diagnosis` names ``hysteresis`` (alone or in a pair),
 :func:`write` puts into its output folder

@@ -51,7 +51,7 @@ S its separation from the best other cause (not one containing it):
 largest improvement as a fraction of the significance threshold.
 ``score`` in the ranking is the held-out gain 1 - rmse_c / rmse_0.
 
-Then (issue 10, docs/diagnosis.md): :func:`signatures` tells hysteresis from creep (holds
+Then (docs/diagnosis.md): :func:`signatures` tells hysteresis from creep (holds
 relax or not, the loop's area against the rate, the harmonics of a one-tone loop); a second
 effect is searched greedily (:func:`flexfmu.diagnosis.candidates.fit_pair`, the best second
 given the first, counted only if significant on held-out data given it; cause ``a+b`` with
@@ -284,7 +284,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, n_h)
     extras = {"significance_threshold_mse": thr, "readout": acq.as_json(),
               "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride}
-    # item 2: what the holds and the rates say about hysteresis against creep
+    # hysteresis or creep: what the holds and the rates say about hysteresis against creep
     from flexfmu.diagnosis.residuals import diagnostics
     diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
     sigs = signatures(m.t, m.u, m.y - base_rec, sigma, diag0)
@@ -309,7 +309,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         cause = pref                         # the signature's choice between the two
     if cause != "none":
         conf = _confidence(mse0, mses, cause, sigma2)
-    # item 3: a second effect, greedy: the best second given the first, if significant given it
+    # two effects: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
     pair_rows = []
@@ -373,7 +373,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             mse_final = mse12
             extras["contributions"] = {k: float(v) for k, v in contrib.items()}
             conf = _confidence(mse0, mses, cause, sigma2)
-    # item 4: the baseline misses by more than noise, but nothing removes half of the excess
+    # unexplained: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
     best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
     if excess > max(thr, UNEXPLAINED_EXCESS * sigma2) and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
@@ -696,7 +696,7 @@ def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots:
                 pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause,
                                                        excluded=d.excluded))
             report.write_report(tmp / "report.md", result, diag, pngs, m.name)
-        if m.setup == "bench":               # issue 12.4: the hysteresis compensator, if named
+        if m.setup == "bench":               # the hysteresis compensator, if named
             from flexfmu.diagnosis import compensator
             comp = compensator.write(d, tmp)
             if comp:

@@ -7,7 +7,7 @@ to leave out of the fits and of the scoring, with one finding per problem in
 the ``diagnosis.json`` form ``{"rows": [...], "what": ..., "treated": ...}``
 (rows 1-based, as in the CSV).
 
-Two problems are recognised (issue 10, item 5):
+Two problems are recognised:
 
 * **speed reads ~0 while the thrust shows the motor spinning**: the speed is
   below :data:`ZERO_SPEED_FRAC` of the record's top speed and the thrust is

@@ -4,7 +4,7 @@ Run ``python -m flexfmu.flight.derive`` to regenerate ``_flexible_eom.py``; the
 generated file is committed so that no FMU derives at start-up. A test
 re-derives and checks the committed file is up to date.
 
-Model (thesis Eqs. 3.37-3.45, read with Table 6.1 as the issue says):
+Model (thesis Eqs. 3.37-3.45, read with Table 6.1):
 
 * generalised coordinates q = (x, z, phi, beta1, beta2) (Eq. 3.38);
 * body: mass ``m_b``, inertia ``J_b`` about its centre ``p = (x, z)``;

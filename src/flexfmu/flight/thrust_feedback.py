@@ -1,4 +1,4 @@
-"""Inner thrust loop on the observed thrust (issue 12.5): the controller of 3.5.1 allocates
+"""Inner thrust loop on the observed thrust: the controller of 3.5.1 allocates
 thrusts with its rigid model, and this loop makes the delivered thrust track them.
 
 For each rotor, with the allocated thrust ``f_a`` (:func:`flexfmu.flight.controller.allocate`)

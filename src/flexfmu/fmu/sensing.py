@@ -504,7 +504,7 @@ class ForceProfileSlave(StepperSlave):
 
 
 # ------------------------------------------------------------------ playback, propeller bench
-# (Playback, PlaybackCommand, PropellerRotors; appended for issue 3)
+# (Playback, PlaybackCommand, PropellerRotors)
 
 class _PlaybackSlave(StepperSlave):
     """A CSV column played back (:class:`flexfmu.sensing.playback.Player`): every output is

@@ -10,7 +10,7 @@ import numpy as np
 from flexfmu import thesis
 from flexfmu.sweep.axes import value_key
 
-#: the thesis' two stability statements (6.2) and this project's limits (chapter 6, README)
+#: the thesis' two stability statements (6.2) and this project's limits (docs/chapter6.md)
 THESIS_POINTS = {
     f"thesis: converges at K = {thesis.K_STABLE_PRINTED:g} (c = {thesis.C_PRINTED:g})":
         (thesis.K_STABLE_PRINTED, thesis.C_PRINTED),

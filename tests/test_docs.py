@@ -1,0 +1,123 @@
+"""The README is a short front door and the docs are findable: its links and anchors resolve,
+its commands table names every command and scenario script, every docs page is listed in
+docs/index.md and opens with what it answers, and no issue or work-item number is left in
+the product (code, messages, systems, docs)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+README = ROOT / "README.md"
+
+#: where the product's text lives: the package, the FMU wrappers, systems, scripts, docs, CI
+PRODUCT = [ROOT / "src", ROOT / "fmus", ROOT / "orchestration", ROOT / "benchmarks", DOCS,
+           ROOT / "ci", ROOT / ".ci", README, ROOT / "pyproject.toml"]
+SUFFIXES = {".py", ".md", ".toml", ".sh", ""}
+#: "issue 12", "issues 3-5", "issue #4", "item 3", "items 2-4" (a tracker's numbering)
+TRACKER = re.compile(r"\bissues?\s*#?\d|\bitems?\s+\d", re.I)
+
+
+def _product_files():
+    for p in PRODUCT:
+        files = [p] if p.is_file() else sorted(q for q in p.rglob("*") if q.is_file())
+        for f in files:
+            generated = any(part.endswith(".egg-info") or part in ("__pycache__", "build", "dist")
+                            for part in f.parts)
+            if f.suffix in SUFFIXES and not generated:
+                yield f
+
+
+def test_no_tracker_numbers_in_the_product():
+    hits = []
+    for f in _product_files():
+        try:
+            text = f.read_text()
+        except UnicodeDecodeError:
+            continue
+        for n, line in enumerate(text.splitlines(), 1):
+            if TRACKER.search(line):
+                hits.append(f"{f.relative_to(ROOT)}:{n}: {line.strip()[:80]}")
+    assert not hits, "issue/item numbers in the product:\n" + "\n".join(hits)
+
+
+@pytest.mark.parametrize("line, hit", [("see issue 12.4", True), ("(issue #3)", True),
+                                       ("issues 10-12", True), ("items 2-4", True),
+                                       ("an issue with the rig", False), ("item (a)", False)])
+def test_tracker_pattern(line, hit):
+    assert bool(TRACKER.search(line)) is hit
+
+
+def test_readme_is_short():
+    n = len(README.read_text().splitlines())
+    assert n <= 200, f"README.md has {n} lines; the front door holds at most about 200"
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    s = heading.strip().lower()
+    s = re.sub(r"[^\w\- ]", "", s)
+    return s.replace(" ", "-")
+
+
+def _anchors(md: Path) -> set[str]:
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+\s+(.*)$", md.read_text(), re.M)}
+
+
+def _links(md: Path):
+    for target in re.findall(r"\]\(([^)\s]+)\)", md.read_text()):
+        if not re.match(r"[a-z]+://", target):
+            yield target
+
+
+@pytest.mark.parametrize("md", [README, *sorted(DOCS.glob("*.md"))], ids=lambda p: p.name)
+def test_relative_links_and_anchors_resolve(md):
+    bad = []
+    for target in _links(md):
+        path, _, anchor = target.partition("#")
+        dest = (md.parent / path).resolve() if path else md
+        if not dest.exists():
+            bad.append(target)
+        elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+            bad.append(target)
+    assert not bad, f"{md.name}: links that do not resolve: {bad}"
+
+
+def test_slug_is_githubs():
+    assert _slug("Recorded flights: worked example and tests") == "recorded-flights-worked-example-and-tests"
+    assert _slug("All 96 real thrust-stand records") == "all-96-real-thrust-stand-records"
+
+
+def test_readme_commands_table_names_every_command_and_script():
+    text = README.read_text()
+    table = text[text.index("## Commands"):]
+    table = table[: table.index("\n## ", 5)]
+    commands = sorted(p.stem.replace("_", "-") for p in (ROOT / "src/flexfmu/commands").glob("*.py")
+                      if p.name != "__init__.py")
+    missing = [c for c in commands if f"`flexfmu {c}" not in table]
+    scripts = sorted(p.name for p in (ROOT / "orchestration").glob("*.py") if p.name != "swap_sensor.py")
+    missing += [s for s in scripts if f"orchestration/{s}" not in table]
+    assert not missing, f"README commands table lacks {missing}"
+    assert "<!-- new features:" in table          # the place the new features' rows go
+
+
+def test_index_lists_every_page_and_every_page_says_what_it_answers():
+    index = (DOCS / "index.md").read_text()
+    pages = sorted(p.name for p in DOCS.glob("*.md") if p.name != "index.md")
+    assert [p for p in pages if f"({p})" not in index] == []
+    for p in sorted(DOCS.glob("*.md")):
+        head = p.read_text().split("\n")[:6]
+        assert head[0].startswith("# "), f"{p.name}: no title"
+        assert any(line.startswith("This page answers") for line in head), \
+            f"{p.name}: the page must open with what it answers ('This page answers: ...')"
+
+
+def test_readme_picture_is_committed_png():
+    text = README.read_text()
+    imgs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
+    assert len(imgs) == 1, imgs                   # one picture of the main job
+    png = ROOT / imgs[0]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
