@@ -233,3 +233,32 @@ def test_pyproject_packages_are_the_tree():
         folder = ROOT / cfg["package-dir"].get(pkg, "src/" + pkg.replace(".", "/"))
         for g in globs:
             assert list(folder.glob(g)), f"{pkg}: {g} matches nothing"
+
+
+#: the thesis numbers that must be written once (in flexfmu/thesis.py): value -> name there
+THESIS_NUMBERS = {83.9: "K_MEASURED", 21.3: "FN_MEASURED", 0.1094: "LOGDEC_MEASURED",
+                  0.606: "C_PRINTED", -104.8: "NOISE_DB", 288.48: "K_DESIGN2", 6209.0: "K_REQUIRED"}
+
+
+def _literals(source: str) -> set[float]:
+    out = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub) \
+                and isinstance(node.operand, ast.Constant) and isinstance(node.operand.value, float):
+            out.add(-node.operand.value)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, float):
+            out.add(node.value)
+    return out
+
+
+def test_thesis_numbers_are_written_once():
+    """83.9 and the other printed thesis numbers appear as a number only in flexfmu/thesis.py
+    (text in docstrings and comments is free); the code takes them from there."""
+    from flexfmu import thesis
+    for value, name in THESIS_NUMBERS.items():
+        assert getattr(thesis, name) == value and name in thesis.SOURCES
+    files = [p for p in SRC.rglob("*.py") if p.name != "thesis.py"]
+    files += list((ROOT / "fmus").glob("*.py")) + list((ROOT / "orchestration").glob("*.py"))
+    found = sorted((str(p.relative_to(ROOT)), v) for p in files for v in _literals(p.read_text()) & set(THESIS_NUMBERS))
+    assert not found, f"thesis numbers typed outside flexfmu/thesis.py: {found}"
+    assert _literals("x = -104.8\ny = f(83.9)") == {104.8, -104.8, 83.9}

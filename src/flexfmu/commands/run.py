@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+from flexfmu import thesis
 from flexfmu._checks import option
 from flexfmu.cosim.scenario import AIRFRAMES, Options, fly
 from flexfmu.outdir import check_target, output_dir
@@ -26,7 +27,9 @@ def register(sub):
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
                    help="swap the airframe FMU (default: as in the system file)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--K", type=option(positive=True), help="hinge stiffness [N m/rad] (flexible; default 83.9)")
+    p.add_argument("--K", type=option(positive=True),
+                   help=f"hinge stiffness [N m/rad] (flexible; default {thesis.K_MEASURED:g}, "
+                        "measured by a static load, thesis Sec. 5.2.2)")
     p.add_argument("--c", type=option(nonneg=True), help="hinge damping [N m s/rad] (flexible; thesis 0.606, "
                                            "consistent 0.0218)")
     p.add_argument("--rigid-set", choices=["equivalent", "thesis"], default="equivalent",

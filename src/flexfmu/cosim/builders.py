@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from flexfmu import thesis
 from flexfmu.cosim import loader, system
 from flexfmu.cosim.system import Component, System
 from flexfmu.errors import FlexError
@@ -223,7 +224,7 @@ def recorded_flight(scenario: str = "traj3", effects: dict | None = None, noise_
     for r in ("readout1", "readout2"):
         if r in s.components:
             p = s.components[r].parameters
-            par[f"{r}.noise_db"] = float(p.get("noise_db", -104.8)) + 20 * math.log10(noise_scale)
+            par[f"{r}.noise_db"] = float(p.get("noise_db", thesis.NOISE_DB)) + 20 * math.log10(noise_scale)
             par[f"{r}.seed"] = float(p.get("seed", 0)) + 100 * seed
     for k, v in (effects or {}).items():
         if k not in EFFECTS:

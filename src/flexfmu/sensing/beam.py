@@ -423,7 +423,7 @@ def stiffness_for_width(b: float, template: SensorDesign | None = None) -> float
 SNR_CONVENTIONS = ("zero_to_peak", "peak", "thesis")
 
 
-def dr_for_snr(snr_db: float = 25.0, noise_db: float = -104.8, excitation: float = 5.0,
+def dr_for_snr(snr_db: float = thesis.SNR_DB, noise_db: float = thesis.NOISE_DB, excitation: float = 5.0,
                convention: str = "zero_to_peak") -> dict:
     """|Delta R/R| at the maximum force needed for a target SNR over a noise level (Sec. 7.1).
 
@@ -457,7 +457,7 @@ def dr_for_snr(snr_db: float = 25.0, noise_db: float = -104.8, excitation: float
             "v_max": v_max, "dr": v_max * _dr_per_volt(excitation)}
 
 
-def design_for_snr(snr_db: float = 25.0, noise_db: float = -104.8, excitation: float = 5.0,
+def design_for_snr(snr_db: float = thesis.SNR_DB, noise_db: float = thesis.NOISE_DB, excitation: float = 5.0,
                    force: float = 12.0, convention: str = "zero_to_peak",
                    template: SensorDesign | None = None) -> dict:
     """Width b [m] and stiffness K [N m/rad] of the square design 2 reaching ``snr_db`` (Sec. 7.1)."""

@@ -67,7 +67,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from flexfmu import _checks
+from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
 
 _SAMPLE_TOL = 1e-9  # [sample periods] tolerance when deciding a sampling instant is reached
@@ -82,7 +82,7 @@ class ReadoutParams:
     sample_rate: float | None = 50.0  # [Hz] (50 Keithley, 10e3 scope); None = sample every time point
     adc_bits: int | None = 21        # ADC resolution [bit]; None = no quantisation
     adc_range: float = 0.1           # ADC full scale +- [V] at the ADC input
-    noise_db: float | None = -104.8  # white noise power 10*log10(V_rms^2) [dB re 1 V^2] at the bridge output; None = off
+    noise_db: float | None = thesis.NOISE_DB  # white noise power (Fig. 5.11) 10*log10(V_rms^2) [dB re 1 V^2] at the bridge output; None = off
     r_top: float = 108.5e3           # base resistance of the top gauge [ohm] (Table 4.5, design 2)
     r_bottom: float = 84.5e3         # base resistance of the bottom gauge [ohm] (Table 4.5, design 2)
     r_pot: float = 200e3             # balancing potentiometer [ohm] (Sec. 5.1)

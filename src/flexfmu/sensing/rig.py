@@ -71,7 +71,7 @@ MAX_SPEED = 90.0    # highest characterised speed [Hz] (Sec. 5.3)
 class ClampedArmParams:
     """Parameters of the clamped-arm rig (defaults: thesis design 2 measurements)."""
 
-    K: float = thesis.K_MEASURED          # hinge stiffness [N m/rad] (Sec. 5.2.2)
+    K: float = thesis.K_MEASURED          # hinge stiffness, measured by a static load [N m/rad] (Sec. 5.2.2)
     f_d: float = thesis.FN_MEASURED       # measured (damped) natural frequency [Hz] (Sec. 5.3)
     log_decrement: float = thesis.LOGDEC_MEASURED  # logarithmic decrement [-] (Sec. 5.3)
     lever: float = beam.lever_arm(beam.PRESETS["design2"])  # hinge -> force distance [m] (154.2 mm)

@@ -18,7 +18,7 @@ THESIS_POINTS = {
         (thesis.K_MEASURED, thesis.C_STABLE_PRINTED)}
 
 
-PROJECT_LIMITS = {"flexfmu: lowest K = 1.71 (c = 0.606)": (1.71, 0.606),
+PROJECT_LIMITS = {f"flexfmu: lowest K = 1.71 (c = {thesis.C_PRINTED:g})": (1.71, thesis.C_PRINTED),
                   f"flexfmu: lowest c = 0.0017 (K = {thesis.K_MEASURED:g})": (thesis.K_MEASURED, 0.0017)}
 
 
