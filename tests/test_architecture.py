@@ -262,3 +262,28 @@ def test_thesis_numbers_are_written_once():
     found = sorted((str(p.relative_to(ROOT)), v) for p in files for v in _literals(p.read_text()) & set(THESIS_NUMBERS))
     assert not found, f"thesis numbers typed outside flexfmu/thesis.py: {found}"
     assert _literals("x = -104.8\ny = f(83.9)") == {104.8, -104.8, 83.9}
+
+
+#: scripts still calling the command line, with their owner (the lead empties this at merge)
+SCRIPTS_CALLING_THE_CLI = {"orchestration/flight_diagnosis.py": "h-diagflight"}
+
+
+def test_scripts_call_the_library_not_the_command_line():
+    """Orchestration scripts and benchmarks use the library (``import flexfmu`` and the modules
+    of docs/architecture.md), never ``flexfmu.cli`` or a command's internals."""
+    bad = {}
+    for d in ("orchestration", "benchmarks"):
+        for p in sorted((ROOT / d).glob("*.py")):
+            name = f"{d}/{p.name}"
+            deps = set()
+            for node in ast.walk(ast.parse(p.read_text())):
+                if isinstance(node, ast.ImportFrom) and node.module:
+                    deps |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+                elif isinstance(node, ast.Import):
+                    deps |= {a.name for a in node.names}
+            used = sorted(m for m in deps if m.startswith(("flexfmu.cli", "flexfmu.commands")))
+            if used and name not in SCRIPTS_CALLING_THE_CLI:
+                bad[name] = used
+            if not used:
+                assert name not in SCRIPTS_CALLING_THE_CLI, f"{name} no longer needs its exception"
+    assert not bad, f"scripts importing the command line or a command: {bad}"

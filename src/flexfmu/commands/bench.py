@@ -19,9 +19,6 @@ from flexfmu.errors import FlexError
 from flexfmu.fmu.sensing import PROFILE_IDS
 from flexfmu.outdir import output_dir
 
-SENSOR_FMUS = builders.SENSOR_FMUS
-DEFAULT_STOP = builders.DEFAULT_STOP
-
 
 def register(sub):
     p = sub.add_parser(
@@ -32,7 +29,7 @@ def register(sub):
             "readout's sample instants) and DIR/NAME.toml."),
         epilog="Example: flexfmu bench --profile stair --sensor creep --out out/bench")
     p.add_argument("--profile", choices=PROFILE_IDS, default="sine", help="force profile (default sine)")
-    p.add_argument("--sensor", choices=list(SENSOR_FMUS), default="linear",
+    p.add_argument("--sensor", choices=list(builders.SENSOR_FMUS), default="linear",
                    help="strain-sensor variant (default linear)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--name", help="measurement name (default bench_<profile>_<sensor>)")
