@@ -1,1 +1,2 @@
-"""Analysis of results: flight numbers and plots (thesis chapter 6)."""
+"""Analysis of results: flight numbers, the thesis-style plots (chapters 5, 6) and co-simulated
+bench and flight records."""
