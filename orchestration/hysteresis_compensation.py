@@ -55,14 +55,14 @@ def bench_record(profile: str, seed: int, values: dict | None = None):
     """(time, force, voltage, compensated voltage) of a co-simulated bench record at the readout's
     50 Hz samples, a HysteresisCompensator FMU with the compensator file's ``values`` on the
     Readout (compensated voltage None without ``values``)."""
-    from flexfmu.cosim import builders, master, system
+    from flexfmu.cosim import builders, master
     from flexfmu.diagnosis import compensator
     s = builders.bench(profile, "hysteresis", seed=seed)
     if values is not None:
-        s.components["compensator"] = system.Component("compensator", "HysteresisCompensator",
-                                                       compensator.fmu_parameters(values))
-        s.connections.append(("compensator", "v_in", "readout", "v_out"))
-        s.record["compensated"] = ("compensator", "v_out")
+        s = builders.build(s, components={"compensator": ("HysteresisCompensator",
+                                                          compensator.fmu_parameters(values))},
+                           connections=[("compensator", "v_in", "readout", "v_out")],
+                           record={"compensated": ("compensator", "v_out")})
     r = master.simulate(s, record_every=20)
     t, F, v = (np.asarray(x) for x in (r.time, r["force"], r["voltage"]))
     return t, F, v, (np.asarray(r["compensated"]) if values is not None else None)
