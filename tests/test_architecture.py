@@ -287,3 +287,18 @@ def test_scripts_call_the_library_not_the_command_line():
             if not used:
                 assert name not in SCRIPTS_CALLING_THE_CLI, f"{name} no longer needs its exception"
     assert not bad, f"scripts importing the command line or a command: {bad}"
+
+
+#: files that still choose the matplotlib backend themselves, with their owner (emptied at merge)
+OWN_PLOT_SETUP = {"src/flexfmu/diagnosis/report.py": "h-diagbench",
+                  "src/flexfmu/diagnosis/flight.py": "h-diagflight",
+                  "orchestration/thrust_observer.py": "h-diagflight"}
+
+
+def test_one_plotting_setup():
+    """``matplotlib.use`` appears once, in flexfmu/plotting.py; everything else calls its ``pyplot()``."""
+    files = list(SRC.rglob("*.py")) + [p for d in ("orchestration", "benchmarks", "fmus")
+                                       for p in (ROOT / d).glob("*.py")]
+    found = {str(p.relative_to(ROOT)) for p in files if "matplotlib.use(" in p.read_text()}
+    assert found - set(OWN_PLOT_SETUP) == {"src/flexfmu/plotting.py"}
+    assert set(OWN_PLOT_SETUP) <= found, "an allow-list entry is no longer needed: remove it"
