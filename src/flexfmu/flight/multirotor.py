@@ -42,8 +42,10 @@ Fiberthex-like defaults (:data:`FIBERTHEX`), each with its source:
   the Rotors FMUs share one law);
 * drag-to-thrust ratio kappa = 0.02 m: assumed, the order of C_P D / (2 pi C_T) for a
   13 inch propeller (C_T ~ 0.1, C_P ~ 0.04); the thesis neglects drag torque (3.4.1);
-* thrust range 0.33 N (idle, 16 Hz, thesis 5.3) to 14 N (near the maximum of the
-  motor with this propeller, thesis 4.1.1).
+* thrust range 0 N (the planar controller's u_min = 0) to 14 N (near the maximum of the
+  motor with this propeller, thesis 4.1.1). With the bench motor's idle thrust 0.33 N
+  (16 Hz, thesis 5.3) as the lower limit the lateral-force cylinder at hover shrinks from
+  4.46 N to 4.12 N, less than the 4.26 N a 10 deg tilted hover (7.3.3's case) needs.
 """
 from __future__ import annotations
 
@@ -72,8 +74,10 @@ M_FIBERTHEX = 2.5
 M_BODY = M_FIBERTHEX - 6 * M_ARM
 #: body taken as a solid cylinder: radius (arm attachments) and height (assumed) [m]
 R_BODY, H_BODY = L_FIBERTHEX - ARM_LENGTH, 0.10
-#: thrust range of one rotor: idle (thesis 5.3: 0.33 N at 16 Hz) and maximum (4.1.1) [N]
-F_MIN, F_MAX = 0.33, 14.0
+#: thrust range of one rotor: none (the planar u_min = 0) and maximum (4.1.1) [N]
+F_MIN, F_MAX = 0.0, 14.0
+#: idle thrust of the bench motor (thesis 5.3: 0.33 N at 16 Hz) [N], an optional f_min
+F_IDLE = 0.33
 
 
 def _finite(name, v, positive=False, nonneg=False):
