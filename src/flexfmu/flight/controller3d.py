@@ -93,6 +93,11 @@ class PoseControllerParams:
             raise FlexError(f"controller parameter r_xy = {self.r_xy!r} must be finite")
 
 
+def _cross(a, b):
+    """a x b of two 3-vectors (numpy's cross costs ~60 us per call on 3-vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _hat(v):
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
@@ -113,7 +118,7 @@ def desired_attitude(F_d, R_r, r_xy: float):
     theta_max = min(math.asin(min(1.0, max(0.0, r_xy) / F)), THETA_MAX)
     if theta <= theta_max:
         return R_r
-    k = np.cross(b3, Fh)
+    k = _cross(b3, Fh)
     nk = float(np.linalg.norm(k))
     k = R_r[:, 0] if nk < 1e-12 else k / nk
     return _axis_angle(k, theta - theta_max) @ R_r
@@ -128,6 +133,7 @@ class PoseController:
         self.A = mr.allocation_matrix(p)
         self.A_pinv = np.linalg.pinv(self.A)
         self.r_xy = lateral_radius(p) if cp.r_xy < 0 else cp.r_xy
+        self.J = p.J
         self.u_min, self.u_max = p.f_min / p.c_f, p.f_max / p.c_f
 
     def wrench(self, ref, state):
@@ -154,8 +160,8 @@ class PoseController:
         Rt = R.T @ R_d
         w_dB = Rt @ w_d
         e_w = w - w_dB
-        J = p.J
-        M = J @ (-k.kr * e_R - k.kw * e_w) + np.cross(w, J @ w) - J @ (np.cross(w, w_dB) - Rt @ wd_d)
+        J = self.J
+        M = J @ (-k.kr * e_R - k.kw * e_w) + _cross(w, J @ w) - J @ (_cross(w, w_dB) - Rt @ wd_d)
         return F_B, M, R_d
 
     def allocate(self, ref, state):

@@ -49,6 +49,13 @@ MODELS = {
     "RotorsEffects": "rotors_effects.py",
     "Imu": "imu.py",
     "ThrustObserver": "thrust_observer.py",
+    "RigidHexarotor": "rigid_hexarotor.py",
+    "RigidQuadrotor": "rigid_quadrotor.py",
+    "HexarotorController": "hexarotor_controller.py",
+    "QuadrotorController": "quadrotor_controller.py",
+    "HexarotorRotors": "hexarotor_rotors.py",
+    "QuadrotorRotors": "quadrotor_rotors.py",
+    "PoseTrajectory": "pose_trajectory.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees
