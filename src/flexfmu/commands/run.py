@@ -22,7 +22,9 @@ def register(sub):
             "angle, bridge voltages). Unless --no-reference, the other airframe is flown too "
             "(DIR/reference.csv) for the comparison plots."),
         epilog="Example: flexfmu run traj3 --airframe flexible --out out/traj3")
-    p.add_argument("system", help="scenario name (traj1, traj2, traj3) or a system .toml/.ssp file")
+    p.add_argument("system", help="scenario name (traj1, traj2, traj3; the 3D hexarotor, "
+                   "hexarotor_rigid, hexarotor_hover_tilted, hexarotor_translation, quadrotor) "
+                   "or a system .toml/.ssp file")
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
                    help="swap the airframe FMU (default: as in the system file)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
@@ -58,9 +60,12 @@ def _progress(label):
 
 
 def run(args):
-    from flexfmu.analysis import flight, plots
+    from flexfmu.analysis import flight, flight3d, plots
+    from flexfmu.cosim import loader
     from flexfmu.flight.params import FlexibleParams
 
+    if flight3d.is_pose_system(loader.load(args.system)):
+        return run_pose(args)
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
                    step=args.step, stop=args.stop, algorithm=args.algorithm,
                    sensors=not args.no_sensors)
@@ -99,6 +104,49 @@ def run(args):
     if "sensors" in summ:
         line.update({f"hover_v{i}_V": summ["sensors"][f"arm{i}"]["hover_v_out_V"] for i in (1, 2)})
     print(json.dumps(line))
+    print(f"wrote {out}/results.csv, summary.json and plots")
+    if not summ["converged"]:
+        print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
+              file=sys.stderr)
+    return 0
+
+
+def run_pose(args):
+    """The 3D branch (a system with a PoseTrajectory, issue 20): fly it as it is (the airframe,
+    hinge and rigid-set options are the planar craft's), write results.csv, summary.json
+    (flexfmu.analysis.flight3d) and the 3D plots."""
+    from flexfmu.analysis import flight3d
+    from flexfmu.cosim import loader, master, scenario, system
+    from flexfmu.errors import FlexError
+
+    for k in ("airframe", "K", "c"):
+        if getattr(args, k) is not None:
+            raise FlexError(f"--{k} applies to the planar flight systems, not to the 3D {args.system}")
+    check_target(Path(args.out))
+    s = loader.load(args.system)
+    if args.no_sensors:
+        s = scenario.without_sensors(s)
+    for k in ("step", "stop", "algorithm"):
+        if getattr(args, k) is not None:
+            setattr(s, k, getattr(args, k))
+    system.validate(s, keys={k: f"--{k}" for k in ("step", "stop", "algorithm")
+                             if getattr(args, k) is not None})
+    cb, bar = _progress("3d")
+    try:
+        res = master.simulate(s, progress=cb)
+    finally:
+        bar.close()
+    out = Path(args.out)
+    name = Path(str(args.system)).stem
+    with output_dir(out, "run") as tmp:
+        res.write_csv(tmp / "results.csv")
+        summ = flight3d.summary(res)
+        summ["system"] = s.label
+        (tmp / "summary.json").write_text(json.dumps(summ, indent=2))
+        if not args.no_plots:
+            flight3d.write_plots(res, tmp, name)
+    print(json.dumps({k: summ[k] for k in ("airframe", "final_position_error_m",
+                                           "final_attitude_error_rad", "converged", "wall_time_s")}))
     print(f"wrote {out}/results.csv, summary.json and plots")
     if not summ["converged"]:
         print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
