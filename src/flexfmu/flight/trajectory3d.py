@@ -73,6 +73,9 @@ class PoseTrajectory:
         object.__setattr__(self, "_q_start", q_s)
         object.__setattr__(self, "_axis", k)
         object.__setattr__(self, "_theta", theta)
+        # the reference is constant outside the move: evaluated once
+        object.__setattr__(self, "_rest", (self._evaluate(self.t_start),
+                                           self._evaluate(self.t_start + self.duration)))
 
     @property
     def q_start(self) -> np.ndarray:
@@ -95,6 +98,14 @@ class PoseTrajectory:
 
     def evaluate(self, t: float) -> tuple:
         """The 19 reference values of :data:`OUTPUTS` at time t (floats)."""
+        tau = (float(t) - self.t_start) / self.duration
+        if tau <= 0.0:
+            return self._rest[0]
+        if tau >= 1.0:
+            return self._rest[1]
+        return self._evaluate(t)
+
+    def _evaluate(self, t: float) -> tuple:
         T = self.duration
         tau = (float(t) - self.t_start) / T
         s, ds, dds = (float(v) for v in shape(tau))
