@@ -1,0 +1,130 @@
+"""The 3D multirotor FMUs through fmpy against the library, the shipped systems on the
+project's master, ``flexfmu run hexarotor``, SSP export and libcosim."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import FmuRunner
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from flexfmu.cli import main
+from flexfmu.cosim import loader, master, ssp
+from flexfmu.flight import multirotor as mr
+from flexfmu.flight import trajectory3d as t3
+from flexfmu.flight.controller3d import PoseController, PoseControllerParams
+from flexfmu.flight.rigid3d import STATE, RigidMultirotor, output_names
+from flexfmu.flight.rotors import thrust_quadratic
+
+NEW = ("RigidHexarotor", "RigidQuadrotor", "HexarotorController", "QuadrotorController",
+       "HexarotorRotors", "QuadrotorRotors", "PoseTrajectory")
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_valid_with_units_and_descriptions(fmu_dir, name):
+    path = fmu_dir / f"{name}.fmu"
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            assert v.unit is not None or v.declaredType is not None, v.name
+
+
+def test_airframe_port_contract(fmu_dir):
+    md = read_model_description(str(fmu_dir / "RigidHexarotor.fmu"))
+    outs = [v.name for v in md.modelVariables if v.causality == "output"]
+    assert tuple(outs) == output_names(6)
+    ins = {v.name for v in md.modelVariables if v.causality == "input"}
+    assert ins == {f"f{i}" for i in range(1, 7)} | {"fx_ext", "fy_ext", "fz_ext", "mx_ext",
+                                                     "my_ext", "mz_ext"}
+
+
+def test_rigid_hexarotor_fmu_is_the_library(fmu_dir):
+    p = mr.FIBERTHEX
+    r = FmuRunner(fmu_dir / "RigidHexarotor.fmu", {"z0": 1.0, "roll0": 0.1, "wz0": 0.2})
+    lib = RigidMultirotor(p, position=(0, 0, 1), q=mr.euler_to_quat(0.1, 0, 0), omega=(0, 0, 0.2))
+    names = output_names(6)
+    rng = np.random.default_rng(3)
+    for k in range(100):
+        f = mr.hover_thrusts(p) * (1 + 0.2 * rng.standard_normal(6))
+        ext = (0.3, -0.2, 0.1, 0.01, 0.0, -0.02) if k > 50 else (0.0,) * 6
+        r.set(**{f"f{i + 1}": f[i] for i in range(6)},
+              **dict(zip(("fx_ext", "fy_ext", "fz_ext", "mx_ext", "my_ext", "mz_ext"), ext)))
+        lib.ext = ext
+        r.step(0.005)
+        lib.step(f, 0.005)
+        out = lib.outputs(f)
+        np.testing.assert_array_equal(r.get(*names), [out[n] for n in names])
+    assert abs(lib.state[0]) > 1e-3                      # the wrench moved it
+
+
+def test_controller_trajectory_and_rotors_fmus_are_the_library(fmu_dir):
+    kw = t3.SCENARIOS["manoeuvre"]
+    tr = t3.PoseTrajectory(**kw)
+    traj = FmuRunner(fmu_dir / "PoseTrajectory.fmu", kw)
+    for _ in range(500):
+        traj.step(0.01)
+        np.testing.assert_array_equal(traj.get(*t3.OUTPUTS), tr.evaluate(traj.t))
+    ctl_f = FmuRunner(fmu_dir / "HexarotorController.fmu")
+    rot_f = FmuRunner(fmu_dir / "HexarotorRotors.fmu")
+    ctl = PoseController(PoseControllerParams())
+    rng = np.random.default_rng(5)
+    for t in (0.5, 2.0, 3.3, 4.1):
+        ref = tr.evaluate(t)
+        st = np.array([0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0]) + 0.1 * rng.standard_normal(13)
+        st[6:10] /= np.linalg.norm(st[6:10])
+        ctl_f.set(**dict(zip(t3.OUTPUTS, ref)), **dict(zip(STATE, st)))
+        u, f = ctl.control((ref[0:3], ref[3:6], ref[6:9], ref[9:13], ref[13:16], ref[16:19]),
+                           (st[0:3], st[3:6], st[6:10], st[10:13]))
+        np.testing.assert_allclose(ctl_f.get(*[f"u{i}" for i in range(1, 7)]), u, rtol=1e-15)
+        np.testing.assert_allclose(ctl_f.get(*[f"f{i}_cmd" for i in range(1, 7)]), f, rtol=1e-15)
+        rot_f.set(**{f"u{i + 1}": u[i] for i in range(6)})
+        np.testing.assert_array_equal(rot_f.get(*[f"f{i}" for i in range(1, 7)]),
+                                      thrust_quadratic(u, mr.FIBERTHEX.c_f))
+
+
+def test_tilted_hover_system_on_the_master(fmu_dir):
+    r = master.simulate(loader.load("hexarotor_hover_tilted"), fmu_dir=fmu_dir)
+    e = np.sqrt(np.asarray(r["x"]) ** 2 + np.asarray(r["y"]) ** 2 + (np.asarray(r["z"]) - 1) ** 2)
+    assert e.max() < 1e-3
+    assert math.degrees(r["roll"][-1]) == pytest.approx(10.0, abs=0.01)
+    v = np.array([r[f"v_bridge{i}"][-1] for i in range(1, 7)])
+    v0 = np.array([r[f"v_bridge{i}"][0] for i in range(1, 7)])
+    np.testing.assert_allclose(v0, v0[0], rtol=1e-12)     # level hover: six equal arms
+    assert np.ptp(v) > 0.5 * v0[0]                        # tilted: the arms read very differently
+
+
+def test_run_hexarotor_command(tmp_path):
+    out = tmp_path / "hex"
+    assert main(["run", "hexarotor", "--out", str(out)]) == 0
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["converged"] is True
+    assert summ["final_position_error_m"] <= 0.02
+    assert summ["final_attitude_error_rad"] <= math.radians(1.0)
+    assert summ["wall_time_s"] > 0
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert {f"v{i}" for i in range(1, 7)} <= set(header)
+    for png in ("path_3d.png", "errors.png", "thrusts.png", "arm_voltages.png"):
+        assert (out / png).stat().st_size > 10_000
+
+
+def test_ssp_export_and_libcosim(fmu_dir, tmp_path):
+    pytest.importorskip("libcosimpy")
+    from flexfmu.cosim.libcosim import run_libcosim
+
+    s = loader.load("hexarotor_hover_tilted")
+    path = ssp.export_ssp(s, tmp_path / "hex.ssp")
+    back = loader.load(path)
+    assert set(back.components) == set(s.components) and len(back.connections) == len(s.connections)
+    stop = 2.0
+    lc = run_libcosim(path, stop=stop, record={c: f"airframe.{c}" for c in ("y", "roll", "moment1")})
+    s.stop, s.algorithm = stop, "jacobi"
+    ref = master.simulate(s, fmu_dir=fmu_dir)
+    n = min(len(lc["roll"]), len(ref["roll"]))
+    assert np.ptp(ref["roll"][:n]) > 0.05                 # it rolled
+    for c in ("y", "roll", "moment1"):
+        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * max(1.0, np.ptp(ref[c])))
