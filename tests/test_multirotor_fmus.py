@@ -96,6 +96,13 @@ def test_tilted_hover_system_on_the_master(fmu_dir):
     v0 = np.array([r[f"v_bridge{i}"][0] for i in range(1, 7)])
     np.testing.assert_allclose(v0, v0[0], rtol=1e-12)     # level hover: six equal arms
     assert np.ptp(v) > 0.5 * v0[0]                        # tilted: the arms read very differently
+    # the 3D IMU at the centre reads g rotated into the rolled body, plus its 20 mg biases
+    from flexfmu.sensing.imu3d import Imu3DParams
+    d, last = Imu3DParams(), np.asarray(r.time) >= 4.0
+    acc = [np.mean(np.asarray(r[f"acc_{k}"])[last]) for k in "xyz"]
+    th = math.radians(10.0)
+    np.testing.assert_allclose(acc, [d.acc_bias_x, d.g * math.sin(th) + d.acc_bias_y,
+                                     d.g * math.cos(th) + d.acc_bias_z], atol=3e-3)
 
 
 def test_run_hexarotor_command(tmp_path):

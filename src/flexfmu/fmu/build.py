@@ -56,6 +56,7 @@ MODELS = {
     "HexarotorRotors": "hexarotor_rotors.py",
     "QuadrotorRotors": "quadrotor_rotors.py",
     "PoseTrajectory": "pose_trajectory.py",
+    "Imu3D": "imu3d.py",
 }
 
 #: what is not bundled into an FMU: bytecode, and the shipped non-code trees

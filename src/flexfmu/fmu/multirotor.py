@@ -11,6 +11,8 @@ from flexfmu.flight.rotors import thrust_quadratic
 from flexfmu.flight.trajectory3d import OUTPUTS as TRAJ_OUTPUTS
 from flexfmu.flight.trajectory3d import PoseTrajectory
 from flexfmu.fmu.base import FlexSlave
+from flexfmu.fmu.sensing import StepperSlave
+from flexfmu.sensing.imu3d import Imu3DParams, Imu3DStepper
 
 #: craft parameter ports: name -> (unit, description)
 CRAFT_PORTS = {
@@ -271,3 +273,67 @@ class PoseTrajectorySlave(FlexSlave):
         self._update(self.time)
         return True
 
+
+
+class Imu3DSlave(StepperSlave):
+    """The 3D IMU (flexfmu.sensing.imu3d): accelerometer and gyro on the body at (r_x, r_y, r_z),
+    fed by a 3D airframe's attitude, rates and accelerations. Defaults: ICM-42688-P typical
+    values at 200 Hz; ``ideal`` drops noise and bias. Samples at the step ends, held between."""
+
+    inputs = ("qw", "qx", "qy", "qz", "wx", "wy", "wz", "ax", "ay", "az", "wx_dot", "wy_dot", "wz_dot")
+    outputs = ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = Imu3DParams()
+        for k in ("x", "y", "z"):
+            self.port(f"r_{k}", "parameter", "m", f"mounting point from the body centre along body {k}",
+                      getattr(d, f"r_{k}"))
+        self.port("acc_noise_density", "parameter", "m/s2/Hz0.5",
+                  "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))", d.acc_noise_density)
+        self.port("gyro_noise_density", "parameter", "rad/s/Hz0.5",
+                  "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", d.gyro_noise_density)
+        for k in ("x", "y", "z"):
+            self.port(f"acc_bias_{k}", "parameter", "m/s2",
+                      f"accelerometer bias, body {k} (ICM-42688-P zero-g offset 20 mg)",
+                      getattr(d, f"acc_bias_{k}"))
+        for k in ("x", "y", "z"):
+            self.port(f"gyro_bias_{k}", "parameter", "rad/s",
+                      f"gyro bias, body {k} (ICM-42688-P zero-rate offset 0.5 dps)",
+                      getattr(d, f"gyro_bias_{k}"))
+        self.port("sample_rate", "parameter", "Hz", "output data rate (12.5 Hz .. 32 kHz)", d.sample_rate)
+        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
+        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
+        self.flag("ideal", "no noise and no bias (the exact kinematics)", d.ideal)
+        units = ("1",) * 4 + ("rad/s",) * 3 + ("m/s2",) * 3 + ("rad/s2",) * 3
+        descs = ("attitude quaternion qw (body to world)", "attitude quaternion qx",
+                 "attitude quaternion qy", "attitude quaternion qz",
+                 "angular velocity about body x", "angular velocity about body y",
+                 "angular velocity about body z", "body centre acceleration x (world)",
+                 "body centre acceleration y (world)", "body centre acceleration z (world)",
+                 "angular acceleration about body x", "angular acceleration about body y",
+                 "angular acceleration about body z")
+        for k, u, ds in zip(self.inputs, units, descs):
+            self.port(k, "input", u, ds, 1.0 if k == "qw" else 0.0)
+        for k in ("x", "y", "z"):
+            self.port(f"acc_{k}", "output", "m/s2", f"specific force along body {k} at the mounting point")
+        for k in ("x", "y", "z"):
+            self.port(f"gyro_{k}", "output", "rad/s", f"measured body rate about {k}")
+        self.model = None
+
+    def imu_params(self) -> Imu3DParams:
+        if self.seed != round(self.seed):
+            from flexfmu.errors import FlexError
+            raise FlexError(f"seed must be an integer, got {self.seed}")
+        names = ("r_x", "r_y", "r_z", "acc_noise_density", "gyro_noise_density", "acc_bias_x",
+                 "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
+                 "sample_rate", "g")
+        return Imu3DParams(**{k: float(getattr(self, k)) for k in names},
+                           seed=int(round(self.seed)), ideal=bool(self.ideal))
+
+    def make_model(self):
+        return Imu3DStepper(self.imu_params())
+
+    def advance(self, t, dt):
+        v = self._in()
+        return self.model.step(t + dt, v[0:4], v[4:7], v[7:10], v[10:13])

@@ -1,0 +1,128 @@
+"""A 3D MEMS IMU on a multirotor body: three-axis accelerometer and gyro (issue 20).
+
+The 3D form of :mod:`flexfmu.sensing.imu` with the conventions of ``docs/multirotor-3d.md``
+(world z up, body FLU, q rotating body vectors into the world). The IMU sits at r (body
+axes) from the body centre, whose acceleration is a (world, the kinematic one), angular
+velocity w and angular acceleration w' (body). An accelerometer reads the specific force,
+acceleration minus gravity (0, 0, -g), in body axes:
+
+    acc = R(q)^T (a + g e_z) + w' x r + w x (w x r)
+    gyro = w
+
+(:func:`specific_force`): at hover acc = (0, 0, +g), in free fall 0. To each axis the sensor
+adds a constant bias and white noise of std density sqrt(rate / 2), sampled at
+``sample_rate`` and held in between (:class:`Imu3DStepper`), with the datasheet values of
+:mod:`flexfmu.sensing.imu` (TDK ICM-42688-P, DS-000347). Six standard normals per sample
+in the order (acc_x, acc_y, acc_z, gyro_x, gyro_y, gyro_z), from
+``numpy.random.default_rng(seed)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from flexfmu import _checks
+from flexfmu.errors import FlexError
+from flexfmu.sensing.imu import (
+    _SAMPLE_TOL,
+    ICM42688P_ACC_DENSITY,
+    ICM42688P_ACC_OFFSET,
+    ICM42688P_GYRO_DENSITY,
+    ICM42688P_GYRO_OFFSET,
+)
+
+_BIASES = ("acc_bias_x", "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+
+
+@dataclass(frozen=True)
+class Imu3DParams:
+    """A 3D MEMS IMU; defaults: ICM-42688-P (DS-000347) typical values, 200 Hz."""
+
+    r_x: float = 0.0                                  # mounting point, body x [m]
+    r_y: float = 0.0                                  # mounting point, body y [m]
+    r_z: float = 0.0                                  # mounting point, body z [m]
+    acc_noise_density: float = ICM42688P_ACC_DENSITY  # [m/s2/sqrt(Hz)] (70 ug/sqrt(Hz))
+    gyro_noise_density: float = ICM42688P_GYRO_DENSITY  # [rad/s/sqrt(Hz)] (2.8 mdps/sqrt(Hz))
+    acc_bias_x: float = ICM42688P_ACC_OFFSET          # [m/s2] (zero-g offset 20 mg)
+    acc_bias_y: float = ICM42688P_ACC_OFFSET          # [m/s2]
+    acc_bias_z: float = ICM42688P_ACC_OFFSET          # [m/s2]
+    gyro_bias_x: float = ICM42688P_GYRO_OFFSET        # [rad/s] (zero-rate offset 0.5 dps)
+    gyro_bias_y: float = ICM42688P_GYRO_OFFSET        # [rad/s]
+    gyro_bias_z: float = ICM42688P_GYRO_OFFSET        # [rad/s]
+    sample_rate: float = 200.0                        # output data rate [Hz] (the 5 ms step)
+    g: float = 9.81                                   # gravity of the simulation [m/s2]
+    seed: int = 0                                     # noise seed
+    ideal: bool = False                               # True: no noise and no bias
+
+    def __post_init__(self):
+        for n in ("r_x", "r_y", "r_z") + _BIASES:
+            _checks.scalar(n, getattr(self, n))
+        _checks.scalar("acc_noise_density", self.acc_noise_density, nonneg=True)
+        _checks.scalar("gyro_noise_density", self.gyro_noise_density, nonneg=True)
+        _checks.scalar("sample_rate", self.sample_rate, positive=True)
+        _checks.scalar("g", self.g, nonneg=True)
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
+
+    @property
+    def noise_std(self) -> np.ndarray:
+        """Per-sample noise std of the six axes: density * sqrt(rate / 2)."""
+        if self.ideal:
+            return np.zeros(6)
+        k = math.sqrt(self.sample_rate / 2.0)
+        return np.array([self.acc_noise_density * k] * 3 + [self.gyro_noise_density * k] * 3)
+
+    @property
+    def bias(self) -> np.ndarray:
+        return np.zeros(6) if self.ideal else np.array([getattr(self, n) for n in _BIASES])
+
+    def replace(self, **changes) -> "Imu3DParams":
+        return replace(self, **changes)
+
+
+def _rot(q):
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def specific_force(q, w, a, w_dot, r=(0.0, 0.0, 0.0), g: float = 9.81) -> np.ndarray:
+    """(acc_x, acc_y, acc_z) [m/s2]: the specific force in body axes at r (module docstring)."""
+    q = np.asarray(q, dtype=float)
+    R = _rot(q / np.linalg.norm(q))
+    w, a, w_dot, r = (np.asarray(v, dtype=float) for v in (w, a, w_dot, r))
+    return R.T @ (a + np.array([0.0, 0.0, g])) + np.cross(w_dot, r) + np.cross(w, np.cross(w, r))
+
+
+class Imu3DStepper:
+    """The IMU in time: ``step(t, q, w, a, w_dot)`` -> the six held readings. A sample is taken
+    at the first call at or after each instant t0 + n / sample_rate (t0 the first time seen)."""
+
+    def __init__(self, p: Imu3DParams = Imu3DParams()):
+        self.p = p
+        self.reset()
+
+    def reset(self) -> None:
+        self._rng = np.random.default_rng(int(self.p.seed))
+        self._t0 = None
+        self._n_last = -1.0
+        self._held = (0.0,) * 6
+        self._std = self.p.noise_std
+        self._bias = self.p.bias
+
+    def step(self, t: float, q, w, a, w_dot) -> tuple:
+        if self._t0 is None:
+            self._t0 = t
+        n = float(math.floor((t - self._t0) * self.p.sample_rate + _SAMPLE_TOL))
+        if n > self._n_last:
+            self._n_last = n
+            p = self.p
+            true = np.concatenate([specific_force(q, w, a, w_dot, (p.r_x, p.r_y, p.r_z), p.g),
+                                   np.asarray(w, dtype=float)])
+            y = true + self._bias + self._rng.standard_normal(6) * self._std
+            self._held = tuple(float(v) for v in y)
+        return self._held
