@@ -6,9 +6,11 @@
 
 It prints wall and CPU seconds (not pass/fail; the aim is printed next to them) of
 
-(a) ``orchestration/systems/hexarotor.toml`` as shipped (PoseTrajectory, HexarotorController,
-    HexarotorRotors, RigidHexarotor and six StrainSensor + Readout pairs: 16 FMUs, 5 ms step)
-    on the project's master (Gauss-Seidel). Aim: <= 5 s for 10 s of flight on 2 cores;
+(a) ``orchestration/systems/hexarotor.toml`` with the RigidHexarotor airframe (PoseTrajectory,
+    HexarotorController, HexarotorRotors, the airframe and six StrainSensor + Readout pairs:
+    16 FMUs, 5 ms step) on the project's master (Gauss-Seidel). Aim: <= 5 s for 10 s of
+    flight on 2 cores; when the file as shipped flies another airframe (the flexible one),
+    that flight is timed too (row ``shipped_<airframe>``);
 (b) the same without the sensors and readouts (4 FMUs);
 (c) the same flight loop (trajectory, controller, rotors, rigid airframe) as library calls
     in one Python loop, no FMU boundary and no sensors: what the models themselves cost.
@@ -42,8 +44,10 @@ def _timed(fn):
     return time.perf_counter() - w, time.process_time() - c, out
 
 
-def fmpy_flight(stop: float, sensors: bool):
+def fmpy_flight(stop: float, sensors: bool, airframe: str | None = "RigidHexarotor"):
     s = loader.load("hexarotor")
+    if airframe:
+        s.set_fmu("airframe", airframe)
     if not sensors:
         s = scenario.without_sensors(s)
     s.stop = stop
@@ -77,12 +81,17 @@ def main(argv=None):
     build_all(default_out())
     step = loader.load("hexarotor").step
     load0 = os.getloadavg()
+    shipped = loader.load("hexarotor").components["airframe"].fmu
     fmpy_flight(0.1, True)                       # warm-up: unzip, imports
+    fmpy_flight(0.1, True, None)
+    runs = [("a_fmpy_sensors", lambda: fmpy_flight(stop, True)),
+            ("b_fmpy_no_sensors", lambda: fmpy_flight(stop, False)),
+            ("c_library_loop", lambda: library_loop(stop, step))]
+    if shipped != "RigidHexarotor":
+        runs.insert(0, (f"shipped_{shipped}", lambda: fmpy_flight(stop, True, None)))
     best = {}
     for _ in range(rounds):
-        for key, fn in (("a_fmpy_sensors", lambda: fmpy_flight(stop, True)),
-                        ("b_fmpy_no_sensors", lambda: fmpy_flight(stop, False)),
-                        ("c_library_loop", lambda: library_loop(stop, step))):
+        for key, fn in runs:
             w, c, _ = _timed(fn)
             if key not in best or w < best[key][0]:
                 best[key] = (w, c)

@@ -87,8 +87,15 @@ def test_controller_trajectory_and_rotors_fmus_are_the_library(fmu_dir):
                                       thrust_quadratic(u, mr.FIBERTHEX.c_f))
 
 
+def _rigid(name):
+    """A shipped hexarotor system with the rigid airframe (whatever its SWAP line says)."""
+    s = loader.load(name)
+    s.set_fmu("airframe", "RigidHexarotor")
+    return s
+
+
 def test_tilted_hover_system_on_the_master(fmu_dir):
-    r = master.simulate(loader.load("hexarotor_hover_tilted"), fmu_dir=fmu_dir)
+    r = master.simulate(_rigid("hexarotor_hover_tilted"), fmu_dir=fmu_dir)
     e = np.sqrt(np.asarray(r["x"]) ** 2 + np.asarray(r["y"]) ** 2 + (np.asarray(r["z"]) - 1) ** 2)
     assert e.max() < 1e-3
     assert math.degrees(r["roll"][-1]) == pytest.approx(10.0, abs=0.01)
@@ -106,8 +113,15 @@ def test_tilted_hover_system_on_the_master(fmu_dir):
 
 
 def test_run_hexarotor_command(tmp_path):
+    """``flexfmu run`` on hexarotor.toml with the rigid airframe (the file as shipped may fly
+    the flexible one)."""
+    from flexfmu import resources
+
+    src = (resources.systems_dir() / "hexarotor.toml").read_text()
+    line = next(x for x in src.splitlines() if x.startswith('fmu = "') and "SWAP" in x)
+    (tmp_path / "hexarotor.toml").write_text(src.replace(line, 'fmu = "RigidHexarotor"'))
     out = tmp_path / "hex"
-    assert main(["run", "hexarotor", "--out", str(out)]) == 0
+    assert main(["run", str(tmp_path / "hexarotor.toml"), "--out", str(out)]) == 0
     summ = json.loads((out / "summary.json").read_text())
     assert summ["converged"] is True
     assert summ["final_position_error_m"] <= 0.02
@@ -123,7 +137,7 @@ def test_ssp_export_and_libcosim(fmu_dir, tmp_path):
     pytest.importorskip("libcosimpy")
     from flexfmu.cosim.libcosim import run_libcosim
 
-    s = loader.load("hexarotor_hover_tilted")
+    s = _rigid("hexarotor_hover_tilted")
     path = ssp.export_ssp(s, tmp_path / "hex.ssp")
     back = loader.load(path)
     assert set(back.components) == set(s.components) and len(back.connections) == len(s.connections)
