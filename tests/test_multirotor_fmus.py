@@ -137,15 +137,16 @@ def test_ssp_export_and_libcosim(fmu_dir, tmp_path):
     pytest.importorskip("libcosimpy")
     from flexfmu.cosim.libcosim import run_libcosim
 
-    s = _rigid("hexarotor_hover_tilted")
+    s = _rigid("hexarotor")
     path = ssp.export_ssp(s, tmp_path / "hex.ssp")
     back = loader.load(path)
     assert set(back.components) == set(s.components) and len(back.connections) == len(s.connections)
-    stop = 2.0
-    lc = run_libcosim(path, stop=stop, record={c: f"airframe.{c}" for c in ("y", "roll", "moment1")})
+    stop = 2.5
+    cols = ("x", "yaw", "moment1")
+    lc = run_libcosim(path, stop=stop, record={c: f"airframe.{c}" for c in cols})
     s.stop, s.algorithm = stop, "jacobi"
     ref = master.simulate(s, fmu_dir=fmu_dir)
-    n = min(len(lc["roll"]), len(ref["roll"]))
-    assert np.ptp(ref["roll"][:n]) > 0.05                 # it rolled
-    for c in ("y", "roll", "moment1"):
-        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * max(1.0, np.ptp(ref[c])))
+    n = min(len(lc["x"]), len(ref["x"]))
+    assert np.ptp(ref["x"][:n]) > 0.01 and np.ptp(ref["yaw"][:n]) > 0.01   # the manoeuvre began
+    for c in cols:
+        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * np.ptp(ref[c][:n]))
