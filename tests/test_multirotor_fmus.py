@@ -133,20 +133,27 @@ def test_run_hexarotor_command(tmp_path):
         assert (out / png).stat().st_size > 10_000
 
 
-def test_ssp_export_and_libcosim(fmu_dir, tmp_path):
+@pytest.mark.parametrize("name, stop, record", [
+    ("hexarotor", 2.5, {"x": "airframe.x", "yaw": "airframe.yaw", "moment1": "airframe.moment1",
+                        "v1": "readout1.v_bridge"}),
+    ("quadrotor", 2.5, {"x": "airframe.x", "yaw": "airframe.yaw", "moment1": "airframe.moment1"}),
+    ("hexarotor_hover_tilted", 2.0, {"roll": "airframe.roll", "acc_y": "imu.acc_y"}),
+])
+def test_ssp_export_and_libcosim(fmu_dir, tmp_path, name, stop, record):
     pytest.importorskip("libcosimpy")
     from flexfmu.cosim.libcosim import run_libcosim
 
-    s = _rigid("hexarotor")
-    path = ssp.export_ssp(s, tmp_path / "hex.ssp")
+    s = loader.load(name)
+    if name.startswith("hexarotor"):
+        s.set_fmu("airframe", "RigidHexarotor")
+    path = ssp.export_ssp(s, tmp_path / f"{name}.ssp")
     back = loader.load(path)
     assert set(back.components) == set(s.components) and len(back.connections) == len(s.connections)
-    stop = 2.5
-    cols = ("x", "yaw", "moment1")
-    lc = run_libcosim(path, stop=stop, record={c: f"airframe.{c}" for c in cols})
+    lc = run_libcosim(path, stop=stop, record=record)
     s.stop, s.algorithm = stop, "jacobi"
+    s.record = {c: tuple(v.split(".")) for c, v in record.items()}
     ref = master.simulate(s, fmu_dir=fmu_dir)
-    n = min(len(lc["x"]), len(ref["x"]))
-    assert np.ptp(ref["x"][:n]) > 0.01 and np.ptp(ref["yaw"][:n]) > 0.01   # the manoeuvre began
-    for c in cols:
+    n = min(len(lc[c]) for c in record)
+    for c in record:
+        assert np.ptp(ref[c][:n]) > 1e-3, c               # the flight moves this column
         np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * np.ptp(ref[c][:n]))
