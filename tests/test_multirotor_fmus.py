@@ -157,3 +157,33 @@ def test_ssp_export_and_libcosim(fmu_dir, tmp_path, name, stop, record):
     for c in record:
         assert np.ptp(ref[c][:n]) > 1e-3, c               # the flight moves this column
         np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * np.ptp(ref[c][:n]))
+
+
+def test_rigid_reference_of_a_flexible_airframe(fmu_dir):
+    from flexfmu.analysis import flight3d
+    from flexfmu.cosim.master import Result
+
+    md = read_model_description(str(fmu_dir / "RigidHexarotor.fmu"))
+    assert {v.name for v in md.modelVariables if v.causality == "parameter"} == set(
+        flight3d.RIGID_PARAMETERS)
+
+    s = loader.load("hexarotor")
+    s.set_fmu("airframe", "RigidHexarotor")
+    assert flight3d.rigid_counterpart(s) is None
+    s.set_fmu("airframe", "FlexibleHexarotor")
+    s.set_parameter("airframe", "K_f", 80.0)
+    s.set_parameter("airframe", "alpha", 0.3)
+    r = flight3d.rigid_counterpart(s)
+    assert r.components["airframe"].fmu == "RigidHexarotor"
+    assert r.components["airframe"].parameters == {"z0": 1.0, "alpha": 0.3}
+    assert s.components["airframe"].fmu == "FlexibleHexarotor"          # the original is kept
+    t = np.linspace(0, 1, 11)
+    base = {"time": t, "x": t, "y": 0 * t, "z": 1 + 0 * t, "qw": 1 + 0 * t, "qx": 0 * t,
+            "qy": 0 * t, "qz": 0 * t, "x_ref": t, "y_ref": 0 * t, "z_ref": 1 + 0 * t,
+            "qw_ref": 1 + 0 * t, "qx_ref": 0 * t, "qy_ref": 0 * t, "qz_ref": 0 * t}
+    q = mr.euler_to_quat(0.0, 0.0, 0.2)
+    moved = {**base, "y": 0.03 * t, "qw": q[0] + 0 * t, "qz": q[3] + 0 * t}
+    c = flight3d.comparison(Result(moved, s), Result(base, r))
+    assert c["max_position_diff_m"] == pytest.approx(0.03)
+    assert c["max_attitude_diff_rad"] == pytest.approx(0.2)
+    assert c["reference_final_position_error_m"] == 0.0

@@ -29,6 +29,41 @@ def is_pose_system(system) -> bool:
     return c is not None and Path(str(c.fmu)).stem.startswith("PoseTrajectory")
 
 
+#: parameters a rigid 3D airframe has (the craft and the initial pose, flexfmu.fmu.multirotor)
+RIGID_PARAMETERS = ("m", "Jxx", "Jyy", "Jzz", "L", "alpha", "psi0", "h_r", "kappa", "c_f", "g", "m_a",
+                    "J_a", "l_a", "f_min", "f_max", "x0", "y0", "z0", "roll0", "pitch0", "yaw0",
+                    "vx0", "vy0", "vz0", "wx0", "wy0", "wz0")
+
+
+def rigid_counterpart(system):
+    """For a pose system flying a ``Flexible<Craft>`` airframe, a copy flying ``Rigid<Craft>``
+    with the airframe parameters the rigid one has (the flexible's hinge parameters dropped);
+    None when the airframe is not a flexible one."""
+    fmu = Path(str(system.components["airframe"].fmu)).stem
+    if not fmu.startswith("Flexible"):
+        return None
+    s = system.copy()
+    s.set_fmu("airframe", "Rigid" + fmu[len("Flexible"):])
+    comp = s.components["airframe"]
+    comp.parameters = {k: v for k, v in comp.parameters.items() if k in RIGID_PARAMETERS}
+    return s
+
+
+def comparison(result, reference) -> dict:
+    """The flight against its rigid reference: largest position difference [m] and attitude
+    difference [rad], and each flight's final errors."""
+    n = min(len(result.time), len(reference.time))
+    d = np.sqrt(sum((np.asarray(result[k][:n]) - np.asarray(reference[k][:n])) ** 2
+                    for k in ("x", "y", "z")))
+    qa = np.column_stack([result[k][:n] for k in ("qw", "qx", "qy", "qz")])
+    qb = np.column_stack([reference[k][:n] for k in ("qw", "qx", "qy", "qz")])
+    da = np.array([rotation_angle(quat_to_rot(a), quat_to_rot(b)) for a, b in zip(qa, qb)])
+    return {"reference_airframe": reference.system.components["airframe"].fmu,
+            "max_position_diff_m": float(d.max()), "max_attitude_diff_rad": float(da.max()),
+            "reference_final_position_error_m": float(position_error(reference)[-1]),
+            "reference_final_attitude_error_rad": float(attitude_error(reference)[-1])}
+
+
 def n_rotors(result) -> int:
     n = 0
     while f"f{n + 1}" in result.columns:
@@ -140,13 +175,18 @@ def path_3d(result, path: Path, title: str = "") -> Path:
     return _save(plt, fig, path)
 
 
-def errors(result, path: Path, title: str = "") -> Path:
-    """Position error [mm] and attitude error [deg] against time."""
+def errors(result, path: Path, title: str = "", reference=None) -> Path:
+    """Position error [mm] and attitude error [deg] against time (and the reference's)."""
     plt = _plt()
     fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    ax[0].plot(result.time, 1e3 * position_error(result))
+    runs = [(result, result.system.components["airframe"].fmu)]
+    if reference is not None:
+        runs.append((reference, reference.system.components["airframe"].fmu))
+    for r, label in runs:
+        ax[0].plot(r.time, 1e3 * position_error(r), label=label)
+        ax[1].plot(r.time, np.degrees(attitude_error(r)), label=label)
+    ax[0].legend(loc="best")
     ax[0].set_ylabel("|p - p_ref| [mm]")
-    ax[1].plot(result.time, np.degrees(attitude_error(result)))
     ax[1].set_ylabel("attitude error [deg]")
     ax[1].set_xlabel("time [s]")
     for a in ax:
@@ -188,9 +228,11 @@ def has_sensors(result) -> bool:
     return "v1" in result.columns
 
 
-def write_plots(result, out: Path, name: str) -> list:
-    """All plots of a 3D flight into ``out``; returns their paths."""
-    paths = [path_3d(result, out / "path_3d.png", name), errors(result, out / "errors.png", name),
+def write_plots(result, out: Path, name: str, reference=None) -> list:
+    """All plots of a 3D flight into ``out`` (with ``reference``, its rigid reference's errors
+    beside); returns their paths."""
+    paths = [path_3d(result, out / "path_3d.png", name),
+             errors(result, out / "errors.png", name, reference),
              thrusts(result, out / "thrusts.png", name)]
     if has_sensors(result):
         paths.append(arm_voltages(result, out / "arm_voltages.png", name))

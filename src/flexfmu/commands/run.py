@@ -113,7 +113,8 @@ def run(args):
 
 def run_pose(args):
     """The 3D branch (a system with a PoseTrajectory, issue 20): fly it as it is (the airframe,
-    hinge and rigid-set options are the planar craft's), write results.csv, summary.json
+    hinge and rigid-set options are the planar craft's), and unless --no-reference a flexible
+    airframe's rigid counterpart too (reference.csv); write results.csv, summary.json
     (flexfmu.analysis.flight3d) and the 3D plots."""
     from flexfmu.analysis import flight3d
     from flexfmu.cosim import loader, master, scenario, system
@@ -131,20 +132,30 @@ def run_pose(args):
             setattr(s, k, getattr(args, k))
     system.validate(s, keys={k: f"--{k}" for k in ("step", "stop", "algorithm")
                              if getattr(args, k) is not None})
-    cb, bar = _progress("3d")
-    try:
-        res = master.simulate(s, progress=cb)
-    finally:
-        bar.close()
+    plan = [("flight", s)]
+    rigid = None if args.no_reference else flight3d.rigid_counterpart(s)
+    if rigid is not None:
+        plan.append(("rigid", rigid))
+    runs = {}
+    for k, sk in plan:
+        cb, bar = _progress(k)
+        try:
+            runs[k] = master.simulate(sk, progress=cb)
+        finally:
+            bar.close()
+    res, ref = runs["flight"], runs.get("rigid")
     out = Path(args.out)
     name = Path(str(args.system)).stem
     with output_dir(out, "run") as tmp:
         res.write_csv(tmp / "results.csv")
         summ = flight3d.summary(res)
         summ["system"] = s.label
+        if ref is not None:
+            ref.write_csv(tmp / "reference.csv")
+            summ.update(flight3d.comparison(res, ref))
         (tmp / "summary.json").write_text(json.dumps(summ, indent=2))
         if not args.no_plots:
-            flight3d.write_plots(res, tmp, name)
+            flight3d.write_plots(res, tmp, name, ref)
     print(json.dumps({k: summ[k] for k in ("airframe", "final_position_error_m",
                                            "final_attitude_error_rad", "converged", "wall_time_s")}))
     print(f"wrote {out}/results.csv, summary.json and plots")
