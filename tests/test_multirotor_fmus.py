@@ -187,3 +187,23 @@ def test_rigid_reference_of_a_flexible_airframe(fmu_dir):
     assert c["max_position_diff_m"] == pytest.approx(0.03)
     assert c["max_attitude_diff_rad"] == pytest.approx(0.2)
     assert c["reference_final_position_error_m"] == 0.0
+
+
+def test_converged_needs_the_move_to_have_ended():
+    from flexfmu.analysis import flight3d
+    from flexfmu.cosim.master import Result
+
+    s = loader.load("hexarotor_rigid")            # move from 1 s to 6 s
+    for stop, ok in ((6.5, False), (7.0, True)):
+        t = np.arange(0.0, stop + 1e-9, 0.5)
+        z, one = 0 * t, 1 + 0 * t
+        cols = {"time": t, **{k: z for k in ("x", "y", "qx", "qy", "qz", "x_ref", "y_ref", "qx_ref",
+                                             "qy_ref", "qz_ref")},
+                "z": one, "z_ref": one, "qw": one, "qw_ref": one,
+                **{f"f{i}": one for i in range(1, 7)}}
+        summ = flight3d.summary(Result(cols, s))
+        assert summ["converged"] is ok
+        assert ("not_converged_reason" in summ) is (not ok)
+    cols["x"] = 0.021 + z                          # 2.1 cm off at the end
+    summ = flight3d.summary(Result(cols, s))
+    assert summ["converged"] is False and "0.021 m" in summ["not_converged_reason"]

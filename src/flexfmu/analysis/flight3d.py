@@ -7,8 +7,9 @@ thrusts ``f<i>`` and, with arm sensors, the recorded voltages ``v<i>`` and ``v_b
 * position error: |p - p_ref| [m]; attitude error: the angle of R_ref^T R [rad]
   (:func:`flexfmu.flight.multirotor.rotation_angle`);
 * ``final_*``: at the last sample, against the reference there (the end of the move);
-* ``converged``: over the last ``window`` = 1 s the position error stays <= 0.02 m and the
-  attitude error <= 1 deg (the issue's numbers for the manoeuvre).
+* ``converged``: the move has ended before the last ``window`` = 1 s, and over that window
+  the position error stays <= 0.02 m and the attitude error <= 1 deg (the issue's numbers
+  for the manoeuvre).
 """
 from __future__ import annotations
 
@@ -130,9 +131,16 @@ def summary(result) -> dict:
         "max_position_error_m": float(ep.max()),
         "max_attitude_error_rad": float(ea.max()),
         "hover_thrusts_N": [float(result[f"f{i}"][0]) for i in range(1, n + 1)],
-        "converged": bool(ep[sel].max() <= POSITION_TOL and ea[sel].max() <= ATTITUDE_TOL),
     }
-    if not out["converged"]:
+    tp = result.system.components["trajectory"].parameters
+    t_end = float(tp.get("t_start", 1.0)) + float(tp.get("duration", 5.0))
+    ended = t[-1] - WINDOW >= t_end - 1e-9
+    out["converged"] = bool(ended and ep[sel].max() <= POSITION_TOL and ea[sel].max() <= ATTITUDE_TOL)
+    if not ended:
+        out["not_converged_reason"] = (
+            f"the flight stops at {t[-1]:g} s, less than {WINDOW:g} s after the move ends at "
+            f"{t_end:g} s")
+    elif not out["converged"]:
         out["not_converged_reason"] = (
             f"over the last {WINDOW:g} s of {t[-1]:g} s the position error reaches "
             f"{ep[sel].max():.3g} m and the attitude error {math.degrees(ea[sel].max()):.3g} deg "

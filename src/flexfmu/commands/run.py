@@ -158,7 +158,7 @@ def run_pose(args):
             flight3d.write_plots(res, tmp, name, ref)
     print(json.dumps({k: summ[k] for k in ("airframe", "final_position_error_m",
                                            "final_attitude_error_rad", "converged", "wall_time_s")}))
-    print(f"wrote {out}/results.csv, summary.json and plots")
+    print(f"wrote {out}/results.csv, summary.json" + ("" if args.no_plots else " and plots"))
     if not summ["converged"]:
         print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
               file=sys.stderr)
