@@ -177,6 +177,9 @@ def test_rigid_reference_of_a_flexible_airframe(fmu_dir):
     assert r.components["airframe"].fmu == "RigidHexarotor"
     assert r.components["airframe"].parameters == {"z0": 1.0, "alpha": 0.3}
     assert s.components["airframe"].fmu == "FlexibleHexarotor"          # the original is kept
+    assert flight3d.with_airframe(r, "flexible").components["airframe"].fmu == "FlexibleHexarotor"
+    s.set_fmu("airframe", "SomethingElse")
+    assert flight3d.with_airframe(s, "rigid") is None
     t = np.linspace(0, 1, 11)
     base = {"time": t, "x": t, "y": 0 * t, "z": 1 + 0 * t, "qw": 1 + 0 * t, "qx": 0 * t,
             "qy": 0 * t, "qz": 0 * t, "x_ref": t, "y_ref": 0 * t, "z_ref": 1 + 0 * t,

@@ -36,18 +36,28 @@ RIGID_PARAMETERS = ("m", "Jxx", "Jyy", "Jzz", "L", "alpha", "psi0", "h_r", "kapp
                     "vx0", "vy0", "vz0", "wx0", "wy0", "wz0")
 
 
-def rigid_counterpart(system):
-    """For a pose system flying a ``Flexible<Craft>`` airframe, a copy flying ``Rigid<Craft>``
-    with the airframe parameters the rigid one has (the flexible's hinge parameters dropped);
-    None when the airframe is not a flexible one."""
+def with_airframe(system, kind: str):
+    """A copy of a pose system whose ``Rigid<Craft>`` / ``Flexible<Craft>`` airframe is swapped
+    to ``kind`` (``"rigid"`` or ``"flexible"``); to rigid, the flexible's own parameters are
+    dropped. None when the airframe's model name is neither."""
     fmu = Path(str(system.components["airframe"].fmu)).stem
-    if not fmu.startswith("Flexible"):
+    craft = next((fmu[len(k):] for k in ("Rigid", "Flexible") if fmu.startswith(k)), None)
+    if craft is None:
         return None
     s = system.copy()
-    s.set_fmu("airframe", "Rigid" + fmu[len("Flexible"):])
-    comp = s.components["airframe"]
-    comp.parameters = {k: v for k, v in comp.parameters.items() if k in RIGID_PARAMETERS}
+    s.set_fmu("airframe", ("Rigid" if kind == "rigid" else "Flexible") + craft)
+    if kind == "rigid":
+        comp = s.components["airframe"]
+        comp.parameters = {k: v for k, v in comp.parameters.items() if k in RIGID_PARAMETERS}
     return s
+
+
+def rigid_counterpart(system):
+    """For a pose system flying a ``Flexible<Craft>`` airframe, a copy flying ``Rigid<Craft>``
+    (:func:`with_airframe`); None when the airframe is not a flexible one."""
+    if not Path(str(system.components["airframe"].fmu)).stem.startswith("Flexible"):
+        return None
+    return with_airframe(system, "rigid")
 
 
 def comparison(result, reference) -> dict:

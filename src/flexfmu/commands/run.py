@@ -112,19 +112,26 @@ def run(args):
 
 
 def run_pose(args):
-    """The 3D branch (a system with a PoseTrajectory, issue 20): fly it as it is (the airframe,
-    hinge and rigid-set options are the planar craft's), and unless --no-reference a flexible
+    """The 3D branch (a system with a PoseTrajectory, issue 20): fly it (--airframe swaps
+    Rigid<Craft> / Flexible<Craft>; the hinge and rigid-set options are the planar craft's), and
+    unless --no-reference a flexible
     airframe's rigid counterpart too (reference.csv); write results.csv, summary.json
     (flexfmu.analysis.flight3d) and the 3D plots."""
     from flexfmu.analysis import flight3d
     from flexfmu.cosim import loader, master, scenario, system
     from flexfmu.errors import FlexError
 
-    for k in ("airframe", "K", "c"):
+    for k in ("K", "c"):
         if getattr(args, k) is not None:
             raise FlexError(f"--{k} applies to the planar flight systems, not to the 3D {args.system}")
     check_target(Path(args.out))
     s = loader.load(args.system)
+    if args.airframe:
+        swapped = flight3d.with_airframe(s, args.airframe)
+        if swapped is None:
+            raise FlexError(f"--airframe: {s.label}'s airframe {s.components['airframe'].fmu!r} is "
+                            "not a Rigid<Craft> or Flexible<Craft> FMU")
+        s = swapped
     if args.no_sensors:
         s = scenario.without_sensors(s)
     for k in ("step", "stop", "algorithm"):
