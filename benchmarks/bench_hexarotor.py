@@ -1,4 +1,4 @@
-"""Benchmark of issue 20: a 10 s hexarotor flight with its six arm sensors on the fmpy master.
+"""Benchmark of the 3D craft: a 10 s hexarotor flight with its six arm sensors on the fmpy master.
 
     .venv/bin/python benchmarks/bench_hexarotor.py            # 10 s flights, best of 2
     .venv/bin/python benchmarks/bench_hexarotor.py --quick    # 1 s flights, one round

@@ -1,5 +1,5 @@
 """HexarotorController FMU: Full-pose controller with the lateral force cylinder, rigid hexarotor model (flexfmu.flight.controller3d)"""
-from flexfmu.fmu.multirotor import PoseControllerSlave
+from flexfmu.fmu.multirotor_slaves import PoseControllerSlave
 from flexfmu.flight.multirotor import FIBERTHEX
 
 

@@ -1,5 +1,5 @@
 """HexarotorRotors FMU: Six rotors with the quadratic thrust of thesis Eq. 3.26, f = c_f |w| w"""
-from flexfmu.fmu.multirotor import MultirotorRotorsSlave
+from flexfmu.fmu.multirotor_slaves import MultirotorRotorsSlave
 from flexfmu.flight.multirotor import FIBERTHEX
 
 

@@ -1,6 +1,6 @@
 """Imu3D FMU: three-axis accelerometer (specific force in body axes at r) and gyro with the noise
 density, bias and rate of the TDK ICM-42688-P datasheet (flexfmu.sensing.imu3d)."""
-from flexfmu.fmu.multirotor import Imu3DSlave
+from flexfmu.fmu.multirotor_slaves import Imu3DSlave
 
 
 class Imu3D(Imu3DSlave):

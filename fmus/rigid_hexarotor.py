@@ -1,5 +1,5 @@
 """RigidHexarotor FMU: Rigid 6-DOF Fiberthex-like hexarotor, alternately tilted rotors (flexfmu.flight.rigid3d)"""
-from flexfmu.fmu.multirotor import RigidMultirotorSlave
+from flexfmu.fmu.multirotor_slaves import RigidMultirotorSlave
 from flexfmu.flight.multirotor import FIBERTHEX
 
 

@@ -1,5 +1,5 @@
 """RigidQuadrotor FMU: Rigid 6-DOF quadrotor in X of the same parts (flexfmu.flight.rigid3d)"""
-from flexfmu.fmu.multirotor import RigidMultirotorSlave
+from flexfmu.fmu.multirotor_slaves import RigidMultirotorSlave
 from flexfmu.flight.multirotor import QUADROTOR
 
 

@@ -1,4 +1,4 @@
-"""Summary and plots of a 3D multirotor flight (issue 20; ``flexfmu run hexarotor``).
+"""Summary and plots of a 3D multirotor flight (``flexfmu run hexarotor``).
 
 A pose system is one whose ``trajectory`` component is a ``PoseTrajectory``. Its results
 carry the pose (``x, y, z, qw..qz``), the reference (``x_ref..z_ref, qw_ref..qz_ref``), the
@@ -20,7 +20,7 @@ import numpy as np
 
 from flexfmu.flight.multirotor import quat_to_rot, rotation_angle
 
-#: convergence limits (issue 20): position [m], attitude [rad], over the last window [s]
+#: convergence limits (the manoeuvre's targets): position [m], attitude [rad], over the last window [s]
 POSITION_TOL, ATTITUDE_TOL, WINDOW = 0.02, math.radians(1.0), 1.0
 
 
@@ -30,7 +30,7 @@ def is_pose_system(system) -> bool:
     return c is not None and Path(str(c.fmu)).stem.startswith("PoseTrajectory")
 
 
-#: parameters a rigid 3D airframe has (the craft and the initial pose, flexfmu.fmu.multirotor)
+#: parameters a rigid 3D airframe has (the craft and the initial pose, flexfmu.fmu.multirotor_slaves)
 RIGID_PARAMETERS = ("m", "Jxx", "Jyy", "Jzz", "L", "alpha", "psi0", "h_r", "kappa", "c_f", "g", "m_a",
                     "J_a", "l_a", "f_min", "f_max", "x0", "y0", "z0", "roll0", "pitch0", "yaw0",
                     "vx0", "vy0", "vz0", "wx0", "wy0", "wz0")

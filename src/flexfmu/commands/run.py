@@ -112,7 +112,7 @@ def run(args):
 
 
 def run_pose(args):
-    """The 3D branch (a system with a PoseTrajectory, issue 20): fly it (--airframe swaps
+    """The 3D branch (a system with a PoseTrajectory): fly it (--airframe swaps
     Rigid<Craft> / Flexible<Craft>; the hinge and rigid-set options are the planar craft's), and
     unless --no-reference a flexible
     airframe's rigid counterpart too (reference.csv); write results.csv, summary.json

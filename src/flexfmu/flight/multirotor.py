@@ -1,4 +1,4 @@
-"""Geometry and parameters of an N-rotor multirotor in 3D (issue 20; thesis 1.3, 3.4.1).
+"""Geometry and parameters of an N-rotor multirotor in 3D (thesis 1.3, 3.4.1, 7.3.3).
 
 Conventions (``docs/multirotor-3d.md``):
 

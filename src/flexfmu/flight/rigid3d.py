@@ -1,4 +1,4 @@
-"""Rigid 6-DOF multirotor with N rotors (issue 20): the 3D form of thesis Eqs. 3.31-3.35.
+"""Rigid 6-DOF multirotor with N rotors: the 3D form of thesis Eqs. 3.31-3.35.
 
     p'  = v
     m v' = R(q) F_B + F_ext - m g e_z            (world axes)

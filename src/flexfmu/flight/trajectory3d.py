@@ -1,4 +1,4 @@
-"""Full-pose rest-to-rest references in 3D (issue 20), built on thesis Eq. 3.46.
+"""Full-pose rest-to-rest references in 3D, built on thesis Eq. 3.46.
 
 Position: p_ref = p_start + (p_end - p_start) s(tau) with the 9th-order shape s of
 Eq. 3.46 (:func:`flexfmu.flight.trajectory.shape`), tau = (t - t_start) / T.

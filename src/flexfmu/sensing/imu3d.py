@@ -1,4 +1,4 @@
-"""A 3D MEMS IMU on a multirotor body: three-axis accelerometer and gyro (issue 20).
+"""A 3D MEMS IMU on a multirotor body: three-axis accelerometer and gyro.
 
 The 3D form of :mod:`flexfmu.sensing.imu` with the conventions of ``docs/multirotor-3d.md``
 (world z up, body FLU, q rotating body vectors into the world). The IMU sits at r (body

@@ -1,4 +1,4 @@
-"""FMU base classes of the 3D multirotor blocks (issue 20): airframe, rotors, full-pose
+"""FMU base classes of the 3D multirotor blocks: airframe, rotors, full-pose
 controller and trajectory, for a craft of N rotors fixed by the wrapper (``craft``: a
 :class:`flexfmu.flight.multirotor.MultirotorParams`, whose values are the parameter start
 values). Ports follow ``docs/multirotor-3d.md``; the physics is in ``flexfmu.flight``."""
