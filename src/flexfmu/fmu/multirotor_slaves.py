@@ -8,6 +8,7 @@ from flexfmu.flight import multirotor as mr
 from flexfmu.flight.controller3d import PoseController, PoseControllerParams, PoseGains
 from flexfmu.flight.rigid3d import RigidMultirotor, output_names
 from flexfmu.flight.rotors import thrust_quadratic
+from flexfmu.flight.trajectory3d import FIELDS as TRAJ_FIELDS
 from flexfmu.flight.trajectory3d import OUTPUTS as TRAJ_OUTPUTS
 from flexfmu.flight.trajectory3d import PoseTrajectory
 from flexfmu.fmu.base import FlexSlave
@@ -260,8 +261,7 @@ class PoseTrajectorySlave(FlexSlave):
         self.model = None
 
     def initialise(self):
-        from flexfmu.flight.trajectory3d import _FIELDS
-        self.model = PoseTrajectory(**{k: float(getattr(self, k)) for k in _FIELDS})
+        self.model = PoseTrajectory(**{k: float(getattr(self, k)) for k in TRAJ_FIELDS})
         self._update(self.time)
 
     def _update(self, t):

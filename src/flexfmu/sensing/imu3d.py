@@ -26,13 +26,14 @@ import numpy as np
 from flexfmu import _checks
 from flexfmu.errors import FlexError
 from flexfmu.sensing.imu import (
-    _SAMPLE_TOL,
     ICM42688P_ACC_DENSITY,
     ICM42688P_ACC_OFFSET,
     ICM42688P_GYRO_DENSITY,
     ICM42688P_GYRO_OFFSET,
 )
 
+#: tolerance on reaching a sampling instant [sample periods] (as the planar Imu's)
+SAMPLE_TOL = 1e-9
 _BIASES = ("acc_bias_x", "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
 
 
@@ -117,7 +118,7 @@ class Imu3DStepper:
     def step(self, t: float, q, w, a, w_dot) -> tuple:
         if self._t0 is None:
             self._t0 = t
-        n = float(math.floor((t - self._t0) * self.p.sample_rate + _SAMPLE_TOL))
+        n = float(math.floor((t - self._t0) * self.p.sample_rate + SAMPLE_TOL))
         if n > self._n_last:
             self._n_last = n
             p = self.p
