@@ -23,7 +23,9 @@ def register(sub):
             "angle, bridge voltages). Unless --no-reference, the other airframe is flown too "
             "(DIR/reference.csv) for the comparison plots."),
         epilog="Example: flexfmu run traj3 --airframe flexible --out out/traj3")
-    p.add_argument("system", help="scenario name (traj1, traj2, traj3) or a system .toml/.ssp file")
+    p.add_argument("system", help="scenario name (traj1, traj2, traj3; the 3D hexarotor, "
+                   "hexarotor_rigid, hexarotor_hover_tilted, hexarotor_translation, quadrotor) "
+                   "or a system .toml/.ssp file")
     p.add_argument("--airframe", choices=sorted(AIRFRAMES),
                    help="swap the airframe FMU (default: as in the system file)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
@@ -61,10 +63,13 @@ def _progress(label):
 
 
 def run(args):
+    from flexfmu.analysis import flight3d, plots
     from flexfmu.analysis import flight_metrics as flight
-    from flexfmu.analysis import plots
+    from flexfmu.cosim import loader
     from flexfmu.flight.params import FlexibleParams
 
+    if flight3d.is_pose_system(loader.load(args.system)):
+        return run_pose(args)
     opts = Options(airframe=args.airframe, K=args.K, c=args.c, rigid_set=args.rigid_set,
                    step=args.step, stop=args.stop, algorithm=args.algorithm,
                    sensors=not args.no_sensors)
@@ -104,6 +109,67 @@ def run(args):
         line.update({f"hover_v{i}_V": summ["sensors"][f"arm{i}"]["hover_v_out_V"] for i in (1, 2)})
     print(json.dumps(line))
     print(f"wrote {out}/results.csv, summary.json and plots")
+    if not summ["converged"]:
+        print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
+              file=sys.stderr)
+    return 0
+
+
+def run_pose(args):
+    """The 3D branch (a system with a PoseTrajectory): fly it (--airframe swaps
+    Rigid<Craft> / Flexible<Craft>; the hinge and rigid-set options are the planar craft's), and
+    unless --no-reference a flexible
+    airframe's rigid counterpart too (reference.csv); write results.csv, summary.json
+    (flexfmu.analysis.flight3d) and the 3D plots."""
+    from flexfmu.analysis import flight3d
+    from flexfmu.cosim import loader, master, scenario, system
+    from flexfmu.errors import FlexError
+
+    for k in ("K", "c"):
+        if getattr(args, k) is not None:
+            raise FlexError(f"--{k} applies to the planar flight systems, not to the 3D {args.system}")
+    check_target(Path(args.out))
+    s = loader.load(args.system)
+    if args.airframe:
+        swapped = flight3d.with_airframe(s, args.airframe)
+        if swapped is None:
+            raise FlexError(f"--airframe: {s.label}'s airframe {s.components['airframe'].fmu!r} is "
+                            "not a Rigid<Craft> or Flexible<Craft> FMU")
+        s = swapped
+    if args.no_sensors:
+        s = scenario.without_sensors(s)
+    for k in ("step", "stop", "algorithm"):
+        if getattr(args, k) is not None:
+            setattr(s, k, getattr(args, k))
+    system.validate(s, keys={k: f"--{k}" for k in ("step", "stop", "algorithm")
+                             if getattr(args, k) is not None})
+    plan = [("flight", s)]
+    rigid = None if args.no_reference else flight3d.rigid_counterpart(s)
+    if rigid is not None:
+        plan.append(("rigid", rigid))
+    runs = {}
+    for k, sk in plan:
+        cb, bar = _progress(k)
+        try:
+            runs[k] = master.simulate(sk, progress=cb)
+        finally:
+            bar.close()
+    res, ref = runs["flight"], runs.get("rigid")
+    out = Path(args.out)
+    name = Path(str(args.system)).stem
+    with output_dir(out, "run") as tmp:
+        res.write_csv(tmp / "results.csv")
+        summ = flight3d.summary(res)
+        summ["system"] = s.label
+        if ref is not None:
+            ref.write_csv(tmp / "reference.csv")
+            summ.update(flight3d.comparison(res, ref))
+        (tmp / "summary.json").write_text(json.dumps(summ, indent=2))
+        if not args.no_plots:
+            flight3d.write_plots(res, tmp, name, ref)
+    print(json.dumps({k: summ[k] for k in ("airframe", "final_position_error_m",
+                                           "final_attitude_error_rad", "converged", "wall_time_s")}))
+    print(f"wrote {out}/results.csv, summary.json" + ("" if args.no_plots else " and plots"))
     if not summ["converged"]:
         print(f"flexfmu: note: the flight did not reach its goal: {summ['not_converged_reason']}",
               file=sys.stderr)
