@@ -1,0 +1,438 @@
+"""Flexible 3D multirotor: a free body with N arms whose elastic sections bend in flap and
+lead-lag (thesis 3.4.2 taken to 3D, recommendation 7.3.3).
+
+The equations of motion come from the Lagrangian in body-axis velocities (Boltzmann-Hamel
+form), derived for one arm with sympy in :mod:`flexfmu.flight.derive3d` and committed as
+:mod:`flexfmu.flight._flexible3d_eom`; this module rotates each arm's share into body
+axes, adds the body's own terms and solves the (6 + 2N) system
+
+    [ A    B_1 ... B_N ] [ u' ]   [ h_b ]
+    [ B_i^T  C_i       ] [ theta_i'' ] = [ h_i ]
+
+by its block-arrow structure: theta_i'' = C_i^-1 (h_i - B_i^T u'), and the 6x6 Schur
+complement (A - sum B_i C_i^-1 B_i^T) u' = h_b - sum B_i C_i^-1 h_i.
+
+Conventions (docs/multirotor-3d.md): world W z up, body B FLU, quaternion (qw, qx, qy, qz)
+Hamilton scalar-first rotating body vectors into the world, angular velocity in body axes;
+arm i at azimuth psi_i = psi0 + (i-1) 2 pi / N, tilt alpha_i = (-1)^(i+1) alpha about the
+arm, spin s_i = (-1)^(i+1), drag torque -s_i kappa f_i n_i.
+
+State vector: (x, y, z, qw, qx, qy, qz, beta_1..N, gamma_1..N, v_B (3), w_B (3),
+beta'_1..N, gamma'_1..N); ``v_B`` is the body centre's velocity in body axes.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from flexfmu.errors import FlexError, SimulationError
+from flexfmu.flight import _flexible3d_eom as eom
+from flexfmu.flight.integrate import substeps_for
+from flexfmu.flight.params import C_THESIS, G, K_MEASURED
+
+
+def lag_stiffness(K_flap: float, b: float, d: float) -> float:
+    """Lead-lag stiffness [N m/rad] of a rectangular section (width ``b`` across the arm,
+    height ``d`` in the plane of thrust) from its flap stiffness: both follow Eq. 3.20,
+    K = lever / slope with slope proportional to 1/(E I), so K_lag / K_flap =
+    I_lag / I_flap = (d b^3 / 12) / (b d^3 / 12) = (b / d)^2 (Eq. 3.3). The thesis' design 2
+    is square (b = d = 13 mm): K_lag = K_flap."""
+    return K_flap * (b / d) ** 2
+
+
+@dataclass(frozen=True)
+class Flexible3DParams:
+    """Flexible N-arm multirotor (all arms alike). Defaults: the thesis' arm (Table 6.1:
+    motor-and-arm mass, lever, measured stiffness and damping; square design-2 section so
+    K_l = K_f) on a Fiberthex-like hexarotor (2.5 kg, section 1.3)."""
+
+    N: int = 6                 # number of arms [-]
+    m_b: float = 1.72          # body mass (total minus the arms') [kg]
+    J_b: tuple = (0.030, 0.030, 0.055)   # body inertia about its centre, body axes [kg m2]
+    m_a: float = 0.13          # arm mass lumped at the motor [kg]
+    J_a: float = 0.00026       # arm inertia about the motor point (isotropic) [kg m2]
+    l_h: float = 0.28          # body centre to hinge [m]
+    l_a: float = 0.1542        # hinge to motor [m]
+    K_f: float = K_MEASURED    # flap stiffness [N m/rad]
+    K_l: float = K_MEASURED    # lead-lag stiffness [N m/rad] (square section: = K_f)
+    c_f: float = C_THESIS      # flap damping [N m s/rad]
+    c_l: float = C_THESIS      # lead-lag damping [N m s/rad]
+    alpha: float = math.radians(20.0)   # rotor tilt about the arm, alternating [rad]
+    kappa: float = 0.016       # drag-to-thrust ratio [m]
+    psi0: float = 0.0          # azimuth of arm 1 from +x_B [rad]
+    g: float = G               # gravity [m/s2]
+    spins: tuple | None = field(default=None)   # s_i (+1 ccw seen from above); None: (-1)^(i+1)
+
+    def __post_init__(self):
+        if not (isinstance(self.N, int) and self.N >= 2):
+            raise FlexError(f"parameter N = {self.N!r} must be an integer >= 2")
+        for n in ("m_b", "m_a", "l_h", "l_a", "K_f", "K_l", "g"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise FlexError(f"parameter {n} = {v!r} must be a positive finite number")
+        for n in ("J_a", "c_f", "c_l", "kappa"):
+            v = getattr(self, n)
+            if not (math.isfinite(v) and v >= 0):
+                raise FlexError(f"parameter {n} = {v!r} must be a non-negative finite number")
+        if len(self.J_b) != 3 or not all(math.isfinite(j) and j > 0 for j in self.J_b):
+            raise FlexError(f"parameter J_b = {self.J_b!r} must be three positive inertias")
+        if self.spins is not None and len(self.spins) != self.N:
+            raise FlexError(f"parameter spins has {len(self.spins)} entries for N = {self.N} arms")
+
+    @property
+    def psi(self) -> np.ndarray:
+        return self.psi0 + 2 * np.pi * np.arange(self.N) / self.N
+
+    @property
+    def alphas(self) -> np.ndarray:
+        return self.alpha * (-1.0) ** np.arange(self.N)
+
+    @property
+    def spin(self) -> np.ndarray:
+        return np.asarray(self.spins, float) if self.spins is not None else (-1.0) ** np.arange(self.N)
+
+    @property
+    def total_mass(self) -> float:
+        return self.m_b + self.N * self.m_a
+
+    def with_(self, **kw) -> "Flexible3DParams":
+        return replace(self, **kw)
+
+
+# ------------------------------------------------------------------ kinematics
+
+def rotation(q) -> np.ndarray:
+    """R(q), body to world, of a unit quaternion (qw, qx, qy, qz) (Hamilton, scalar first)."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def quat_rate(q, w_b):
+    """q' = q (x) (0, w_B) / 2."""
+    qw, qx, qy, qz = q
+    wx, wy, wz = w_b
+    return 0.5 * np.array([-qx * wx - qy * wy - qz * wz, qw * wx + qy * wz - qz * wy,
+                           qw * wy - qx * wz + qz * wx, qw * wz + qx * wy - qy * wx])
+
+
+def euler_zyx(q):
+    """(roll, pitch, yaw) [rad], ZYX, of a unit quaternion (display only)."""
+    qw, qx, qy, qz = q
+    roll = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
+    yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    return roll, pitch, yaw
+
+
+def quat_from_euler(roll, pitch, yaw):
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+@lru_cache(maxsize=32)
+def _frames(p: Flexible3DParams):
+    """Per arm: P_i = Rz(psi_i) (local to body) as an (N, 3, 3) array, and the arm
+    parameter tuples of the generated functions."""
+    c, s = np.cos(p.psi), np.sin(p.psi)
+    P = np.zeros((p.N, 3, 3))
+    P[:, 0, 0], P[:, 0, 1], P[:, 1, 0], P[:, 1, 1], P[:, 2, 2] = c, -s, s, c, 1.0
+    P.flags.writeable = False
+    par = [(p.m_a, p.J_a, p.l_h, p.l_a, p.K_f, p.K_l, p.c_f, p.c_l, float(a), float(sg), p.kappa)
+           for a, sg in zip(p.alphas, p.spin)]
+    return P, par
+
+
+_IU = np.triu_indices(8)
+
+
+def _arm_mass(b, g, p):
+    m = np.empty((8, 8))
+    m[_IU] = eom.arm_mass(b, g, p.m_a, p.J_a, p.l_h, p.l_a)
+    m.T[_IU] = m[_IU]
+    return m
+
+
+def accelerations(state, f, p: Flexible3DParams, ext=None):
+    """(v_B', w_B', beta'', gamma'') [m/s2, rad/s2, rad/s2 (N each)] at ``state`` with the
+    thrusts ``f`` (N,) [N]; ``ext`` = (fx, fy, fz, mx, my, mz): a force in world axes on
+    the body centre [N] and a moment on the body in body axes [N m] (None: none)."""
+    N = p.N
+    q = state[3:7]
+    th = state[7:7 + 2 * N]
+    V = state[7 + 2 * N:13 + 2 * N]
+    thd = state[13 + 2 * N:]
+    R = rotation(q)
+    v, w = V[:3], V[3:]
+    gB = R.T @ np.array([0.0, 0.0, -p.g])
+    P, par = _frames(p)
+    A = np.zeros((6, 6))
+    hb = np.zeros(6)
+    Bs = np.empty((N, 6, 2))
+    Cs = np.empty((N, 2, 2))
+    hs = np.empty((N, 2))
+    vl = P.transpose(0, 2, 1) @ v                  # (N, 3) local velocities
+    wl = P.transpose(0, 2, 1) @ w
+    gl = P.transpose(0, 2, 1) @ gB
+    T6 = np.zeros((6, 6))
+    for i in range(N):
+        b, g, bd, gd = th[i], th[N + i], thd[i], thd[N + i]
+        Mu = _arm_mass(b, g, p)
+        hi = eom.arm_rhs(*vl[i], *wl[i], b, g, bd, gd, *gl[i], f[i], *par[i])
+        T6[:3, :3] = T6[3:, 3:] = P[i]
+        A += T6 @ Mu[:6, :6] @ T6.T
+        Bs[i] = T6 @ Mu[:6, 6:]
+        Cs[i] = Mu[6:, 6:]
+        hb += T6 @ np.asarray(hi[:6])
+        hs[i] = hi[6:]
+    Jb = np.asarray(p.J_b)
+    A[0, 0] += p.m_b
+    A[1, 1] += p.m_b
+    A[2, 2] += p.m_b
+    A[3, 3] += Jb[0]
+    A[4, 4] += Jb[1]
+    A[5, 5] += Jb[2]
+    hb[:3] += p.m_b * gB - np.cross(w, p.m_b * v)
+    hb[3:] += -np.cross(w, Jb * w)
+    if ext is not None:
+        hb[:3] += R.T @ np.asarray(ext[:3], float)
+        hb[3:] += np.asarray(ext[3:6], float)
+    Ci = np.linalg.inv(Cs)                          # (N, 2, 2)
+    BCi = Bs @ Ci                                   # (N, 6, 2)
+    S = A - np.einsum("nij,nkj->ik", BCi, Bs)
+    r = hb - np.einsum("nij,nj->i", BCi, hs)
+    ud = np.linalg.solve(S, r)
+    thdd = np.einsum("nij,nj->ni", Ci, hs - np.einsum("nji,j->ni", Bs, ud))
+    return ud, thdd[:, 0], thdd[:, 1]
+
+
+def derivatives(state, f, p: Flexible3DParams, ext=None):
+    N = p.N
+    q = state[3:7]
+    V = state[7 + 2 * N:13 + 2 * N]
+    ud, bdd, gdd = accelerations(state, f, p, ext)
+    out = np.empty_like(state)
+    out[:3] = rotation(q) @ V[:3]
+    out[3:7] = quat_rate(q, V[3:])
+    out[7:7 + 2 * N] = state[13 + 2 * N:]
+    out[7 + 2 * N:13 + 2 * N] = ud
+    out[13 + 2 * N:13 + 3 * N] = bdd
+    out[13 + 3 * N:] = gdd
+    return out
+
+
+def energy(state, p: Flexible3DParams) -> float:
+    """Kinetic + gravitational + spring energy [J] (the Lagrangian's T + U)."""
+    N = p.N
+    pos, q = state[:3], state[3:7]
+    th = state[7:7 + 2 * N]
+    V = state[7 + 2 * N:13 + 2 * N]
+    thd = state[13 + 2 * N:]
+    R = rotation(q)
+    v, w = V[:3], V[3:]
+    P, _ = _frames(p)
+    E = 0.5 * p.m_b * v @ v + 0.5 * w @ (np.asarray(p.J_b) * w) + p.g * p.m_b * pos[2]
+    for i in range(N):
+        b, g, bd, gd = th[i], th[N + i], thd[i], thd[N + i]
+        vl, wl = P[i].T @ v, P[i].T @ w
+        E += eom.arm_kinetic(*vl, *wl, b, g, bd, gd, p.m_a, p.J_a, p.l_h, p.l_a)[0]
+        r_w = pos + R @ (P[i] @ np.asarray(eom.arm_motor(b, g, p.l_h, p.l_a)))
+        E += p.g * p.m_a * r_w[2] + 0.5 * (p.K_f * b * b + p.K_l * g * g)
+    return float(E)
+
+
+def motor_positions(state, p: Flexible3DParams) -> np.ndarray:
+    """World positions of the N motors (N, 3) [m]."""
+    N = p.N
+    pos, R = state[:3], rotation(state[3:7])
+    P, _ = _frames(p)
+    return np.array([pos + R @ (P[i] @ np.asarray(eom.arm_motor(state[7 + i], state[7 + N + i], p.l_h, p.l_a)))
+                     for i in range(N)])
+
+
+def rotor_axes(state, p: Flexible3DParams) -> np.ndarray:
+    """World unit rotor axes n_i (N, 3) with the arms' deflection."""
+    N = p.N
+    R = rotation(state[3:7])
+    P, _ = _frames(p)
+    return np.array([R @ (P[i] @ np.asarray(eom.arm_axis(state[7 + i], state[7 + N + i], float(a))))
+                     for i, a in enumerate(p.alphas)])
+
+
+def hinge_moments(state, p: Flexible3DParams):
+    """Flap and lead-lag moments carried by each hinge, K beta + c beta' and
+    K_l gamma + c_l gamma' [N m] (Eq. 3.44 + spring, per direction); arrays (N,)."""
+    N = p.N
+    b, g = state[7:7 + N], state[7 + N:7 + 2 * N]
+    bd, gd = state[13 + 2 * N:13 + 3 * N], state[13 + 3 * N:]
+    return p.K_f * b + p.c_f * bd, p.K_l * g + p.c_l * gd
+
+
+def make_state(p: Flexible3DParams, pos=(0.0, 0.0, 1.0), q=(1.0, 0.0, 0.0, 0.0), beta=None, gamma=None,
+               v_world=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0), beta_dot=None, gamma_dot=None):
+    N = p.N
+    z = np.zeros(N)
+    q = np.asarray(q, float) / np.linalg.norm(q)
+    v_b = rotation(q).T @ np.asarray(v_world, float)
+    return np.concatenate([pos, q, z if beta is None else beta, z if gamma is None else gamma,
+                           v_b, w_body, z if beta_dot is None else beta_dot,
+                           z if gamma_dot is None else gamma_dot]).astype(float)
+
+
+def hover_equilibrium(p: Flexible3DParams, q=(1.0, 0.0, 0.0, 0.0), f_guess=None):
+    """Thrusts f (N,) [N] and hinge angles beta, gamma (N,) [rad] with which the craft rests
+    at attitude ``q`` (all accelerations zero at zero velocity): the 6 + 2N equations in the
+    3N unknowns solved by least squares from the rigid guess. A FlexError if the residual
+    does not vanish (the attitude cannot be held, e.g. a tilted hover of a quadrotor)."""
+    N = p.N
+    f0 = np.full(N, p.total_mass * p.g / (N * math.cos(p.alpha))) if f_guess is None else np.asarray(f_guess)
+    scale = p.total_mass * p.g
+
+    def res(x):
+        s = make_state(p, q=q, beta=x[N:2 * N], gamma=x[2 * N:])
+        ud, bdd, gdd = accelerations(s, x[:N], p)
+        return np.concatenate([ud[:3] * p.total_mass, ud[3:] * 0.1, bdd * 0.01, gdd * 0.01]) / scale
+
+    x0 = np.concatenate([f0, np.full(N, f0.mean() * p.l_a / p.K_f), np.zeros(N)])
+    sol = least_squares(res, x0, xtol=1e-15, ftol=1e-15, gtol=1e-15, method="lm")
+    if np.max(np.abs(sol.fun)) > 1e-10:
+        raise FlexError(f"no static hover of the flexible {N}-arm craft at q = {tuple(q)}: "
+                        f"residual {np.max(np.abs(sol.fun)):.2e} (the attitude cannot be held)")
+    x = sol.x
+    return x[:N], x[N:2 * N], x[2 * N:]
+
+
+def hover_mass_matrix(p: Flexible3DParams, beta=None, gamma=None) -> np.ndarray:
+    """The full (6 + 2N) mass matrix over (v, w, beta'', gamma'') at given hinge angles
+    (body axes; zeros: the undeformed craft), assembled as in :func:`accelerations`."""
+    N = p.N
+    beta = np.zeros(N) if beta is None else beta
+    gamma = np.zeros(N) if gamma is None else gamma
+    P, _ = _frames(p)
+    n = 6 + 2 * N
+    M = np.zeros((n, n))
+    M[:3, :3] = np.eye(3) * p.m_b
+    M[3:6, 3:6] = np.diag(p.J_b)
+    T6 = np.zeros((6, 6))
+    for i in range(N):
+        Mu = _arm_mass(beta[i], gamma[i], p)
+        T6[:3, :3] = T6[3:, 3:] = P[i]
+        M[:6, :6] += T6 @ Mu[:6, :6] @ T6.T
+        idx = [6 + i, 6 + N + i]
+        M[:6, idx] = T6 @ Mu[:6, 6:]
+        M[idx, :6] = M[:6, idx].T
+        M[np.ix_(idx, idx)] = Mu[6:, 6:]
+    return M
+
+
+def fastest_rates(p: Flexible3DParams, beta=None, gamma=None):
+    """Fastest modal rates [1/s] of the linearised hinges of the free craft: the oscillation
+    rate sqrt(max eig(M^-1 K)) and the decay rate max eig(M^-1 C), K and C diagonal over
+    the hinge coordinates (K_f, K_l; c_f, c_l)."""
+    N = p.N
+    M = hover_mass_matrix(p, beta, gamma)
+    Kd = np.zeros(6 + 2 * N)
+    Cd = np.zeros(6 + 2 * N)
+    Kd[6:6 + N], Kd[6 + N:] = p.K_f, p.K_l
+    Cd[6:6 + N], Cd[6 + N:] = p.c_f, p.c_l
+    Mi = np.linalg.inv(M)
+    om = math.sqrt(np.linalg.eigvals(Mi * Kd).real.max())
+    sig = np.linalg.eigvals(Mi * Cd).real.max()
+    return om, float(sig)
+
+
+def hinge_modes(p: Flexible3DParams, beta=None, gamma=None):
+    """Undamped hinge-mode frequencies [rad/s] of the free craft (body accelerations
+    eliminated: I_eff = M_hh - M_hb M_bb^-1 M_bh, then eig(I_eff^-1 K)), sorted; the
+    spring-only stiffness (thrust and gravity add none to first order: see the docs)."""
+    N = p.N
+    M = hover_mass_matrix(p, beta, gamma)
+    I_eff = M[6:, 6:] - M[6:, :6] @ np.linalg.solve(M[:6, :6], M[:6, 6:])
+    K = np.diag(np.r_[np.full(N, p.K_f), np.full(N, p.K_l)])
+    lam = np.linalg.eigvals(np.linalg.solve(I_eff, K)).real
+    return np.sort(np.sqrt(lam))
+
+
+def rk4_step(f, y, h, n):
+    hs = h / n
+    for _ in range(n):
+        k1 = f(y)
+        k2 = f(y + 0.5 * hs * k1)
+        k3 = f(y + 0.5 * hs * k2)
+        k4 = f(y + hs * k3)
+        y = y + hs / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+class Flexible3DAirframe:
+    """The flexible N-arm craft stepped with the thrusts held over each communication step
+    (RK4 substeps sized by :func:`fastest_rates`, the quaternion renormalised per step)."""
+
+    def __init__(self, p: Flexible3DParams = Flexible3DParams(), pos=(0.0, 0.0, 1.0),
+                 q=(1.0, 0.0, 0.0, 0.0), v_world=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0),
+                 start_at_hover: bool = True, h: float | None = None):
+        """``start_at_hover``: the hinges start at the static deflection of the level hover
+        (:func:`hover_equilibrium`), else undeformed."""
+        self.p = p
+        beta = gamma = None
+        if start_at_hover:
+            _, beta, gamma = hover_equilibrium(p)
+        self.state = make_state(p, pos, q, beta, gamma, v_world, w_body)
+        self._rates = fastest_rates(p, beta, gamma)
+        self.ext = None
+        self.substeps = 1
+        self._h = None
+        if h is not None:
+            self.set_step(h)
+
+    def set_step(self, h: float) -> None:
+        if h != self._h:
+            self._h = h
+            self.substeps = substeps_for(*self._rates, h)
+
+    def step(self, f, h: float, t: float = float("nan")) -> None:
+        f = np.asarray(f, float)
+        if not np.all(np.isfinite(f)):
+            raise SimulationError(f"non-finite thrust input f = {f.tolist()} at t={t:g} s")
+        self.set_step(h)
+        p, ext = self.p, self.ext
+        y = rk4_step(lambda s: derivatives(s, f, p, ext), self.state, h, self.substeps)
+        if not np.all(np.isfinite(y)):
+            raise SimulationError(f"flexible 3D airframe diverged (non-finite) during the step from "
+                                  f"t={t:g} s with {self.substeps} substeps")
+        y[3:7] /= np.linalg.norm(y[3:7])
+        self.state = y
+
+    def outputs(self, f=None) -> dict:
+        p, s, N = self.p, self.state, self.p.N
+        f = np.zeros(N) if f is None else np.asarray(f, float)
+        q = s[3:7]
+        R = rotation(q)
+        V = s[7 + 2 * N:13 + 2 * N]
+        ud, _, _ = accelerations(s, f, p, self.ext)
+        vw = R @ V[:3]
+        aw = R @ (ud[:3] + np.cross(V[3:], V[:3]))
+        roll, pitch, yaw = euler_zyx(q)
+        mf, ml = hinge_moments(s, p)
+        out = dict(x=s[0], y=s[1], z=s[2], vx=vw[0], vy=vw[1], vz=vw[2], qw=q[0], qx=q[1], qy=q[2],
+                   qz=q[3], wx=V[3], wy=V[4], wz=V[5], roll=roll, pitch=pitch, yaw=yaw,
+                   ax=aw[0], ay=aw[1], az=aw[2], wx_dot=ud[3], wy_dot=ud[4], wz_dot=ud[5])
+        for i in range(N):
+            out[f"beta{i + 1}"] = s[7 + i]
+            out[f"beta{i + 1}_dot"] = s[13 + 2 * N + i]
+            out[f"moment{i + 1}"] = mf[i]
+            out[f"gamma{i + 1}"] = s[7 + N + i]
+            out[f"gamma{i + 1}_dot"] = s[13 + 3 * N + i]
+            out[f"moment_lag{i + 1}"] = ml[i]
+        return {k: float(v) for k, v in out.items()}
+
+    def energy(self) -> float:
+        return energy(self.state, self.p)
