@@ -27,46 +27,65 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _gesv
 from scipy.optimize import least_squares
 
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight import _flexible3d_eom as eom
 from flexfmu.flight.integrate import substeps_for
-from flexfmu.flight.params import C_THESIS, G, K_MEASURED
+from flexfmu.flight import multirotor as mr
+from flexfmu.flight.params import C_THESIS, K_MEASURED
+from flexfmu.sensing import beam
+from flexfmu.sensing.beam import SensorDesign
 
 
-def lag_stiffness(K_flap: float, b: float, d: float) -> float:
-    """Lead-lag stiffness [N m/rad] of a rectangular section (width ``b`` across the arm,
-    height ``d`` in the plane of thrust) from its flap stiffness: both follow Eq. 3.20,
-    K = lever / slope with slope proportional to 1/(E I), so K_lag / K_flap =
-    I_lag / I_flap = (d b^3 / 12) / (b d^3 / 12) = (b / d)^2 (Eq. 3.3). The thesis' design 2
-    is square (b = d = 13 mm): K_lag = K_flap."""
-    return K_flap * (b / d) ** 2
+def lag_stiffness(K_flap: float, section: SensorDesign | None = None) -> float:
+    """Lead-lag stiffness [N m/rad] of an arm section from its flap stiffness. Both follow
+    Eq. 3.20, K = lever / slope with the slope proportional to 1 / (E I), so
+    K_lag / K_flap = I_lag / I_flap, the second moments (Eq. 3.3) of the section (width b
+    across the arm, height d in the plane of thrust) about its two principal axes:
+    second_moment(d, b) / second_moment(b, d) = (b / d)^2. The thesis' design 2
+    (``sensing/beam.py``) is square (b = d = 13 mm): K_lag = K_flap."""
+    s = beam.design("design2") if section is None else section
+    return float(K_flap * beam.second_moment(s.d, s.b) / beam.second_moment(s.b, s.d))
+
+
+def _body_inertia(mp: mr.MultirotorParams) -> tuple:
+    """The body's own inertia (the craft's, :attr:`MultirotorParams.J`, minus each arm's
+    motor mass at its hub and J_a) [kg m2], diagonal."""
+    J = mp.J.copy()
+    for r in mr.rotor_positions(mp):
+        J -= mp.m_a * (np.dot(r, r) * np.eye(3) - np.outer(r, r)) + mp.J_a * np.eye(3)
+    return tuple(float(v) for v in np.diag(J))
+
+
+_FX = mr.FIBERTHEX
 
 
 @dataclass(frozen=True)
 class Flexible3DParams:
-    """Flexible N-arm multirotor (all arms alike). Defaults: the thesis' arm (Table 6.1:
-    motor-and-arm mass, lever, measured stiffness and damping; square design-2 section so
-    K_l = K_f) on a Fiberthex-like hexarotor (2.5 kg, section 1.3)."""
+    """Flexible N-arm multirotor (all arms alike). Defaults: the Fiberthex-like hexarotor of
+    :mod:`flexfmu.flight.multirotor` (its sources there) with the thesis' arm (Table 6.1:
+    motor-and-arm mass at the motor, lever l_a, measured stiffness 83.9 N m/rad and damping
+    0.606 N m s/rad in both directions; square design-2 section so K_l = K_f). As K grows
+    it becomes that rigid craft (:func:`from_multirotor` builds one from any rigid set)."""
 
-    N: int = 6                 # number of arms [-]
-    m_b: float = 1.72          # body mass (total minus the arms') [kg]
-    J_b: tuple = (0.030, 0.030, 0.055)   # body inertia about its centre, body axes [kg m2]
-    m_a: float = 0.13          # arm mass lumped at the motor [kg]
-    J_a: float = 0.00026       # arm inertia about the motor point (isotropic) [kg m2]
-    l_h: float = 0.28          # body centre to hinge [m]
-    l_a: float = 0.1542        # hinge to motor [m]
-    K_f: float = K_MEASURED    # flap stiffness [N m/rad]
-    K_l: float = K_MEASURED    # lead-lag stiffness [N m/rad] (square section: = K_f)
-    c_f: float = C_THESIS      # flap damping [N m s/rad]
-    c_l: float = C_THESIS      # lead-lag damping [N m s/rad]
-    alpha: float = math.radians(20.0)   # rotor tilt about the arm, alternating [rad]
-    kappa: float = 0.016       # drag-to-thrust ratio [m]
-    psi0: float = 0.0          # azimuth of arm 1 from +x_B [rad]
-    g: float = G               # gravity [m/s2]
+    N: int = _FX.n                        # number of arms [-]
+    m_b: float = _FX.m_body               # body mass (total minus the arms') [kg]
+    J_b: tuple = _body_inertia(_FX)       # body inertia about its centre, body axes [kg m2]
+    m_a: float = _FX.m_a                  # arm mass lumped at the motor [kg]
+    J_a: float = _FX.J_a                  # arm inertia about the motor point (isotropic) [kg m2]
+    l_h: float = _FX.L - _FX.l_a          # body centre to hinge [m]
+    l_a: float = _FX.l_a                  # hinge to motor [m]
+    K_f: float = K_MEASURED               # flap stiffness [N m/rad]
+    K_l: float = lag_stiffness(K_MEASURED)  # lead-lag stiffness [N m/rad]
+    c_f: float = C_THESIS                 # flap damping [N m s/rad]
+    c_l: float = C_THESIS                 # lead-lag damping [N m s/rad]
+    alpha: float = _FX.alpha              # rotor tilt about the arm, alternating [rad]
+    kappa: float = _FX.kappa              # drag-to-thrust ratio [m]
+    psi0: float = _FX.psi0                # azimuth of arm 1 from +x_B [rad]
+    g: float = _FX.g                      # gravity [m/s2]
     spins: tuple | None = field(default=None)   # s_i (+1 ccw seen from above); None: (-1)^(i+1)
-
     def __post_init__(self):
         if not (isinstance(self.N, int) and self.N >= 2):
             raise FlexError(f"parameter N = {self.N!r} must be an integer >= 2")
@@ -101,6 +120,30 @@ class Flexible3DParams:
 
     def with_(self, **kw) -> "Flexible3DParams":
         return replace(self, **kw)
+
+    @property
+    def L(self) -> float:
+        """Centre-to-motor distance of the undeformed arm [m]."""
+        return self.l_h + self.l_a
+
+
+def from_multirotor(mp: mr.MultirotorParams = mr.FIBERTHEX, K_f: float = K_MEASURED,
+                    K_l: float | None = None, c_f: float = C_THESIS, c_l: float | None = None
+                    ) -> Flexible3DParams:
+    """The flexible craft whose rigid limit (K -> inf) is the rigid set ``mp``: same
+    geometry, tilt, spins, drag ratio, mass and inertia, with each arm's hinge l_a before
+    its hub. ``K_l`` None: :func:`lag_stiffness` of design 2; ``c_l`` None: ``c_f``."""
+    if mp.h_r != 0.0:
+        raise FlexError(f"flexible airframe: rotor height h_r = {mp.h_r} m is not modelled "
+                        f"(hinges and motors lie in the body xy plane); use h_r = 0")
+    if not mp.L > mp.l_a:
+        raise FlexError(f"flexible airframe: the hinge-to-motor distance l_a = {mp.l_a} m must be "
+                        f"shorter than the arm L = {mp.L} m")
+    return Flexible3DParams(
+        N=mp.n, m_b=mp.m_body, J_b=_body_inertia(mp), m_a=mp.m_a, J_a=mp.J_a, l_h=mp.L - mp.l_a,
+        l_a=mp.l_a, K_f=K_f, K_l=lag_stiffness(K_f) if K_l is None else K_l, c_f=c_f,
+        c_l=c_f if c_l is None else c_l, alpha=mp.alpha, kappa=mp.kappa, psi0=mp.psi0, g=mp.g,
+        spins=tuple(float(v) for v in mr.spins(mp)))
 
 
 # ------------------------------------------------------------------ kinematics
@@ -161,72 +204,100 @@ def _arm_mass(b, g, p):
     return m
 
 
+#: positions of the diagonal in a row-major 6x6 upper triangle
+_DIAG = (0, 6, 11, 15, 18, 20)
+_UPPER6 = [(i, j) for i in range(6) for j in range(i, 6)]
+_FULL6 = [[(min(i, j), max(i, j)) for j in range(6)] for i in range(6)]
+_FULL6 = [[_UPPER6.index(ij) for ij in row] for row in _FULL6]
+
+
 def accelerations(state, f, p: Flexible3DParams, ext=None):
     """(v_B', w_B', beta'', gamma'') [m/s2, rad/s2, rad/s2 (N each)] at ``state`` with the
-    thrusts ``f`` (N,) [N]; ``ext`` = (fx, fy, fz, mx, my, mz): a force in world axes on
-    the body centre [N] and a moment on the body in body axes [N m] (None: none)."""
+    thrusts ``f`` (N,) [N]; ``ext`` = (fx, fy, fz, mx, my, mz): a force on the body centre and
+    a moment on the body, both in world axes [N, N m] (as :mod:`flexfmu.flight.rigid3d`;
+    None: none). Plain floats: each arm's share of the Schur complement comes condensed
+    from the generated ``arm_condensed`` (module docstring), one 6x6 LAPACK solve."""
     N = p.N
-    q = state[3:7]
-    th = state[7:7 + 2 * N]
-    V = state[7 + 2 * N:13 + 2 * N]
-    thd = state[13 + 2 * N:]
-    R = rotation(q)
-    v, w = V[:3], V[3:]
-    gB = R.T @ np.array([0.0, 0.0, -p.g])
-    P, par = _frames(p)
-    A = np.zeros((6, 6))
-    hb = np.zeros(6)
-    Bs = np.empty((N, 6, 2))
-    Cs = np.empty((N, 2, 2))
-    hs = np.empty((N, 2))
-    vl = P.transpose(0, 2, 1) @ v                  # (N, 3) local velocities
-    wl = P.transpose(0, 2, 1) @ w
-    gl = P.transpose(0, 2, 1) @ gB
-    T6 = np.zeros((6, 6))
+    if not isinstance(state, list):
+        state = [float(v) for v in state]
+    f = [float(v) for v in f]
+    qw, qx, qy, qz = state[3], state[4], state[5], state[6]
+    R = _rot(qw, qx, qy, qz)
+    o = 7 + 2 * N
+    vx, vy, vz, wx, wy, wz = (float(state[o + k]) for k in range(6))
+    g = p.g
+    Gx, Gy, Gz = -g * R[2][0], -g * R[2][1], -g * R[2][2]
+    S = [0.0] * 21
+    r = [0.0] * 6
+    backs = []
+    arms = _arms(p)
     for i in range(N):
-        b, g, bd, gd = th[i], th[N + i], thd[i], thd[N + i]
-        Mu = _arm_mass(b, g, p)
-        hi = eom.arm_rhs(*vl[i], *wl[i], b, g, bd, gd, *gl[i], f[i], *par[i])
-        T6[:3, :3] = T6[3:, 3:] = P[i]
-        A += T6 @ Mu[:6, :6] @ T6.T
-        Bs[i] = T6 @ Mu[:6, 6:]
-        Cs[i] = Mu[6:, 6:]
-        hb += T6 @ np.asarray(hi[:6])
-        hs[i] = hi[6:]
-    Jb = np.asarray(p.J_b)
-    A[0, 0] += p.m_b
-    A[1, 1] += p.m_b
-    A[2, 2] += p.m_b
-    A[3, 3] += Jb[0]
-    A[4, 4] += Jb[1]
-    A[5, 5] += Jb[2]
-    hb[:3] += p.m_b * gB - np.cross(w, p.m_b * v)
-    hb[3:] += -np.cross(w, Jb * w)
+        cps, sps, par = arms[i]
+        out = eom.arm_condensed(vx, vy, vz, wx, wy, wz, state[7 + i], state[7 + N + i],
+                                state[o + 6 + i], state[o + 6 + N + i], Gx, Gy, Gz, f[i], cps, sps,
+                                *par)
+        S = [a + b for a, b in zip(S, out[:21])]
+        r = [a + b for a, b in zip(r, out[21:27])]
+        backs.append(out[27:])
+    mb = p.m_b
+    for k in _DIAG[:3]:
+        S[k] += mb
+    Jx, Jy, Jz = p.J_b
+    S[_DIAG[3]] += Jx
+    S[_DIAG[4]] += Jy
+    S[_DIAG[5]] += Jz
+    r[0] += mb * (Gx - (wy * vz - wz * vy))
+    r[1] += mb * (Gy - (wz * vx - wx * vz))
+    r[2] += mb * (Gz - (wx * vy - wy * vx))
+    r[3] -= wy * Jz * wz - wz * Jy * wy
+    r[4] -= wz * Jx * wx - wx * Jz * wz
+    r[5] -= wx * Jy * wy - wy * Jx * wx
     if ext is not None:
-        hb[:3] += R.T @ np.asarray(ext[:3], float)
-        hb[3:] += np.asarray(ext[3:6], float)
-    Ci = np.linalg.inv(Cs)                          # (N, 2, 2)
-    BCi = Bs @ Ci                                   # (N, 6, 2)
-    S = A - np.einsum("nij,nkj->ik", BCi, Bs)
-    r = hb - np.einsum("nij,nj->i", BCi, hs)
-    ud = np.linalg.solve(S, r)
-    thdd = np.einsum("nij,nj->ni", Ci, hs - np.einsum("nji,j->ni", Bs, ud))
-    return ud, thdd[:, 0], thdd[:, 1]
+        fx, fy, fz, mx, my, mz = ext
+        for k in range(3):
+            r[k] += R[0][k] * fx + R[1][k] * fy + R[2][k] * fz
+            r[3 + k] += R[0][k] * mx + R[1][k] * my + R[2][k] * mz
+    A = [[S[k] for k in row] for row in _FULL6]
+    _, _, ud, info = _gesv(A, r)
+    if info != 0:
+        raise SimulationError(f"flexible 3D airframe: singular mass matrix (LAPACK info {info}) "
+                              f"at hinge angles {list(state[7:7 + 2 * N])}")
+    u = ud.tolist()
+    bdd, gdd = [], []
+    for bk in backs:
+        c0, c1 = bk[0], bk[1]
+        W = bk[2:]
+        bdd.append(c0 - sum(W[2 * k] * u[k] for k in range(6)))
+        gdd.append(c1 - sum(W[2 * k + 1] * u[k] for k in range(6)))
+    return u, bdd, gdd
 
 
-def derivatives(state, f, p: Flexible3DParams, ext=None):
+def _rot(qw, qx, qy, qz):
+    return ((1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
+            (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),
+            (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)))
+
+
+@lru_cache(maxsize=32)
+def _arms(p: Flexible3DParams):
+    """Per arm (cos psi, sin psi, parameter tuple of the generated functions), floats."""
+    _, par = _frames(p)
+    return [(math.cos(ps), math.sin(ps), pr) for ps, pr in zip(p.psi.tolist(), par)]
+
+
+def derivatives(state, f, p: Flexible3DParams, ext=None) -> np.ndarray:
+    """d state / dt (module docstring for the layout)."""
     N = p.N
-    q = state[3:7]
-    V = state[7 + 2 * N:13 + 2 * N]
+    state = [float(v) for v in state]
+    qw, qx, qy, qz = state[3:7]
+    o = 7 + 2 * N
+    vx, vy, vz, wx, wy, wz = (float(v) for v in state[o:o + 6])
+    R = _rot(qw, qx, qy, qz)
     ud, bdd, gdd = accelerations(state, f, p, ext)
-    out = np.empty_like(state)
-    out[:3] = rotation(q) @ V[:3]
-    out[3:7] = quat_rate(q, V[3:])
-    out[7:7 + 2 * N] = state[13 + 2 * N:]
-    out[7 + 2 * N:13 + 2 * N] = ud
-    out[13 + 2 * N:13 + 3 * N] = bdd
-    out[13 + 3 * N:] = gdd
-    return out
+    pos_d = [R[k][0] * vx + R[k][1] * vy + R[k][2] * vz for k in range(3)]
+    q_d = [-0.5 * (qx * wx + qy * wy + qz * wz), 0.5 * (qw * wx + qy * wz - qz * wy),
+           0.5 * (qw * wy - qx * wz + qz * wx), 0.5 * (qw * wz + qx * wy - qy * wx)]
+    return np.array(pos_d + q_d + list(state[o + 6:]) + ud + bdd + gdd)
 
 
 def energy(state, p: Flexible3DParams) -> float:
@@ -298,7 +369,7 @@ def hover_equilibrium(p: Flexible3DParams, q=(1.0, 0.0, 0.0, 0.0), f_guess=None)
 
     def res(x):
         s = make_state(p, q=q, beta=x[N:2 * N], gamma=x[2 * N:])
-        ud, bdd, gdd = accelerations(s, x[:N], p)
+        ud, bdd, gdd = (np.asarray(a) for a in accelerations(s, x[:N], p))
         return np.concatenate([ud[:3] * p.total_mass, ud[3:] * 0.1, bdd * 0.01, gdd * 0.01]) / scale
 
     x0 = np.concatenate([f0, np.full(N, f0.mean() * p.l_a / p.K_f), np.zeros(N)])
@@ -362,6 +433,7 @@ def hinge_modes(p: Flexible3DParams, beta=None, gamma=None):
 
 
 def rk4_step(f, y, h, n):
+    """n classic RK4 substeps of h / n on y' = f(y) (numpy arrays)."""
     hs = h / n
     for _ in range(n):
         k1 = f(y)
@@ -372,21 +444,82 @@ def rk4_step(f, y, h, n):
     return y
 
 
+def linear_hinge_operator(p: Flexible3DParams, beta=None, gamma=None) -> np.ndarray:
+    """The stiff linear part A of the state equation, y' = A y + N(y): theta' feeds theta,
+    and the springs and dampers' generalised forces -(K theta + C theta') accelerate the
+    hinges and the body through the inverse mass matrix at the given hinge angles (the
+    hover's). What is left, N = f - A y, holds the slow dynamics (thrust, gravity, the
+    attitude, the velocity terms) and the spring forces' share of M(theta)^-1 - M_0^-1,
+    which is O(theta) smaller than the hinge stiffness (docs/multirotor-3d.md)."""
+    N = p.N
+    n = 13 + 4 * N
+    M = hover_mass_matrix(p, beta, gamma)
+    Mi = np.linalg.inv(M)
+    A = np.zeros((n, n))
+    th = slice(7, 7 + 2 * N)
+    thd = slice(13 + 2 * N, n)
+    acc = slice(7 + 2 * N, n)                   # (u', theta'') rows
+    A[th, thd] = np.eye(2 * N)
+    Kd = np.r_[np.full(N, p.K_f), np.full(N, p.K_l)]
+    Cd = np.r_[np.full(N, p.c_f), np.full(N, p.c_l)]
+    A[acc, th] = -Mi[:, 6:] * Kd
+    A[acc, thd] = -Mi[:, 6:] * Cd
+    return A
+
+
+def lawson_rk4_step(f, y, h, n, A, cache: dict):
+    """n substeps of the integrating-factor (Lawson) RK4 scheme on y' = A y + N(y) with
+    N = f - A y: the linear part exactly by exp(A h) (so the stiff hinge modes set no step
+    limit), RK4 on the rest."""
+    hs = h / n
+    key = hs
+    if key not in cache:
+        from scipy.linalg import expm
+        cache.clear()
+        cache[key] = (expm(A * (hs / 2)), expm(A * hs))
+    E, E2 = cache[key]
+
+    def Nf(x):
+        return f(x) - A @ x
+
+    for _ in range(n):
+        k1 = Nf(y)
+        Ey = E @ y
+        k2 = Nf(Ey + 0.5 * hs * (E @ k1))
+        k3 = Nf(Ey + 0.5 * hs * k2)
+        k4 = Nf(E2 @ y + hs * (E @ k3))
+        y = E2 @ y + hs / 6.0 * (E2 @ k1 + 2.0 * (E @ (k2 + k3)) + k4)
+    return y
+
+
+#: integrators of :class:`Flexible3DAirframe`
+METHODS = ("lawson", "rk4")
+#: longest substep of the Lawson scheme [s]: the slow dynamics resolved to RK4 accuracy
+LAWSON_MAX_STEP = 0.005
+
+
 class Flexible3DAirframe:
-    """The flexible N-arm craft stepped with the thrusts held over each communication step
-    (RK4 substeps sized by :func:`fastest_rates`, the quaternion renormalised per step)."""
+    """The flexible N-arm craft stepped with the thrusts held over each communication step,
+    the quaternion renormalised per step. ``method`` "lawson" (default): the hinges' stiff
+    linear part exactly, RK4 on the rest, substeps of at most :data:`LAWSON_MAX_STEP`;
+    "rk4": classic RK4 with substeps sized by :func:`fastest_rates` (the reference)."""
 
     def __init__(self, p: Flexible3DParams = Flexible3DParams(), pos=(0.0, 0.0, 1.0),
                  q=(1.0, 0.0, 0.0, 0.0), v_world=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0),
-                 start_at_hover: bool = True, h: float | None = None):
+                 start_at_hover: bool = True, h: float | None = None, method: str = "lawson"):
         """``start_at_hover``: the hinges start at the static deflection of the level hover
         (:func:`hover_equilibrium`), else undeformed."""
+        if method not in METHODS:
+            raise FlexError(f"flexible 3D airframe: method {method!r} unknown; choose from {METHODS}")
         self.p = p
+        self.method = method
         beta = gamma = None
         if start_at_hover:
             _, beta, gamma = hover_equilibrium(p)
         self.state = make_state(p, pos, q, beta, gamma, v_world, w_body)
         self._rates = fastest_rates(p, beta, gamma)
+        self._A = linear_hinge_operator(p, beta, gamma) if method == "lawson" else None
+        self._cache: dict = {}
         self.ext = None
         self.substeps = 1
         self._h = None
@@ -396,15 +529,22 @@ class Flexible3DAirframe:
     def set_step(self, h: float) -> None:
         if h != self._h:
             self._h = h
-            self.substeps = substeps_for(*self._rates, h)
+            if self.method == "rk4":
+                self.substeps = substeps_for(*self._rates, h)
+            else:
+                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9))
 
     def step(self, f, h: float, t: float = float("nan")) -> None:
-        f = np.asarray(f, float)
-        if not np.all(np.isfinite(f)):
-            raise SimulationError(f"non-finite thrust input f = {f.tolist()} at t={t:g} s")
+        f = [float(v) for v in f]
+        if len(f) != self.p.N or not all(math.isfinite(v) for v in f):
+            raise SimulationError(f"thrust input {f} at t={t:g} s: need {self.p.N} finite values")
         self.set_step(h)
         p, ext = self.p, self.ext
-        y = rk4_step(lambda s: derivatives(s, f, p, ext), self.state, h, self.substeps)
+        rhs = lambda s: derivatives(s, f, p, ext)  # noqa: E731
+        if self.method == "rk4":
+            y = rk4_step(rhs, self.state, h, self.substeps)
+        else:
+            y = lawson_rk4_step(rhs, self.state, h, self.substeps, self._A, self._cache)
         if not np.all(np.isfinite(y)):
             raise SimulationError(f"flexible 3D airframe diverged (non-finite) during the step from "
                                   f"t={t:g} s with {self.substeps} substeps")
@@ -417,7 +557,7 @@ class Flexible3DAirframe:
         q = s[3:7]
         R = rotation(q)
         V = s[7 + 2 * N:13 + 2 * N]
-        ud, _, _ = accelerations(s, f, p, self.ext)
+        ud = np.asarray(accelerations(s, f, p, self.ext)[0])
         vw = R @ V[:3]
         aw = R @ (ud[:3] + np.cross(V[3:], V[:3]))
         roll, pitch, yaw = euler_zyx(q)
