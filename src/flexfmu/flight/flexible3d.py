@@ -496,13 +496,18 @@ def lawson_rk4_step(f, y, h, n, A, cache: dict):
 METHODS = ("lawson", "rk4")
 #: longest substep of the Lawson scheme [s]: the slow dynamics resolved to RK4 accuracy
 LAWSON_MAX_STEP = 0.005
+#: largest fastest-hinge-rate x substep of the Lawson scheme: the part of the spring forces
+#: left in N (through M(theta)^-1 - M_0^-1) still oscillates at the hinge rate, which RK4
+#: on N must resolve (stiffer arms: more substeps; the default arm at 5 ms: 2.85)
+LAWSON_OMEGA_H = 3.0
 
 
 class Flexible3DAirframe:
     """The flexible N-arm craft stepped with the thrusts held over each communication step,
     the quaternion renormalised per step. ``method`` "lawson" (default): the hinges' stiff
     linear part exactly, RK4 on the rest, substeps of at most :data:`LAWSON_MAX_STEP`;
-    "rk4": classic RK4 with substeps sized by :func:`fastest_rates` (the reference)."""
+    and of at most :data:`LAWSON_OMEGA_H` / (fastest hinge rate); "rk4": classic RK4 with
+    substeps sized by :func:`fastest_rates` (the reference)."""
 
     def __init__(self, p: Flexible3DParams = Flexible3DParams(), pos=(0.0, 0.0, 1.0),
                  q=(1.0, 0.0, 0.0, 0.0), v_world=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0),
@@ -532,7 +537,8 @@ class Flexible3DAirframe:
             if self.method == "rk4":
                 self.substeps = substeps_for(*self._rates, h)
             else:
-                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9))
+                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9),
+                                    math.ceil(self._rates[0] * h / LAWSON_OMEGA_H - 1e-9))
 
     def step(self, f, h: float, t: float = float("nan")) -> None:
         f = [float(v) for v in f]
