@@ -512,15 +512,19 @@ class Flexible3DAirframe:
     def __init__(self, p: Flexible3DParams = Flexible3DParams(), pos=(0.0, 0.0, 1.0),
                  q=(1.0, 0.0, 0.0, 0.0), v_world=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0),
                  start_at_hover: bool = True, h: float | None = None, method: str = "lawson"):
-        """``start_at_hover``: the hinges start at the static deflection of the level hover
-        (:func:`hover_equilibrium`), else undeformed."""
+        """``start_at_hover``: the hinges start at the static deflection of the hover at the
+        attitude ``q`` (:func:`hover_equilibrium`; where the craft cannot rest at ``q``, an
+        under-actuated one tilted, that of the level hover), else undeformed."""
         if method not in METHODS:
             raise FlexError(f"flexible 3D airframe: method {method!r} unknown; choose from {METHODS}")
         self.p = p
         self.method = method
         beta = gamma = None
         if start_at_hover:
-            _, beta, gamma = hover_equilibrium(p)
+            try:
+                _, beta, gamma = hover_equilibrium(p, q=tuple(np.asarray(q, float) / np.linalg.norm(q)))
+            except FlexError:
+                _, beta, gamma = hover_equilibrium(p)
         self.state = make_state(p, pos, q, beta, gamma, v_world, w_body)
         self._rates = fastest_rates(p, beta, gamma)
         self._A = linear_hinge_operator(p, beta, gamma) if method == "lawson" else None

@@ -50,6 +50,7 @@ MODELS = {
     "Imu": "imu.py",
     "ThrustObserver": "thrust_observer.py",
     "RigidHexarotor": "rigid_hexarotor.py",
+    "FlexibleHexarotor": "flexible_hexarotor.py",
     "RigidQuadrotor": "rigid_quadrotor.py",
     "HexarotorController": "hexarotor_controller.py",
     "QuadrotorController": "quadrotor_controller.py",
