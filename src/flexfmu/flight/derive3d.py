@@ -122,60 +122,135 @@ def _emit(name, args, exprs):
     return f"def {name}({', '.join(args)}):\n" + "\n".join(body) + "\n"
 
 
-def _condensed():
-    """Symbolic one-arm contribution to the Schur complement, in body axes.
+def compact_arm():
+    """The same arm terms as :func:`derive_arm` in a compact vector form, in BODY axes.
 
-    In placeholders ``m_ij`` (the arm's local 8x8 mass share, symmetric) and ``h_i`` (its
-    local right-hand side) and the arm's azimuth (``cpsi``, ``spsi``): with the local blocks
-    A (6x6), B (6x2), C (2x2) and T6 = diag(P, P), P = Rz(psi),
+    With the arm's radial and tangential units e_r = (cpsi, spsi, 0), e_t = (-spsi, cpsi, 0)
+    and z, the motor at r = (l_h + l_a cg cb) e_r + l_a sg cb e_t + l_a sb z, its partials
+    r_b, r_g, the flap and lag axes e_b = Rz(g) (-e_y), e_g = z (the partial angular
+    velocities), the Lagrangian's mass share is
 
-        S_i = T6 (A - B C^-1 B^T) T6^T,  r_i = T6 (h_6 - B C^-1 h_2),
-        and for the back substitution  C^-1 h_2  and  W_i = T6 B C^-1,
+        A = [[m I, -m [r]x], [m [r]x, m (|r|^2 I - r r^T) + J_a I]],
+        b_k = (m r_k, m r x r_k + J_a e_k),  C = diag(m l_a^2 + J_a, m l_a^2 cb^2 + J_a)
 
-    so theta_i'' = C^-1 h_2 - W_i^T u'. Returns (S upper triangle 21, r 6, Ch 2, W 12)."""
-    cp, sp_ = sp.symbols("cpsi spsi", real=True)
-    m = sp.Matrix(8, 8, lambda i, j: sp.Symbol(f"m{min(i, j)}{max(i, j)}", real=True))
-    hv = sp.Matrix([sp.Symbol(f"h{i}", real=True) for i in range(8)])
-    A, B, C = m[:6, :6], m[:6, 6:], m[6:, 6:]
-    det = C[0, 0] * C[1, 1] - C[0, 1] ** 2
-    Ci = sp.Matrix([[C[1, 1], -C[0, 1]], [-C[0, 1], C[0, 0]]]) / det
-    P = sp.Matrix([[cp, -sp_, 0], [sp_, cp, 0], [0, 0, 1]])
-    T6 = sp.diag(P, P)
-    BCi = B * Ci
-    S = T6 * (A - BCi * B.T) * T6.T
-    r = T6 * (hv[:6, 0] - BCi * hv[6:, 0])
-    Ch = Ci * hv[6:, 0]
-    W = T6 * BCi
+    (r_b . r_g = e_b . e_g = 0: C is diagonal) and its right-hand side, with the motor's
+    velocity terms a0 = w x v + w x (w x r) + 2 w x r' + (second partials of r) theta'^2 and
+    the arm's alpha0 = (d e_b / d g) b' g' + w x w_rel,
+
+        h = (F, r x F + tau, r_k . F + e_k . tau - K theta_k - c theta_k'),
+        F = f n + m_a G - m_a a0,  tau = -s kappa f n - J_a alpha0.
+
+    :func:`generate` checks these against :func:`derive_arm` (rotated into body axes) at
+    random points before it writes them. Returns dict(A 6x6, b (2 6-vectors), c (2), h 8)."""
+    vx, vy, vz, wx, wy, wz, b, g, bd, gd, Gx, Gy, Gz, f = sp.symbols(" ".join(ARM_ARGS), real=True)
+    m_a, J_a, l_h, l_a, K_f, K_l, c_f, c_l, alpha, spin, kappa = sp.symbols(
+        " ".join(ARM_PARAMS), real=True)
+    cp, spp = sp.symbols("cpsi spsi", real=True)
+    er = sp.Matrix([cp, spp, 0])
+    et = sp.Matrix([-spp, cp, 0])
+    ez = sp.Matrix([0, 0, 1])
+    cb, sb, cg, sg = sp.cos(b), sp.sin(b), sp.cos(g), sp.sin(g)
+
+    def body(x, y, z):            # local components (e_r, e_t, z) -> body axes
+        return x * er + y * et + z * ez
+
+    r = body(l_h + l_a * cg * cb, l_a * sg * cb, l_a * sb)
+    r_b = body(-l_a * cg * sb, -l_a * sg * sb, l_a * cb)
+    r_g = body(-l_a * sg * cb, l_a * cg * cb, 0)
+    r_bb = body(-l_a * cg * cb, -l_a * sg * cb, -l_a * sb)
+    r_bg = body(l_a * sg * sb, -l_a * cg * sb, 0)
+    r_gg = body(-l_a * cg * cb, -l_a * sg * cb, 0)
+    e_b = body(sg, -cg, 0)
+    e_bg = body(cg, sg, 0)        # d e_b / d g
+    e_g = ez
+    v = sp.Matrix([vx, vy, vz])
+    w = sp.Matrix([wx, wy, wz])
+    rd = r_b * bd + r_g * gd
+    a0 = w.cross(v) + w.cross(w.cross(r)) + 2 * w.cross(rd) + r_bb * bd**2 + 2 * r_bg * bd * gd + r_gg * gd**2
+    w_rel = e_b * bd + e_g * gd
+    al0 = e_bg * bd * gd + w.cross(w_rel)
+    n = body(*(_rz(g) * _ry(-b) * sp.Matrix([0, -sp.sin(alpha), sp.cos(alpha)])))
+    F = f * n + m_a * sp.Matrix([Gx, Gy, Gz]) - m_a * a0
+    tau = -spin * kappa * f * n - J_a * al0
+    h = list(F) + list(r.cross(F) + tau) + [r_b.dot(F) + e_b.dot(tau) - K_f * b - c_f * bd,
+                                             r_g.dot(F) + e_g.dot(tau) - K_l * g - c_l * gd]
+    X = sp.Matrix([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+    A = sp.zeros(6, 6)
+    A[:3, :3] = m_a * sp.eye(3)
+    A[:3, 3:] = -m_a * X
+    A[3:, :3] = m_a * X
+    A[3:, 3:] = m_a * (X.T * X) + J_a * sp.eye(3)
+    bs = [sp.Matrix.vstack(m_a * rk, m_a * r.cross(rk) + J_a * ek) for rk, ek in ((r_b, e_b), (r_g, e_g))]
+    cs = [m_a * l_a**2 + J_a, m_a * l_a**2 * cb**2 + J_a]
+    return dict(A=A, b=bs, c=cs, h=sp.Matrix(h))
+
+
+def check_compact(n: int = 12, seed: int = 1, tol: float = 1e-12) -> float:
+    """Largest relative difference between :func:`compact_arm` and the Lagrangian's
+    :func:`derive_arm` (rotated into body axes) at ``n`` random points; raises if > ``tol``."""
+    import random
+
+    rnd = random.Random(seed)
+    lag, cmp_ = derive_arm(), compact_arm()
+    syms = {s.name: s for e in (lag["M"], lag["h"], cmp_["A"], cmp_["h"]) for s in e.free_symbols}
+    worst = 0.0
+    for _ in range(n):
+        psi = rnd.uniform(0, 6.3)
+        vals = {k: rnd.uniform(-1.0, 1.0) for k in syms}
+        for k in ("m_a", "J_a", "l_h", "l_a"):
+            if k in vals:
+                vals[k] = abs(vals[k]) + 0.1
+        vals["cpsi"], vals["spsi"] = sp.cos(psi), sp.sin(psi)
+        P = sp.Matrix([[vals["cpsi"], -vals["spsi"], 0], [vals["spsi"], vals["cpsi"], 0], [0, 0, 1]])
+        T6 = sp.diag(P, P)
+        # body-axes inputs; the Lagrangian's terms take them rotated into the local frame
+        vb = {k: vals[k] for k in ("vx", "vy", "vz", "wx", "wy", "wz", "Gx", "Gy", "Gz")}
+        loc = dict(vals)
+        for q in ("v", "w", "G"):
+            x_, y_, z_ = P.T * sp.Matrix([vb[q + "x"], vb[q + "y"], vb[q + "z"]])
+            loc[q + "x"], loc[q + "y"], loc[q + "z"] = x_, y_, z_
+        sub_l = {syms[k]: loc[k] for k in syms if k in loc}
+        sub_b = {syms[k]: vals[k] for k in syms}
+        M = lag["M"].xreplace(sub_l).evalf(30)
+        hl = lag["h"].xreplace(sub_l).evalf(30)
+        Mb = sp.zeros(8, 8)
+        Mb[:6, :6] = T6 * M[:6, :6] * T6.T
+        Mb[:6, 6:] = T6 * M[:6, 6:]
+        Mb[6:, 6:] = M[6:, 6:]
+        hb = sp.Matrix.vstack(T6 * hl[:6, 0], hl[6:, 0])
+        A = cmp_["A"].xreplace(sub_b).evalf(30)
+        Bc = sp.Matrix.hstack(*[bk.xreplace(sub_b) for bk in cmp_["b"]]).evalf(30)
+        Cc = sp.diag(*[ck.xreplace(sub_b) for ck in cmp_["c"]]).evalf(30)
+        hc = cmp_["h"].xreplace(sub_b).evalf(30)
+        for got, want in ((A, Mb[:6, :6]), (Bc, Mb[:6, 6:]), (Cc, Mb[6:, 6:]), (hc, hb)):
+            scale = max(1.0, max(abs(float(x)) for x in want))
+            worst = max(worst, max(abs(float(x - y)) for x, y in zip(got, want)) / scale)
+    if worst > tol:
+        raise AssertionError(f"compact arm terms differ from the Lagrangian's by {worst:.2e}")
+    return worst
+
+
+def _condensed_exprs():
+    """One arm's contribution in body axes, condensed (C is diagonal): S = A - sum_k b_k b_k^T
+    / c_k (upper triangle, 21), r = h_6 - sum_k b_k h_k / c_k (6), and for the back
+    substitution h_k / c_k (2) and b_k / c_k (2 x 6), so theta_k'' = h_k / c_k - (b_k / c_k) . u'."""
+    d = compact_arm()
+    A, bs, cs, h = d["A"], d["b"], d["c"], d["h"]
+    inv = [sp.Symbol("_ic0", real=True), sp.Symbol("_ic1", real=True)]
+    S = A - sum(((bk * bk.T) * ik for bk, ik in zip(bs, inv)), sp.zeros(6, 6))
+    r = h[:6, 0] - sum((bk * (h[6 + k] * inv[k]) for k, bk in enumerate(bs)), sp.zeros(6, 1))
     upper = [S[i, j] for i in range(6) for j in range(i, 6)]
-    return upper + list(r) + list(Ch) + list(W)
+    back = [h[6] * inv[0], h[7] * inv[1]] + list(bs[0] * inv[0]) + list(bs[1] * inv[1])
+    return upper + list(r) + back, inv, cs
 
 
-def _emit_condensed(d) -> str:
-    """``arm_condensed``: body-axes inputs rotated into the arm's frame, the arm's mass share
-    and right-hand side (CSE), then the condensation of :func:`_condensed` (CSE)."""
+def _emit_condensed() -> str:
+    """``arm_condensed``: one arm's share of the Schur complement in body axes (module docstring)."""
     args = ["vx", "vy", "vz", "wx", "wy", "wz", "b", "g", "bd", "gd", "Gx", "Gy", "Gz", "f",
             "cpsi", "spsi"] + list(ARM_PARAMS)
-    lines = []
-    for q in ("v", "w", "G"):                       # local = P^T body
-        lines.append(f"    {q}lx = cpsi * {q}x + spsi * {q}y")
-        lines.append(f"    {q}ly = -spsi * {q}x + cpsi * {q}y")
-        lines.append(f"    {q}lz = {q}z")
-    loc = {sp.Symbol(n, real=True): sp.Symbol(n[0] + "l" + n[1:], real=True)
-           for n in ("vx", "vy", "vz", "wx", "wy", "wz", "Gx", "Gy", "Gz")}
-    M, h = d["M"], d["h"]
-    names, exprs = [], []
-    for i in range(8):
-        for j in range(i, 8):
-            names.append(f"m{i}{j}")
-            exprs.append(M[i, j].xreplace(loc))
-    for i in range(8):
-        names.append(f"h{i}")
-        exprs.append(h[i].xreplace(loc))
+    exprs, inv, cs = _condensed_exprs()
+    lines = [f"    {inv[k]} = 1.0 / ({sp.pycode(cs[k], fully_qualified_modules=False)})" for k in range(2)]
     reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
-    lines += [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in reps]
-    lines += [f"    {n} = {sp.pycode(e, fully_qualified_modules=False)}" for n, e in zip(names, red)]
-    out = _condensed()
-    reps, red = sp.cse(out, symbols=sp.numbered_symbols("_k"))
     lines += [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in reps]
     lines.append("    return (" + ", ".join(sp.pycode(e, fully_qualified_modules=False) for e in red) + ")")
     return f"def arm_condensed({', '.join(args)}):\n" + "\n".join(lines) + "\n"
@@ -184,6 +259,7 @@ def _emit_condensed(d) -> str:
 def generate(path: Path = GENERATED) -> str:
     """Derive one arm's terms and write the numeric module; return its source."""
     d = derive_arm()
+    check_compact()                       # the compact form IS the Lagrangian's, or no file
     M, h = d["M"], d["h"]
     args = list(ARM_ARGS)
     par = list(ARM_PARAMS)
@@ -197,13 +273,14 @@ def generate(path: Path = GENERATED) -> str:
         '(v, w, beta\'\', gamma\'\') in its local frame (e_r, e_t, z_B); arm_rhs: its 8 right-hand\n'
         'sides there (generalised forces minus velocity terms, Boltzmann-Hamel form of\n'
         'Lagrange\'s equations); arm_condensed: the arm\'s share of the Schur complement in body\n'
-        'axes (S upper 21, r 6) and its back substitution (C^-1 h 2, W 12).\n"""\n'
+        'axes in the compact form checked against the Lagrangian (S upper 21, r 6) and its back\n'
+        'substitution (h_k / c_k 2, b_k / c_k 12).\n"""\n'
         "from math import sin, cos\n\n"
         f"ARM_ARGS = {tuple(args)!r}\n"
         f"ARM_PARAMS = {tuple(par)!r}\n\n",
         _emit("arm_mass", hinge + ["m_a", "J_a", "l_h", "l_a"], upper),
         _emit("arm_rhs", args + par, list(h)),
-        _emit_condensed(d),
+        _emit_condensed(),
         _emit("arm_kinetic", ["vx", "vy", "vz", "wx", "wy", "wz"] + rates + ["m_a", "J_a", "l_h", "l_a"],
               [d["T"]]),
         _emit("arm_motor", hinge + ["l_h", "l_a"], list(d["r"])),

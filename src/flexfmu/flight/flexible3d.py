@@ -227,25 +227,16 @@ def accelerations(state, f, p: Flexible3DParams, ext=None):
     vx, vy, vz, wx, wy, wz = (float(state[o + k]) for k in range(6))
     g = p.g
     Gx, Gy, Gz = -g * R[2][0], -g * R[2][1], -g * R[2][2]
-    S = [0.0] * 21
-    r = [0.0] * 6
-    backs = []
     arms = _arms(p)
-    for i in range(N):
-        cps, sps, par = arms[i]
-        out = eom.arm_condensed(vx, vy, vz, wx, wy, wz, state[7 + i], state[7 + N + i],
-                                state[o + 6 + i], state[o + 6 + N + i], Gx, Gy, Gz, f[i], cps, sps,
-                                *par)
-        S = [a + b for a, b in zip(S, out[:21])]
-        r = [a + b for a, b in zip(r, out[21:27])]
-        backs.append(out[27:])
+    outs = np.array([eom.arm_condensed(vx, vy, vz, wx, wy, wz, state[7 + i], state[7 + N + i],
+                                       state[o + 6 + i], state[o + 6 + N + i], Gx, Gy, Gz, f[i],
+                                       cps, sps, *par)
+                     for i, (cps, sps, par) in enumerate(arms)])
+    tot = outs.sum(axis=0)
+    A = tot[_FULL6_IDX] + _body_mass(p)
     mb = p.m_b
-    for k in _DIAG[:3]:
-        S[k] += mb
     Jx, Jy, Jz = p.J_b
-    S[_DIAG[3]] += Jx
-    S[_DIAG[4]] += Jy
-    S[_DIAG[5]] += Jz
+    r = tot[21:27]
     r[0] += mb * (Gx - (wy * vz - wz * vy))
     r[1] += mb * (Gy - (wz * vx - wx * vz))
     r[2] += mb * (Gz - (wx * vy - wy * vx))
@@ -257,19 +248,24 @@ def accelerations(state, f, p: Flexible3DParams, ext=None):
         for k in range(3):
             r[k] += R[0][k] * fx + R[1][k] * fy + R[2][k] * fz
             r[3 + k] += R[0][k] * mx + R[1][k] * my + R[2][k] * mz
-    A = [[S[k] for k in row] for row in _FULL6]
     _, _, ud, info = _gesv(A, r)
     if info != 0:
         raise SimulationError(f"flexible 3D airframe: singular mass matrix (LAPACK info {info}) "
                               f"at hinge angles {list(state[7:7 + 2 * N])}")
-    u = ud.tolist()
-    bdd, gdd = [], []
-    for bk in backs:
-        c0, c1 = bk[0], bk[1]
-        W = bk[2:]
-        bdd.append(c0 - sum(W[2 * k] * u[k] for k in range(6)))
-        gdd.append(c1 - sum(W[2 * k + 1] * u[k] for k in range(6)))
-    return u, bdd, gdd
+    bdd = outs[:, 27] - outs[:, 29:35] @ ud       # theta_k'' = h_k / c_k - (b_k / c_k) . u'
+    gdd = outs[:, 28] - outs[:, 35:41] @ ud
+    return ud.tolist(), bdd.tolist(), gdd.tolist()
+
+
+_FULL6_IDX = np.array(_FULL6)
+
+
+@lru_cache(maxsize=32)
+def _body_mass(p: Flexible3DParams) -> np.ndarray:
+    """The central body's own 6x6 mass matrix (m_b, J_b) in body axes."""
+    M = np.diag([p.m_b] * 3 + list(p.J_b))
+    M.flags.writeable = False
+    return M
 
 
 def _rot(qw, qx, qy, qz):
@@ -432,6 +428,12 @@ def hinge_modes(p: Flexible3DParams, beta=None, gamma=None):
     return np.sort(np.sqrt(lam))
 
 
+@lru_cache(maxsize=8)
+def _arm_names(N: int):
+    return [(f"beta{i}", f"beta{i}_dot", f"moment{i}", f"gamma{i}", f"gamma{i}_dot", f"moment_lag{i}")
+            for i in range(1, N + 1)]
+
+
 def rk4_step(f, y, h, n):
     """n classic RK4 substeps of h / n on y' = f(y) (numpy arrays)."""
     hs = h / n
@@ -562,27 +564,33 @@ class Flexible3DAirframe:
         self.state = y
 
     def outputs(self, f=None) -> dict:
-        p, s, N = self.p, self.state, self.p.N
-        f = np.zeros(N) if f is None else np.asarray(f, float)
-        q = s[3:7]
-        R = rotation(q)
-        V = s[7 + 2 * N:13 + 2 * N]
-        ud = np.asarray(accelerations(s, f, p, self.ext)[0])
-        vw = R @ V[:3]
-        aw = R @ (ud[:3] + np.cross(V[3:], V[:3]))
-        roll, pitch, yaw = euler_zyx(q)
-        mf, ml = hinge_moments(s, p)
-        out = dict(x=s[0], y=s[1], z=s[2], vx=vw[0], vy=vw[1], vz=vw[2], qw=q[0], qx=q[1], qy=q[2],
-                   qz=q[3], wx=V[3], wy=V[4], wz=V[5], roll=roll, pitch=pitch, yaw=yaw,
-                   ax=aw[0], ay=aw[1], az=aw[2], wx_dot=ud[3], wy_dot=ud[4], wz_dot=ud[5])
-        for i in range(N):
-            out[f"beta{i + 1}"] = s[7 + i]
-            out[f"beta{i + 1}_dot"] = s[13 + 2 * N + i]
-            out[f"moment{i + 1}"] = mf[i]
-            out[f"gamma{i + 1}"] = s[7 + N + i]
-            out[f"gamma{i + 1}_dot"] = s[13 + 3 * N + i]
-            out[f"moment_lag{i + 1}"] = ml[i]
-        return {k: float(v) for k, v in out.items()}
+        """The port contract's values (docs/multirotor-3d.md) at the current state with the
+        thrusts ``f`` held (the accelerations from the equations of motion). Plain floats."""
+        p, N = self.p, self.p.N
+        s = self.state.tolist()
+        f = [0.0] * N if f is None else [float(v) for v in f]
+        qw, qx, qy, qz = s[3:7]
+        R = _rot(qw, qx, qy, qz)
+        o = 7 + 2 * N
+        vx, vy, vz, wx, wy, wz = s[o:o + 6]
+        ud = accelerations(s, f, p, self.ext)[0]
+        cx, cy, cz = ud[0] + wy * vz - wz * vy, ud[1] + wz * vx - wx * vz, ud[2] + wx * vy - wy * vx
+        roll, pitch, yaw = euler_zyx((qw, qx, qy, qz))
+        out = dict(x=s[0], y=s[1], z=s[2],
+                   vx=R[0][0] * vx + R[0][1] * vy + R[0][2] * vz,
+                   vy=R[1][0] * vx + R[1][1] * vy + R[1][2] * vz,
+                   vz=R[2][0] * vx + R[2][1] * vy + R[2][2] * vz,
+                   qw=qw, qx=qx, qy=qy, qz=qz, wx=wx, wy=wy, wz=wz, roll=roll, pitch=pitch, yaw=yaw,
+                   ax=R[0][0] * cx + R[0][1] * cy + R[0][2] * cz,
+                   ay=R[1][0] * cx + R[1][1] * cy + R[1][2] * cz,
+                   az=R[2][0] * cx + R[2][1] * cy + R[2][2] * cz,
+                   wx_dot=ud[3], wy_dot=ud[4], wz_dot=ud[5])
+        Kf, Kl, cf, cl = p.K_f, p.K_l, p.c_f, p.c_l
+        for i, (kb, kbd, km, kg, kgd, kml) in enumerate(_arm_names(N)):
+            b, g, bd, gd = s[7 + i], s[7 + N + i], s[o + 6 + i], s[o + 6 + N + i]
+            out[kb], out[kbd], out[km] = b, bd, Kf * b + cf * bd          # hinge_moments
+            out[kg], out[kgd], out[kml] = g, gd, Kl * g + cl * gd
+        return out
 
     def energy(self) -> float:
         return energy(self.state, self.p)

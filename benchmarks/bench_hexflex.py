@@ -1,0 +1,71 @@
+"""Benchmark of issue 20's flexible hexarotor: the 10 s hexarotor flight (hexarotor.toml: the
+full-pose manoeuvre, six StrainSensor + Readout pairs, 5 ms step) on the fmpy master with the
+FlexibleHexarotor airframe, beside the same system with the RigidHexarotor swapped in.
+
+    .venv/bin/python benchmarks/bench_hexflex.py                 # both, interleaved, best of 2
+    .venv/bin/python benchmarks/bench_hexflex.py --airframe flexible --rounds 1   # one flight
+    .venv/bin/python benchmarks/bench_hexflex.py --quick         # 1 s flights
+
+Prints wall and CPU seconds of each (not pass/fail; the aim, <= 5 s for 10 s of flight on this
+2-core machine, is printed beside), the flexible / rigid ratio (the price of the hinges) and
+the load average at the start and the end. ``--airframe`` runs one kind only (to pair whole
+processes with an external timer).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from flexfmu.cosim import loader, master
+from flexfmu.fmu.build import build_all, default_out
+
+AIM_S = 5.0
+AIRFRAMES = {"flexible": "FlexibleHexarotor", "rigid": "RigidHexarotor"}
+
+
+def flight(kind: str, stop: float):
+    s = loader.load("hexarotor")
+    s.components["airframe"].fmu = AIRFRAMES[kind]
+    s.stop = stop
+    return master.simulate(s)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--airframe", choices=("both",) + tuple(AIRFRAMES), default="both")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="1 s flights")
+    a = ap.parse_args(argv)
+    stop = 1.0 if a.quick else 10.0
+    kinds = tuple(AIRFRAMES) if a.airframe == "both" else (a.airframe,)
+    build_all(default_out())
+    load0 = os.getloadavg()
+    for k in kinds:
+        flight(k, 0.05)                                   # warm-up: unzip, imports
+    best = {}
+    for _ in range(a.rounds):
+        for k in kinds:
+            w, c = time.perf_counter(), time.process_time()
+            r = flight(k, stop)
+            w, c = time.perf_counter() - w, time.process_time() - c
+            assert len(r["time"]) > 1
+            if k not in best or w < best[k][0]:
+                best[k] = (w, c)
+    load1 = os.getloadavg()
+    print(f"hexarotor.toml, {stop:g} s of flight, six arm sensors, fmpy master, best of {a.rounds}; "
+          f"load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end")
+    print(f"{'airframe':<12}{'wall [s]':>10}{'cpu [s]':>10}")
+    for k, (w, c) in best.items():
+        print(f"{k:<12}{w:>10.3f}{c:>10.3f}")
+    if len(best) == 2:
+        print(f"flexible / rigid: wall {best['flexible'][0] / best['rigid'][0]:.2f}, "
+              f"cpu {best['flexible'][1] / best['rigid'][1]:.2f}")
+    if "flexible" in best:
+        print(f"flexible, scaled to a 10 s flight: {best['flexible'][0] * 10 / stop:.2f} s wall, "
+              f"{best['flexible'][1] * 10 / stop:.2f} s cpu (aim <= {AIM_S:g} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
