@@ -87,8 +87,15 @@ def test_controller_trajectory_and_rotors_fmus_are_the_library(fmu_dir):
                                       thrust_quadratic(u, mr.FIBERTHEX.c_f))
 
 
+def _rigid(name):
+    """A shipped hexarotor system with the rigid airframe (whatever its SWAP line says)."""
+    s = loader.load(name)
+    s.set_fmu("airframe", "RigidHexarotor")
+    return s
+
+
 def test_tilted_hover_system_on_the_master(fmu_dir):
-    r = master.simulate(loader.load("hexarotor_hover_tilted"), fmu_dir=fmu_dir)
+    r = master.simulate(_rigid("hexarotor_hover_tilted"), fmu_dir=fmu_dir)
     e = np.sqrt(np.asarray(r["x"]) ** 2 + np.asarray(r["y"]) ** 2 + (np.asarray(r["z"]) - 1) ** 2)
     assert e.max() < 1e-3
     assert math.degrees(r["roll"][-1]) == pytest.approx(10.0, abs=0.01)
@@ -96,11 +103,25 @@ def test_tilted_hover_system_on_the_master(fmu_dir):
     v0 = np.array([r[f"v_bridge{i}"][0] for i in range(1, 7)])
     np.testing.assert_allclose(v0, v0[0], rtol=1e-12)     # level hover: six equal arms
     assert np.ptp(v) > 0.5 * v0[0]                        # tilted: the arms read very differently
+    # the 3D IMU at the centre reads g rotated into the rolled body, plus its 20 mg biases
+    from flexfmu.sensing.imu3d import Imu3DParams
+    d, last = Imu3DParams(), np.asarray(r.time) >= 4.0
+    acc = [np.mean(np.asarray(r[f"acc_{k}"])[last]) for k in "xyz"]
+    th = math.radians(10.0)
+    np.testing.assert_allclose(acc, [d.acc_bias_x, d.g * math.sin(th) + d.acc_bias_y,
+                                     d.g * math.cos(th) + d.acc_bias_z], atol=3e-3)
 
 
 def test_run_hexarotor_command(tmp_path):
+    """``flexfmu run`` on hexarotor.toml with the rigid airframe (the file as shipped may fly
+    the flexible one)."""
+    from flexfmu import resources
+
+    src = (resources.systems_dir() / "hexarotor.toml").read_text()
+    line = next(x for x in src.splitlines() if x.startswith('fmu = "') and "SWAP" in x)
+    (tmp_path / "hexarotor.toml").write_text(src.replace(line, 'fmu = "RigidHexarotor"'))
     out = tmp_path / "hex"
-    assert main(["run", "hexarotor", "--out", str(out)]) == 0
+    assert main(["run", str(tmp_path / "hexarotor.toml"), "--out", str(out)]) == 0
     summ = json.loads((out / "summary.json").read_text())
     assert summ["converged"] is True
     assert summ["final_position_error_m"] <= 0.02
@@ -112,19 +133,27 @@ def test_run_hexarotor_command(tmp_path):
         assert (out / png).stat().st_size > 10_000
 
 
-def test_ssp_export_and_libcosim(fmu_dir, tmp_path):
+@pytest.mark.parametrize("name, stop, record", [
+    ("hexarotor", 2.5, {"x": "airframe.x", "yaw": "airframe.yaw", "moment1": "airframe.moment1",
+                        "v1": "readout1.v_bridge"}),
+    ("quadrotor", 2.5, {"x": "airframe.x", "yaw": "airframe.yaw", "moment1": "airframe.moment1"}),
+    ("hexarotor_hover_tilted", 2.0, {"roll": "airframe.roll", "acc_y": "imu.acc_y"}),
+])
+def test_ssp_export_and_libcosim(fmu_dir, tmp_path, name, stop, record):
     pytest.importorskip("libcosimpy")
     from flexfmu.cosim.libcosim import run_libcosim
 
-    s = loader.load("hexarotor_hover_tilted")
-    path = ssp.export_ssp(s, tmp_path / "hex.ssp")
+    s = loader.load(name)
+    if name.startswith("hexarotor"):
+        s.set_fmu("airframe", "RigidHexarotor")
+    path = ssp.export_ssp(s, tmp_path / f"{name}.ssp")
     back = loader.load(path)
     assert set(back.components) == set(s.components) and len(back.connections) == len(s.connections)
-    stop = 2.0
-    lc = run_libcosim(path, stop=stop, record={c: f"airframe.{c}" for c in ("y", "roll", "moment1")})
+    lc = run_libcosim(path, stop=stop, record=record)
     s.stop, s.algorithm = stop, "jacobi"
+    s.record = {c: tuple(v.split(".")) for c, v in record.items()}
     ref = master.simulate(s, fmu_dir=fmu_dir)
-    n = min(len(lc["roll"]), len(ref["roll"]))
-    assert np.ptp(ref["roll"][:n]) > 0.05                 # it rolled
-    for c in ("y", "roll", "moment1"):
-        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * max(1.0, np.ptp(ref[c])))
+    n = min(len(lc[c]) for c in record)
+    for c in record:
+        assert np.ptp(ref[c][:n]) > 1e-3, c               # the flight moves this column
+        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * np.ptp(ref[c][:n]))
