@@ -98,3 +98,26 @@ def test_tilted_hover_with_flexible_arms_holds_position(fmu_dir):
     got_g = np.array([res[f"gamma{i}"][-1] for i in range(1, 7)])
     np.testing.assert_allclose(got_b, beta, rtol=0, atol=2e-5)
     np.testing.assert_allclose(got_g, gamma, rtol=0, atol=2e-5)
+
+
+@pytest.mark.slow
+def test_flexible_hexarotor_runs_in_libcosim(fmu_dir, tmp_path):
+    pytest.importorskip("libcosimpy")
+    from flexfmu.cosim import ssp
+    from flexfmu.cosim.libcosim import run_libcosim
+
+    s = loader.load("hexarotor_hover_tilted")
+    assert s.components["airframe"].fmu == "FlexibleHexarotor"
+    record = {"roll": "airframe.roll", "moment1": "airframe.moment1", "gamma2": "airframe.gamma2",
+              "v1": "readout1.v_bridge"}
+    path = ssp.export_ssp(s, tmp_path / "hex_flex.ssp")
+    stop = 1.5
+    lc = run_libcosim(path, stop=stop, record=record)
+    s.stop, s.algorithm = stop, "jacobi"
+    s.record = {c: tuple(v.split(".")) for c, v in record.items()}
+    ref = master.simulate(s, fmu_dir=fmu_dir)
+    n = min(len(lc[c]) for c in record)
+    assert n > 250
+    for c in record:
+        assert np.ptp(ref[c][:n]) > 1e-5, c               # the tilt moves this column
+        np.testing.assert_allclose(lc[c][:n], ref[c][:n], rtol=0, atol=1e-9 * np.ptp(ref[c][:n]))
