@@ -268,3 +268,18 @@ def test_lag_stiffness_follows_the_section():
     assert f3.lag_stiffness(100.0, tall) == pytest.approx(25.0)
     with pytest.raises(FlexError, match="h_r"):
         f3.from_multirotor(mr.FIBERTHEX.with_(h_r=0.02))
+
+
+def test_clear_errors():
+    from flexfmu.errors import SimulationError
+    with pytest.raises(FlexError, match="K_f"):
+        f3.Flexible3DParams(K_f=0.0)
+    with pytest.raises(FlexError, match="spins has 2 entries"):
+        f3.Flexible3DParams(spins=(1.0, -1.0))
+    with pytest.raises(FlexError, match="method"):
+        f3.Flexible3DAirframe(method="euler")
+    a = f3.Flexible3DAirframe()
+    with pytest.raises(SimulationError, match=r"thrust input .* at t=0.5 s: need 6 finite values"):
+        a.step([4.0] * 5 + [float("nan")], 0.005, 0.5)
+    with pytest.raises(SimulationError, match="need 6"):
+        a.step([4.0] * 5, 0.005, 0.5)
