@@ -20,6 +20,11 @@ For the Fiberthex-like hexarotor with flexible arms (flexfmu.flight.flexible3d, 
    quasi-static value (mean over 50-100 ms: the body and motor masses accelerate) and its
    peak (the hinge mode ringing), beside the rigid craft's Newton-Euler moment.
 
+4. With ``--flight results.csv`` (of ``flexfmu run hexarotor``, the flexible manoeuvre): per
+   arm the slope of the flap moment against l_a times the thrust over the move (1 to 6.5 s)
+   and the largest and rms departure of the moment from the resting craft's static load
+   l_a (f cos alpha - m_a g) - s_i kappa f sin alpha_i (the inertial share of the manoeuvre).
+
 Writes ``sensors.json``, ``report.md`` (the tables) and ``hexarotor_sensors.png``.
 """
 from __future__ import annotations
@@ -117,6 +122,31 @@ def thrust_step(df: float = 1.0, T: float = 0.1, h: float = 1e-3):
                 rigid_newton_euler=(r1 - r0) / (mr.FIBERTHEX.l_a * df))
 
 
+def flight_transmission(path: Path, t0: float = 1.0, t1: float = 6.5):
+    """Per arm over a recorded manoeuvre (module docstring, item 4)."""
+    import csv
+
+    from flexfmu.flight import flexible3d as f3
+
+    p = f3.Flexible3DParams()
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["time"]) for r in rows])
+    sel = (t > t0) & (t < t1)
+    out = []
+    for i in range(1, p.N + 1):
+        f = np.array([float(r[f"f{i}"]) for r in rows])
+        m = np.array([float(r[f"moment{i}"]) for r in rows])
+        static = (p.l_a * (f * math.cos(p.alpha) - p.m_a * p.g)
+                  - p.spin[i - 1] * p.kappa * f * math.sin(p.alphas[i - 1]))
+        df, dm = f[sel] - f[sel].mean(), m[sel] - m[sel].mean()
+        out.append(dict(arm=i, thrust_min=float(f.min()), thrust_max=float(f.max()),
+                        slope=float(df @ dm / (df @ df) / p.l_a),
+                        max_dev=float(np.abs(m - static)[sel].max()),
+                        rms_dev=float(np.sqrt(np.mean((m - static)[sel] ** 2)))))
+    return out
+
+
 def _md_table(rows, cols, fmt):
     out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
@@ -127,7 +157,10 @@ def _md_table(rows, cols, fmt):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/hexarotor-sensors"))
+    ap.add_argument("--flight", type=Path, help="results.csv of `flexfmu run hexarotor` (item 4)")
     a = ap.parse_args(argv)
+    if a.flight is not None and not a.flight.is_file():
+        raise SystemExit(f"hexarotor_sensors: --flight {a.flight}: no such file")
     a.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for al in ALPHAS_DEG:
@@ -138,6 +171,8 @@ def main(argv=None):
     res = dict(hovers=rows, cross_talk_per_unit_ratio_pct=coef,
                thrust_step=dict(quasi_static=step["quasi_static"].tolist(), peak=step["peak"].tolist(),
                                 rigid_newton_euler=step["rigid_newton_euler"].tolist()))
+    if a.flight is not None:
+        res["flight"] = flight_transmission(a.flight)
     (a.out / "sensors.json").write_text(json.dumps(res, indent=1))
 
     # report
@@ -172,6 +207,12 @@ def main(argv=None):
                         ["arm", "qs", "peak", "ne"], {"qs": "{:+.4f}", "peak": "{:+.4f}", "ne": "{:+.4f}"}),
               "", "(qs: mean over 50-100 ms; peak: largest change in 100 ms; ne: the rigid craft's "
               "Newton-Euler moment at the step)"]
+    if a.flight is not None:
+        lines += ["", f"In the recorded manoeuvre ({a.flight}), 1 to 6.5 s: slope of the flap moment against "
+                  "l_a f, and its departure from the resting craft's static load [N m]", "",
+                  _md_table(res["flight"], ["arm", "thrust_min", "thrust_max", "slope", "max_dev", "rms_dev"],
+                            {"thrust_min": "{:.2f}", "thrust_max": "{:.2f}", "slope": "{:.3f}",
+                             "max_dev": "{:.4f}", "rms_dev": "{:.4f}"})]
     (a.out / "report.md").write_text("\n".join(lines) + "\n")
 
     import matplotlib

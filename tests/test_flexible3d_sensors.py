@@ -72,3 +72,28 @@ def test_hexarotor_sensors_study(tmp_path):
     st = res["thrust_step"]
     np.testing.assert_allclose(st["quasi_static"], st["rigid_newton_euler"], atol=2e-3)
     assert 0.4 < st["quasi_static"][0] < 0.7 and st["peak"][0] > st["quasi_static"][0]
+
+
+def test_flight_transmission_of_a_record(tmp_path):
+    """A record whose moments are the static load reads the static slope and no departure;
+    an inertial term added to one arm shows as its departure."""
+    from flexfmu.flight import flexible3d as f3
+    root = Path(__file__).resolve().parents[1]
+    mod = runpy.run_path(str(root / "orchestration" / "hexarotor_sensors.py"))
+    p = f3.Flexible3DParams()
+    t = np.linspace(0, 8, 801)
+    cols = {"time": t}
+    for i in range(1, 7):
+        f = 4.35 + (0.5 + 0.1 * i) * np.sin(t + i)
+        s, a = p.spin[i - 1], p.alphas[i - 1]
+        m = p.l_a * (f * math.cos(p.alpha) - p.m_a * p.g) - s * p.kappa * f * math.sin(a)
+        if i == 2:
+            m = m + 0.01 * np.cos(3 * t)
+        cols[f"f{i}"], cols[f"moment{i}"] = f, m
+    path = tmp_path / "results.csv"
+    names = list(cols)
+    np.savetxt(path, np.column_stack([cols[k] for k in names]), delimiter=",", header=",".join(names), comments="")
+    out = mod["flight_transmission"](path)
+    want = math.cos(p.alpha) - p.kappa * math.sin(p.alpha) / p.l_a      # s_i sin(alpha_i) = sin(alpha)
+    assert out[0]["slope"] == pytest.approx(want, rel=1e-9) and out[0]["max_dev"] < 1e-12
+    assert out[1]["max_dev"] == pytest.approx(0.01, rel=1e-3)
