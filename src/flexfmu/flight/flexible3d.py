@@ -419,7 +419,8 @@ def fastest_rates(p: Flexible3DParams, beta=None, gamma=None):
 def hinge_modes(p: Flexible3DParams, beta=None, gamma=None):
     """Undamped hinge-mode frequencies [rad/s] of the free craft (body accelerations
     eliminated: I_eff = M_hh - M_hb M_bb^-1 M_bh, then eig(I_eff^-1 K)), sorted; the
-    spring-only stiffness (thrust and gravity add none to first order: see the docs)."""
+    spring-only stiffness: thrust and gravity on the deflected arms shift the modes of the
+    full linearisation by less than 1 % (tests/test_flexible3d.py)."""
     N = p.N
     M = hover_mass_matrix(p, beta, gamma)
     I_eff = M[6:, 6:] - M[6:, :6] @ np.linalg.solve(M[:6, :6], M[:6, 6:])
