@@ -1,4 +1,4 @@
-"""FMU base classes of the 3D multirotor blocks (issue 20): airframe, rotors, full-pose
+"""FMU base classes of the 3D multirotor blocks: airframe, rotors, full-pose
 controller and trajectory, for a craft of N rotors fixed by the wrapper (``craft``: a
 :class:`flexfmu.flight.multirotor.MultirotorParams`, whose values are the parameter start
 values). Ports follow ``docs/multirotor-3d.md``; the physics is in ``flexfmu.flight``."""
@@ -8,6 +8,7 @@ from flexfmu.flight import multirotor as mr
 from flexfmu.flight.controller3d import PoseController, PoseControllerParams, PoseGains
 from flexfmu.flight.rigid3d import RigidMultirotor, output_names
 from flexfmu.flight.rotors import thrust_quadratic
+from flexfmu.flight.trajectory3d import FIELDS as TRAJ_FIELDS
 from flexfmu.flight.trajectory3d import OUTPUTS as TRAJ_OUTPUTS
 from flexfmu.flight.trajectory3d import PoseTrajectory
 from flexfmu.fmu.base import FlexSlave
@@ -260,8 +261,7 @@ class PoseTrajectorySlave(FlexSlave):
         self.model = None
 
     def initialise(self):
-        from flexfmu.flight.trajectory3d import _FIELDS
-        self.model = PoseTrajectory(**{k: float(getattr(self, k)) for k in _FIELDS})
+        self.model = PoseTrajectory(**{k: float(getattr(self, k)) for k in TRAJ_FIELDS})
         self._update(self.time)
 
     def _update(self, t):
