@@ -1,4 +1,4 @@
-"""Benchmark of issue 20's flexible hexarotor: the 10 s hexarotor flight (hexarotor.toml: the
+"""Benchmark of the flexible hexarotor: the 10 s hexarotor flight (hexarotor.toml: the
 full-pose manoeuvre, six StrainSensor + Readout pairs, 5 ms step) on the fmpy master with the
 FlexibleHexarotor airframe, beside the same system with the RigidHexarotor swapped in.
 

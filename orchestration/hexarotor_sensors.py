@@ -1,5 +1,5 @@
 """Thesis 7.3.3: what the arm sensors of the flexible hexarotor read when the thrust vector
-has a fixed radial angle (issue 20, docs/multirotor-3d.md).
+has a fixed radial angle (docs/multirotor-3d.md).
 
     python orchestration/hexarotor_sensors.py --out out/hexarotor-sensors
 

@@ -1,11 +1,11 @@
-"""FMU base class of the flexible 3D airframe (issue 20): the ports of the rigid 3D airframe
-(:class:`flexfmu.fmu.multirotor.Airframe3DSlave`, so a system swaps rigid <-> flexible in one
+"""FMU base class of the flexible 3D airframe: the ports of the rigid 3D airframe
+(:class:`flexfmu.fmu.multirotor_slaves.Airframe3DSlave`, so a system swaps rigid <-> flexible in one
 line) plus the hinge parameters; the physics is :mod:`flexfmu.flight.flexible3d`."""
 from __future__ import annotations
 
 from flexfmu.flight import flexible3d as f3
 from flexfmu.flight.params import C_CONSISTENT, C_THESIS, K_MEASURED
-from flexfmu.fmu.multirotor import Airframe3DSlave
+from flexfmu.fmu.multirotor_slaves import Airframe3DSlave
 
 
 class FlexibleMultirotorSlave(Airframe3DSlave):
