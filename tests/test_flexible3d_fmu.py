@@ -20,8 +20,9 @@ from flexfmu.flight.rigid3d import output_names
 EXT = ("fx_ext", "fy_ext", "fz_ext", "mx_ext", "my_ext", "mz_ext")
 
 
-def test_valid_with_units_and_descriptions(fmu_dir):
-    path = fmu_dir / "FlexibleHexarotor.fmu"
+@pytest.mark.parametrize("name", ["FlexibleHexarotor", "FlexibleQuadrotor"])
+def test_valid_with_units_and_descriptions(fmu_dir, name):
+    path = fmu_dir / f"{name}.fmu"
     assert validate_fmu(str(path)) == []
     md = read_model_description(str(path))
     for v in md.modelVariables:
@@ -30,14 +31,15 @@ def test_valid_with_units_and_descriptions(fmu_dir):
             assert v.unit is not None, v.name
 
 
-def test_same_ports_as_the_rigid_airframe(fmu_dir):
-    flex = read_model_description(str(fmu_dir / "FlexibleHexarotor.fmu"))
-    rig = read_model_description(str(fmu_dir / "RigidHexarotor.fmu"))
+@pytest.mark.parametrize("craft, n", [("Hexarotor", 6), ("Quadrotor", 4)])
+def test_same_ports_as_the_rigid_airframe(fmu_dir, craft, n):
+    flex = read_model_description(str(fmu_dir / f"Flexible{craft}.fmu"))
+    rig = read_model_description(str(fmu_dir / f"Rigid{craft}.fmu"))
     for caus in ("input", "output"):
         a = [(v.name, v.unit) for v in flex.modelVariables if v.causality == caus]
         b = [(v.name, v.unit) for v in rig.modelVariables if v.causality == caus]
         assert a == b, caus
-    assert tuple(v.name for v in flex.modelVariables if v.causality == "output") == output_names(6)
+    assert tuple(v.name for v in flex.modelVariables if v.causality == "output") == output_names(n)
     rig_params = {v.name for v in rig.modelVariables if v.causality == "parameter"}
     flex_params = {v.name for v in flex.modelVariables if v.causality == "parameter"}
     assert rig_params <= flex_params            # a system's rigid parameters stay valid
@@ -64,6 +66,22 @@ def test_flexible_hexarotor_fmu_is_the_library(fmu_dir):
         np.testing.assert_array_equal(r.get(*names), [out[n] for n in names])
     assert abs(out["gamma1"]) > 1e-4 and abs(out["x"]) > 1e-3      # it bent and moved
     assert r.get("substeps")[0] == lib.substeps == 1
+
+
+def test_flexible_quadrotor_fmu_is_the_library(fmu_dir):
+    r = FmuRunner(fmu_dir / "FlexibleQuadrotor.fmu", {"z0": 1.0, "pitch0": -0.05})
+    lib = f3.Flexible3DAirframe(f3.from_multirotor(mr.QUADROTOR), pos=(0, 0, 1),
+                                q=mr.euler_to_quat(0, -0.05, 0))
+    names = output_names(4)
+    f0 = mr.hover_thrusts(mr.QUADROTOR)
+    for k in range(20):
+        f = f0 * (1 + 0.1 * np.sin(k + np.arange(4)))
+        r.set(**{f"f{i + 1}": f[i] for i in range(4)})
+        r.step(0.005)
+        lib.step(f, 0.005)
+        out = lib.outputs(f)
+        np.testing.assert_array_equal(r.get(*names), [out[n] for n in names])
+    assert out["beta1"] > 0 and abs(out["gamma1"]) > 1e-4      # drag torque bends it in lead-lag
 
 
 def test_full_pose_manoeuvre_with_flexible_arms(fmu_dir):

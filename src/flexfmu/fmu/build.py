@@ -51,6 +51,7 @@ MODELS = {
     "ThrustObserver": "thrust_observer.py",
     "RigidHexarotor": "rigid_hexarotor.py",
     "FlexibleHexarotor": "flexible_hexarotor.py",
+    "FlexibleQuadrotor": "flexible_quadrotor.py",
     "RigidQuadrotor": "rigid_quadrotor.py",
     "HexarotorController": "hexarotor_controller.py",
     "QuadrotorController": "quadrotor_controller.py",
