@@ -32,8 +32,8 @@ from scipy.optimize import least_squares
 
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight import _flexible3d_eom as eom
-from flexfmu.flight.integrate import substeps_for
 from flexfmu.flight import multirotor as mr
+from flexfmu.flight.integrate import substeps_for
 from flexfmu.flight.params import C_THESIS, K_MEASURED
 from flexfmu.sensing import beam
 from flexfmu.sensing.beam import SensorDesign
