@@ -8,7 +8,7 @@ Lagrange's equations); arm_condensed: the arm's share of the Schur complement in
 axes in the compact form checked against the Lagrangian (S upper 21, r 6) and its back
 substitution (h_k / c_k 2, b_k / c_k 12).
 """
-from math import sin, cos
+from math import cos, sin
 
 ARM_ARGS = ('vx', 'vy', 'vz', 'wx', 'wy', 'wz', 'b', 'g', 'bd', 'gd', 'Gx', 'Gy', 'Gz', 'f')
 ARM_PARAMS = ('m_a', 'J_a', 'l_h', 'l_a', 'K_f', 'K_l', 'c_f', 'c_l', 'alpha', 'spin', 'kappa')

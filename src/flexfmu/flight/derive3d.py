@@ -275,7 +275,7 @@ def generate(path: Path = GENERATED) -> str:
         'Lagrange\'s equations); arm_condensed: the arm\'s share of the Schur complement in body\n'
         'axes in the compact form checked against the Lagrangian (S upper 21, r 6) and its back\n'
         'substitution (h_k / c_k 2, b_k / c_k 12).\n"""\n'
-        "from math import sin, cos\n\n"
+        "from math import cos, sin\n\n"
         f"ARM_ARGS = {tuple(args)!r}\n"
         f"ARM_PARAMS = {tuple(par)!r}\n\n",
         _emit("arm_mass", hinge + ["m_a", "J_a", "l_h", "l_a"], upper),
