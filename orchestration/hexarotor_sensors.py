@@ -123,7 +123,7 @@ def thrust_step(df: float = 1.0, T: float = 0.1, h: float = 1e-3):
 
 
 def flight_transmission(path: Path, t0: float = 1.0, t1: float = 6.5):
-    """Per arm over a recorded manoeuvre (module docstring, item 4)."""
+    """Per arm over a recorded manoeuvre (module docstring, the manoeuvre part)."""
     import csv
 
     from flexfmu.flight import flexible3d as f3
@@ -157,7 +157,7 @@ def _md_table(rows, cols, fmt):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("out/hexarotor-sensors"))
-    ap.add_argument("--flight", type=Path, help="results.csv of `flexfmu run hexarotor` (item 4)")
+    ap.add_argument("--flight", type=Path, help="results.csv of `flexfmu run hexarotor`")
     a = ap.parse_args(argv)
     if a.flight is not None and not a.flight.is_file():
         raise SystemExit(f"hexarotor_sensors: --flight {a.flight}: no such file")
@@ -215,9 +215,8 @@ def main(argv=None):
                              "max_dev": "{:.4f}", "rms_dev": "{:.4f}"})]
     (a.out / "report.md").write_text("\n".join(lines) + "\n")
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexfmu.plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
     for i in range(1, 7):
         rr = [r for r in rows if r["alpha_deg"] == 20.0 and r["axis"] == "roll" and r["arm"] == i]

@@ -164,11 +164,8 @@ def summary(result) -> dict:
 # ------------------------------------------------------------------------------ plots
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    from flexfmu.plotting import pyplot
+    return pyplot()
 
 
 def _save(plt, fig, path: Path) -> Path:
