@@ -20,3 +20,30 @@ def test_copy_into_a_folder_is_made_once_and_remade_when_it_differs(tmp_path):
     b = build_one("Rotors", tmp_path)
     assert b.read_bytes() == build_one("Rotors").read_bytes()
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_fmi3_builds_are_cached_apart_by_fmi_version(tmp_path):
+    """FMI 3 twins live in the same code-hash folder's ``fmi3/``; ``--fmi 3 --out DIR`` copies them."""
+    from fmpy import read_model_description
+
+    from flexfmu.cli import main
+
+    p3 = build_one("Rotors", fmi=3)
+    assert p3.parent == default_out(3) == default_out() / "fmi3"
+    assert read_model_description(str(p3)).fmiVersion == "3.0"
+    assert read_model_description(str(build_one("Rotors"))).fmiVersion == "2.0"
+    stamp = p3.stat().st_mtime_ns
+    assert build_one("Rotors", fmi=3).stat().st_mtime_ns == stamp      # built once per code version
+    assert main(["build", "--fmi", "3", "--only", "Rotors", "ClampedArm", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["ClampedArm.fmu", "Rotors.fmu"]
+    assert (tmp_path / "Rotors.fmu").read_bytes() == p3.read_bytes()
+
+
+def test_unknown_fmi_version_is_a_one_line_error():
+    import pytest
+
+    from flexfmu.errors import FlexError
+    from flexfmu.fmu.build import build_all
+
+    with pytest.raises(FlexError, match=r"--fmi 4: unknown FMI version; known: 2, 3"):
+        build_all(fmi=4)

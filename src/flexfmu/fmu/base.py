@@ -37,6 +37,17 @@ UNITS = {
     "m/s2/Hz0.5": dict(), "rad/s/Hz0.5": dict(),
 }
 
+def insert_unit_definitions(root: Element, units) -> None:
+    """Insert ``<UnitDefinitions>`` of ``units`` (SI base-unit exponents from :data:`UNITS`)
+    after ``<CoSimulation>``, where FMI 2.0 and FMI 3.0 both want it."""
+    ud = Element("UnitDefinitions")
+    for u in sorted(units):
+        un = SubElement(ud, "Unit", name=u)
+        if UNITS[u]:
+            SubElement(un, "BaseUnit", {k: str(v) for k, v in UNITS[u].items()})
+    root.insert(list(root).index(root.find("CoSimulation")) + 1, ud)
+
+
 _CAUS = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
          "parameter": Fmi2Causality.parameter, "local": Fmi2Causality.local}
 
@@ -211,13 +222,7 @@ class FlexSlave(Fmi2Slave):
             init = SubElement(structure, "InitialUnknowns")
             for u in outs:
                 SubElement(init, "Unknown", index=u.get("index"))
-        ud = Element("UnitDefinitions")
-        for u in sorted(self._units):
-            un = SubElement(ud, "Unit", name=u)
-            if UNITS[u]:
-                SubElement(un, "BaseUnit", {k: str(v) for k, v in UNITS[u].items()})
-        idx = list(root).index(root.find("CoSimulation")) + 1
-        root.insert(idx, ud)
+        insert_unit_definitions(root, self._units)
         return root
 
     # -- errors -----------------------------------------------------------------

@@ -4,8 +4,14 @@ Each wrapper ``<module>.py`` holds one :class:`flexfmu.fmu.base.FlexSlave`
 subclass; its FMU bundles the ``flexfmu`` package (pure Python, without the
 wrappers, the system files and bytecode caches), so the importing Python
 needs only numpy and scipy. Builds go to a cache keyed by the code's content
-hash (:func:`flexfmu.resources.fmu_cache_dir`): an FMU is built once per code
-version and reused by every process; an explicit ``out`` folder gets a copy.
+hash (:func:`flexfmu.resources.fmu_cache_dir`) and the FMI version: an FMU is
+built once per code version and reused by every process; an explicit ``out``
+folder gets a copy.
+
+``fmi=3`` builds the FMI 3.0 twin of a wrapper with pythonfmu3 (:mod:`flexfmu.fmu.fmi3`):
+a generated three-line entry script ``<wrapper>_fmi3.py`` puts the FMI 2 wrapper class
+behind :class:`flexfmu.fmu.fmi3.Fmi3Twin`; the FMU bundles the package with the
+wrappers and pythonfmu's Python files. FMI 3 builds go to ``<cache>/fmi3/``.
 A build is written to a temporary file and moved into place, so a killed or
 concurrent build never leaves a half-written FMU.
 """
@@ -55,9 +61,20 @@ MODELS = {
 _NOT_BUNDLED = ("__pycache__", "wrappers", "systems")
 
 
-def default_out() -> Path:
-    """The default FMU folder (the content-hash cache)."""
-    return resources.fmu_cache_dir()
+#: FMI versions ``build`` writes
+FMI_VERSIONS = (2, 3)
+
+
+def default_out(fmi: int = 2) -> Path:
+    """The default FMU folder of FMI version ``fmi`` (the content-hash cache; FMI 3 in ``fmi3/``)."""
+    _check_fmi(fmi)
+    d = resources.fmu_cache_dir()
+    return d if fmi == 2 else d / f"fmi{fmi}"
+
+
+def _check_fmi(fmi) -> None:
+    if fmi not in FMI_VERSIONS:
+        raise FlexError(f"--fmi {fmi}: unknown FMI version; known: {', '.join(map(str, FMI_VERSIONS))}")
 
 
 def wrapper_script(name: str) -> Path:
@@ -76,24 +93,65 @@ def _bundle(tmp: Path) -> Path:
     return dest
 
 
-def _build_into_cache(name: str) -> Path:
+#: the FMI 3 entry script of a wrapper (see flexfmu.fmu.fmi3)
+_FMI3_ENTRY = '''"""{name} as an FMI 3.0 co-simulation FMU: the FMI 2 class of {module}.py behind
+flexfmu.fmu.fmi3.Fmi3Twin (written by flexfmu build --fmi 3)."""
+from flexfmu.fmu.fmi3 import twin
+from pythonfmu3 import Fmi3Slave
+
+
+_Twin = twin("{module}", "{name}")
+
+
+class {name}(_Twin, Fmi3Slave):   # pythonfmu3 finds the class by this line's "Fmi3Slave"
+    pass
+'''
+
+
+def _build_fmi2(name: str, script: Path, tmp: Path) -> Path:
     from pythonfmu import FmuBuilder
 
-    cache = default_out()
+    part = tmp / f"{name}.fmu"
+    FmuBuilder.build_FMU(script, dest=part, project_files=[_bundle(tmp)],
+                         needsExecutionTool="false", canGetAndSetFMUstate="true",
+                         canHandleVariableCommunicationStepSize="true")
+    return part
+
+
+def _build_fmi3(name: str, script: Path, tmp: Path) -> Path:
+    import pythonfmu
+    from pythonfmu3 import FmuBuilder
+
+    bundle = _bundle(tmp)
+    shutil.copytree(script.parent, bundle / "fmu" / "wrappers",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    fmi2 = tmp / "pythonfmu"                 # the FMI 2 base class of the wrappers (its .py files)
+    fmi2.mkdir()
+    for f in Path(pythonfmu.__file__).parent.glob("*.py"):
+        shutil.copy2(f, fmi2)
+    entry = tmp / f"{script.stem}_fmi3.py"  # not the FMI 2 module name: both twins in one process
+    entry.write_text(_FMI3_ENTRY.format(name=name, module=script.stem))
+    out = tmp / "out"
+    FmuBuilder.build_FMU(entry, dest=out, project_files=[bundle, fmi2],
+                         needsExecutionTool="false", canGetAndSetFMUState="true",
+                         canHandleVariableCommunicationStepSize="true")
+    (built,) = out.glob("*.fmu")            # <modelIdentifier>.fmu: the wrapper class' name
+    return built
+
+
+def _build_into_cache(name: str, fmi: int = 2) -> Path:
+    cache = default_out(fmi)
     target = cache / f"{name}.fmu"
     if target.exists():
         return target
     script = wrapper_script(name)
     cache.mkdir(parents=True, exist_ok=True)
-    logging.getLogger("pythonfmu").setLevel(logging.WARNING)
+    for log in ("pythonfmu", "pythonfmu3"):
+        logging.getLogger(log).setLevel(logging.WARNING)
     _sweep_stale_builds(cache)
     with tempfile.TemporaryDirectory(prefix=f".build_{name}_{os.getpid()}_", dir=cache) as tmp:
-        tmp = Path(tmp)
-        part = tmp / f"{name}.fmu"
         with contextlib.redirect_stdout(io.StringIO()):
-            FmuBuilder.build_FMU(script, dest=part, project_files=[_bundle(tmp)],
-                                 needsExecutionTool="false", canGetAndSetFMUstate="true",
-                                 canHandleVariableCommunicationStepSize="true")
+            part = (_build_fmi2 if fmi == 2 else _build_fmi3)(name, script, Path(tmp))
         os.replace(part, target)            # atomic: a concurrent builder wrote the same bytes
     return target
 
@@ -113,13 +171,12 @@ def _sweep_stale_builds(cache: Path) -> None:
             pass
 
 
-def build_one(name: str, out: Path | None = None, force: bool = False) -> Path:
-    """``out/<name>.fmu`` for the current code (default ``out``: the cache); returns its path.
-
-    ``force`` rebuilds the cached FMU even if it exists."""
+def build_one(name: str, out: Path | None = None, force: bool = False, fmi: int = 2) -> Path:
+    """``out/<name>.fmu`` (FMI version ``fmi``) for the current code (default ``out``: the
+    cache); returns its path. ``force`` rebuilds the cached FMU even if it exists."""
     if force:
-        (default_out() / f"{name}.fmu").unlink(missing_ok=True)
-    built = _build_into_cache(name)
+        (default_out(fmi) / f"{name}.fmu").unlink(missing_ok=True)
+    built = _build_into_cache(name, fmi)
     if out is None or Path(out).resolve() == built.parent.resolve():
         return built
     out = Path(out)
@@ -146,9 +203,10 @@ def _same_file_stamp(target: Path, built: Path) -> bool:
     return a.st_size == b.st_size and a.st_mtime_ns == b.st_mtime_ns
 
 
-def build_all(out: Path | None = None, force: bool = False, names=None) -> list[Path]:
-    """Build every FMU (or ``names``) into ``out``; returns their paths."""
-    return [build_one(n, out, force) for n in (names or MODELS)]
+def build_all(out: Path | None = None, force: bool = False, names=None, fmi: int = 2) -> list[Path]:
+    """Build every FMU (or ``names``) of FMI version ``fmi`` into ``out``; returns their paths."""
+    _check_fmi(fmi)
+    return [build_one(n, out, force, fmi) for n in (names or MODELS)]
 
 
 def fmu_path(name_or_path: str, fmu_dir: Path | None = None, base: Path | None = None) -> Path:
