@@ -112,3 +112,24 @@ def option(*, positive: bool = False, nonneg: bool = False, nonzero: bool = Fals
 
     convert.__name__ = "whole number" if integer else "number"
     return convert
+
+
+def param(default=None, unit: str = "1", doc: str = "", *, factory=None, lo: float | None = None,
+          hi: float | None = None, integer: bool = False, none: float | None = None,
+          none_below: float | None = None, off=None, choices: tuple | None = None):
+    """A parameter's one home: a dataclass field with its unit, description and range.
+
+    ``unit`` is an FMI unit name (``flexfmu.fmu.base.UNITS``), ``doc`` the description the
+    FMU port, the system-file check and the docs show, ``lo``/``hi`` the documented range
+    (``hi`` inclusive), ``integer`` a whole number held in a float port. A field whose Python
+    value ``off`` (default ``None``) means "none" declares its FMI stand-in: ``none`` is the
+    value written for it, and a port value ``<= none`` (or ``< none_below`` if given) reads
+    back as ``off``. A text field with ``choices`` is the index of its value in them over FMI
+    (:mod:`flexfmu.fmu.codec` encodes and decodes)."""
+    import dataclasses
+
+    md = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "integer": integer, "none": none,
+          "none_below": none_below, "off": off, "choices": choices}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=md)
+    return dataclasses.field(default=default, metadata=md)

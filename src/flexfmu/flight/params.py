@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from flexfmu import _checks
 from flexfmu.errors import FlexError
 
 G = 9.81  # gravitational acceleration [m/s2], Table 6.1
@@ -60,10 +61,11 @@ def _check_positive(obj, names):
 class RigidParams:
     """Rigid 2D multirotor, Eq. 3.36."""
 
-    m: float = 0.46        # total mass [kg]
-    J: float = 0.0146      # inertia about the centre of mass [kg m2]
-    L: float = 0.308       # centre to motor (half of 616 mm) [m]
-    g: float = G           # gravity [m/s2]
+    m: float = _checks.param(0.46, "kg", "total mass")
+    J: float = _checks.param(0.0146, "kg.m2", "inertia about the centre of mass")
+    # centre to motor (half of 616 mm) [m]
+    L: float = _checks.param(0.308, "m", "centre-to-motor distance")
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
 
     def __post_init__(self):
         _check_positive(self, ("m", "J", "L", "g"))
@@ -78,15 +80,16 @@ def hover_thrust(p: RigidParams = RigidParams()) -> float:
 class FlexibleParams:
     """Flexible 2D multirotor with elastic hinges, Eqs. 3.37-3.45, Table 6.1."""
 
-    m_b: float = 0.2         # body mass at the body centre [kg]
-    J_b: float = 0.0016      # body inertia about its centre [kg m2]
-    m_a: float = 0.13        # arm mass, lumped at the motor [kg]
-    J_a: float = 0.00026     # arm inertia about the motor point [kg m2]
-    l_h: float = 0.1538      # body centre to hinge [m]
-    l_a: float = 0.1542      # hinge to motor [m]
-    K: float = K_MEASURED    # hinge stiffness [N m/rad]
-    c: float = C_THESIS      # hinge damping [N m s/rad]
-    g: float = G             # gravity [m/s2]
+    m_b: float = _checks.param(0.2, "kg", "body mass at the body centre")
+    J_b: float = _checks.param(0.0016, "kg.m2", "body inertia about its centre")
+    m_a: float = _checks.param(0.13, "kg", "arm mass lumped at the motor")
+    J_a: float = _checks.param(0.00026, "kg.m2", "arm inertia about the motor point")
+    l_h: float = _checks.param(0.1538, "m", "body centre to hinge")
+    l_a: float = _checks.param(0.1542, "m", "hinge to motor")
+    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (measured 83.9)")
+    c: float = _checks.param(
+        C_THESIS, "N.m.s/rad", "hinge damping (thesis 0.606; consistent with 21.3 Hz and decrement 0.1094: 0.0218)")
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
 
     def __post_init__(self):
         _check_positive(self, ("m_b", "J_b", "m_a", "l_h", "l_a", "K", "g"))
@@ -132,10 +135,10 @@ class ControllerGains:
     critically damped (zeta = 1), a 6x bandwidth separation.
     """
 
-    kp: float = 4.0      # [1/s2]
-    kd: float = 4.0      # [1/s]
-    kr: float = 144.0    # [1/s2]
-    kw: float = 24.0     # [1/s]
+    kp: float = _checks.param(4.0, "1/s2", "position proportional gain (per unit mass)")
+    kd: float = _checks.param(4.0, "1/s", "position derivative gain (per unit mass)")
+    kr: float = _checks.param(144.0, "1/s2", "attitude proportional gain (per unit inertia)")
+    kw: float = _checks.param(24.0, "1/s", "attitude derivative gain (per unit inertia)")
 
     def __post_init__(self):
         _check_positive(self, ("kp", "kd", "kr", "kw"))
@@ -145,13 +148,13 @@ class ControllerGains:
 class ControllerParams:
     """The controller's own rigid model (it knows nothing of the hinges)."""
 
-    m: float = EQUIVALENT_RIGID.m     # [kg]
-    J: float = EQUIVALENT_RIGID.J     # [kg m2]
-    L: float = EQUIVALENT_RIGID.L     # [m]
-    c_f: float = 12.5e-4              # lift coefficient [N s2/rad2], Eq. 3.26
-    g: float = G                      # [m/s2]
-    u_min: float = 0.0                # lowest rotor command [rad2/s2]
-    u_max: float = 1.0e5              # highest rotor command [rad2/s2]
+    m: float = _checks.param(EQUIVALENT_RIGID.m, "kg", "mass of the controller's rigid model")
+    J: float = _checks.param(EQUIVALENT_RIGID.J, "kg.m2", "inertia of the controller's rigid model")
+    L: float = _checks.param(EQUIVALENT_RIGID.L, "m", "centre-to-motor distance of the rigid model")
+    c_f: float = _checks.param(12.5e-4, "N.s2/rad2", "lift coefficient (Eq. 3.26)")
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+    u_min: float = _checks.param(0.0, "rad2/s2", "lowest rotor command")
+    u_max: float = _checks.param(1.0e5, "rad2/s2", "highest rotor command")
     gains: ControllerGains = field(default_factory=ControllerGains)
 
     def __post_init__(self):

@@ -72,13 +72,18 @@ R_THESIS = 13 * 0.0254 / 2      # radius of the thesis' 13 inch propeller (5.3) 
 class RotorEffectsParams:
     """Parameters of :class:`RotorEffects`; the defaults are neutral (Rotors exactly)."""
 
-    c_f: float = C_F            # lift coefficient [N s2/rad2], Eq. 3.26 / Table 6.1
-    tau_m: float = 0.0          # motor time constant on the rotor speed [s]; 0 = no lag (thesis value TAU_M_THESIS)
-    R: float = 0.0              # rotor radius for the ground effect [m]; 0 = off (thesis prop R_THESIS)
-    z_min_ratio: float = 0.5    # the ground effect uses max(z, z_min_ratio R) [-]; must be > 0.25
-    k1: float = 1.0             # thrust-coefficient factor of rotor 1 (left) [-]
-    k2: float = 1.0             # thrust-coefficient factor of rotor 2 (right) [-]
-    w_max: float = math.inf     # rotor speed saturation [rad/s]; inf = none
+    c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient (Eq. 3.26)")
+    tau_m: float = _checks.param(
+        0.0, "s", "motor time constant on the rotor speed (first order, exact per step); 0: no lag")
+    R: float = _checks.param(
+        0.0, "m", "rotor radius for the Cheeseman-Bennett ground effect 1/(1-(R/4z)^2); 0: off")
+    z_min_ratio: float = _checks.param(
+        0.5, "1", "ground effect evaluated at max(height, z_min_ratio R) (> 0.25)")
+    k1: float = _checks.param(
+        1.0, "1", "thrust-coefficient factor of rotor 1 (left); a worn propeller: 0.85")
+    k2: float = _checks.param(1.0, "1", "thrust-coefficient factor of rotor 2 (right)")
+    w_max: float = _checks.param(
+        math.inf, "rad/s", "rotor speed saturation; 0: none", none=0.0, off=math.inf)
 
     def __post_init__(self):
         _checks.scalar("c_f", self.c_f, positive=True)

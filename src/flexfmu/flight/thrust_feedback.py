@@ -28,9 +28,9 @@ from flexfmu.flight.params import ControllerParams
 class ThrustFeedbackGains:
     """Gains of the inner thrust loop (defaults: tuned on T3, ``orchestration/thrust_feedback.py``)."""
 
-    k_p: float = 2.0        # proportional gain on the thrust error [-]
-    k_i: float = 20.0       # integral gain [1/s]
-    i_max: float = 1.0      # integrator clamp [N] (anti-windup)
+    k_p: float = _checks.param(2.0, "1", "proportional gain of the thrust loop")
+    k_i: float = _checks.param(20.0, "1/s", "integral gain of the thrust loop")
+    i_max: float = _checks.param(1.0, "N", "integrator clamp (anti-windup)")
 
     def __post_init__(self):
         _checks.scalar("k_p", self.k_p, nonneg=True)

@@ -1,20 +1,32 @@
-"""FMU base classes of the flight blocks: the Rotors and Airframe port contracts
-(``../shared/spec/interfaces.md``), shared by their variants."""
+"""FMU classes of the flight blocks: the Rotors and Airframe port contracts
+(``../shared/spec/interfaces.md``), shared by their variants, and the Trajectory,
+Controller, Rotors and Airframe FMUs the wrappers in ``fmus/`` name. Parameter
+ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from flexfmu.flight.controller import control
-from flexfmu.flight.params import ControllerGains, ControllerParams, hover_thrust
+from flexfmu.flight.flexible import FlexibleAirframe as FlexibleModel
+from flexfmu.flight.params import (
+    EQUIVALENT_RIGID,
+    ControllerGains,
+    ControllerParams,
+    FlexibleParams,
+    RigidParams,
+    hover_thrust,
+)
+from flexfmu.flight.rigid import RigidAirframe as RigidModel
 from flexfmu.flight.rotor_effects import RotorEffects, RotorEffectsParams
-from flexfmu.flight.rotors import C_F
+from flexfmu.flight.rotors import C_F, thrust_quadratic
 from flexfmu.flight.thrust_feedback import (
     ThrustFeedback,
     ThrustFeedbackGains,
     control_with_feedback,
 )
+from flexfmu.flight.trajectory import Trajectory as TrajectoryModel
+from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
 
 
@@ -45,19 +57,22 @@ class RotorsSlave(FlexSlave):
         self.check_outputs(self.time)
 
 
-#: FMI parameter value meaning "no speed saturation" (an XML start value cannot be inf)
-NO_SATURATION = 0.0
+class QuadraticRotorsSlave(RotorsSlave):
+    """Rotors FMU: the quadratic thrust of Eq. 3.26, ``f = c_f |w| w`` (flexfmu.flight.rotors)."""
 
-#: parameter ports of the rotor effects: name -> (unit, description, neutral value)
-_EFFECT_PORTS = {
-    "tau_m": ("s", "motor time constant on the rotor speed (first order, exact per step); 0: no lag",
-              0.0),
-    "R": ("m", "rotor radius for the Cheeseman-Bennett ground effect 1/(1-(R/4z)^2); 0: off", 0.0),
-    "z_min_ratio": ("1", "ground effect evaluated at max(height, z_min_ratio R) (> 0.25)", 0.5),
-    "k1": ("1", "thrust-coefficient factor of rotor 1 (left); a worn propeller: 0.85", 1.0),
-    "k2": ("1", "thrust-coefficient factor of rotor 2 (right)", 1.0),
-    "w_max": ("rad/s", "rotor speed saturation; 0: none", NO_SATURATION),
-}
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient", C_F)
+        self.rotor_ports(hover_thrust() / C_F)
+
+    def thrust(self, u):
+        return float(thrust_quadratic(u, self.c_f))
+
+
+#: FMI parameter value meaning "no speed saturation" (an XML start value cannot be inf)
+NO_SATURATION = codec.info(RotorEffectsParams, "w_max")["start"]
+#: the rotor-effect parameters (RotorEffectsParams fields after c_f), in port order
+EFFECTS = tuple(codec.parameters(RotorEffectsParams))[1:]
 
 
 class RotorEffectsSlave(RotorsSlave):
@@ -68,25 +83,22 @@ class RotorEffectsSlave(RotorsSlave):
     that of the lagged speed (the state), stepped exactly over each communication step;
     it still follows ``height`` without delay."""
 
-    effects: tuple = tuple(_EFFECT_PORTS)
+    effects: tuple = EFFECTS
     defaults: dict = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient (Eq. 3.26)", C_F)
-        for name, (unit, desc, neutral) in _EFFECT_PORTS.items():
-            if name in self.effects:
-                self.port(name, "parameter", unit, desc, self.defaults.get(name, neutral))
-            else:
+        codec.declare(self, RotorEffectsParams(**self.defaults),
+                      ("c_f",) + tuple(n for n in EFFECTS if n in self.effects))
+        for name, neutral in codec.encode(RotorEffectsParams(), EFFECTS).items():
+            if name not in self.effects:
                 setattr(self, name, neutral)
         self.rotor_ports(hover_thrust() / C_F, ", Eq. 3.26 with rotor effects",
                          height="height of the rotors above the ground (ground effect)")
         self.model = None
 
     def params(self) -> RotorEffectsParams:
-        w_max = math.inf if self.w_max == NO_SATURATION else self.w_max
-        return RotorEffectsParams(c_f=self.c_f, tau_m=self.tau_m, R=self.R,
-                                  z_min_ratio=self.z_min_ratio, k1=self.k1, k2=self.k2, w_max=w_max)
+        return codec.read(self, RotorEffectsParams)
 
     def initialise(self):
         self.model = RotorEffects(self.params(), (self.u1, self.u2))
@@ -172,6 +184,52 @@ class AirframeSlave(FlexSlave):
         return True
 
 
+class RigidAirframeSlave(AirframeSlave):
+    """RigidAirframe FMU (thesis Eq. 3.36, flexfmu.flight.rigid): RigidParams (default the
+    flexible model's equivalent, EQUIVALENT_RIGID) and the arm quantities of the hinge-moment
+    output, the drag and the centre-of-mass offset."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        codec.declare(self, EQUIVALENT_RIGID)
+        self.port("m_a", "parameter", "kg", "arm mass at the motor (for the hinge moment output)", 0.13)
+        self.port("J_a", "parameter", "kg.m2", "arm inertia about the motor (hinge moment)", 0.00026)
+        self.port("l_a", "parameter", "m", "hinge section to motor (hinge moment)", 0.1542)
+        self.port("drag", "parameter", "N.s/m", "linear drag on the body velocity (0: Eq. 3.36)", 0.0)
+        self.port("cog", "parameter", "m", "centre of mass along body x toward rotor 2 (0: Eq. 3.36)", 0.0)
+        self.airframe_ports()
+
+    def make_model(self):
+        return RigidModel(codec.read(self, RigidParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
+                          vx0=self.vx0, vz0=self.vz0, omega0=self.omega0, m_a=self.m_a, J_a=self.J_a,
+                          l_a=self.l_a, drag=self.drag, cog=self.cog)
+
+
+class FlexibleAirframeSlave(AirframeSlave):
+    """FlexibleAirframe FMU (thesis 3.4.2, flexfmu.flight.flexible): FlexibleParams, the
+    initial hinge angles, and the RK4 substeps it chose as a local variable."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        codec.declare(self, FlexibleParams())
+        self.flag("start_at_hover", "start the hinges at the static hover deflection "
+                  "(else at beta1_0, beta2_0)", True)
+        self.port("beta1_0", "parameter", "rad", "initial hinge angle 1 if not start_at_hover", 0.0)
+        self.port("beta2_0", "parameter", "rad", "initial hinge angle 2 if not start_at_hover", 0.0)
+        self.airframe_ports()
+        self.port("substeps", "local", "1", "RK4 substeps per communication step (set at the first step)", 0)
+
+    def make_model(self):
+        b1, b2 = (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
+        return FlexibleModel(codec.read(self, FlexibleParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
+                             beta1_0=b1, beta2_0=b2, vx0=self.vx0, vz0=self.vz0, omega0=self.omega0)
+
+    def do_step(self, current_time, step_size):
+        ok = super().do_step(current_time, step_size)
+        self.substeps = float(self.model.substeps)
+        return ok
+
+
 def _read_restarts(path: str):
     """(times, states) of an airframe's multiple-shooting restart file (the ``restarts_file`` parameter)."""
     from flexfmu.sensing.playback import read_column
@@ -188,18 +246,8 @@ class ControllerSlave(FlexSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d, g = ControllerParams(), ControllerGains()
-        self.port("m", "parameter", "kg", "mass of the controller's rigid model", d.m)
-        self.port("J", "parameter", "kg.m2", "inertia of the controller's rigid model", d.J)
-        self.port("L", "parameter", "m", "centre-to-motor distance of the rigid model", d.L)
-        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient (Eq. 3.26)", d.c_f)
-        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
-        self.port("u_min", "parameter", "rad2/s2", "lowest rotor command", d.u_min)
-        self.port("u_max", "parameter", "rad2/s2", "highest rotor command", d.u_max)
-        self.port("kp", "parameter", "1/s2", "position proportional gain (per unit mass)", g.kp)
-        self.port("kd", "parameter", "1/s", "position derivative gain (per unit mass)", g.kd)
-        self.port("kr", "parameter", "1/s2", "attitude proportional gain (per unit inertia)", g.kr)
-        self.port("kw", "parameter", "1/s", "attitude derivative gain (per unit inertia)", g.kw)
+        codec.declare(self, ControllerParams())
+        codec.declare(self, ControllerGains())
         self._refs = ("x_ref", "z_ref", "vx_ref", "vz_ref", "ax_ref", "az_ref")
         self._states = ("x", "z", "phi", "vx", "vz", "omega")
         starts = dict(x_ref=1.0, z_ref=1.0, x=1.0, z=1.0)
@@ -213,9 +261,7 @@ class ControllerSlave(FlexSlave):
         self.port("f2_cmd", "output", "N", "thrust rotor 2 stands for, c_f u2")
 
     def controller_params(self) -> ControllerParams:
-        return ControllerParams(
-            m=self.m, J=self.J, L=self.L, c_f=self.c_f, g=self.g, u_min=self.u_min,
-            u_max=self.u_max, gains=ControllerGains(self.kp, self.kd, self.kr, self.kw))
+        return codec.read(self, ControllerParams, gains=codec.read(self, ControllerGains))
 
     def initialise(self):
         self.params = self.controller_params()
@@ -239,10 +285,7 @@ class ControllerThrustFeedbackSlave(ControllerSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = ThrustFeedbackGains()
-        self.port("k_p", "parameter", "1", "proportional gain of the thrust loop", d.k_p)
-        self.port("k_i", "parameter", "1/s", "integral gain of the thrust loop", d.k_i)
-        self.port("i_max", "parameter", "N", "integrator clamp (anti-windup)", d.i_max)
+        codec.declare(self, ThrustFeedbackGains())
         self.port("f1_hat", "input", "N", "observed thrust of rotor 1 (ThrustObserver)", hover_thrust())
         self.port("f2_hat", "input", "N", "observed thrust of rotor 2 (ThrustObserver)", hover_thrust())
         self.port("f1_alloc", "output", "N", "thrust of rotor 1 the rigid model allocates")
@@ -250,7 +293,7 @@ class ControllerThrustFeedbackSlave(ControllerSlave):
         self.loop = None
 
     def initialise(self):
-        self.loop = ThrustFeedback(ThrustFeedbackGains(self.k_p, self.k_i, self.i_max))
+        self.loop = ThrustFeedback(codec.read(self, ThrustFeedbackGains))
         super().initialise()
 
     def compute(self):
@@ -265,4 +308,40 @@ class ControllerThrustFeedbackSlave(ControllerSlave):
         self.time = current_time + step_size
         self.compute()
         self._dirty = False
+        return True
+
+
+class TrajectorySlave(FlexSlave):
+    """Trajectory FMU: the rest-to-rest reference of thesis Eq. 3.46 (flexfmu.flight.trajectory)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = TrajectoryModel()
+        self.port("x_start", "parameter", "m", "start position x", d.x_start)
+        self.port("z_start", "parameter", "m", "start position z", d.z_start)
+        self.port("x_end", "parameter", "m", "end position x", d.x_end)
+        self.port("z_end", "parameter", "m", "end position z", d.z_end)
+        self.port("t_start", "parameter", "s", "time the move starts", d.t_start)
+        self.port("duration", "parameter", "s", "duration T of the move", d.duration)
+        for n, u, desc in (("x_ref", "m", "reference position x"),
+                           ("z_ref", "m", "reference position z"),
+                           ("vx_ref", "m/s", "reference velocity x"),
+                           ("vz_ref", "m/s", "reference velocity z"),
+                           ("ax_ref", "m/s2", "reference acceleration x"),
+                           ("az_ref", "m/s2", "reference acceleration z")):
+            self.port(n, "output", u, desc)
+        self.model = None
+
+    def initialise(self):
+        self.model = TrajectoryModel(self.x_start, self.z_start, self.x_end, self.z_end,
+                                     self.t_start, self.duration)
+        self._update(self.time)
+
+    def _update(self, t):
+        (self.x_ref, self.z_ref, self.vx_ref, self.vz_ref,
+         self.ax_ref, self.az_ref) = (float(v) for v in self.model.evaluate(t))
+
+    def do_step(self, current_time, step_size):
+        self.time = current_time + step_size
+        self._update(self.time)
         return True

@@ -41,6 +41,7 @@ from flexfmu.flight.rotors import (
     speed_to_command,
     thrust_polynomial,
 )
+from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight import RotorsSlave
 from flexfmu.sensing import beam, hysteresis
@@ -57,8 +58,6 @@ from flexfmu.sensing.strain_sensor import StrainSensor as SensorModel
 from flexfmu.sensing.strain_sensor import StrainSensorParams
 from flexfmu.sensing.thrust_observer import ThrustObserver, ThrustObserverParams
 
-#: StrainSensor ``strain_model`` -> strain model of :mod:`flexfmu.sensing.beam`
-STRAIN_MODEL_IDS = beam.STRAIN_MODELS
 #: ForceProfile ``profile_id`` -> profile name of :func:`flexfmu.sensing.rig.force_profile`
 PROFILE_IDS = ("sine", "sweep", "stair", "impulse")
 
@@ -123,36 +122,8 @@ class StrainSensorSlave(StepperSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         p = StrainSensorParams(variant=self.variant)
-        d = p.design
-        self.port("Ls", "parameter", "m", "gauge (flexible section) length", d.Ls)
-        self.port("Lc", "parameter", "m", "rigid rod from the flexible section to the motor", d.Lc)
-        self.port("b", "parameter", "m", "width of the section", d.b)
-        self.port("d", "parameter", "m", "height of the section", d.d)
-        self.port("e", "parameter", "m", "gauge to neutral axis", d.e)
-        self.port("E", "parameter", "Pa", "Young's modulus", d.E)
-        self.port("GF", "parameter", "1", "gauge factor (Eq. 5.1)", d.GF)
-        self.port("force_ref", "parameter", "N", "full-scale force at the motor (hysteresis thresholds)",
-                  p.force_ref)
-        self.port("strain_model", "parameter", "1",
-                  "strain model: 0 = thesis Eq. 3.8/3.12 (default), 1 = beam e*M/(E*I), 2 = slope",
-                  float(STRAIN_MODEL_IDS.index(p.strain_model)))
-        self.port("nonlinearity2", "parameter", "1", "quadratic term n2 of the static gauge nonlinearity "
-                  "eps*(1 + n2 s + n3 s^2), s = eps/full-scale strain", p.nonlinearity2)
-        self.port("nonlinearity3", "parameter", "1", "cubic term n3 of the static gauge nonlinearity",
-                  p.nonlinearity3)
-        if "hysteresis" in self.variant:
-            self.port("hysteresis_fraction", "parameter", "1", "hysteretic share of the PI response",
-                      p.hysteresis_fraction)
-            self.port("hysteresis_span", "parameter", "1", "largest play threshold / full-scale strain",
-                      p.hysteresis_span)
-            self.port("hysteresis_thresholds", "parameter", "1", "number of plays (integer)",
-                      p.hysteresis_thresholds)
-            self.port("hysteresis_shape", "parameter", "1", "spread of the hysteretic weights over the "
-                      "plays, p_i ~ (i/(n-1))^shape (0 = equal, < 0 = on the small thresholds)",
-                      p.hysteresis_shape)
-        if "creep" in self.variant:
-            self.port("creep_amplitude", "parameter", "1", "Prony amplitude c_1", p.creep_amplitudes[0])
-            self.port("creep_tau", "parameter", "s", "Prony time constant tau_1", p.creep_taus[0])
+        codec.declare(self, p.design, codec.DESIGN_PORTS)
+        codec.declare(self, p, codec.strain_sensor_ports(self.variant))
         self.port("beta", "input", "rad", "hinge angle (checked, not used: the strain follows the moment)")
         self.port("moment", "input", "N.m", "bending moment carried by the hinge")
         self.port("dr_top", "output", "1", "relative resistance change of the top gauge")
@@ -161,22 +132,8 @@ class StrainSensorSlave(StepperSlave):
         self.model = None
 
     def sensor_params(self) -> StrainSensorParams:
-        design = beam.design("design2", Ls=self.Ls, Lc=self.Lc, b=self.b, d=self.d, e=self.e,
-                             E=self.E, GF=self.GF)
-        i = self.strain_model
-        if i != round(i) or not 0 <= i < len(STRAIN_MODEL_IDS):
-            raise FlexError(f"strain_model must be one of 0..{len(STRAIN_MODEL_IDS) - 1} "
-                            f"({', '.join(STRAIN_MODEL_IDS)}), got {i}")
-        kw = dict(variant=self.variant, design=design, force_ref=self.force_ref,
-                  strain_model=STRAIN_MODEL_IDS[int(round(i))],
-                  nonlinearity2=self.nonlinearity2, nonlinearity3=self.nonlinearity3)
-        if "hysteresis" in self.variant:
-            kw.update(hysteresis_fraction=self.hysteresis_fraction, hysteresis_span=self.hysteresis_span,
-                      hysteresis_shape=self.hysteresis_shape,
-                      hysteresis_thresholds=int(round(self.hysteresis_thresholds)))
-        if "creep" in self.variant:
-            kw.update(creep_amplitudes=(self.creep_amplitude,), creep_taus=(self.creep_tau,))
-        return StrainSensorParams(**kw)
+        names = codec.DESIGN_PORTS + codec.strain_sensor_ports(self.variant)
+        return codec.strain_sensor_params(self.variant, {n: getattr(self, n) for n in names})
 
     def make_model(self):
         return SensorModel(self.sensor_params())
@@ -190,31 +147,14 @@ class StrainSensorSlave(StepperSlave):
 class ReadoutSlave(StepperSlave):
     """Readout FMU. FMI has no 'None': ``sample_rate`` 0 = sample every communication
     point, ``adc_bits`` 0 = no quantisation, ``noise_db`` <= -300 = no noise,
-    ``pot_setting`` < 0 = balanced potentiometer."""
+    ``pot_setting`` < 0 = balanced potentiometer (decoded by :mod:`flexfmu.fmu.codec`)."""
 
     inputs = ("dr_top", "dr_bottom")
     outputs = ("v_out", "v_bridge")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = ReadoutParams()
-        self.port("excitation", "parameter", "V", "bridge excitation (5 V Arduino, 2 V oscilloscope)", d.excitation)
-        self.port("gain", "parameter", "1", "amplifier gain (1, or 50 on the oscilloscope)", d.gain)
-        self.port("sample_rate", "parameter", "Hz", "sample rate (50 Keithley, 10e3 scope); 0 = every step",
-                  d.sample_rate)
-        self.port("adc_bits", "parameter", "1", "ADC resolution [bit]; 0 = no quantisation", d.adc_bits)
-        self.port("adc_range", "parameter", "V", "ADC full scale +- at the ADC input", d.adc_range)
-        self.port("noise_db", "parameter", "dB", "white noise power 10 log10(V_rms^2) at the bridge; "
-                  "<= -300 = off", d.noise_db)
-        self.port("r_top", "parameter", "Ohm", "base resistance of the top gauge (Table 4.5)", d.r_top)
-        self.port("r_bottom", "parameter", "Ohm", "base resistance of the bottom gauge (Table 4.5)", d.r_bottom)
-        self.port("r_pot", "parameter", "Ohm", "balancing potentiometer", d.r_pot)
-        self.port("pot_setting", "parameter", "1", "wiper fraction of V_ex; < 0 = balanced", -1.0)
-        self.flag("linearised", "use Eq. 5.2 instead of the exact bridge", d.linearised)
-        self.port("offset", "parameter", "V", "bridge imbalance referred to the bridge output", d.offset)
-        self.port("drift", "parameter", "V/s", "drift of the imbalance from the first time point", d.drift)
-        self.port("delay", "parameter", "s", "transport delay of the acquisition (0..10 s)", d.delay)
-        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
+        codec.declare(self, ReadoutParams())
         self.port("dr_top", "input", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "input", "1", "relative resistance change of the bottom gauge")
         self.port("v_out", "output", "V", "recorded voltage (gain, noise, sample-and-hold, ADC)")
@@ -222,21 +162,7 @@ class ReadoutSlave(StepperSlave):
         self.model = None
 
     def readout_params(self) -> ReadoutParams:
-        def whole(name):
-            v = getattr(self, name)
-            if v != round(v):
-                raise FlexError(f"{name} must be an integer, got {v}")
-            return int(round(v))
-
-        return ReadoutParams(
-            excitation=self.excitation, gain=self.gain,
-            sample_rate=self.sample_rate if self.sample_rate > 0 else None,
-            adc_bits=whole("adc_bits") if self.adc_bits > 0 else None,
-            adc_range=self.adc_range, noise_db=self.noise_db if self.noise_db > -300 else None,
-            r_top=self.r_top, r_bottom=self.r_bottom, r_pot=self.r_pot,
-            pot_setting=self.pot_setting if self.pot_setting >= 0 else None,
-            linearised=bool(self.linearised), seed=whole("seed"),
-            offset=self.offset, drift=self.drift, delay=self.delay)
+        return codec.read(self, ReadoutParams)
 
     def make_model(self):
         return ReadoutStepper(self.readout_params())
@@ -299,22 +225,7 @@ class ImuSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = ImuParams()
-        self.port("r_x", "parameter", "m", "mounting point from the body centre along body x", d.r_x)
-        self.port("r_z", "parameter", "m", "mounting point from the body centre along body z", d.r_z)
-        self.port("acc_noise_density", "parameter", "m/s2/Hz0.5",
-                  "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))", d.acc_noise_density)
-        self.port("gyro_noise_density", "parameter", "rad/s/Hz0.5",
-                  "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", d.gyro_noise_density)
-        self.port("acc_bias_x", "parameter", "m/s2", "accelerometer bias, body x (ICM-42688-P zero-g "
-                  "offset 20 mg)", d.acc_bias_x)
-        self.port("acc_bias_z", "parameter", "m/s2", "accelerometer bias, body z (20 mg)", d.acc_bias_z)
-        self.port("gyro_bias", "parameter", "rad/s", "gyro bias (ICM-42688-P zero-rate offset 0.5 dps)",
-                  d.gyro_bias)
-        self.port("sample_rate", "parameter", "Hz", "output data rate (12.5 Hz .. 32 kHz)", d.sample_rate)
-        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
-        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
-        self.flag("ideal", "no noise and no bias (the exact kinematics)", d.ideal)
+        codec.declare(self, ImuParams())
         self.port("phi", "input", "rad", "body pitch angle")
         self.port("omega", "input", "rad/s", "body angular velocity")
         self.port("ax", "input", "m/s2", "body centre acceleration x")
@@ -326,13 +237,7 @@ class ImuSlave(StepperSlave):
         self.model = None
 
     def imu_params(self) -> ImuParams:
-        if self.seed != round(self.seed):
-            raise FlexError(f"seed must be an integer, got {self.seed}")
-        return ImuParams(r_x=self.r_x, r_z=self.r_z, acc_noise_density=self.acc_noise_density,
-                         gyro_noise_density=self.gyro_noise_density, acc_bias_x=self.acc_bias_x,
-                         acc_bias_z=self.acc_bias_z, gyro_bias=self.gyro_bias,
-                         sample_rate=self.sample_rate, g=self.g, seed=int(round(self.seed)),
-                         ideal=bool(self.ideal))
+        return codec.read(self, ImuParams)
 
     def make_model(self):
         return ImuStepper(self.imu_params())
@@ -342,44 +247,6 @@ class ImuSlave(StepperSlave):
 
 
 # ------------------------------------------------------------------ ThrustObserver
-
-#: ThrustObserver parameter ports: name -> (unit, description); all bench or datasheet values
-_OBSERVER_PORTS = {
-    "m_b": ("kg", "body mass (weighed)"),
-    "J_b": ("kg.m2", "body inertia about its centre"),
-    "m_a": ("kg", "arm and motor mass, lumped at the motor (weighed)"),
-    "J_a": ("kg.m2", "arm inertia about the motor point"),
-    "l_h": ("m", "body centre to hinge (measured)"),
-    "l_a": ("m", "hinge to motor (measured)"),
-    "K": ("N.m/rad", "hinge stiffness (bench static load, 5.2.2)"),
-    "c": ("N.m.s/rad", "hinge damping (bench impulse, 5.3)"),
-    "g": ("m/s2", "gravitational acceleration"),
-    "sensitivity": ("V/N", "bridge output per newton at the lever (bench calibration)"),
-    "lever": ("m", "hinge to the calibration force (Eq. 3.19)"),
-    "v_noise_rms": ("V", "recorded voltage noise rms per sample (bench quiet record)"),
-    "acc_noise_density": ("m/s2/Hz0.5", "accelerometer noise density (datasheet)"),
-    "gyro_noise_density": ("rad/s/Hz0.5", "gyro noise density (datasheet)"),
-    "imu_rate": ("Hz", "IMU output data rate"),
-    "acc_bias_x": ("m/s2", "accelerometer offset body x (level calibration)"),
-    "acc_bias_z": ("m/s2", "accelerometer offset body z (level calibration)"),
-    "gyro_bias": ("rad/s", "gyro offset (calibration at rest)"),
-    "r_x": ("m", "IMU position from the body centre, body x"),
-    "r_z": ("m", "IMU position from the body centre, body z"),
-    "q_f": ("N2/s", "cruise mode: thrust white-noise intensity (tuning)"),
-    "q_fdot": ("N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)"),
-    "q_f_fast": ("N2/s", "transient mode: thrust random-walk intensity (tuning)"),
-    "q_fdot_fast": ("N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)"),
-    "rate_to_fast": ("1/s", "IMM switching rate cruise -> transient"),
-    "rate_to_cruise": ("1/s", "IMM switching rate transient -> cruise"),
-    "sigma_f0": ("N", "initial thrust uncertainty (std)"),
-    "sigma_fdot0": ("N/s", "initial thrust-rate uncertainty (std)"),
-    "q_model": ("rad2/s3", "model-error intensity on beta'' and omega' (tuning)"),
-    "q_d_force": ("N2/s", "external body force random-walk intensity, body x and z (tuning: how fast "
-                  "an external load may change)"),
-    "q_d_moment": ("N2.m2/s", "external body moment random-walk intensity (tuning: how fast an "
-                   "external load may change)"),
-}
-
 
 class ThrustObserverSlave(StepperSlave):
     """ThrustObserver FMU (flexfmu.sensing.thrust_observer): f1_hat, f2_hat from the arm
@@ -393,10 +260,7 @@ class ThrustObserverSlave(StepperSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = ThrustObserverParams()
-        for name, (unit, desc) in _OBSERVER_PORTS.items():
-            self.port(name, "parameter", unit, desc, getattr(d, name))
-        self.flag("disturbance", "estimate an unknown external body force and moment (d_x, d_z, d_m) "
-                  "alongside the thrusts; false: the filter without them", d.disturbance)
+        codec.declare(self, d)              # bench or datasheet values and the filter tuning
         self.port("v1", "input", "V", "recorded bridge voltage of arm 1 (left)")
         self.port("v2", "input", "V", "recorded bridge voltage of arm 2 (right)")
         self.port("acc_x", "input", "m/s2", "Imu specific force along body x")
@@ -409,8 +273,7 @@ class ThrustObserverSlave(StepperSlave):
         self.model = None
 
     def make_model(self):
-        return ThrustObserver(ThrustObserverParams(**{n: getattr(self, n) for n in _OBSERVER_PORTS},
-                                                   disturbance=bool(self.disturbance)))
+        return ThrustObserver(codec.read(self, ThrustObserverParams))
 
     def advance(self, t, dt):
         return self.model.step(*self._in(), dt)
@@ -424,12 +287,7 @@ class ClampedArmSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = ClampedArmParams()
-        self.port("K", "parameter", "N.m/rad", "hinge stiffness (measured 83.9)", d.K)
-        self.port("f_d", "parameter", "Hz", "measured (damped) natural frequency", d.f_d)
-        self.port("log_decrement", "parameter", "1", "logarithmic decrement of the impulse response",
-                  d.log_decrement)
-        self.port("lever", "parameter", "m", "hinge to force distance", d.lever)
+        codec.declare(self, ClampedArmParams())
         self.port("force", "input", "N", "force at the motor position")
         self.port("beta", "output", "rad", "hinge angle, positive tip up")
         self.port("moment", "output", "N.m", "bending moment the hinge carries, K beta + c beta'")
@@ -437,8 +295,7 @@ class ClampedArmSlave(StepperSlave):
         self.model = None
 
     def make_model(self):
-        return ArmModel(ClampedArmParams(K=self.K, f_d=self.f_d, log_decrement=self.log_decrement,
-                                         lever=self.lever))
+        return ArmModel(codec.read(self, ClampedArmParams))
 
     def advance(self, t, dt):
         return self.model.step(t, dt, self.force)

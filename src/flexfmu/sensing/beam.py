@@ -93,13 +93,14 @@ class SensorDesign:
     """
 
     name: str = "custom"
-    Ls: float = 0.019        # gauge / flexible-section length [m]
-    Lc: float = 0.1445       # rigid rod from the end of the flexible section to the motor [m] (design 2; unused for design 1)
-    b: float = 0.013         # width of the section [m]
-    d: float = 0.013         # height (thickness) of the section [m]
-    e: float = 0.0065        # distance gauge - neutral axis [m]
-    E: float = 2.3e9         # Young's modulus [Pa]
-    GF: float = -4.6741      # gauge factor [-] (Sec. 5.2.2)
+    Ls: float = _checks.param(0.019, "m", "gauge (flexible section) length")
+    # rigid rod from the end of the flexible section to the motor [m] (design 2; unused for design 1)
+    Lc: float = _checks.param(0.1445, "m", "rigid rod from the flexible section to the motor")
+    b: float = _checks.param(0.013, "m", "width of the section")
+    d: float = _checks.param(0.013, "m", "height of the section")
+    e: float = _checks.param(0.0065, "m", "gauge to neutral axis")
+    E: float = _checks.param(2.3e9, "Pa", "Young's modulus")
+    GF: float = _checks.param(-4.6741, "1", "gauge factor (Eq. 5.1)")
     L: float | None = None   # cantilever length [m] (design 1 only)
 
     def __post_init__(self):

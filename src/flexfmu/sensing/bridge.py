@@ -75,23 +75,31 @@ _SAMPLE_TOL = 1e-9  # [sample periods] tolerance when deciding a sampling instan
 
 @dataclass(frozen=True)
 class ReadoutParams:
-    """Parameters of the readout chain (defaults: Arduino 5 V + Keithley 2000, Sec. 5.2)."""
+    """Parameters of the readout chain (defaults: Arduino 5 V + Keithley 2000, Sec. 5.2).
 
-    excitation: float = 5.0          # bridge excitation V_ex [V] (5 V Arduino, 2 V oscilloscope)
-    gain: float = 1.0                # amplifier gain between bridge and ADC [-] (1, or 50 on the scope)
-    sample_rate: float | None = 50.0  # [Hz] (50 Keithley, 10e3 scope); None = sample every time point
-    adc_bits: int | None = 21        # ADC resolution [bit]; None = no quantisation
-    adc_range: float = 0.1           # ADC full scale +- [V] at the ADC input
-    noise_db: float | None = -104.8  # white noise power 10*log10(V_rms^2) [dB re 1 V^2] at the bridge output; None = off
-    r_top: float = 108.5e3           # base resistance of the top gauge [ohm] (Table 4.5, design 2)
-    r_bottom: float = 84.5e3         # base resistance of the bottom gauge [ohm] (Table 4.5, design 2)
-    r_pot: float = 200e3             # balancing potentiometer [ohm] (Sec. 5.1)
-    pot_setting: float | None = None  # wiper fraction k of V_ex [-]; None = balanced (V_o = 0 at zero load)
-    linearised: bool = False         # True: Eq. 5.2 instead of the exact bridge
-    seed: int = 0                    # noise seed
-    offset: float = 0.0              # bridge imbalance referred to the bridge output [V]
-    drift: float = 0.0               # drift of that imbalance [V/s] (from the first time point)
-    delay: float = 0.0               # transport delay of the acquisition [s]
+    ``sample_rate`` None: sample every time point; ``adc_bits`` None: no quantisation;
+    ``noise_db`` None: no noise (dB re 1 V^2 at the bridge output); ``pot_setting`` None:
+    balanced (V_o = 0 at zero load). Units, ranges and the FMI stand-ins of None on each field."""
+
+    excitation: float = _checks.param(5.0, "V", "bridge excitation (5 V Arduino, 2 V oscilloscope)")
+    gain: float = _checks.param(1.0, "1", "amplifier gain (1, or 50 on the oscilloscope)")
+    sample_rate: float | None = _checks.param(
+        50.0, "Hz", "sample rate (50 Keithley, 10e3 scope); 0 = every step", none=0.0)
+    adc_bits: int | None = _checks.param(21, "1", "ADC resolution [bit]; 0 = no quantisation",
+                                         integer=True, none=0.0)
+    adc_range: float = _checks.param(0.1, "V", "ADC full scale +- at the ADC input")
+    noise_db: float | None = _checks.param(
+        -104.8, "dB", "white noise power 10 log10(V_rms^2) at the bridge; <= -300 = off", none=-300.0)
+    r_top: float = _checks.param(108.5e3, "Ohm", "base resistance of the top gauge (Table 4.5)")
+    r_bottom: float = _checks.param(84.5e3, "Ohm", "base resistance of the bottom gauge (Table 4.5)")
+    r_pot: float = _checks.param(200e3, "Ohm", "balancing potentiometer")
+    pot_setting: float | None = _checks.param(None, "1", "wiper fraction of V_ex; < 0 = balanced",
+                                              none=-1.0, none_below=0.0)
+    linearised: bool = _checks.param(False, "1", "use Eq. 5.2 instead of the exact bridge")
+    offset: float = _checks.param(0.0, "V", "bridge imbalance referred to the bridge output")
+    drift: float = _checks.param(0.0, "V/s", "drift of the imbalance from the first time point")
+    delay: float = _checks.param(0.0, "s", "transport delay of the acquisition (0..10 s)")
+    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True)
 
     def __post_init__(self):
         _checks.scalar("excitation", self.excitation, positive=True)

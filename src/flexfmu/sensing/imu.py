@@ -63,17 +63,22 @@ ICM42688P_GYRO_OFFSET = 0.5 * DEG       # zero-rate offset +-0.5 dps -> [rad/s]
 class ImuParams:
     """A MEMS IMU; defaults: TDK InvenSense ICM-42688-P (datasheet DS-000347) at 1 kHz."""
 
-    r_x: float = 0.0                                  # mounting point from the body centre, body x [m]
-    r_z: float = 0.0                                  # mounting point from the body centre, body z [m]
-    acc_noise_density: float = ICM42688P_ACC_DENSITY  # [m/s2/sqrt(Hz)] (70 ug/sqrt(Hz))
-    gyro_noise_density: float = ICM42688P_GYRO_DENSITY  # [rad/s/sqrt(Hz)] (2.8 mdps/sqrt(Hz))
-    acc_bias_x: float = ICM42688P_ACC_OFFSET          # [m/s2] (zero-g offset 20 mg)
-    acc_bias_z: float = ICM42688P_ACC_OFFSET          # [m/s2] (zero-g offset 20 mg)
-    gyro_bias: float = ICM42688P_GYRO_OFFSET          # [rad/s] (zero-rate offset 0.5 dps)
-    sample_rate: float = 1000.0                       # output data rate [Hz] (12.5 Hz .. 32 kHz)
-    g: float = 9.81                                   # gravity of the simulation [m/s2] (Table 6.1)
-    seed: int = 0                                     # noise seed
-    ideal: bool = False                               # True: no noise and no bias
+    r_x: float = _checks.param(0.0, "m", "mounting point from the body centre along body x")
+    r_z: float = _checks.param(0.0, "m", "mounting point from the body centre along body z")
+    acc_noise_density: float = _checks.param(
+        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))")
+    gyro_noise_density: float = _checks.param(
+        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))")
+    acc_bias_x: float = _checks.param(
+        ICM42688P_ACC_OFFSET, "m/s2", "accelerometer bias, body x (ICM-42688-P zero-g offset 20 mg)")
+    acc_bias_z: float = _checks.param(ICM42688P_ACC_OFFSET, "m/s2", "accelerometer bias, body z (20 mg)")
+    gyro_bias: float = _checks.param(
+        ICM42688P_GYRO_OFFSET, "rad/s", "gyro bias (ICM-42688-P zero-rate offset 0.5 dps)")
+    sample_rate: float = _checks.param(
+        1000.0, "Hz", "output data rate (12.5 Hz .. 32 kHz)")
+    g: float = _checks.param(9.81, "m/s2", "gravitational acceleration")
+    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True)
+    ideal: bool = _checks.param(False, "1", "no noise and no bias (the exact kinematics)")
 
     def __post_init__(self):
         for n in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):

@@ -71,10 +71,11 @@ MAX_SPEED = 90.0    # highest characterised speed [Hz] (Sec. 5.3)
 class ClampedArmParams:
     """Parameters of the clamped-arm rig (defaults: thesis design 2 measurements)."""
 
-    K: float = 83.9                       # hinge stiffness [N m/rad] (Sec. 5.2.2)
-    f_d: float = 21.3                     # measured (damped) natural frequency [Hz] (Sec. 5.3)
-    log_decrement: float = 0.1094         # logarithmic decrement [-] (Sec. 5.3)
-    lever: float = beam.lever_arm(beam.PRESETS["design2"])  # hinge -> force distance [m] (154.2 mm)
+    K: float = _checks.param(83.9, "N.m/rad", "hinge stiffness (measured 83.9)")
+    f_d: float = _checks.param(21.3, "Hz", "measured (damped) natural frequency")
+    log_decrement: float = _checks.param(0.1094, "1", "logarithmic decrement of the impulse response")
+    lever: float = _checks.param(
+        beam.lever_arm(beam.PRESETS["design2"]), "m", "hinge to force distance")
     inertia: float | None = None          # override I [kg m^2]; None = K / omega_n^2
     c: float | None = None                # override c [N m s/rad]; None = 2 zeta sqrt(K I)
 

@@ -65,16 +65,22 @@ class StrainSensorParams:
 
     variant: str = "linear"                 # linear | hysteresis | creep | hysteresis_creep
     design: beam.SensorDesign = field(default_factory=lambda: beam.PRESETS["design2"])  # geometry, E, GF (SI)
-    strain_model: str = "thesis"            # thesis | beam | slope (flexfmu.sensing.beam)
-    force_ref: float = 12.0                 # full-scale force at the motor [N]: sets the hysteresis thresholds
-    hysteresis_fraction: float = 0.1        # hysteretic share of the PI response [-]
-    hysteresis_span: float = 0.3            # largest play threshold / full-scale strain [-]
-    hysteresis_shape: float = 0.0           # spread of the hysteretic weights over the plays [-] (0 = equal)
-    hysteresis_thresholds: int = 8          # number of plays (incl. the linear r = 0 term)
-    creep_amplitudes: tuple = (0.03,)       # Prony amplitudes c_i [-] (G = 1 - sum c_i)
-    creep_taus: tuple = (2.0,)              # Prony time constants tau_i [s]
-    nonlinearity2: float = 0.0              # quadratic term n2 of the static nonlinearity [-]
-    nonlinearity3: float = 0.0              # cubic term n3 of the static nonlinearity [-]
+    strain_model: str = _checks.param(
+        "thesis", "1", "strain model: 0 = thesis Eq. 3.8/3.12 (default), 1 = beam e*M/(E*I), 2 = slope", choices=beam.STRAIN_MODELS)
+    force_ref: float = _checks.param(
+        12.0, "N", "full-scale force at the motor (hysteresis thresholds)")
+    hysteresis_fraction: float = _checks.param(0.1, "1", "hysteretic share of the PI response")
+    hysteresis_span: float = _checks.param(0.3, "1", "largest play threshold / full-scale strain")
+    hysteresis_shape: float = _checks.param(
+        0.0, "1", "spread of the hysteretic weights over the plays, p_i ~ (i/(n-1))^shape (0 = equal, < 0 = on the small thresholds)")
+    hysteresis_thresholds: int = _checks.param(8, "1", "number of plays (integer)", integer=True)
+    # Prony amplitudes c_i [-] (G = 1 - sum c_i)
+    creep_amplitudes: tuple = _checks.param((0.03,), "1", "Prony amplitude c_1")
+    # Prony time constants tau_i [s]
+    creep_taus: tuple = _checks.param((2.0,), "s", "Prony time constant tau_1")
+    nonlinearity2: float = _checks.param(
+        0.0, "1", "quadratic term n2 of the static gauge nonlinearity eps*(1 + n2 s + n3 s^2), s = eps/full-scale strain")
+    nonlinearity3: float = _checks.param(0.0, "1", "cubic term n3 of the static gauge nonlinearity")
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -83,16 +89,16 @@ class StrainSensorParams:
             raise FlexError("design must be a flexfmu.sensing.beam.SensorDesign")
         beam._strain_model(self.strain_model)
         _checks.scalar("force_ref", self.force_ref, positive=True)
-        _checks.scalar("hysteresis_fraction", self.hysteresis_fraction, lo=-1.0, hi=1.0)
+        _checks.scalar("hysteresis_fraction", self.hysteresis_fraction)
         _checks.scalar("hysteresis_span", self.hysteresis_span, positive=True)
-        _checks.scalar("hysteresis_shape", self.hysteresis_shape, lo=-5.0, hi=5.0)
+        _checks.scalar("hysteresis_shape", self.hysteresis_shape)
         if int(self.hysteresis_thresholds) != self.hysteresis_thresholds or self.hysteresis_thresholds < 1:
             raise FlexError(f"hysteresis_thresholds must be a positive integer, got {self.hysteresis_thresholds}")
         if len(self.creep_amplitudes) != len(self.creep_taus):
             raise FlexError("creep_amplitudes and creep_taus must have the same length")
         creep.from_creep(self.creep_amplitudes, self.creep_taus)  # validates
-        _checks.scalar("nonlinearity2", self.nonlinearity2, lo=-0.5, hi=0.5)
-        _checks.scalar("nonlinearity3", self.nonlinearity3, lo=-0.5, hi=0.5)
+        _checks.scalar("nonlinearity2", self.nonlinearity2)
+        _checks.scalar("nonlinearity3", self.nonlinearity3)
 
     @property
     def strain_ref(self) -> float:

@@ -115,40 +115,54 @@ _LEVER = beam.lever_arm(beam.design("design2"))
 class ThrustObserverParams:
     """Bench quantities of the craft, its arm sensors and its IMU, and the filter tuning."""
 
-    m_b: float = _FP.m_b            # body mass [kg] (weighed)
-    J_b: float = _FP.J_b            # body inertia about its centre [kg m2]
-    m_a: float = _FP.m_a            # arm + motor mass, lumped at the motor [kg] (weighed)
-    J_a: float = _FP.J_a            # arm inertia about the motor point [kg m2]
-    l_h: float = _FP.l_h            # body centre to hinge [m] (measured)
-    l_a: float = _FP.l_a            # hinge to motor [m] (measured)
-    K: float = K_MEASURED           # hinge stiffness [N m/rad] (static load, 5.2.2)
-    c: float = C_THESIS             # hinge damping [N m s/rad] (impulse, 5.3)
-    g: float = G                    # gravity [m/s2]
-    sensitivity: float = _SENS      # bridge output per newton at the lever [V/N] (bench calibration)
-    lever: float = _LEVER           # hinge to calibration force [m] (Eq. 3.19)
-    v_noise_rms: float = 5.75e-6    # recorded voltage noise [V] rms per sample (quiet record, -104.8 dB)
-    acc_noise_density: float = ICM42688P_ACC_DENSITY    # [m/s2/sqrt(Hz)] (datasheet)
-    gyro_noise_density: float = ICM42688P_GYRO_DENSITY  # [rad/s/sqrt(Hz)] (datasheet)
-    imu_rate: float = 1000.0        # IMU output data rate [Hz]
-    acc_bias_x: float = 0.0         # accelerometer offset, body x [m/s2] (level calibration)
-    acc_bias_z: float = 0.0         # accelerometer offset, body z [m/s2] (level calibration)
-    gyro_bias: float = 0.0          # gyro offset [rad/s] (calibration at rest)
-    r_x: float = 0.0                # IMU position from the body centre, body x [m]
-    r_z: float = 0.0                # IMU position from the body centre, body z [m]
-    q_f: float = 1e-6               # cruise mode: thrust white-noise intensity [N2/s] (tuning)
-    q_fdot: float = 1e-3            # cruise mode: thrust-rate random-walk intensity [N2/s3] (tuning)
-    q_f_fast: float = 0.01          # transient mode: thrust random-walk intensity [N2/s] (tuning)
-    q_fdot_fast: float = 0.1        # transient mode: thrust-rate random-walk intensity [N2/s3]
-    rate_to_fast: float = 0.1       # cruise -> transient switching rate [1/s] (one per 10 s)
-    rate_to_cruise: float = 10.0    # transient -> cruise switching rate [1/s] (lasts 0.1 s)
-    sigma_f0: float = 0.5           # initial thrust uncertainty [N] (std, each rotor)
-    sigma_fdot0: float = 1.0        # initial thrust-rate uncertainty [N/s] (std, each rotor)
-    q_model: float = 1e-6           # model-error intensity on beta'' and omega' [rad2/s3]
-    disturbance: bool = True        # external body force and moment states (d_x, d_z, d_m) in the filter
-    q_d_force: float = 2.5          # external force random-walk intensity, body x and z [N2/s] (tuning:
-    #                                 how fast an external load may change; 0.5 N in 0.1 s, 0.5^2 / 0.1)
-    q_d_moment: float = 0.06        # external moment random-walk intensity [N2 m2/s] (tuning: that load
-    #                                 at the hinge distance, 0.077 N m in 0.1 s)
+    m_b: float = _checks.param(_FP.m_b, "kg", "body mass (weighed)")
+    J_b: float = _checks.param(_FP.J_b, "kg.m2", "body inertia about its centre")
+    m_a: float = _checks.param(_FP.m_a, "kg", "arm and motor mass, lumped at the motor (weighed)")
+    J_a: float = _checks.param(_FP.J_a, "kg.m2", "arm inertia about the motor point")
+    l_h: float = _checks.param(_FP.l_h, "m", "body centre to hinge (measured)")
+    l_a: float = _checks.param(_FP.l_a, "m", "hinge to motor (measured)")
+    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (bench static load, 5.2.2)")
+    c: float = _checks.param(C_THESIS, "N.m.s/rad", "hinge damping (bench impulse, 5.3)")
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+    sensitivity: float = _checks.param(
+        _SENS, "V/N", "bridge output per newton at the lever (bench calibration)")
+    lever: float = _checks.param(_LEVER, "m", "hinge to the calibration force (Eq. 3.19)")
+    # recorded voltage noise [V] rms per sample (quiet record, -104.8 dB)
+    v_noise_rms: float = _checks.param(
+        5.75e-6, "V", "recorded voltage noise rms per sample (bench quiet record)")
+    acc_noise_density: float = _checks.param(
+        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (datasheet)")
+    gyro_noise_density: float = _checks.param(
+        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (datasheet)")
+    imu_rate: float = _checks.param(1000.0, "Hz", "IMU output data rate")
+    acc_bias_x: float = _checks.param(0.0, "m/s2", "accelerometer offset body x (level calibration)")
+    acc_bias_z: float = _checks.param(0.0, "m/s2", "accelerometer offset body z (level calibration)")
+    gyro_bias: float = _checks.param(0.0, "rad/s", "gyro offset (calibration at rest)")
+    r_x: float = _checks.param(0.0, "m", "IMU position from the body centre, body x")
+    r_z: float = _checks.param(0.0, "m", "IMU position from the body centre, body z")
+    q_f: float = _checks.param(1e-6, "N2/s", "cruise mode: thrust white-noise intensity (tuning)")
+    q_fdot: float = _checks.param(1e-3, "N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)")
+    q_f_fast: float = _checks.param(0.01, "N2/s", "transient mode: thrust random-walk intensity (tuning)")
+    q_fdot_fast: float = _checks.param(
+        0.1, "N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)")
+    # cruise -> transient switching rate [1/s] (one per 10 s)
+    rate_to_fast: float = _checks.param(0.1, "1/s", "IMM switching rate cruise -> transient")
+    # transient -> cruise switching rate [1/s] (lasts 0.1 s)
+    rate_to_cruise: float = _checks.param(10.0, "1/s", "IMM switching rate transient -> cruise")
+    sigma_f0: float = _checks.param(0.5, "N", "initial thrust uncertainty (std)")
+    sigma_fdot0: float = _checks.param(1.0, "N/s", "initial thrust-rate uncertainty (std)")
+    q_model: float = _checks.param(1e-6, "rad2/s3", "model-error intensity on beta'' and omega' (tuning)")
+    # 0.5 N in 0.1 s, 0.5^2 / 0.1
+    q_d_force: float = _checks.param(
+        2.5, "N2/s", "external body force random-walk intensity, body x and z (tuning: how fast "
+        "an external load may change)")
+    # that load at the hinge distance, 0.077 N m in 0.1 s
+    q_d_moment: float = _checks.param(
+        0.06, "N2.m2/s", "external body moment random-walk intensity (tuning: how fast an "
+        "external load may change)")
+    disturbance: bool = _checks.param(
+        True, "1", "estimate an unknown external body force and moment (d_x, d_z, d_m) "
+        "alongside the thrusts; false: the filter without them")
 
     def __post_init__(self):
         for f in fields(self):

@@ -1,0 +1,163 @@
+"""The one codec between the parameter dataclasses and FMI parameter ports.
+
+A parameter's name, unit, default and description live once, on its dataclass
+field (:func:`flexfmu._checks.param`); the FMU wrappers declare their parameter
+ports from there (:func:`declare`) and build the dataclass back from the port
+values (:func:`decode`). FMI has no "none", so a field whose Python value means
+"none" names its FMI stand-in on the field, and this module alone turns one
+into the other (FMI value -> Python value):
+
+* ``Readout.sample_rate`` ``<= 0`` -> ``None`` (every step is a sample);
+* ``Readout.adc_bits`` ``<= 0`` -> ``None`` (no quantisation);
+* ``Readout.noise_db`` ``<= -300`` -> ``None`` (no noise);
+* ``Readout.pot_setting`` ``< 0`` -> ``None`` (balanced potentiometer);
+* ``RotorsEffects.w_max`` ``<= 0`` -> ``inf`` (no speed saturation);
+
+a field with ``choices`` travels as the index of its value (``strain_model``),
+an ``integer`` field as a whole float (``adc_bits``, ``seed``), a bool as an FMI
+Boolean. :func:`encode` is the way back (a dataclass -> FMU parameter values,
+what a system file or a replay sets).
+
+:func:`strain_sensor_params` is the one "StrainSensor FMU ports ->
+:class:`~flexfmu.sensing.strain_sensor.StrainSensorParams`": the StrainSensor
+FMUs call it, and so can the diagnosis' bench chain. This module imports no
+pythonfmu, so the master and the diagnosis can use it without an FMU loaded.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+from flexfmu.errors import FlexError
+from flexfmu.sensing import beam
+from flexfmu.sensing.strain_sensor import StrainSensorParams
+
+#: FMU port -> dataclass field holding a one-term tuple (the port sets the one term)
+ALIASES = {"creep_amplitude": "creep_amplitudes", "creep_tau": "creep_taus"}
+
+
+def parameters(cls) -> dict[str, dataclasses.Field]:
+    """The parameter fields of a dataclass (those declared with ``_checks.param``), in order."""
+    return {f.name: f for f in dataclasses.fields(cls) if "unit" in f.metadata}
+
+
+def _field(cls, name: str) -> dataclasses.Field:
+    ps = parameters(cls)
+    f = ps.get(ALIASES.get(name, name))
+    if f is None:
+        raise FlexError(f"{cls.__name__} has no parameter {name!r}; known: {', '.join(ps)}")
+    return f
+
+
+def _default(f: dataclasses.Field):
+    return f.default_factory() if f.default is dataclasses.MISSING else f.default
+
+
+def info(cls, name: str) -> dict:
+    """Unit, description, default (FMI encoded) and range of the parameter ``name`` of ``cls``."""
+    f = _field(cls, name)
+    md = f.metadata
+    return {"name": name, "unit": md["unit"], "description": md["doc"], "lo": md["lo"], "hi": md["hi"],
+            "start": encode_value(f, _default(f))}
+
+
+def encode_value(f: dataclasses.Field, value):
+    """The FMI value of ``value`` of field ``f`` (a float, or a bool for a Boolean port)."""
+    md = f.metadata
+    if md["none"] is not None and (value is md["off"] or value == md["off"]):
+        return float(md["none"])
+    if md["choices"] is not None:
+        return float(md["choices"].index(value))
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, tuple):
+        return float(value[0])
+    return float(value)
+
+
+def decode_value(f: dataclasses.Field, value, name: str | None = None):
+    """The Python value of the FMI value ``value`` of field ``f`` (``name``: the port, for errors)."""
+    md = f.metadata
+    name = name or f.name
+    if md["none"] is not None:
+        below = md["none_below"]
+        if (value < below) if below is not None else (value <= md["none"]):
+            return md["off"]
+    if md["choices"] is not None:
+        ch = md["choices"]
+        if isinstance(value, str):
+            return value
+        if value != round(value) or not 0 <= value < len(ch):
+            raise FlexError(f"{name} must be one of 0..{len(ch) - 1} ({', '.join(ch)}), got {value}")
+        return ch[int(round(value))]
+    if isinstance(_default(f), bool):
+        return bool(value)
+    if md["integer"]:
+        if value != round(value):
+            raise FlexError(f"{name} must be an integer, got {value}")
+        return int(round(value))
+    if isinstance(_default(f), tuple):
+        return (float(value),)
+    return value
+
+
+def encode(params, names=None) -> dict:
+    """Port name -> FMI value of the dataclass instance ``params`` (``names``: default all)."""
+    cls = type(params)
+    return {n: encode_value(_field(cls, n), getattr(params, ALIASES.get(n, n)))
+            for n in (names or parameters(cls))}
+
+
+def decode(cls, values: Mapping, **fixed):
+    """``cls`` from FMI port values (port name -> value) and ``fixed`` Python keyword values."""
+    kw = {ALIASES.get(n, n): decode_value(_field(cls, n), v, n) for n, v in values.items()}
+    kw.update(fixed)
+    return cls(**kw)
+
+
+def declare(slave, params, names=None) -> None:
+    """Declare on the FMU ``slave`` one parameter port per field of ``params`` (``names``: which
+    and in which order, default all): unit and description from the field, start = the
+    instance's value encoded. Bool fields become Boolean ports."""
+    cls = type(params)
+    for n, v in encode(params, names).items():
+        md = _field(cls, n).metadata
+        if isinstance(v, bool):
+            slave.flag(n, md["doc"], v)
+        else:
+            slave.port(n, "parameter", md["unit"], md["doc"], v)
+
+
+def read(slave, cls, names=None, **fixed):
+    """``cls`` from the current values of the FMU ``slave``'s ports ``names`` (default all fields)."""
+    return decode(cls, {n: getattr(slave, n) for n in (names or parameters(cls))}, **fixed)
+
+
+# ------------------------------------------------------------------ the strain sensor
+
+#: StrainSensor ports of the beam design (SensorDesign fields), in port order
+DESIGN_PORTS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
+
+
+def strain_sensor_ports(variant: str) -> tuple:
+    """The StrainSensor FMU's sensor ports of ``variant`` (after :data:`DESIGN_PORTS`), in port order."""
+    names = ("force_ref", "strain_model", "nonlinearity2", "nonlinearity3")
+    if "hysteresis" in variant:
+        names += ("hysteresis_fraction", "hysteresis_span", "hysteresis_thresholds", "hysteresis_shape")
+    if "creep" in variant:
+        names += ("creep_amplitude", "creep_tau")
+    return names
+
+
+def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesign | None = None
+                         ) -> StrainSensorParams:
+    """StrainSensor FMU port values -> :class:`StrainSensorParams` of ``variant``.
+
+    ``values`` holds any of the FMU's ports: the design's ``Ls .. GF`` (they replace the
+    fields of ``design``, default the thesis' design 2), ``strain_model`` (index, or its
+    name), ``creep_amplitude``/``creep_tau`` (the one Prony term), and the other
+    StrainSensorParams fields; the ones not given keep their defaults."""
+    v = dict(values)
+    geo = {k: v.pop(k) for k in DESIGN_PORTS if k in v}
+    d = beam.PRESETS["design2"] if design is None else design
+    return decode(StrainSensorParams, v, variant=variant, design=d.replace(**geo) if geo else d)
