@@ -47,3 +47,23 @@ def test_unknown_fmi_version_is_a_one_line_error():
 
     with pytest.raises(FlexError, match=r"--fmi 4: unknown FMI version; known: 2, 3"):
         build_all(fmi=4)
+
+
+def test_every_wrapper_is_uniformly_thin():
+    """Each ``fmus/`` wrapper imports its slave from the FMU layer and declares one class whose
+    body only names things (description, variant, effects): no ports, no methods, no physics."""
+    import ast
+
+    from flexfmu.fmu.build import MODELS
+
+    for script in sorted(resources.wrappers_dir().glob("*.py")):
+        if script.name == "__init__.py":
+            continue
+        tree = ast.parse(script.read_text())
+        imports = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+        classes = [n for n in tree.body if isinstance(n, ast.ClassDef)]
+        assert len(classes) == 1 and len(tree.body) - len(imports) - len(classes) <= 1, script.name
+        assert all(isinstance(n, ast.ImportFrom) and n.module.startswith("flexfmu.") for n in imports)
+        body = [n for n in classes[0].body if not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant))]
+        assert all(isinstance(n, ast.Assign) for n in body), f"{script.name}: {[type(n).__name__ for n in body]}"
+        assert script.name in MODELS.values()

@@ -2,7 +2,9 @@
 repeated and concurrent instances in one process, truthful capability flags."""
 from __future__ import annotations
 
+import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -42,6 +44,29 @@ class _Run:
     def close(self):
         self.s.terminate()
         self.s.freeInstance()
+
+
+#: every FMU's variables as main built them before the parameters moved onto their dataclass
+#: fields (name, type, unit, causality, variability, start, description, in value-reference order)
+BEFORE = Path(__file__).parent / "data" / "fmi2_model_descriptions_before.json"
+
+
+def test_model_variables_are_those_of_the_build_before_the_codec(fmus):
+    """Declaring the parameter ports from the dataclass fields (flexfmu.fmu.codec) kept every
+    FMU's variables: names, types, units, causality, variability, start values (as written in
+    the XML), descriptions and their order (the value references)."""
+    before = json.loads(BEFORE.read_text())
+    assert set(before) <= set(MODELS)              # FMUs added since are not in the snapshot
+    changed = {}
+    for name in before:
+        md = read_model_description(str(fmus[name]))
+        now = [{"name": v.name, "type": v.type, "unit": v.unit, "causality": v.causality,
+                "variability": v.variability, "start": v.start, "description": v.description}
+               for v in md.modelVariables]
+        if now != before[name]["variables"]:
+            changed[name] = [(a, b) for a, b in zip(now, before[name]["variables"]) if a != b] or \
+                f"{len(now)} variables, were {len(before[name]['variables'])}"
+    assert not changed, changed
 
 
 @pytest.mark.parametrize("name", list(MODELS))

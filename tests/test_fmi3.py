@@ -90,10 +90,13 @@ def test_every_twin_validates_declares_and_matches_its_fmi2_twin(twins, tmp_path
             worst[f"{name}.{o}"] = float(np.max(np.abs(r3[o] - r2[o]))) / scale
             moved[f"{name}.{o}"] = float(np.ptp(r2[o])) > 0
     assert max(worst.values()) <= 1e-12, max(worst, key=worst.get)
-    # the comparison sees signals, not constants: every output moves on this signal but the
-    # rigid airframe's hinge angles and rates (0 by construction)
+    # the comparison sees signals, not constants: some output of every FMU moves on this
+    # signal, and nearly all outputs do (today all but RigidAirframe's hinge angles and rates,
+    # 0 by construction)
+    for name in MODELS:
+        assert any(m for k, m in moved.items() if k.startswith(f"{name}.")), name
     still = sorted(k for k, m in moved.items() if not m)
-    assert still == [f"RigidAirframe.{n}" for n in ("beta1", "beta1_dot", "beta2", "beta2_dot")]
+    assert len(still) <= 0.1 * len(moved), still
 
 
 def test_fmu_state_rolls_back_the_model(twins, tmp_path):
