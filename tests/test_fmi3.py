@@ -178,3 +178,15 @@ def test_fmi3_twin_is_self_contained(twins):
                         start_values={"f1": 2.6, "f2": 2.2})
     np.testing.assert_array_equal(np.array(got["beta1"]), host["beta1"])
     assert np.ptp(host["beta1"]) > 0
+
+
+def test_start_time_is_not_seen_before_the_first_step(twins):
+    """pythonfmu3 0.3.4 drops fmi3EnterInitializationMode's start time (docs/fmi3.md): at a
+    start time of 1 s the FMI 3 Trajectory's initial outputs are those of t = 0; from the first
+    step on both twins agree. (If pythonfmu3 passes the start time one day, this test fails and
+    the page must change.)"""
+    kw = dict(start_time=1.0, stop_time=1.01, step_size=1e-3, output_interval=1e-3,
+              start_values={"t_start": 0.0, "duration": 2.0, "x_end": 2.0})
+    r2, r3 = (simulate_fmu(str(t["Trajectory"]), **kw) for t in twins)
+    assert r2["x_ref"][0] > 1.4 and r3["x_ref"][0] == 1.0          # x_start: the pose at t = 0
+    np.testing.assert_array_equal(r2["x_ref"][1:], r3["x_ref"][1:])
