@@ -7,7 +7,12 @@ import math
 import pytest
 
 from flexfmu.errors import FlexError
-from flexfmu.flight.params import ControllerGains, ControllerParams, FlexibleParams, RigidParams
+from flexfmu.flight.params import (
+    ControllerGains,
+    ControllerParams,
+    FlexibleParams,
+    RigidParams,
+)
 from flexfmu.flight.rotor_effects import RotorEffectsParams
 from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
 from flexfmu.fmu import codec

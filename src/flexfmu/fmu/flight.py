@@ -4,7 +4,6 @@ Controller, Rotors and Airframe FMUs the wrappers in ``fmus/`` name. Parameter
 ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
-
 import numpy as np
 
 from flexfmu.flight.controller import control

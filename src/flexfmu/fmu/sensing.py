@@ -44,7 +44,7 @@ from flexfmu.flight.rotors import (
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight import RotorsSlave
-from flexfmu.sensing import beam, hysteresis
+from flexfmu.sensing import hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
