@@ -114,22 +114,68 @@ def option(*, positive: bool = False, nonneg: bool = False, nonzero: bool = Fals
     return convert
 
 
-def param(default=None, unit: str = "1", doc: str = "", *, factory=None, lo: float | None = None,
-          hi: float | None = None, integer: bool = False, none: float | None = None,
-          none_below: float | None = None, off=None, choices: tuple | None = None):
+def param(default=None, unit: str = "1", doc: str = "", *, factory=None, positive: bool = False,
+          nonneg: bool = False, lo: float | None = None, hi: float | None = None,
+          integer: bool = False, none: float | None = None, none_below: float | None = None,
+          off=None, choices: tuple | None = None):
     """A parameter's one home: a dataclass field with its unit, description and range.
 
     ``unit`` is an FMI unit name (``flexfmu.fmu.base.UNITS``), ``doc`` the description the
-    FMU port, the system-file check and the docs show, ``lo``/``hi`` the documented range
-    (``hi`` inclusive), ``integer`` a whole number held in a float port. A field whose Python
-    value ``off`` (default ``None``) means "none" declares its FMI stand-in: ``none`` is the
-    value written for it, and a port value ``<= none`` (or ``< none_below`` if given) reads
-    back as ``off``. A text field with ``choices`` is the index of its value in them over FMI
+    FMU port, the system-file check and the docs show. The range (``positive``, ``nonneg``,
+    ``lo``, ``hi``, as for :func:`scalar`; ``integer``: a whole number) is what
+    :func:`check_params` enforces and the docs print. A field whose Python value ``off``
+    (default ``None``) means "none" declares its FMI stand-in: ``none`` is the value written
+    for it, and a port value ``<= none`` (or ``< none_below`` if given) reads back as ``off``.
+    A text field with ``choices`` is the index of its value in them over FMI
     (:mod:`flexfmu.fmu.codec` encodes and decodes)."""
     import dataclasses
 
-    md = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "integer": integer, "none": none,
-          "none_below": none_below, "off": off, "choices": choices}
+    md = {"unit": unit, "doc": doc, "positive": positive, "nonneg": nonneg, "lo": lo, "hi": hi,
+          "integer": integer, "none": none, "none_below": none_below, "off": off, "choices": choices}
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=md)
     return dataclasses.field(default=default, metadata=md)
+
+
+def check_params(obj, names=None) -> None:
+    """Check the numeric ``param`` fields of the dataclass ``obj`` (``names``: default all)
+    against the range on each field; a one-line error names the first one out of range.
+    Values meaning "none" (the field's ``off``), bools, texts and tuples are not checked here."""
+    import dataclasses
+
+    for f in dataclasses.fields(obj):
+        md = f.metadata
+        if "unit" not in md or (names is not None and f.name not in names):
+            continue
+        v = getattr(obj, f.name)
+        if v is md["off"] or isinstance(v, (bool, np.bool_, str, tuple)) or md["choices"] is not None:
+            continue
+        if md["integer"]:
+            lo, hi = md["lo"], md["hi"]
+            try:
+                ok = int(v) == v and (lo is None or v >= lo) and (hi is None or v <= hi)
+            except (TypeError, ValueError, OverflowError):
+                ok = False
+            if not ok:
+                kind = ("a non-negative integer" if lo == 0 and hi is None else
+                        f"an integer in {lo:g}..{hi:g}" if lo is not None and hi is not None else
+                        "an integer")
+                raise FlexError(f"{f.name} must be {kind}, got {v}")
+            continue
+        scalar(f.name, v, positive=md["positive"], nonneg=md["nonneg"], lo=md["lo"], hi=md["hi"])
+
+
+def describe_range(md) -> str:
+    """The range of a ``param`` field's metadata in words ('> 0', '0 .. 1', 'integer >= 0'; '' if none)."""
+    lo, hi = md.get("lo"), md.get("hi")
+    if md.get("positive"):
+        lo_s = "> 0"
+    elif md.get("nonneg") or lo == 0:
+        lo_s = ">= 0"
+    elif lo is not None:
+        lo_s = f">= {lo:g}"
+    else:
+        lo_s = ""
+    text = (f"{lo_s.split()[-1]} .. {hi:g}" if lo_s.startswith(">=") and hi is not None else
+            lo_s if hi is None else f"<= {hi:g}" if not lo_s else f"{lo_s}, <= {hi:g}")
+    return f"integer {text}".strip() if md.get("integer") else text

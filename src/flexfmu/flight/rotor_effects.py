@@ -72,29 +72,24 @@ R_THESIS = 13 * 0.0254 / 2      # radius of the thesis' 13 inch propeller (5.3) 
 class RotorEffectsParams:
     """Parameters of :class:`RotorEffects`; the defaults are neutral (Rotors exactly)."""
 
-    c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient (Eq. 3.26)")
+    c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient (Eq. 3.26)", positive=True)
     tau_m: float = _checks.param(
-        0.0, "s", "motor time constant on the rotor speed (first order, exact per step); 0: no lag")
+        0.0, "s", "motor time constant on the rotor speed (first order, exact per step); 0: no lag", nonneg=True)
     R: float = _checks.param(
-        0.0, "m", "rotor radius for the Cheeseman-Bennett ground effect 1/(1-(R/4z)^2); 0: off")
+        0.0, "m", "rotor radius for the Cheeseman-Bennett ground effect 1/(1-(R/4z)^2); 0: off", nonneg=True)
     z_min_ratio: float = _checks.param(
         0.5, "1", "ground effect evaluated at max(height, z_min_ratio R) (> 0.25)")
     k1: float = _checks.param(
-        1.0, "1", "thrust-coefficient factor of rotor 1 (left); a worn propeller: 0.85")
-    k2: float = _checks.param(1.0, "1", "thrust-coefficient factor of rotor 2 (right)")
+        1.0, "1", "thrust-coefficient factor of rotor 1 (left); a worn propeller: 0.85", nonneg=True)
+    k2: float = _checks.param(1.0, "1", "thrust-coefficient factor of rotor 2 (right)", nonneg=True)
     w_max: float = _checks.param(
         math.inf, "rad/s", "rotor speed saturation; 0: none", none=0.0, off=math.inf)
 
     def __post_init__(self):
-        _checks.scalar("c_f", self.c_f, positive=True)
-        _checks.scalar("tau_m", self.tau_m, nonneg=True)
-        _checks.scalar("R", self.R, nonneg=True)
-        _checks.scalar("z_min_ratio", self.z_min_ratio)
+        _checks.check_params(self, ("c_f", "tau_m", "R", "z_min_ratio", "k1", "k2"))
         if not self.z_min_ratio > 0.25:
             raise FlexError(f"z_min_ratio must be > 0.25 (the ground effect is singular at z = R/4), "
                             f"got {self.z_min_ratio:g}")
-        _checks.scalar("k1", self.k1, nonneg=True)
-        _checks.scalar("k2", self.k2, nonneg=True)
         if not (self.w_max > 0):          # inf allowed
             raise FlexError(f"w_max must be > 0 (inf for no saturation), got {self.w_max}")
 

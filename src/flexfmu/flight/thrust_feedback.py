@@ -28,14 +28,12 @@ from flexfmu.flight.params import ControllerParams
 class ThrustFeedbackGains:
     """Gains of the inner thrust loop (defaults: tuned on T3, ``orchestration/thrust_feedback.py``)."""
 
-    k_p: float = _checks.param(2.0, "1", "proportional gain of the thrust loop")
-    k_i: float = _checks.param(20.0, "1/s", "integral gain of the thrust loop")
-    i_max: float = _checks.param(1.0, "N", "integrator clamp (anti-windup)")
+    k_p: float = _checks.param(2.0, "1", "proportional gain of the thrust loop", nonneg=True)
+    k_i: float = _checks.param(20.0, "1/s", "integral gain of the thrust loop", nonneg=True)
+    i_max: float = _checks.param(1.0, "N", "integrator clamp (anti-windup)", nonneg=True)
 
     def __post_init__(self):
-        _checks.scalar("k_p", self.k_p, nonneg=True)
-        _checks.scalar("k_i", self.k_i, nonneg=True)
-        _checks.scalar("i_max", self.i_max, nonneg=True)
+        _checks.check_params(self)          # the range on each field
 
 
 class ThrustFeedback:

@@ -81,47 +81,28 @@ class ReadoutParams:
     ``noise_db`` None: no noise (dB re 1 V^2 at the bridge output); ``pot_setting`` None:
     balanced (V_o = 0 at zero load). Units, ranges and the FMI stand-ins of None on each field."""
 
-    excitation: float = _checks.param(5.0, "V", "bridge excitation (5 V Arduino, 2 V oscilloscope)")
-    gain: float = _checks.param(1.0, "1", "amplifier gain (1, or 50 on the oscilloscope)")
+    excitation: float = _checks.param(5.0, "V", "bridge excitation (5 V Arduino, 2 V oscilloscope)", positive=True)
+    gain: float = _checks.param(1.0, "1", "amplifier gain (1, or 50 on the oscilloscope)", positive=True)
     sample_rate: float | None = _checks.param(
-        50.0, "Hz", "sample rate (50 Keithley, 10e3 scope); 0 = every step", none=0.0)
+        50.0, "Hz", "sample rate (50 Keithley, 10e3 scope); 0 = every step", none=0.0, positive=True)
     adc_bits: int | None = _checks.param(21, "1", "ADC resolution [bit]; 0 = no quantisation",
-                                         integer=True, none=0.0)
-    adc_range: float = _checks.param(0.1, "V", "ADC full scale +- at the ADC input")
+                                         integer=True, none=0.0, lo=1, hi=32)
+    adc_range: float = _checks.param(0.1, "V", "ADC full scale +- at the ADC input", positive=True)
     noise_db: float | None = _checks.param(
-        -104.8, "dB", "white noise power 10 log10(V_rms^2) at the bridge; <= -300 = off", none=-300.0)
-    r_top: float = _checks.param(108.5e3, "Ohm", "base resistance of the top gauge (Table 4.5)")
-    r_bottom: float = _checks.param(84.5e3, "Ohm", "base resistance of the bottom gauge (Table 4.5)")
-    r_pot: float = _checks.param(200e3, "Ohm", "balancing potentiometer")
+        -104.8, "dB", "white noise power 10 log10(V_rms^2) at the bridge; <= -300 = off", none=-300.0, hi=0.0)
+    r_top: float = _checks.param(108.5e3, "Ohm", "base resistance of the top gauge (Table 4.5)", positive=True)
+    r_bottom: float = _checks.param(84.5e3, "Ohm", "base resistance of the bottom gauge (Table 4.5)", positive=True)
+    r_pot: float = _checks.param(200e3, "Ohm", "balancing potentiometer", positive=True)
     pot_setting: float | None = _checks.param(None, "1", "wiper fraction of V_ex; < 0 = balanced",
-                                              none=-1.0, none_below=0.0)
+                                              none=-1.0, none_below=0.0, lo=0.0, hi=1.0)
     linearised: bool = _checks.param(False, "1", "use Eq. 5.2 instead of the exact bridge")
     offset: float = _checks.param(0.0, "V", "bridge imbalance referred to the bridge output")
     drift: float = _checks.param(0.0, "V/s", "drift of the imbalance from the first time point")
-    delay: float = _checks.param(0.0, "s", "transport delay of the acquisition (0..10 s)")
-    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True)
+    delay: float = _checks.param(0.0, "s", "transport delay of the acquisition (0..10 s)", nonneg=True, hi=10.0)
+    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True, lo=0)
 
     def __post_init__(self):
-        _checks.scalar("excitation", self.excitation, positive=True)
-        _checks.scalar("gain", self.gain, positive=True)
-        if self.sample_rate is not None:
-            _checks.scalar("sample_rate", self.sample_rate, positive=True)
-        if self.adc_bits is not None:
-            if int(self.adc_bits) != self.adc_bits or not 1 <= int(self.adc_bits) <= 32:
-                raise FlexError(f"adc_bits must be an integer in 1..32, got {self.adc_bits}")
-        _checks.scalar("adc_range", self.adc_range, positive=True)
-        if self.noise_db is not None:
-            _checks.scalar("noise_db", self.noise_db, hi=0.0)
-        _checks.scalar("r_top", self.r_top, positive=True)
-        _checks.scalar("r_bottom", self.r_bottom, positive=True)
-        _checks.scalar("r_pot", self.r_pot, positive=True)
-        if self.pot_setting is not None:
-            _checks.scalar("pot_setting", self.pot_setting, lo=0.0, hi=1.0)
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
-        _checks.scalar("offset", self.offset)
-        _checks.scalar("drift", self.drift)
-        _checks.scalar("delay", self.delay, nonneg=True, hi=10.0)
+        _checks.check_params(self)          # the range on each field
 
     @property
     def wiper(self) -> float:

@@ -46,7 +46,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flexfmu import _checks
-from flexfmu.errors import FlexError
 
 G0 = 9.80665                    # standard gravity: the datasheet's g for ug and mg [m/s2]
 DEG = math.pi / 180.0           # [rad/deg]
@@ -66,29 +65,22 @@ class ImuParams:
     r_x: float = _checks.param(0.0, "m", "mounting point from the body centre along body x")
     r_z: float = _checks.param(0.0, "m", "mounting point from the body centre along body z")
     acc_noise_density: float = _checks.param(
-        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))")
+        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))", nonneg=True)
     gyro_noise_density: float = _checks.param(
-        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))")
+        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", nonneg=True)
     acc_bias_x: float = _checks.param(
         ICM42688P_ACC_OFFSET, "m/s2", "accelerometer bias, body x (ICM-42688-P zero-g offset 20 mg)")
     acc_bias_z: float = _checks.param(ICM42688P_ACC_OFFSET, "m/s2", "accelerometer bias, body z (20 mg)")
     gyro_bias: float = _checks.param(
         ICM42688P_GYRO_OFFSET, "rad/s", "gyro bias (ICM-42688-P zero-rate offset 0.5 dps)")
     sample_rate: float = _checks.param(
-        1000.0, "Hz", "output data rate (12.5 Hz .. 32 kHz)")
-    g: float = _checks.param(9.81, "m/s2", "gravitational acceleration")
-    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True)
+        1000.0, "Hz", "output data rate (12.5 Hz .. 32 kHz)", positive=True)
+    g: float = _checks.param(9.81, "m/s2", "gravitational acceleration", nonneg=True)
+    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True, lo=0)
     ideal: bool = _checks.param(False, "1", "no noise and no bias (the exact kinematics)")
 
     def __post_init__(self):
-        for n in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
-            _checks.scalar(n, getattr(self, n))
-        _checks.scalar("acc_noise_density", self.acc_noise_density, nonneg=True)
-        _checks.scalar("gyro_noise_density", self.gyro_noise_density, nonneg=True)
-        _checks.scalar("sample_rate", self.sample_rate, positive=True)
-        _checks.scalar("g", self.g, nonneg=True)
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
+        _checks.check_params(self)          # the range on each field
 
     @property
     def noise_std(self) -> np.ndarray:

@@ -71,19 +71,16 @@ MAX_SPEED = 90.0    # highest characterised speed [Hz] (Sec. 5.3)
 class ClampedArmParams:
     """Parameters of the clamped-arm rig (defaults: thesis design 2 measurements)."""
 
-    K: float = _checks.param(83.9, "N.m/rad", "hinge stiffness (measured 83.9)")
-    f_d: float = _checks.param(21.3, "Hz", "measured (damped) natural frequency")
-    log_decrement: float = _checks.param(0.1094, "1", "logarithmic decrement of the impulse response")
+    K: float = _checks.param(83.9, "N.m/rad", "hinge stiffness (measured 83.9)", positive=True)
+    f_d: float = _checks.param(21.3, "Hz", "measured (damped) natural frequency", positive=True)
+    log_decrement: float = _checks.param(0.1094, "1", "logarithmic decrement of the impulse response", nonneg=True)
     lever: float = _checks.param(
-        beam.lever_arm(beam.PRESETS["design2"]), "m", "hinge to force distance")
+        beam.lever_arm(beam.PRESETS["design2"]), "m", "hinge to force distance", positive=True)
     inertia: float | None = None          # override I [kg m^2]; None = K / omega_n^2
     c: float | None = None                # override c [N m s/rad]; None = 2 zeta sqrt(K I)
 
     def __post_init__(self):
-        _checks.scalar("K", self.K, positive=True)
-        _checks.scalar("f_d", self.f_d, positive=True)
-        _checks.scalar("log_decrement", self.log_decrement, nonneg=True)
-        _checks.scalar("lever", self.lever, positive=True)
+        _checks.check_params(self)          # the range on each field
         if self.inertia is not None:
             _checks.scalar("inertia", self.inertia, positive=True)
         if self.c is not None:

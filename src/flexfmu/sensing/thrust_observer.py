@@ -79,7 +79,7 @@ say how fast a thrust and its rate may change.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
@@ -115,69 +115,60 @@ _LEVER = beam.lever_arm(beam.design("design2"))
 class ThrustObserverParams:
     """Bench quantities of the craft, its arm sensors and its IMU, and the filter tuning."""
 
-    m_b: float = _checks.param(_FP.m_b, "kg", "body mass (weighed)")
-    J_b: float = _checks.param(_FP.J_b, "kg.m2", "body inertia about its centre")
-    m_a: float = _checks.param(_FP.m_a, "kg", "arm and motor mass, lumped at the motor (weighed)")
-    J_a: float = _checks.param(_FP.J_a, "kg.m2", "arm inertia about the motor point")
-    l_h: float = _checks.param(_FP.l_h, "m", "body centre to hinge (measured)")
-    l_a: float = _checks.param(_FP.l_a, "m", "hinge to motor (measured)")
-    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (bench static load, 5.2.2)")
-    c: float = _checks.param(C_THESIS, "N.m.s/rad", "hinge damping (bench impulse, 5.3)")
-    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+    m_b: float = _checks.param(_FP.m_b, "kg", "body mass (weighed)", positive=True)
+    J_b: float = _checks.param(_FP.J_b, "kg.m2", "body inertia about its centre", positive=True)
+    m_a: float = _checks.param(_FP.m_a, "kg", "arm and motor mass, lumped at the motor (weighed)", positive=True)
+    J_a: float = _checks.param(_FP.J_a, "kg.m2", "arm inertia about the motor point", nonneg=True)
+    l_h: float = _checks.param(_FP.l_h, "m", "body centre to hinge (measured)", positive=True)
+    l_a: float = _checks.param(_FP.l_a, "m", "hinge to motor (measured)", positive=True)
+    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (bench static load, 5.2.2)", positive=True)
+    c: float = _checks.param(C_THESIS, "N.m.s/rad", "hinge damping (bench impulse, 5.3)", nonneg=True)
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
     sensitivity: float = _checks.param(
-        _SENS, "V/N", "bridge output per newton at the lever (bench calibration)")
-    lever: float = _checks.param(_LEVER, "m", "hinge to the calibration force (Eq. 3.19)")
+        _SENS, "V/N", "bridge output per newton at the lever (bench calibration)", positive=True)
+    lever: float = _checks.param(_LEVER, "m", "hinge to the calibration force (Eq. 3.19)", positive=True)
     # recorded voltage noise [V] rms per sample (quiet record, -104.8 dB)
     v_noise_rms: float = _checks.param(
-        5.75e-6, "V", "recorded voltage noise rms per sample (bench quiet record)")
+        5.75e-6, "V", "recorded voltage noise rms per sample (bench quiet record)", nonneg=True)
     acc_noise_density: float = _checks.param(
-        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (datasheet)")
+        ICM42688P_ACC_DENSITY, "m/s2/Hz0.5", "accelerometer noise density (datasheet)", nonneg=True)
     gyro_noise_density: float = _checks.param(
-        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (datasheet)")
-    imu_rate: float = _checks.param(1000.0, "Hz", "IMU output data rate")
+        ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5", "gyro noise density (datasheet)", nonneg=True)
+    imu_rate: float = _checks.param(1000.0, "Hz", "IMU output data rate", positive=True)
     acc_bias_x: float = _checks.param(0.0, "m/s2", "accelerometer offset body x (level calibration)")
     acc_bias_z: float = _checks.param(0.0, "m/s2", "accelerometer offset body z (level calibration)")
     gyro_bias: float = _checks.param(0.0, "rad/s", "gyro offset (calibration at rest)")
     r_x: float = _checks.param(0.0, "m", "IMU position from the body centre, body x")
     r_z: float = _checks.param(0.0, "m", "IMU position from the body centre, body z")
-    q_f: float = _checks.param(1e-6, "N2/s", "cruise mode: thrust white-noise intensity (tuning)")
-    q_fdot: float = _checks.param(1e-3, "N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)")
-    q_f_fast: float = _checks.param(0.01, "N2/s", "transient mode: thrust random-walk intensity (tuning)")
+    q_f: float = _checks.param(1e-6, "N2/s", "cruise mode: thrust white-noise intensity (tuning)", nonneg=True)
+    q_fdot: float = _checks.param(1e-3, "N2/s3", "cruise mode: thrust-rate random-walk intensity (tuning)", nonneg=True)
+    q_f_fast: float = _checks.param(0.01, "N2/s", "transient mode: thrust random-walk intensity (tuning)", nonneg=True)
     q_fdot_fast: float = _checks.param(
-        0.1, "N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)")
+        0.1, "N2/s3", "transient mode: thrust-rate random-walk intensity (tuning)", nonneg=True)
     # cruise -> transient switching rate [1/s] (one per 10 s)
-    rate_to_fast: float = _checks.param(0.1, "1/s", "IMM switching rate cruise -> transient")
+    rate_to_fast: float = _checks.param(0.1, "1/s", "IMM switching rate cruise -> transient", nonneg=True)
     # transient -> cruise switching rate [1/s] (lasts 0.1 s)
-    rate_to_cruise: float = _checks.param(10.0, "1/s", "IMM switching rate transient -> cruise")
-    sigma_f0: float = _checks.param(0.5, "N", "initial thrust uncertainty (std)")
-    sigma_fdot0: float = _checks.param(1.0, "N/s", "initial thrust-rate uncertainty (std)")
-    q_model: float = _checks.param(1e-6, "rad2/s3", "model-error intensity on beta'' and omega' (tuning)")
+    rate_to_cruise: float = _checks.param(10.0, "1/s", "IMM switching rate transient -> cruise", nonneg=True)
+    sigma_f0: float = _checks.param(0.5, "N", "initial thrust uncertainty (std)", nonneg=True)
+    sigma_fdot0: float = _checks.param(1.0, "N/s", "initial thrust-rate uncertainty (std)", nonneg=True)
+    q_model: float = _checks.param(1e-6, "rad2/s3", "model-error intensity on beta'' and omega' (tuning)", nonneg=True)
     # 0.5 N in 0.1 s, 0.5^2 / 0.1
     q_d_force: float = _checks.param(
         2.5, "N2/s", "external body force random-walk intensity, body x and z (tuning: how fast "
-        "an external load may change)")
+        "an external load may change)", nonneg=True)
     # that load at the hinge distance, 0.077 N m in 0.1 s
     q_d_moment: float = _checks.param(
         0.06, "N2.m2/s", "external body moment random-walk intensity (tuning: how fast an "
-        "external load may change)")
+        "external load may change)", nonneg=True)
     disturbance: bool = _checks.param(
         True, "1", "estimate an unknown external body force and moment (d_x, d_z, d_m) "
         "alongside the thrusts; false: the filter without them")
 
     def __post_init__(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "disturbance":
-                if not isinstance(v, (bool, np.bool_)) and v not in (0, 1):
-                    raise FlexError(f"thrust observer: disturbance must be true or false, got {v!r}")
-            elif f.name in ("r_x", "r_z", "acc_bias_x", "acc_bias_z", "gyro_bias"):
-                _checks.scalar(f.name, v)
-            elif f.name in ("J_a", "c", "v_noise_rms", "acc_noise_density", "gyro_noise_density",
-                            "q_model", "q_f", "q_fdot", "q_f_fast", "q_fdot_fast", "rate_to_fast",
-                            "rate_to_cruise", "sigma_f0", "sigma_fdot0", "q_d_force", "q_d_moment"):
-                _checks.scalar(f.name, v, nonneg=True)
-            else:
-                _checks.scalar(f.name, v, positive=True)
+        v = self.disturbance
+        if not isinstance(v, (bool, np.bool_)) and v not in (0, 1):
+            raise FlexError(f"thrust observer: disturbance must be true or false, got {v!r}")
+        _checks.check_params(self)          # the range on each field
 
     def flexible(self) -> FlexibleParams:
         return FlexibleParams(m_b=self.m_b, J_b=self.J_b, m_a=self.m_a, J_a=self.J_a, l_h=self.l_h,
