@@ -109,3 +109,29 @@ def test_declare_takes_unit_description_and_start_from_the_field():
     assert r.ports == [("gain", "parameter", "1", f["gain"].metadata["doc"], 50.0),
                        ("noise_db", "parameter", "dB", f["noise_db"].metadata["doc"], -300.0)]
     assert r.flags == [("linearised", f["linearised"].metadata["doc"], False)]
+
+
+def test_the_parameters_page_is_the_fields():
+    """docs/parameters.md is what the fields say (regenerate: python -m flexfmu.fmu.codec)."""
+    from pathlib import Path
+
+    page = (Path(__file__).parents[1] / "docs" / "parameters.md").read_text()
+    assert page == codec.markdown()
+    assert "| `adc_bits` | 1 | 21 | integer 1 .. 32 | <= 0 |" in page
+    assert set(codec.documented()) == set(CLASSES)
+
+
+def test_ranges_on_the_fields_are_what_the_dataclasses_enforce():
+    """check_params reads the field: a value just outside each documented bound is refused with
+    a one-line error naming the field, one just inside is accepted."""
+    for cls in CLASSES:
+        for name, f in codec.parameters(cls).items():
+            md = f.metadata
+            bounds = [("positive", 0.0, 1e-6)] if md["positive"] else []
+            bounds += [("nonneg", -1e-6, 0.0)] if md["nonneg"] else []
+            bounds += [("lo", md["lo"] - (1 if md["integer"] else 1e-6), md["lo"])] if md["lo"] is not None else []
+            bounds += [("hi", md["hi"] + (1 if md["integer"] else 1e-6), md["hi"])] if md["hi"] is not None else []
+            for _, bad, good in bounds:
+                with pytest.raises(FlexError, match=rf"^{name} must be"):
+                    cls(**{name: bad})
+                cls(**{name: good})

@@ -50,25 +50,18 @@ C_THESIS = 0.606
 C_CONSISTENT = 2 * ZETA_MEASURED * K_MEASURED / _OMEGA_N
 
 
-def _check_positive(obj, names):
-    for n in names:
-        v = getattr(obj, n)
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise FlexError(f"parameter {n} = {v!r} must be a positive finite number")
-
-
 @dataclass(frozen=True)
 class RigidParams:
     """Rigid 2D multirotor, Eq. 3.36."""
 
-    m: float = _checks.param(0.46, "kg", "total mass")
-    J: float = _checks.param(0.0146, "kg.m2", "inertia about the centre of mass")
+    m: float = _checks.param(0.46, "kg", "total mass", positive=True)
+    J: float = _checks.param(0.0146, "kg.m2", "inertia about the centre of mass", positive=True)
     # centre to motor (half of 616 mm) [m]
-    L: float = _checks.param(0.308, "m", "centre-to-motor distance")
-    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+    L: float = _checks.param(0.308, "m", "centre-to-motor distance", positive=True)
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
 
     def __post_init__(self):
-        _check_positive(self, ("m", "J", "L", "g"))
+        _checks.check_params(self)          # the range on each field
 
 
 def hover_thrust(p: RigidParams = RigidParams()) -> float:
@@ -80,23 +73,19 @@ def hover_thrust(p: RigidParams = RigidParams()) -> float:
 class FlexibleParams:
     """Flexible 2D multirotor with elastic hinges, Eqs. 3.37-3.45, Table 6.1."""
 
-    m_b: float = _checks.param(0.2, "kg", "body mass at the body centre")
-    J_b: float = _checks.param(0.0016, "kg.m2", "body inertia about its centre")
-    m_a: float = _checks.param(0.13, "kg", "arm mass lumped at the motor")
-    J_a: float = _checks.param(0.00026, "kg.m2", "arm inertia about the motor point")
-    l_h: float = _checks.param(0.1538, "m", "body centre to hinge")
-    l_a: float = _checks.param(0.1542, "m", "hinge to motor")
-    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (measured 83.9)")
+    m_b: float = _checks.param(0.2, "kg", "body mass at the body centre", positive=True)
+    J_b: float = _checks.param(0.0016, "kg.m2", "body inertia about its centre", positive=True)
+    m_a: float = _checks.param(0.13, "kg", "arm mass lumped at the motor", positive=True)
+    J_a: float = _checks.param(0.00026, "kg.m2", "arm inertia about the motor point", nonneg=True)
+    l_h: float = _checks.param(0.1538, "m", "body centre to hinge", positive=True)
+    l_a: float = _checks.param(0.1542, "m", "hinge to motor", positive=True)
+    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (measured 83.9)", positive=True)
     c: float = _checks.param(
-        C_THESIS, "N.m.s/rad", "hinge damping (thesis 0.606; consistent with 21.3 Hz and decrement 0.1094: 0.0218)")
-    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+        C_THESIS, "N.m.s/rad", "hinge damping (thesis 0.606; consistent with 21.3 Hz and decrement 0.1094: 0.0218)", nonneg=True)
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
 
     def __post_init__(self):
-        _check_positive(self, ("m_b", "J_b", "m_a", "l_h", "l_a", "K", "g"))
-        for n in ("J_a", "c"):
-            v = getattr(self, n)
-            if not (math.isfinite(v) and v >= 0):
-                raise FlexError(f"parameter {n} = {v!r} must be a non-negative finite number")
+        _checks.check_params(self)          # the range on each field
 
     def as_tuple(self) -> tuple:
         """Parameters in the order of ``_flexible_eom.PARAMS``."""
@@ -135,29 +124,29 @@ class ControllerGains:
     critically damped (zeta = 1), a 6x bandwidth separation.
     """
 
-    kp: float = _checks.param(4.0, "1/s2", "position proportional gain (per unit mass)")
-    kd: float = _checks.param(4.0, "1/s", "position derivative gain (per unit mass)")
-    kr: float = _checks.param(144.0, "1/s2", "attitude proportional gain (per unit inertia)")
-    kw: float = _checks.param(24.0, "1/s", "attitude derivative gain (per unit inertia)")
+    kp: float = _checks.param(4.0, "1/s2", "position proportional gain (per unit mass)", positive=True)
+    kd: float = _checks.param(4.0, "1/s", "position derivative gain (per unit mass)", positive=True)
+    kr: float = _checks.param(144.0, "1/s2", "attitude proportional gain (per unit inertia)", positive=True)
+    kw: float = _checks.param(24.0, "1/s", "attitude derivative gain (per unit inertia)", positive=True)
 
     def __post_init__(self):
-        _check_positive(self, ("kp", "kd", "kr", "kw"))
+        _checks.check_params(self)          # the range on each field
 
 
 @dataclass(frozen=True)
 class ControllerParams:
     """The controller's own rigid model (it knows nothing of the hinges)."""
 
-    m: float = _checks.param(EQUIVALENT_RIGID.m, "kg", "mass of the controller's rigid model")
-    J: float = _checks.param(EQUIVALENT_RIGID.J, "kg.m2", "inertia of the controller's rigid model")
-    L: float = _checks.param(EQUIVALENT_RIGID.L, "m", "centre-to-motor distance of the rigid model")
-    c_f: float = _checks.param(12.5e-4, "N.s2/rad2", "lift coefficient (Eq. 3.26)")
-    g: float = _checks.param(G, "m/s2", "gravitational acceleration")
+    m: float = _checks.param(EQUIVALENT_RIGID.m, "kg", "mass of the controller's rigid model", positive=True)
+    J: float = _checks.param(EQUIVALENT_RIGID.J, "kg.m2", "inertia of the controller's rigid model", positive=True)
+    L: float = _checks.param(EQUIVALENT_RIGID.L, "m", "centre-to-motor distance of the rigid model", positive=True)
+    c_f: float = _checks.param(12.5e-4, "N.s2/rad2", "lift coefficient (Eq. 3.26)", positive=True)
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
     u_min: float = _checks.param(0.0, "rad2/s2", "lowest rotor command")
     u_max: float = _checks.param(1.0e5, "rad2/s2", "highest rotor command")
     gains: ControllerGains = field(default_factory=ControllerGains)
 
     def __post_init__(self):
-        _check_positive(self, ("m", "J", "L", "c_f", "g"))
+        _checks.check_params(self)          # the range on each field
         if not self.u_max > self.u_min:
             raise FlexError(f"u_max = {self.u_max} must exceed u_min = {self.u_min}")

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 
+from flexfmu import _checks
 from flexfmu.errors import FlexError
 from flexfmu.sensing import beam
 from flexfmu.sensing.strain_sensor import StrainSensorParams
@@ -161,3 +162,59 @@ def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesig
     geo = {k: v.pop(k) for k in DESIGN_PORTS if k in v}
     d = beam.PRESETS["design2"] if design is None else design
     return decode(StrainSensorParams, v, variant=variant, design=d.replace(**geo) if geo else d)
+
+
+# ------------------------------------------------------------------ the docs
+
+def documented() -> tuple:
+    """The parameter dataclasses behind the FMUs' parameter ports (docs/parameters.md), in page order."""
+    from flexfmu.flight.params import (
+        ControllerGains,
+        ControllerParams,
+        FlexibleParams,
+        RigidParams,
+    )
+    from flexfmu.flight.rotor_effects import RotorEffectsParams
+    from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
+    from flexfmu.sensing.bridge import ReadoutParams
+    from flexfmu.sensing.imu import ImuParams
+    from flexfmu.sensing.rig import ClampedArmParams
+    from flexfmu.sensing.thrust_observer import ThrustObserverParams
+
+    return (FlexibleParams, RigidParams, ControllerParams, ControllerGains, ThrustFeedbackGains,
+            RotorEffectsParams, beam.SensorDesign, StrainSensorParams, ReadoutParams, ClampedArmParams,
+            ImuParams, ThrustObserverParams)
+
+
+def _cell(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def markdown() -> str:
+    """docs/parameters.md: one table per parameter dataclass, read from its fields."""
+    out = ["# Parameters", "",
+           "Every parameter port of the FMUs, with its unit, default, range and description, as its",
+           "dataclass field declares it (`flexfmu._checks.param`); the FMU ports, their checks and this",
+           "page all read the field. Defaults are the FMI start values of the dataclass' defaults (an",
+           "FMU may start from another instance, e.g. RigidAirframe from `EQUIVALENT_RIGID`); \"none\"",
+           "is the FMI value that stands for the Python `None` (or `inf`). Written by",
+           "`python -m flexfmu.fmu.codec > docs/parameters.md`; `tests/test_codec.py` checks it is current.",
+           ""]
+    for cls in documented():
+        out += [f"## `{cls.__name__}` ({cls.__module__})", "",
+                "| name | unit | default | range | none | description |", "|---|---|---|---|---|---|"]
+        for n, f in parameters(cls).items():
+            md = f.metadata
+            name = {v: k for k, v in ALIASES.items()}.get(n, n)
+            none = "" if md["none"] is None else (f"< {md['none_below']:g}" if md["none_below"] is not None
+                                                  else f"<= {md['none']:g}")
+            choices = f" ({', '.join(f'{i} = {c}' for i, c in enumerate(md['choices']))})" if md["choices"] else ""
+            doc = md["doc"].replace("|", "\\|")
+            out.append(f"| `{name}` | {md['unit']} | {_cell(encode_value(f, _default(f)))} | "
+                       f"{_checks.describe_range(md)}{choices} | {none} | {doc} |")
+        out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")
