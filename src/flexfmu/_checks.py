@@ -140,18 +140,18 @@ def param(default=None, unit: str = "1", doc: str = "", *, factory=None, positiv
 def check_params(obj, names=None) -> None:
     """Check the numeric ``param`` fields of the dataclass ``obj`` (``names``: default all)
     against the range on each field; a one-line error names the first one out of range.
-    Values meaning "none" (the field's ``off``), bools, texts and tuples are not checked here."""
-    import dataclasses
-
-    for f in dataclasses.fields(obj):
-        md = f.metadata
-        if "unit" not in md or (names is not None and f.name not in names):
+    Values meaning "none" (the field's ``off``), and fields holding a bool, a text or a tuple
+    by default, are not checked here."""
+    plan = _PLANS.get(type(obj))
+    if plan is None:
+        plan = _PLANS[type(obj)] = _plan(type(obj))
+    for name, off, integer, positive, nonneg, lo, hi in plan:
+        if names is not None and name not in names:
             continue
-        v = getattr(obj, f.name)
-        if v is md["off"] or isinstance(v, (bool, np.bool_, str, tuple)) or md["choices"] is not None:
+        v = getattr(obj, name)
+        if v is off:
             continue
-        if md["integer"]:
-            lo, hi = md["lo"], md["hi"]
+        if integer:
             try:
                 ok = int(v) == v and (lo is None or v >= lo) and (hi is None or v <= hi)
             except (TypeError, ValueError, OverflowError):
@@ -160,9 +160,34 @@ def check_params(obj, names=None) -> None:
                 kind = ("a non-negative integer" if lo == 0 and hi is None else
                         f"an integer in {lo:g}..{hi:g}" if lo is not None and hi is not None else
                         "an integer")
-                raise FlexError(f"{f.name} must be {kind}, got {v}")
+                raise FlexError(f"{name} must be {kind}, got {v}")
             continue
-        scalar(f.name, v, positive=md["positive"], nonneg=md["nonneg"], lo=md["lo"], hi=md["hi"])
+        try:
+            x = float(v)
+            ok = (math.isfinite(x) and (not positive or x > 0) and (not nonneg or x >= 0)
+                  and (lo is None or x >= lo) and (hi is None or x <= hi))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:                          # scalar() words the error
+            scalar(name, v, positive=positive, nonneg=nonneg, lo=lo, hi=hi)
+
+
+def _plan(cls) -> tuple:
+    """The checked fields of a dataclass and their ranges (once per class; see check_params)."""
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(cls):
+        md = f.metadata
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        if "unit" not in md or md["choices"] is not None or isinstance(default, (bool, str, tuple)):
+            continue
+        out.append((f.name, md["off"], md["integer"], md["positive"], md["nonneg"], md["lo"], md["hi"]))
+    return tuple(out)
+
+
+#: dataclass -> its checked fields (see check_params)
+_PLANS: dict = {}
 
 
 def describe_range(md) -> str:
