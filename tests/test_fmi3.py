@@ -42,6 +42,17 @@ def _signal(md, t):
     return sig if ins else None
 
 
+def _moves(md):
+    """A trajectory (an FMU with no inputs) moves within the run: every ``*_end`` parameter
+    0.5 from its start, the move from t = 0 over 0.5 s."""
+    pars = {v.name: v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"}
+    if any(v.causality == "input" for v in md.modelVariables):
+        return {}
+    out = {n: float(v.start) + 0.5 for n, v in pars.items() if n.endswith("_end")}
+    out.update({n: x for n, x in (("t_start", 0.0), ("duration", 0.5)) if n in pars})
+    return out
+
+
 def _variables(md):
     return {v.name: v for v in md.modelVariables}
 
@@ -55,8 +66,7 @@ def test_every_twin_validates_declares_and_matches_its_fmi2_twin(twins, tmp_path
     np.savetxt(csv, np.column_stack([t, 3 + np.sin(9 * t), 1800 + 50 * np.sin(7 * t)]),
                delimiter=",", header="time,force,u", comments="")
     starts = {"Playback": {"file": str(csv)}, "PlaybackCommand": {"file": str(csv)},
-              "ForceProfile": {"f_max": 5.0, "frequency": 4.0},
-              "Trajectory": {"x_end": 2.0, "z_end": 1.5, "t_start": 0.0, "duration": 0.5}}
+              "ForceProfile": {"f_max": 5.0, "frequency": 4.0}}
     moved, worst = {}, {}
     for name in MODELS:
         assert validate_fmu(str(three[name])) == [], name
@@ -80,7 +90,7 @@ def test_every_twin_validates_declares_and_matches_its_fmi2_twin(twins, tmp_path
                 assert str(b.start).lower() == str(a.start).lower(), f"{name}.{n}"
         kw = dict(stop_time=STOP, step_size=STEP, output_interval=STEP,
                   input=_signal(md2, np.arange(0.0, STOP + STEP / 2, STEP)),
-                  start_values=starts.get(name, {}))
+                  start_values={**_moves(md2), **starts.get(name, {})})
         r2, r3 = simulate_fmu(str(two[name]), **kw), simulate_fmu(str(three[name]), **kw)
         outs = [v.name for v in md2.modelVariables if v.causality == "output"]
         assert len(r2) == len(r3) == round(STOP / STEP) + 1, name
@@ -90,13 +100,13 @@ def test_every_twin_validates_declares_and_matches_its_fmi2_twin(twins, tmp_path
             worst[f"{name}.{o}"] = float(np.max(np.abs(r3[o] - r2[o]))) / scale
             moved[f"{name}.{o}"] = float(np.ptp(r2[o])) > 0
     assert max(worst.values()) <= 1e-12, max(worst, key=worst.get)
-    # the comparison sees signals, not constants: some output of every FMU moves on this
-    # signal, and nearly all outputs do (today all but RigidAirframe's hinge angles and rates,
-    # 0 by construction)
-    for name in MODELS:
-        assert any(m for k, m in moved.items() if k.startswith(f"{name}.")), name
+    # the comparison sees signals, not constants: every output moves on this signal but the
+    # hinge angles and rates of the rigid airframes (0 by construction; the 3D ones also have
+    # lead-lag hinges)
     still = sorted(k for k, m in moved.items() if not m)
-    assert len(still) <= 0.1 * len(moved), still
+    hinge = ("beta", "gamma")                   # flap and lead-lag hinge coordinates
+    assert [k for k in still if not (k.startswith("Rigid") and k.split(".")[1].startswith(hinge))] == []
+    assert "RigidAirframe.beta1" in still
 
 
 def test_fmu_state_rolls_back_the_model(twins, tmp_path):
