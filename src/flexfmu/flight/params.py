@@ -71,7 +71,7 @@ class FlexibleParams:
     J_a: float = _checks.param(0.00026, "kg.m2", "arm inertia about the motor point", nonneg=True)
     l_h: float = _checks.param(0.1538, "m", "body centre to hinge", positive=True)
     l_a: float = _checks.param(0.1542, "m", "hinge to motor", positive=True)
-    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (measured 83.9)", positive=True)
+    K: float = _checks.param(K_MEASURED, "N.m/rad", thesis.description("K_MEASURED"), positive=True)
     c: float = _checks.param(
         C_THESIS, "N.m.s/rad", "hinge damping (thesis 0.606; consistent with 21.3 Hz and decrement 0.1094: 0.0218)", nonneg=True)
     g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)

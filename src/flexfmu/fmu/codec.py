@@ -193,6 +193,7 @@ def _cell(v) -> str:
 def markdown() -> str:
     """docs/parameters.md: one table per parameter dataclass, read from its fields."""
     out = ["# Parameters", "",
+           "This page answers: what each FMU parameter means, its unit, default and allowed range.", "",
            "Every parameter port of the FMUs, with its unit, default, range and description, as its",
            "dataclass field declares it (`flexfmu._checks.param`); the FMU ports, their checks and this",
            "page all read the field. Defaults are the FMI start values of the dataclass' defaults (an",

@@ -84,7 +84,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from flexfmu import _checks
+from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
 from flexfmu.flight import _flexible_eom as eom
 from flexfmu.flight.flexible import hover_equilibrium
@@ -121,7 +121,7 @@ class ThrustObserverParams:
     J_a: float = _checks.param(_FP.J_a, "kg.m2", "arm inertia about the motor point", nonneg=True)
     l_h: float = _checks.param(_FP.l_h, "m", "body centre to hinge (measured)", positive=True)
     l_a: float = _checks.param(_FP.l_a, "m", "hinge to motor (measured)", positive=True)
-    K: float = _checks.param(K_MEASURED, "N.m/rad", "hinge stiffness (bench static load, 5.2.2)", positive=True)
+    K: float = _checks.param(K_MEASURED, "N.m/rad", thesis.description("K_MEASURED"), positive=True)
     c: float = _checks.param(C_THESIS, "N.m.s/rad", "hinge damping (bench impulse, 5.3)", nonneg=True)
     g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
     sensitivity: float = _checks.param(
