@@ -1,19 +1,27 @@
-"""Fixed-step co-simulation master on fmpy's ``FMU2Slave``.
+"""Fixed-step co-simulation master on fmpy (FMI 2.0 ``FMU2Slave``, FMI 3.0 ``FMU3Slave``).
 
-:func:`simulate` runs a :class:`flexfmu.cosim.system.System`:
+:func:`simulate` runs a :class:`flexfmu.cosim.system.System` in the phases
+FMPy's ``simulate_fmu`` has, each a function of this module:
 
-1. every component is instantiated from its FMU (one unzip per FMU file,
-   shared by its instances), parameters (Real, Boolean, String) are set in
-   initialisation mode;
-2. outputs are propagated before the first step: components leave
-   initialisation in execution order, each after its inputs were set from
-   its sources, and a second pass refreshes the inputs of every component so
-   that a feedback loop starts from initialised values;
-3. each macro step from t to t + h:
+1. :func:`load`: every component's FMU is read (one unzip per FMU file, shared
+   by its instances), checked against the system and wired; nothing runs yet;
+2. :func:`instantiate`: each FMU is instantiated, its experiment set up, it
+   enters initialisation mode and gets its parameters (Real, Boolean, String);
+3. :func:`initialise`: components leave initialisation in execution order,
+   each after its inputs were set from its sources, and a second pass
+   refreshes the inputs of every component so that a feedback loop starts
+   from initialised values;
+4. :func:`step`, once per macro step from t to t + h:
    * Gauss-Seidel (default): in execution order, set a component's inputs
      from the latest outputs of its sources, step it, read its outputs;
    * Jacobi: every input is set from the outputs at t, then all step;
-4. the recorded variables are sampled at every communication point.
+   a component with its own communication step H = k h (``step = ...`` on
+   the component in the system file) steps only at every k-th macro step,
+   from t to t + H on the inputs of that time, and its outputs reach its
+   connections and the record at t + H (held until then);
+5. :class:`Recorder`: the recorded variables at every communication point;
+6. :func:`terminate`, then every instantiated FMU is freed (:func:`free`),
+   however the run ended.
 
 An FMU error (status error/fatal) or a non-finite output stops the run with
 a :class:`flexfmu.errors.SimulationError` naming the instance, the variable
@@ -21,8 +29,10 @@ and the time (and the FMU's own log message).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import re
+import time as _time
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,19 +79,30 @@ class Result:
 
 
 class _Instance:
-    """One FMU instance with cached value references and ctypes buffers."""
+    """One FMU instance (FMI 2.0 or 3.0) with cached value references and ctypes buffers.
 
-    def __init__(self, name, path: Path, md, unzip_dir, log):
+    ``values`` are the outputs its connections and the record see; a component with its
+    own communication step (``every`` macro steps) reads into ``held`` when it steps and
+    publishes them at the end of its step (:meth:`publish`)."""
+
+    def __init__(self, name, path: Path, md, unzip_dir, log, every: int = 1):
         self.name, self.path, self.md = name, path, md
         self.vars = {v.name: v for v in md.modelVariables}
         self.log = log
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
-                               modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=name)
+        self.every = every
+        self.fmi = 3 if md.fmiVersion.startswith("3") else 2
+        kw = dict(guid=md.guid, unzipDirectory=unzip_dir,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        if self.fmi == 3:
+            from fmpy.fmi3 import FMU3Slave
+            self.slave = FMU3Slave(**kw)
+        else:
+            self.slave = FMU2Slave(**kw)
         self.out_names = [v.name for v in md.modelVariables if v.causality == "output"]
         self.in_names: list[str] = []
         self.in_src: list[tuple[int, int]] = []   # (source instance index, position)
         self.values: list[float] = []
+        self.held: list[float] = []
 
     def vr(self, var: str, what: str) -> int:
         v = self.vars.get(var)
@@ -101,10 +122,16 @@ class _Instance:
         # the step loop makes ~11 such calls per macro step
         raw = getattr(self.slave, "_functions", {})
         self._c = self.slave.component          # set again once instantiated
-        self._do = raw.get("fmi2DoStep")
-        self._get = raw.get("fmi2GetReal")
-        self._set = raw.get("fmi2SetReal")
         self._n_out, self._n_in = len(self.out_names), len(self.in_names)
+        if self.fmi == 3:        # fmi3 value reference and float64 are the same C types
+            from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+            self._do, self._get, self._set = (raw.get("fmi3DoStep"), raw.get("fmi3GetFloat64"),
+                                              raw.get("fmi3SetFloat64"))
+            self._flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]
+            self.do_step, self.read, self.write = self._do_step3, self._read3, self._write3
+        else:
+            self._do, self._get, self._set = (raw.get("fmi2DoStep"), raw.get("fmi2GetReal"),
+                                              raw.get("fmi2SetReal"))
 
     def do_step(self, t: float, h: float):
         if self._do is None:                                    # pragma: no cover - other fmpy
@@ -128,6 +155,35 @@ class _Instance:
                 self.slave.fmi2SetReal(self._c, self.in_vr, self._n_in, self.in_buf)
             elif (res := self._set(self._c, self.in_vr, self._n_in, self.in_buf)) > 1:
                 raise FMICallException(function="fmi2SetReal", status=res)
+
+    def _do_step3(self, t: float, h: float):
+        if (res := self._do(self._c, t, h, True, *self._flags)) > 1:
+            raise FMICallException(function="fmi3DoStep", status=res)
+
+    def _read3(self):
+        if self._n_out:
+            n = self._n_out
+            if (res := self._get(self._c, self.out_vr, n, self.out_buf, n)) > 1:
+                raise FMICallException(function="fmi3GetFloat64", status=res)
+            self.values = self.out_buf[:]
+        return self.values
+
+    def _write3(self, vals):
+        if self._n_in:
+            n = self._n_in
+            self.in_buf[:] = vals
+            if (res := self._set(self._c, self.in_vr, n, self.in_buf, n)) > 1:
+                raise FMICallException(function="fmi3SetFloat64", status=res)
+
+    def step_held(self, t: float, h: float):
+        """A slow component's step (``h`` = its own step): its outputs are held, not published."""
+        live = self.values
+        self.do_step(t, h)
+        self.held = self.read()
+        self.values = live
+
+    def publish(self):
+        self.values = self.held
 
 
 def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None,
@@ -157,13 +213,71 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     ``progress(fraction)`` is called now and then if given; ``record_every``
     samples every n-th communication point.
     """
-    import time as _time
-
     wall0 = _time.perf_counter()
     validate(system)                         # a step that divides the run, a stop after start
-    order = system.execution_order()
     logs: dict[str, list[str]] = {}
+    seq = load(system, fmu_dir, logs)
+    t0, h = system.start, system.step
+    n_steps = int(round((system.stop - system.start) / h))
+    recorder = Recorder(system, seq, n_steps // record_every + 1)
+    interrupt.check()
+    started: list[_Instance] = []
+    with _running(started):                  # from here on a Ctrl-C never reaches an FMU's Python
+        instantiate(system, seq, _callbacks(logs), started)
+        initialise(seq, t0)
+        recorder.record(t0)
+        pending = interrupt.pending
+        if pending():
+            raise KeyboardInterrupt
+        jacobi = system.algorithm == "jacobi"
+        every = max(1, n_steps // 100)
+        for n in range(n_steps):
+            step(seq, n, n_steps, t0 + n * h, h, jacobi)
+            t_next = t0 + (n + 1) * h
+            if pending():
+                raise KeyboardInterrupt
+            _check_finite(seq, t_next)
+            if (n + 1) % record_every == 0:
+                recorder.record(t_next)
+            if progress and (n + 1) % every == 0:
+                progress((n + 1) / n_steps)
+        terminate(seq, system.stop)
+    return Result(recorder.columns(), system, _time.perf_counter() - wall0)
 
+
+def load(system: System, fmu_dir: Path | None, logs: dict) -> list[_Instance]:
+    """Phase 1: the system's instances in execution order, each FMU read and checked,
+    inputs wired to their sources; no FMU is instantiated yet."""
+    order = system.execution_order()
+    unzipped: dict[Path, tuple] = {}
+    insts: dict[str, _Instance] = {}
+    for name, comp in system.components.items():
+        try:
+            path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
+            if path not in unzipped:
+                unzipped[path] = _unzipped(path)
+        except FlexError as exc:
+            raise FlexError(f"{system.label}: components.{name}.fmu = {comp.fmu!r}: "
+                            f"{exc}") from None
+        md, d = unzipped[path]
+        insts[name] = _Instance(name, path, md, d, logs.setdefault(name, []),
+                                every=system.component_every(name))
+    # the whole system against the model descriptions, before any FMU is instantiated
+    check_variables(system, {n: i.vars for n, i in insts.items()},
+                    {n: i.path.name for n, i in insts.items()})
+    idx = {n: i for i, n in enumerate(order)}
+    for dst, dv, src, sv in system.connections:
+        di, si = insts[dst], insts[src]
+        di.in_names.append(dv)
+        di.in_src.append((idx[src], si.out_names.index(sv)))
+    seq = [insts[n] for n in order]
+    for ins in seq:
+        ins.prepare_io()
+    return seq
+
+
+def _callbacks(logs: dict):
+    """The FMI 2.0 callbacks: a logger that keeps each instance's error messages in ``logs``."""
     def logger(component, instanceName, status, category, message):
         name = instanceName.decode("utf-8", "replace") if instanceName else "?"
         if status >= 3:  # error, fatal
@@ -177,152 +291,182 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         addLoggerProxy(byref(callbacks))
     except Exception:  # pragma: no cover
         pass
+    return callbacks
 
-    unzipped: dict[Path, tuple] = {}
-    guard, guarded = interrupt.deferred(), False
-    insts: dict[str, _Instance] = {}
-    started: list[_Instance] = []
+
+def _log_message(log: list):
+    """An FMI 3.0 logMessage callback keeping the instance's error messages in ``log``."""
+    def log_message(env, status, category, message):
+        if status >= 3:  # error, fatal
+            log.append(message.decode("utf-8", "replace") if message else "")
+    return log_message
+
+
+@contextlib.contextmanager
+def _running(started: list):
+    """While the FMUs run: a Ctrl-C is deferred to the master's next safe point, and every
+    instantiated FMU is freed at the end, however the run ends. A Ctrl-C that came
+    meanwhile wins over any other outcome (the user asked to stop)."""
     try:
-        for name, comp in system.components.items():
+        with interrupt.deferred():
             try:
-                path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
-                if path not in unzipped:
-                    unzipped[path] = _unzipped(path)
-            except FlexError as exc:
-                raise FlexError(f"{system.label}: components.{name}.fmu = {comp.fmu!r}: "
-                                f"{exc}") from None
-            md, d = unzipped[path]
-            insts[name] = _Instance(name, path, md, d, logs.setdefault(name, []))
-        # the whole system against the model descriptions, before any FMU is instantiated
-        check_variables(system, {n: i.vars for n, i in insts.items()},
-                        {n: i.path.name for n, i in insts.items()})
-        idx = {n: i for i, n in enumerate(order)}
-        # wire inputs
-        for dst, dv, src, sv in system.connections:
-            di, si = insts[dst], insts[src]
-            di.in_names.append(dv)
-            di.in_src.append((idx[src], si.out_names.index(sv)))
-        rec_cols = []
-        for col, (inst, var) in system.record.items():
-            ins = insts[inst]
-            rec_cols.append((col, idx[inst], ins.out_names.index(var)))
-        seq = [insts[n] for n in order]
-        for ins in seq:
-            ins.prepare_io()
-
-        t0, h = system.start, system.step
-        n_steps = int(round((system.stop - system.start) / h))
+                yield
+            finally:
+                free(started)
+    finally:
         interrupt.check()
-        guard.__enter__()                    # from here on a Ctrl-C never reaches an FMU's Python
-        guarded = True
-        # instantiate and initialise
-        for ins in seq:
-            try:
+
+
+def instantiate(system: System, seq: list[_Instance], callbacks, started: list) -> None:
+    """Phase 2: instantiate each FMU, set up its experiment, enter initialisation mode and
+    set the system's parameter values; ``started`` collects the instances to free."""
+    t0 = system.start
+    for ins in seq:
+        try:
+            if ins.fmi == 3:
+                ins.slave.instantiate(loggingOn=True, logMessage=_log_message(ins.log))
+                ins._c = ins.slave.component
+                started.append(ins)
+                ins.slave.enterInitializationMode(startTime=t0, stopTime=system.stop)
+            else:
                 ins.slave.instantiate(callbacks=callbacks, loggingOn=True)
                 ins._c = ins.slave.component
                 started.append(ins)
                 ins.slave.setupExperiment(startTime=t0, stopTime=system.stop)
                 ins.slave.enterInitializationMode()
-            except (FMICallException, Exception) as exc:
-                _fail(ins, "instantiation", t0, exc)
-            comp = system.components[ins.name]
-            pvars = parameter_variables(system, ins.name, ins.path.name, ins.vars)
-            for k, v in comp.parameters.items():
-                var = pvars[k]
-                try:
-                    if var.type == "Boolean":
-                        ins.slave.setBoolean([var.valueReference], [bool(v)])
-                    elif var.type == "String":
-                        ins.slave.setString([var.valueReference], [str(v)])
-                    else:
-                        ins.slave.setReal([var.valueReference], [float(v)])
-                except FMICallException as exc:
-                    _fail(ins, f"setting parameter {k} = {v}", t0, exc, variable=k)
-
-        def gather(ins):
-            return [seq[i].values[j] for i, j in ins.in_src]
-
-        for ins in seq:                      # pass 1: leave initialisation in order
-            ins.write(gather(ins)) if all(seq[i].values for i, _ in ins.in_src) else None
+        except (FMICallException, Exception) as exc:
+            _fail(ins, "instantiation", t0, exc)
+        comp = system.components[ins.name]
+        pvars = parameter_variables(system, ins.name, ins.path.name, ins.vars)
+        for k, v in comp.parameters.items():
+            var = pvars[k]
             try:
-                ins.slave.exitInitializationMode()
-                ins.read()
+                if var.type == "Boolean":
+                    ins.slave.setBoolean([var.valueReference], [bool(v)])
+                elif var.type == "String":
+                    ins.slave.setString([var.valueReference], [str(v)])
+                elif ins.fmi == 3:
+                    ins.slave.setFloat64([var.valueReference], [float(v)])
+                else:
+                    ins.slave.setReal([var.valueReference], [float(v)])
             except FMICallException as exc:
-                _fail(ins, "initialisation", t0, exc)
-        for ins in seq:                      # pass 2: propagate initialised outputs
-            ins.write(gather(ins))
+                _fail(ins, f"setting parameter {k} = {v}", t0, exc, variable=k)
+
+
+def _inputs(seq: list[_Instance], ins: _Instance) -> list[float]:
+    """The values of ``ins``' inputs: the published outputs of their sources."""
+    return [seq[i].values[j] for i, j in ins.in_src]
+
+
+def initialise(seq: list[_Instance], t0: float) -> None:
+    """Phase 3: leave initialisation in execution order (each component's inputs set from
+    the sources initialised before it), then propagate the initialised outputs once more,
+    so that a feedback loop starts from initialised values."""
+    for ins in seq:                      # pass 1: leave initialisation in order
+        ins.write(_inputs(seq, ins)) if all(seq[i].values for i, _ in ins.in_src) else None
+        try:
+            ins.slave.exitInitializationMode()
+            ins.read()
+        except FMICallException as exc:
+            _fail(ins, "initialisation", t0, exc)
+    for ins in seq:                      # pass 2: propagate initialised outputs
+        ins.write(_inputs(seq, ins))
+        try:
+            ins.read()
+        except FMICallException as exc:
+            _fail(ins, "output evaluation", t0, exc)
+    _check_finite(seq, t0)
+
+
+def step(seq: list[_Instance], n: int, n_steps: int, t: float, h: float, jacobi: bool) -> None:
+    """Phase 4: macro step ``n`` (of ``n_steps``) from ``t`` to ``t + h``.
+
+    A component with its own step (``every`` = k > 1) steps at n = 0, k, 2k, ... from t
+    over k h (less at the end of the run) on the inputs of that time, and publishes its
+    outputs at the end of that step; in between its outputs hold."""
+    if jacobi:
+        stepping = [ins for ins in seq if n % ins.every == 0]
+        inputs = [_inputs(seq, ins) for ins in stepping]
+        for ins, vals in zip(stepping, inputs):
+            ins.write(vals)
+        for ins in stepping:
             try:
-                ins.read()
+                if ins.every == 1:
+                    ins.do_step(t, h)
+                else:
+                    ins.step_held(t, min(ins.every, n_steps - n) * h)
             except FMICallException as exc:
-                _fail(ins, "output evaluation", t0, exc)
-        _check_finite(seq, t0)
-
-        n_rec = n_steps // record_every + 1
-        rec = np.empty((n_rec, len(rec_cols) + 1))
-        r = 0
-
-        def record(t):
-            nonlocal r
-            row = rec[r]
-            row[0] = t
-            for k, (_, i, j) in enumerate(rec_cols):
-                row[k + 1] = seq[i].values[j]
-            r += 1
-
-        record(t0)
-        pending = interrupt.pending
-        if pending():
-            raise KeyboardInterrupt
-        jacobi = system.algorithm == "jacobi"
-        every = max(1, n_steps // 100)
-        for n in range(n_steps):
-            t = t0 + n * h
-            if jacobi:
-                inputs = [gather(ins) for ins in seq]
-                for ins, vals in zip(seq, inputs):
-                    ins.write(vals)
-                for ins in seq:
-                    try:
-                        ins.do_step(t, h)
-                    except FMICallException as exc:
-                        _fail(ins, "doStep", t, exc)
-                for ins in seq:
-                    ins.read()
-            else:
-                for ins in seq:
-                    ins.write(gather(ins))
-                    try:
-                        ins.do_step(t, h)
-                    except FMICallException as exc:
-                        _fail(ins, "doStep", t, exc)
-                    ins.read()
-            t_next = t0 + (n + 1) * h
-            if pending():
-                raise KeyboardInterrupt
-            _check_finite(seq, t_next)
-            if (n + 1) % record_every == 0:
-                record(t_next)
-            if progress and (n + 1) % every == 0:
-                progress((n + 1) / n_steps)
+                _fail(ins, "doStep", t, exc)
+        for ins in stepping:
+            if ins.every == 1:
+                ins.read()
+    else:
         for ins in seq:
-            try:
-                ins.slave.terminate()
-            except FMICallException as exc:
-                _fail(ins, "terminate", system.stop, exc)
-        cols = {"time": rec[:r, 0]}
-        for k, (col, _, _) in enumerate(rec_cols):
-            cols[col] = rec[:r, k + 1]
-        return Result(cols, system, _time.perf_counter() - wall0)
-    finally:
-        for ins in started:
-            if getattr(ins, "failed", False):
-                continue       # FMI: no calls after an error/fatal status but freeInstance...
-            try:
-                ins.slave.freeInstance()
-            except Exception:  # pragma: no cover
-                pass
-        if guarded:
-            guard.__exit__(None, None, None)     # raises KeyboardInterrupt if one came meanwhile
+            if ins.every == 1:
+                ins.write(_inputs(seq, ins))
+                try:
+                    ins.do_step(t, h)
+                except FMICallException as exc:
+                    _fail(ins, "doStep", t, exc)
+                ins.read()
+            elif n % ins.every == 0:
+                ins.write(_inputs(seq, ins))
+                try:
+                    ins.step_held(t, min(ins.every, n_steps - n) * h)
+                except FMICallException as exc:
+                    _fail(ins, "doStep", t, exc)
+    for ins in seq:
+        if ins.every > 1 and ((n + 1) % ins.every == 0 or n + 1 == n_steps):
+            ins.publish()
+
+
+class Recorder:
+    """Phase 5: the recorded columns, sampled from the published outputs."""
+
+    def __init__(self, system: System, seq: list[_Instance], n_rows: int):
+        idx = {ins.name: i for i, ins in enumerate(seq)}
+        self.seq = seq
+        self.names = list(system.record)
+        self.cols = [(idx[inst], seq[idx[inst]].out_names.index(var))
+                     for inst, var in system.record.values()]
+        self.rows = np.empty((n_rows, len(self.cols) + 1))
+        self.r = 0
+
+    def record(self, t: float) -> None:
+        row = self.rows[self.r]
+        row[0] = t
+        seq = self.seq
+        for k, (i, j) in enumerate(self.cols):
+            row[k + 1] = seq[i].values[j]
+        self.r += 1
+
+    def columns(self) -> dict:
+        rec = self.rows[:self.r]
+        cols = {"time": rec[:, 0]}
+        for k, col in enumerate(self.names):
+            cols[col] = rec[:, k + 1]
+        return cols
+
+
+def terminate(seq: list[_Instance], t_stop: float) -> None:
+    """Phase 6: terminate every instance (the run reached its stop time)."""
+    for ins in seq:
+        try:
+            ins.slave.terminate()
+        except FMICallException as exc:
+            _fail(ins, "terminate", t_stop, exc)
+
+
+def free(started: list[_Instance]) -> None:
+    """Free every instantiated FMU (not those that failed: FMI allows no call after an
+    error or fatal status but freeInstance)."""
+    for ins in started:
+        if getattr(ins, "failed", False):
+            continue
+        try:
+            ins.slave.freeInstance()
+        except Exception:  # pragma: no cover
+            pass
 
 
 #: FMU content (SHA-256) -> (model description, unzip folder), for the life of the process

@@ -12,6 +12,12 @@ A system is a TOML file (format documented in ``orchestration/README.md``)::
     fmu = "FlexibleAirframe"       # a model name (built on demand) or a path to an .fmu
     parameters = { x0 = 1.0, z0 = 1.0 }
 
+    [components.sensor1]
+    fmu = "StrainSensor"
+    fmi = 3                        # optional: the FMI 3.0 twin of a model name (default 2)
+    step = 0.005                   # optional: its own communication step [s], a whole
+                                   # multiple of experiment.step (default: that step)
+
     [connections]                  # input = source output, one source per input
     "rotors.u1" = "controller.u1"
 
@@ -45,6 +51,8 @@ class Component:
     name: str
     fmu: str
     parameters: dict = field(default_factory=dict)
+    step: float | None = None     # own communication step [s]; None: the master's step
+    fmi: int = 2                  # FMI version of a model name's FMU (2 or 3)
 
 
 @dataclass
@@ -81,6 +89,12 @@ class System:
     @property
     def label(self) -> str:
         return str(self.path) if self.path else "<system>"
+
+    def component_every(self, name: str) -> int:
+        """How many master steps one communication step of component ``name`` spans (1 if it
+        has no step of its own); :func:`validate` checks that its step is a whole multiple."""
+        own = self.components[name].step
+        return 1 if own is None else max(1, round(own / self.step))
 
     def execution_order(self) -> list[str]:
         """Gauss-Seidel order: topological in the connection graph; a cycle is
@@ -130,11 +144,14 @@ def _split(ref: str, where: str, path) -> tuple[str, str]:
     return inst, var
 
 
+#: the type names of a real number in FMI 2.0 and FMI 3.0 model descriptions
+REAL_TYPES = ("Real", "Float64")
+
 #: the schema of a system file: top-level tables and the keys of [experiment]
 _TOP = ("experiment", "components", "connections", "record")
 _EXPERIMENT = {"start": "a number [s]", "stop": "a number [s]", "step": "a number [s]",
                "algorithm": "'gauss-seidel' or 'jacobi'", "order": "a list of component names"}
-_COMPONENT = ("fmu", "parameters")
+_COMPONENT = ("fmu", "parameters", "step", "fmi")
 
 
 def _table(label: str, where: str, value) -> dict:
@@ -170,7 +187,8 @@ def parse(data: dict, path: Path | None = None) -> System:
             raise FlexError(f"{label}: [components.{name}] needs an 'fmu' entry")
         for k in c:
             if k not in _COMPONENT:
-                raise FlexError(f"{label}: components.{name}.{k}: unknown key; use fmu, parameters")
+                raise FlexError(f"{label}: components.{name}.{k}: unknown key; use "
+                                f"{', '.join(_COMPONENT)}")
         if not isinstance(c["fmu"], str) or not c["fmu"].strip():
             raise FlexError(f"{label}: components.{name}.fmu = {c['fmu']!r} must be a model name "
                             f"or an .fmu path (text)")
@@ -185,7 +203,14 @@ def parse(data: dict, path: Path | None = None) -> System:
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise FlexError(f"{label}: components.{name}.parameters.{k} = {v!r} "
                                 f"is not a finite number")
-        comps[name] = Component(name, c["fmu"], params)
+        own = c.get("step")
+        if own is not None and (isinstance(own, bool) or not isinstance(own, (int, float))
+                                or not math.isfinite(own) or own <= 0):
+            raise FlexError(f"{label}: components.{name}.step = {own!r} must be a number > 0 [s]")
+        fmi = c.get("fmi", 2)
+        if fmi not in (2, 3) or isinstance(fmi, bool):
+            raise FlexError(f"{label}: components.{name}.fmi = {fmi!r}: use 2 or 3")
+        comps[name] = Component(name, c["fmu"], params, None if own is None else float(own), fmi)
     if not comps:
         raise FlexError(f"{label}: no [components.*] tables")
     conns = []
@@ -252,6 +277,14 @@ def validate(s: System, keys: dict | None = None) -> None:
     if s.order:
         if sorted(s.order) != sorted(s.components):
             raise FlexError(f"{s.label}: experiment.order must list every component once")
+    for name, c in s.components.items():
+        if c.step is None:
+            continue
+        ratio = c.step / s.step
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            lo, hi = max(1, math.floor(ratio)) * s.step, max(1, math.ceil(ratio)) * s.step
+            raise FlexError(f"{s.label}: components.{name}.step = {c.step:g} s is not a whole "
+                            f"multiple of {k['step']} = {s.step:g} s; use {lo:.10g} or {hi:.10g}")
 
 
 def check_variables(s: System, variables: dict, fmu_names: dict) -> None:
@@ -274,9 +307,9 @@ def check_variables(s: System, variables: dict, fmu_names: dict) -> None:
             raise FlexError(f"{what}: {dst}.{dv} is a {b.causality}, not an input; "
                             f"a connection must end at an input")
         for inst, var, v in ((src, sv, a), (dst, dv, b)):
-            if v.type != "Real":
+            if v.type not in REAL_TYPES:
                 raise FlexError(f"{what}: {inst}.{var} is a {v.type}; the master connects Real "
-                                f"variables only")
+                                f"(FMI 3: Float64) variables only")
         if (dst, dv) in seen:
             raise FlexError(f"{what}: {dst}.{dv} is already fed by {seen[(dst, dv)]}")
         seen[(dst, dv)] = f"{src}.{sv}"
@@ -285,7 +318,7 @@ def check_variables(s: System, variables: dict, fmu_names: dict) -> None:
         if v is None:
             raise FlexError(f"{s.label}: record.{col} = \"{inst}.{var}\": {inst} "
                             f"({fmu_names[inst]}) has no variable {var!r}")
-        if v.causality != "output" or v.type != "Real":
+        if v.causality != "output" or v.type not in REAL_TYPES:
             raise FlexError(f"{s.label}: record.{col} = \"{inst}.{var}\": {inst}.{var} is a "
                             f"{v.type} {v.causality}, not a Real output")
     for inst in s.components:
@@ -336,6 +369,10 @@ def to_toml(s: System, comments=()) -> str:
     lines.append("")
     for name, c in s.components.items():
         lines += [f"[components.{name}]", f"fmu = {toml_value(c.fmu)}"]
+        if c.fmi != 2:
+            lines.append(f"fmi = {c.fmi}")
+        if c.step is not None:
+            lines.append(f"step = {toml_value(float(c.step))}")
         if c.parameters:
             lines.append(f"parameters = {inline_table(c.parameters)}")
         lines.append("")
