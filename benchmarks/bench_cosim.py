@@ -16,7 +16,8 @@ issue are printed next to them):
     Aim: co-simulation <= 1.3x the loop.
 (b) the same four FMUs exported as one .ssp, run end to end (load,
     initialise, run) on the project's master (Jacobi), in libcosim and in
-    fmpy.ssp.simulate_ssp at the same step. Aim: the project's master fastest.
+    fmpy.ssp.simulate_ssp and in Ecos (ecospy) at the same step, all in one run.
+    Aim: the project's master fastest.
 (c) one FMU call through fmpy's ctypes API on the Rotors FMU: fmi2DoStep,
     fmi2GetReal (2 outputs), fmi2SetReal (2 inputs), in microseconds, next to
     the library call it wraps.
@@ -158,6 +159,7 @@ def bench_monolithic(stop, repeat, fmu_dir):
 def bench_masters(stop, repeat, fmu_dir, tmp: Path):
     from fmpy.ssp.simulation import simulate_ssp
 
+    from flexfmu.cosim import ecos
     from flexfmu.cosim.libcosim import run_libcosim
 
     s = flight_core(stop, "jacobi")
@@ -168,11 +170,14 @@ def bench_masters(stop, repeat, fmu_dir, tmp: Path):
     fns = {"project": lambda: master.simulate(loaded),
            "libcosim": lambda: run_libcosim(path, stop=stop, record={"x": "airframe.x"}),
            "fmpy_ssp": lambda: simulate_ssp(str(path), stop_time=stop, step_size=s.step,
-                                            parameter_set=params)}
+                                            parameter_set=params),
+           "ecos": lambda: ecos.run_ecos(path, stop=stop, record={"x": "airframe.x"})}
     try:
         import libcosimpy  # noqa: F401
     except ImportError:
         del fns["libcosim"]
+    if ecos.available():
+        del fns["ecos"]
     outs, tm = interleaved(fns, repeat)
     ref, t_proj = outs["project"], tm["project"]
     out = {"stop_s": stop, "step_s": s.step, "project_jacobi_s": t_proj, "libcosim_s": None}
@@ -184,6 +189,12 @@ def bench_masters(stop, repeat, fmu_dir, tmp: Path):
         out["ratio_libcosim_over_project"] = tm["libcosim"] / t_proj
     out["fmpy_ssp_s"] = tm["fmpy_ssp"]
     out["ratio_fmpy_ssp_over_project"] = tm["fmpy_ssp"] / t_proj
+    out["ecos_s"] = None
+    if "ecos" in outs:
+        ec = outs["ecos"]
+        out["ecos_s"] = tm["ecos"]
+        out["ecos_max_rel_x"] = float(np.max(np.abs(ec["x"] - ref["x"])) / (np.ptp(ref["x"]) or 1.0))
+        out["ratio_ecos_over_project"] = tm["ecos"] / t_proj
     return out
 
 
@@ -280,11 +291,14 @@ def table(r: dict) -> str:
         ("(b) project master, Jacobi (.ssp)", f"{b['project_jacobi_s']:.3f} s", ""),
         ("(b) libcosim", f"{f(b.get('libcosim_s'))} s", ""),
         ("(b) fmpy.ssp.simulate_ssp", f"{b['fmpy_ssp_s']:.3f} s", ""),
+        ("(b) Ecos (ecospy)", f"{f(b.get('ecos_s'))} s", ""),
         ("(b) ratio libcosim / project",
          f"{b['ratio_libcosim_over_project']:.2f}x" if b.get("libcosim_s") else "n/a",
          "aim > 1 (project faster)"),
         ("(b) ratio fmpy.ssp / project", f"{b['ratio_fmpy_ssp_over_project']:.2f}x",
          "aim > 1 (project faster)"),
+        ("(b) ratio Ecos / project",
+         f"{b['ratio_ecos_over_project']:.2f}x" if b.get("ecos_s") else "n/a", ""),
         ("(c) fmi2DoStep (Rotors)", f"{c['doStep_us']:.1f} us", ""),
         ("(c) fmi2GetReal, 2 values", f"{c['getReal_2_us']:.1f} us", ""),
         ("(c) fmi2SetReal, 2 values", f"{c['setReal_2_us']:.1f} us", ""),
@@ -347,6 +361,7 @@ def main(argv=None) -> int:
         "cosim_over_loop_per_step": r.get("a", {}).get("ratio_per_step"),
         "libcosim_over_project": r.get("b", {}).get("ratio_libcosim_over_project"),
         "fmpy_ssp_over_project": r.get("b", {}).get("ratio_fmpy_ssp_over_project"),
+        "ecos_over_project": r.get("b", {}).get("ratio_ecos_over_project"),
         "sweep_speedup_2_workers": r.get("d", {}).get("speedup_2_over_1"),
     }
     r["ratios"] = ratios

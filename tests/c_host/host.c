@@ -9,12 +9,22 @@
  * fmi2SetupExperiment (before fmi2EnterInitializationMode), initialises, takes
  * N_STEPS steps of STEP seconds, and prints "t=<time> value=<OUT_VR>".
  * Exits non-zero with a message on any failing call.
+ *
+ * Per-call costs (docs/other-tools.md): with HOST_BENCH=N in the environment it
+ * then times N more fmi2DoStep, fmi2SetReal (of the first VR=VALUE) and fmi2GetReal
+ * calls each and prints "bench doStep_us=... setReal_us=... getReal_us=..."
+ * (wall time per call). HOST_KEEP_TSTATE=1 first gives this thread a Python thread
+ * state that it keeps (PyGILState_Ensure, then PyEval_SaveThread to release the
+ * GIL, both looked up in the preloaded libpython), so that pythonfmu's
+ * PyGILState_Ensure/Release in every call find one instead of creating and
+ * destroying one.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
@@ -64,6 +74,27 @@ static void *sym(void *lib, const char *name)
         exit(3);
     }
     return f;
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* keep one Python thread state for this thread (see HOST_KEEP_TSTATE above) */
+static int keep_thread_state(void)
+{
+    int (*ensure)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    void *(*save)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    if (!ensure || !save) {
+        fprintf(stderr, "host: no PyGILState_Ensure/PyEval_SaveThread in the process\n");
+        return 0;
+    }
+    ensure();      /* a thread state for this thread, the GIL taken ... */
+    save();        /* ... and released; the thread state stays */
+    return 1;
 }
 
 #define CHECK(call, what)                                                \
@@ -129,6 +160,29 @@ int main(int argc, char **argv)
     fmi2Real value;
     CHECK(get_real(c, &out_vr, 1, &value), "fmi2GetReal");
     printf("t=%.9g value=%.17g\n", t, value);
+    const char *bench = getenv("HOST_BENCH");
+    if (bench && atol(bench) > 0) {
+        long m = atol(bench);
+        const char *keep = getenv("HOST_KEEP_TSTATE");
+        if (keep && strcmp(keep, "1") == 0 && !keep_thread_state())
+            return 5;
+        fmi2ValueReference in_vr = argc > 7 ? (fmi2ValueReference)strtoul(argv[7], NULL, 10) : out_vr;
+        fmi2Real in_v = argc > 7 ? atof(strchr(argv[7], '=') + 1) : 0.0;
+        double t0 = now();
+        for (long k = 0; k < m; ++k) {
+            CHECK(do_step(c, t, h, 1), "fmi2DoStep");
+            t += h;
+        }
+        double t1 = now();
+        for (long k = 0; k < m; ++k)
+            CHECK(set_real(c, &in_vr, 1, &in_v), "fmi2SetReal");
+        double t2 = now();
+        for (long k = 0; k < m; ++k)
+            CHECK(get_real(c, &out_vr, 1, &value), "fmi2GetReal");
+        double t3 = now();
+        printf("bench doStep_us=%.3f setReal_us=%.3f getReal_us=%.3f\n", 1e6 * (t1 - t0) / m,
+               1e6 * (t2 - t1) / m, 1e6 * (t3 - t2) / m);
+    }
     CHECK(terminate(c), "fmi2Terminate");
     free_instance(c);
     dlclose(lib);
