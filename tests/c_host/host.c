@@ -18,6 +18,11 @@
  * GIL, both looked up in the preloaded libpython), so that pythonfmu's
  * PyGILState_Ensure/Release in every call find one instead of creating and
  * destroying one.
+ *
+ * The host ends with _exit(): pythonfmu 0.7's binary writes into freed heap memory in
+ * its teardown at process exit (src/flexfmu/cosim/pythonfmu_exit.py says why), and
+ * glibc then may abort ("free(): corrupted unsorted chunks") in a later exit handler.
+ * HOST_PLAIN_EXIT=1 returns from main instead, to show it.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -25,6 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
@@ -186,5 +192,9 @@ int main(int argc, char **argv)
     CHECK(terminate(c), "fmi2Terminate");
     free_instance(c);
     dlclose(lib);
-    return 0;
+    if (getenv("HOST_PLAIN_EXIT"))
+        return 0;
+    fflush(stdout);
+    fflush(stderr);
+    _exit(0);            /* skip the FMU library's teardown at exit (see above) */
 }

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfmu.cosim import pythonfmu_exit
 from flexfmu.cosim.system import System, n_steps as _n_steps
 from flexfmu.errors import FlexError, SimulationError
 
@@ -84,6 +85,7 @@ def _run(path: Path, system: System, step, stop, refs: dict) -> dict:
             raise FlexError(f"{path}: record {col}: unknown component {inst!r} "
                             f"(have {', '.join(system.components)})")
     EcosLib.set_log_level("warn")
+    pythonfmu_exit.install()                  # no abort at process exit (see there)
     ids = [f"{inst}::{var}" for inst, var in refs.values()]
     rows = np.empty((n + 1, len(ids)))
     wall0 = _time.perf_counter()

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfmu.cosim import pythonfmu_exit
 from flexfmu.cosim.system import System
 from flexfmu.errors import FlexError, SimulationError
 
@@ -106,6 +107,7 @@ def _run(path: Path, system: System, step, stop, record) -> dict:
                             f"(have {', '.join(system.components)})")
 
     log_output_level(CosimLogLevel.WARNING)
+    pythonfmu_exit.install()                  # no abort at process exit (see there)
     wall0 = _time.perf_counter()
     try:
         execution = CosimExecution.from_ssp_file(ssp_path=str(path.resolve()), step_size=h_ns)

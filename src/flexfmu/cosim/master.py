@@ -21,7 +21,8 @@ FMPy's ``simulate_fmu`` has, each a function of this module:
    connections and the record at t + H (held until then);
 5. :class:`Recorder`: the recorded variables at every communication point;
 6. :func:`terminate`, then every instantiated FMU is freed (:func:`free`),
-   however the run ended.
+   however the run ended (and at interpreter exit, each loaded pythonfmu
+   library's teardown is run in the right order: :mod:`flexfmu.cosim.pythonfmu_exit`).
 
 An FMU error (status error/fatal) or a non-finite output stops the run with
 a :class:`flexfmu.errors.SimulationError` naming the instance, the variable
@@ -49,6 +50,7 @@ from fmpy.fmi2 import (
 )
 
 from flexfmu import interrupt, unpack
+from flexfmu.cosim import pythonfmu_exit
 from flexfmu.cosim.system import System, check_variables, parameter_variables, validate
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.fmu.build import fmu_path
@@ -86,7 +88,7 @@ class _Instance:
     publishes them at the end of its step (:meth:`publish`)."""
 
     def __init__(self, name, path: Path, md, unzip_dir, log, every: int = 1):
-        self.name, self.path, self.md = name, path, md
+        self.name, self.path, self.md, self.unzip_dir = name, path, md, unzip_dir
         self.vars = {v.name: v for v in md.modelVariables}
         self.log = log
         self.every = every
@@ -322,6 +324,7 @@ def instantiate(system: System, seq: list[_Instance], callbacks, started: list) 
     set the system's parameter values; ``started`` collects the instances to free."""
     t0 = system.start
     for ins in seq:
+        pythonfmu_exit.install()              # no abort at process exit (see pythonfmu_exit)
         try:
             if ins.fmi == 3:
                 ins.slave.instantiate(loggingOn=True, logMessage=_log_message(ins.log))
