@@ -138,3 +138,30 @@ def test_what_fails_without_the_environment(host, tmp_path):
     no_home = _run(host, fmu, 0.01, 1, "z", env=_env(LD_PRELOAD=str(LIBPYTHON)))
     if sys.base_prefix != "/usr":                    # a distro Python finds its prefix itself
         assert no_home.returncode != 0 and "No module named" in no_home.stderr
+
+
+@pytest.fixture(scope="module")
+def shim(tmp_path_factory):
+    so = tmp_path_factory.mktemp("shim") / "keep_tstate.so"
+    subprocess.run(["gcc", "-O2", "-Wall", "-Werror", "-shared", "-fPIC", "-o", str(so),
+                    str(HERE / "c_host" / "keep_tstate.c"), "-ldl"], check=True, capture_output=True)
+    return so
+
+
+def test_kept_thread_state_same_numbers(host, shim, tmp_path):
+    """The host's per-call timing mode (HOST_BENCH) with the thread state as pythonfmu makes it
+    per call, kept by the host, and kept by the preloaded shim: the same free fall at
+    t = 0.1 s, digit for digit, then a per-call time for each kind of call."""
+    fmu = _extract("RigidAirframe", tmp_path)
+    sets = [("f1", 0.0), ("f2", 0.0), ("z0", 1.0)]
+    runs = {}
+    for name, extra in {"plain": {}, "host": {"HOST_KEEP_TSTATE": "1"},
+                        "shim": {"LD_PRELOAD": f"{shim} {LIBPYTHON}"}}.items():
+        proc = _run(host, fmu, 0.01, 10, "z", sets, env=_env(**{**FULL, "HOST_BENCH": "200", **extra}))
+        assert proc.returncode == 0, proc.stderr
+        first, bench = proc.stdout.splitlines()
+        assert first.startswith("t=0.1 ") and bench.startswith("bench ")
+        us = dict(kv.split("=") for kv in bench.split()[1:])
+        assert set(us) == {"doStep_us", "setReal_us", "getReal_us"} and all(float(v) > 0 for v in us.values())
+        runs[name] = first
+    assert runs["plain"] == runs["host"] == runs["shim"]

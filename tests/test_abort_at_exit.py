@@ -1,0 +1,86 @@
+"""No abort at exit after running the project's FMUs through fmpy (flexfmu.cosim.pythonfmu_exit).
+
+pythonfmu 0.7's first-loaded binary releases its static ``pyState`` twice at process exit
+(the C++ static destructor, then ``finalizePythonInterpreter``): a write into freed heap
+memory that glibc sometimes reports as "corrupted double-linked list". The exit handler
+runs ``finalizePythonInterpreter`` while the state is alive, which leaves it empty for both.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+FOUR = ("Trajectory", "Controller", "Rotors", "RigidAirframe")
+
+_STATE = """
+import sys
+from flexfmu.cosim import pythonfmu_exit as px
+for p in sys.argv[1:]:
+    px.simulate_fmu(p, stop_time=0.01, output_interval=0.001)
+before = px.state_pointers()
+ran = px.finalize_loaded()
+print(len(before), sum(v != (0, 0) for v in before.values()), len(ran),
+      sum(v != (0, 0) for v in px.state_pointers().values()), len(px.finalize_loaded()))
+"""
+
+_PLAIN = """
+import sys, fmpy
+log = lambda *a: print(*a, file=sys.stderr)
+for p in sys.argv[1:]:
+    fmpy.simulate_fmu(p, stop_time=0.01, output_interval=0.001, logger=log, debug_logging=True)
+"""
+
+_FOUR = """
+import sys
+from flexfmu.cosim.pythonfmu_exit import simulate_fmu
+for p in sys.argv[1:]:
+    simulate_fmu(p, stop_time=0.01, output_interval=0.001)
+print("ok")
+"""
+
+
+def _py(code, *args, timeout=120):
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=dict(os.environ))
+
+
+def test_exit_handler_empties_the_state_of_the_library_that_stays(fmu_dir):
+    """Two FMUs: one pythonfmu library stays loaded (the first; the second is unloaded by
+    dlclose), its pyState is set; the handler runs once in it and leaves it empty."""
+    p = _py(_STATE, *(fmu_dir / f"{n}.fmu" for n in FOUR[:2]))
+    assert p.returncode == 0, p.stderr
+    libs, set_before, ran, set_after, ran_again = map(int, p.stdout.split())
+    assert libs >= 1 and set_before == libs and ran == libs
+    assert set_after == 0 and ran_again == 0
+
+
+def test_two_fmus_through_plain_fmpy_lose_the_package_the_helper_does_not(fmu_dir):
+    """fmpy.simulate_fmu deletes its unzip folder after each run; the next flexfmu FMU of
+    the process finds the flexfmu package it had imported from there gone. The helper runs
+    from the project's unpack cache."""
+    paths = [fmu_dir / f"{n}.fmu" for n in FOUR[:2]]
+    plain = _py(_PLAIN, *paths)
+    assert plain.returncode != 0 and "No module named" in plain.stderr and "flexfmu.fmu" in plain.stderr
+    helped = _py(_FOUR, *paths)
+    assert helped.returncode == 0 and helped.stdout.strip() == "ok", helped.stderr
+
+
+@pytest.mark.slow
+def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
+    """The stress test: 200 processes, each runs 4 of the project's FMUs through fmpy and
+    exits normally (the full interpreter and C teardown); none may fail."""
+    paths = [fmu_dir / f"{n}.fmu" for n in FOUR]
+    _py(_FOUR, *paths)                                  # unpack once, outside the count
+
+    def one(_):
+        p = _py(_FOUR, *paths)
+        return p.returncode, p.stdout.strip(), p.stderr.strip()[-300:]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(one, range(200)))
+    bad = [r for r in results if r[0] != 0 or r[1] != "ok"]
+    assert not bad, f"{len(bad)} of 200 processes failed, e.g. {bad[0]}"
