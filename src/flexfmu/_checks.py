@@ -112,3 +112,95 @@ def option(*, positive: bool = False, nonneg: bool = False, nonzero: bool = Fals
 
     convert.__name__ = "whole number" if integer else "number"
     return convert
+
+
+def param(default=None, unit: str = "1", doc: str = "", *, factory=None, positive: bool = False,
+          nonneg: bool = False, lo: float | None = None, hi: float | None = None,
+          integer: bool = False, none: float | None = None, none_below: float | None = None,
+          off=None, choices: tuple | None = None):
+    """A parameter's one home: a dataclass field with its unit, description and range.
+
+    ``unit`` is an FMI unit name (``flexfmu.fmu.base.UNITS``), ``doc`` the description the
+    FMU port, the system-file check and the docs show. The range (``positive``, ``nonneg``,
+    ``lo``, ``hi``, as for :func:`scalar`; ``integer``: a whole number) is what
+    :func:`check_params` enforces and the docs print. A field whose Python value ``off``
+    (default ``None``) means "none" declares its FMI stand-in: ``none`` is the value written
+    for it, and a port value ``<= none`` (or ``< none_below`` if given) reads back as ``off``.
+    A text field with ``choices`` is the index of its value in them over FMI
+    (:mod:`flexfmu.fmu.codec` encodes and decodes)."""
+    import dataclasses
+
+    md = {"unit": unit, "doc": doc, "positive": positive, "nonneg": nonneg, "lo": lo, "hi": hi,
+          "integer": integer, "none": none, "none_below": none_below, "off": off, "choices": choices}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=md)
+    return dataclasses.field(default=default, metadata=md)
+
+
+def check_params(obj, names=None) -> None:
+    """Check the numeric ``param`` fields of the dataclass ``obj`` (``names``: default all)
+    against the range on each field; a one-line error names the first one out of range.
+    Values meaning "none" (the field's ``off``), and fields holding a bool, a text or a tuple
+    by default, are not checked here."""
+    plan = _PLANS.get(type(obj))
+    if plan is None:
+        plan = _PLANS[type(obj)] = _plan(type(obj))
+    for name, off, integer, positive, nonneg, lo, hi in plan:
+        if names is not None and name not in names:
+            continue
+        v = getattr(obj, name)
+        if v is off:
+            continue
+        if integer:
+            try:
+                ok = int(v) == v and (lo is None or v >= lo) and (hi is None or v <= hi)
+            except (TypeError, ValueError, OverflowError):
+                ok = False
+            if not ok:
+                kind = ("a non-negative integer" if lo == 0 and hi is None else
+                        f"an integer in {lo:g}..{hi:g}" if lo is not None and hi is not None else
+                        "an integer")
+                raise FlexError(f"{name} must be {kind}, got {v}")
+            continue
+        try:
+            x = float(v)
+            ok = (math.isfinite(x) and (not positive or x > 0) and (not nonneg or x >= 0)
+                  and (lo is None or x >= lo) and (hi is None or x <= hi))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:                          # scalar() words the error
+            scalar(name, v, positive=positive, nonneg=nonneg, lo=lo, hi=hi)
+
+
+def _plan(cls) -> tuple:
+    """The checked fields of a dataclass and their ranges (once per class; see check_params)."""
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(cls):
+        md = f.metadata
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        if "unit" not in md or md["choices"] is not None or isinstance(default, (bool, str, tuple)):
+            continue
+        out.append((f.name, md["off"], md["integer"], md["positive"], md["nonneg"], md["lo"], md["hi"]))
+    return tuple(out)
+
+
+#: dataclass -> its checked fields (see check_params)
+_PLANS: dict = {}
+
+
+def describe_range(md) -> str:
+    """The range of a ``param`` field's metadata in words ('> 0', '0 .. 1', 'integer >= 0'; '' if none)."""
+    lo, hi = md.get("lo"), md.get("hi")
+    if md.get("positive"):
+        lo_s = "> 0"
+    elif md.get("nonneg") or lo == 0:
+        lo_s = ">= 0"
+    elif lo is not None:
+        lo_s = f">= {lo:g}"
+    else:
+        lo_s = ""
+    text = (f"{lo_s.split()[-1]} .. {hi:g}" if lo_s.startswith(">=") and hi is not None else
+            lo_s if hi is None else f"<= {hi:g}" if not lo_s else f"{lo_s}, <= {hi:g}")
+    return f"integer {text}".strip() if md.get("integer") else text
