@@ -255,7 +255,7 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[_Instance]:
     insts: dict[str, _Instance] = {}
     for name, comp in system.components.items():
         try:
-            path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
+            path = _component_fmu(comp, fmu_dir, system.base).resolve()
             if path not in unzipped:
                 unzipped[path] = _unzipped(path)
         except FlexError as exc:
@@ -276,6 +276,15 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[_Instance]:
     for ins in seq:
         ins.prepare_io()
     return seq
+
+
+def _component_fmu(comp, fmu_dir: Path | None, base: Path) -> Path:
+    """A component's FMU file: its ``.fmu`` path, or its model name built for its FMI version
+    (``fmi = 3``: the FMI 3.0 twin, into ``fmu_dir/fmi3`` or the cache's ``fmi3/``)."""
+    if comp.fmi == 3 and not comp.fmu.endswith(".fmu"):
+        from flexfmu.fmu.build import build_one
+        return build_one(comp.fmu, None if fmu_dir is None else Path(fmu_dir) / "fmi3", fmi=3)
+    return fmu_path(comp.fmu, fmu_dir, base)
 
 
 def _callbacks(logs: dict):

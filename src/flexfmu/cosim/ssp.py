@@ -64,6 +64,13 @@ def _model_descriptions(system: System, fmu_dir: Path | None):
 
     out, cache = {}, {}
     for name, comp in system.components.items():
+        if comp.fmi != 2:
+            raise FlexError(f"{system.label}: components.{name}.fmi = {comp.fmi}: an SSP export "
+                            f"holds FMI 2.0 FMUs (libcosim, fmpy.ssp and Ecos run FMI 2 here); "
+                            f"drop the fmi key to export it")
+        if comp.step is not None:
+            raise FlexError(f"{system.label}: components.{name}.step = {comp.step:g} s: an SSP "
+                            f"export has one communication step; drop the component's step")
         path = fmu_path(comp.fmu, fmu_dir, system.base).resolve()
         if path not in cache:
             cache[path] = read_model_description(str(path), validate=False)
