@@ -11,7 +11,8 @@ FMPy's ``simulate_fmu`` has, each a function of this module:
    each after its inputs were set from its sources, and a second pass
    refreshes the inputs of every component so that a feedback loop starts
    from initialised values;
-4. :func:`step`, once per macro step from t to t + h:
+4. :func:`step` (:func:`step_multirate` if a component has its own step), once per
+   macro step from t to t + h:
    * Gauss-Seidel (default): in execution order, set a component's inputs
      from the latest outputs of its sources, step it, read its outputs;
    * Jacobi: every input is set from the outputs at t, then all step;
@@ -232,9 +233,13 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         if pending():
             raise KeyboardInterrupt
         jacobi = system.algorithm == "jacobi"
+        multirate = any(ins.every > 1 for ins in seq)
         every = max(1, n_steps // 100)
         for n in range(n_steps):
-            step(seq, n, n_steps, t0 + n * h, h, jacobi)
+            if multirate:
+                step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
+            else:
+                step(seq, t0 + n * h, h, jacobi)
             t_next = t0 + (n + 1) * h
             if pending():
                 raise KeyboardInterrupt
@@ -390,12 +395,36 @@ def initialise(seq: list[_Instance], t0: float) -> None:
     _check_finite(seq, t0)
 
 
-def step(seq: list[_Instance], n: int, n_steps: int, t: float, h: float, jacobi: bool) -> None:
-    """Phase 4: macro step ``n`` (of ``n_steps``) from ``t`` to ``t + h``.
+def step(seq: list[_Instance], t: float, h: float, jacobi: bool) -> None:
+    """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step."""
+    if jacobi:
+        inputs = [_inputs(seq, ins) for ins in seq]
+        for ins, vals in zip(seq, inputs):
+            ins.write(vals)
+        for ins in seq:
+            try:
+                ins.do_step(t, h)
+            except FMICallException as exc:
+                _fail(ins, "doStep", t, exc)
+        for ins in seq:
+            ins.read()
+    else:
+        for ins in seq:
+            ins.write(_inputs(seq, ins))
+            try:
+                ins.do_step(t, h)
+            except FMICallException as exc:
+                _fail(ins, "doStep", t, exc)
+            ins.read()
 
-    A component with its own step (``every`` = k > 1) steps at n = 0, k, 2k, ... from t
-    over k h (less at the end of the run) on the inputs of that time, and publishes its
-    outputs at the end of that step; in between its outputs hold."""
+
+def step_multirate(seq: list[_Instance], n: int, n_steps: int, t: float, h: float,
+                   jacobi: bool) -> None:
+    """Phase 4 with components at their own step: macro step ``n`` (of ``n_steps``).
+
+    A component with ``every`` = k > 1 steps at n = 0, k, 2k, ... from t over k h (less at
+    the end of the run) on the inputs of that time, and publishes its outputs at the end of
+    that step; in between its outputs hold. The others step as in :func:`step`."""
     if jacobi:
         stepping = [ins for ins in seq if n % ins.every == 0]
         inputs = [_inputs(seq, ins) for ins in stepping]
@@ -414,19 +443,18 @@ def step(seq: list[_Instance], n: int, n_steps: int, t: float, h: float, jacobi:
                 ins.read()
     else:
         for ins in seq:
-            if ins.every == 1:
-                ins.write(_inputs(seq, ins))
-                try:
+            if n % ins.every:
+                continue
+            ins.write(_inputs(seq, ins))
+            try:
+                if ins.every == 1:
                     ins.do_step(t, h)
-                except FMICallException as exc:
-                    _fail(ins, "doStep", t, exc)
-                ins.read()
-            elif n % ins.every == 0:
-                ins.write(_inputs(seq, ins))
-                try:
+                else:
                     ins.step_held(t, min(ins.every, n_steps - n) * h)
-                except FMICallException as exc:
-                    _fail(ins, "doStep", t, exc)
+            except FMICallException as exc:
+                _fail(ins, "doStep", t, exc)
+            if ins.every == 1:
+                ins.read()
     for ins in seq:
         if ins.every > 1 and ((n + 1) % ins.every == 0 or n + 1 == n_steps):
             ins.publish()
