@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.cosim import pythonfmu_exit
-from flexfmu.cosim.system import System, n_steps as _n_steps
+from flexfmu.cosim.system import System
+from flexfmu.cosim.system import n_steps as _n_steps
 from flexfmu.errors import FlexError, SimulationError
 
 
