@@ -84,3 +84,29 @@ def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
         results = list(pool.map(one, range(200)))
     bad = [r for r in results if r[0] != 0 or r[1] != "ok"]
     assert not bad, f"{len(bad)} of 200 processes failed, e.g. {bad[0]}"
+
+
+_FMI3 = """
+import sys
+from pathlib import Path
+from flexfmu.cosim import master, pythonfmu_exit as px
+from flexfmu.cosim.scenario import Options, configure
+s = configure("traj1", Options(stop=0.01, airframe="rigid", sensors=False))
+for c in s.components.values():
+    c.fmi = 3
+master.simulate(s, fmu_dir=Path(sys.argv[1]))
+before = px.state_pointers()
+ran = px.finalize_loaded()
+print(sorted({p.split("/")[-2] for p in before}), sum(v != (0, 0) for v in before.values()),
+      len(ran), sum(v != (0, 0) for v in px.state_pointers().values()))
+"""
+
+
+def test_exit_handler_covers_the_fmi3_twins(fmu_dir):
+    """pythonfmu3's binary (FMI 3.0 twins, binaries/x86_64-linux/) has the same teardown;
+    the master's handler empties its state too."""
+    p = _py(_FMI3, fmu_dir)
+    assert p.returncode == 0, p.stderr
+    dirs, set_before, ran, set_after = p.stdout.rsplit("]", 1)[0] + "]", *p.stdout.rsplit("]", 1)[1].split()
+    assert dirs == "['x86_64-linux']"
+    assert int(set_before) >= 1 and int(ran) == int(set_before) and int(set_after) == 0

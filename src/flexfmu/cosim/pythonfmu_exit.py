@@ -4,7 +4,8 @@ A process that ran pythonfmu FMUs sometimes ended, after its work, with glibc's
 "corrupted double-linked list" (or "free(): corrupted unsorted chunks"). Found with
 valgrind on the project's C host (``tests/c_host/host.c``; docs/other-tools.md):
 
-* pythonfmu 0.7's binary (every FMU's ``binaries/linux64/<Model>.so`` is a copy) keeps
+* pythonfmu 0.7's binary (every FMU's ``binaries/linux64/<Model>.so`` is a copy; pythonfmu3
+  0.3.4's, in FMI 3.0 FMUs, has the same code) keeps
   its interpreter guard in a static ``std::shared_ptr<PyState> pyState``, made at the
   first ``fmi2Instantiate``; a library destructor function, ``finalizePythonInterpreter``,
   resets it (``pyState = nullptr``);
@@ -47,6 +48,9 @@ SYMBOL = b"finalizePythonInterpreter"
 #: the static shared_ptr the function resets (pythonfmu's anonymous-namespace pyState)
 STATE_SYMBOL = b"_ZN12_GLOBAL__N_17pyStateE"
 
+#: an FMU's binaries folder: FMI 2.0 (pythonfmu) and FMI 3.0 (pythonfmu3, the same teardown)
+_PLATFORM_DIRS = ("/binaries/linux64/", "/binaries/x86_64-linux/")
+
 _installed = False
 _done: list[str] = []
 
@@ -84,7 +88,8 @@ def _symbols(data: bytes, names) -> dict:
 
 def _loaded_fmu_libraries() -> dict:
     """{path in /proc/self/maps: (load base, file to read)} of the loaded FMU binaries
-    (``.../binaries/linux64/*.so``; a deleted file is read through /proc/self/map_files)."""
+    (``.../binaries/linux64/*.so``, FMI 3: ``.../binaries/x86_64-linux/*.so``; a deleted file
+    is read through /proc/self/map_files)."""
     libs: dict = {}
     try:
         lines = Path("/proc/self/maps").read_text().splitlines()
@@ -96,7 +101,8 @@ def _loaded_fmu_libraries() -> dict:
             continue
         span, _, offset, _, _, path = parts
         name = path.removesuffix(" (deleted)")
-        if "/binaries/linux64/" not in name or not name.endswith(".so") or int(offset, 16) != 0:
+        if not any(d in name for d in _PLATFORM_DIRS) or not name.endswith(".so") \
+                or int(offset, 16) != 0:
             continue
         lo, hi = (int(x, 16) for x in span.split("-"))
         src = name if Path(name).exists() else f"/proc/self/map_files/{span}"
