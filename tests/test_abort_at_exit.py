@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -62,28 +61,58 @@ def test_two_fmus_through_plain_fmpy_lose_the_package_the_helper_does_not(fmu_di
     """fmpy.simulate_fmu deletes its unzip folder after each run; the next flexfmu FMU of
     the process finds the flexfmu package it had imported from there gone. The helper runs
     from the project's unpack cache."""
-    paths = [fmu_dir / f"{n}.fmu" for n in FOUR[:2]]
+    paths = [fmu_dir / f"{n}.fmu" for n in ("Trajectory", "Readout")]   # flight, then sensing
     plain = _py(_PLAIN, *paths)
     assert plain.returncode != 0 and "No module named" in plain.stderr and "flexfmu.fmu" in plain.stderr
     helped = _py(_FOUR, *paths)
     assert helped.returncode == 0 and helped.stdout.strip() == "ok", helped.stderr
 
 
+#: the stress test's driver: imports once, then forks each process; a child runs the four
+#: FMUs through fmpy and leaves the script normally (full interpreter and C teardown, where
+#: the abort was), the parent keeps two children running and counts how each ended
+_STRESS = """
+import os, sys
+import fmpy, numpy, lxml.etree                      # imported once, before the forks
+import flexfmu.fmu.flight
+from flexfmu.cosim.pythonfmu_exit import simulate_fmu
+n, paths = int(sys.argv[1]), sys.argv[2:]
+child, running, bad = False, 0, []
+for i in range(n):
+    if running == 2:
+        pid, status = os.wait()
+        running -= 1
+        bad += [status] if status else []
+    pid = os.fork()
+    if pid == 0:
+        child = True
+        for p in paths:
+            simulate_fmu(p, stop_time=0.01, output_interval=0.001)
+        break
+    running += 1
+if not child:
+    while running:
+        pid, status = os.wait()
+        running -= 1
+        bad += [status] if status else []
+    print("failed", len(bad), "statuses", bad[:5])
+"""
+
+
 @pytest.mark.slow
 def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
     """The stress test: 200 processes, each runs 4 of the project's FMUs through fmpy and
-    exits normally (the full interpreter and C teardown); none may fail."""
+    exits normally (the full interpreter and C teardown); none may fail (an abort is the
+    wait status of SIGABRT, a Python error exit status 1). A guard more than a proof: the
+    abort is rare in this workload (the same driver with the handler switched off: 0 of 120
+    processes aborted); the proof is the handler's effect on the state (above), valgrind's
+    report (docs/other-tools.md) and the paired runs there."""
     paths = [fmu_dir / f"{n}.fmu" for n in FOUR]
-    _py(_FOUR, *paths)                                  # unpack once, outside the count
-
-    def one(_):
-        p = _py(_FOUR, *paths)
-        return p.returncode, p.stdout.strip(), p.stderr.strip()[-300:]
-
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(one, range(200)))
-    bad = [r for r in results if r[0] != 0 or r[1] != "ok"]
-    assert not bad, f"{len(bad)} of 200 processes failed, e.g. {bad[0]}"
+    first = _py(_FOUR, *paths)                          # unpack once, outside the count
+    assert first.returncode == 0, first.stderr
+    p = _py(_STRESS, 200, *paths, timeout=900)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip().splitlines()[-1] == "failed 0 statuses []", p.stderr[-2000:]
 
 
 _FMI3 = """
