@@ -75,17 +75,17 @@ def run_ecos(source, step: float | None = None, stop: float | None = None,
     time of the run (initialisation and steps, without the export) is in ``"_wall_time"``.
     """
     from flexfmu.cosim import ssp as _ssp
-    from flexfmu.cosim.libcosim import _refs
+    from flexfmu.cosim.libcosim import record_refs
     from flexfmu.cosim.loader import load
 
     if isinstance(source, (str, Path)) and Path(source).suffix in (".ssp", ".ssd"):
         path = Path(source)
         system = _ssp.load_ssp(path)          # checks every FMU is in the archive
-        return _run(path, system, step, stop, _refs(record, system))
+        return _run(path, system, step, stop, record_refs(record, system))
     system = source if isinstance(source, System) else load(source)
     with tempfile.TemporaryDirectory(prefix="flexfmu_ecos_") as tmp:
         path = _ssp.export_ssp(system, Path(tmp) / "system.ssp", fmu_dir=fmu_dir)
-        return _run(path, _ssp.load_ssp(path), step, stop, _refs(record, system))
+        return _run(path, _ssp.load_ssp(path), step, stop, record_refs(record, system))
 
 
 def _run(path: Path, system: System, step, stop, refs: dict) -> dict:

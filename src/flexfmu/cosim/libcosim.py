@@ -39,7 +39,7 @@ def _ns(seconds: float, what: str) -> int:
     return ns
 
 
-def _refs(record, system: System) -> dict:
+def record_refs(record, system: System) -> dict:
     """column -> (instance, variable) from a list of 'inst.var', a dict or None."""
     if record is None:
         return dict(system.record)
@@ -100,7 +100,7 @@ def _run(path: Path, system: System, step, stop, record) -> dict:
     n_steps = round(stop_ns / h_ns)
     if n_steps * h_ns != stop_ns:
         raise FlexError(f"libcosim: stop {stop} s is not a whole number of steps of {step} s")
-    refs = _refs(record, system)
+    refs = record_refs(record, system)
     for col, (inst, _) in refs.items():
         if inst not in system.components:
             raise FlexError(f"{path}: record {col}: unknown component {inst!r} "
