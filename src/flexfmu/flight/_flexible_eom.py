@@ -73,6 +73,41 @@ def thrust_map(x, z, phi, beta1, beta2, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
             (0, l_a))
 
 
+def mass_constants(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
+    return (2*m_a + m_b, J_a + l_a**2*m_a)
+
+
+def stage_terms(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
+    _c0 = beta2 + phi
+    _c1 = sin(_c0)
+    _c2 = beta1 - phi
+    _c3 = sin(_c2)
+    _c4 = l_a*m_a
+    _c5 = _c3*_c4
+    _c6 = _c1*_c4
+    _c7 = cos(_c2)
+    _c8 = cos(_c0)
+    _c9 = l_a**2*m_a
+    _c10 = 2*m_a
+    _c11 = l_h*cos(beta1)
+    _c12 = _c11*_c4
+    _c13 = l_h*cos(beta2)
+    _c14 = _c13*_c4
+    _c15 = J_a + _c9
+    _c16 = beta2_d**2
+    _c17 = phi_d**2
+    _c18 = 2*phi_d
+    _c19 = _c18*beta2_d
+    _c20 = _c18*beta1_d
+    _c21 = beta1_d**2
+    _c22 = l_h*sin(beta2)
+    _c23 = sin(beta1)
+    _c24 = _c23*l_h
+    _c25 = _c7*g
+    _c26 = _c17*_c4
+    return (-_c4*(_c1 + _c3), _c5, -_c6, _c4*(-_c7 + _c8), _c4*_c7, _c4*_c8, 2*J_a + J_b + _c10*l_h**2 + 2*_c12 + 2*_c14 + 2*_c9, -_c12 - _c15, _c14 + _c15, -_c4*(-_c16*_c8 + _c17*_c7 - _c17*_c8 - _c19*_c8 - _c20*_c7 + _c21*_c7), -_c10*g + _c16*_c6 + _c17*_c5 + _c17*_c6 + _c19*_c6 - _c20*_c5 + _c21*_c5 - g*m_b, -_c4*(-_c16*_c22 - _c19*_c22 - _c20*_c24 + _c21*_c23*l_h - _c25 + _c8*g), -K*beta1 - _c24*_c26 - _c25*_c4 - beta1_d*c, -K*beta2 - _c22*_c26 - _c4*_c8*g - beta2_d*c, _c3, -_c1, _c7, _c8, -_c11 - l_a, _c13 + l_a, l_a, l_a)
+
+
 def energy(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
     _c0 = (1/2)*J_a
     _c1 = beta2 + phi

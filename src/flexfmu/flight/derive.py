@@ -123,9 +123,39 @@ def _emit(name, args, exprs, shape):
     return f"def {name}({', '.join(args)}):\n" + "\n".join(body) + "\n"
 
 
+#: layout of :func:`_flexible_eom.stage_terms` (the fast path of flexible.accelerations)
+STAGE_TERMS = ("M02", "M03", "M04", "M12", "M13", "M14", "M22", "M23", "M24",
+               "h0", "h1", "h2", "h3", "h4", "B00", "B01", "B10", "B11", "B20", "B21", "B30", "B41")
+
+
+def check_structure(d) -> None:
+    """The structure of M and B that the closed-form (Schur complement) solve of
+    :func:`flexfmu.flight.flexible.accelerations` relies on, checked on the derivation:
+    M[0,1] = M[3,4] = 0, M[0,0] = M[1,1] = m (constant), M[3,3] = M[4,4] = I (constant:
+    the arm about its hinge) and B[3,1] = B[4,0] = 0 (each thrust loads its own hinge only)."""
+    M, B, q = d["M"], d["B"], d["q"]
+    zero = lambda e: sp.simplify(e) == 0  # noqa: E731
+    ok = (zero(M[0, 1]) and zero(M[3, 4]) and zero(M[0, 0] - M[1, 1]) and zero(M[3, 3] - M[4, 4])
+          and not (M[0, 0].free_symbols | M[3, 3].free_symbols) & set(q)
+          and zero(B[3, 1]) and zero(B[4, 0]))
+    if not ok:
+        raise ValueError("derive: the mass matrix or thrust map lost the two-arm structure the "
+                         "closed-form solve in flexible.accelerations assumes (see check_structure)")
+
+
+def _stage_exprs(d):
+    """The entries of :data:`STAGE_TERMS`: the q-dependent upper triangle of M that the
+    Schur complement needs, h and the non-zero entries of B, with common subexpressions
+    shared across all three (one CSE)."""
+    M, h, B = d["M"], d["h"], d["B"]
+    return ([M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4], M[2, 2], M[2, 3], M[2, 4]]
+            + list(h) + [B[0, 0], B[0, 1], B[1, 0], B[1, 1], B[2, 0], B[2, 1], B[3, 0], B[4, 1]])
+
+
 def generate(path: Path = GENERATED) -> str:
     """Derive the model and write the numeric module; return its source."""
     d = derive()
+    check_structure(d)
     q = [str(s) for s in d["q"]]
     qd = [str(s) for s in d["qd"]]
     par = list(PARAMS)
@@ -139,6 +169,8 @@ def generate(path: Path = GENERATED) -> str:
         _emit("mass_matrix", q + par, list(d["M"]), (5, 5)),
         _emit("bias", q + qd + par, list(d["h"]), (5, 1)),
         _emit("thrust_map", q + par, list(d["B"]), (5, 2)),
+        _emit("mass_constants", par, [d["M"][0, 0], d["M"][3, 3]], (2, 1)),
+        _emit("stage_terms", q + qd + par, _stage_exprs(d), (len(STAGE_TERMS), 1)),
         _emit("energy", q + qd + par, [d["E"]], None),
         _emit("motor_positions", q + par, list(d["P1"]) + list(d["P2"]), (4, 1)),
         _emit("thrust_directions", q + par, list(d["n1"]) + list(d["n2"]), (4, 1)),

@@ -10,9 +10,19 @@ come from the Lagrangian of Eq. 3.40 derived with sympy in
 hinge damping of Eq. 3.44, and ``B`` maps the two thrusts (perpendicular to
 their arms at the motors) to generalised forces by virtual work.
 
-The number of RK4 substeps per communication step follows from the fastest
-linearised mode (hinge stiffness and damping against M), so any K the user
-sets is integrated stably (:func:`fastest_rates`).
+M has the structure of a body with two arms (checked on the derivation by
+:func:`flexfmu.flight.derive.check_structure`): its hinge block is I 1 (I = J_a + m_a l_a^2,
+no hinge-hinge coupling), so q'' is solved in closed form through the 3x3 Schur complement
+of that block (:func:`_solve`), in plain floats.
+
+Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md):
+
+* ``"lawson"`` (default): the integrating-factor (Lawson) fourth-order Runge-Kutta method. The
+  linear hinge dynamics about the hover, beta'' = -(M0^-1)_hh (K beta + c beta'), are integrated
+  exactly (their matrix exponential, once per K, c and step); RK4 at the macro step (one substep
+  per ms) integrates the rest. Four evaluations of the equations per 1 ms step.
+* ``"rk4"`` (the reference): classic RK4 with substeps sized for the fastest linearised hinge
+  mode (:func:`fastest_rates`, :func:`flexfmu.flight.integrate.substeps_for`).
 """
 from __future__ import annotations
 
@@ -20,7 +30,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _gesv
 from scipy.optimize import brentq
 
 from flexfmu.errors import FlexError
@@ -29,26 +38,75 @@ from flexfmu.flight.airframe import Airframe
 from flexfmu.flight.integrate import substeps_for
 from flexfmu.flight.params import FlexibleParams
 
+_terms = eom.stage_terms
+
+#: integrators of :class:`FlexibleAirframe` (docs/flight-integrator.md)
+INTEGRATORS = ("lawson", "rk4")
+#: longest substep [s] of the Lawson integrator (its accuracy is shown at 1 ms)
+LAWSON_MAX_STEP = 1e-3
+
+
+@lru_cache(maxsize=256)
+def _constants(pt: tuple):
+    """(m, 1/I): the constant diagonal entries of M (total mass, arm inertia about its hinge)."""
+    m, inertia = eom.mass_constants(*pt)
+    return float(m), 1.0 / inertia
+
+
+def _solve(T, m, iI, f1, f2, ext):
+    """q'' = M^-1 (h + B f + Q_ext) from the stage terms ``T`` (:data:`derive.STAGE_TERMS`)
+    by the Schur complement of the hinge block I 1: with the body-hinge coupling columns
+    c = M[0:3, 3], d = M[0:3, 4],
+
+        S = M_bb - (c c^T + d d^T) / I,   S a_b = r_b - (c r_3 + d r_4) / I,
+        a_3 = (r_3 - c . a_b) / I,        a_4 = (r_4 - d . a_b) / I,
+
+    S (3x3, symmetric positive definite) solved by its cofactors. Returns a list of 5 floats."""
+    (M02, c0, d0, M12, c1, d1, M22, c2, d2, h0, h1, h2, h3, h4,
+     B00, B01, B10, B11, B20, B21, B30, B41) = T
+    r0 = h0 + B00 * f1 + B01 * f2
+    r1 = h1 + B10 * f1 + B11 * f2
+    r2 = h2 + B20 * f1 + B21 * f2
+    r3 = h3 + B30 * f1
+    r4 = h4 + B41 * f2
+    if ext is not None:
+        r0 += ext[0]
+        r1 += ext[1]
+        r2 += ext[2]
+    ci0, ci1, ci2, di0, di1, di2 = c0 * iI, c1 * iI, c2 * iI, d0 * iI, d1 * iI, d2 * iI
+    s00 = m - c0 * ci0 - d0 * di0
+    s01 = -c0 * ci1 - d0 * di1
+    s02 = M02 - c0 * ci2 - d0 * di2
+    s11 = m - c1 * ci1 - d1 * di1
+    s12 = M12 - c1 * ci2 - d1 * di2
+    s22 = M22 - c2 * ci2 - d2 * di2
+    g0 = r0 - ci0 * r3 - di0 * r4
+    g1 = r1 - ci1 * r3 - di1 * r4
+    g2 = r2 - ci2 * r3 - di2 * r4
+    a00 = s11 * s22 - s12 * s12
+    a01 = s02 * s12 - s01 * s22
+    a02 = s01 * s12 - s02 * s11
+    det = s00 * a00 + s01 * a01 + s02 * a02
+    if not det > 0.0:
+        raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
+    a11 = s00 * s22 - s02 * s02
+    a12 = s01 * s02 - s00 * s12
+    a22 = s00 * s11 - s01 * s01
+    idet = 1.0 / det
+    ax = (a00 * g0 + a01 * g1 + a02 * g2) * idet
+    az = (a01 * g0 + a11 * g1 + a12 * g2) * idet
+    al = (a02 * g0 + a12 * g1 + a22 * g2) * idet
+    return [ax, az, al, (r3 - c0 * ax - c1 * az - c2 * al) * iI, (r4 - d0 * ax - d1 * az - d2 * al) * iI]
+
 
 def accelerations(q, qd, f, p: FlexibleParams | tuple, ext=None):
-    """q'' of Eq. 3.45, M^-1 (h + B f + Q_ext), for one state (sequences of floats);
-    ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz, m)
-    [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
+    """q'' of Eq. 3.45, M^-1 (h + B f + Q_ext), for one state (sequences of floats), as a list
+    of 5 floats; ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz,
+    m) [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
     body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0)."""
     pt = p if isinstance(p, tuple) else p.as_tuple()
-    M = eom.mass_matrix(*q, *pt)
-    h = eom.bias(*q, *qd, *pt)
-    B = eom.thrust_map(*q, *pt)
-    rhs = [h[i] + B[i][0] * f[0] + B[i][1] * f[1] for i in range(5)]
-    if ext is not None:
-        rhs[0] += ext[0]
-        rhs[1] += ext[1]
-        rhs[2] += ext[2]
-    # LAPACK's LU solve (what numpy.linalg.solve calls) without numpy's per-call wrapping: ~5x cheaper
-    _, _, x, info = _gesv(M, rhs)
-    if info != 0:
-        raise FlexError(f"flexible airframe: singular mass matrix at q = {list(q)} (LAPACK info {info})")
-    return x
+    m, iI = _constants(pt)
+    return _solve(_terms(*q, *qd, *pt), m, iI, float(f[0]), float(f[1]), ext)
 
 
 def energy(q, qd, p: FlexibleParams) -> float:
@@ -107,23 +165,63 @@ def fastest_rates(p: FlexibleParams, beta: float = 0.0):
     return math.sqrt(p.K * lam), p.c * lam
 
 
+@lru_cache(maxsize=256)
+def hinge_propagators(p: FlexibleParams, beta: float, h: float):
+    """The linear hinge dynamics the Lawson integrator integrates exactly, and their flow.
+
+    About the level pose with both hinges at ``beta`` [rad], Eq. 3.45 restricted to the hinge
+    springs and dampers is linear in the state y = (q, q'):
+
+        q' = q',   q'' = -A (K beta + c beta'),   A = M(0, 0, 0, beta, beta)^-1 [:, 3:5]
+
+    (the hinge rows of A do not depend on x, z, phi: M rotates with phi). Its flow exp(L t) is
+    the identity plus t q' on the body coordinates, a 4x4 map Phi(t) of the hinge state
+    z = (beta1, beta2, beta1', beta2') and a 6x4 map G(t) from z into the body coordinates
+    (x, z, phi, vx, vz, omega). Returns (L's acceleration rows on z (5x4), (Phi, G) at t = h/2,
+    (Phi, G) at t = h), as nested tuples of floats."""
+    from scipy.linalg import expm
+
+    M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, beta, beta, *p.as_tuple()), dtype=float)
+    A = np.linalg.inv(M)[:, 3:]
+    L = np.zeros((10, 10))
+    L[:5, 5:] = np.eye(5)
+    L[5:, [3, 4]] = -p.K * A
+    L[5:, [8, 9]] = -p.c * A
+    zi, bi = [3, 4, 8, 9], [0, 1, 2, 5, 6, 7]
+    tup = lambda X: tuple(tuple(float(v) for v in row) for row in X)  # noqa: E731
+
+    def flow(t):
+        E = expm(L * t)
+        return tup(E[np.ix_(zi, zi)]), tup(E[np.ix_(bi, zi)])
+
+    return tup(L[5:][:, zi]), flow(0.5 * h), flow(h)
+
+
 class FlexibleAirframe(Airframe):
     """State (x, z, phi, beta1, beta2, and their rates)."""
 
     def __init__(self, p: FlexibleParams = FlexibleParams(), x0=1.0, z0=1.0, phi0=0.0,
                  beta1_0: float | None = None, beta2_0: float | None = None,
-                 vx0=0.0, vz0=0.0, omega0=0.0, h: float | None = None):
+                 vx0=0.0, vz0=0.0, omega0=0.0, h: float | None = None,
+                 integrator: str = "lawson"):
         """``beta*_0 = None`` starts at the hover deflection; ``h`` is the
         communication step used to size the substeps (set again by
-        :meth:`set_step`)."""
+        :meth:`set_step`); ``integrator`` one of :data:`INTEGRATORS` (module docstring)."""
+        if integrator not in INTEGRATORS:
+            raise FlexError(f"flexible airframe: unknown integrator {integrator!r}; "
+                            f"known: {', '.join(INTEGRATORS)}")
         self.p = p
+        self.integrator = integrator
         if beta1_0 is None or beta2_0 is None:
             _, b = hover_equilibrium(p)
             beta1_0 = b if beta1_0 is None else beta1_0
             beta2_0 = b if beta2_0 is None else beta2_0
         self.state = [x0, z0, phi0, beta1_0, beta2_0, vx0, vz0, omega0, 0.0, 0.0]
-        self._rates = fastest_rates(p, 0.5 * (beta1_0 + beta2_0))
+        self._beta_lin = 0.5 * (beta1_0 + beta2_0)
+        self._rates = fastest_rates(p, self._beta_lin)
         self._pt = p.as_tuple()
+        self._m, self._iI = _constants(self._pt)
+        self._cache = (None, None)          # (state tuple, stage terms there)
         self._h = None
         if h is not None:
             self.set_step(h)
@@ -131,24 +229,111 @@ class FlexibleAirframe(Airframe):
     def set_step(self, h: float) -> None:
         if h != self._h:
             self._h = h
-            self.substeps = substeps_for(*self._rates, h)
+            if self.integrator == "rk4":
+                self.substeps = substeps_for(*self._rates, h)
+            else:
+                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9))
+                self._lin = hinge_propagators(self.p, self._beta_lin, h / self.substeps)
+
+    def _terms_at(self, y):
+        """Stage terms at state ``y``, reused when asked again for the same state (the step-end
+        evaluation serves the outputs and the next step's first stage)."""
+        key = tuple(y)
+        if self._cache[0] != key:
+            self._cache = (key, _terms(*y, *self._pt))
+        return self._cache[1]
 
     def step(self, f1, f2, h, t=float("nan")):
         self.set_step(h)
-        super().step(f1, f2, h, t)
+        if self.integrator == "rk4":
+            return super().step(f1, f2, h, t)
+        if not (math.isfinite(f1) and math.isfinite(f2)):
+            from flexfmu.errors import SimulationError
+            raise SimulationError(f"non-finite thrust input f1={f1}, f2={f2} at t={t:g} s")
+        y = self.state
+        hs = h / self.substeps
+        for _ in range(self.substeps):
+            y = self._lawson(y, float(f1), float(f2), hs)
+        if not all(math.isfinite(v) for v in y):
+            from flexfmu.errors import SimulationError
+            raise SimulationError(
+                f"airframe state diverged (non-finite) during the step from t={t:g} s "
+                f"with {self.substeps} substeps")
+        self.state = y
+
+    def _lawson(self, y, f1, f2, h):
+        """One step of Lawson's integrating-factor RK4 (y' = L y + N(y), L the linear hinge
+        dynamics of :func:`hinge_propagators`, exact; N the rest):
+
+            U2 = E/2 (y + h/2 k1),  U3 = E/2 y + h/2 k2,  U4 = E/2 (E/2 y + h k3),
+            y+ = E (y + h/6 k1) + E/2 (h/3 (k2 + k3)) + h/6 k4,   k_i = N(U_i),
+
+        with E = exp(L h). N's position rows are zero (q' is in L)."""
+        La, Fh, F = self._lin
+        m, iI, pt, ext = self._m, self._iI, self._pt, self.ext_or_none()
+        # L is taken at this step's pitch: its world x, z rows are those of the level pose
+        # rotated by R(phi) (Eq. 3.33), which is what M(q) does (M = T(phi)^T M(0) T(phi))
+        cp, sp = math.cos(y[2]), math.sin(y[2])
+
+        def N(u, T=None):
+            """(ax, az, alpha, beta1'', beta2'') of N at state u (q'' minus L's part)."""
+            a = _solve(T if T is not None else _terms(*u, *pt), m, iI, f1, f2, ext)
+            z0, z1, z2, z3 = u[3], u[4], u[8], u[9]
+            lz = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in La]
+            return [a[0] - (cp * lz[0] - sp * lz[1]), a[1] - (sp * lz[0] + cp * lz[1]),
+                    a[2] - lz[2], a[3] - lz[3], a[4] - lz[4]]
+
+        def flow(P, t, b, z):
+            """exp(L t) applied to the state with body part b (6) and hinge part z (4)."""
+            Phi, G = P
+            z0, z1, z2, z3 = z
+            g = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in G]
+            zn = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in Phi]
+            return ([b[0] + t * b[3] + cp * g[0] - sp * g[1], b[1] + t * b[4] + sp * g[0] + cp * g[1],
+                     b[2] + t * b[5] + g[2], b[3] + cp * g[3] - sp * g[4], b[4] + sp * g[3] + cp * g[4],
+                     b[5] + g[5]], zn)
+
+        def state(b, z):
+            return [b[0], b[1], b[2], z[0], z[1], b[3], b[4], b[5], z[2], z[3]]
+
+        h2, h3, h6 = 0.5 * h, h / 3.0, h / 6.0
+        yb = [y[0], y[1], y[2], y[5], y[6], y[7]]
+        yz = [y[3], y[4], y[8], y[9]]
+        k1 = N(y, self._terms_at(y))
+        b, z = flow(Fh, h2, [yb[0], yb[1], yb[2], yb[3] + h2 * k1[0], yb[4] + h2 * k1[1],
+                             yb[5] + h2 * k1[2]], [yz[0], yz[1], yz[2] + h2 * k1[3], yz[3] + h2 * k1[4]])
+        k2 = N(state(b, z))
+        eb, ez = flow(Fh, h2, yb, yz)
+        k3 = N([eb[0], eb[1], eb[2], ez[0], ez[1], eb[3] + h2 * k2[0], eb[4] + h2 * k2[1],
+                eb[5] + h2 * k2[2], ez[2] + h2 * k2[3], ez[3] + h2 * k2[4]])
+        b, z = flow(Fh, h2, [eb[0], eb[1], eb[2], eb[3] + h * k3[0], eb[4] + h * k3[1],
+                             eb[5] + h * k3[2]], [ez[0], ez[1], ez[2] + h * k3[3], ez[3] + h * k3[4]])
+        k4 = N(state(b, z))
+        ba, za = flow(F, h, [yb[0], yb[1], yb[2], yb[3] + h6 * k1[0], yb[4] + h6 * k1[1],
+                             yb[5] + h6 * k1[2]], [yz[0], yz[1], yz[2] + h6 * k1[3], yz[3] + h6 * k1[4]])
+        s = [h3 * (k2[i] + k3[i]) for i in range(5)]
+        bb, zb = flow(Fh, h2, [0.0, 0.0, 0.0, s[0], s[1], s[2]], [0.0, 0.0, s[3], s[4]])
+        return [ba[0] + bb[0], ba[1] + bb[1], ba[2] + bb[2], za[0] + zb[0], za[1] + zb[1],
+                ba[3] + bb[3] + h6 * k4[0], ba[4] + bb[4] + h6 * k4[1], ba[5] + bb[5] + h6 * k4[2],
+                za[2] + zb[2] + h6 * k4[3], za[3] + zb[3] + h6 * k4[4]]
 
     def derivatives(self, y, f1, f2):
-        qd = y[5:]
-        return [*qd, *accelerations(y[:5], qd, (f1, f2), self._pt, self.ext_or_none()).tolist()]
+        """y' (the reference RK4's right-hand side)."""
+        return [*y[5:], *_solve(self._terms_at(y) if y is self.state else _terms(*y, *self._pt),
+                                self._m, self._iI, f1, f2, self.ext_or_none())]
+
+    def accelerations(self, f1: float, f2: float):
+        """q'' at the current state with thrusts f1, f2 (and ``ext``)."""
+        return _solve(self._terms_at(self.state), self._m, self._iI, float(f1), float(f2),
+                      self.ext_or_none())
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = self.state
         m1, m2 = hinge_moments((b1, b2), (bd1, bd2), self.p)
-        acc = accelerations(self.state[:5], self.state[5:], (f1, f2), self._pt,
-                            self.ext_or_none())                                   # Eq. 3.45
+        acc = self.accelerations(f1, f2)                                          # Eq. 3.45
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
                     beta1_dot=bd1, beta2_dot=bd2, moment1=m1, moment2=m2,
-                    ax=float(acc[0]), az=float(acc[1]), omega_dot=float(acc[2]))
+                    ax=acc[0], az=acc[1], omega_dot=acc[2])
 
     def energy(self) -> float:
         return energy(self.state[:5], self.state[5:], self.p)
