@@ -54,15 +54,18 @@ def test_mass_matrix_symmetric_positive_definite():
         assert np.linalg.eigvalsh(M).min() > 0
 
 
-def _energy_drift(substeps_factor):
+def _energy_drift(substeps_factor, integrator="rk4"):
     p = FlexibleParams(c=0.0)
-    a = FlexibleAirframe(p, beta1_0=0.08, beta2_0=-0.03, omega0=0.5, vx0=0.2, vz0=1.0, h=1e-3)
-    a.substeps *= substeps_factor
-    a.set_step = lambda h: None          # keep the refined substeps
+    a = FlexibleAirframe(p, beta1_0=0.08, beta2_0=-0.03, omega0=0.5, vx0=0.2, vz0=1.0, h=1e-3,
+                         integrator=integrator)
+    if integrator == "rk4":
+        a.substeps *= substeps_factor
+        a.set_step = lambda h: None          # keep the refined substeps
+    h = 1e-3 / (1 if integrator == "rk4" else substeps_factor)
     e0 = a.energy()
     drift, beta_max = 0.0, 0.0
-    for _ in range(1000):
-        a.step(0.0, 0.0, 1e-3)
+    for _ in range(round(1e-3 / h) * 1000):
+        a.step(0.0, 0.0, h)
         drift = max(drift, abs(a.energy() - e0))
         beta_max = max(beta_max, abs(a.state[3] - a.state[4]))
     return drift, beta_max
@@ -76,6 +79,12 @@ def test_energy_conserved_without_damping_and_thrust():
     fine, _ = _energy_drift(4)
     assert fine < drift / 200                       # vanishes as h^5: a numerical error only
     assert fine < 1e-5 * e_hinge
+    # the exponential integrator (hinge springs exact about the start pose, ETDRK4 on the rest at 1 ms)
+    drift_l, beta_max_l = _energy_drift(1, "etdrk4")
+    assert beta_max_l > 0.05
+    assert drift_l < 1e-3 * e_hinge, drift_l
+    fine_l, _ = _energy_drift(2, "etdrk4")          # 0.5 ms steps: a numerical error only
+    assert fine_l < drift_l / 16, (fine_l, drift_l)   # measured: / 28 (fourth order + 1)
     # with damping, energy decays
     b = FlexibleAirframe(FlexibleParams(), beta1_0=0.08, beta2_0=-0.03, h=1e-3)
     e0 = b.energy()
@@ -125,9 +134,9 @@ def test_no_hover_equilibrium_for_soft_hinge():
 
 
 def test_substeps_follow_K():
-    low = FlexibleAirframe(FlexibleParams(K=10.0), h=1e-3).substeps
-    mid = FlexibleAirframe(FlexibleParams(), h=1e-3).substeps
-    high = FlexibleAirframe(FlexibleParams(K=1e6), h=1e-3).substeps
+    low = FlexibleAirframe(FlexibleParams(K=10.0), h=1e-3, integrator="rk4").substeps
+    mid = FlexibleAirframe(FlexibleParams(), h=1e-3, integrator="rk4").substeps
+    high = FlexibleAirframe(FlexibleParams(K=1e6), h=1e-3, integrator="rk4").substeps
     assert low <= mid < high
     w, _ = fastest_rates(FlexibleParams(K=1e6))
     assert w * 1e-3 / high <= 0.15

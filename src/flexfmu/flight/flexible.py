@@ -17,10 +17,11 @@ of that block (:func:`_solve`), in plain floats.
 
 Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md):
 
-* ``"lawson"`` (default): the integrating-factor (Lawson) fourth-order Runge-Kutta method. The
-  linear hinge dynamics about the hover, beta'' = -(M0^-1)_hh (K beta + c beta'), are integrated
-  exactly (their matrix exponential, once per K, c and step); RK4 at the macro step (one substep
-  per ms) integrates the rest. Four evaluations of the equations per 1 ms step.
+* ``"etdrk4"`` (default): the exponential Runge-Kutta method of Cox and Matthews (ETDRK4). The
+  linear hinge dynamics about the hover, q'' = -A (K beta + c beta') with A the hinge columns of
+  M^-1 at the level hover pose, are integrated exactly (matrix exponential and phi-functions,
+  once per K, c and step, :func:`hinge_propagators`); the rest of the equations enters at four
+  stages per macro step (one substep per ms). Four evaluations of the equations per 1 ms step.
 * ``"rk4"`` (the reference): classic RK4 with substeps sized for the fastest linearised hinge
   mode (:func:`fastest_rates`, :func:`flexfmu.flight.integrate.substeps_for`).
 """
@@ -41,9 +42,9 @@ from flexfmu.flight.params import FlexibleParams
 _terms = eom.stage_terms
 
 #: integrators of :class:`FlexibleAirframe` (docs/flight-integrator.md)
-INTEGRATORS = ("lawson", "rk4")
-#: longest substep [s] of the Lawson integrator (its accuracy is shown at 1 ms)
-LAWSON_MAX_STEP = 1e-3
+INTEGRATORS = ("etdrk4", "rk4")
+#: longest substep [s] of the exponential integrator (its accuracy is shown at 1 ms)
+EXP_MAX_STEP = 1e-3
 
 
 @lru_cache(maxsize=256)
@@ -165,22 +166,38 @@ def fastest_rates(p: FlexibleParams, beta: float = 0.0):
     return math.sqrt(p.K * lam), p.c * lam
 
 
-@lru_cache(maxsize=256)
-def hinge_propagators(p: FlexibleParams, beta: float, h: float):
-    """The linear hinge dynamics the Lawson integrator integrates exactly, and their flow.
-
-    About the level pose with both hinges at ``beta`` [rad], Eq. 3.45 restricted to the hinge
-    springs and dampers is linear in the state y = (q, q'):
-
-        q' = q',   q'' = -A (K beta + c beta'),   A = M(0, 0, 0, beta, beta)^-1 [:, 3:5]
-
-    (the hinge rows of A do not depend on x, z, phi: M rotates with phi). Its flow exp(L t) is
-    the identity plus t q' on the body coordinates, a 4x4 map Phi(t) of the hinge state
-    z = (beta1, beta2, beta1', beta2') and a 6x4 map G(t) from z into the body coordinates
-    (x, z, phi, vx, vz, omega). Returns (L's acceleration rows on z (5x4), (Phi, G) at t = h/2,
-    (Phi, G) at t = h), as nested tuples of floats."""
+def _phi_functions(A: np.ndarray, k: int):
+    """exp(A) and phi_1(A) .. phi_k(A) (phi_j(A) = sum_i A^i / (i + j)!) from one matrix
+    exponential of the augmented block matrix [[A, 1, 0..], [0, 0, 1, ..], ..]."""
     from scipy.linalg import expm
 
+    n = A.shape[0]
+    W = np.zeros(((k + 1) * n, (k + 1) * n))
+    W[:n, :n] = A
+    for j in range(k):
+        W[j * n:(j + 1) * n, (j + 1) * n:(j + 2) * n] = np.eye(n)
+    X = expm(W)
+    return [X[:n, j * n:(j + 1) * n] for j in range(k + 1)]
+
+
+@lru_cache(maxsize=256)
+def hinge_propagators(p: FlexibleParams, beta: float, h: float):
+    """The linear hinge dynamics the exponential integrator integrates exactly, and the
+    matrix functions of ETDRK4 for a step h [s].
+
+    About the level pose with both hinges at ``beta`` [rad], Eq. 3.45 restricted to the hinge
+    springs and dampers is linear in w = y - y* (y = (q, q'), y* the state with both hinges at
+    ``beta``):
+
+        w' = L w:   q' = q',   q'' = -A (K (beta_i - beta) + c beta_i'),   A = M(0, 0, 0, beta, beta)^-1 [:, 3:5]
+
+    (A's hinge rows do not depend on x, z, phi: M rotates with phi, M = T^T M(0) T). Returns
+    (L's acceleration rows on the hinge state (5x4), E/2 = exp(L h/2) and E = exp(L h) as
+    (Phi 4x4 on z = (beta1, beta2, beta1', beta2'), G 6x4 from z into the body coordinates
+    (x, z, phi, vx, vz, omega)), and the acceleration columns (10x5) of the four matrices that
+    multiply N in Cox and Matthews' ETDRK4: P = h/2 phi_1(L h/2), F1 = h (phi_1 - 3 phi_2 +
+    4 phi_3)(L h), F2 = 2 h (phi_2 - 2 phi_3)(L h), F3 = h (4 phi_3 - phi_2)(L h)), as nested
+    tuples of floats."""
     M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, beta, beta, *p.as_tuple()), dtype=float)
     A = np.linalg.inv(M)[:, 3:]
     L = np.zeros((10, 10))
@@ -189,12 +206,12 @@ def hinge_propagators(p: FlexibleParams, beta: float, h: float):
     L[5:, [8, 9]] = -p.c * A
     zi, bi = [3, 4, 8, 9], [0, 1, 2, 5, 6, 7]
     tup = lambda X: tuple(tuple(float(v) for v in row) for row in X)  # noqa: E731
-
-    def flow(t):
-        E = expm(L * t)
-        return tup(E[np.ix_(zi, zi)]), tup(E[np.ix_(bi, zi)])
-
-    return tup(L[5:][:, zi]), flow(0.5 * h), flow(h)
+    Eh, p1h = _phi_functions(L * (0.5 * h), 1)
+    E, p1, p2, p3 = _phi_functions(L * h, 3)
+    blocks = lambda X: (tup(X[np.ix_(zi, zi)]), tup(X[np.ix_(bi, zi)]))  # noqa: E731
+    cols = lambda X: tup(X[:, 5:])  # noqa: E731
+    return (tup(L[5:][:, zi]), blocks(Eh), blocks(E), cols(0.5 * h * p1h),
+            cols(h * (p1 - 3 * p2 + 4 * p3)), cols(2 * h * (p2 - 2 * p3)), cols(h * (4 * p3 - p2)))
 
 
 class FlexibleAirframe(Airframe):
@@ -203,7 +220,7 @@ class FlexibleAirframe(Airframe):
     def __init__(self, p: FlexibleParams = FlexibleParams(), x0=1.0, z0=1.0, phi0=0.0,
                  beta1_0: float | None = None, beta2_0: float | None = None,
                  vx0=0.0, vz0=0.0, omega0=0.0, h: float | None = None,
-                 integrator: str = "lawson"):
+                 integrator: str = "etdrk4"):
         """``beta*_0 = None`` starts at the hover deflection; ``h`` is the
         communication step used to size the substeps (set again by
         :meth:`set_step`); ``integrator`` one of :data:`INTEGRATORS` (module docstring)."""
@@ -232,7 +249,7 @@ class FlexibleAirframe(Airframe):
             if self.integrator == "rk4":
                 self.substeps = substeps_for(*self._rates, h)
             else:
-                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9))
+                self.substeps = max(1, math.ceil(h / EXP_MAX_STEP - 1e-9))
                 self._lin = hinge_propagators(self.p, self._beta_lin, h / self.substeps)
 
     def _terms_at(self, y):
@@ -253,7 +270,7 @@ class FlexibleAirframe(Airframe):
         y = self.state
         hs = h / self.substeps
         for _ in range(self.substeps):
-            y = self._lawson(y, float(f1), float(f2), hs)
+            y = self._etdrk4(y, float(f1), float(f2), hs)
         if not all(math.isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
@@ -261,61 +278,72 @@ class FlexibleAirframe(Airframe):
                 f"with {self.substeps} substeps")
         self.state = y
 
-    def _lawson(self, y, f1, f2, h):
-        """One step of Lawson's integrating-factor RK4 (y' = L y + N(y), L the linear hinge
-        dynamics of :func:`hinge_propagators`, exact; N the rest):
+    def _etdrk4(self, y, f1, f2, h):
+        """One step of Cox and Matthews' ETDRK4 on w' = L w + N(y) (w = y - y*, L the linear
+        hinge dynamics of :func:`hinge_propagators`, N = q'' - L w the rest, zero in the
+        position rows):
 
-            U2 = E/2 (y + h/2 k1),  U3 = E/2 y + h/2 k2,  U4 = E/2 (E/2 y + h k3),
-            y+ = E (y + h/6 k1) + E/2 (h/3 (k2 + k3)) + h/6 k4,   k_i = N(U_i),
+            a = E/2 w + P N(y),   b = E/2 w + P N(a),   c = E/2 a + P (2 N(b) - N(y)),
+            w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c).
 
-        with E = exp(L h). N's position rows are zero (q' is in L)."""
-        La, Fh, F = self._lin
+        Exact for the linear hinge dynamics under a constant N (the held thrusts at a fixed
+        pose); fourth order otherwise. L is taken at this step's pitch: its world x, z rows are
+        those of the level pose rotated by R(phi) (Eq. 3.33), as M(q) rotates."""
+        La, Fh, F, P, F1, F2, F3 = self._lin
         m, iI, pt, ext = self._m, self._iI, self._pt, self.ext_or_none()
-        # L is taken at this step's pitch: its world x, z rows are those of the level pose
-        # rotated by R(phi) (Eq. 3.33), which is what M(q) does (M = T(phi)^T M(0) T(phi))
+        bl = self._beta_lin
         cp, sp = math.cos(y[2]), math.sin(y[2])
 
         def N(u, T=None):
-            """(ax, az, alpha, beta1'', beta2'') of N at state u (q'' minus L's part)."""
+            """q'' minus L's part at state u (5 accelerations)."""
             a = _solve(T if T is not None else _terms(*u, *pt), m, iI, f1, f2, ext)
-            z0, z1, z2, z3 = u[3], u[4], u[8], u[9]
+            z0, z1, z2, z3 = u[3] - bl, u[4] - bl, u[8], u[9]
             lz = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in La]
             return [a[0] - (cp * lz[0] - sp * lz[1]), a[1] - (sp * lz[0] + cp * lz[1]),
                     a[2] - lz[2], a[3] - lz[3], a[4] - lz[4]]
 
-        def flow(P, t, b, z):
-            """exp(L t) applied to the state with body part b (6) and hinge part z (4)."""
-            Phi, G = P
-            z0, z1, z2, z3 = z
+        def flow(B, t, w):
+            """exp(L t) w (w in the state's order, hinge angles relative to beta_lin)."""
+            Phi, G = B
+            z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
             g = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in G]
             zn = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in Phi]
-            return ([b[0] + t * b[3] + cp * g[0] - sp * g[1], b[1] + t * b[4] + sp * g[0] + cp * g[1],
-                     b[2] + t * b[5] + g[2], b[3] + cp * g[3] - sp * g[4], b[4] + sp * g[3] + cp * g[4],
-                     b[5] + g[5]], zn)
+            return [w[0] + t * w[5] + cp * g[0] - sp * g[1], w[1] + t * w[6] + sp * g[0] + cp * g[1],
+                    w[2] + t * w[7] + g[2], zn[0], zn[1],
+                    w[5] + cp * g[3] - sp * g[4], w[6] + sp * g[3] + cp * g[4], w[7] + g[5], zn[2], zn[3]]
 
-        def state(b, z):
-            return [b[0], b[1], b[2], z[0], z[1], b[3], b[4], b[5], z[2], z[3]]
+        def app(C, n):
+            """C n for a matrix of acceleration columns C (10x5) in the level frame, rotated."""
+            n0, n1 = cp * n[0] + sp * n[1], cp * n[1] - sp * n[0]
+            n2, n3, n4 = n[2], n[3], n[4]
+            o = [r[0] * n0 + r[1] * n1 + r[2] * n2 + r[3] * n3 + r[4] * n4 for r in C]
+            o[0], o[1] = cp * o[0] - sp * o[1], sp * o[0] + cp * o[1]
+            o[5], o[6] = cp * o[5] - sp * o[6], sp * o[5] + cp * o[6]
+            return o
 
-        h2, h3, h6 = 0.5 * h, h / 3.0, h / 6.0
-        yb = [y[0], y[1], y[2], y[5], y[6], y[7]]
-        yz = [y[3], y[4], y[8], y[9]]
-        k1 = N(y, self._terms_at(y))
-        b, z = flow(Fh, h2, [yb[0], yb[1], yb[2], yb[3] + h2 * k1[0], yb[4] + h2 * k1[1],
-                             yb[5] + h2 * k1[2]], [yz[0], yz[1], yz[2] + h2 * k1[3], yz[3] + h2 * k1[4]])
-        k2 = N(state(b, z))
-        eb, ez = flow(Fh, h2, yb, yz)
-        k3 = N([eb[0], eb[1], eb[2], ez[0], ez[1], eb[3] + h2 * k2[0], eb[4] + h2 * k2[1],
-                eb[5] + h2 * k2[2], ez[2] + h2 * k2[3], ez[3] + h2 * k2[4]])
-        b, z = flow(Fh, h2, [eb[0], eb[1], eb[2], eb[3] + h * k3[0], eb[4] + h * k3[1],
-                             eb[5] + h * k3[2]], [ez[0], ez[1], ez[2] + h * k3[3], ez[3] + h * k3[4]])
-        k4 = N(state(b, z))
-        ba, za = flow(F, h, [yb[0], yb[1], yb[2], yb[3] + h6 * k1[0], yb[4] + h6 * k1[1],
-                             yb[5] + h6 * k1[2]], [yz[0], yz[1], yz[2] + h6 * k1[3], yz[3] + h6 * k1[4]])
-        s = [h3 * (k2[i] + k3[i]) for i in range(5)]
-        bb, zb = flow(Fh, h2, [0.0, 0.0, 0.0, s[0], s[1], s[2]], [0.0, 0.0, s[3], s[4]])
-        return [ba[0] + bb[0], ba[1] + bb[1], ba[2] + bb[2], za[0] + zb[0], za[1] + zb[1],
-                ba[3] + bb[3] + h6 * k4[0], ba[4] + bb[4] + h6 * k4[1], ba[5] + bb[5] + h6 * k4[2],
-                za[2] + zb[2] + h6 * k4[3], za[3] + zb[3] + h6 * k4[4]]
+        def add(u, v, shift=0.0):
+            r = [a + b for a, b in zip(u, v)]
+            r[3] += shift
+            r[4] += shift
+            return r
+
+        w = list(y)
+        w[3] -= bl
+        w[4] -= bl
+        h2 = 0.5 * h
+        nu = N(y, self._terms_at(y))
+        ew = flow(Fh, h2, w)
+        a = add(ew, app(P, nu))
+        na = N(add(a, (0.0,) * 10, bl))
+        nb = N(add(ew, app(P, na), bl))
+        c = add(flow(Fh, h2, a), app(P, [2.0 * x - v for x, v in zip(nb, nu)]), bl)
+        nc = N(c)
+        wn = flow(F, h, w)
+        for C, n in ((F1, nu), (F2, [x + v for x, v in zip(na, nb)]), (F3, nc)):
+            wn = add(wn, app(C, n))
+        wn[3] += bl
+        wn[4] += bl
+        return wn
 
     def derivatives(self, y, f1, f2):
         """y' (the reference RK4's right-hand side)."""
