@@ -1,8 +1,9 @@
 """FlexibleAirframe FMU: the 2D multirotor with elastic hinges (flexfmu.flight.flexible).
 
 Equations from the Lagrangian of thesis Eq. 3.40 (derived with sympy, see
-flexfmu/derive.py), hinge damping Eq. 3.44, RK4 with substeps sized for the
-hinge mode at the K and c set.
+flexfmu/derive.py), hinge damping Eq. 3.44, integrated by ETDRK4 with the linear
+hinge dynamics exact (parameter ``integrator``; "rk4": the reference RK4 with
+substeps sized for the hinge mode at the K and c set), docs/flight-integrator.md.
 """
 from flexfmu.fmu.flight import AirframeSlave
 from flexfmu.flight.flexible import FlexibleAirframe as Model
@@ -30,15 +31,18 @@ class FlexibleAirframe(AirframeSlave):
                   "(else at beta1_0, beta2_0)", True)
         self.port("beta1_0", "parameter", "rad", "initial hinge angle 1 if not start_at_hover", 0.0)
         self.port("beta2_0", "parameter", "rad", "initial hinge angle 2 if not start_at_hover", 0.0)
+        self.text("integrator", "etdrk4 (default: exponential RK4, the linear hinge dynamics exact, "
+                  "1 ms substeps) or rk4 (the reference: RK4, substeps sized for the fastest hinge mode)",
+                  "etdrk4")
         self.airframe_ports()
-        self.port("substeps", "local", "1", "RK4 substeps per communication step (set at the first step)", 0)
+        self.port("substeps", "local", "1", "integrator substeps per communication step (set at the first step)", 0)
 
     def make_model(self):
         p = FlexibleParams(self.m_b, self.J_b, self.m_a, self.J_a, self.l_h, self.l_a,
                            self.K, self.c, self.g)
         b1, b2 = (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
         return Model(p, x0=self.x0, z0=self.z0, phi0=self.phi0, beta1_0=b1, beta2_0=b2,
-                     vx0=self.vx0, vz0=self.vz0, omega0=self.omega0)
+                     vx0=self.vx0, vz0=self.vz0, omega0=self.omega0, integrator=self.integrator)
 
     def do_step(self, current_time, step_size):
         ok = super().do_step(current_time, step_size)

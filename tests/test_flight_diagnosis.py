@@ -471,8 +471,9 @@ def flex_flights(tmp_path_factory):
 def test_independent_flexible_simulator_agrees_with_flexible_airframe(flex_flights):
     """The independent simulator (Newton-Euler) and the project's FlexibleAirframe (sympy
     Lagrangian, Eq. 3.45) flown with the same thrusts from the same start: every output within
-    1e-4 of its noise level over 2 s (measured: 1e-6 at most, on acc_z and the voltages). Both
-    integrate with RK4 at steps of 0.2 ms or less, whose error is far below that, so a
+    1e-4 of its noise level over 2 s (measured: 1e-6 at most, on acc_z and the voltages). The
+    independent simulator integrates with RK4 at 0.2 ms, FlexibleAirframe with its exponential
+    integrator at 1 ms (docs/flight-integrator.md), both with errors far below that, so a
     difference in the equations (a sign, a missing Coriolis term, a wrong lever) would show
     orders of magnitude above it; 1e-4 noise levels is also far below what the diagnosis sees."""
     from flexfmu.flight.flexible import FlexibleAirframe

@@ -209,9 +209,55 @@ def hinge_propagators(p: FlexibleParams, beta: float, h: float):
     Eh, p1h = _phi_functions(L * (0.5 * h), 1)
     E, p1, p2, p3 = _phi_functions(L * h, 3)
     blocks = lambda X: (tup(X[np.ix_(zi, zi)]), tup(X[np.ix_(bi, zi)]))  # noqa: E731
-    cols = lambda X: tup(X[:, 5:])  # noqa: E731
+
+    def cols(X):
+        """(a_p, a_v, body rows (6x2), hinge rows (4x2)) of X's acceleration columns: a body
+        acceleration reaches only its own position (a_p) and rate (a_v), as L's body columns
+        hold only q' = q' (checked)."""
+        C = X[:, 5:]
+        ap, av = C[0, 0], C[5, 0]
+        body = np.zeros((10, 3))
+        body[[0, 1, 2], [0, 1, 2]] = ap
+        body[[5, 6, 7], [0, 1, 2]] = av
+        if not np.allclose(C[:, :3], body, rtol=1e-9, atol=1e-12 * max(abs(ap), abs(av), 1e-30)):
+            raise FlexError("hinge_propagators: body columns of a phi-function are not diagonal")
+        return float(ap), float(av), tup(C[np.ix_(bi, [3, 4])]), tup(C[np.ix_(zi, [3, 4])])
+
     return (tup(L[5:][:, zi]), blocks(Eh), blocks(E), cols(0.5 * h * p1h),
             cols(h * (p1 - 3 * p2 + 4 * p3)), cols(2 * h * (p2 - 2 * p3)), cols(h * (4 * p3 - p2)))
+
+
+def _flow(B, t, w, cp, sp):
+    """exp(L t) w (:func:`hinge_propagators`; w in the state's order, hinge angles relative to
+    the linearisation angle), L taken at pitch phi (cp, sp = cos, sin): G's world x, z rows
+    rotated by R(phi)."""
+    Phi, G = B
+    z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
+    g0, g1, g2, g3, g4, g5 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in G]
+    k0, k1, k2, k3 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in Phi]
+    return [w[0] + t * w[5] + cp * g0 - sp * g1, w[1] + t * w[6] + sp * g0 + cp * g1,
+            w[2] + t * w[7] + g2, k0, k1,
+            w[5] + cp * g3 - sp * g4, w[6] + sp * g3 + cp * g4, w[7] + g5, k2, k3]
+
+
+def _add_app(base, C, n, cp, sp):
+    """base + C n for the acceleration columns C of a phi-function (:func:`hinge_propagators`)
+    and accelerations n (5), L taken at pitch phi."""
+    ap, av, Cb, Ch = C
+    n0, n1, n2, n3, n4 = n
+    g0, g1, g2, g3, g4, g5 = [r[0] * n3 + r[1] * n4 for r in Cb]
+    k0, k1, k2, k3 = [r[0] * n3 + r[1] * n4 for r in Ch]
+    return [base[0] + ap * n0 + cp * g0 - sp * g1, base[1] + ap * n1 + sp * g0 + cp * g1,
+            base[2] + ap * n2 + g2, base[3] + k0, base[4] + k1,
+            base[5] + av * n0 + cp * g3 - sp * g4, base[6] + av * n1 + sp * g3 + cp * g4,
+            base[7] + av * n2 + g5, base[8] + k2, base[9] + k3]
+
+
+def _remainder(a, w, La, cp, sp):
+    """N = q'' - L w (5 accelerations) from q'' = ``a`` at the state w (relative form)."""
+    z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
+    l0, l1, l2, l3, l4 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in La]
+    return (a[0] - cp * l0 + sp * l1, a[1] - sp * l0 - cp * l1, a[2] - l2, a[3] - l3, a[4] - l4)
 
 
 class FlexibleAirframe(Airframe):
@@ -289,58 +335,27 @@ class FlexibleAirframe(Airframe):
         Exact for the linear hinge dynamics under a constant N (the held thrusts at a fixed
         pose); fourth order otherwise. L is taken at this step's pitch: its world x, z rows are
         those of the level pose rotated by R(phi) (Eq. 3.33), as M(q) rotates."""
-        La, Fh, F, P, F1, F2, F3 = self._lin
+        La, Eh, E, P, F1, F2, F3 = self._lin
         m, iI, pt, ext = self._m, self._iI, self._pt, self.ext_or_none()
         bl = self._beta_lin
         cp, sp = math.cos(y[2]), math.sin(y[2])
 
-        def N(u, T=None):
-            """q'' minus L's part at state u (5 accelerations)."""
-            a = _solve(T if T is not None else _terms(*u, *pt), m, iI, f1, f2, ext)
-            z0, z1, z2, z3 = u[3] - bl, u[4] - bl, u[8], u[9]
-            lz = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in La]
-            return [a[0] - (cp * lz[0] - sp * lz[1]), a[1] - (sp * lz[0] + cp * lz[1]),
-                    a[2] - lz[2], a[3] - lz[3], a[4] - lz[4]]
+        def N(w):
+            """N at the state of relative form w."""
+            T = _terms(w[0], w[1], w[2], w[3] + bl, w[4] + bl, w[5], w[6], w[7], w[8], w[9], *pt)
+            return _remainder(_solve(T, m, iI, f1, f2, ext), w, La, cp, sp)
 
-        def flow(B, t, w):
-            """exp(L t) w (w in the state's order, hinge angles relative to beta_lin)."""
-            Phi, G = B
-            z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
-            g = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in G]
-            zn = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in Phi]
-            return [w[0] + t * w[5] + cp * g[0] - sp * g[1], w[1] + t * w[6] + sp * g[0] + cp * g[1],
-                    w[2] + t * w[7] + g[2], zn[0], zn[1],
-                    w[5] + cp * g[3] - sp * g[4], w[6] + sp * g[3] + cp * g[4], w[7] + g[5], zn[2], zn[3]]
-
-        def app(C, n):
-            """C n for a matrix of acceleration columns C (10x5) in the level frame, rotated."""
-            n0, n1 = cp * n[0] + sp * n[1], cp * n[1] - sp * n[0]
-            n2, n3, n4 = n[2], n[3], n[4]
-            o = [r[0] * n0 + r[1] * n1 + r[2] * n2 + r[3] * n3 + r[4] * n4 for r in C]
-            o[0], o[1] = cp * o[0] - sp * o[1], sp * o[0] + cp * o[1]
-            o[5], o[6] = cp * o[5] - sp * o[6], sp * o[5] + cp * o[6]
-            return o
-
-        def add(u, v, shift=0.0):
-            r = [a + b for a, b in zip(u, v)]
-            r[3] += shift
-            r[4] += shift
-            return r
-
-        w = list(y)
-        w[3] -= bl
-        w[4] -= bl
+        w = [y[0], y[1], y[2], y[3] - bl, y[4] - bl, y[5], y[6], y[7], y[8], y[9]]
         h2 = 0.5 * h
-        nu = N(y, self._terms_at(y))
-        ew = flow(Fh, h2, w)
-        a = add(ew, app(P, nu))
-        na = N(add(a, (0.0,) * 10, bl))
-        nb = N(add(ew, app(P, na), bl))
-        c = add(flow(Fh, h2, a), app(P, [2.0 * x - v for x, v in zip(nb, nu)]), bl)
-        nc = N(c)
-        wn = flow(F, h, w)
-        for C, n in ((F1, nu), (F2, [x + v for x, v in zip(na, nb)]), (F3, nc)):
-            wn = add(wn, app(C, n))
+        nu = _remainder(_solve(self._terms_at(y), m, iI, f1, f2, ext), w, La, cp, sp)
+        ew = _flow(Eh, h2, w, cp, sp)
+        a = _add_app(ew, P, nu, cp, sp)
+        na = N(a)
+        nb = N(_add_app(ew, P, na, cp, sp))
+        nc = N(_add_app(_flow(Eh, h2, a, cp, sp), P, [2.0 * x - v for x, v in zip(nb, nu)], cp, sp))
+        wn = _add_app(_flow(E, h, w, cp, sp), F1, nu, cp, sp)
+        wn = _add_app(wn, F2, [x + v for x, v in zip(na, nb)], cp, sp)
+        wn = _add_app(wn, F3, nc, cp, sp)
         wn[3] += bl
         wn[4] += bl
         return wn
