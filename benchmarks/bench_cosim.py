@@ -19,7 +19,9 @@ issue are printed next to them):
     fmpy.ssp.simulate_ssp at the same step. Aim: the project's master fastest.
 (c) one FMU call through fmpy's ctypes API on the Rotors FMU: fmi2DoStep,
     fmi2GetReal (2 outputs), fmi2SetReal (2 inputs), in microseconds, next to
-    the library call it wraps.
+    the library call it wraps; and (a)'s co-simulation split per macro step into
+    each FMU's doStep, getReal and setReal and the master's own part (the step
+    loop less those calls and the timer's calibrated cost; ``split``).
 (d) a sweep (flexfmu.sweep.runner.run_sweep) of N points (16 x 2 s) of T3 as in
     the system file (with its sensors and readouts) on 1 and on 2 worker
     processes, end to end (spawning the workers included: each worker's first
@@ -231,6 +233,86 @@ def bench_calls(n_calls, fmu_dir):
             "setReal_2_us": us_set, "library_call_us": us_lib}
 
 
+def bench_step_split(stop, fmu_dir):
+    """Where a macro step of (a)'s co-simulation goes: the master run with its three FMI calls
+    per instance (``_Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
+    ``write`` = fmi2SetReal of all inputs) timed one by one; the master's own part is the step
+    loop's time less those calls and less the timer's own cost (calibrated on an empty call).
+    Per macro step, in microseconds."""
+    import collections
+
+    s = flight_core(stop)
+    one = flight_core(s.step)
+    inst = master._Instance
+    orig = {k: getattr(inst, k) for k in ("do_step", "read", "write")}
+    acc = collections.defaultdict(float)
+    cnt = collections.defaultdict(int)
+    clock = time.perf_counter
+
+    def timed(kind):
+        f = orig[kind]
+
+        def wrapper(self, *a):
+            t0 = clock()
+            out = f(self, *a)
+            acc[self.name, kind] += clock() - t0
+            cnt[self.name, kind] += 1
+            return out
+        return wrapper
+
+    def empty(self, *a):
+        return None
+    orig["_empty"] = empty
+    wrapped_empty = timed("_empty")
+    dummy = type("Dummy", (), {"name": "calibration"})()
+    n_cal = 20000
+    t0 = clock()
+    for _ in range(n_cal):
+        wrapped_empty(dummy)
+    per_timed_call = (clock() - t0) / n_cal            # a timed empty call, the timer included
+    t0 = clock()
+    for _ in range(n_cal):
+        empty(dummy)
+    per_plain_call = (clock() - t0) / n_cal
+    timer_cost = per_timed_call - per_plain_call         # what timing one call adds
+    try:
+        for k in ("do_step", "read", "write"):
+            setattr(inst, k, timed(k))
+        master.simulate(one, fmu_dir=fmu_dir)             # load and unzip once
+        acc.clear()
+        cnt.clear()
+        t0 = clock()
+        master.simulate(one, fmu_dir=fmu_dir)
+        t_setup = clock() - t0
+        acc_setup = dict(acc)
+        cnt_setup = dict(cnt)
+        acc.clear()
+        cnt.clear()
+        t0 = clock()
+        master.simulate(s, fmu_dir=fmu_dir)
+        t_run = clock() - t0
+    finally:
+        for k in ("do_step", "read", "write"):
+            setattr(inst, k, orig[k])
+    steps = int(round(stop / s.step))
+    # the stepping part: the run less a one-step run (load, initialise, first step)
+    calls = {k: acc[k] - acc_setup.get(k, 0.0) for k in acc}
+    ncalls = {k: cnt[k] - cnt_setup.get(k, 0) for k in cnt}
+    per = {f"{n}.{kind}": calls[n, kind] / (steps - 1) * 1e6 for (n, kind) in calls}
+    total_calls = sum(calls.values())
+    n_total = sum(ncalls.values())
+    loop = t_run - t_setup
+    own = loop - total_calls - n_total * timer_cost
+    return {"steps": steps, "step_us": loop / (steps - 1) * 1e6,
+            "fmi_calls_per_step": n_total / (steps - 1),
+            "per_step_us": per,
+            "doStep_us": sum(v for k, v in per.items() if k.endswith("do_step")),
+            "getReal_us": sum(v for k, v in per.items() if k.endswith("read")),
+            "setReal_us": sum(v for k, v in per.items() if k.endswith("write")),
+            "master_own_us": own / (steps - 1) * 1e6,
+            "timer_cost_us_per_call": timer_cost * 1e6}
+
+
 # -- (d) ------------------------------------------------------------------------------
 
 def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
@@ -289,6 +371,11 @@ def table(r: dict) -> str:
         ("(c) fmi2GetReal, 2 values", f"{c['getReal_2_us']:.1f} us", ""),
         ("(c) fmi2SetReal, 2 values", f"{c['setReal_2_us']:.1f} us", ""),
         ("(c) the library call it wraps", f"{c['library_call_us']:.1f} us", ""),
+        ("(c) (a)'s macro step: doStep / getReal / setReal, 4 FMUs",
+         f"{c['split']['doStep_us']:.0f} / {c['split']['getReal_us']:.0f} / {c['split']['setReal_us']:.0f} us",
+         f"of {c['split']['step_us']:.0f} us"),
+        ("(c) (a)'s macro step: the master's own part", f"{c['split']['master_own_us']:.1f} us",
+         f"{c['split']['fmi_calls_per_step']:.0f} FMI calls a step"),
         (f"(d) sweep {d['points']} points x {d['stop_s']:g} s, 1 worker", f"{d['workers1_s']:.2f} s", ""),
         ("(d) same, 2 workers", f"{d['workers2_s']:.2f} s", ""),
         ("(d) speedup 2 / 1 workers", f"{d['speedup_2_over_1']:.2f}x", "aim > 1.9x"),
@@ -333,6 +420,7 @@ def main(argv=None) -> int:
             r["b"] = bench_masters(stop, args.repeat, args.fmu_dir, tmp)
         if "c" in parts:
             r["c"] = bench_calls(2000 if q else 50000, args.fmu_dir)
+            r["c"]["split"] = bench_step_split(0.3 if q else 10.0, args.fmu_dir)
         if "d" in parts:
             r["d"] = bench_sweep(args.sweep_points or (2 if q else 16),
                                  args.sweep_stop or (0.05 if q else 2.0), args.fmu_dir, tmp)

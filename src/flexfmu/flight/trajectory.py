@@ -49,6 +49,8 @@ class Trajectory:
 
     def evaluate(self, t):
         """Return (x, z, vx, vz, ax, az) of the reference at time(s) t."""
+        if isinstance(t, float):
+            return self._evaluate_float(t)
         T = self.duration
         tau = (np.asarray(t, dtype=float) - self.t_start) / T
         inside = (tau > 0) & (tau < 1)
@@ -59,6 +61,31 @@ class Trajectory:
         return (self.x_start + dx * s, self.z_start + dz * s,
                 dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
 
+
+    def _evaluate_float(self, t: float):
+        """:meth:`evaluate` at one time, in floats: the same operations in the same order as
+        the array path (so the same values to the last bit), without numpy's per-call cost
+        (an FMU evaluates one time per step)."""
+        T = self.duration
+        tau = (t - self.t_start) / T
+        inside = 0.0 < tau < 1.0
+        tc = min(max(tau, 0.0), 1.0)
+        s = 0
+        for k, c in enumerate(_CF):
+            s = s + c * tc ** (5 + k)
+        if inside:
+            ds = dds = 0
+            for k, c in enumerate(_CF):
+                ds = ds + c * (5 + k) * tc ** (4 + k)
+                dds = dds + c * (5 + k) * (4 + k) * tc ** (3 + k)
+        else:
+            ds = dds = 0.0
+        dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
+        return (self.x_start + dx * s, self.z_start + dz * s,
+                dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
+
+
+_CF = tuple(float(c) for c in _C)
 
 #: the three trajectories of thesis 6.1, from the hover at (1, 1)
 SCENARIOS = {
