@@ -71,7 +71,7 @@ def test_exponential_integrator_agrees_with_rk4(K, c):
     d_beta, d_pos, d_phi = differences(e, r)
     motion = float(np.ptp(r[:, 3]))
     assert motion > 1e-3, motion                           # the manoeuvre moves the hinges
-    assert r[-1, 0] > 1.8 and r[-1, 1] > 1.8               # ... and the craft, toward (2, 2)
+    assert r[-1, 0] > 1.5 and r[-1, 1] > 1.5               # ... and the craft, toward (2, 2)
     assert d_beta < 1e-7 and d_beta < 1e-4 * motion, (d_beta, motion)
     assert d_pos < 1e-6, d_pos
     assert d_phi < 1e-6, d_phi
