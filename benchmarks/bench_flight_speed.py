@@ -54,10 +54,15 @@ def _tree(spec: str, tmp: Path) -> Path:
             sys.exit(f"bench_flight_speed: {spec!r} is neither a folder nor a commit of {HERE}: "
                      f"{archive.stderr.decode().strip()}")
         subprocess.run(["tar", "-x", "-C", str(dst)], input=archive.stdout, check=True)
-    for link, target in (("src/flexfmu/fmu/wrappers", "fmus"),
-                         ("src/flexfmu/cosim/systems", "orchestration/systems")):
-        if not (dst / link).exists():
-            (dst / link).symlink_to(dst / target, target_is_directory=True)
+    import tomllib
+    meta = tomllib.loads((dst / "pyproject.toml").read_text())
+    mapped = meta.get("tool", {}).get("setuptools", {}).get("package-dir", {})
+    for pkg, target in mapped.items():
+        if not pkg:
+            continue
+        link = dst / "src" / Path(*pkg.split("."))
+        if link.parent.is_dir() and not link.exists():
+            link.symlink_to(dst / target, target_is_directory=True)
     return dst
 
 
@@ -83,7 +88,8 @@ def part_a(tree: Path, tmp: Path) -> dict:
 def run_traj3(tree: Path, tmp: Path) -> dict:
     out = tmp / f"t3_{abs(hash(tree))}"
     shutil.rmtree(out, ignore_errors=True)
-    _run(tree, ["-m", "flexfmu", "run", "traj3", "--out", str(out)])
+    _run(tree, ["-c", "import sys; from flexfmu.cli import main; sys.exit(main(sys.argv[1:]))",
+                "run", "traj3", "--out", str(out)])
     return {"run_traj3_wall_time_s": float(json.loads((out / "summary.json").read_text())["wall_time_s"])}
 
 

@@ -97,17 +97,12 @@ def test_unknown_integrator_is_a_clear_error():
 
 
 if __name__ == "__main__":                                  # the docs page's table
-    import time
-    print("| K | c | ETDRK4 vs RK4: beta / x,z / phi | ETDRK4 vs fine | RK4 vs fine | hinge motion | substeps RK4 | time RK4 / ETDRK4 |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| K | c | ETDRK4 vs RK4: beta / x,z / phi | ETDRK4 vs fine RK4 | RK4 vs fine RK4 | hinge motion | RK4 substeps |")
+    print("|---|---|---|---|---|---|---|")
     for K, c in GRID:
-        t0 = time.perf_counter()
-        r = flight(K, c, "rk4")
-        t1 = time.perf_counter()
-        e = flight(K, c, "etdrk4")
-        t2 = time.perf_counter()
+        r, e = flight(K, c, "rk4"), flight(K, c, "etdrk4")
         fine = flight(K, c, "rk4", refine=8)
         sub = FlexibleAirframe(FlexibleParams(K=K, c=c), h=H, integrator="rk4").substeps
         fmt = lambda d: " / ".join(f"{v:.1e}" for v in d)  # noqa: E731
         print(f"| {K:g} | {c:g} | {fmt(differences(e, r))} | {fmt(differences(e, fine))} | "
-              f"{fmt(differences(r, fine))} | {np.ptp(r[:, 3]):.1e} | {sub} | {(t1 - t0) / (t2 - t1):.2f} |")
+              f"{fmt(differences(r, fine))} | {np.ptp(r[:, 3]):.1e} rad | {sub} |")
