@@ -195,9 +195,9 @@ def hinge_propagators(p: FlexibleParams, beta: float, h: float):
     (L's acceleration rows on the hinge state (5x4), E/2 = exp(L h/2) and E = exp(L h) as
     (Phi 4x4 on z = (beta1, beta2, beta1', beta2'), G 6x4 from z into the body coordinates
     (x, z, phi, vx, vz, omega)), and the acceleration columns (10x5) of the four matrices that
-    multiply N in Cox and Matthews' ETDRK4: P = h/2 phi_1(L h/2), F1 = h (phi_1 - 3 phi_2 +
-    4 phi_3)(L h), F2 = 2 h (phi_2 - 2 phi_3)(L h), F3 = h (4 phi_3 - phi_2)(L h)), as nested
-    tuples of floats."""
+    multiply N in Cox and Matthews' ETDRK4: P = h/2 phi_1(L h/2), and side by side (one pass)
+    F1 = h (phi_1 - 3 phi_2 + 4 phi_3)(L h), F2 = 2 h (phi_2 - 2 phi_3)(L h), F3 = h (4 phi_3 -
+    phi_2)(L h), as nested tuples of floats."""
     M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, beta, beta, *p.as_tuple()), dtype=float)
     A = np.linalg.inv(M)[:, 3:]
     L = np.zeros((10, 10))
@@ -223,8 +223,12 @@ def hinge_propagators(p: FlexibleParams, beta: float, h: float):
             raise FlexError("hinge_propagators: body columns of a phi-function are not diagonal")
         return float(ap), float(av), tup(C[np.ix_(bi, [3, 4])]), tup(C[np.ix_(zi, [3, 4])])
 
-    return (tup(L[5:][:, zi]), blocks(Eh), blocks(E), cols(0.5 * h * p1h),
-            cols(h * (p1 - 3 * p2 + 4 * p3)), cols(2 * h * (p2 - 2 * p3)), cols(h * (4 * p3 - p2)))
+    F = [cols(h * (p1 - 3 * p2 + 4 * p3)), cols(2 * h * (p2 - 2 * p3)), cols(h * (4 * p3 - p2))]
+    # the three of the final combination side by side: one pass over (N(y), N(a) + N(b), N(c))
+    F123 = (tuple(f[0] for f in F), tuple(f[1] for f in F),
+            tuple(sum((f[2][i] for f in F), ()) for i in range(6)),
+            tuple(sum((f[3][i] for f in F), ()) for i in range(4)))
+    return tup(L[5:][:, zi]), blocks(Eh), blocks(E), cols(0.5 * h * p1h), F123
 
 
 def _flow(B, t, w, cp, sp):
@@ -251,6 +255,27 @@ def _add_app(base, C, n, cp, sp):
             base[2] + ap * n2 + g2, base[3] + k0, base[4] + k1,
             base[5] + av * n0 + cp * g3 - sp * g4, base[6] + av * n1 + sp * g3 + cp * g4,
             base[7] + av * n2 + g5, base[8] + k2, base[9] + k3]
+
+
+def _add_app3(base, C, n1, n2, n3, cp, sp):
+    """base + C1 n1 + C2 n2 + C3 n3 for the side-by-side acceleration columns C of three
+    phi-functions (the last element of :func:`hinge_propagators`), L taken at pitch phi."""
+    (a1, a2, a3), (v1, v2, v3), Cb, Ch = C
+    x3, x4, y3, y4, u3, u4 = n1[3], n1[4], n2[3], n2[4], n3[3], n3[4]
+    g0, g1, g2, g3, g4, g5 = [r[0] * x3 + r[1] * x4 + r[2] * y3 + r[3] * y4 + r[4] * u3 + r[5] * u4
+                              for r in Cb]
+    k0, k1, k2, k3 = [r[0] * x3 + r[1] * x4 + r[2] * y3 + r[3] * y4 + r[4] * u3 + r[5] * u4
+                      for r in Ch]
+    b0 = a1 * n1[0] + a2 * n2[0] + a3 * n3[0]
+    b1 = a1 * n1[1] + a2 * n2[1] + a3 * n3[1]
+    b2 = a1 * n1[2] + a2 * n2[2] + a3 * n3[2]
+    c0 = v1 * n1[0] + v2 * n2[0] + v3 * n3[0]
+    c1 = v1 * n1[1] + v2 * n2[1] + v3 * n3[1]
+    c2 = v1 * n1[2] + v2 * n2[2] + v3 * n3[2]
+    return [base[0] + b0 + cp * g0 - sp * g1, base[1] + b1 + sp * g0 + cp * g1,
+            base[2] + b2 + g2, base[3] + k0, base[4] + k1,
+            base[5] + c0 + cp * g3 - sp * g4, base[6] + c1 + sp * g3 + cp * g4,
+            base[7] + c2 + g5, base[8] + k2, base[9] + k3]
 
 
 def _remainder(a, w, La, cp, sp):
@@ -317,7 +342,7 @@ class FlexibleAirframe(Airframe):
         hs = h / self.substeps
         for _ in range(self.substeps):
             y = self._etdrk4(y, float(f1), float(f2), hs)
-        if not all(math.isfinite(v) for v in y):
+        if not math.isfinite(sum(y)) and not all(math.isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
                 f"airframe state diverged (non-finite) during the step from t={t:g} s "
@@ -335,7 +360,7 @@ class FlexibleAirframe(Airframe):
         Exact for the linear hinge dynamics under a constant N (the held thrusts at a fixed
         pose); fourth order otherwise. L is taken at this step's pitch: its world x, z rows are
         those of the level pose rotated by R(phi) (Eq. 3.33), as M(q) rotates."""
-        La, Eh, E, P, F1, F2, F3 = self._lin
+        La, Eh, E, P, F123 = self._lin
         m, iI, pt, ext = self._m, self._iI, self._pt, self.ext_or_none()
         bl = self._beta_lin
         cp, sp = math.cos(y[2]), math.sin(y[2])
@@ -353,9 +378,7 @@ class FlexibleAirframe(Airframe):
         na = N(a)
         nb = N(_add_app(ew, P, na, cp, sp))
         nc = N(_add_app(_flow(Eh, h2, a, cp, sp), P, [2.0 * x - v for x, v in zip(nb, nu)], cp, sp))
-        wn = _add_app(_flow(E, h, w, cp, sp), F1, nu, cp, sp)
-        wn = _add_app(wn, F2, [x + v for x, v in zip(na, nb)], cp, sp)
-        wn = _add_app(wn, F3, nc, cp, sp)
+        wn = _add_app3(_flow(E, h, w, cp, sp), F123, nu, [x + v for x, v in zip(na, nb)], nc, cp, sp)
         wn[3] += bl
         wn[4] += bl
         return wn
