@@ -64,20 +64,19 @@ class Trajectory:
 
     def _evaluate_float(self, t: float):
         """:meth:`evaluate` at one time, in floats: the same operations in the same order as
-        the array path (so the same values to the last bit), without numpy's per-call cost
-        (an FMU evaluates one time per step)."""
+        the array path (so the same values to the last bit: the coefficients' products are
+        formed as there, the powers by pow, the sums left to right), without numpy's per-call
+        cost (an FMU evaluates one time per step)."""
         T = self.duration
         tau = (t - self.t_start) / T
-        inside = 0.0 < tau < 1.0
         tc = min(max(tau, 0.0), 1.0)
-        s = 0
-        for k, c in enumerate(_CF):
-            s = s + c * tc ** (5 + k)
-        if inside:
-            ds = dds = 0
-            for k, c in enumerate(_CF):
-                ds = ds + c * (5 + k) * tc ** (4 + k)
-                dds = dds + c * (5 + k) * (4 + k) * tc ** (3 + k)
+        a0, a1, a2, a3, a4 = _CS
+        s = a0 * tc ** 5 + a1 * tc ** 6 + a2 * tc ** 7 + a3 * tc ** 8 + a4 * tc ** 9
+        if 0.0 < tau < 1.0:
+            b0, b1, b2, b3, b4 = _CD
+            d0, d1, d2, d3, d4 = _CDD
+            ds = b0 * tc ** 4 + b1 * tc ** 5 + b2 * tc ** 6 + b3 * tc ** 7 + b4 * tc ** 8
+            dds = d0 * tc ** 3 + d1 * tc ** 4 + d2 * tc ** 5 + d3 * tc ** 6 + d4 * tc ** 7
         else:
             ds = dds = 0.0
         dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
@@ -85,7 +84,10 @@ class Trajectory:
                 dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
 
 
-_CF = tuple(float(c) for c in _C)
+#: the coefficients of s, ds/dtau, d2s/dtau2 as shape() forms them (c, c (5 + k), c (5 + k) (4 + k))
+_CS = tuple(float(c) for c in _C)
+_CD = tuple(float(c * (5 + k)) for k, c in enumerate(_C))
+_CDD = tuple(float(c * (5 + k) * (4 + k)) for k, c in enumerate(_C))
 
 #: the three trajectories of thesis 6.1, from the hover at (1, 1)
 SCENARIOS = {
