@@ -154,8 +154,7 @@ class AirframeSlave(FlexSlave):
 
     def _publish(self):
         self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
-        for k, v in self.model.outputs(self.f1, self.f2).items():
-            setattr(self, k, v)
+        vars(self).update(self.model.outputs(self.f1, self.f2))   # the ports are plain attributes
 
     def do_step(self, current_time, step_size):
         t = current_time
