@@ -67,11 +67,18 @@ def _tree(spec: str, tmp: Path) -> Path:
 
 
 def _run(tree: Path, args: list, timeout: float = 1800) -> tuple[float, str]:
+    """Run ``python ARGS`` in ``tree``; a process killed by a signal (an old side's occasional
+    crash in pythonfmu) is run once more and said on stderr."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
-    t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True,
-                       text=True, timeout=timeout)
-    wall = time.perf_counter() - t0
+    for attempt in range(2):
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True,
+                           text=True, timeout=timeout)
+        wall = time.perf_counter() - t0
+        if r.returncode >= 0:
+            break
+        print(f"bench_flight_speed: in {tree}: {' '.join(args)} died (signal {-r.returncode}: "
+              f"{r.stderr.strip().splitlines()[-1:]}); running it again", file=sys.stderr)
     if r.returncode != 0:
         sys.exit(f"bench_flight_speed: in {tree}: {' '.join(args)} failed "
                  f"(exit {r.returncode}): {r.stderr.strip().splitlines()[-1:]}")
