@@ -42,6 +42,8 @@ class FmuRunner:
         for k, v in (params or {}).items():
             if self.types[k] == "Boolean":
                 self.fmu.setBoolean([self.vr[k]], [bool(v)])
+            elif self.types[k] == "String":
+                self.fmu.setString([self.vr[k]], [str(v)])
             else:
                 self.fmu.setReal([self.vr[k]], [float(v)])
         self.fmu.exitInitializationMode()

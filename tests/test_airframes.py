@@ -177,9 +177,16 @@ def test_rigid_fmu_equals_library(runner):
     _fmu_vs_library(runner, "RigidAirframe", RigidAirframe(EQUIVALENT_RIGID), {})
 
 
-def test_flexible_fmu_equals_library(runner):
+@pytest.mark.parametrize("integrator", ["etdrk4", "rk4"])
+def test_flexible_fmu_equals_library(runner, integrator):
+    """The FMU delegates to the library with the integrator its String parameter names."""
     p = FlexibleParams(K=50.0, c=0.1)
-    _fmu_vs_library(runner, "FlexibleAirframe", FlexibleAirframe(p, h=1e-3), {"K": 50.0, "c": 0.1})
+    _fmu_vs_library(runner, "FlexibleAirframe", FlexibleAirframe(p, h=1e-3, integrator=integrator),
+                    {"K": 50.0, "c": 0.1, "integrator": integrator})
+    r = runner("FlexibleAirframe", {"K": 50.0, "c": 0.1, "integrator": integrator}, instance="sub")
+    r.step(1e-3)
+    want = {"etdrk4": 1, "rk4": FlexibleAirframe(p, h=1e-3, integrator="rk4").substeps}[integrator]
+    assert r.get("substeps") == [want] and want == (1 if integrator == "etdrk4" else 3)
 
 
 def test_rigid_moment_matches_stiff_flexible_moment():
