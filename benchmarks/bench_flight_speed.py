@@ -9,12 +9,15 @@ folder) or a folder holding a checkout; the new code is this checkout (its worki
 Every measurement runs
 in its own process with ``PYTHONPATH=<tree>/src`` and the tree as working folder, so each side
 imports its own flexfmu and builds its own FMUs (the FMU cache is keyed by the code's hash);
-the sides alternate (old, new, old, new, ...) ``--repeat`` times and the best time of each is
-kept, so a change of load on the machine hits both alike. It prints, per side and as the ratio
-new / old:
+the sides alternate (old, new, old, new, ...) ``--repeat`` times. It prints the best time of
+each side and their ratio new / old, and the median of the ratios paired within each round
+(both sides under the same load: the figure to quote on a shared machine):
 
-* (a) ``benchmarks/bench_cosim.py --only a``: T3 flexible, 4 FMUs, h = 1 ms, 10 s, on the
-  project's master (``cosim_s``) and the same models in one Python loop (``loop_s``);
+* (a) T3 flexible, 4 FMUs, h = 1 ms, 10 s, on the project's master (``cosim_s``) and the same
+  models in one Python loop (``loop_s``), each side running its own
+  ``benchmarks/bench_cosim.py`` (``flight_core``, ``monolithic``) in its own process; wall
+  clock and CPU time (``*_cpu_s``: it holds on a loaded machine, where the wall clock also
+  counts the waits for a core);
 * ``flexfmu run traj3`` (8 FMUs with the arm sensors): ``wall_time_s`` of its summary.json;
 * with ``--chapter6``: the whole-process time of ``orchestration/chapter6.py`` (once per side);
 * with ``--sweep``: part (d) of bench_cosim.py (16 points x 2 s, 1 and 2 workers) on the new
@@ -85,11 +88,33 @@ def _run(tree: Path, args: list, timeout: float = 1800) -> tuple[float, str]:
     return wall, r.stdout
 
 
+def child_a(tree: Path) -> None:
+    """In a side's process: its own ``benchmarks/bench_cosim.py`` (flight_core, monolithic, its
+    master and FMU builder) timed here, wall clock and CPU time of this process (the CPU time
+    holds on a loaded machine, where the wall clock also counts the waits for a core)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("side_bench", tree / "benchmarks" / "bench_cosim.py")
+    b = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(b)
+    fmu_dir = b.default_out() if hasattr(b, "default_out") else b.DEFAULT_OUT
+    b.build_all(fmu_dir)
+    s = b.flight_core(10.0)
+    b.master.simulate(b.flight_core(s.step), fmu_dir=fmu_dir)          # unzip and load once
+    out = {}
+    for name, fn in (("cosim", lambda: b.master.simulate(s, fmu_dir=fmu_dir)),
+                     ("loop", lambda: b.monolithic(s))):
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        out[f"{name}_s"] = time.perf_counter() - w0
+        out[f"{name}_cpu_s"] = time.process_time() - c0
+    print("CHILD " + json.dumps(out))
+
+
 def part_a(tree: Path, tmp: Path) -> dict:
-    out = tmp / f"a_{abs(hash(tree))}.json"
-    _run(tree, ["benchmarks/bench_cosim.py", "--only", "a", "--repeat", "1", "--json", str(out)])
-    a = json.loads(out.read_text())["a"]
-    return {"cosim_s": a["cosim_s"], "loop_s": a["loop_s"]}
+    _, stdout = _run(tree, [str(Path(__file__).resolve()), "--child-a", str(tree)])
+    line = [x for x in stdout.splitlines() if x.startswith("CHILD ")][-1]
+    return json.loads(line[6:])
 
 
 def run_traj3(tree: Path, tmp: Path) -> dict:
@@ -120,7 +145,11 @@ def main(argv=None) -> int:
     ap.add_argument("--chapter6", action="store_true", help="also time orchestration/chapter6.py")
     ap.add_argument("--sweep", action="store_true", help="also run bench_cosim.py part (d), new side")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    ap.add_argument("--child-a", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child_a:
+        child_a(args.child_a)
+        return 0
     olds = args.old or ["3839341"]
     tmp = Path(tempfile.mkdtemp(prefix="flexfmu_speed_"))
     print(f"load average at start: {os.getloadavg()}", flush=True)
@@ -130,17 +159,23 @@ def main(argv=None) -> int:
         for tree in sides.values():
             warm(tree)
         best: dict = {k: {} for k in sides}
+        rounds: list = []
         for r in range(args.repeat):
+            this: dict = {k: {} for k in sides}
             for name, tree in sides.items():
                 for fn in (part_a, run_traj3):
-                    for k, v in fn(tree, tmp).items():
-                        best[name][k] = min(v, best[name].get(k, float("inf")))
-            print(f"round {r + 1}/{args.repeat}: " + json.dumps(best), flush=True)
+                    this[name].update(fn(tree, tmp))
+            for name, v in this.items():
+                for k, x in v.items():
+                    best[name][k] = min(x, best[name].get(k, float("inf")))
+            rounds.append(this)
+            print(f"round {r + 1}/{args.repeat} (load {os.getloadavg()[0]:.1f}): " + json.dumps(this), flush=True)
         if args.chapter6:
             for name, tree in sides.items():
                 best[name].update(chapter6(tree, tmp))
         for v in best.values():
             v["cosim_over_loop"] = v["cosim_s"] / v["loop_s"]
+            v["cosim_over_loop_cpu"] = v["cosim_cpu_s"] / v["loop_cpu_s"]
         sweep = None
         if args.sweep:
             out = tmp / "d.json"
@@ -158,6 +193,12 @@ def main(argv=None) -> int:
         lines.append(f"{k:<{w}}{row}")
     print("\n".join(lines))
     ratios = {f"new_over_{o}": {k: best["new"][k] / best[o][k] for k in keys} for o in olds}
+    # the same ratios paired within each round (both sides under the same load), their median
+    import statistics
+    paired = {f"new_over_{o}": {k: statistics.median(r["new"][k] / r[o][k] for r in rounds)
+                                for k in rounds[0]["new"]} for o in olds}
+    print("median of the per-round ratios (paired, same load): " + json.dumps(
+        {o: {k: round(v, 3) for k, v in d.items()} for o, d in paired.items()}))
     if sweep is not None:
         print(f"sweep {sweep['points']} points x {sweep['stop_s']:g} s: 1 worker {sweep['workers1_s']:.2f} s, "
               f"2 workers {sweep['workers2_s']:.2f} s, speedup {sweep['speedup_2_over_1']:.2f}x; mean point "
@@ -166,7 +207,8 @@ def main(argv=None) -> int:
     print("RATIOS " + json.dumps(ratios))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"best": best, "ratios": ratios, "sweep": sweep}, indent=1) + "\n")
+        args.json.write_text(json.dumps({"best": best, "ratios": ratios, "paired_ratios": paired,
+                                         "rounds": rounds, "sweep": sweep}, indent=1) + "\n")
     return 0
 
 
