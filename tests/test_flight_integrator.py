@@ -14,7 +14,6 @@ at 8 times its substeps).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
