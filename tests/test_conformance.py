@@ -54,7 +54,8 @@ BEFORE = Path(__file__).parent / "data" / "fmi2_model_descriptions_before.json"
 def test_model_variables_are_those_of_the_build_before_the_codec(fmus):
     """Declaring the parameter ports from the dataclass fields (flexfmu.fmu.codec) kept every
     FMU's variables: names, types, units, causality, variability, start values (as written in
-    the XML), descriptions and their order (the value references)."""
+    the XML), descriptions and their order (the value references); a port added since
+    (FlexibleAirframe's ``integrator``) comes after them, so no value reference moved."""
     before = json.loads(BEFORE.read_text())
     assert set(before) <= set(MODELS)              # FMUs added since are not in the snapshot
     changed = {}
@@ -63,9 +64,10 @@ def test_model_variables_are_those_of_the_build_before_the_codec(fmus):
         now = [{"name": v.name, "type": v.type, "unit": v.unit, "causality": v.causality,
                 "variability": v.variability, "start": v.start, "description": v.description}
                for v in md.modelVariables]
-        if now != before[name]["variables"]:
-            changed[name] = [(a, b) for a, b in zip(now, before[name]["variables"]) if a != b] or \
-                f"{len(now)} variables, were {len(before[name]['variables'])}"
+        was = before[name]["variables"]
+        if now[:len(was)] != was:                  # ports added since come after the old ones
+            changed[name] = [(a, b) for a, b in zip(now, was) if a != b] or \
+                f"{len(now)} variables, were {len(was)}"
     assert not changed, changed
 
 

@@ -49,6 +49,8 @@ class Trajectory:
 
     def evaluate(self, t):
         """Return (x, z, vx, vz, ax, az) of the reference at time(s) t."""
+        if isinstance(t, float):
+            return self._evaluate_float(t)
         T = self.duration
         tau = (np.asarray(t, dtype=float) - self.t_start) / T
         inside = (tau > 0) & (tau < 1)
@@ -59,6 +61,33 @@ class Trajectory:
         return (self.x_start + dx * s, self.z_start + dz * s,
                 dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
 
+
+    def _evaluate_float(self, t: float):
+        """:meth:`evaluate` at one time, in floats: the same operations in the same order as
+        the array path (so the same values to the last bit: the coefficients' products are
+        formed as there, the powers by pow, the sums left to right), without numpy's per-call
+        cost (an FMU evaluates one time per step)."""
+        T = self.duration
+        tau = (t - self.t_start) / T
+        tc = min(max(tau, 0.0), 1.0)
+        a0, a1, a2, a3, a4 = _CS
+        s = a0 * tc ** 5 + a1 * tc ** 6 + a2 * tc ** 7 + a3 * tc ** 8 + a4 * tc ** 9
+        if 0.0 < tau < 1.0:
+            b0, b1, b2, b3, b4 = _CD
+            d0, d1, d2, d3, d4 = _CDD
+            ds = b0 * tc ** 4 + b1 * tc ** 5 + b2 * tc ** 6 + b3 * tc ** 7 + b4 * tc ** 8
+            dds = d0 * tc ** 3 + d1 * tc ** 4 + d2 * tc ** 5 + d3 * tc ** 6 + d4 * tc ** 7
+        else:
+            ds = dds = 0.0
+        dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
+        return (self.x_start + dx * s, self.z_start + dz * s,
+                dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
+
+
+#: the coefficients of s, ds/dtau, d2s/dtau2 as shape() forms them (c, c (5 + k), c (5 + k) (4 + k))
+_CS = tuple(float(c) for c in _C)
+_CD = tuple(float(c * (5 + k)) for k, c in enumerate(_C))
+_CDD = tuple(float(c * (5 + k) * (4 + k)) for k, c in enumerate(_C))
 
 #: the three trajectories of thesis 6.1, from the hover at (1, 1)
 SCENARIOS = {

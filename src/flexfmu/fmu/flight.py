@@ -165,8 +165,7 @@ class AirframeSlave(FlexSlave):
 
     def _publish(self):
         self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
-        for k, v in self.model.outputs(self.f1, self.f2).items():
-            setattr(self, k, v)
+        vars(self).update(self.model.outputs(self.f1, self.f2))   # the ports are plain attributes
 
     def do_step(self, current_time, step_size):
         t = current_time
@@ -206,7 +205,8 @@ class RigidAirframeSlave(AirframeSlave):
 
 class FlexibleAirframeSlave(AirframeSlave):
     """FlexibleAirframe FMU (thesis 3.4.2, flexfmu.flight.flexible): FlexibleParams, the
-    initial hinge angles, and the RK4 substeps it chose as a local variable."""
+    initial hinge angles, the integrator (ETDRK4 or the reference RK4) and the substeps it chose
+    as a local variable."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -216,12 +216,17 @@ class FlexibleAirframeSlave(AirframeSlave):
         self.port("beta1_0", "parameter", "rad", "initial hinge angle 1 if not start_at_hover", 0.0)
         self.port("beta2_0", "parameter", "rad", "initial hinge angle 2 if not start_at_hover", 0.0)
         self.airframe_ports()
-        self.port("substeps", "local", "1", "RK4 substeps per communication step (set at the first step)", 0)
+        self.port("substeps", "local", "1", "integrator substeps per communication step (set at the first step)", 0)
+        # declared last, so the value references of the ports before it are those of earlier builds
+        self.text("integrator", "etdrk4 (default: exponential RK4, the linear hinge dynamics exact, "
+                  "1 ms substeps) or rk4 (the reference: RK4, substeps sized for the fastest hinge mode)",
+                  "etdrk4")
 
     def make_model(self):
         b1, b2 = (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
         return FlexibleModel(codec.read(self, FlexibleParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
-                             beta1_0=b1, beta2_0=b2, vx0=self.vx0, vz0=self.vz0, omega0=self.omega0)
+                             beta1_0=b1, beta2_0=b2, vx0=self.vx0, vz0=self.vz0, omega0=self.omega0,
+                             integrator=self.integrator)
 
     def do_step(self, current_time, step_size):
         ok = super().do_step(current_time, step_size)
