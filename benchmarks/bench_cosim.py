@@ -246,7 +246,7 @@ def bench_calls(n_calls, fmu_dir):
 
 def bench_step_split(stop, fmu_dir):
     """Where a macro step of (a)'s co-simulation goes: the master run with its three FMI calls
-    per instance (``_Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
+    per instance (``Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
     ``write`` = fmi2SetReal of all inputs) timed one by one; the master's own part is the step
     loop's time less those calls and less the timer's own cost (calibrated on an empty call).
     Per macro step, in microseconds."""
@@ -254,7 +254,7 @@ def bench_step_split(stop, fmu_dir):
 
     s = flight_core(stop)
     one = flight_core(s.step)
-    inst = master._Instance
+    inst = master.Instance
     orig = {k: getattr(inst, k) for k in ("do_step", "read", "write")}
     acc = collections.defaultdict(float)
     cnt = collections.defaultdict(int)

@@ -1,4 +1,4 @@
-"""Issue 18: the flight's speed, old code against this checkout in one run.
+"""The flight's speed, old code against this checkout in one run.
 
     .venv/bin/python benchmarks/bench_flight_speed.py                  # old = 3839341
     .venv/bin/python benchmarks/bench_flight_speed.py --old d715054 --old 3839341 --repeat 3

@@ -81,7 +81,7 @@ class Result:
         np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
 
 
-class _Instance:
+class Instance:
     """One FMU instance (FMI 2.0 or 3.0) with cached value references and ctypes buffers.
 
     ``values`` are the outputs its connections and the record see; a component with its
@@ -189,7 +189,7 @@ class _Instance:
         self.values = self.held
 
 
-def _fail(inst: _Instance, what: str, t: float, exc: Exception | None = None,
+def _fail(inst: Instance, what: str, t: float, exc: Exception | None = None,
           variable: str | None = None):
     """Raise a one-line SimulationError naming the instance, what failed and when,
     preferring the FMU's own message (flexfmu FMUs log "<instance>: <what> at t = ...")."""
@@ -224,7 +224,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     n_steps = int(round((system.stop - system.start) / h))
     recorder = Recorder(system, seq, n_steps // record_every + 1)
     interrupt.check()
-    started: list[_Instance] = []
+    started: list[Instance] = []
     with _running(started):                  # from here on a Ctrl-C never reaches an FMU's Python
         instantiate(system, seq, _callbacks(logs), started)
         initialise(seq, t0)
@@ -252,12 +252,12 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     return Result(recorder.columns(), system, _time.perf_counter() - wall0)
 
 
-def load(system: System, fmu_dir: Path | None, logs: dict) -> list[_Instance]:
+def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
     """Phase 1: the system's instances in execution order, each FMU read and checked,
     inputs wired to their sources; no FMU is instantiated yet."""
     order = system.execution_order()
     unzipped: dict[Path, tuple] = {}
-    insts: dict[str, _Instance] = {}
+    insts: dict[str, Instance] = {}
     for name, comp in system.components.items():
         try:
             path = _component_fmu(comp, fmu_dir, system.base).resolve()
@@ -267,7 +267,7 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[_Instance]:
             raise FlexError(f"{system.label}: components.{name}.fmu = {comp.fmu!r}: "
                             f"{exc}") from None
         md, d = unzipped[path]
-        insts[name] = _Instance(name, path, md, d, logs.setdefault(name, []),
+        insts[name] = Instance(name, path, md, d, logs.setdefault(name, []),
                                 every=system.component_every(name))
     # the whole system against the model descriptions, before any FMU is instantiated
     check_variables(system, {n: i.vars for n, i in insts.items()},
@@ -333,7 +333,7 @@ def _running(started: list):
         interrupt.check()
 
 
-def instantiate(system: System, seq: list[_Instance], callbacks, started: list) -> None:
+def instantiate(system: System, seq: list[Instance], callbacks, started: list) -> None:
     """Phase 2: instantiate each FMU, set up its experiment, enter initialisation mode and
     set the system's parameter values; ``started`` collects the instances to free."""
     t0 = system.start
@@ -370,12 +370,12 @@ def instantiate(system: System, seq: list[_Instance], callbacks, started: list) 
                 _fail(ins, f"setting parameter {k} = {v}", t0, exc, variable=k)
 
 
-def _inputs(seq: list[_Instance], ins: _Instance) -> list[float]:
+def _inputs(seq: list[Instance], ins: Instance) -> list[float]:
     """The values of ``ins``' inputs: the published outputs of their sources."""
     return [seq[i].values[j] for i, j in ins.in_src]
 
 
-def initialise(seq: list[_Instance], t0: float) -> None:
+def initialise(seq: list[Instance], t0: float) -> None:
     """Phase 3: leave initialisation in execution order (each component's inputs set from
     the sources initialised before it), then propagate the initialised outputs once more,
     so that a feedback loop starts from initialised values."""
@@ -395,7 +395,7 @@ def initialise(seq: list[_Instance], t0: float) -> None:
     _check_finite(seq, t0)
 
 
-def step(seq: list[_Instance], t: float, h: float, jacobi: bool) -> None:
+def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
     """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step."""
     if jacobi:
         inputs = [_inputs(seq, ins) for ins in seq]
@@ -418,7 +418,7 @@ def step(seq: list[_Instance], t: float, h: float, jacobi: bool) -> None:
             ins.read()
 
 
-def step_multirate(seq: list[_Instance], n: int, n_steps: int, t: float, h: float,
+def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float,
                    jacobi: bool) -> None:
     """Phase 4 with components at their own step: macro step ``n`` (of ``n_steps``).
 
@@ -463,7 +463,7 @@ def step_multirate(seq: list[_Instance], n: int, n_steps: int, t: float, h: floa
 class Recorder:
     """Phase 5: the recorded columns, sampled from the published outputs."""
 
-    def __init__(self, system: System, seq: list[_Instance], n_rows: int):
+    def __init__(self, system: System, seq: list[Instance], n_rows: int):
         idx = {ins.name: i for i, ins in enumerate(seq)}
         self.seq = seq
         self.names = list(system.record)
@@ -488,7 +488,7 @@ class Recorder:
         return cols
 
 
-def terminate(seq: list[_Instance], t_stop: float) -> None:
+def terminate(seq: list[Instance], t_stop: float) -> None:
     """Phase 6: terminate every instance (the run reached its stop time)."""
     for ins in seq:
         try:
@@ -497,7 +497,7 @@ def terminate(seq: list[_Instance], t_stop: float) -> None:
             _fail(ins, "terminate", t_stop, exc)
 
 
-def free(started: list[_Instance]) -> None:
+def free(started: list[Instance]) -> None:
     """Free every instantiated FMU (not those that failed: FMI allows no call after an
     error or fatal status but freeInstance)."""
     for ins in started:
