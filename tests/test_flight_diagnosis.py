@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 
+import independent_flight
+
 from flexfmu.analysis.recorded_flight import record_flight
 from flexfmu.diagnosis.flight import diagnose_flight
 from flexfmu.errors import FlexError
@@ -332,106 +334,10 @@ def test_independent_gust_flight_is_not_blamed_on_a_physical_cause(tmp_path):
 
 
 # ----------------------------------------------------------- an independent flexible generator
-def _flex_accelerations(y, f, K, p):
-    """q'' of the craft with two elastic hinges, by projected Newton-Euler (Kane's method), written
-    here apart from the project's sympy Lagrangian: q = (x, z, phi, beta1, beta2); a point body
-    (m_b, J_b) at (x, z); per arm i (side s = -1 for arm 1, +1 for arm 2) a rigid link from the
-    hinge at body (s l_h, 0) to the motor at r = (s (l_h + l_a cos beta), l_a sin beta) in body
-    axes, carrying m_a (and J_a about the motor) at its tip, its absolute rate phi' + s beta';
-    the thrust f_i at the motor along the arm's normal R(phi) (-s sin beta, cos beta); the hinge
-    a torsional spring K and damper c (generalised force -K beta - c beta' on beta). Per point
-    mass, its velocity Jacobian J_p and velocity-product acceleration a_b = J_p' q' give
-    (sum m J_p^T J_p + ...) q'' = sum J_p^T (F - m a_b) + hinge terms."""
-    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
-    cp, sp = math.cos(ph), math.sin(ph)
-    R = np.array([[cp, -sp], [sp, cp]])
-    Mm = np.zeros((5, 5))
-    Mm[0, 0] = Mm[1, 1] = p.m_b
-    Mm[2, 2] = p.J_b
-    Q = np.array([0.0, -p.m_b * p.g, 0.0, -K * b1 - p.c * bd1, -K * b2 - p.c * bd2])
-    for i, (s, b, bd) in enumerate(((-1.0, b1, bd1), (1.0, b2, bd2))):
-        cb, sb = math.cos(b), math.sin(b)
-        r = np.array([s * (p.l_h + p.l_a * cb), p.l_a * sb])       # motor in body axes
-        rb = np.array([-s * p.l_a * sb, p.l_a * cb])                # d r / d beta
-        rbb = np.array([-s * p.l_a * cb, -p.l_a * sb])
-        Jp = np.zeros((2, 5))
-        Jp[0, 0] = Jp[1, 1] = 1.0
-        Jp[:, 2] = R @ np.array([-r[1], r[0]])                       # d/dphi of R r
-        Jp[:, 3 + i] = R @ rb
-        jw = np.zeros(5)
-        jw[2], jw[3 + i] = 1.0, s
-        a_b = R @ (-r * om * om + 2.0 * om * bd * np.array([-rb[1], rb[0]]) + rbb * bd * bd)
-        n = R @ np.array([-s * sb, cb])                               # thrust direction
-        Mm += p.m_a * Jp.T @ Jp + p.J_a * np.outer(jw, jw)
-        Q += Jp.T @ (f[i] * n - np.array([0.0, p.m_a * p.g]) - p.m_a * a_b)
-    return np.linalg.solve(Mm, Q)
-
-
-def _gauge_sensitivity(m_cal=0.15):
-    """Arm voltage per hinge moment [V/(N m)]: the gauges' calibration, the project's bridge chain
-    (design 2, 5 V, gain 1) evaluated once at a hover-like moment (linear to 1e-5 over 0.1-0.2 N m)."""
-    from flexfmu.sensing import beam
-    from flexfmu.sensing.bridge import ReadoutParams, bridge_output
-    from flexfmu.sensing.gauge import gauge_resistance_change
-    d = beam.design("design2")
-    top, bottom = gauge_resistance_change(beam.moment_to_strain(np.array([m_cal]), d), d.GF)
-    return float(bridge_output(top, bottom, ReadoutParams(excitation=5.0, gain=1.0))[0]) / m_cal
-
-
-def _flex_flight(K, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0):
-    """A hover-and-move flight of the flexible craft of :func:`_flex_accelerations` with hinge
-    stiffness ``K``: PD position and attitude control (the rigid equivalent's m, J, L) at 1 kHz
-    plus a collective 5-30 Hz multisine of ``dither`` rms on both commands (faded in over
-    0.2 s), commands held over each step (RK4, ``sub`` substeps); the hinges start at rest under
-    the hover load. Outputs at t_i (the state there; accelerations with the thrust of the step
-    that ended at t_i): pose, gyro (phi'), the body centre's specific force in body axes, the
-    hinge moments K beta + c beta' and the clean voltages (sensitivity x moment). Returns a dict
-    of arrays (``f1``, ``f2``: the thrust held over [t_i, t_i+1])."""
-    from flexfmu.flight.params import FlexibleParams
-    p = FlexibleParams()
-    m = p.m_b + 2 * p.m_a
-    Jt = p.J_b + 2 * (p.J_a + p.m_a * (p.l_h + p.l_a) ** 2)
-    L = p.l_h + p.l_a
-    rng = np.random.default_rng(seed)
-    t = np.arange(0.0, T + dt / 2, dt)
-    freqs = np.geomspace(5.0, 30.0, 24)
-    ms = np.sum(np.sin(2 * np.pi * freqs[:, None] * t[None, :] + rng.uniform(0, 2 * np.pi, (24, 1))), axis=0)
-    ms = dither * ms / np.sqrt(np.mean(ms * ms)) * np.clip(t / 0.2, 0.0, 1.0)
-    x_ref = 1.0 + 0.1 * (1 - np.cos(np.pi * np.clip((t - 0.3) / 2.0, 0, 1)))
-    b0 = 0.0
-    for _ in range(50):                      # static hover: K b = l_a f - m_a g l_a cos b, 2 f cos b = m g
-        b0 = (p.l_a * m * p.g / (2 * math.cos(b0)) - p.m_a * p.g * p.l_a * math.cos(b0)) / K
-    y = np.array([1.0, 1.0, 0.0, b0, b0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    n = len(t)
-    st, acc, u, f = np.empty((n, 10)), np.empty((n, 5)), np.empty((n, 2)), np.empty((n, 2))
-    for i, tt in enumerate(t):
-        x, z, phi, vx, vz, om = y[0], y[1], y[2], y[5], y[6], y[7]
-        ax_d = 4.0 * (x_ref[i] - x) - 4.0 * vx
-        az_d = 4.0 * (1.0 - z) - 4.0 * vz + G
-        Td = m * math.hypot(ax_d, az_d)
-        tau = Jt * (144.0 * (math.atan2(-ax_d, az_d) - phi) - 24.0 * om)
-        u[i] = (Td / 2 - tau / (2 * L)) / CF + ms[i], (Td / 2 + tau / (2 * L)) / CF + ms[i]
-        f[i] = CF * u[i]
-        st[i] = y
-        acc[i] = _flex_accelerations(y, f[i - 1] if i else f[0], K, p)
-        h = dt / sub
-        for _ in range(sub):
-            k_1 = np.concatenate([y[5:], _flex_accelerations(y, f[i], K, p)])
-            y2 = y + 0.5 * h * k_1
-            k_2 = np.concatenate([y2[5:], _flex_accelerations(y2, f[i], K, p)])
-            y3 = y + 0.5 * h * k_2
-            k_3 = np.concatenate([y3[5:], _flex_accelerations(y3, f[i], K, p)])
-            y4 = y + h * k_3
-            k_4 = np.concatenate([y4[5:], _flex_accelerations(y4, f[i], K, p)])
-            y = y + h / 6 * (k_1 + 2 * k_2 + 2 * k_3 + k_4)
-    phi = st[:, 2]
-    cp, sp = np.cos(phi), np.sin(phi)
-    mom = K * st[:, 3:5] + p.c * st[:, 8:10]
-    sens = _gauge_sensitivity()
-    return {"t": t, "u1": u[:, 0], "u2": u[:, 1], "f1": f[:, 0], "f2": f[:, 1], "beta0": b0, "state": st,
-            "x": st[:, 0], "z": st[:, 1], "phi": phi, "gyro": st[:, 7],
-            "acc_x": cp * acc[:, 0] + sp * (acc[:, 1] + G), "acc_z": -sp * acc[:, 0] + cp * (acc[:, 1] + G),
-            "moment1": mom[:, 0], "moment2": mom[:, 1], "v1": sens * mom[:, 0], "v2": sens * mom[:, 1]}
+# (tests/independent_flight.py: Newton-Euler, its own controller; shared with the observer tests)
+_flex_accelerations = independent_flight.flex_accelerations
+_gauge_sensitivity = independent_flight.gauge_sensitivity
+_flex_flight = independent_flight.flex_flight
 
 
 FLEX_OUT = ("x", "z", "phi", "gyro", "acc_x", "acc_z", "v1", "v2")

@@ -378,6 +378,7 @@ _OBSERVER_PORTS = {
                   "an external load may change)"),
     "q_d_moment": ("N2.m2/s", "external body moment random-walk intensity (tuning: how fast an "
                    "external load may change)"),
+    "payload_tau": ("s", "time constant of the in-flight payload estimate (a payload is a slow state)"),
 }
 
 
@@ -388,7 +389,7 @@ class ThrustObserverSlave(StepperSlave):
     samples at t and outputs the prediction at t + h."""
 
     inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
-    outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
+    outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -406,6 +407,8 @@ class ThrustObserverSlave(StepperSlave):
         self.port("f2_hat", "output", "N", "estimated thrust of rotor 2 (right)")
         self.port("beta1_hat", "output", "rad", "estimated hinge angle of arm 1")
         self.port("beta2_hat", "output", "rad", "estimated hinge angle of arm 2")
+        self.port("payload_hat", "output", "kg", "mass on the body beyond m_b that the flight shows "
+                  "(regression of the external-load states on the specific force; 0 without them)")
         self.model = None
 
     def make_model(self):
@@ -413,7 +416,7 @@ class ThrustObserverSlave(StepperSlave):
                                                    disturbance=bool(self.disturbance)))
 
     def advance(self, t, dt):
-        return self.model.step(*self._in(), dt)
+        return (*self.model.step(*self._in(), dt), self.model.payload_hat)
 
 
 # ------------------------------------------------------------------ bench rigs

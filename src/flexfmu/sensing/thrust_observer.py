@@ -149,6 +149,8 @@ class ThrustObserverParams:
     #                                 how fast an external load may change; 0.5 N in 0.1 s, 0.5^2 / 0.1)
     q_d_moment: float = 0.06        # external moment random-walk intensity [N2 m2/s] (tuning: that load
     #                                 at the hinge distance, 0.077 N m in 0.1 s)
+    payload_tau: float = 2.0        # time constant of the in-flight payload estimate [s] (a payload is
+    #                                 a slow state: loaded on the ground, constant for seconds)
 
     def __post_init__(self):
         for f in fields(self):
@@ -218,7 +220,8 @@ class ThrustObserver:
 
     ``step(v1, v2, acc_x, acc_z, gyro, h)`` takes the measurements at t, updates and
     predicts to t + h; returns (f1_hat, f2_hat, beta1_hat, beta2_hat) at t + h.
-    ``mode_probability``: the transient mode's probability after the last update."""
+    ``mode_probability``: the transient mode's probability after the last update.
+    ``payload_hat`` [kg]: the mass on the body beyond ``m_b`` that the flight shows (below)."""
 
     def __init__(self, p: ThrustObserverParams = ThrustObserverParams()):
         self.p = p
@@ -248,10 +251,24 @@ class ThrustObserver:
         self.Ps = None                           # per mode: a priori covariance (set at the first step)
         self.mu = np.array([0.5, 0.5])           # mode probabilities (cruise, transient)
         self.x = np.zeros(n)                     # the combined deviation
+        self._pay = np.zeros(2)                  # low-passed -d . a and a . a (the payload regression)
 
     @property
     def mode_probability(self) -> float:
         return float(self.mu[1])
+
+    @property
+    def payload_hat(self) -> float:
+        """Payload [kg]: a point mass dm on the body centre that the filter's model (body mass
+        ``m_b``) does not have. Newton on the body, (m_b + dm)(a + g) = F, against the model's
+        m_b (a + g) = F + d, gives the external-load states d = -dm (a + g): minus the payload
+        times the specific force at the body centre, which the accelerometer reads. A payload is a
+        slow state, so dm is the regression of -d on the measured specific force (both body
+        axes) through first-order low-passes of time constant ``payload_tau``:
+        dm = <-(d_x a_x + d_z a_z)> / <a_x^2 + a_z^2>. It also holds a body-mass error (the same
+        thing) and mirrors a sensitivity error (the gauges then read a body load that the IMU
+        does not see); 0 without the external-load states."""
+        return float(self._pay[0] / self._pay[1]) if self._pay[1] > 0 else 0.0
 
     def _discretise(self, h: float) -> None:
         p, n = self.p, len(self.s0)
@@ -322,17 +339,24 @@ class ThrustObserver:
         self.mu = mu / mu.sum()
         self.xs, self.Ps = xs, Ps
         self.x = self.mu[0] * xs[0] + self.mu[1] * xs[1]
+        if n > 9:                                                   # the payload regression
+            a = y[3:5] + self.y0[3:5]                               # measured specific force (x, z)
+            w = 1.0 - math.exp(-h / p.payload_tau)
+            self._pay += w * (np.array([-(self.x[9] * a[0] + self.x[10] * a[1]), a @ a]) - self._pay)
         return self.estimate()
 
 
-def observe(v1, v2, acc_x, acc_z, gyro, h: float, p: ThrustObserverParams = ThrustObserverParams()):
+def observe(v1, v2, acc_x, acc_z, gyro, h: float, p: ThrustObserverParams = ThrustObserverParams(),
+            with_payload: bool = False):
     """The observer over a record on a uniform grid of step ``h`` [s]; the FMU's outputs at the
-    same grid (row k: the estimate at t_k from the samples up to t_(k-1); row 0: hover)."""
+    same grid (row k: the estimate at t_k from the samples up to t_(k-1); row 0: hover):
+    f1_hat, f2_hat, beta1_hat, beta2_hat and, ``with_payload``, payload_hat."""
     obs = ThrustObserver(p)
     cols = [np.asarray(c, dtype=float) for c in (v1, v2, acc_x, acc_z, gyro)]
     n = len(cols[0])
-    out = np.empty((n, 4))
-    out[0] = obs.estimate()
+    out = np.empty((n, 5))
+    out[0] = (*obs.estimate(), 0.0)
     for k in range(n - 1):
-        out[k + 1] = obs.step(*(c[k] for c in cols), h)
-    return out[:, 0], out[:, 1], out[:, 2], out[:, 3]
+        out[k + 1, :4] = obs.step(*(c[k] for c in cols), h)
+        out[k + 1, 4] = obs.payload_hat
+    return tuple(out[:, j] for j in range(5 if with_payload else 4))
