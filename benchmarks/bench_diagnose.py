@@ -11,7 +11,7 @@ baseline and extended co-simulation through the FMUs, plots and report. Each pha
     python benchmarks/bench_diagnose.py --pair     # hysteresis + creep: the pair search runs in full
 
 It also prints the time per record second and per sample: a long, fast record is decimated to
-the rig's bandwidth (``flexfmu.diagnosis.diagnose.decimate``), so the time follows the record's
+the rig's bandwidth (``flexfmu.diagnosis.bench.rule.decimate``), so the time follows the record's
 length, not the logger's rate.
 
 Pairs are considered in every run; they are fitted only when the best single cause leaves more
@@ -42,9 +42,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
-    from flexfmu.diagnosis import diagnose as D
+    from flexfmu.diagnosis.bench import rule as D
     from flexfmu.diagnosis import report
-    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
     from flexfmu.diagnosis.residuals import diagnostics
     from flexfmu.fmu.build import build_all
     from flexfmu.sensing import beam
@@ -71,8 +71,7 @@ def main(argv=None) -> int:
         m = d.measurement                        # decimated if the record is long and fast
         t2 = time.perf_counter()
         from flexfmu.diagnosis import replay
-        sb = replay.write_bench_system(Path(tmp) / "baseline.toml", m, d.grid, d.baseline_config, "b")
-        se = replay.write_bench_system(Path(tmp) / "extended.toml", m, d.grid, d.config, "e")
+        sb, se = D.write_systems(d, Path(tmp))
         fb = replay.run(sb, d.grid, "voltage")
         fe = replay.run(se, d.grid, "voltage")
         t3 = time.perf_counter()

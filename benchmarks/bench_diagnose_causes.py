@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(ROOT / "tests"))
     import independent_bench as ib
 
-    from flexfmu.diagnosis.diagnose import diagnose
+    from flexfmu.diagnosis.api import fit as diagnose
     from flexfmu.sensing.measurement import read
     groups = {"singles": SINGLES, "pairs": PAIRS, "unexplained": UNEXPLAINED}
     wanted = SINGLES + PAIRS + UNEXPLAINED

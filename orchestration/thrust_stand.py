@@ -132,7 +132,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from tqdm import tqdm
 
-    from flexfmu.diagnosis.diagnose import run_diagnosis
+    from flexfmu.diagnosis.api import run_diagnosis
     from flexfmu.errors import FlexError
     from flexfmu.sensing.measurement import read
 

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from flexfmu.diagnosis import diagnose as D
+from flexfmu.diagnosis.bench import rule as D
 from flexfmu.sensing.measurement import read, write_bench
 
 

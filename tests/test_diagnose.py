@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from hidden_effects import record
 
-from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
+from flexfmu.diagnosis.api import fit as diagnose
+from flexfmu.diagnosis.api import run_diagnosis
 from flexfmu.sensing.measurement import read
 
 #: relative tolerance of each fitted parameter against the truth (abs floor in the second slot)

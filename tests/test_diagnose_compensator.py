@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from flexfmu.diagnosis import compensator
-from flexfmu.diagnosis.diagnose import run_diagnosis
+from flexfmu.diagnosis.api import run_diagnosis
 from flexfmu.sensing import characterise, hysteresis, measurement
 
 FORMS = {   # the gauge's own hysteresis, on the bridge ratio x of span xs
@@ -77,8 +77,8 @@ def test_a_model_without_analytic_inverse_falls_back_to_an_nnls_fit(tmp_path):
     held-out part; a pair naming hysteresis gets a compensator too."""
     from types import SimpleNamespace
 
-    from flexfmu.diagnosis import replay
-    from flexfmu.diagnosis.candidates import Config
+    from flexfmu.diagnosis.bench import replay
+    from flexfmu.diagnosis.bench.candidates import Config
     csv, _ = ib.make_record(tmp_path, "fit", ["hysteresis"], seed=4, prof="sine", fs=100.0,
                             effects=[(FORMS["backlash"], {})])
     m = measurement.read(csv)

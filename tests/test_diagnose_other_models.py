@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from flexfmu.diagnosis.candidates import BenchChain, Config
-from flexfmu.diagnosis.diagnose import diagnose
+from flexfmu.diagnosis.bench.candidates import BenchChain, Config
+from flexfmu.diagnosis.api import fit as diagnose
 from flexfmu.sensing import beam
 from flexfmu.sensing import rig as bench
 from flexfmu.sensing.measurement import read, write_bench

@@ -15,7 +15,8 @@ import independent_bench as ib
 import numpy as np
 import pytest
 
-from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
+from flexfmu.diagnosis.api import fit as diagnose
+from flexfmu.diagnosis.api import run_diagnosis
 from flexfmu.sensing.measurement import read
 
 

@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 from independent_bench import backlash, first_order  # the generator's own effect models
 
-from flexfmu.diagnosis.candidates import BENCH_CAUSES
-from flexfmu.diagnosis.diagnose import run_diagnosis
+from flexfmu.diagnosis.bench.candidates import BENCH_CAUSES
+from flexfmu.diagnosis.api import run_diagnosis
 from flexfmu.sensing import beam
 from flexfmu.sensing.measurement import read
 
@@ -186,7 +186,7 @@ def test_gain_1_and_gain_50_get_the_same_diagnosis(tmp_path, fmu_dir, cause):
 
 
 def test_rig_readout_keys_are_taken_and_never_narrower_than_the_record(tmp_path):
-    from flexfmu.diagnosis import replay
+    from flexfmu.diagnosis.bench import replay
     csv = make_record(tmp_path, "gain", 50, 5)
     m = read(csv)
     r = replay.bench_readout(m, replay.bench_grid(m))
@@ -213,7 +213,7 @@ def test_rig_readout_keys_are_taken_and_never_narrower_than_the_record(tmp_path)
 
 
 def test_record_step():
-    from flexfmu.diagnosis.replay import record_step
+    from flexfmu.diagnosis.bench.replay import record_step
     rng = np.random.default_rng(3)
     y = 0.02 + 0.01 * rng.standard_normal(3000)
     text = lambda v: np.array(["%.9g" % x for x in v], float)    # noqa: E731 - the CSV's rounding

@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 from scipy.stats import wilcoxon
 
-from flexfmu.diagnosis.diagnose import diagnose, run_diagnosis
+from flexfmu.diagnosis.api import fit as diagnose
+from flexfmu.diagnosis.api import run_diagnosis
 from flexfmu.errors import FlexError
 from flexfmu.sensing.measurement import read
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import flexfmu
-from flexfmu.diagnosis import rotor_series
+from flexfmu.diagnosis.rotor import series as rotor_series
 
 CF = 12.5e-4
 

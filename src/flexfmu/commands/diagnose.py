@@ -6,7 +6,7 @@ candidate extensions on the first 70 % of the record (rotor: two rows in
 three), scores them on the rest, picks the cause with parsimony, runs the
 extended system through the FMUs and writes ``diagnosis.json``,
 ``baseline.csv``, ``extended.csv``, the two system files, the plots and
-``report.md`` into DIR (:mod:`flexfmu.diagnosis.diagnose`).
+``report.md`` into DIR (:mod:`flexfmu.diagnosis.api`, bench: :mod:`flexfmu.diagnosis.bench.rule`).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The hysteresis compensator a bench diagnosis identifies (issue 12.4, thesis 7.3.2).
 
-When :func:`flexfmu.diagnosis.diagnose.run_diagnosis` names ``hysteresis`` (alone or in a pair),
+When :func:`flexfmu.diagnosis.api.run_diagnosis` names ``hysteresis`` (alone or in a pair),
 :func:`write` puts into its output folder
 
 * ``compensator_parameters.json``: the HysteresisCompensator FMU's parameters
@@ -13,7 +13,7 @@ and ``diagnosis.json`` names both under ``"compensator"``.
 
 The forward model (one implementation: :mod:`flexfmu.sensing.hysteresis`)
 ----------------------------------------------------------------------------
-The ``hysteresis`` candidate (:mod:`flexfmu.diagnosis.candidates`) is the StrainSensorHysteresis:
+The ``hysteresis`` candidate (:mod:`flexfmu.diagnosis.bench.candidates`) is the StrainSensorHysteresis:
 the elastic strain ``eps0 = s_F F`` (``s_F = beam.strain_per_newton``, a static force at the motor)
 through the uniform Prandtl-Ishlinskii model ``hysteresis.uniform_model(fraction, span
 |strain_ref|, 8, shape)`` (unity branch gain), then the gauges at ``GF x branch_gain``, the bridge
@@ -59,7 +59,7 @@ def static_scale(d) -> float:
     and readout, no hysteresis, no offset) against a static force at the motor: the linearised
     sensitivity, as the observer's ``sensitivity`` is defined (the bridge's own slight
     curvature is the ``nonlinearity`` cause's, not the compensator's)."""
-    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
     m = d.measurement
     fields = {**d.readout.chain_fields(), "sample_rate": None}     # static: every point sampled
     F = np.linspace(0.0, 1e-3 * max(float(np.max(np.abs(m.u))), 1e-6), 9)   # the slope at zero load
@@ -76,7 +76,7 @@ def static_scale(d) -> float:
 def forward_model(d) -> tuple[hysteresis.PrandtlIshlinskii, float, str]:
     """(forward PI model force -> reading [N], ``scale_in`` [V/N], source) of a diagnosis that
     names hysteresis (module docstring)."""
-    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
     scale_in = static_scale(d)
     m = d.measurement
     s = d.config.sensor

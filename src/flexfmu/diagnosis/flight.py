@@ -18,7 +18,7 @@ cause                  parameters                 outputs that can show it
 =====================  =========================  =====================================
 
 A cause is fitted on the windows in the first 70 % of the flight and scored on the
-windows after it, with the bench's rule (:func:`flexfmu.diagnosis.diagnose._select`) on
+windows after it, with the bench's rule (:func:`flexfmu.diagnosis.selection.select`) on
 the mean over the outputs of the squared residual in units of each output's noise (so
 every output weighs by its information). Two causes are searched greedily (the best
 single, then the best second given it, kept only if significant on the held-out windows).
@@ -49,7 +49,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flexfmu.diagnosis import flight_model as fm
-from flexfmu.diagnosis.diagnose import FIT_FRACTION, _select, significance_threshold
+from flexfmu.diagnosis.selection import FIT_FRACTION, select, significance_threshold
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
 
@@ -285,7 +285,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         fits[c] = fit([c])
     mses = {c: mse(pr, held_m) for c, (_, pr) in fits.items()}
     n_params = {c: len(CANDIDATES[c][0]) for c in fits}
-    cause, conf, sigset, thr = _select(mse0_h, mses, n_params, 1.0, n_h)
+    cause, conf, sigset, thr = select(mse0_h, mses, n_params, 1.0, n_h)
     params, ext = {}, p0
     contributions = {}
     if cause != "none":
@@ -368,66 +368,9 @@ def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True, fmus: bool 
     for fn, pred in (("baseline.csv", d.baseline), ("extended.csv", d.extended)):
         np.savetxt(tmp / fn, np.column_stack([rec.t] + [pred[k] for k in names]), delimiter=",",
                    header=",".join(["time"] + names), comments="", fmt="%.12g")
-    pngs = []
-    if plots:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        units = __import__("flexfmu.sensing.flight_record", fromlist=["OUTPUTS"]).OUTPUTS
-        fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.2 * len(names)), sharex=True)
-        axes = np.atleast_1d(axes)
-        for ax, k in zip(axes, names):
-            ax.plot(rec.t, rec.outputs[k], color="0.6", lw=0.8, label="measured")
-            ax.plot(rec.t, d.baseline[k], color="tab:red", lw=0.9, label="baseline")
-            ax.plot(rec.t, d.extended[k], color="tab:blue", lw=0.9, ls="--", label="extended")
-            ax.set_ylabel(f"{k} [{units[k]}]")
-            ax.axvspan(result["heldout"][0], result["heldout"][1], color="0.9", zorder=-1)
-        axes[0].legend(loc="upper right", fontsize=8)
-        axes[0].set_title(f"{rec.name}: cause {d.cause} (held-out gain {result['gain']:.2f}; "
-                          f"grey: held out; windows of {d.window:g} s)")
-        axes[-1].set_xlabel("t [s]")
-        fig.tight_layout()
-        fig.savefig(tmp / "outputs.png", dpi=110)
-        plt.close(fig)
-        pngs.append("outputs.png")
-        fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.0 * len(names)), sharex=True)
-        axes = np.atleast_1d(axes)
-        for ax, k in zip(axes, names):
-            ax.plot(rec.t, (rec.outputs[k] - d.baseline[k]) / d.noise[k], color="tab:red", lw=0.6,
-                    label="measured - baseline")
-            ax.plot(rec.t, (rec.outputs[k] - d.extended[k]) / d.noise[k], color="tab:blue", lw=0.6,
-                    label="measured - extended")
-            ax.set_ylabel(f"{k} [noise]")
-        axes[0].legend(loc="upper right", fontsize=8)
-        axes[-1].set_xlabel("t [s]")
-        fig.tight_layout()
-        fig.savefig(tmp / "residuals.png", dpi=110)
-        plt.close(fig)
-        pngs.append("residuals.png")
-    lines = [f"# Flight diagnosis: {rec.name}", "",
-             f"**Cause: {d.cause}** (confidence {result['confidence']:.2f}); held-out gain "
-             f"{result['gain']:.3f} (rms residual in noise levels {result['baseline']['rmse']:.3g} -> "
-             f"{result['extended']['rmse']:.3g}).", "",
-             f"Fitted parameters: {json.dumps(result['parameters'])}", "",
-             f"Replay: windows of {d.window:g} s ({d.window_why}); {d.state_estimation}.", "",
-             "| output | baseline rmse | extended rmse | held-out gain | baseline miss beyond noise "
-             "[noise levels] | largest gain the noise allows | carried evidence |",
-             "|---|---|---|---|---|---|---|"]
-    for k in names:
-        b, e = result["baseline"]["outputs"][k]["rmse"], result["extended"]["outputs"][k]["rmse"]
-        ev = d.evidence.get(k, {}).get("carries_evidence", False)
-        room = result["gain_room_per_output"][k]
-        lines.append(f"| {k} | {b:.4g} | {e:.4g} | {result['gain_per_output'][k]:.3f} | "
-                     f"{room['miss_beyond_noise']:.3g} | {room['max_gain']:.3f} | {'yes' if ev else 'no'} |")
-    if d.not_identifiable:
-        lines += ["", "Not fitted (cannot be seen in this record):", ""]
-        lines += [f"- `{c}`: {w}" for c, w in d.not_identifiable.items()]
-    lines += ["", "| rank | cause | held-out score | significant |", "|---|---|---|---|"]
-    for i, r in enumerate(d.ranking):
-        lines.append(f"| {i} | {r['cause']} | {r['score']:.4f} | {r.get('significant', False)} |")
-    lines += [""] + [f"![{p}]({p})" for p in pngs] + [""]
-    (tmp / "report.md").write_text("\n".join(lines))
+    from flexfmu.diagnosis import report
+    pngs = report.plot_flight(d, result, tmp) if plots else []
+    report.write_flight_report(tmp / "report.md", d, result, pngs)
     (tmp / "diagnosis.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
 

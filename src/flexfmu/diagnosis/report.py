@@ -5,8 +5,11 @@
   outputs and the statistics of :func:`flexfmu.diagnosis.residuals.diagnostics`.
 * :func:`write_report` - ``report.md``: verdict, ranking, the table of
   diagnostic statistics with a one-line reading each, the plots.
+* :func:`plot_flight` and :func:`write_flight_report` - the same for a recorded flight
+  (outputs and residuals in noise levels; per-output gains).
 
-Pure functions on arrays and dicts; matplotlib with the Agg backend.
+The one report writer of every record kind (bench, rotor, flight); plots through
+:mod:`flexfmu.diagnosis.plotting`.
 """
 from __future__ import annotations
 
@@ -17,28 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.diagnosis import signals as R
+from flexfmu.diagnosis.plotting import pyplot, save
 
 _MAX_POINTS = 20000   # scatter plots are thinned to this many points
-
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(plt, fig, path: Path) -> Path:
-    # fixed margins instead of tight_layout: a layout pass costs as much as drawing the figure
-    for ax in fig.axes:
-        if ax.get_yscale() == "linear":
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 4))
-        if ax.get_xscale() == "linear":
-            ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 5))
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.12, top=0.91, wspace=0.3, hspace=0.25)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def _thin(n: int) -> np.ndarray:
@@ -67,7 +51,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ``residual_spectrum.png`` (residual spectrum, baseline and extended),
     and ``residual_creep.png`` when the record has plateaus after steps.
     """
-    plt = _pyplot()
+    plt = pyplot()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = np.asarray(t, float)
@@ -102,7 +86,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ax[1].legend(loc="best", fontsize=8)
     for a in ax:
         a.grid(True, alpha=0.3)
-    paths.append(_save(plt, fig, out_dir / "residual_time.png"))
+    paths.append(save(fig, out_dir / "residual_time.png"))
 
     # (b) loop: residual against input by direction
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -122,7 +106,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ax.set_ylabel(f"residual ({output_name})")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, markerscale=4)
-    paths.append(_save(plt, fig, out_dir / "residual_loop.png"))
+    paths.append(save(fig, out_dir / "residual_loop.png"))
 
     # (c) gain / curvature
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -139,7 +123,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ax.set_title("Residual against baseline output (gain, curvature)", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, markerscale=4)
-    paths.append(_save(plt, fig, out_dir / "residual_gain.png"))
+    paths.append(save(fig, out_dir / "residual_gain.png"))
 
     # (d) delay: cross-correlation with du/dt, phase against frequency
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
@@ -172,7 +156,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ax[1].set_ylabel("phase [deg]")
     ax[1].set_title("Phase of measured over baseline", fontsize=10)
     ax[1].grid(True, alpha=0.3)
-    paths.append(_save(plt, fig, out_dir / "residual_delay.png"))
+    paths.append(save(fig, out_dir / "residual_delay.png"))
 
     # (e) spectrum
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -192,7 +176,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
     ax.set_ylabel(f"PSD [({output_name})²/Hz]")
     ax.set_title("Residual spectrum", fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
-    paths.append(_save(plt, fig, out_dir / "residual_spectrum.png"))
+    paths.append(save(fig, out_dir / "residual_spectrum.png"))
 
     # (f) creep tails
     plats = _get(diag, "creep", "plateaus") or []
@@ -218,7 +202,7 @@ def plot_residuals(t, u, y, y0, y_ext, out_dir, input_name: str, output_name: st
         ax.set_title("Residual at constant input after steps (dashed: exponential fit" +
                      (f", median tau {tau:.2f} s)" if tau else ")"), fontsize=10)
         ax.grid(True, alpha=0.3)
-        paths.append(_save(plt, fig, out_dir / "residual_creep.png"))
+        paths.append(save(fig, out_dir / "residual_creep.png"))
     return paths
 
 
@@ -228,7 +212,7 @@ def plot_rotor_curve(speed, thrust, base, ext, heldout, out_dir, cause: str, exc
     """Thrust against speed: the measured points (scored ones marked, rows the data-quality checks
     excluded crossed out), the quadratic through the origin (baseline) and the extended curve, and
     the residuals of both (rotor setup)."""
-    plt = _pyplot()
+    plt = pyplot()
     n = np.asarray(speed, float) / (2 * np.pi)          # rev/s
     thrust = np.asarray(thrust, float)
     order = np.argsort(n)
@@ -263,7 +247,7 @@ def plot_rotor_curve(speed, thrust, base, ext, heldout, out_dir, cause: str, exc
     ax[1].legend(fontsize=8)
     ax[1].grid(alpha=0.3)
     fig.suptitle("Static thrust: quadratic through the origin vs the measured curve")
-    return _save(plt, fig, Path(out_dir) / "thrust_curve.png")
+    return save(fig, Path(out_dir) / "thrust_curve.png")
 
 
 def _fmt(x, unit: str = "", pct: bool = False) -> str:
@@ -504,3 +488,71 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
             L += [f"![{p.stem}]({rel})", "", captions.get(p.stem, p.stem), ""]
     path.write_text("\n".join(L), encoding="utf-8")
     return path
+
+
+def plot_flight(d, result: dict, out_dir) -> list[str]:
+    """``outputs.png`` (measured, baseline, extended; held-out span grey) and ``residuals.png``
+    (in noise levels) of a flight diagnosis ``d`` with its ``diagnosis.json`` ``result``;
+    returns the file names."""
+    plt = pyplot()
+    rec, names, tmp, pngs = d.record, list(d.record.outputs), Path(out_dir), []
+
+    units = __import__("flexfmu.sensing.flight_record", fromlist=["OUTPUTS"]).OUTPUTS
+    fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.2 * len(names)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, k in zip(axes, names):
+        ax.plot(rec.t, rec.outputs[k], color="0.6", lw=0.8, label="measured")
+        ax.plot(rec.t, d.baseline[k], color="tab:red", lw=0.9, label="baseline")
+        ax.plot(rec.t, d.extended[k], color="tab:blue", lw=0.9, ls="--", label="extended")
+        ax.set_ylabel(f"{k} [{units[k]}]")
+        ax.axvspan(result["heldout"][0], result["heldout"][1], color="0.9", zorder=-1)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"{rec.name}: cause {d.cause} (held-out gain {result['gain']:.2f}; "
+                      f"grey: held out; windows of {d.window:g} s)")
+    axes[-1].set_xlabel("t [s]")
+    save(fig, tmp / "outputs.png", tight=True)
+    pngs.append("outputs.png")
+    fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.0 * len(names)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, k in zip(axes, names):
+        ax.plot(rec.t, (rec.outputs[k] - d.baseline[k]) / d.noise[k], color="tab:red", lw=0.6,
+                label="measured - baseline")
+        ax.plot(rec.t, (rec.outputs[k] - d.extended[k]) / d.noise[k], color="tab:blue", lw=0.6,
+                label="measured - extended")
+        ax.set_ylabel(f"{k} [noise]")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    save(fig, tmp / "residuals.png", tight=True)
+    pngs.append("residuals.png")
+    return pngs
+
+
+def write_flight_report(path, d, result: dict, pngs: list) -> Path:
+    """``report.md`` of a flight diagnosis: verdict, per-output table, what was not fitted,
+    the ranking, the plots."""
+    import json
+    rec, names = d.record, list(d.record.outputs)
+    lines = [f"# Flight diagnosis: {rec.name}", "",
+             f"**Cause: {d.cause}** (confidence {result['confidence']:.2f}); held-out gain "
+             f"{result['gain']:.3f} (rms residual in noise levels {result['baseline']['rmse']:.3g} -> "
+             f"{result['extended']['rmse']:.3g}).", "",
+             f"Fitted parameters: {json.dumps(result['parameters'])}", "",
+             f"Replay: windows of {d.window:g} s ({d.window_why}); {d.state_estimation}.", "",
+             "| output | baseline rmse | extended rmse | held-out gain | baseline miss beyond noise "
+             "[noise levels] | largest gain the noise allows | carried evidence |",
+             "|---|---|---|---|---|---|---|"]
+    for k in names:
+        b, e = result["baseline"]["outputs"][k]["rmse"], result["extended"]["outputs"][k]["rmse"]
+        ev = d.evidence.get(k, {}).get("carries_evidence", False)
+        room = result["gain_room_per_output"][k]
+        lines.append(f"| {k} | {b:.4g} | {e:.4g} | {result['gain_per_output'][k]:.3f} | "
+                     f"{room['miss_beyond_noise']:.3g} | {room['max_gain']:.3f} | {'yes' if ev else 'no'} |")
+    if d.not_identifiable:
+        lines += ["", "Not fitted (cannot be seen in this record):", ""]
+        lines += [f"- `{c}`: {w}" for c, w in d.not_identifiable.items()]
+    lines += ["", "| rank | cause | held-out score | significant |", "|---|---|---|---|"]
+    for i, r in enumerate(d.ranking):
+        lines.append(f"| {i} | {r['cause']} | {r['score']:.4f} | {r.get('significant', False)} |")
+    lines += [""] + [f"![{p}]({p})" for p in pngs] + [""]
+    Path(path).write_text("\n".join(lines))
+    return Path(path)

@@ -15,7 +15,7 @@ columns that hold each signal, the sensor geometry and the readout:
   signal), ``voltage`` and ``current`` name auxiliary signals a thrust stand
   records; they are read as given (no unit conversion) into
   ``Measurement.aux`` for the data-quality checks
-  (:mod:`flexfmu.diagnosis.rotor_quality`).
+  (:mod:`flexfmu.diagnosis.rotor.quality`).
 
 Every problem is a :class:`flexfmu.errors.FlexError` with one line that names
 the file, the column or row (1-based data row, the header is row 0 of the
@@ -51,7 +51,7 @@ _SENSOR_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
 READOUT_EXTRA = ("r_top", "r_bottom", "r_pot")
 #: optional [readout] keys of the acquisition (spec): ADC range +- [V] at the ADC input, ADC bits,
 #: sample rate [Hz], noise rms [V] of the recorded voltage. Absent keys are taken from the record
-#: (:func:`flexfmu.diagnosis.replay.bench_readout`), never narrower than what the record shows.
+#: (:func:`flexfmu.diagnosis.bench.replay.bench_readout`), never narrower than what the record shows.
 ACQUISITION = ("adc_range", "adc_bits", "sample_rate", "noise_rms")
 
 

@@ -11,7 +11,7 @@ usable row out once, fits both models on the others and predicts it, so
 every usable row is scored (``heldout_rows``) by a model that did not see it.
 :func:`noise` is the curve's residual rms on the usable rows with the
 degrees of freedom taken off (n - 3), the level the selection's threshold
-(:func:`flexfmu.diagnosis.diagnose._select`) is measured in.
+(:func:`flexfmu.diagnosis.selection.select`) is measured in.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Candidate model extensions and their fit, on the vectorised form of the replay system.
 
 The replay system of a bench measurement is ``Playback -> ClampedArm ->
-StrainSensor -> Readout`` (:mod:`flexfmu.diagnosis.replay`). :class:`BenchChain`
+StrainSensor -> Readout`` (:mod:`flexfmu.diagnosis.bench.replay`). :class:`BenchChain`
 is the same chain called as library functions (``bench.ClampedArm.simulate``,
 ``strain_sensor.StrainSensor.simulate``, ``bridge.record``) on the master's
 grid, so a candidate fitted here runs unchanged through the FMUs: each
@@ -94,7 +94,7 @@ class BenchChain:
     ``t``: the master's grid (uniform, step h); ``force`` [N] on it. The
     readout is the replay readout: no noise (the baseline predicts the
     noiseless voltage), the record's acquisition otherwise (``adc_range``,
-    ``adc_bits``, ``sample_rate``: :func:`flexfmu.diagnosis.replay.bench_readout`;
+    ``adc_bits``, ``sample_rate``: :func:`flexfmu.diagnosis.bench.replay.bench_readout`;
     the defaults are the Readout's +-0.1 V range, every grid point sampled, no
     quantisation). The fit calls :meth:`voltage` with ``quantise=False``.
     """

@@ -12,7 +12,7 @@ speed the bench sets, and its output the thrust the stand reads.
   fitted on the first 70 % (tau_m by a bounded scalar search, c_f linear given tau_m).
 
 Both are scored on the last 30 % with the bench's significance rule
-(:func:`flexfmu.diagnosis.diagnose._select`), the noise being the robust second-difference
+(:func:`flexfmu.diagnosis.selection.select`), the noise being the robust second-difference
 estimate of the thrust (:func:`flexfmu.diagnosis.statistics.noise_rms`).
 """
 from __future__ import annotations
@@ -22,8 +22,10 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from flexfmu.diagnosis import replay
-from flexfmu.diagnosis.diagnose import FIT_FRACTION, Diagnosis, _ranking, _select
+from flexfmu.diagnosis.replay import Grid
+from flexfmu.diagnosis.result import Diagnosis
+from flexfmu.diagnosis.rotor.replay import RotorConfig
+from flexfmu.diagnosis.selection import FIT_FRACTION, ranking, select
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.flight.rotor_effects import RotorEffectsParams, simulate
 from flexfmu.flight.rotors import speed_to_command
@@ -75,14 +77,14 @@ def diagnose_rotor_series(m, progress=None) -> Diagnosis:
     sigma = max(noise_rms(m.y), 1e-5 * float(np.ptp(m.y)), 1e-12)
     mse0 = float(np.mean((m.y[held] - base[held]) ** 2))
     mses = {"rotor_lag": float(np.mean((m.y[held] - ext[held]) ** 2))}
-    cause, conf, sig, thr = _select(mse0, mses, {"rotor_lag": 2}, sigma ** 2, int(held.sum()))
+    cause, conf, sig, thr = select(mse0, mses, {"rotor_lag": 2}, sigma ** 2, int(held.sum()))
     if cause == "none" and mse0 > sigma ** 2 + thr:
         cause, conf = "unexplained", 0.5
     if progress:
         progress("rotor_lag", 1.0)
-    grid = replay.Grid(t - t[0], dt, True, t, hold=True)
-    base_cfg = replay.RotorConfig("Rotors", {"c_f": c0})
-    lag_cfg = replay.RotorConfig("RotorsLag", {"c_f": c1, "tau_m": tau})
+    grid = Grid(t - t[0], dt, True, t, hold=True)
+    base_cfg = RotorConfig("Rotors", {"c_f": c0})
+    lag_cfg = RotorConfig("RotorsLag", {"c_f": c1, "tau_m": tau})
     extras = {"record_kind": "time series (step response)",
               "baseline_parameters": {"c_f": c0},
               "significance_threshold_mse": thr,
@@ -90,7 +92,7 @@ def diagnose_rotor_series(m, progress=None) -> Diagnosis:
               "units": {"speed": "rad/s (command)", "thrust": "N", "tau_m": "s", "c_f": "N s2/rad2"}}
     return Diagnosis(m, cause, conf, {"tau_m": tau, "c_f": c1} if cause == "rotor_lag" else {},
                      base, ext if cause == "rotor_lag" else base, held,
-                     _ranking(mse0, mses, {"rotor_lag": 2}, sig, cause), sigma,
+                     ranking(mse0, mses, {"rotor_lag": 2}, sig, cause), sigma,
                      {"rotor_lag": lag_cfg}, lag_cfg if cause == "rotor_lag" else base_cfg,
                      base_cfg, grid, extras)
 

@@ -1,21 +1,19 @@
-"""What the simulation gets wrong about a measurement: diagnose, extend, measure the gain.
+"""The bench rule: what the simulation gets wrong about a bench record (thesis 5.2).
 
-:func:`diagnose` takes a :class:`flexfmu.sensing.measurement.Measurement` and
+:func:`diagnose_bench` takes a bench :class:`flexfmu.sensing.measurement.Measurement` and
 
 1. replays its input through the baseline model (vectorised form of the
-   replay system, :mod:`flexfmu.diagnosis.candidates`);
-2. fits every candidate extension on the **fitting part** (bench: the first
-   70 % of the record in time) and scores it on the **held-out part** (bench:
-   the last 30 %). Rotor: rows that are not a steady operating point are
-   found and left out (:mod:`flexfmu.diagnosis.rotor_quality`), and every
-   usable row is scored by leave-one-out (:mod:`flexfmu.diagnosis.rotor`);
+   replay system, :mod:`flexfmu.diagnosis.bench.candidates`);
+2. fits every candidate extension on the **fitting part** (the first
+   70 % of the record in time) and scores it on the **held-out part** (the
+   last 30 %);
 3. picks the cause with parsimony (below), and returns the result in the
    ``diagnosis.json`` form of ``shared/spec/measured-data.md``.
 
-:func:`run_diagnosis` adds the co-simulation: it writes the baseline and
-the extended system files, runs both through the fmpy master (the FMUs),
-and writes ``baseline.csv``, ``extended.csv``, ``diagnosis.json``, the
-plots and ``report.md``.
+:func:`flexfmu.diagnosis.api.run_diagnosis` adds the co-simulation: it writes the baseline
+and the extended system files (:func:`write_systems`), runs both through the fmpy master
+(the FMUs), and writes ``baseline.csv``, ``extended.csv``, ``diagnosis.json``, the plots and
+``report.md``.
 
 Selection (bench)
 -----------------
@@ -28,7 +26,7 @@ at least 1e-5 of the output span (a noiseless record still carries the
 replay's discretisation error, about 1e-7 of the span at a 1 ms step) and
 at least the rig's ``[readout] noise_rms`` where given. The replay's
 acquisition (ADC range and bits, sample rate) is the record's
-(:func:`flexfmu.diagnosis.replay.bench_readout`), so a record at any
+(:func:`flexfmu.diagnosis.bench.replay.bench_readout`), so a record at any
 excitation and gain gets the same cause and held-out gain.
 On the held-out part, with mean squared errors MSE_0 (baseline) and MSE_c
 (candidate c) over N_h samples:
@@ -53,40 +51,29 @@ largest improvement as a fraction of the significance threshold.
 
 Then (issue 10, docs/diagnosis.md): :func:`signatures` tells hysteresis from creep (holds
 relax or not, the loop's area against the rate, the harmonics of a one-tone loop); a second
-effect is searched greedily (:func:`flexfmu.diagnosis.candidates.fit_pair`, the best second
+effect is searched greedily (:func:`flexfmu.diagnosis.bench.candidates.fit_pair`, the best second
 given the first, counted only if significant on held-out data given it; cause ``a+b`` with
 ``contributions``); and a baseline that misses by more than noise with nothing removing half
 of the excess is ``unexplained`` (:func:`describe_residual`).
 
-Rotor: the baseline is the quadratic through the origin f = c_f |w| w with
-c_f fitted (Eq. 3.26, what the thesis simulated); ``thrust_curve`` is the
-measured-curve form of Eq. 5.7, f = p2 n^2 + p1 n + p0 (n in rev/s), also
-fitted by least squares. Rows with a speed reading ~0 while the thrust
-shows the motor spinning, and rows at the ESC's current limit (speed falls
-while the command rises), are listed in ``findings`` and excluded. Each of
-the N usable rows is predicted by both models fitted on the other N - 1
-(leave-one-out); MSE_0 and MSE_c are over those N predictions, and the
-same significance rule applies with N_h = N. The noise level is the
-curve's residual on the usable rows (N - 3 degrees of freedom). With fewer
-than 6 usable rows the cause is ``none`` (``none_reason``: too few points).
+The split, the threshold and the parsimony rule are :mod:`flexfmu.diagnosis.selection`'s,
+shared with the rotor and flight records.
 """
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 
 import numpy as np
 
-from flexfmu.diagnosis import candidates, replay, rotor, rotor_quality
-from flexfmu.diagnosis.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
+from flexfmu.diagnosis.bench import candidates, replay
+from flexfmu.diagnosis.bench.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
+from flexfmu.diagnosis.result import Diagnosis
+from flexfmu.diagnosis.selection import FIT_FRACTION, confidence, excess_gain, ranking, select
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
-from flexfmu.outdir import check_target, output_dir
-from flexfmu.sensing.measurement import Measurement, check_signals
+from flexfmu.sensing.measurement import Measurement
 
-FIT_FRACTION = 0.7
 SIGMA_FLOOR = 1e-5        # bench: smallest noise rms, as a fraction of the output span
 PAIR_SECONDS = 4          # bench: second candidates tried with each first (best single first)
 PAIR_FIRSTS = 2           # bench: firsts tried: the chosen single cause and the runner-up
@@ -146,104 +133,6 @@ def input_noise_response(m: Measurement, grid, chain: BenchChain, acq) -> dict:
     return out
 
 
-def _metrics(y, p, span) -> dict:
-    rmse = float(np.sqrt(np.mean((np.asarray(y) - np.asarray(p)) ** 2)))
-    return {"rmse": rmse, "nrmse": rmse / span if span > 0 else math.nan}
-
-
-@dataclass
-class Diagnosis:
-    """Result of :func:`diagnose` (``as_json()`` is the spec's diagnosis.json)."""
-
-    measurement: Measurement
-    cause: str
-    confidence: float
-    parameters: dict
-    baseline_pred: np.ndarray          # vectorised baseline on the record times
-    extended_pred: np.ndarray          # vectorised extended model on the record times
-    heldout_mask: np.ndarray           # on the record
-    ranking: list
-    noise: float
-    fits: dict = field(default_factory=dict)       # cause -> Fit / rotor fit
-    config: object = None              # Config (bench) or RotorConfig (rotor) of the extension
-    baseline_config: object = None
-    grid: replay.Grid | None = None
-    extras: dict = field(default_factory=dict)
-    readout: replay.ReplayReadout | None = None   # bench: the replay's acquisition
-    excluded: np.ndarray | None = None  # rotor: rows left out by the data-quality checks
-
-    def metrics(self, pred) -> dict:
-        y = self.measurement.y[self.heldout_mask]
-        if not y.size:
-            return {"rmse": math.nan, "nrmse": math.nan}
-        span = float(np.ptp(y)) if y.size else 0.0
-        return _metrics(y, np.asarray(pred)[self.heldout_mask], span)
-
-    def heldout_span(self) -> list:
-        t = self.measurement.t[self.heldout_mask]
-        return [float(t[0]), float(t[-1])] if t.size else []
-
-    def as_json(self) -> dict:
-        b = self.metrics(self.baseline_pred)
-        e = self.metrics(self.extended_pred)
-        gain = 1.0 - e["rmse"] / b["rmse"] if b["rmse"] > 0 else 0.0
-        out = {"cause": self.cause, "confidence": round(float(self.confidence), 4),
-               "parameters": {k: float(v) for k, v in self.parameters.items()},
-               "baseline": b, "extended": e, "gain": float(gain), "heldout": self.heldout_span(),
-               "ranking": self.ranking, "noise_rms": float(self.noise),
-               "setup": self.measurement.setup, "measurement": str(self.measurement.csv_path)}
-        if self.config is not None:
-            out["system_parameters"] = self.config.system_parameters()
-            if isinstance(self.config, Config):
-                out["sensor_fmu"] = self.config.sensor_fmu
-            else:
-                out["rotor_fmu"] = self.config.fmu
-        if self.measurement.setup == "rotor":
-            out["heldout_rows"] = [int(i) + 1 for i in np.flatnonzero(self.heldout_mask)]
-        out.update(self.extras)
-        return out
-
-
-def significance_threshold(sigma2: float, n_h: int) -> float:
-    """The least held-out mean-square improvement that counts (module docstring): noise power
-    sigma2 times max(0.1, 6 sqrt(2 / N_h)) for N_h scored samples."""
-    return sigma2 * max(0.1, 6.0 * math.sqrt(2.0 / max(n_h, 1)))
-
-
-def _select(mse0: float, mses: dict, n_params: dict, sigma2: float, n_h: int):
-    """The parsimony rule of the module docstring -> (cause, confidence, significant set)."""
-    thr = significance_threshold(sigma2, n_h)
-    sig = {c: m for c, m in mses.items() if mse0 - m > thr}
-    if not sig:
-        best_impr = max([mse0 - m for m in mses.values()] + [0.0])
-        return "none", float(np.clip(1.0 - 0.5 * best_impr / thr, 0.0, 1.0)), sig, thr
-    best = min(sig, key=sig.get)
-    tol = max(thr, 0.1 * (sig[best] - sigma2))
-    near = [c for c in sig if sig[c] <= sig[best] + tol]
-    chosen = min(near, key=lambda c: (n_params[c], sig[c]))
-    excess = max(mse0 - sigma2, 1e-300)
-    e_c = float(np.clip((mse0 - sig[chosen]) / excess, 0.0, 1.0))
-    others = [m for c, m in mses.items() if c != chosen and chosen not in NESTED.get(c, ())]
-    if others:
-        ex_c = max(sig[chosen] - sigma2, 0.0)
-        ex_o = max(min(others) - sigma2, 1e-300)
-        sep = float(np.clip(1.0 - ex_c / ex_o, 0.0, 1.0))
-    else:
-        sep = 1.0
-    return chosen, e_c * (0.5 + 0.5 * sep), sig, thr
-
-
-def _ranking(mse0, mses, n_params, sig, chosen):
-    rows = [{"cause": "none", "score": 0.0, "rmse": math.sqrt(mse0), "n_params": 0, "significant": False}]
-    for c, m in mses.items():
-        rows.append({"cause": c, "score": 1.0 - math.sqrt(m) / math.sqrt(mse0) if mse0 > 0 else 0.0,
-                     "rmse": math.sqrt(m), "n_params": n_params[c], "significant": c in sig})
-    rows.sort(key=lambda r: (r["cause"] != chosen, -r["score"]))
-    for r in rows:
-        r["score"] = round(float(r["score"]), 6)
-    return rows
-
-
 def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagnosis:
     grid = replay.bench_grid(m)
     replay.sensor_parameters(m.design)       # a supported sensor, or a clear error
@@ -281,7 +170,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     # the noise level: the estimator, unless a model leaves less on held-out data
     sigma2 = sigma ** 2
     n_h = int(held.sum())
-    cause, conf, sig, thr = _select(mse0, mses, n_params, sigma2, n_h)
+    cause, conf, sig, thr = select(mse0, mses, n_params, sigma2, n_h, NESTED)
     extras = {"significance_threshold_mse": thr, "readout": acq.as_json(),
               "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride}
     # item 2: what the holds and the rates say about hysteresis against creep
@@ -302,13 +191,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     pref = sigs["prefer"]
     if cause in banned:                      # the best of the others, by the same rule
         alt = {c: v for c, v in sig.items() if c not in banned}
-        cause = _select(mse0, alt, n_params, sigma2, n_h)[0] if alt else "none"
+        cause = select(mse0, alt, n_params, sigma2, n_h, NESTED)[0] if alt else "none"
     if (cause in ("hysteresis", "creep") and pref in sig and pref not in (cause, *banned)
             and not (sigs.get("source") == "holds"
                      and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
         cause = pref                         # the signature's choice between the two
     if cause != "none":
-        conf = _confidence(mse0, mses, cause, sigma2)
+        conf = confidence(mse0, mses, cause, sigma2, NESTED)
     # item 3: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
@@ -347,13 +236,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             # significant given its first, and better than the chosen single by as much
             ref = min(mses[c1], mses[cause])
             need = max(thr, PAIR_SHARE * (ref - sigma2))
-            if ref - best["mse"] > need and _excess_gain(best["mse"], ref, sigma2) >= PAIR_MIN_GAIN:
+            if ref - best["mse"] > need and excess_gain(best["mse"], ref, sigma2) >= PAIR_MIN_GAIN:
                 accepted.append(best)
         pair_rows.sort(key=lambda r: r["mse"])
         extras["pair_search"] = {"firsts": firsts, "fit_stride": fit_stride, "tried": [
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
-             "excess_gain_given_first": round(_excess_gain(r["mse"], mses[r["first"]], sigma2), 6)}
+             "excess_gain_given_first": round(excess_gain(r["mse"], mses[r["first"]], sigma2), 6)}
             for r in pair_rows]}
         if accepted:
             # near-equal accepted pairs: the fewest parameters (as within one first)
@@ -372,7 +261,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             cause = f"{a}+{b}"
             mse_final = mse12
             extras["contributions"] = {k: float(v) for k, v in contrib.items()}
-            conf = _confidence(mse0, mses, cause, sigma2)
+            conf = confidence(mse0, mses, cause, sigma2, NESTED)
     # item 4: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
     best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
@@ -381,9 +270,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
         cause, conf = "unexplained", float(np.clip(1.0 - (mse0 - best_any) / (UNEXPLAINED_SHARE * excess),
                                                       0.0, 1.0))
-    ranking = _ranking(mse0, {k: v for k, v in mses.items() if "+" not in k}, n_params, sig, cause)
+    rows_ranked = ranking(mse0, {k: v for k, v in mses.items() if "+" not in k}, n_params, sig, cause)
     for r in pair_rows:
-        ranking.append({"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
+        rows_ranked.append({"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
                         "rmse": math.sqrt(r["mse"]), "n_params": r["fit"].n_params,
                         "significant": r["cause"] == cause or "+".join(reversed(r["cause"].split("+"))) == cause})
     if cause in ("none", "unexplained"):
@@ -392,34 +281,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     extras["best_single"] = best_single
     extras["evaluations"] = chain.evaluations
-    return Diagnosis(m, cause, conf, params, base_rec, ext, held, ranking, sigma, fits, cfg, Config(), grid,
+    return Diagnosis(m, cause, conf, params, base_rec, ext, held, rows_ranked, sigma, fits, cfg, Config(), grid,
                      extras=extras, readout=acq)
-
-
-def _excess_gain(mse, ref, sigma2):
-    """Held-out gain on the error beyond noise: 1 - sqrt((MSE - sigma^2) / (MSE_ref - sigma^2)).
-
-    The rmse gain 1 - sqrt(MSE / MSE_ref) counts the noise, which no cause removes: a second
-    effect that takes a pair down to the noise gains 0.13 in rmse at 3e-3 of the span (a creep
-    of 2 noise rms per hold) but 0.8 on the error beyond noise. Equal to the rmse gain on a
-    noiseless record."""
-    ex_ref = ref - sigma2
-    if ex_ref <= 0:
-        return 0.0
-    return 1.0 - math.sqrt(max(mse - sigma2, 0.0) / ex_ref)
-
-
-def _confidence(mse0, mses, chosen, sigma2):
-    """E (0.5 + 0.5 S) of the module docstring for the cause ``chosen``."""
-    excess = max(mse0 - sigma2, 1e-300)
-    e_c = float(np.clip((mse0 - mses[chosen]) / excess, 0.0, 1.0))
-    parts = set(chosen.split("+"))
-    others = [m for c, m in mses.items() if c != chosen and not set(c.split("+")) <= parts
-              and not any(p in NESTED.get(c, ()) for p in parts) and chosen not in NESTED.get(c, ())]
-    if not others:
-        return e_c
-    sep = float(np.clip(1.0 - max(mses[chosen] - sigma2, 0.0) / max(min(others) - sigma2, 1e-300), 0.0, 1.0))
-    return e_c * (0.5 + 0.5 * sep)
 
 
 def signatures(t, u, r, sigma, diag) -> dict:
@@ -544,63 +407,6 @@ def describe_residual(t, u, r, sigma, diag) -> dict:
             "loop_area_frac": lp.get("loop_area_frac")}
 
 
-def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
-    """Rotor: data-quality checks, fits on the usable rows, leave-one-out scores (module docstring)."""
-    grid = replay.rotor_grid(m)
-    w, y = m.u, m.y
-    excluded, findings = rotor_quality.check(m)
-    rows = np.flatnonzero(~excluded)
-    fit_rows = rows if rows.size else np.arange(w.size)
-    # baseline: f = c_f |w| w through the origin; thrust_curve: f = p2 n^2 + p1 n + p0 (n in rev/s)
-    c_f = rotor.fit_quadratic(w, y, fit_rows)
-    base_cfg = replay.RotorConfig("Rotors", {"c_f": c_f})
-    base = replay.rotor_thrust(w, base_cfg)
-    p2, p1, p0 = rotor.fit_curve(w, y, fit_rows) if fit_rows.size >= rotor.N_CURVE else (0.0, 0.0, 0.0)
-    cfg = replay.RotorConfig("PropellerRotors", {"p2": p2, "p1": p1, "p0": p0, "idle_speed": 0.0})
-    ext = replay.rotor_thrust(w, cfg)
-    scored = np.zeros(w.size, bool)
-    span = float(np.ptp(y[fit_rows])) if fit_rows.size else 0.0
-    if rows.size >= rotor.MIN_ROWS:
-        scored[rows] = True
-        l0, l1 = rotor.loo(w, y, rows)
-        sigma = rotor.noise(w, y, rows, floor=1e-9 * max(span, 1e-300))
-        y_h = y[rows]
-        mse0 = float(np.mean((y_h - l0) ** 2))
-        mses = {"thrust_curve": float(np.mean((y_h - l1) ** 2))}
-        cause, conf, sig, thr = _select(mse0, mses, {"thrust_curve": rotor.N_CURVE}, sigma ** 2, int(rows.size))
-        reason = None
-        if cause == "none":
-            reason = ("curve no better on left-out points" if mses["thrust_curve"] >= mse0 else
-                      "curve better on left-out points by less than the noise explains")
-    else:                                   # too few usable points to score anything
-        l0 = l1 = y[rows]
-        sigma, mse0, mses, sig, thr = 0.0, 0.0, {"thrust_curve": 0.0}, {}, math.inf
-        cause, conf, reason = "none", 0.0, "too few points"
-    ranking = _ranking(mse0, mses, {"thrust_curve": rotor.N_CURVE}, sig, cause)
-    if progress:
-        progress("thrust_curve", 1.0)
-    params = {"p2": p2, "p1": p1, "p0": p0} if cause != "none" else {}
-    sp = max(float(np.ptp(y[scored])), 0.0) if scored.any() else 0.0
-    b_m = _metrics(y[scored], l0, sp) if scored.any() else {"rmse": math.nan, "nrmse": math.nan}
-    e_m = _metrics(y[scored], l1 if cause != "none" else l0, sp) if scored.any() else b_m
-    gain = 1.0 - e_m["rmse"] / b_m["rmse"] if scored.any() and b_m["rmse"] > 0 else 0.0
-    extras = {"significance_threshold_mse": thr, "baseline_parameters": {"c_f": c_f},
-              "units": {"speed": "rad/s (input converted from " + m.units.get("speed", "?") + ")",
-                        "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"},
-              # leave-one-out scores (vectorised library models; the FMU runs replay the full fits)
-              "baseline": b_m, "extended": e_m, "gain": float(gain),
-              "scoring": (f"leave-one-out over the {int(scored.sum())} usable operating points: each is "
-                          f"predicted by both models fitted on the others" if scored.any() else
-                          f"not scored: {rows.size} usable rows, needs {rotor.MIN_ROWS}"),
-              "findings": findings, "excluded_rows": [int(i) + 1 for i in np.flatnonzero(excluded)],
-              "usable_rows": int(rows.size)}
-    if reason:
-        extras["none_reason"] = reason
-    return Diagnosis(m, cause, conf, params, base, ext if cause != "none" else base, scored, ranking, sigma,
-                     {"thrust_curve": cfg}, cfg if cause != "none" else base_cfg, base_cfg, grid, extras,
-                     excluded=excluded)
-
-
 #: the bench rig's bandwidth: the clamped arm rings at 21.3 Hz and the readout samples at 50 Hz
 #: (1 kHz for impulses). A long record (more than DECIMATE_SAMPLES samples) sampled faster than
 #: 2 x DECIMATE_RATE is decimated (every k-th sample, as if the readout sampled slower) to about
@@ -630,93 +436,22 @@ def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
 
 
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
-    """Diagnose a measurement (vectorised models only; :func:`run_diagnosis` adds the FMU runs).
-
-    A long, fast bench record is decimated to the rig's bandwidth first (:func:`decimate`);
-    the returned diagnosis holds the measurement it used and says so in ``as_json()``."""
-    check_signals(m)                         # a dead sensor, no excitation, a unit mistake: one line
+    """A bench record: decimated to the rig's bandwidth if long and fast (:func:`decimate`),
+    then :func:`diagnose_bench`; the diagnosis holds the measurement it used and says so."""
     m, info = decimate(m)
     if info and progress:
         progress(f"decimated {info['samples_in_record']} -> {info['samples_used']} samples", 0.0)
-    if m.setup == "bench":
-        d = diagnose_bench(m, progress=progress)
-        if info:
-            d.extras["decimation"] = info
-        return d
-    if m.setup == "rotor":
-        return diagnose_rotor(m, progress=progress)
-    raise FlexError(f"{m.rig_path}: setup {m.setup!r} cannot be diagnosed")
+    d = diagnose_bench(m, progress=progress)
+    if info:
+        d.extras["decimation"] = info
+    return d
 
 
-def run_diagnosis(m: Measurement, out: Path, fmu_dir: Path | None = None, plots: bool = True,
-                  progress=None, diagnosis: Diagnosis | None = None) -> tuple[Diagnosis, dict]:
-    """Diagnose, run baseline and extended system through the FMUs, write everything into ``out``.
-
-    Nothing is written to ``out`` if anything fails (the files are made in a
-    temporary folder beside it and moved at the end).
-    """
-    check_target(Path(out))                  # refuse a bad --out before the long work
-    d = diagnosis if diagnosis is not None else diagnose(m, progress=progress)
-    m = d.measurement                        # decimated if the record was long and fast
-    with output_dir(out, "diagnose") as tmp:
-        name = m.output_name
-        if m.setup == "bench":
-            sb = replay.write_bench_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
-                                           f"Baseline model of {m.name}", readout=d.readout)
-            se = replay.write_bench_system(tmp / "extended.toml", m, d.grid, d.config,
-                                           f"Extended model of {m.name}: cause {d.cause}", readout=d.readout)
-        else:
-            sb = replay.write_rotor_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
-                                           f"Baseline model of {m.name} (quadratic through the origin)")
-            se = replay.write_rotor_system(tmp / "extended.toml", m, d.grid, d.config,
-                                           f"Extended model of {m.name}: cause {d.cause}")
-        def stage(label):
-            return (lambda f: progress(label, f)) if progress else None
-
-        fb = replay.run(sb, d.grid, name, fmu_dir, progress=stage("co-simulating the baseline"))
-        fe = replay.run(se, d.grid, name, fmu_dir, progress=stage("co-simulating the extension"))
-        for fn, v in (("baseline.csv", fb), ("extended.csv", fe)):
-            np.savetxt(tmp / fn, np.column_stack([m.t, v]), delimiter=",", header=f"time,{name}",
-                       comments="", fmt="%.12g")
-        # the co-simulation is the result; the vectorised fit must agree with it
-        scale = max(float(np.ptp(m.y)), 1e-300)
-        dev = max(float(np.max(np.abs(fb - d.baseline_pred))), float(np.max(np.abs(fe - d.extended_pred))))
-        d.baseline_pred, d.extended_pred = fb, fe
-        result = d.as_json()
-        result["fmu_vs_vectorised_max_relative"] = dev / scale
-        if plots:
-            from flexfmu.diagnosis import report
-            from flexfmu.diagnosis.residuals import diagnostics
-            diag = diagnostics(m.t, m.u, m.y, fb, noise_rms=d.noise, y_ext=fe)
-            result["diagnostics"] = _jsonable(diag)
-            units = {"force": "N", "voltage": "V", "speed": "rad/s", "thrust": "N"}
-            pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, tmp, f"{m.input_name} [{units[m.input_name]}]",
-                                         f"{name} [{units[name]}]", diag)
-            if m.setup == "rotor":
-                pngs.insert(0, report.plot_rotor_curve(m.u, m.y, fb, fe, d.heldout_mask, tmp, d.cause,
-                                                       excluded=d.excluded))
-            report.write_report(tmp / "report.md", result, diag, pngs, m.name)
-        if m.setup == "bench":               # issue 12.4: the hysteresis compensator, if named
-            from flexfmu.diagnosis import compensator
-            comp = compensator.write(d, tmp)
-            if comp:
-                result["compensator"] = comp
-        (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
-    return d, result
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
+def write_systems(d: Diagnosis, tmp):
+    """The baseline and extended system files of ``d`` in ``tmp`` -> (baseline, extended) paths."""
+    m = d.measurement
+    sb = replay.write_bench_system(tmp / "baseline.toml", m, d.grid, d.baseline_config,
+                                   f"Baseline model of {m.name}", readout=d.readout)
+    se = replay.write_bench_system(tmp / "extended.toml", m, d.grid, d.config,
+                                   f"Extended model of {m.name}: cause {d.cause}", readout=d.readout)
+    return sb, se
