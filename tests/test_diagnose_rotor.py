@@ -132,11 +132,19 @@ def test_outlier_rows_would_hide_the_curve_without_the_checks(tmp_path):
     assert j2["noise_rms"] > 1.5 * j["noise_rms"]
 
 
-def test_too_few_points_is_none_with_the_reason(tmp_path):
-    esc, rpm, gf, volt, cur, truth = synthetic(7, n_rows=8, zero_rows=(1, 2), limit_rows=2)
-    j = diagnose(read(write(tmp_path, "few", esc, rpm, gf, volt, cur))).as_json()
-    assert len(j["excluded_rows"]) == 4
-    assert j["cause"] == "none" and j["none_reason"] == "too few points" and j["heldout_rows"] == []
+@pytest.mark.parametrize("n_rows, zero_rows, limit_rows", [(8, (1, 2), 2), (4, (), 0)])
+def test_too_few_points_is_a_one_line_error_not_none(tmp_path, n_rows, zero_rows, limit_rows):
+    """4 usable operating points (8 rows less 4 excluded, or a file of 4): "cannot tell" is a
+    one-line error that says how many points are needed, and nothing is written."""
+    esc, rpm, gf, volt, cur, truth = synthetic(7, n_rows=n_rows, zero_rows=zero_rows, limit_rows=limit_rows)
+    m = read(write(tmp_path, "few", esc, rpm, gf, volt, cur))
+    with pytest.raises(FlexError) as e:
+        diagnose(m)
+    msg = str(e.value)
+    assert "\n" not in msg and "few.csv" in msg and "4 usable operating points" in msg and "at least 6" in msg
+    with pytest.raises(FlexError):
+        run_diagnosis(m, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
 
 
 # ------------------------------------------------------------------ vendored real files

@@ -10,7 +10,8 @@ models fitted on the other N - 1 (leave-one-out, :mod:`flexfmu.diagnosis.rotor.c
 MSE_0 and MSE_c are over those N predictions, and the shared rule
 (:func:`flexfmu.diagnosis.selection.select`) applies with N_h = N. The noise level is the
 curve's residual on the usable rows (N - 3 degrees of freedom). With fewer than
-``curve.MIN_ROWS`` usable rows the cause is ``none`` (``none_reason``: too few points).
+``curve.MIN_ROWS`` (6) usable rows nothing can be told: a one-line error names the file, the
+usable and excluded rows and the number needed (no ``none``, nothing written).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from flexfmu.diagnosis.result import Diagnosis, metrics
 from flexfmu.diagnosis.rotor import curve, quality
 from flexfmu.diagnosis.rotor.replay import RotorConfig, rotor_grid, rotor_thrust
 from flexfmu.diagnosis.selection import ranking, select
+from flexfmu.errors import FlexError
 from flexfmu.sensing.measurement import Measurement
 
 
@@ -41,38 +43,38 @@ def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
     ext = rotor_thrust(w, cfg)
     scored = np.zeros(w.size, bool)
     span = float(np.ptp(y[fit_rows])) if fit_rows.size else 0.0
-    if rows.size >= curve.MIN_ROWS:
-        scored[rows] = True
-        l0, l1 = curve.loo(w, y, rows)
-        sigma = curve.noise(w, y, rows, floor=1e-9 * max(span, 1e-300))
-        y_h = y[rows]
-        mse0 = float(np.mean((y_h - l0) ** 2))
-        mses = {"thrust_curve": float(np.mean((y_h - l1) ** 2))}
-        cause, conf, sig, thr = select(mse0, mses, {"thrust_curve": curve.N_CURVE}, sigma ** 2, int(rows.size))
-        reason = None
-        if cause == "none":
-            reason = ("curve no better on left-out points" if mses["thrust_curve"] >= mse0 else
-                      "curve better on left-out points by less than the noise explains")
-    else:                                   # too few usable points to score anything
-        l0 = l1 = y[rows]
-        sigma, mse0, mses, sig, thr = 0.0, 0.0, {"thrust_curve": 0.0}, {}, math.inf
-        cause, conf, reason = "none", 0.0, "too few points"
+    if rows.size < curve.MIN_ROWS:           # "cannot tell" is not "none": one line, nothing written
+        left = (f" ({int(excluded.sum())} more left out by the data-quality checks: rows "
+                f"{', '.join(str(int(i) + 1) for i in np.flatnonzero(excluded))})" if excluded.any() else "")
+        raise FlexError(f"{m.csv_path}: {rows.size} usable operating points{left}; the thrust-stand "
+                        f"diagnosis needs at least {curve.MIN_ROWS} (the {curve.N_CURVE}-parameter curve "
+                        f"fitted on all but one, each point left out once)")
+    scored[rows] = True
+    l0, l1 = curve.loo(w, y, rows)
+    sigma = curve.noise(w, y, rows, floor=1e-9 * max(span, 1e-300))
+    y_h = y[rows]
+    mse0 = float(np.mean((y_h - l0) ** 2))
+    mses = {"thrust_curve": float(np.mean((y_h - l1) ** 2))}
+    cause, conf, sig, thr = select(mse0, mses, {"thrust_curve": curve.N_CURVE}, sigma ** 2, int(rows.size))
+    reason = None
+    if cause == "none":
+        reason = ("curve no better on left-out points" if mses["thrust_curve"] >= mse0 else
+                  "curve better on left-out points by less than the noise explains")
     rows_ranked = ranking(mse0, mses, {"thrust_curve": curve.N_CURVE}, sig, cause)
     if progress:
         progress("thrust_curve", 1.0)
     params = {"p2": p2, "p1": p1, "p0": p0} if cause != "none" else {}
-    sp = max(float(np.ptp(y[scored])), 0.0) if scored.any() else 0.0
-    b_m = metrics(y[scored], l0, sp) if scored.any() else {"rmse": math.nan, "nrmse": math.nan}
-    e_m = metrics(y[scored], l1 if cause != "none" else l0, sp) if scored.any() else b_m
-    gain = 1.0 - e_m["rmse"] / b_m["rmse"] if scored.any() and b_m["rmse"] > 0 else 0.0
+    sp = max(float(np.ptp(y[scored])), 0.0)
+    b_m = metrics(y[scored], l0, sp)
+    e_m = metrics(y[scored], l1 if cause != "none" else l0, sp)
+    gain = 1.0 - e_m["rmse"] / b_m["rmse"] if b_m["rmse"] > 0 else 0.0
     extras = {"significance_threshold_mse": thr, "baseline_parameters": {"c_f": c_f},
               "units": {"speed": "rad/s (input converted from " + m.units.get("speed", "?") + ")",
                         "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"},
               # leave-one-out scores (vectorised library models; the FMU runs replay the full fits)
               "baseline": b_m, "extended": e_m, "gain": float(gain),
               "scoring": (f"leave-one-out over the {int(scored.sum())} usable operating points: each is "
-                          f"predicted by both models fitted on the others" if scored.any() else
-                          f"not scored: {rows.size} usable rows, needs {curve.MIN_ROWS}"),
+                          f"predicted by both models fitted on the others"),
               "findings": findings, "excluded_rows": [int(i) + 1 for i in np.flatnonzero(excluded)],
               "usable_rows": int(rows.size)}
     if reason:
