@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(ROOT / "tests"))
     import test_flight_diagnosis as tf
 
-    from flexfmu.diagnosis.flight import diagnose_flight
+    from flexfmu.diagnosis.flights.rule import diagnose_flight
     from flexfmu.sensing.flight_record import write_flight
     from flexfmu.sensing.records import read
 

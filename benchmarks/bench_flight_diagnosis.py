@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from flexfmu.analysis.recorded_flight import record_flight
-from flexfmu.diagnosis import flight as F
+from flexfmu.diagnosis.flights import rule as F
 from flexfmu.sensing.records import read
 
 

@@ -13,7 +13,7 @@ import pytest
 import independent_flight
 
 from flexfmu.analysis.recorded_flight import record_flight
-from flexfmu.diagnosis.flight import diagnose_flight
+from flexfmu.diagnosis.flights.rule import diagnose_flight
 from flexfmu.errors import FlexError
 from flexfmu.sensing.flight_record import write_flight
 from flexfmu.sensing.records import read

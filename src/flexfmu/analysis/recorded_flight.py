@@ -1,5 +1,5 @@
 """Flight records made by the co-simulation, with an effect hidden in the craft: the test
-data and worked examples of the flight diagnosis (:mod:`flexfmu.diagnosis.flight`).
+data and worked examples of the flight diagnosis (:mod:`flexfmu.diagnosis.flights.rule`).
 
 The controller flies a shipped scenario (T1-T3, or the hover with gusts ``hover_gust``) in closed loop; the rotors are the
 ``RotorsEffects`` FMU (thrust factors, lag, ground effect), an ``Imu`` sits at the body
@@ -94,7 +94,7 @@ def record_open_loop(out_dir, name: str, t, u1, u2, K: float | None = None, nois
                      seed: int = 0, voltages: bool = True, rotors: dict | None = None):
     """Fly recorded rotor commands open loop (PlaybackCommand x2 -> RotorsEffects ->
     FlexibleAirframe with hinge stiffness ``K`` -> Imu, StrainSensor -> Readout, the system of
-    :func:`flexfmu.diagnosis.flight_replay.write_system` without restarts), add the noise of
+    :func:`flexfmu.diagnosis.flights.replay.write_system` without restarts), add the noise of
     :func:`record_flight` (motion capture, the IMU datasheet's densities, the thesis' readout
     noise -104.8 dB of the 0.1 V range), and write ``out_dir/name.csv`` + ``.toml``. For
     commands a closed-loop flight gave, plus an excitation (:func:`multisine`): a
@@ -103,8 +103,8 @@ def record_open_loop(out_dir, name: str, t, u1, u2, K: float | None = None, nois
     from pathlib import Path
     from types import SimpleNamespace
 
-    from flexfmu.diagnosis.flight_model import FlightModelParams
-    from flexfmu.diagnosis.flight_replay import write_system
+    from flexfmu.diagnosis.flights.model import FlightModelParams
+    from flexfmu.diagnosis.flights.replay import write_system
     from flexfmu.flight.params import FlexibleParams, equivalent_rigid
     from flexfmu.sensing.bridge import ReadoutParams
     from flexfmu.sensing.imu import ImuParams

@@ -5,7 +5,7 @@ line and of Python scripts, and the one place that picks the diagnosis by the re
 * ``bench`` - :mod:`flexfmu.diagnosis.bench` (clamped-arm bench records, thesis 5.2);
 * ``rotor`` - :mod:`flexfmu.diagnosis.rotor.table` (static thrust-stand tables, 5.3);
 * ``rotor_series`` - :mod:`flexfmu.diagnosis.rotor.series` (rotor step responses);
-* ``flight`` - :mod:`flexfmu.diagnosis.flight` (recorded flights).
+* ``flight`` - :mod:`flexfmu.diagnosis.flights.rule` (recorded flights).
 
 All of them choose the cause with the shared rule of :mod:`flexfmu.diagnosis.selection` and
 write their report through :mod:`flexfmu.diagnosis.report`. :func:`run_diagnosis` is the
@@ -51,7 +51,7 @@ def _module(kind: str):
     if kind == "rotor_series":
         from flexfmu.diagnosis.rotor import series
         return series
-    from flexfmu.diagnosis import flight
+    from flexfmu.diagnosis.flights import rule as flight
     return flight
 
 
@@ -78,7 +78,7 @@ def diagnose(measurement, out: str | Path | None = None, rig: str | Path | None 
     fits run (nothing written) and the dict has the cause, gains and parameters."""
     m = measurement if not isinstance(measurement, (str, Path)) else read(measurement, rig)
     if kind_of(m) == "flight":
-        from flexfmu.diagnosis.flight import diagnose_flight, run_flight_diagnosis
+        from flexfmu.diagnosis.flights.rule import diagnose_flight, run_flight_diagnosis
         if out is None:
             return diagnose_flight(m, progress=progress).as_json()
         return run_flight_diagnosis(m, Path(out), plots=plots, progress=progress)

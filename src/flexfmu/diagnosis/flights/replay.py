@@ -1,5 +1,5 @@
 """The flight replay as a system file on the fmpy master (the FMU counterpart of
-:mod:`flexfmu.diagnosis.flight_model`).
+:mod:`flexfmu.diagnosis.flights.model`).
 
 ``PlaybackCommand`` (u1) and ``PlaybackCommand`` (u2) -> ``RotorsEffects`` -> ``RigidAirframe``
 -> ``Imu`` and, per arm, ``StrainSensor`` -> ``Readout``, on the record's own time grid. With
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.cosim import loader, master, system
-from flexfmu.diagnosis.flight_model import FlightModelParams, initial_hinge_angles
+from flexfmu.diagnosis.flights.model import FlightModelParams, initial_hinge_angles
 
 
 def _csv(path: Path, names, columns) -> None:

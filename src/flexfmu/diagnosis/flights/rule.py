@@ -1,6 +1,6 @@
 """Diagnosis of a recorded flight: what the flight model gets wrong, named, fixed, measured.
 
-The baseline is the replay of :mod:`flexfmu.diagnosis.flight_model` with the record's
+The baseline is the replay of :mod:`flexfmu.diagnosis.flights.model` with the record's
 airframe preset. Each candidate is that replay with a few parameters free:
 
 =====================  =========================  =====================================
@@ -25,14 +25,14 @@ single, then the best second given it, kept only if significant on the held-out 
 If the baseline misses by more than noise and nothing removes half of the excess, the
 cause is ``unexplained``. The IMU's biases are nuisance offsets of every model (their mean
 residual over the fit windows), and so are the windows' start states
-(:class:`flexfmu.diagnosis.flight_model.StartStateFit`: 6 per window, refined on the
+(:class:`flexfmu.diagnosis.flights.model.StartStateFit`: 6 per window, refined on the
 window's own samples, held-out windows included, while the cause's parameters stay those
 fitted on the first 70 %). Causes the record's outputs cannot show are not fitted
 (``not_identifiable``): ``sensor_gain`` without v1/v2; ``ground_effect`` without flight
 below 3 R_max; ``arm_stiffness`` without v1/v2, with a rigid preset, or when the flight does
 not excite the hinge modes: the gauges read the hinge moment K beta + c beta', whose
 quasi-static part does not depend on K, so K shows only through the modes
-(:mod:`flexfmu.diagnosis.flight_model`). The test: if halving or doubling K changes the
+(:mod:`flexfmu.diagnosis.flights.model`). The test: if halving or doubling K changes the
 held-out score (mean square over the outputs, noise units) by less than the significance
 threshold, K is not identifiable from this record, and the report gives both numbers.
 Unlike a sensor gain, which scales the whole voltage (its large static part included), a
@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from flexfmu.diagnosis import flight_model as fm
+from flexfmu.diagnosis.flights import model as fm
 from flexfmu.diagnosis.selection import FIT_FRACTION, select, significance_threshold
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
@@ -343,13 +343,13 @@ def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True, fmus: bool 
                   fmu_dir: Path | None = None) -> dict:
     """diagnosis.json, baseline.csv, extended.csv (every output column), the replay system
     files, report.md and plots. With ``fmus`` the CSVs come from the system files run on the
-    fmpy master (:mod:`flexfmu.diagnosis.flight_replay`), and ``fmu_vs_vectorised_max`` says
+    fmpy master (:mod:`flexfmu.diagnosis.flights.replay`), and ``fmu_vs_vectorised_max`` says
     how far they are from the vectorised replay the scores come from (in noise levels)."""
     rec = d.record
     result = d.as_json()
     names = list(rec.outputs)
     if fmus and d.replays:
-        from flexfmu.diagnosis import flight_replay
+        from flexfmu.diagnosis.flights import replay as flight_replay
         dev = 0.0
         for kind in ("baseline", "extended"):
             params, bias, x0 = d.replays[kind]
