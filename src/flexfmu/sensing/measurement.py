@@ -29,6 +29,7 @@ import csv
 import io
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,8 +102,64 @@ def _read_toml(path: Path) -> dict:
         raise FlexError(f"{path}: not UTF-8 text") from None
 
 
-def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of a CSV (BOM stripped, blank lines skipped, trailing commas kept as '')."""
+class _Rows(Sequence):
+    """The data rows of a CSV without quotes, kept as text: the numeric columns are parsed at once
+    in C (``np.loadtxt``, every named column in one pass), so a 1.6 M-row record is read in
+    seconds; the rows are split (csv rules, blank ones dropped) only if that parse fails, where
+    :func:`column` then looks for the row to name."""
+
+    def __init__(self, body: str, header: list[str]):
+        self._body, self._header = body, header
+        self._lines = None
+        self._parsed = None                 # (column index -> array) once the fast parse ran
+
+    @property
+    def lines(self) -> list[str]:
+        if self._lines is None:
+            self._lines = [ln for ln in self._body.splitlines() if ln.replace(",", "").strip()]
+        return self._lines
+
+    def numeric(self, j: int) -> np.ndarray | None:
+        """Column ``j`` parsed, or None (an empty, non-numeric or non-finite cell, a short row)."""
+        if self._parsed is None:
+            self._parsed = {}
+            cols = tuple(i for i, h in enumerate(self._header) if h)
+            try:
+                a = np.loadtxt(io.StringIO(self._body), delimiter=",", usecols=cols, dtype=float,
+                               comments=None, ndmin=2)
+                self._parsed = {c: a[:, k] for k, c in enumerate(cols)}
+            except (ValueError, IndexError):
+                pass
+        if j not in self._parsed:
+            try:
+                self._parsed[j] = np.loadtxt(io.StringIO(self._body), delimiter=",", usecols=(j,),
+                                             dtype=float, comments=None, ndmin=1)
+            except (ValueError, IndexError):
+                self._parsed[j] = None
+        out = self._parsed[j]
+        return out if out is not None and out.shape == (len(self),) and np.all(np.isfinite(out)) else None
+
+    def __len__(self) -> int:
+        if self._lines is None:             # the parse counts the rows without splitting them
+            if self._parsed is None:
+                self.numeric(next((i for i, h in enumerate(self._header) if h), 0))
+            for v in self._parsed.values():
+                if v is not None:
+                    return v.shape[0]
+        return len(self.lines)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [next(csv.reader([ln])) for ln in self.lines[i]]
+        return next(csv.reader([self.lines[i]]))
+
+    def __iter__(self):
+        return iter(csv.reader(self.lines))
+
+
+def read_table(path: Path) -> tuple[list[str], Sequence]:
+    """Header and rows of a CSV (BOM stripped, blank lines skipped, trailing commas kept as '').
+    Without quotes in the file the rows are :class:`_Rows` (the same rows, parsed by column)."""
     path = Path(path)
     if not path.is_file():
         raise FlexError(f"{path}: file not found")
@@ -110,6 +167,20 @@ def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise FlexError(f"{path}: not UTF-8 text") from None
+    if '"' not in text:                      # one line is one row: the header is the first non-blank
+        pos = 0
+        while pos < len(text):
+            end = text.find("\n", pos)
+            end = len(text) if end < 0 else end + 1
+            line = text[pos:end].rstrip("\r\n")
+            if "\r" in line:                # old Mac line ends: the csv module splits them
+                break
+            if line.replace(",", "").strip():
+                header = [h.strip() for h in next(csv.reader([line]))]
+                return header, _Rows(text[end:], header)
+            pos = end
+        else:
+            raise FlexError(f"{path}: empty file (no header row)")
     rows = [r for r in csv.reader(io.StringIO(text))]
     rows = [r for r in rows if any(c.strip() for c in r)]
     if not rows:
@@ -118,19 +189,27 @@ def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
     return header, rows[1:]
 
 
-def column(path: Path, header: list[str], rows: list[list[str]], name: str, what: str) -> np.ndarray:
+def _fast_column(rows, j: int) -> np.ndarray | None:
+    """Column ``j`` of every row parsed at once, or None if a cell is empty, not a number or not
+    finite, or a row is too short (then the row-by-row reader says which and why)."""
+    if isinstance(rows, _Rows):
+        return rows.numeric(j)
+    try:
+        out = np.array([r[j] if j < len(r) else "" for r in rows], dtype=float)
+    except ValueError:
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def column(path: Path, header: list[str], rows, name: str, what: str) -> np.ndarray:
     """One numeric column by header name; errors name the file, column and row."""
     if name not in header:
         shown = ", ".join(repr(h) for h in header if h)
         raise FlexError(f"{path}: column {name!r} ({what}) not found; the header has {shown}")
     j = header.index(name)
-    cells = [r[j] if j < len(r) else "" for r in rows]
-    try:                                 # fast path: numpy parses the text (a 1.6 M-row record)
-        out = np.array(cells, dtype=float)
-        if np.all(np.isfinite(out)):
-            return out
-    except ValueError:
-        pass
+    out = _fast_column(rows, j)          # fast path: numpy parses the whole column
+    if out is not None:
+        return out
     out = np.empty(len(rows))            # the slow path finds the row and says what is wrong
     for i, r in enumerate(rows):
         cell = r[j].strip() if j < len(r) else ""
