@@ -1,15 +1,16 @@
-"""Hit rates of `diagnose` on independent-generator records (issue 10 items 2-4). Prints, asserts nothing.
+"""The bench diagnosis on records made elsewhere: a confusion table truth x answer, with
+precision and recall per cause. Prints, asserts nothing (the asserts are in
+``tests/test_diagnose_precision.py``, whose generator this uses: effects in forms other than
+the candidates' and ``tests/independent_bench.py``'s, two bridge conventions, the thesis rig's
+noise and gains 1 and 50).
 
-Every single cause (gain, offset_drift, delay, nonlinearity, hysteresis, creep), every pair a bench
-profile can show (hysteresis+creep on the stair, gain+delay on the sweep, offset_drift+hysteresis
-on the sine, nonlinearity+creep on the stair) and three unexplained records (a 3.7 Hz
-disturbance, a dead band, a rate-dependent loop), each at ``--seeds`` random parameters (odd
-seeds at 1e-3 noise, even ones at 3e-3, of the span), at gain 1 (5 V) and gain 50 (2 V), from
-``tests/independent_bench.py`` (200 Hz). A pair counts as right in either order.
+    python benchmarks/bench_diagnose_causes.py [--only singles|pairs] [--seeds 0] [--json F]
 
-    python benchmarks/bench_diagnose_causes.py              # 3 seeds
-    python benchmarks/bench_diagnose_causes.py --seeds 1,2,3,4 --json out.json
-    python benchmarks/bench_diagnose_causes.py --only pairs       # or singles, unexplained, a cause
+A record's answer is the set of named causes (``none`` and ``unexplained`` name none). Per
+cause: precision = records where it was named and is there / records where it was named;
+recall = records where it was named and is there / records where it is there. "Wrong" counts
+records with any named cause that is not there (the precision the issue asks for: at most 1 in
+24 singles, 1 in 8 pairs).
 """
 from __future__ import annotations
 
@@ -17,68 +18,83 @@ import argparse
 import json
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SINGLES = ["gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep"]
-PAIRS = ["hysteresis+creep", "gain+delay", "offset_drift+hysteresis", "nonlinearity+creep"]
-UNEXPLAINED = ["periodic", "dead_band", "rate"]
+CAUSES = ["gain", "offset_drift", "delay", "nonlinearity", "hysteresis", "creep", "resonance"]
+
+
+def confusion(rows, title):
+    """Print truth x answer (each named cause, or none) and precision/recall per cause."""
+    cols = CAUSES + ["(none)"]
+    table = {c: {k: 0 for k in cols} for c in CAUSES + ["(none)"]}
+    for r in rows:
+        truths = sorted(r["truth"]) or ["(none)"]
+        named = sorted(r["named"]) or ["(none)"]
+        for t in truths:
+            for a in named:
+                table[t][a] += 1
+    print(f"\n{title}: rows truth, columns answer (a record counts once per true x named cause)")
+    print(f"{'':14s}" + "".join(f"{c[:12]:>13s}" for c in cols))
+    for t in CAUSES + ["(none)"]:
+        if any(table[t].values()):
+            print(f"{t[:14]:14s}" + "".join(f"{table[t][a]:13d}" for a in cols))
+    print(f"{'cause':14s}{'precision':>11s}{'recall':>9s}{'named':>7s}{'there':>7s}")
+    for c in CAUSES:
+        named = sum(c in r["named"] for r in rows)
+        there = sum(c in r["truth"] for r in rows)
+        hit = sum(c in r["named"] and c in r["truth"] for r in rows)
+        if named or there:
+            p = f"{hit / named:.2f}" if named else "  -"
+            rc = f"{hit / there:.2f}" if there else "  -"
+            print(f"{c:14s}{p:>11s}{rc:>9s}{named:7d}{there:7d}")
+    wrong = sum(bool(r["named"] - r["truth"]) for r in rows)
+    exact = sum(r["named"] == r["truth"] for r in rows)
+    print(f"{title}: {exact}/{len(rows)} exactly right, {wrong}/{len(rows)} with a cause that is not there; "
+          f"median held-out gain on effect records "
+          f"{float(np.median([r['gain'] for r in rows if r['truth']] or [float('nan')])):.3f}")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--only", choices=["singles", "pairs"])
+    ap.add_argument("--seeds", default="0", help="comma-separated seeds (one set of records each)")
     ap.add_argument("--json", type=Path)
-    ap.add_argument("--verbose", action="store_true", help="print the pair search of each record")
-    ap.add_argument("--only", help="singles, pairs, unexplained, or comma-separated record names "
-                    "(e.g. hysteresis+creep)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT / "tests"))
-    import independent_bench as ib
+    import test_diagnose_precision as gen
 
-    from flexfmu.diagnosis.api import fit as diagnose
+    from flexfmu.diagnosis.api import fit
     from flexfmu.sensing.measurement import read
-    groups = {"singles": SINGLES, "pairs": PAIRS, "unexplained": UNEXPLAINED}
-    wanted = SINGLES + PAIRS + UNEXPLAINED
-    if args.only:
-        wanted = [w for k in args.only.split(",") for w in groups.get(k, [k])]
-        unknown = [w for w in wanted if w not in SINGLES + PAIRS + UNEXPLAINED]
-        if unknown:
-            ap.error(f"--only: unknown record {unknown[0]!r}")
-    rows = []
+    groups = {"singles": gen.SINGLES, "pairs": gen.PAIRS}
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for want in wanted:
-            causes = want.split("+")
+        for name, specs in groups.items():
+            if args.only and name != args.only:
+                continue
+            rows = []
             for seed in (int(s) for s in args.seeds.split(",")):
-                for setup in (1, 50):
-                    csv, _ = ib.make_record(Path(tmp), f"{want}_{seed}_{setup}".replace("+", "_"), causes,
-                                            setup=setup, seed=seed, noise_rel=1e-3 if seed % 2 else 3e-3)
-                    j = diagnose(read(csv)).as_json()
-                    if want in UNEXPLAINED:
-                        ok = j["cause"] == "unexplained"
-                    else:
-                        ok = set(j["cause"].split("+")) == set(causes) and j["cause"].count("+") == want.count("+")
-                    rows.append({"want": want, "seed": seed, "setup": setup, "got": j["cause"], "ok": ok,
-                                 "gain": j["gain"]})
-                    print(f"{want:24s} seed {seed} gain {setup:2d}: {j['cause']:24s} held-out gain "
-                          f"{j['gain']:.3f} {'ok' if ok else 'WRONG'}", flush=True)
-                    if args.verbose:
-                        print(f"    best single {j.get('best_single')}, signatures "
-                              f"{ {k: j['signatures'].get(k) for k in ('prefer', 'banned', 'relaxing')} }, "
-                              f"pairs tried {(j.get('pair_search') or {}).get('tried')}", flush=True)
-    for name, group in (("single", SINGLES), ("pair", PAIRS), ("unexplained", UNEXPLAINED)):
-        sel = [r for r in rows if r["want"] in group]
-        if not sel:
-            continue
-        wrong = sum(not r["ok"] for r in sel)
-        print(f"{name:12s}: {len(sel) - wrong}/{len(sel)} right")
-    gains = [r["gain"] for r in rows if r["want"] not in UNEXPLAINED]
-    if gains:
-        print(f"median held-out gain on effect records: {float(np.median(gains)):.3f}")
+                for spec in specs:
+                    csv, truth = gen.make(Path(tmp), spec, seed=seed)
+                    t0 = time.perf_counter()
+                    j = fit(read(csv)).as_json()
+                    named = set() if j["cause"] in ("none", "unexplained") else set(j["cause"].split("+"))
+                    rows.append({"record": spec[0], "seed": seed, "truth": truth, "named": named,
+                                 "cause": j["cause"], "gain": j["gain"],
+                                 "calibration": j.get("calibration", {}).get("sensitivity"),
+                                 "seconds": time.perf_counter() - t0})
+                    flag = "ok" if named == truth else ("WRONG" if named - truth else "missed")
+                    print(f"{spec[0]:24s} seed {seed}: truth {'+'.join(sorted(truth)) or 'none':24s} -> "
+                          f"{j['cause']:24s} gain {j['gain']:.3f} sensitivity "
+                          f"{rows[-1]['calibration']:.4f} {flag} ({rows[-1]['seconds']:.1f} s)", flush=True)
+            confusion(rows, name)
+            out[name] = rows
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+        args.json.write_text(json.dumps({k: [{**r, "truth": sorted(r["truth"]), "named": sorted(r["named"])}
+                                             for r in v] for k, v in out.items()}, indent=2) + "\n")
     return 0
 
 

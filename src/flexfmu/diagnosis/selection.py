@@ -104,3 +104,72 @@ def confidence(mse0, mses, chosen, sigma2, nested: dict | None = None):
         return e_c
     sep = float(np.clip(1.0 - max(mses[chosen] - sigma2, 0.0) / max(min(others) - sigma2, 1e-300), 0.0, 1.0))
     return e_c * (0.5 + 0.5 * sep)
+
+
+# ------------------------------------------------------------------ calibration tolerance
+
+#: default calibration tolerance of a sensitivity [-]: the thesis' own calibration scatter. The
+#: same printed strain gauge gave GF = -4.7101 and -4.8303 (design 1, the two mini prototypes,
+#: 5.2.1) and -4.6741 (design 2, 5.2.2): mean 4.738, sample standard deviation 0.0818, 1.73 % of
+#: the mean. A fitted sensitivity within this of the rig's is a calibration note, not a cause
+#: (overridable per rig: ``[readout] sensitivity_tolerance``).
+SENSITIVITY_TOLERANCE = 0.0173
+TOLERANCE_SOURCE = ("thesis 5.2.1-5.2.2: sample standard deviation of the three calibrated gauge "
+                    "factors of the same strain gauge (-4.7101, -4.8303, -4.6741), 1.73 % of their mean")
+
+
+def within_calibration(sensitivity: float, tolerance: float) -> bool:
+    """True if a fitted sensitivity ratio (1 = the rig's calibration) is inside ``tolerance``."""
+    return bool(math.isfinite(sensitivity) and abs(sensitivity - 1.0) <= tolerance)
+
+
+def calibration_note(sensitivity: float, tolerance: float, source: str, applied: bool) -> dict:
+    """``diagnosis.json``'s ``calibration``: the fitted sensitivity ratio, the tolerance and where
+    it comes from, and whether the baseline was recalibrated by it (inside the tolerance)."""
+    return {"sensitivity": float(sensitivity), "tolerance": float(tolerance), "tolerance_source": source,
+            "within_tolerance": within_calibration(sensitivity, tolerance), "applied": bool(applied),
+            "note": (f"sensitivity {sensitivity:.4f} of the rig's calibration, within its tolerance "
+                     f"+-{tolerance:.2%}: a calibration note, not a cause; the baseline and every "
+                     f"candidate use it" if applied else
+                     f"sensitivity {sensitivity:.4f} of the rig's calibration, outside its tolerance "
+                     f"+-{tolerance:.2%}: a model error the candidates may name")}
+
+
+# ------------------------------------------------------------------ parsimony between nested candidates
+
+#: significance level of the nested-model F test: a larger candidate beats one it contains only
+#: if the held-out improvement is this unlikely under the smaller one
+NESTED_ALPHA = 1e-3
+
+
+def effective_samples(residual) -> float:
+    """N (1 - rho) / (1 + rho) for a residual with lag-one autocorrelation rho >= 0: the number
+    of independent samples a serially correlated held-out residual is worth (AR(1))."""
+    r = np.asarray(residual, float)
+    n = r.size
+    if n < 3:
+        return float(n)
+    r = r - r.mean()
+    d = float(r @ r)
+    rho = float(r[1:] @ r[:-1]) / d if d > 0 else 0.0
+    rho = min(max(rho, 0.0), 0.999)
+    return max(n * (1.0 - rho) / (1.0 + rho), 2.0)
+
+
+def nested_f_test(mse_small: float, mse_big: float, p_small: int, p_big: int, residual_big) -> dict:
+    """The nested-model F test on held-out data: does the larger candidate (``p_big`` parameters)
+    beat the one it contains (``p_small``) by more than chance?
+
+    F = ((SSE_small - SSE_big) / (p_big - p_small)) / (SSE_big / (N - p_big)) with the sums of
+    squares over the N held-out samples, N the effective sample count of the larger candidate's
+    held-out residual (:func:`effective_samples`). ``passes``: p-value below
+    :data:`NESTED_ALPHA`."""
+    from scipy.stats import f as f_dist
+    n = effective_samples(residual_big)
+    dp = max(int(p_big) - int(p_small), 1)
+    dof = max(n - p_big, 1.0)
+    if not mse_big > 0:
+        return {"F": math.inf, "p": 0.0, "n_eff": n, "passes": mse_small > mse_big}
+    F = (mse_small - mse_big) * n / dp / (mse_big * n / dof)
+    p = float(f_dist.sf(F, dp, dof)) if F > 0 else 1.0
+    return {"F": float(F), "p": p, "n_eff": float(n), "passes": bool(p < NESTED_ALPHA)}

@@ -71,6 +71,8 @@ class Measurement:
     gain: float = 1.0               # bench: amplifier gain [-]
     readout: dict = field(default_factory=dict)  # bench: optional bridge fields (r_top, r_bottom, r_pot [ohm])
     acquisition: dict = field(default_factory=dict)  # bench: the [readout] ACQUISITION keys the rig gives
+    sensitivity_tolerance: float | None = None    # [-] [readout] sensitivity_tolerance: how far the calibrated
+    #                                               sensitivity may be off (None: the diagnosis' default)
     units: dict = field(default_factory=dict)  # rotor: the units as read (speed, thrust)
     rig: dict = field(default_factory=dict)    # the TOML as read
     aux: dict = field(default_factory=dict)    # rotor: ROTOR_AUX signals the rig names, as recorded
@@ -261,6 +263,12 @@ def read(csv_path, rig_path=None) -> Measurement:
         if k == "adc_bits" and (v != int(v) or not 1 <= v <= 32):
             raise FlexError(f"{rig_path}: [readout] adc_bits = {ro[k]!r} must be a whole number in 1..32")
         m.acquisition[k] = int(v) if k == "adc_bits" else v
+    if "sensitivity_tolerance" in ro:
+        v = _number(rig_path, "[readout] sensitivity_tolerance", ro["sensitivity_tolerance"], positive=False)
+        if not 0.0 <= v < 1.0:
+            raise FlexError(f"{rig_path}: [readout] sensitivity_tolerance = {ro['sensitivity_tolerance']!r} "
+                            f"must be a fraction in [0, 1) (0.02 = 2 %)")
+        m.sensitivity_tolerance = v
     return m
 
 

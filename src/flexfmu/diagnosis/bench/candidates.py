@@ -18,11 +18,15 @@ gain          ``sensor.GF`` scaled by ``gain``                          1
 offset_drift  ``readout.offset`` [V] and ``readout.drift`` [V/s]        2
 delay         ``readout.delay`` [s] (transport delay)                   1
 nonlinearity  ``sensor.GF`` scale and ``sensor.nonlinearity2/3``        3
-hysteresis    StrainSensorHysteresis: ``hysteresis_fraction``,          5
-              ``hysteresis_span``, ``hysteresis_shape`` (Prandtl-
-              Ishlinskii, 8 plays), its branch gain (``sensor.GF``)
-              and the loop's offset (``readout.offset``: the plays'
-              state at the start of a record is not known)
+hysteresis    StrainSensorHysteresis: ``hysteresis_fraction`` (0..1:    5
+              the play weights are >= 0, a passive loop that runs
+              counter-clockwise), ``hysteresis_span``,
+              ``hysteresis_shape`` (Prandtl-Ishlinskii, 8 plays), its
+              branch gain (``sensor.GF``) and the loop's offset
+              (``readout.offset``: the plays' state at the start of a
+              record is not known). With ``nonlinearity`` as its
+              pair: play operators with a nonlinear output map (a
+              saturating centre line), named ``hysteresis``
 creep         StrainSensorCreep: ``creep_amplitude``, ``creep_tau``     2
               (one Prony term)
 resonance     ``arm.f_d`` [Hz], ``arm.log_decrement`` of the rig         2
@@ -224,8 +228,8 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
         "hysteresis": _Spec(
             "hysteresis", ("fraction", "span", "shape", "branch_gain", "offset"),
-            ([-1.0, 0.005, -3.0, 0.2, -1.0], [1.0, 2.0, 3.0, 5.0, 1.0]),
-            [[f, s, q, 1.0, 0.0] for s in (0.03, 0.1, 0.3, 0.8) for f in (-0.1, 0.05, 0.2) for q in (0.0, -1.5)],
+            ([0.0, 0.005, -3.0, 0.2, -1.0], [1.0, 2.0, 3.0, 5.0, 1.0]),
+            [[f, s, q, 1.0, 0.0] for s in (0.03, 0.1, 0.3, 0.8) for f in (0.02, 0.05, 0.2) for q in (0.0, -1.5)],
             lambda th: Config(sensor_variant="hysteresis",
                               sensor={"hysteresis_fraction": th[0], "hysteresis_span": th[1],
                                       "hysteresis_shape": th[2], "GF": GF * th[3]},
@@ -381,7 +385,7 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
             if float(dv @ dv) <= 0:
                 continue
             (f, g1, c), *_ = np.linalg.lstsq(X, y - v0, rcond=None)
-            f, g = float(np.clip(f, -1.0, 1.0)), float(np.clip(1.0 + g1, 0.2, 5.0))
+            f, g = float(np.clip(f, 0.0, 1.0)), float(np.clip(1.0 + g1, 0.2, 5.0))
             cost = float(np.sum((y - v0 - f * dv - (g - 1.0) * v0 - c) ** 2))
             scored.append((cost, [f, span, shape, g, float(np.clip(c / chain.gain, -1.0, 1.0))]))
     scored.sort(key=lambda c: c[0])
@@ -493,3 +497,30 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
             params[f"{cause}.{k}" if k in other else k] = float(v)
     return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
                theta=tuple(float(v) for v in th), parts=(first.cause, second.cause))
+
+
+def at_bounds(chain: BenchChain, fit_: Fit, duration: float | None = None) -> list:
+    """The nonlinear parameters of ``fit_`` (a single or a pair) that sit on a bound of their
+    search (within 0.1 % of the range): a fit that ran into a wall is degenerate, not a finding.
+    Linear parameters (gain, offset, drift) and a zero delay are not counted."""
+    h = float(chain.t[1] - chain.t[0])
+    dur = float(chain.t[-1] - chain.t[0]) if duration is None else duration
+    specs = _specs(chain, h, dur, {})
+    parts = fit_.parts or (fit_.cause,)
+    th = np.asarray(fit_.theta, float)
+    out, i = [], 0
+    for c in parts:
+        s = specs[c]
+        k = len(s.names)
+        lo, hi = np.asarray(s.bounds[0], float), np.asarray(s.bounds[1], float)
+        for j, name in enumerate(s.names):
+            if name in ("gain", "branch_gain", "offset", "drift", "shape") or c in ("gain", "offset_drift"):
+                continue                                  # linear, or a spread whose limit is no wall
+            if c == "delay":
+                continue                                  # 0 is "no delay"; the upper bound is 20 % of the record
+            v = th[i + j] if i + j < th.size else math.nan
+            tol = 1e-3 * (hi[j] - lo[j])
+            if (v <= lo[j] + tol and name != "fraction") or v >= hi[j] - tol:   # fraction 0: no loop
+                out.append(f"{c}.{name}" if fit_.parts else name)
+        i += k
+    return out

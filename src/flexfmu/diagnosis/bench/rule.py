@@ -69,7 +69,18 @@ import numpy as np
 from flexfmu.diagnosis.bench import candidates, replay
 from flexfmu.diagnosis.bench.candidates import BENCH_CAUSES, NESTED, BenchChain, Config
 from flexfmu.diagnosis.result import Diagnosis
-from flexfmu.diagnosis.selection import FIT_FRACTION, confidence, excess_gain, ranking, select
+from flexfmu.diagnosis.selection import (
+    FIT_FRACTION,
+    SENSITIVITY_TOLERANCE,
+    TOLERANCE_SOURCE,
+    calibration_note,
+    confidence,
+    excess_gain,
+    nested_f_test,
+    ranking,
+    select,
+    within_calibration,
+)
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
 from flexfmu.sensing.measurement import Measurement
@@ -145,6 +156,20 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     train = ~held
     if held.sum() < 10 or train.sum() < 10:
         raise FlexError(f"{m.csv_path}: too short to diagnose ({n} samples; needs 10 in each part)")
+    # calibration tolerance: a sensitivity within the rig's calibration uncertainty is a note, and
+    # the baseline (and every candidate) is recalibrated by it before anything is selected
+    tol = (m.sensitivity_tolerance if m.sensitivity_tolerance is not None else SENSITIVITY_TOLERANCE)
+    tol_src = ("rig file ([readout] sensitivity_tolerance)" if m.sensitivity_tolerance is not None
+               else TOLERANCE_SOURCE)
+    g_cal = candidates.fit(chain, m.y, train, "gain", to_record=grid.to_record).parameters["gain"]
+    applied = within_calibration(g_cal, tol)
+    base_cfg = Config()
+    if applied:
+        design = m.design.replace(GF=m.design.GF * g_cal)
+        chain = BenchChain(grid.t, grid.from_record(m.u), design, m.excitation, m.gain, every=grid.every,
+                           bridge_fields=m.readout, **acq.chain_fields())
+        base_cfg = Config(sensor={"GF": design.GF})
+    calibration = calibration_note(g_cal, tol, tol_src, applied)
     base = chain.voltage(Config())
     base_rec = grid.to_record(base)
     # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
@@ -162,6 +187,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints, stride=fit_stride)
         if progress:
             progress(f"fitting {c}", (i + 1) / len(causes))
+    if applied:
+        for f in fits.values():
+            f.config.sensor.setdefault("GF", chain.design.GF)
     y_h = m.y[held]
     mse0 = float(np.mean((y_h - base_rec[held]) ** 2))
     preds = {c: grid.to_record(f.prediction) for c, f in fits.items()}
@@ -170,9 +198,44 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     # the noise level: the estimator, unless a model leaves less on held-out data
     sigma2 = sigma ** 2
     n_h = int(held.sum())
-    cause, conf, sig, thr = select(mse0, mses, n_params, sigma2, n_h, NESTED)
-    extras = {"significance_threshold_mse": thr, "readout": acq.as_json(),
-              "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride}
+    not_physical = {c: why for c, f in fits.items()
+                    if (why := unphysical(chain, f, preds[c], grid, sigma, fits.get("gain")))}
+    # hysteresis with a saturating centre line: the play operators with a nonlinear output map (the
+    # nonlinearity's n2, n3 after the plays), fitted jointly from the two single fits; it is the
+    # `hysteresis` candidate if physical and better, by the nested F test, than each of the two
+    # physical candidates it contains
+    nested = dict(NESTED)
+    pair_fits = fits
+    hyst_form = "straight centre line (play operators)"
+    sat_info = None
+    if "hysteresis" in fits and "nonlinearity" in fits:
+        pair_fits = dict(fits)
+        sat = candidates.fit_pair(chain, m.y, train, fits["nonlinearity"], fits["hysteresis"],
+                                  to_record=grid.to_record, hints=hints, stride=fit_stride)
+        if applied:
+            sat.config.sensor.setdefault("GF", chain.design.GF)
+        sp = grid.to_record(sat.prediction)
+        mse_sat = float(np.mean((y_h - sp[held]) ** 2))
+        why = unphysical(chain, sat, sp, grid, sigma)
+        tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, y_h - sp[held])
+                 for c in ("hysteresis", "nonlinearity") if c not in not_physical}
+        sat_info = {"mse": mse_sat, "not_physical": why, "f_tests": tests,
+                    "parameters": {k: float(v) for k, v in sat.parameters.items()}}
+        if not why and all(t["passes"] for t in tests.values()) and mse_sat < mses["hysteresis"]:
+            sat.cause, sat.parts = "hysteresis", ()
+            pair_fits["hysteresis"] = fits["hysteresis"]       # the pairs start from the straight loop
+            fits["hysteresis"], preds["hysteresis"] = sat, sp
+            mses["hysteresis"], n_params["hysteresis"] = mse_sat, sat.n_params
+            not_physical.pop("hysteresis", None)
+            nested["hysteresis"] = ("gain", "nonlinearity")
+            hyst_form = "saturating centre line (play operators, nonlinear output map)"
+    ok = {c: v for c, v in mses.items() if c not in not_physical}
+    cause, conf, sig, thr = select(mse0, ok, n_params, sigma2, n_h, nested)
+    cause, nested_tests = parsimony(cause, sig, mses, n_params, {c: y_h - p[held] for c, p in preds.items()},
+                                    nested)
+    extras = {"significance_threshold_mse": thr, "readout": acq.as_json(), "calibration": calibration,
+              "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride,
+              "not_physical": not_physical, "nested_tests": nested_tests, "hysteresis_saturating": sat_info}
     # item 2: what the holds and the rates say about hysteresis against creep
     from flexfmu.diagnosis.residuals import diagnostics
     diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
@@ -191,20 +254,23 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     pref = sigs["prefer"]
     if cause in banned:                      # the best of the others, by the same rule
         alt = {c: v for c, v in sig.items() if c not in banned}
-        cause = select(mse0, alt, n_params, sigma2, n_h, NESTED)[0] if alt else "none"
+        cause = select(mse0, alt, n_params, sigma2, n_h, nested)[0] if alt else "none"
+        cause = parsimony(cause, alt, mses, n_params, {c: y_h - p[held] for c, p in preds.items()}, nested)[0]
     if (cause in ("hysteresis", "creep") and pref in sig and pref not in (cause, *banned)
             and not (sigs.get("source") == "holds"
                      and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
         cause = pref                         # the signature's choice between the two
+    if cause in not_physical:
+        cause = "none"
     if cause != "none":
-        conf = confidence(mse0, mses, cause, sigma2, NESTED)
+        conf = confidence(mse0, mses, cause, sigma2, nested)
     # item 3: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
     pair_rows = []
     # the holds' ban (no relaxation seen) is about the first cause; a second must earn its place
     banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
-    if cause != "none" and mses[cause] - sigma2 > thr:
+    if cause not in ("none", *not_physical) and mses[cause] - sigma2 > thr:
         # the first: the chosen single, and the runner-up (a first fitted with a second effect in the
         # data can be beaten by a simpler one that happens to generalise: a beam of two)
         firsts = [cause] + [c for c in sorted(sig, key=sig.get) if c != cause and c not in banned
@@ -214,18 +280,26 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             if accepted:                     # the runner-up only when the first found no second
                 break
             rows = []
-            seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2]
+            seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2
+                       and c not in not_physical and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
             for c2 in seconds[:PAIR_SECONDS]:
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
-                pf = candidates.fit_pair(chain, m.y, train, fits[c1], fits[c2], to_record=grid.to_record,
+                pf = candidates.fit_pair(chain, m.y, train, pair_fits[c1], pair_fits[c2], to_record=grid.to_record,
                                          hints=hints, stride=fit_stride)
+                if applied:
+                    pf.config.sensor.setdefault("GF", chain.design.GF)
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
-                rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1})
+                why = unphysical(chain, pf, pp, grid, sigma, fits.get("gain"))
+                ref1 = float(np.mean((y_h - grid.to_record(pair_fits[c1].prediction)[held]) ** 2))
+                f_test = nested_f_test(ref1, mse12, pair_fits[c1].n_params, pf.n_params, y_h - pp[held])
+                rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1,
+                             "not_physical": why, "f_test": f_test})
             pair_rows += rows
             ids = {id(r) for r in rows}
             rows += [r for r in pair_rows if c1 in r["fit"].parts and id(r) not in ids]   # fitted from the other first
+            rows = [r for r in rows if not r["not_physical"] and r["f_test"]["passes"]]
             rows.sort(key=lambda r: r["mse"])
             if not rows:
                 continue
@@ -242,7 +316,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         extras["pair_search"] = {"firsts": firsts, "fit_stride": fit_stride, "tried": [
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
-             "excess_gain_given_first": round(excess_gain(r["mse"], mses[r["first"]], sigma2), 6)}
+             "excess_gain_given_first": round(excess_gain(r["mse"], mses[r["first"]], sigma2), 6),
+             "f_test_given_first": r["f_test"], "not_physical": r["not_physical"]}
             for r in pair_rows]}
         if accepted:
             # near-equal accepted pairs: the fewest parameters (as within one first)
@@ -259,12 +334,21 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             n_params[f"{a}+{b}"] = best["fit"].n_params
             sig[f"{a}+{b}"] = mse12
             cause = f"{a}+{b}"
+            if {a, b} == {"hysteresis", "nonlinearity"} and "nonlinearity" not in nested.get("hysteresis", ()):
+                # play operators with a nonlinear output map: one hysteresis whose centre line
+                # saturates (a nonlinearity that bends the loop's ends is the loop's), not two causes
+                cause = "hysteresis"
+                fits[cause], preds[cause], mses[cause], n_params[cause] = (best["fit"], best["pred"], mse12,
+                                                                             best["fit"].n_params)
+                sig[cause] = mse12
+                hyst_form = "saturating centre line (play operators, nonlinear output map)"
             mse_final = mse12
             extras["contributions"] = {k: float(v) for k, v in contrib.items()}
-            conf = confidence(mse0, mses, cause, sigma2, NESTED)
+            conf = confidence(mse0, mses, cause, sigma2, nested)
     # item 4: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
-    best_any = min([mse_final] + [r["mse"] for r in pair_rows] + list(mses.values()))
+    best_any = min([mse_final] + [r["mse"] for r in pair_rows if not r["not_physical"]]
+                   + [v for c, v in mses.items() if c not in not_physical])
     if excess > max(thr, UNEXPLAINED_EXCESS * sigma2) and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
         extras["partial_cause"] = cause
         extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
@@ -275,14 +359,73 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         rows_ranked.append({"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
                         "rmse": math.sqrt(r["mse"]), "n_params": r["fit"].n_params,
                         "significant": r["cause"] == cause or "+".join(reversed(r["cause"].split("+"))) == cause})
+    if "hysteresis" in cause.split("+"):
+        extras["hysteresis_form"] = hyst_form
     if cause in ("none", "unexplained"):
-        ext, params, cfg = base_rec, {}, Config()
+        ext, params, cfg = base_rec, {}, base_cfg
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     extras["best_single"] = best_single
     extras["evaluations"] = chain.evaluations
-    return Diagnosis(m, cause, conf, params, base_rec, ext, held, rows_ranked, sigma, fits, cfg, Config(), grid,
+    for r in rows_ranked:
+        if r["cause"] in not_physical:
+            r["significant"], r["not_physical"] = False, not_physical[r["cause"]]
+    return Diagnosis(m, cause, conf, params, base_rec, ext, held, rows_ranked, sigma, fits, cfg, base_cfg, grid,
                      extras=extras, readout=acq)
+
+
+#: a loop whose largest departure from its own branch-gain line is below this many noise rms is
+#: narrower than the noise
+LOOP_NOISE = 2.0
+
+
+def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, gain_fit=None) -> str | None:
+    """Why the fit ``fit_`` (single or pair) is not a finding, or None if it is physical.
+
+    * a nonlinear parameter on a bound of its search (:func:`candidates.at_bounds`);
+    * hysteresis: play weights whose sum (``fraction``) is negative - the loop runs clockwise,
+      the output leading the input, which no passive material does; or a loop narrower than
+      the noise (its largest departure from the same model without plays below
+      :data:`LOOP_NOISE` noise rms);
+    * a gain (alone or in a pair) within the calibration tolerance is not reached here: the
+      chain is recalibrated first (``calibration``).
+    """
+    walls = candidates.at_bounds(chain, fit_)
+    if walls:
+        return f"parameter at a bound of its search: {', '.join(walls)}"
+    if "hysteresis" not in (fit_.parts or (fit_.cause,)):
+        return None
+    s = fit_.config.sensor
+    frac = float(s.get("hysteresis_fraction", 0.0))
+    if frac < 0:
+        return (f"play weights sum to fraction {frac:.3g} < 0: the loop runs clockwise (the output "
+                f"leads the input), which no passive material does")
+    lin = Config(fit_.config.sensor_variant if fit_.config.sensor_variant != "hysteresis" else "linear",
+                 dict(fit_.config.arm), {k: v for k, v in s.items() if not k.startswith("hysteresis_")},
+                 dict(fit_.config.readout))
+    if lin.sensor_variant == "hysteresis_creep":
+        lin.sensor_variant = "creep"
+    width = float(np.max(np.abs(pred_rec - grid.to_record(chain.voltage(lin, quantise=False)))))
+    if width < LOOP_NOISE * sigma:
+        return (f"loop narrower than the noise: it departs from its own branch line by at most "
+                f"{width / sigma:.2g} noise rms (needs {LOOP_NOISE:g})")
+    return None
+
+
+def parsimony(cause: str, sig: dict, mses: dict, n_params: dict, residuals: dict,
+              nested: dict | None = None) -> tuple[str, list]:
+    """A candidate that contains a significant smaller one (``NESTED``) wins only if it beats it
+    by the nested-model F test on held-out data (:func:`flexfmu.diagnosis.selection.nested_f_test`);
+    otherwise the smaller one is the cause. Returns (cause, the tests made)."""
+    tests = []
+    for small in (nested or NESTED).get(cause, ()):
+        if small not in sig:
+            continue
+        t = nested_f_test(mses[small], mses[cause], n_params[small], n_params[cause], residuals[cause])
+        tests.append({"larger": cause, "smaller": small, **t})
+        if not t["passes"]:
+            return small, tests
+    return cause, tests
 
 
 def signatures(t, u, r, sigma, diag) -> dict:
