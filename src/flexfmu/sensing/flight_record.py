@@ -61,6 +61,8 @@ class FlightRecord:
     imu_position: tuple = (0.0, 0.0)  # (r_x, r_z) [m]
     rig: dict = field(default_factory=dict)
     setup: str = "flight"
+    sensitivity_tolerance: float | None = None   # [-] [readout] sensitivity_tolerance: how far the arm
+    #                                              calibration may be off (None: the diagnosis' default)
 
     @property
     def duration(self) -> float:
@@ -117,6 +119,12 @@ def read_flight(csv_path: Path, rig_path: Path, rig: dict) -> FlightRecord:
     imu = rig.get("imu", {})
     if not isinstance(imu, dict):
         raise FlexError(f"{rig_path}: [imu] must be a table")
+    tol = None
+    if "sensitivity_tolerance" in ro:
+        tol = _number(rig_path, "[readout] sensitivity_tolerance", ro["sensitivity_tolerance"])
+        if not 0.0 <= tol < 1.0:
+            raise FlexError(f"{rig_path}: [readout] sensitivity_tolerance = {ro['sensitivity_tolerance']!r} "
+                            f"must be a fraction in [0, 1) (0.02 = 2 %)")
     return FlightRecord(
         name=csv_path.stem, csv_path=csv_path, rig_path=rig_path, t=t, input_kind=kind,
         inputs=inputs, outputs=outputs, airframe=airframe, airframe_params=params,
@@ -124,7 +132,7 @@ def read_flight(csv_path: Path, rig_path: Path, rig: dict) -> FlightRecord:
         gain=_number(rig_path, "[readout] gain", ro.get("gain", 1.0), positive=True),
         imu_position=(_number(rig_path, "[imu] r_x", imu.get("r_x", 0.0)),
                       _number(rig_path, "[imu] r_z", imu.get("r_z", 0.0))),
-        rig=rig)
+        rig=rig, sensitivity_tolerance=tol)
 
 
 def write_flight(out_dir, name: str, t, inputs: dict, outputs: dict, airframe: str = "flexible",

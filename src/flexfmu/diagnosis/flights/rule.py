@@ -49,11 +49,24 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flexfmu.diagnosis.flights import model as fm
-from flexfmu.diagnosis.selection import FIT_FRACTION, select, significance_threshold
+from flexfmu.diagnosis.selection import (
+    SENSITIVITY_TOLERANCE,
+    TOLERANCE_SOURCE,
+    select,
+    significance_threshold,
+    within_calibration,
+)
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.errors import FlexError
 
 R_MAX = 0.3   # largest rotor radius the ground-effect candidate may fit [m]
+#: blocked cross-validation: the windows in this many contiguous blocks in time; each block is
+#: scored by the parameters fitted on the others (a manoeuvre anywhere in the record can confirm)
+N_FOLDS = 4
+#: least-squares evaluations of a fold's refit (it starts from the whole-record fit)
+FOLD_NFEV = 20
+#: causes fitted first as calibrations: inside the calibration tolerance they go into the baseline
+CALIBRATION_CAUSES = ("sensor_gain", "mass")
 
 #: cause -> (parameters, start values, lower bounds, upper bounds)
 CANDIDATES = {
@@ -90,6 +103,10 @@ class FlightDiagnosis:
     scores: dict = field(default_factory=dict)
     replays: dict = field(default_factory=dict)    # name -> (model parameters, IMU biases, start states)
     starts: np.ndarray | None = None              # window start samples
+    baseline_cv: dict | None = None               # pooled out-of-fold predictions (the scores' basis)
+    extended_cv: dict | None = None
+    folds: list = field(default_factory=list)     # per block: span, scores, gain, fitted parameters
+    calibration: dict = field(default_factory=dict)   # calibration-level fits (notes, not causes)
 
     def as_json(self) -> dict:
         h = self.heldout_mask
@@ -106,7 +123,8 @@ class FlightDiagnosis:
             return {"rmse": norm, "nrmse": None, "unit": "noise levels (rms over the outputs)",
                     "outputs": per}
 
-        b, e = metrics(self.baseline), metrics(self.extended)
+        b = metrics(self.baseline_cv if self.baseline_cv is not None else self.baseline)
+        e = metrics(self.extended_cv if self.extended_cv is not None else self.extended)
         gain = 1.0 - e["rmse"] / b["rmse"] if b["rmse"] > 0 else 0.0
         t = self.record.t[h]
         return {
@@ -117,6 +135,9 @@ class FlightDiagnosis:
                                     if b["outputs"][k]["rmse"] > 0 else 0.0) for k in y},
             "gain_room_per_output": {k: gain_room(b["outputs"][k]["rmse"], self.noise[k]) for k in y},
             "heldout": [float(t[0]), float(t[-1])],
+            "folds": self.folds, "calibration": self.calibration,
+            "heldout_how": (f"blocked cross-validation: the windows in {len(self.folds)} contiguous blocks in "
+                            f"time, each scored by the parameters fitted on the other blocks"),
             "contributions": self.contributions, "evidence": self.evidence,
             "not_identifiable": self.not_identifiable, "ranking": self.ranking,
             "hinge_excitation": self.hinge_excitation,
@@ -183,13 +204,12 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     names = list(y)
     base = fm.baseline_params(record)
     n = len(record.t)
-    t_split = record.t[0] + FIT_FRACTION * record.duration
-    wend = np.minimum(win.starts + win.length - 1, n - 1)
-    fit_w = record.t[wend] <= t_split
-    held_w = record.t[win.starts] > t_split
-    if fit_w.sum() < 2 or held_w.sum() < 1:
+    nw = len(win.starts)
+    k_folds = min(N_FOLDS, nw)
+    if nw < 3:
         raise FlexError(f"{record.csv_path}: {record.duration:g} s is too short for {window:g} s windows "
-                        f"(needs 2 windows to fit and 1 to score)")
+                        f"(needs 3 windows: blocked cross-validation fits on two blocks and scores the third)")
+    fold_of = np.minimum((np.arange(nw) * k_folds) // nw, k_folds - 1)     # contiguous blocks in time
 
     def mask(wsel):
         m = np.zeros(n, bool)
@@ -197,7 +217,9 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
             m[s0:min(s0 + win.length, n)] = True
         return m
 
-    fit_m, held_m = mask(fit_w), mask(held_w)
+    all_m = mask(np.ones(nw, bool))
+    folds = [(mask(fold_of != b), mask(fold_of == b)) for b in range(k_folds)]
+
     def resid(pred, m):
         return np.concatenate([(y[k][m] - pred[k][m]) / noise[k] for k in names])
 
@@ -208,10 +230,12 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     imu = [k for k in ("acc_x", "acc_z", "gyro") if k in names]
     starts = fm.StartStateFit(record, base, win, names, noise)
 
-    def predict(params, nuisances: bool = False):
+    def predict(params, fit_m=None, nuisances: bool = False):
         """The replay with the IMU biases as nuisance offsets (the mean residual over the fit
-        windows: every IMU has a bias, 20 mg and 0.5 dps for the ICM-42688-P) and the start
-        states refined; with ``nuisances`` also (biases, refined start states)."""
+        windows ``fit_m``, default all: every IMU has a bias, 20 mg and 0.5 dps for the
+        ICM-42688-P) and the start states refined; with ``nuisances`` also (biases, refined
+        start states)."""
+        fit_m = all_m if fit_m is None else fit_m
         pr = fm.replay(record, params, win, names)
         bias = {}
         for k in imu:
@@ -221,18 +245,96 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
             return starts.correct(y, pr), bias, win.x0 + starts.refine(y, pr)
         return starts.correct(y, pr)
 
-    p0 = predict(base)
-    mse0_h = mse(p0, held_m)
-    no = _identifiable(record)
-    n_h = int(held_m.sum()) * len(names)
+    def pooled(param_sets):
+        """Out-of-fold prediction: each block from the parameters fitted without it."""
+        out = {k: np.zeros(n) for k in names}
+        for (fit_m, held), par in zip(folds, param_sets):
+            pr = predict(par, fit_m)
+            for k in names:
+                out[k][held] = pr[k][held]
+        return out
+
+    n_h = int(all_m.sum()) * len(names)
     thr0 = significance_threshold(1.0, n_h)                  # outputs in noise units
+    no = _identifiable(record)
+
+    def spec(c, b):
+        pn, x0, lo, hi = CANDIDATES[c]
+        if c == "mass":
+            m0 = b.body.m
+            lo = 0.3 * m0 if b.flex is None else max(0.3 * m0, 2 * b.flex.m_a + 0.02)  # m_b > 0
+            return pn, (m0,), (lo,), (3.0 * m0,)
+        if c == "arm_stiffness":
+            K0 = b.flex.K
+            return pn, (K0,), (0.2 * K0,), (5.0 * K0,)
+        return pn, x0, lo, hi
+
+    def fit(cs, start=None, fit_m=None, b=None, nfev=60):
+        b = base if b is None else b
+        fit_m = all_m if fit_m is None else fit_m
+        pn, x0, lo, hi = [], [], [], []
+        for c in cs:
+            a_, b_, cl, ch = spec(c, b)
+            pn += a_
+            x0 += b_
+            lo += cl
+            hi += ch
+        if start:
+            x0 = [start.get(k, v) for k, v in zip(pn, x0)]
+        scale = np.maximum(np.abs(np.array(hi) - np.array(lo)), 1e-6)
+
+        def f(z):
+            return resid(predict(_params_of(b, pn, z), fit_m), fit_m)
+
+        sol = least_squares(f, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale=scale, diff_step=1e-4,
+                            max_nfev=nfev)
+        return dict(zip(pn, map(float, sol.x)))
+
+    def cross_validated(cs, start=None):
+        """(parameters fitted on every window, their prediction, per-fold parameters, pooled
+        out-of-fold prediction): each fold refitted from the whole-record fit."""
+        par = fit(cs, start)
+        per = [fit(cs, par, fit_m, nfev=FOLD_NFEV) for fit_m, _ in folds]
+        return par, predict(_params_of(base, list(par), list(par.values()))), per, \
+            pooled([_params_of(base, list(q), list(q.values())) for q in per])
+
+    # calibration: a sensitivity or a thrust-to-weight (mass) offset within the calibration
+    # tolerance is a note and goes into the baseline, not a cause (issue 17, item 3)
+    tol = record.sensitivity_tolerance if record.sensitivity_tolerance is not None else SENSITIVITY_TOLERANCE
+    tol_src = ("rig file ([readout] sensitivity_tolerance)" if record.sensitivity_tolerance is not None
+               else TOLERANCE_SOURCE)
+    calibration = {}
+    p_full0 = predict(base)
+    for c in CALIBRATION_CAUSES:
+        if c in no or (causes is not None and c not in causes):
+            continue
+        par = fit([c])
+        ratio = par["sensor_gain"] if c == "sensor_gain" else par["mass"] / base.body.m
+        pr = predict(_params_of(base, list(par), list(par.values())))
+        gain_in = mse(p_full0, all_m) - mse(pr, all_m)
+        applied = within_calibration(ratio, tol) and gain_in > thr0
+        calibration[c] = {"fitted": par, "ratio": float(ratio), "tolerance": float(tol), "tolerance_source": tol_src,
+                          "within_tolerance": within_calibration(ratio, tol), "applied": bool(applied),
+                          "note": (f"{c} {ratio:.4f} of the preset, within the calibration tolerance "
+                                   f"+-{tol:.2%}: a calibration note, not a cause; the baseline and every "
+                                   f"candidate use it" if applied else
+                                   f"{c} {ratio:.4f} of the preset" + (
+                                       ", within the calibration tolerance but no significant change: left out"
+                                       if within_calibration(ratio, tol) else
+                                       f", outside the calibration tolerance +-{tol:.2%}: a candidate cause"))}
+        if applied:
+            base = _params_of(base, list(par), list(par.values()))
+            p_full0 = predict(base)
+    p0 = p_full0
+    p0_cv = pooled([base] * k_folds)
+    mse0_h = mse(p0_cv, all_m)
     excitation = {}
     if "arm_stiffness" not in no and (causes is None or "arm_stiffness" in causes):
         K0 = base.flex.K
         vs = [k for k in ("v1", "v2") if k in names]
         for f in (0.5, 2.0):
             pk = predict(base.with_(K=f * K0))
-            d = {k: (pk[k] - p0[k])[held_m] / noise[k] for k in names}
+            d = {k: (pk[k] - p0[k])[all_m] / noise[k] for k in names}
             excitation[f"K x {f:g}"] = {
                 "heldout_mse_change": float(np.mean(np.concatenate(list(d.values())) ** 2)),
                 **{f"{k}_rms_change_noise": float(np.sqrt(np.mean(d[k] ** 2))) for k in vs}}
@@ -245,98 +347,113 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
                 f"quasi-static part does not depend on K, and this flight excites the hinge modes "
                 f"too little: halving or doubling K moves the held-out score by at most {best:.2g} "
                 f"(significance threshold {thr0:.2g}; rms change in noise levels, {ch})")
-    todo = [c for c in (causes or CANDIDATES) if c in CANDIDATES and c not in no]
-
-    def spec(c):
-        pn, x0, lo, hi = CANDIDATES[c]
-        if c == "mass":
-            m0 = base.body.m
-            lo = 0.3 * m0 if base.flex is None else max(0.3 * m0, 2 * base.flex.m_a + 0.02)  # m_b > 0
-            return pn, (m0,), (lo,), (3.0 * m0,)
-        if c == "arm_stiffness":
-            K0 = base.flex.K
-            return pn, (K0,), (0.2 * K0,), (5.0 * K0,)
-        return pn, x0, lo, hi
-
-    def fit(cs, start=None):
-        pn, x0, lo, hi = [], [], [], []
-        for c in cs:
-            a, b, cl, ch = spec(c)
-            pn += a
-            x0 += b
-            lo += cl
-            hi += ch
-        if start:
-            x0 = [start.get(k, v) for k, v in zip(pn, x0)]
-        scale = np.maximum(np.abs(np.array(hi) - np.array(lo)), 1e-6)
-
-        def f(z):
-            return resid(predict(_params_of(base, pn, z)), fit_m)
-
-        sol = least_squares(f, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale=scale, diff_step=1e-4,
-                            max_nfev=60)
-        par = dict(zip(pn, map(float, sol.x)))
-        return par, predict(_params_of(base, pn, sol.x))
+    applied = {c for c, v in calibration.items() if v["applied"]}
+    todo = [c for c in (causes or CANDIDATES) if c in CANDIDATES and c not in no and c not in applied]
 
     fits = {}
     for i, c in enumerate(todo):
         if progress:
             progress(c, i / max(len(todo), 1))
-        fits[c] = fit([c])
-    mses = {c: mse(pr, held_m) for c, (_, pr) in fits.items()}
+        fits[c] = cross_validated([c])
+    mses = {c: mse(f[3], all_m) for c, f in fits.items()}
+    # a fit whose parameters are all within the calibration tolerance is a calibration note
+    calib_level = {c: _calibration_level(c, f[0], base, tol) for c, f in fits.items()}
+    for c, why_c in calib_level.items():
+        if why_c:
+            calibration.setdefault(c, {"fitted": fits[c][0], "tolerance": float(tol), "tolerance_source": tol_src,
+                                       "within_tolerance": True, "applied": False,
+                                       "note": why_c + ": a calibration note, not a cause"})
+    eligible = {c: m for c, m in mses.items() if not calib_level[c]}
     n_params = {c: len(CANDIDATES[c][0]) for c in fits}
-    cause, conf, sigset, thr = select(mse0_h, mses, n_params, 1.0, n_h)
-    params, ext = {}, p0
+    cause, conf, sigset, thr = select(mse0_h, eligible, n_params, 1.0, n_h)
+    params, ext, ext_cv, fold_params = {}, p0, p0_cv, [{} for _ in folds]
     contributions = {}
     if cause != "none":
-        params, ext = fits[cause]
-        # a second cause, given the first
-        best2, best2_fit = None, None
+        params, ext, fold_params, ext_cv = fits[cause]
+        # a second cause, given the first: screened on the whole record, cross-validated if it passes
+        best2 = None
+        in1 = mse(ext, all_m)
         for c in todo:
-            if c == cause:
+            if c == cause or calib_level.get(c):
                 continue
-            par2, pr2 = fit([cause, c], start=params)
-            if mses[cause] - mse(pr2, held_m) > thr and (best2_fit is None or mse(pr2, held_m) < best2_fit[2]):
-                best2, best2_fit = c, (par2, pr2, mse(pr2, held_m))
+            par2 = fit([cause, c], start=params)
+            pr2 = predict(_params_of(base, list(par2), list(par2.values())))
+            if in1 - mse(pr2, all_m) <= thr:
+                continue
+            cv2 = cross_validated([cause, c], start=par2)
+            m2 = mse(cv2[3], all_m)
+            if _calibration_level(c, {k: v for k, v in cv2[0].items() if k in CANDIDATES[c][0]}, base, tol):
+                continue
+            if mses[cause] - m2 > thr and (best2 is None or m2 < best2[1]):
+                best2 = (c, m2, cv2)
         if best2 is not None:
-            par2, pr2, m12 = best2_fit
-            g_first = 1 - math.sqrt(m12) / math.sqrt(mses[best2]) if mses[best2] > 0 else 0.0
+            c2, m12, cv2 = best2
+            g_first = 1 - math.sqrt(m12) / math.sqrt(mses[c2]) if mses[c2] > 0 else 0.0
             g_second = 1 - math.sqrt(m12) / math.sqrt(mses[cause]) if mses[cause] > 0 else 0.0
-            first, second = (cause, best2) if g_first >= g_second else (best2, cause)
-            contributions = {cause: float(g_first), best2: float(g_second)}
+            first, second = (cause, c2) if g_first >= g_second else (c2, cause)
+            contributions = {cause: float(g_first), c2: float(g_second)}
             cause = f"{first}+{second}"
-            params, ext = par2, pr2
+            params, ext, fold_params, ext_cv = cv2
         excess = mse0_h - 1.0
-        if excess > 0 and (mse0_h - mse(ext, held_m)) < 0.5 * excess and mse0_h > 1.0 + thr:
+        if excess > 0 and (mse0_h - mse(ext_cv, all_m)) < 0.5 * excess and mse0_h > 1.0 + thr:
             cause = "unexplained"
     elif mse0_h > 1.0 + thr:
         best = min(mses.values()) if mses else mse0_h
         if mse0_h - best < 0.5 * (mse0_h - 1.0):
             cause, conf = "unexplained", 0.5
+    if cause == "unexplained":
+        params, ext, ext_cv, fold_params = {}, p0, p0_cv, [{} for _ in folds]
     evidence = {}
     if cause not in ("none", "unexplained"):
         for k in names:
-            m0k = float(np.mean(((y[k] - p0[k])[held_m] / noise[k]) ** 2))
-            m1k = float(np.mean(((y[k] - ext[k])[held_m] / noise[k]) ** 2))
+            m0k = float(np.mean(((y[k] - p0_cv[k])[all_m] / noise[k]) ** 2))
+            m1k = float(np.mean(((y[k] - ext_cv[k])[all_m] / noise[k]) ** 2))
             evidence[k] = {"heldout_mse_baseline": m0k, "heldout_mse_extended": m1k,
-                           "carries_evidence": bool(m0k - m1k > 1.0 * max(0.1, 6 * math.sqrt(2 / held_m.sum())))}
+                           "carries_evidence": bool(m0k - m1k > 1.0 * max(0.1, 6 * math.sqrt(2 / all_m.sum())))}
+    fold_rows = []
+    for b, ((_, held), par) in enumerate(zip(folds, fold_params)):
+        m0b, m1b = mse(p0_cv, held), mse(ext_cv, held)
+        tb = record.t[held]
+        fold_rows.append({"block": b, "t": [float(tb[0]), float(tb[-1])], "windows": int((fold_of == b).sum()),
+                          "heldout_mse_baseline": m0b, "heldout_mse_extended": m1b,
+                          "gain": float(1.0 - math.sqrt(m1b / m0b)) if m0b > 0 else 0.0,
+                          "parameters": {k: float(v) for k, v in par.items()}})
     ranking = [{"cause": "none", "score": 0.0, "heldout_mse": mse0_h}]
     for c, m in sorted(mses.items(), key=lambda kv: kv[1]):
-        ranking.append({"cause": c, "score": 1.0 - math.sqrt(m / mse0_h) if mse0_h > 0 else 0.0,
-                        "heldout_mse": m, "significant": c in sigset,
-                        "parameters": fits[c][0]})
+        row = {"cause": c, "score": 1.0 - math.sqrt(m / mse0_h) if mse0_h > 0 else 0.0,
+               "heldout_mse": m, "significant": c in sigset, "parameters": fits[c][0]}
+        if calib_level[c]:
+            row["calibration_level"] = True
+        ranking.append(row)
     if progress:
         progress("done", 1.0)
     p_ext = _params_of(base, list(params), list(params.values())) if params else base
     _, b0, x00 = predict(base, nuisances=True)
     _, b1, x01 = predict(p_ext, nuisances=True)
     return FlightDiagnosis(record=record, cause=cause, confidence=conf, parameters=params,
-                           baseline=p0, extended=ext, heldout_mask=held_m, noise=noise,
+                           baseline=p0, extended=ext, heldout_mask=all_m, noise=noise,
                            window=window, window_why=why, state_estimation=win.how,
                            ranking=ranking, evidence=evidence, contributions=contributions,
                            not_identifiable=no, hinge_excitation=excitation,
                            replays={"baseline": (base, b0, x00), "extended": (p_ext, b1, x01)},
-                           starts=win.starts)
+                           starts=win.starts, baseline_cv=p0_cv, extended_cv=ext_cv, folds=fold_rows,
+                           calibration=calibration)
+
+
+def _calibration_level(cause: str, par: dict, base, tol: float) -> str:
+    """Why the fitted ``par`` of ``cause`` is within the calibration tolerance ``tol`` (empty: it is
+    not): a sensor gain, the thrust factor both rotors share and their half difference, a mass."""
+    if cause == "sensor_gain" and within_calibration(par["sensor_gain"], tol):
+        return f"sensor_gain {par['sensor_gain']:.4f} within the calibration tolerance +-{tol:.2%}"
+    if cause == "thrust_coefficient":
+        common, half = 0.5 * (par["k1"] + par["k2"]), 0.5 * abs(par["k1"] - par["k2"])
+        if within_calibration(common, tol) and half <= tol:
+            return (f"thrust_coefficient k1 {par['k1']:.4f}, k2 {par['k2']:.4f}: shared part {common:.4f} and "
+                    f"half difference {half:.4f} within the calibration tolerance +-{tol:.2%}")
+    if cause == "mass" and within_calibration(par["mass"] / base.body.m, tol):
+        return (f"mass {par['mass']:.4g} kg, {par['mass'] / base.body.m:.4f} of the preset, within the "
+                f"calibration tolerance +-{tol:.2%} (it mirrors a thrust or sensitivity calibration)")
+    return ""
 
 
 def write_outputs(d: FlightDiagnosis, tmp: Path, plots: bool = True, fmus: bool = True,
