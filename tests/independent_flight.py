@@ -43,7 +43,7 @@ class Craft:
         return self.m_b + self.payload + 2 * self.m_a
 
 
-def flex_accelerations(y, f, K, p):
+def flex_accelerations(y, f, K, p, drag=0.0):
     """q'' of the craft with two elastic hinges, by projected Newton-Euler (Kane's method), written
     here apart from the project's sympy Lagrangian: q = (x, z, phi, beta1, beta2); a point body
     (m_b, J_b) at (x, z); per arm i (side s = -1 for arm 1, +1 for arm 2) a rigid link from the
@@ -53,7 +53,8 @@ def flex_accelerations(y, f, K, p):
     a torsional spring K and damper c (generalised force -K beta - c beta' on beta). Per point
     mass, its velocity Jacobian J_p and velocity-product acceleration a_b = J_p' q' give
     (sum m J_p^T J_p + ...) q'' = sum J_p^T (F - m a_b) + hinge terms. ``p.payload`` (if any)
-    adds to the body's point mass."""
+    adds to the body's point mass; ``drag`` [N s/m]: a force -drag v on the body centre (air
+    drag of the frame, which the project's airframes do not have)."""
     x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
     cp, sp = math.cos(ph), math.sin(ph)
     R = np.array([[cp, -sp], [sp, cp]])
@@ -61,7 +62,7 @@ def flex_accelerations(y, f, K, p):
     Mm = np.zeros((5, 5))
     Mm[0, 0] = Mm[1, 1] = mb
     Mm[2, 2] = p.J_b
-    Q = np.array([0.0, -mb * p.g, 0.0, -K * b1 - p.c * bd1, -K * b2 - p.c * bd2])
+    Q = np.array([-drag * vx, -mb * p.g - drag * vz, 0.0, -K * b1 - p.c * bd1, -K * b2 - p.c * bd2])
     for i, (s, b, bd) in enumerate(((-1.0, b1, bd1), (1.0, b2, bd2))):
         cb, sb = math.cos(b), math.sin(b)
         r = np.array([s * (p.l_h + p.l_a * cb), p.l_a * sb])       # motor in body axes
@@ -92,14 +93,16 @@ def gauge_sensitivity(m_cal=0.15):
 
 
 def flex_flight(K=None, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0, craft: Craft | None = None,
-                move=0.2, climb=0.0, t_move=0.3, d_move=2.0, tau=0.0, sens_scale=1.0, smooth=False):
+                move=0.2, climb=0.0, t_move=0.3, d_move=2.0, tau=0.0, sens_scale=1.0, smooth=False,
+                k=(1.0, 1.0), drag=0.0):
     """A hover-and-move flight of the flexible craft of :func:`flex_accelerations`: PD position
     and attitude control (the rigid equivalent's m, J, L of the true craft: a trimmed controller)
     at 1 kHz towards a 1 - cos move of ``move`` [m] sideways and ``climb`` [m] up from ``t_move``
     over ``d_move`` [s] (``move``, ``climb``: the final offsets; ``smooth``: a minimum-jerk
     quintic instead, whose acceleration starts and ends at 0), plus a collective 5-30 Hz multisine of ``dither`` rms on both commands
     (faded in over 0.2 s), commands held over each step (RK4, ``sub`` substeps). ``tau`` [s]: a
-    first-order lag of each rotor's thrust behind c_f u (a state integrated with the rest); the
+    first-order lag of each rotor's thrust behind k_i c_f u_i (a state integrated with the rest;
+    ``k``: the rotors' thrust factors); ``drag``: see :func:`flex_accelerations`. The
     hinges and thrusts start at rest in the hover. ``craft``: the truth (default the project's
     Table 6.1 craft with hinge stiffness ``K``). Outputs at t_i (the state there; accelerations
     with the thrust that acted just before t_i): pose, gyro (phi'), the body centre's specific force in body axes,
@@ -128,7 +131,7 @@ def flex_flight(K=None, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0, craft: Craft
     def deriv(y, fc):
         fr = y[10:12] if tau > 0 else fc
         lag = (fc - y[10:12]) / tau if tau > 0 else np.zeros(2)
-        return np.concatenate([y[5:10], flex_accelerations(y[:10], fr, K, p), lag])
+        return np.concatenate([y[5:10], flex_accelerations(y[:10], fr, K, p, drag), lag])
 
     n = len(t)
     st, acc, u, f = np.empty((n, 12)), np.empty((n, 5)), np.empty((n, 2)), np.empty((n, 2))
@@ -139,14 +142,14 @@ def flex_flight(K=None, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0, craft: Craft
         Td = m * math.hypot(ax_d, az_d)
         torque = Jt * (144.0 * (math.atan2(-ax_d, az_d) - phi) - 24.0 * om)
         u[i] = (Td / 2 - torque / (2 * L)) / CF + ms[i], (Td / 2 + torque / (2 * L)) / CF + ms[i]
-        fc = CF * u[i]
+        fc = CF * np.asarray(k) * u[i]
         if tau <= 0:                   # no lag: the thrust c_f u_i is held over [t_i, t_i+1]; the
             y[10:12] = fc              # outputs at t_i saw the one that ended at t_i
             f[i] = fc
-            acc[i] = flex_accelerations(y[:10], f[i - 1] if i else f[0], K, p)
+            acc[i] = flex_accelerations(y[:10], f[i - 1] if i else f[0], K, p, drag)
         else:                          # lag: the thrust state at t_i
             f[i] = y[10:12]
-            acc[i] = flex_accelerations(y[:10], f[i], K, p)
+            acc[i] = flex_accelerations(y[:10], f[i], K, p, drag)
         st[i] = y
         h = dt / sub
         for _ in range(sub):

@@ -272,8 +272,9 @@ def test_observer_on_the_gust_validation_flight(fmu_dir):
     for i, rot in ((1, "rotor1"), (2, "rotor2")):
         a, g = e[rot], split[rot]
         assert 0.05 < a["thrust_change_N"] < 0.2, (rot, a)          # the gusts move the thrust
-        assert a["observer_rms_percent"] <= 3.0, (rot, a)             # the goal is 5 %
-        assert a["observer_latency_s"] < 0.015, (rot, a)              # the goal is 20 ms
+        # docs/thrust-observer.md: 1.38 / 1.57 %, 6 / 6 ms (the goal is 5 %, 20 ms)
+        assert a["observer_rms_percent"] <= 1.6, (rot, a)
+        assert a["observer_latency_s"] <= 0.008, (rot, a)
         assert a["observer_rms_percent"] < 0.5 * a["static_rms_percent"], (rot, a)
         # in the gusts: within the goal's 5 % and 2x better than the static calibration
         assert g["observer_in_gusts_rms_N"] < 0.05 * a["thrust_change_N"], (rot, g)
@@ -302,3 +303,19 @@ def test_t1_validation_flight_has_other_seeds_and_its_own_rest_calibration():
     assert obs_analysis.validation_system("gust", stop=20.0).stop == 6.0
     with pytest.raises(FlexError, match="validation flight 'x'"):
         obs_analysis.validation_system("x")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["t1", "t1_seeds"])
+def test_t1_and_its_validation_flight_meet_the_numbers_docs_state(fmu_dir, name):
+    """T1 (traj1_observer, 10 s) and its validation flight at other noise seeds, as
+    orchestration/thrust_observer.py flies them: docs/thrust-observer.md states 0.82 / 0.82 % and
+    0.83 / 0.86 % of the thrust change, latency 6 / 6 and 7 / 6 ms; asserted <= 0.9 % and <= 8 ms."""
+    s = obs_analysis.flight_system(1) if name == "t1" else obs_analysis.validation_system("t1_seeds")
+    assert s.stop == 10.0
+    e = obs_analysis.thrust_errors(flexfmu.simulate(s, fmu_dir=fmu_dir))
+    for rot in ("rotor1", "rotor2"):
+        a = e[rot]
+        assert a["observer_rms_percent"] <= 0.9, (name, rot, a)
+        assert a["observer_latency_s"] <= 0.008, (name, rot, a)
+        assert a["observer_rms_percent"] < 0.1 * a["static_rms_percent"], (name, rot, a)

@@ -578,15 +578,62 @@ def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
     return d, info
 
 
+#: a bench record longer than this (after decimation) is fitted on its first LONG_FIT_SAMPLES
+#: samples and scored on all (issue 18: a 27-minute record at 1 kHz has 1.6 M samples; the fits
+#: need enough data to be significant, not every sample): 60 s at 1 kHz, the size whose
+#: diagnosis benchmarks/bench_diagnose.py times
+LONG_FIT_SAMPLES = 60_000
+
+
+def score_on_all(d: Diagnosis, m: Measurement) -> dict:
+    """The baseline and the chosen extension of ``d`` (fitted on a subset) replayed by the
+    vectorised chain over the whole record ``m``: rms residual of each, and the gain, on all
+    samples and on the samples after the subset (never fitted)."""
+    grid = replay.bench_grid(m)
+    acq = replay.bench_readout(m, grid)
+    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
+                       bridge_fields=m.readout, **acq.chain_fields())
+    base = grid.to_record(chain.voltage(d.baseline_config or Config()))
+    ext = grid.to_record(chain.voltage(d.config)) if d.cause not in ("none", "unexplained") else base
+    out = {}
+    for where, sel in (("all", np.ones(m.t.size, bool)), ("after_subset", m.t > d.measurement.t[-1])):
+        rb = float(np.sqrt(np.mean((m.y[sel] - base[sel]) ** 2)))
+        re = float(np.sqrt(np.mean((m.y[sel] - ext[sel]) ** 2)))
+        out[where] = {"samples": int(sel.sum()), "baseline_rmse": rb, "extended_rmse": re,
+                      "gain": 1.0 - re / rb if rb > 0 else 0.0}
+    return out
+
+
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
     """A bench record: decimated to the rig's bandwidth if long and fast (:func:`decimate`),
-    then :func:`diagnose_bench`; the diagnosis holds the measurement it used and says so."""
+    then :func:`diagnose_bench`; the diagnosis holds the measurement it used and says so. A
+    record longer than :data:`LONG_FIT_SAMPLES` is diagnosed on its first LONG_FIT_SAMPLES
+    samples (the stated subset: its outputs and FMU replays) and scored on all
+    (:func:`score_on_all`, ``subset`` in diagnosis.json)."""
     m, info = decimate(m)
     if info and progress:
         progress(f"decimated {info['samples_in_record']} -> {info['samples_used']} samples", 0.0)
+    full = m
+    if m.t.size > LONG_FIT_SAMPLES:
+        m = replace(m, t=m.t[:LONG_FIT_SAMPLES].copy(), u=m.u[:LONG_FIT_SAMPLES].copy(),
+                    y=m.y[:LONG_FIT_SAMPLES].copy())
+        if progress:
+            progress(f"long record: fitting on the first {LONG_FIT_SAMPLES} of {full.t.size} samples "
+                     f"({m.duration:.4g} of {full.duration:.4g} s)", 0.0)
     d = diagnose_bench(m, progress=progress)
     if info:
         d.extras["decimation"] = info
+    if full is not m:
+        if progress:
+            progress(f"scoring on all {full.t.size} samples", 1.0)
+        d.extras["subset"] = {
+            "samples_in_record": int(full.t.size), "samples_fitted": int(m.t.size),
+            "span_s": [float(m.t[0]), float(m.t[-1])],
+            "reason": (f"the record has {full.t.size} samples; the fits need enough data to be significant, "
+                       f"not every sample: the first {LONG_FIT_SAMPLES} ({m.duration:.4g} s) are fitted and "
+                       f"scored as a record of their own (its held-out part, outputs and FMU replays), and "
+                       f"the result is replayed over the whole record"),
+            "score_on_all": score_on_all(d, full)}
     return d
 
 
