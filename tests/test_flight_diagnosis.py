@@ -192,8 +192,12 @@ def test_rotor_lag_on_an_excited_flight(dithered):
 
 def test_cosim_flights_parameters_and_gains(cosim_results):
     gains = []
-    for name, (j, cause, truth) in cosim_results.items():
-        if j["cause"] != cause or cause == "none":
+    right = {n: r for n, r in cosim_results.items() if r[0]["cause"] == r[1]}
+    # the same count test_cosim_flights_causes_right allows (one wrong in 16), not a skipped miss
+    assert len(right) >= len(cosim_results) - max(1, len(cosim_results) // 16), sorted(set(cosim_results) - set(right))
+    for name, (j, cause, truth) in right.items():
+        if cause == "none":
+            assert not j["parameters"], (name, j["parameters"])
             continue
         gains.append(j["gain"])
         for k, v in truth.items():

@@ -17,17 +17,28 @@ cause                  parameters                 outputs that can show it
                                                   flight excites the hinge modes
 =====================  =========================  =====================================
 
-A cause is fitted on the windows in the first 70 % of the flight and scored on the
-windows after it, with the bench's rule (:func:`flexfmu.diagnosis.selection.select`) on
-the mean over the outputs of the squared residual in units of each output's noise (so
-every output weighs by its information). Two causes are searched greedily (the best
-single, then the best second given it, kept only if significant on the held-out windows).
+A cause is scored by blocked cross-validation over the whole record (issue 17, item 5): the
+windows form :data:`N_FOLDS` contiguous blocks in time, each block is predicted by the
+parameters fitted on the other blocks (refitted from the whole-record fit), and the pooled
+out-of-fold residual of every window is scored with the shared rule
+(:func:`flexfmu.diagnosis.selection.select`) on the mean over the outputs of the squared
+residual in units of each output's noise (so every output weighs by its information); a
+manoeuvre anywhere in the record can confirm a cause. ``folds`` in diagnosis.json gives each
+block's span, scores, gain and fitted parameters; the reported parameters are the fit on every
+window. Two causes are searched greedily (the best single, then the best second given it:
+screened on the whole-record fit, kept only if significant on the pooled out-of-fold score).
+Calibration (item 3): a sensor gain or a mass (thrust-to-weight) within the calibration
+tolerance (:data:`flexfmu.diagnosis.selection.SENSITIVITY_TOLERANCE`, or the rig's
+``[readout] sensitivity_tolerance``) that changes the score significantly goes into the
+baseline and is a note in ``calibration``, not a cause; a candidate whose fit lies within it
+(a gain, the thrust factor both rotors share and their half difference, a mass) is not a cause
+either (``calibration``, ``calibration_level`` in the ranking).
 If the baseline misses by more than noise and nothing removes half of the excess, the
 cause is ``unexplained``. The IMU's biases are nuisance offsets of every model (their mean
 residual over the fit windows), and so are the windows' start states
 (:class:`flexfmu.diagnosis.flights.model.StartStateFit`: 6 per window, refined on the
 window's own samples, held-out windows included, while the cause's parameters stay those
-fitted on the first 70 %). Causes the record's outputs cannot show are not fitted
+fitted on the other blocks). Causes the record's outputs cannot show are not fitted
 (``not_identifiable``): ``sensor_gain`` without v1/v2; ``ground_effect`` without flight
 below 3 R_max; ``arm_stiffness`` without v1/v2, with a rigid preset, or when the flight does
 not excite the hinge modes: the gauges read the hinge moment K beta + c beta', whose
