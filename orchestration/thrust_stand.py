@@ -94,6 +94,23 @@ def reference(speed, thrust, esc=None):
     return verdict, float(np.sqrt(e_q.mean())), float(np.sqrt(e_c.mean())), p, used
 
 
+#: the plain leave-one-out rule's margin, fixed before looking at the data: the curve is named when
+#: its leave-one-out rmse is at least this fraction below the quadratic's
+PLAIN_MARGIN = 0.10
+
+
+def plain_rule(speed, thrust, esc=None) -> str:
+    """The plain leave-one-out rule: ``thrust_curve`` if the curve's leave-one-out rmse (on the
+    usable rows of :func:`_loo_squared_errors`) is at least :data:`PLAIN_MARGIN` (10 %) below the
+    quadratic's, else ``none``; no test statistic, no noise estimate."""
+    import numpy as np
+    errors, _ = _loo_squared_errors(speed, thrust, esc)
+    if errors is None:
+        return "none"
+    e_q, e_c = errors
+    return "thrust_curve" if np.sqrt(e_c.mean()) < (1.0 - PLAIN_MARGIN) * np.sqrt(e_q.mean()) else "none"
+
+
 def other_tests(speed, thrust, esc=None) -> dict:
     """The same leave-one-out squared errors judged by two other one-sided paired tests at 5 %:
     a paired t-test (assumes normal differences, which squared errors are not) and a sign test
@@ -163,6 +180,7 @@ def main(argv=None) -> int:
                      "reference": ref, "reference_p": ref_p, "reference_rmse_quadratic_N": ref_q * 9.80665e-3,
                      "reference_rmse_curve_N": ref_c * 9.80665e-3, "agrees": ref == j["cause"],
                      "lower_loo_rmse": bool(ref_c < ref_q),
+                     "agrees_plain_rule": plain_rule(*raw) == j["cause"],
                      **{f"agrees_{k}": v == j["cause"] for k, v in other_tests(*raw).items()}})
     with open(args.out / "table.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -183,6 +201,7 @@ def main(argv=None) -> int:
     lower = sum((r["cause"] == "thrust_curve") == r["lower_loo_rmse"] for r in rows)
     agree_t = sum(r["agrees_t_test"] for r in rows)
     agree_s = sum(r["agrees_sign_test"] for r in rows)
+    agree_p = sum(r["agrees_plain_rule"] for r in rows)
     cg = sorted(r["curve_gain"] for r in rows)
     summary = (f"{len(rows)} records: cause " + ", ".join(f"{c} in {k}" for c, k in sorted(count.items())) +
                ". none because: " + (", ".join(f"{w} ({k})" for w, k in sorted(why.items())) or "-") +
@@ -192,7 +211,9 @@ def main(argv=None) -> int:
                f"\"curve's leave-one-out rmse is lower\" in {lower} ({100 * lower / len(rows):.0f} %). With "
                f"the same leave-one-out errors judged by a paired t-test instead of the Wilcoxon test: "
                f"{agree_t} ({100 * agree_t / len(rows):.0f} %); by a sign test: {agree_s} "
-               f"({100 * agree_s / len(rows):.0f} %).")
+               f"({100 * agree_s / len(rows):.0f} %). With the plain leave-one-out rule fixed before looking "
+               f"at the data (the curve's leave-one-out rmse at least {PLAIN_MARGIN:.0%} below the quadratic's): "
+               f"{agree_p} ({100 * agree_p / len(rows):.0f} %).")
     (args.out / "table.md").write_text("\n".join(lines) + "\n\n" + summary + "\n")
     print(summary)
     print(f"wrote {args.out / 'table.md'} and {args.out / 'table.csv'}")

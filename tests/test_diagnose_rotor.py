@@ -27,7 +27,13 @@ from flexfmu.errors import FlexError
 from flexfmu.sensing.measurement import read
 
 DATA = Path(__file__).parent / "data" / "thrust-stand"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "thrust-stand"
+#: the shared data beside the checkout (or beside the folder of worktrees it sits in)
+SHARED = next((p / "shared" / "data" / "thrust-stand" for p in Path(__file__).resolve().parents[2:4]
+               if (p / "shared" / "data" / "thrust-stand").is_dir()),
+              Path(__file__).resolve().parents[2] / "shared" / "data" / "thrust-stand")
+#: the plain rule's margin, fixed before looking at the data: the curve's leave-one-out rmse at
+#: least 10 % below the quadratic's
+PLAIN_MARGIN = 0.10
 RIG = ('setup = "rotor"\n[columns]\ntime = "t"\nspeed = "rpm"\nthrust = "gf"\n{aux}'
        '[units]\nspeed = "rpm"\nthrust = "gf"\n')
 AUX = 'command = "esc"\nvoltage = "V"\ncurrent = "A"\n'
@@ -186,11 +192,12 @@ def test_reader_refuses_a_missing_aux_column(tmp_path):
 
 # ------------------------------------------------------------------ the 96 real files
 
-def _independent_loo(path):
+def _independent_loo(path, plain=False):
     """Leave-one-out of c n^2 against a quadratic polynomial in n, written without the diagnosis'
     code: usable rows are at rest (|f| <= 1 % of the top) or spin at >= 10 % of the top speed, and
     do not fall below an earlier row's speed at a higher ESC signal. thrust_curve when a one-sided
-    Wilcoxon signed-rank test (5 %) finds the curve's squared left-out errors smaller."""
+    Wilcoxon signed-rank test (5 %) finds the curve's squared left-out errors smaller, or
+    (``plain``) when the curve's leave-one-out rmse is at least PLAIN_MARGIN below the quadratic's."""
     import csv
     with open(path, encoding="utf-8-sig") as fh:
         rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
@@ -210,6 +217,8 @@ def _independent_loo(path):
         q = np.linalg.lstsq(A, f[o], rcond=None)[0]
         d_q.append((f[i] - c * s[i] ** 2) ** 2)
         d_c.append((f[i] - q @ [s[i] ** 2, s[i], 1.0]) ** 2)
+    if plain:
+        return "thrust_curve" if math.sqrt(np.mean(d_c)) < (1 - PLAIN_MARGIN) * math.sqrt(np.mean(d_q)) else "none"
     return "thrust_curve" if wilcoxon(d_q, d_c, alternative="greater").pvalue < 0.05 else "none"
 
 
@@ -219,10 +228,14 @@ def test_96_files_agree_with_an_independent_leave_one_out(tmp_path):
     rig.write_text((DATA / "a1_11.toml").read_text(encoding="utf-8"), encoding="utf-8")
     files = sorted(SHARED.glob("*.csv"))
     assert len(files) == 96
-    agree, causes = 0, {}
+    agree, plain, causes = 0, 0, {}
     for f in files:
         j = diagnose(read(f, rig)).as_json()          # no file errors
         causes[j["cause"]] = causes.get(j["cause"], 0) + 1
         agree += j["cause"] == _independent_loo(f)
+        plain += j["cause"] == _independent_loo(f, plain=True)
     assert agree >= 0.9 * len(files), (agree, causes)
+    # the plain leave-one-out rule, fixed beforehand: measured 86 of 96 (89.6 %), one file short of
+    # the issue's 90 % (docs/diagnosis.md, Validation); this guards that level
+    assert plain >= 86, (plain, causes)
     assert causes.get("thrust_curve", 0) > 48

@@ -418,6 +418,14 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
           f"| held-out gain, 1 - extended/baseline rmse | {_fmt(d.get('gain'))} |", ""]
     if d.get("scoring"):
         L += [f"Scoring: {d['scoring']}.", ""]
+    cal = d.get("calibration")
+    if cal:
+        L += [f"Calibration: {cal['note']} (tolerance: {cal['tolerance_source']}).", ""]
+    if d.get("hysteresis_form") and "hysteresis" in str(cause):
+        L += [f"Hysteresis form: {d['hysteresis_form']}.", ""]
+    if d.get("not_physical"):
+        L += ["Fits that are not findings (not physical, so not significant):", ""]
+        L += [f"- `{c}`: {why}" for c, why in d["not_physical"].items()] + [""]
     if d.get("decimation"):
         L += [f"Decimated: {d['decimation']['reason']} "
               f"({d['decimation']['samples_used']} samples at {_fmt(d['decimation']['rate_used_hz'])} Hz).", ""]

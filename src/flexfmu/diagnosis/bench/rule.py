@@ -260,6 +260,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             and not (sigs.get("source") == "holds"
                      and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
         cause = pref                         # the signature's choice between the two
+    if cause == "gain" and within_calibration(fits["gain"].parameters["gain"] * (g_cal if applied else 1.0), tol):
+        not_physical["gain"] = "within the calibration tolerance: a calibration note, not a cause"
     if cause in not_physical:
         cause = "none"
     if cause != "none":
@@ -292,6 +294,11 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
                 why = unphysical(chain, pf, pp, grid, sigma, fits.get("gain"))
+                if not why and "gain" in pf.parts:
+                    g_all = pf.parameters.get("gain.gain", pf.parameters.get("gain", 1.0)) * (g_cal if applied else 1.0)
+                    if within_calibration(g_all, tol):
+                        why = (f"its gain {g_all:.4f} (with the record's calibration) is within the calibration "
+                               f"tolerance +-{tol:.2%}: a calibration note, not a cause")
                 ref1 = float(np.mean((y_h - grid.to_record(pair_fits[c1].prediction)[held]) ** 2))
                 f_test = nested_f_test(ref1, mse12, pair_fits[c1].n_params, pf.n_params, y_h - pp[held])
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1,
