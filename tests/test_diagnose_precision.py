@@ -32,6 +32,7 @@ What is asserted (the same thresholds as ``docs/diagnosis.md``):
 from __future__ import annotations
 
 import math
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -231,7 +232,7 @@ SINGLES = [
     ("none_sine", [], [], "sine", 1, "lin"), ("none_stair", [], [], "stair", 50, "lin"),
     ("none_sweep", [], [], "sweep", 1, "lin"),
     ("cal_bridge", [], [], "sine", 1, "exact"), ("cal_bridge50", [], [], "stair", 50, "exact"),
-    ("cal_gf", ["calibration"], ["-"], "sweep", 1, "lin"),
+    ("cal_gf", ["calibration"], ["-"], "sweep", 1, "exact"),
 ]
 #: two effects each (8)
 PAIRS = [
@@ -249,7 +250,7 @@ PAIRS = [
 def make(tmp: Path, spec, seed: int = 0):
     """Write the record of ``spec`` (a row of SINGLES / PAIRS) -> (csv path, set of true causes)."""
     name, causes, forms, prof, setup, conv = spec
-    rng = np.random.default_rng(abs(hash(name)) % 2 ** 32 + seed)
+    rng = np.random.default_rng(zlib.crc32(name.encode()) + seed)
     rig = RIGS[setup]
     t, f = profile(prof, rig["fs"])
     ratio = bridge_ratio(STRAIN_PER_N * f, conv)
@@ -324,5 +325,7 @@ def test_calibration_level_differences_are_notes_not_causes(singles):
         cal = j["calibration"]
         assert cal["within_tolerance"] and cal["applied"], (k, cal)
         assert abs(cal["sensitivity"] - 1) <= cal["tolerance"] == pytest.approx(0.0173)
-    # the unequal bridge is 1.56 % less sensitive than Eq. 5.2, the record's 1 % GF more
+    # the record's gauge factor 1 % above the rig's (the bridge the replay's own)
     assert singles["cal_gf"][1]["calibration"]["sensitivity"] == pytest.approx(1.01, abs=0.004)
+    # Eq. 5.2's bridge is 1.56 % more sensitive than the unequal exact half bridge the replay uses
+    assert singles["none_sine"][1]["calibration"]["sensitivity"] == pytest.approx(1.0156, abs=0.004)

@@ -129,10 +129,11 @@ def calibration_note(sensitivity: float, tolerance: float, source: str, applied:
     return {"sensitivity": float(sensitivity), "tolerance": float(tolerance), "tolerance_source": source,
             "within_tolerance": within_calibration(sensitivity, tolerance), "applied": bool(applied),
             "note": (f"sensitivity {sensitivity:.4f} of the rig's calibration, within its tolerance "
-                     f"+-{tolerance:.2%}: a calibration note, not a cause; the baseline and every "
-                     f"candidate use it" if applied else
+                     f"+-{tolerance:.2%}: a calibration note, not a cause (the baseline uses it, and the "
+                     f"candidates carry the sensitivity inside the tolerance)" if applied else
                      f"sensitivity {sensitivity:.4f} of the rig's calibration, outside its tolerance "
-                     f"+-{tolerance:.2%}: a model error the candidates may name")}
+                     f"+-{tolerance:.2%}: the baseline uses the tolerance's edge; a model error the "
+                     f"candidates may name")}
 
 
 # ------------------------------------------------------------------ parsimony between nested candidates

@@ -254,7 +254,27 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: {"f_d": th[0], "log_decrement": th[1],
                         "zeta": float(th[1] / math.sqrt(4 * math.pi**2 + th[1] ** 2))}),
     }
+    tol = float(hints.get("sensitivity_tolerance") or 0.0)
+    if tol > 0:                        # the record's calibration, a nuisance inside its tolerance
+        for c in CALIBRATED:
+            specs[c] = _calibrated(specs[c], GF, tol)
     return specs
+
+
+#: candidates without a scale of their own: they carry the record's sensitivity as a nuisance
+#: parameter bounded to the calibration tolerance (``sensitivity``, 1 = the rig's calibration)
+CALIBRATED = ("offset_drift", "delay", "creep", "resonance")
+
+
+def _calibrated(spec: _Spec, GF: float, tol: float) -> _Spec:
+    def to_config(th, f=spec.to_config):
+        cfg = f(th[:-1])
+        cfg.sensor["GF"] = cfg.sensor.get("GF", GF) * th[-1]
+        return cfg
+    return _Spec(spec.cause, spec.names + ("sensitivity",),
+                 (list(spec.bounds[0]) + [1.0 - tol], list(spec.bounds[1]) + [1.0 + tol]),
+                 [list(g) + [1.0] for g in spec.grid], to_config,
+                 lambda th, f=spec.report: {**f(th[:-1]), "sensitivity": th[-1]})
 
 
 #: candidates whose sensor operator runs sample by sample (play operators, Prony filters): their
@@ -322,7 +342,7 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
     if cause == "offset_drift":
         # offset and drift are referred to the bridge output: the recorded scale over the gain
-        x_scale = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)]) / chain.gain
+        x_scale[:2] = np.array([scale, scale / max(chain.t[-1] - chain.t[0], 1e-9)]) / chain.gain
     if cause == "hysteresis":
         x_scale[4] = scale / chain.gain
     try:
@@ -499,13 +519,13 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
                theta=tuple(float(v) for v in th), parts=(first.cause, second.cause))
 
 
-def at_bounds(chain: BenchChain, fit_: Fit, duration: float | None = None) -> list:
+def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
     """The nonlinear parameters of ``fit_`` (a single or a pair) that sit on a bound of their
     search (within 0.1 % of the range): a fit that ran into a wall is degenerate, not a finding.
     Linear parameters (gain, offset, drift) and a zero delay are not counted."""
     h = float(chain.t[1] - chain.t[0])
-    dur = float(chain.t[-1] - chain.t[0]) if duration is None else duration
-    specs = _specs(chain, h, dur, {})
+    dur = float(chain.t[-1] - chain.t[0])
+    specs = _specs(chain, h, dur, hints or {})
     parts = fit_.parts or (fit_.cause,)
     th = np.asarray(fit_.theta, float)
     out, i = [], 0
@@ -514,7 +534,7 @@ def at_bounds(chain: BenchChain, fit_: Fit, duration: float | None = None) -> li
         k = len(s.names)
         lo, hi = np.asarray(s.bounds[0], float), np.asarray(s.bounds[1], float)
         for j, name in enumerate(s.names):
-            if name in ("gain", "branch_gain", "offset", "drift", "shape") or c in ("gain", "offset_drift"):
+            if name in ("gain", "branch_gain", "offset", "drift", "shape", "sensitivity") or c in ("gain", "offset_drift"):
                 continue                                  # linear, or a spread whose limit is no wall
             if c == "delay":
                 continue                                  # 0 is "no delay"; the upper bound is 20 % of the record

@@ -79,6 +79,7 @@ from flexfmu.diagnosis.selection import (
     nested_f_test,
     ranking,
     select,
+    significance_threshold,
     within_calibration,
 )
 from flexfmu.diagnosis.statistics import noise_rms
@@ -156,21 +157,23 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     train = ~held
     if held.sum() < 10 or train.sum() < 10:
         raise FlexError(f"{m.csv_path}: too short to diagnose ({n} samples; needs 10 in each part)")
-    # calibration tolerance: a sensitivity within the rig's calibration uncertainty is a note, and
-    # the baseline (and every candidate) is recalibrated by it before anything is selected
+    # calibration tolerance: the record's sensitivity is fitted first (linear least squares with an
+    # offset and a drift beside it, the commonest confounders of a scale); the baseline uses it,
+    # clipped to the tolerance, and every candidate without a scale of its own carries it as a
+    # nuisance parameter inside the tolerance (candidates.CALIBRATED): a sensitivity within the
+    # tolerance is a calibration note, never a cause
     tol = (m.sensitivity_tolerance if m.sensitivity_tolerance is not None else SENSITIVITY_TOLERANCE)
     tol_src = ("rig file ([readout] sensitivity_tolerance)" if m.sensitivity_tolerance is not None
                else TOLERANCE_SOURCE)
-    g_cal = candidates.fit(chain, m.y, train, "gain", to_record=grid.to_record).parameters["gain"]
+    b0 = grid.to_record(chain.voltage(Config(), quantise=False))
+    X = np.column_stack([b0, np.ones_like(b0), m.t - m.t[0]])[train]
+    g_cal = float(np.linalg.lstsq(X, m.y[train], rcond=None)[0][0]) if float(b0[train] @ b0[train]) > 0 else 1.0
+    g_base = float(np.clip(g_cal, 1.0 - tol, 1.0 + tol))
     applied = within_calibration(g_cal, tol)
-    base_cfg = Config()
-    if applied:
-        design = m.design.replace(GF=m.design.GF * g_cal)
-        chain = BenchChain(grid.t, grid.from_record(m.u), design, m.excitation, m.gain, every=grid.every,
-                           bridge_fields=m.readout, **acq.chain_fields())
-        base_cfg = Config(sensor={"GF": design.GF})
+    base_cfg = Config(sensor={"GF": m.design.GF * g_base}) if g_base != 1.0 else Config()
     calibration = calibration_note(g_cal, tol, tol_src, applied)
-    base = chain.voltage(Config())
+    calibration["baseline_sensitivity"] = g_base
+    base = chain.voltage(base_cfg)
     base_rec = grid.to_record(base)
     # the noise, floored at 1e-5 of the output span: a noiseless record still leaves the
     # replay's discretisation (~1e-7 of the span at 1 ms, first-order hold), which no cause explains
@@ -178,7 +181,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     noise_in = input_noise_response(m, grid, chain, acq)
     sigma = max(math.sqrt(noise_rms(m.y - base_rec) ** 2 + noise_in["variance"]),
                 SIGMA_FLOOR * float(np.ptp(m.y)), acq.noise_rms or 0.0)
-    hints = {"frequencies": residual_peaks(m.t, m.y - base_rec)}
+    hints = {"frequencies": residual_peaks(m.t, m.y - base_rec), "sensitivity_tolerance": tol}
     # the sample-by-sample candidates and the pairs fit on the record decimated to about FIT_RATE
     rate = 1.0 / float(np.median(np.diff(m.t)))
     fit_stride = max(1, int(rate / FIT_RATE + 1e-6)) if grid.on_record else 1
@@ -187,9 +190,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         fits[c] = candidates.fit(chain, m.y, train, c, to_record=grid.to_record, hints=hints, stride=fit_stride)
         if progress:
             progress(f"fitting {c}", (i + 1) / len(causes))
-    if applied:
-        for f in fits.values():
-            f.config.sensor.setdefault("GF", chain.design.GF)
     y_h = m.y[held]
     mse0 = float(np.mean((y_h - base_rec[held]) ** 2))
     preds = {c: grid.to_record(f.prediction) for c, f in fits.items()}
@@ -199,7 +199,20 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sigma2 = sigma ** 2
     n_h = int(held.sum())
     not_physical = {c: why for c, f in fits.items()
-                    if (why := unphysical(chain, f, preds[c], grid, sigma, fits.get("gain")))}
+                    if (why := unphysical(chain, f, preds[c], grid, sigma, hints))}
+    # the replay rings with the recorded force's own noise (input_noise_response); a resonance that
+    # removes no more than that ringing plus the threshold has found the replay's artefact, not the rig
+    if "resonance" in mses and "resonance" not in not_physical:
+        thr0 = significance_threshold(sigma ** 2, int(held.sum()))
+        ring = noise_in["rms_response"] ** 2
+        f_d = fits["resonance"].parameters["f_d"]
+        if f_d >= 0.5 * rate:
+            not_physical["resonance"] = (f"mode at {f_d:.4g} Hz, above the record's Nyquist frequency "
+                                         f"{0.5 * rate:.4g} Hz: the record cannot show it")
+        elif mse0 - mses["resonance"] <= thr0 + ring:
+            not_physical["resonance"] = (f"removes {(mse0 - mses['resonance']) / sigma ** 2:.2g} noise powers, no more "
+                                         f"than the ringing the replayed force noise makes "
+                                         f"({ring / sigma ** 2:.2g}) plus the threshold")
     # hysteresis with a saturating centre line: the play operators with a nonlinear output map (the
     # nonlinearity's n2, n3 after the plays), fitted jointly from the two single fits; it is the
     # `hysteresis` candidate if physical and better, by the nested F test, than each of the two
@@ -212,11 +225,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         pair_fits = dict(fits)
         sat = candidates.fit_pair(chain, m.y, train, fits["nonlinearity"], fits["hysteresis"],
                                   to_record=grid.to_record, hints=hints, stride=fit_stride)
-        if applied:
-            sat.config.sensor.setdefault("GF", chain.design.GF)
         sp = grid.to_record(sat.prediction)
         mse_sat = float(np.mean((y_h - sp[held]) ** 2))
-        why = unphysical(chain, sat, sp, grid, sigma)
+        why = unphysical(chain, sat, sp, grid, sigma, hints)
         tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, y_h - sp[held])
                  for c in ("hysteresis", "nonlinearity") if c not in not_physical}
         sat_info = {"mse": mse_sat, "not_physical": why, "f_tests": tests,
@@ -260,12 +271,61 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             and not (sigs.get("source") == "holds"
                      and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
         cause = pref                         # the signature's choice between the two
-    if cause == "gain" and within_calibration(fits["gain"].parameters["gain"] * (g_cal if applied else 1.0), tol):
+    if cause == "gain" and within_calibration(fits["gain"].parameters["gain"], tol):
         not_physical["gain"] = "within the calibration tolerance: a calibration note, not a cause"
     if cause in not_physical:
         cause = "none"
     if cause != "none":
         conf = confidence(mse0, mses, cause, sigma2, nested)
+    # the other fold: fitted on the last 70 %, scored on the first 30 % (the held-out head)
+    head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
+    back_fits = {}
+
+    def refit_back(c):
+        """``c`` (a single, or a pair "a+b" in fit order) fitted on the last 70 % -> record prediction."""
+        if c not in back_fits:
+            if "+" in c:
+                a, b = c.split("+")
+                f = candidates.fit_pair(chain, m.y, ~head, back_single(a), back_single(b),
+                                        to_record=grid.to_record, hints=hints, stride=fit_stride)
+            else:
+                f = back_single(c)
+            back_fits[c] = grid.to_record(f.prediction)
+        return back_fits[c]
+
+    single_back = {}
+
+    def back_single(c):
+        if c not in single_back:
+            single_back[c] = candidates.fit(chain, m.y, ~head, c, to_record=grid.to_record, hints=hints,
+                                            stride=fit_stride)
+        return single_back[c]
+
+    y_b = m.y[head]
+    mse0_b = float(np.mean((y_b - base_rec[head]) ** 2))
+
+    def pooled(pred_tail, pred_back):
+        r = np.concatenate([y_h - pred_tail[held], y_b - pred_back[head]])
+        return float(np.mean(r ** 2)), r
+
+    def second_on_both_folds(row, c1, c2):
+        """The pair ``row`` against its first ``c1`` on both folds pooled (held-out tail and head):
+        significant (threshold on the pooled count), a share of what the first leaves, an excess
+        gain of PAIR_MIN_GAIN, and the nested F test."""
+        p1_back = refit_back(c1)
+        p12_back = refit_back(f"{c1}+{c2}")
+        m1, _ = pooled(grid.to_record(pair_fits[c1].prediction), p1_back)
+        m12, r12 = pooled(row["pred"], p12_back)
+        n_pool = int(held.sum() + head.sum())
+        thr_p = significance_threshold(sigma2, n_pool)
+        need = max(thr_p, PAIR_SHARE * (m1 - sigma2))
+        ft = nested_f_test(m1, m12, pair_fits[c1].n_params, row["fit"].n_params, r12)
+        ok_ = m1 - m12 > need and excess_gain(m12, m1, sigma2) >= PAIR_MIN_GAIN and ft["passes"]
+        return {"first": c1, "second": c2, "pooled_mse_first": m1, "pooled_mse_pair": m12,
+                "head_mse_first": float(np.mean((y_b - p1_back[head]) ** 2)),
+                "head_mse_pair": float(np.mean((y_b - p12_back[head]) ** 2)),
+                "threshold": thr_p, "f_test": ft, "passes": bool(ok_)}
+
     # item 3: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
@@ -289,13 +349,11 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                     continue
                 pf = candidates.fit_pair(chain, m.y, train, pair_fits[c1], pair_fits[c2], to_record=grid.to_record,
                                          hints=hints, stride=fit_stride)
-                if applied:
-                    pf.config.sensor.setdefault("GF", chain.design.GF)
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
-                why = unphysical(chain, pf, pp, grid, sigma, fits.get("gain"))
+                why = unphysical(chain, pf, pp, grid, sigma, hints)
                 if not why and "gain" in pf.parts:
-                    g_all = pf.parameters.get("gain.gain", pf.parameters.get("gain", 1.0)) * (g_cal if applied else 1.0)
+                    g_all = pf.parameters.get("gain.gain", pf.parameters.get("gain", 1.0))
                     if within_calibration(g_all, tol):
                         why = (f"its gain {g_all:.4f} (with the record's calibration) is within the calibration "
                                f"tolerance +-{tol:.2%}: a calibration note, not a cause")
@@ -331,6 +389,14 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             lo_mse = min(r["mse"] for r in accepted)
             tol = max(thr, 0.1 * (lo_mse - sigma2))
             best = min((r for r in accepted if r["mse"] <= lo_mse + tol), key=lambda r: (r["fit"].n_params, r["mse"]))
+            # the second must hold on the other fold too: refitted on the last 70 % and scored on the
+            # first 30 %, the pair against its first, pooled with the tail (two blocks in time)
+            c1, c2 = best["fit"].parts
+            back = second_on_both_folds(best, c1, c2)
+            extras["pair_folds"] = back
+            if not back["passes"]:
+                accepted = []
+        if accepted:
             mse12 = best["mse"]
             c1, c2 = best["fit"].parts
             contrib = {c1: 1.0 - math.sqrt(mse12 / mses[c2]), c2: 1.0 - math.sqrt(mse12 / mses[c1])}
@@ -372,6 +438,16 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         ext, params, cfg = base_rec, {}, base_cfg
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
+    if cause not in ("none", "unexplained"):
+        parts = (fits[cause].parts and "+".join(fits[cause].parts)) or cause
+        if cause == "hysteresis" and "saturating" in hyst_form and not fits[cause].parts:
+            parts = None                   # the saturating fit: its back fold from the two singles
+        pb = (refit_back(parts) if parts else
+              grid.to_record(candidates.fit_pair(chain, m.y, ~head, back_single("nonlinearity"),
+                                                 back_single("hysteresis"), to_record=grid.to_record,
+                                                 hints=hints, stride=fit_stride).prediction))
+        extras["folds"] = [fold_row(m.t, m.y, held, base_rec, ext_pred, ~held)
+                           for ext_pred in [preds[cause]]] + [fold_row(m.t, m.y, head, base_rec, pb, ~head)]
     extras["best_single"] = best_single
     extras["evaluations"] = chain.evaluations
     for r in rows_ranked:
@@ -386,7 +462,17 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
 LOOP_NOISE = 2.0
 
 
-def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, gain_fit=None) -> str | None:
+def fold_row(t, y, scored, base, ext, fitted) -> dict:
+    """One cross-validation block of ``diagnosis.json``'s ``folds``: the span scored, the span
+    fitted, the held-out rmse of baseline and extension there and the gain 1 - rmse_e / rmse_b."""
+    rb = float(np.sqrt(np.mean((y[scored] - base[scored]) ** 2)))
+    re = float(np.sqrt(np.mean((y[scored] - ext[scored]) ** 2)))
+    ts, tf = t[scored], t[fitted]
+    return {"span": [float(ts[0]), float(ts[-1])], "fitted_on": [float(tf[0]), float(tf[-1])],
+            "rmse_baseline": rb, "rmse_extended": re, "gain": 1.0 - re / rb if rb > 0 else 0.0}
+
+
+def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, hints: dict | None = None) -> str | None:
     """Why the fit ``fit_`` (single or pair) is not a finding, or None if it is physical.
 
     * a nonlinear parameter on a bound of its search (:func:`candidates.at_bounds`);
@@ -397,7 +483,7 @@ def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, gain_fit=N
     * a gain (alone or in a pair) within the calibration tolerance is not reached here: the
       chain is recalibrated first (``calibration``).
     """
-    walls = candidates.at_bounds(chain, fit_)
+    walls = candidates.at_bounds(chain, fit_, hints)
     if walls:
         return f"parameter at a bound of its search: {', '.join(walls)}"
     if "hysteresis" not in (fit_.parts or (fit_.cause,)):
