@@ -100,6 +100,7 @@ PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first, on the er
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_EXCESS = 1.0  # "misses by more than noise": an excess of the noise power (rms 1.41x the noise)
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
+BACK_TRIES = 3            # single causes checked on the other fold before the cause is none
 
 
 def residual_peaks(t, r, n: int = 4) -> list:
@@ -200,6 +201,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     n_h = int(held.sum())
     not_physical = {c: why for c, f in fits.items()
                     if (why := unphysical(chain, f, preds[c], grid, sigma, hints))}
+    if "delay" in fits and "delay" not in not_physical and fits["delay"].parameters["delay"] < 0.1 / rate:
+        not_physical["delay"] = (f"{fits['delay'].parameters['delay'] * 1e3:.3g} ms, under a tenth of the sample "
+                                 f"interval ({1e3 / rate:.3g} ms): within the record's timing resolution")
     # the replay rings with the recorded force's own noise (input_noise_response); a resonance that
     # removes no more than that ringing plus the threshold has found the replay's artefact, not the rig
     if "resonance" in mses and "resonance" not in not_physical:
@@ -275,8 +279,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         not_physical["gain"] = "within the calibration tolerance: a calibration note, not a cause"
     if cause in not_physical:
         cause = "none"
-    if cause != "none":
-        conf = confidence(mse0, mses, cause, sigma2, nested)
     # the other fold: fitted on the last 70 %, scored on the first 30 % (the held-out head)
     head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
     back_fits = {}
@@ -320,12 +322,41 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         thr_p = significance_threshold(sigma2, n_pool)
         need = max(thr_p, PAIR_SHARE * (m1 - sigma2))
         ft = nested_f_test(m1, m12, pair_fits[c1].n_params, row["fit"].n_params, r12)
-        ok_ = m1 - m12 > need and excess_gain(m12, m1, sigma2) >= PAIR_MIN_GAIN and ft["passes"]
+        head12 = float(np.mean((y_b - p12_back[head]) ** 2))
+        ok_ = (m1 - m12 > need and excess_gain(m12, m1, sigma2) >= PAIR_MIN_GAIN and ft["passes"]
+               and mse0_b - head12 > significance_threshold(sigma2, int(head.sum())))
         return {"first": c1, "second": c2, "pooled_mse_first": m1, "pooled_mse_pair": m12,
                 "head_mse_first": float(np.mean((y_b - p1_back[head]) ** 2)),
                 "head_mse_pair": float(np.mean((y_b - p12_back[head]) ** 2)),
                 "threshold": thr_p, "f_test": ft, "passes": bool(ok_)}
 
+    # a single cause must hold on the other fold too: refitted on the last 70 %, it must improve the
+    # held-out head by more than the threshold of its count; if not, the next significant one
+    # (by the same rule) is tried, at most BACK_TRIES in all
+    head_checks = []
+    thr_b = significance_threshold(sigma2, int(head.sum()))
+    def back_key(c):                         # the saturating loop: refitted as it was fitted
+        return "nonlinearity+hysteresis" if c == "hysteresis" and "saturating" in hyst_form else c
+
+    for _ in range(BACK_TRIES):
+        if cause == "none":
+            break
+        mb = float(np.mean((y_b - refit_back(back_key(cause))[head]) ** 2))
+        head_checks.append({"cause": cause, "head_mse_baseline": mse0_b, "head_mse": mb, "threshold": thr_b,
+                            "holds": bool(mse0_b - mb > thr_b)})
+        if mse0_b - mb > thr_b:
+            break
+        not_physical[cause] = (f"does not hold on the other fold: refitted on the last 70 % it improves the "
+                               f"first 30 % by {(mse0_b - mb) / sigma2:.2g} noise powers, the threshold is "
+                               f"{thr_b / sigma2:.2g}")
+        rest = {c: v for c, v in sig.items() if c not in not_physical and c not in banned}
+        cause = select(mse0, rest, n_params, sigma2, n_h, nested)[0] if rest else "none"
+        cause = parsimony(cause, rest, mses, n_params, {c: y_h - p[held] for c, p in preds.items()}, nested)[0]
+    extras["head_checks"] = head_checks
+    if cause in not_physical:
+        cause = "none"
+    if cause != "none":
+        conf = confidence(mse0, mses, cause, sigma2, nested)
     # item 3: a second effect, greedy: the best second given the first, if significant given it
     best_single = cause
     mse_final = mses[cause] if cause != "none" else mse0
@@ -439,13 +470,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     if cause not in ("none", "unexplained"):
-        parts = (fits[cause].parts and "+".join(fits[cause].parts)) or cause
-        if cause == "hysteresis" and "saturating" in hyst_form and not fits[cause].parts:
-            parts = None                   # the saturating fit: its back fold from the two singles
-        pb = (refit_back(parts) if parts else
-              grid.to_record(candidates.fit_pair(chain, m.y, ~head, back_single("nonlinearity"),
-                                                 back_single("hysteresis"), to_record=grid.to_record,
-                                                 hints=hints, stride=fit_stride).prediction))
+        parts = (fits[cause].parts and "+".join(fits[cause].parts)) or back_key(cause)
+        pb = refit_back(parts)
         extras["folds"] = [fold_row(m.t, m.y, held, base_rec, ext_pred, ~held)
                            for ext_pred in [preds[cause]]] + [fold_row(m.t, m.y, head, base_rec, pb, ~head)]
     extras["best_single"] = best_single
