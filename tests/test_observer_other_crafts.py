@@ -29,6 +29,8 @@ CRAFTS = {
     "m_a +10 %": (Craft.project(m_a=1.1 * BASE.m_a), 1.0),
     "sensitivity -3 %": (BASE, 0.97),
 }
+#: the noise and multisine seed of each flight (the numbers of docs/thrust-observer.md)
+SEEDS = dict(zip(CRAFTS, (0, 1, 2, 4, 5, 6)))
 #: crafts whose arm mass and gauge sensitivity are the bench's (the two calibration constants the
 #: flight cannot reveal, see test_arm_mass_and_sensitivity_errors_are_a_hover_bias)
 CALIBRATED = [n for n in CRAFTS if not n.startswith(("m_a", "sensitivity"))]
@@ -62,7 +64,7 @@ def _flight(craft, sens, seed):
 
 @pytest.fixture(scope="module")
 def flights():
-    out = {name: _flight(c, s, seed=i) for i, (name, (c, s)) in enumerate(CRAFTS.items())}
+    out = {name: _flight(c, s, seed=SEEDS[name]) for name, (c, s) in CRAFTS.items()}
     for name, r in out.items():
         print(f"{name}: payload_hat {1e3 * r['payload_hat']:.1f} g;",
               "; ".join(f"rotor {i}: change {r[i]['change_N']:.3f} N, rms {r[i]['rms_percent']:.2f} %, "
