@@ -22,16 +22,18 @@ weights, and ``scale_in`` is the slope of the chain's static voltage against for
 gauge factor (bridge and readout of the record, ``BenchChain``; no offset: the fitted ``offset``
 is the loop's unknown start, which the compensator's relaxed start takes up).
 
-* ``fraction < 1``: ``p_0 = 1 - fraction > 0`` and every partial sum of the weights is > 0 (a
-  negative fraction, a softening loop such as Bouc-Wen's, gives negative play weights whose
-  partial sums stay positive), so the diagnosis' own model is inverted analytically
+* ``fraction < 1``: ``p_0 = 1 - fraction > 0`` and every partial sum of the weights is > 0 (the
+  diagnosis bounds the fraction to 0..1: negative play weights would run the loop clockwise), so
+  the diagnosis' own model is inverted analytically
   (:func:`flexfmu.sensing.hysteresis.inverse`, ``source = "diagnosis"``).
 * otherwise (``fraction = 1``: no linear share, no inverse): the PI model is fitted by NNLS
   (:func:`flexfmu.sensing.hysteresis.fit`, ``FALLBACK_PLAYS`` plays) on the record's fitting part
   (the samples the diagnosis fitted on), force -> voltage / ``scale_in`` (``source = "pi_fit"``).
 
 ``scale_out = scale_in``: the compensated voltage reads as the bench's linear calibration; set it
-to the observer's ``sensitivity`` in a flight system.
+to the observer's ``sensitivity`` in a flight system. A saturating-centre-line ``hysteresis`` (the
+plays with the output map ``nonlinearity2/3``) is compensated for its plays only: the FMU has no
+port for the output map (issue 17 asks for the whole law; not done).
 """
 from __future__ import annotations
 

@@ -451,8 +451,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             conf = confidence(mse0, mses, cause, sigma2, nested)
     # item 4: the baseline misses by more than noise, but nothing removes half of the excess
     excess = mse0 - sigma2
-    best_any = min([mse_final] + [r["mse"] for r in pair_rows if not r["not_physical"]]
-                   + [v for c, v in mses.items() if c not in not_physical])
+    best_any = min([mse_final] + [v for c, v in mses.items() if c not in not_physical])
     if excess > max(thr, UNEXPLAINED_EXCESS * sigma2) and (mse0 - best_any) < UNEXPLAINED_SHARE * excess:
         extras["partial_cause"] = cause
         extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
