@@ -194,7 +194,8 @@ def effect(cause, form, rng):
             v = 2 * (x - x.min()) / xs - 1
             return x.min() + 0.5 * xs * (1 + np.tanh(k * v) / math.tanh(k))
         return sat, {}
-    if cause == "hysteresis":           # the loop part h(u), its straight trend on u removed (no gain change)
+    if cause == "hysteresis":           # the loop part h(u), its straight trend on u removed (no gain change),
+        #                                 turned to run counter-clockwise: the output lags (a passive loop)
         w = float(rng.uniform(0.05, 0.1))
         if form == "preisach":
             h = lambda u: _relays(u)                            # noqa: E731
@@ -209,7 +210,8 @@ def effect(cause, form, rng):
             u = (x - x.min()) / xs
             z = h(u)
             z = z - np.polyval(np.polyfit(u, z, 1), u)
-            return x + w * xs * z / max(float(np.ptp(z)), 1e-12)
+            area = 0.5 * float(np.sum(u[:-1] * z[1:] - u[1:] * z[:-1]))     # > 0: counter-clockwise
+            return x + np.sign(area or 1.0) * w * xs * z / max(float(np.ptp(z)), 1e-12)
         return loop, {"width": w}
     if cause == "creep":
         if form == "one":
