@@ -31,6 +31,7 @@ def _long(tmp_path, repeats=3):
 def test_long_record_is_fitted_on_a_subset_and_scored_on_all(tmp_path, monkeypatch):
     first, long, n, truth = _long(tmp_path)
     monkeypatch.setattr(rule, "LONG_FIT_SAMPLES", n)
+    monkeypatch.setattr(rule, "LONG_RECORD_SAMPLES", 2 * n)
     stages = []
     d = rule.diagnose(read(long), progress=lambda s, f: stages.append(s))
     d1 = rule.diagnose(read(first))
@@ -49,7 +50,7 @@ def test_long_record_is_fitted_on_a_subset_and_scored_on_all(tmp_path, monkeypat
 
 def test_short_record_has_no_subset(tmp_path):
     first, _, n, _ = _long(tmp_path, repeats=1)
-    assert n <= rule.LONG_FIT_SAMPLES
+    assert n <= rule.LONG_RECORD_SAMPLES
     assert "subset" not in rule.diagnose(read(first)).as_json()
 
 

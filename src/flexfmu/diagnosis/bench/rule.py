@@ -696,11 +696,12 @@ def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
     return d, info
 
 
-#: a bench record longer than this (after decimation) is fitted on its first LONG_FIT_SAMPLES
-#: samples and scored on all (issue 18: a 27-minute record at 1 kHz has 1.6 M samples; the fits
-#: need enough data to be significant, not every sample): 60 s at 1 kHz, the size whose
-#: diagnosis benchmarks/bench_diagnose.py times
-LONG_FIT_SAMPLES = 60_000
+#: a bench record of more than LONG_RECORD_SAMPLES samples (after decimation; 2 min at 1 kHz) is
+#: fitted on its first LONG_FIT_SAMPLES samples and scored on all (issue 18: a 27-minute record at
+#: 1 kHz has 1.6 M samples; the fits need enough data to be significant, not every sample):
+#: 60 s at 1 kHz, the size whose diagnosis benchmarks/bench_diagnose.py times
+LONG_RECORD_SAMPLES = 120_000
+LONG_FIT_SAMPLES = 60_001
 
 
 def score_on_all(d: Diagnosis, m: Measurement) -> dict:
@@ -725,14 +726,14 @@ def score_on_all(d: Diagnosis, m: Measurement) -> dict:
 def diagnose(m: Measurement, progress=None) -> Diagnosis:
     """A bench record: decimated to the rig's bandwidth if long and fast (:func:`decimate`),
     then :func:`diagnose_bench`; the diagnosis holds the measurement it used and says so. A
-    record longer than :data:`LONG_FIT_SAMPLES` is diagnosed on its first LONG_FIT_SAMPLES
+    record of more than :data:`LONG_RECORD_SAMPLES` samples is diagnosed on its first LONG_FIT_SAMPLES
     samples (the stated subset: its outputs and FMU replays) and scored on all
     (:func:`score_on_all`, ``subset`` in diagnosis.json)."""
     m, info = decimate(m)
     if info and progress:
         progress(f"decimated {info['samples_in_record']} -> {info['samples_used']} samples", 0.0)
     full = m
-    if m.t.size > LONG_FIT_SAMPLES:
+    if m.t.size > max(LONG_RECORD_SAMPLES, LONG_FIT_SAMPLES):
         m = replace(m, t=m.t[:LONG_FIT_SAMPLES].copy(), u=m.u[:LONG_FIT_SAMPLES].copy(),
                     y=m.y[:LONG_FIT_SAMPLES].copy())
         if progress:
