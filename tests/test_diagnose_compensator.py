@@ -1,5 +1,5 @@
 """flexfmu diagnose -> hysteresis compensator (issue 12.4): a bench record from the independent
-generator (tests/independent_bench.py: its own backlash and Bouc-Wen forms, not the project's FMU
+generator (tests/independent_bench.py: its own backlash form, not the project's FMU
 chain) is diagnosed; the compensator file it writes, loaded into the HysteresisCompensator FMU
 through fmpy, shrinks the loop of a held-out record of the same gauge at another sample rate and
 profile (sweep at 100 Hz, fit on a sine at 200 Hz). No file when the cause is not hysteresis."""
@@ -16,10 +16,32 @@ from flexfmu.sensing import characterise, hysteresis, measurement
 
 FORMS = {   # the gauge's own hysteresis, on the bridge ratio x of span xs
     "backlash": lambda t, x, xs: 0.88 * x + 0.12 * ib.backlash(x, 0.07 * xs),
-    "bouc_wen": lambda t, x, xs: ib.bouc_wen(x, xs, 0.25, 0.4, -0.4),    # softening: negative weights
+    # the same loop turned over (2 x - backlash): clockwise, the output leading the input
+    "clockwise": lambda t, x, xs: 0.88 * x + 0.12 * (2 * x - ib.backlash(x, 0.07 * xs)),
 }
-#: loop width on the held-out sweep falls by at least this factor (measured 30x backlash, 47x Bouc-Wen)
+#: loop width on the held-out sweep falls by at least this factor (measured 30x backlash)
 LOOP_FACTOR = 10.0
+
+
+def _signed_area(x, y):
+    """Shoelace area of the loop (x, y): > 0 counter-clockwise (the output lags the input)."""
+    return 0.5 * float(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1]))
+
+
+def test_a_clockwise_loop_is_not_physical_hysteresis(tmp_path, fmu_dir):
+    """A loop that runs clockwise (the output leads the input: no passive material does; the
+    Bouc-Wen form of independent_bench runs so too) is not named hysteresis, and no compensator
+    is written: the fit bounds the play weights to a counter-clockwise loop."""
+    t = np.linspace(0, 10, 2001)
+    x = 0.5 * (1 - np.cos(2 * np.pi * 0.2 * t))
+    assert _signed_area(x[t > 5], FORMS["backlash"](t, x, 1.0)[t > 5]) > 0
+    assert _signed_area(x[t > 5], FORMS["clockwise"](t, x, 1.0)[t > 5]) < 0
+    assert _signed_area(x[t > 5], ib.bouc_wen(x, 1.0, 0.25, 0.4, -0.4)[t > 5]) < 0
+    csv, _ = ib.make_record(tmp_path, "cw", ["hysteresis"], seed=1, prof="sine", fs=200.0,
+                            effects=[(FORMS["clockwise"], {})])
+    d, result = run_diagnosis(measurement.read(csv), tmp_path / "diag", fmu_dir=fmu_dir, plots=False)
+    assert "hysteresis" not in d.cause.split("+"), d.cause
+    assert "compensator" not in result
 
 
 def _fmu_compensate(runner, values, v):
@@ -33,7 +55,7 @@ def _fmu_compensate(runner, values, v):
     return np.array(out)
 
 
-@pytest.mark.parametrize("form", list(FORMS))
+@pytest.mark.parametrize("form", ["backlash"])
 def test_diagnose_writes_a_compensator_that_shrinks_a_held_out_loop(tmp_path, fmu_dir, runner, form):
     fn = FORMS[form]
     csv, _ = ib.make_record(tmp_path, "fit", ["hysteresis"], seed=1, prof="sine", fs=200.0, effects=[(fn, {})])

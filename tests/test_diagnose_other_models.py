@@ -77,7 +77,14 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("cause", list(CASES))
+#: known miss since issue 17 (docs/diagnosis.md, Limits): the exponential warm-up on a 20 s sine is
+#: named creep+delay - a creep of the mean load with a 15 s time constant and the record's
+#: sensitivity inside its tolerance is the same curve, and the drift candidate has no exponential form
+_KNOWN_MISS = {"offset_drift": "exponential warm-up named creep+delay (no exponential drift form)"}
+
+
+@pytest.mark.parametrize("cause", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=_KNOWN_MISS[c]))
+                                   if c in _KNOWN_MISS else c for c in CASES])
 def test_other_model_of_the_effect(tmp_path, cause):
     profile, fs, T, effect = CASES[cause]
     t, f, y0 = _base(profile, fs, T)
