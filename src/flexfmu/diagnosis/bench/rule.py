@@ -58,6 +58,14 @@ of the excess is ``unexplained`` (:func:`describe_residual`).
 
 The split, the threshold and the parsimony rule are :mod:`flexfmu.diagnosis.selection`'s,
 shared with the rotor and flight records.
+
+Issue 17 (``docs/diagnosis.md``, Selection rule): the record's sensitivity is a calibration note
+inside ``SENSITIVITY_TOLERANCE`` (the baseline uses it, the candidates without a scale carry it
+bounded to the tolerance); a fit that is not physical (:func:`unphysical`: a bound, a clockwise
+or sub-noise loop, a resonance the record cannot show, a delay under a tenth of a sample) is not
+significant; a larger candidate beats one it contains only by the nested F test
+(:func:`parsimony`); a single cause must hold on the other fold (refitted on the last 70 %,
+scored on the first 30 %) and a pair's second on both folds pooled; ``folds`` reports both.
 """
 from __future__ import annotations
 
