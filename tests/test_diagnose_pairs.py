@@ -37,27 +37,25 @@ def test_creep_on_a_stair_is_creep(tmp_path, form, seed):
     assert j["signatures"]["relaxing"] >= 0.5 and j["gain"] > 0.5
 
 
-def test_strongly_saturating_bouc_wen_is_hysteresis(tmp_path, fmu_dir):
-    """The limit docs/diagnosis.md used to list: beta 0.6, gamma 0.2."""
-    fx = (lambda t, x, xs: ib.bouc_wen(x, xs, 0.3, 0.6, 0.2), {})
-    csv, _ = ib.make_record(tmp_path, "bw_sat", ["hysteresis"], seed=21, effects=[fx])
-    m = read(csv)
-    out = tmp_path / "out"
-    run_diagnosis(m, out, fmu_dir=fmu_dir, plots=False)
-    j = json.loads((out / "diagnosis.json").read_text())
-    g = ib.heldout_gain(out, m)
-    assert j["cause"] == "hysteresis", j["ranking"]
-    assert g >= 0.5 and j["gain"] == pytest.approx(g, abs=1e-9)
+@pytest.mark.parametrize("args, prof", [((0.3, 0.6, 0.2), "sine"), ((0.25, 0.4, -0.4), "sweep")])
+def test_independent_bench_bouc_wen_runs_clockwise_and_is_not_hysteresis(tmp_path, args, prof):
+    """independent_bench's Bouc-Wen loops run clockwise (the output leads the input; the shoelace
+    area of the loop is negative), which no passive material does: they are not named hysteresis
+    (issue 17: a fit is a finding only if it is physical; before, negative play weights fitted them)."""
+    t = np.linspace(0, 10, 2001)
+    x = 0.5 * (1 - np.cos(2 * np.pi * 0.2 * t))
+    y = ib.bouc_wen(x, 1.0, *args)
+    sel = t > 5
+    assert 0.5 * float(np.sum(x[sel][:-1] * y[sel][1:] - x[sel][1:] * y[sel][:-1])) < 0
+    fx = (lambda t, x, xs: ib.bouc_wen(x, xs, *args), {})
+    _, j, _ = _diag(tmp_path, "bw", ["hysteresis"], seed=21, prof=prof, effects=[fx])
+    assert "hysteresis" not in j["cause"].split("+"), j["cause"]
 
 
-@pytest.mark.parametrize("form", ["bouc_wen", "backlash"])
-def test_rate_independent_loop_at_several_rates_is_hysteresis(tmp_path, form):
+def test_rate_independent_loop_at_several_rates_is_hysteresis(tmp_path):
     """A sweep (periods 6 s to 1 s): the loop area does not change with the rate."""
-    if form == "bouc_wen":
-        fx = (lambda t, x, xs: ib.bouc_wen(x, xs, 0.25, 0.4, -0.4), {})
-    else:
-        fx = (lambda t, x, xs: 0.88 * x + 0.12 * ib.backlash(x, 0.07 * xs), {})
-    _, j, _ = _diag(tmp_path, form, ["hysteresis"], seed=31, prof="sweep", effects=[fx])
+    fx = (lambda t, x, xs: 0.88 * x + 0.12 * ib.backlash(x, 0.07 * xs), {})
+    _, j, _ = _diag(tmp_path, "backlash", ["hysteresis"], seed=31, prof="sweep", effects=[fx])
     assert j["cause"] == "hysteresis", j["ranking"]
     assert j["gain"] > 0.5
 

@@ -347,8 +347,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         return "nonlinearity+hysteresis" if c == "hysteresis" and "saturating" in hyst_form else c
 
     for _ in range(BACK_TRIES):
-        if cause in ("none", "offset_drift"):
-            break                            # a drift extrapolated backwards in time proves nothing
+        if cause == "none":
+            break
         mb = float(np.mean((y_b - refit_back(back_key(cause))[head]) ** 2))
         head_checks.append({"cause": cause, "head_mse_baseline": mse0_b, "head_mse": mb, "threshold": thr_b,
                             "holds": bool(mse0_b - mb > thr_b)})
