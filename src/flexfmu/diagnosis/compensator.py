@@ -1,6 +1,6 @@
 """The hysteresis compensator a bench diagnosis identifies (thesis 7.3.2).
 
-When :func:`flexfmu.diagnosis.diagnose.run_diagnosis` names ``hysteresis`` (alone or in a pair),
+When :func:`flexfmu.diagnosis.api.run_diagnosis` names ``hysteresis`` (alone or in a pair),
 :func:`write` puts into its output folder
 
 * ``compensator_parameters.json``: the HysteresisCompensator FMU's parameters
@@ -13,7 +13,7 @@ and ``diagnosis.json`` names both under ``"compensator"``.
 
 The forward model (one implementation: :mod:`flexfmu.sensing.hysteresis`)
 ----------------------------------------------------------------------------
-The ``hysteresis`` candidate (:mod:`flexfmu.diagnosis.candidates`) is the StrainSensorHysteresis:
+The ``hysteresis`` candidate (:mod:`flexfmu.diagnosis.bench.candidates`) is the StrainSensorHysteresis:
 the elastic strain ``eps0 = s_F F`` (``s_F = beam.strain_per_newton``, a static force at the motor)
 through the uniform Prandtl-Ishlinskii model ``hysteresis.uniform_model(fraction, span
 |strain_ref|, 8, shape)`` (unity branch gain), then the gauges at ``GF x branch_gain``, the bridge
@@ -22,16 +22,18 @@ weights, and ``scale_in`` is the slope of the chain's static voltage against for
 gauge factor (bridge and readout of the record, ``BenchChain``; no offset: the fitted ``offset``
 is the loop's unknown start, which the compensator's relaxed start takes up).
 
-* ``fraction < 1``: ``p_0 = 1 - fraction > 0`` and every partial sum of the weights is > 0 (a
-  negative fraction, a softening loop such as Bouc-Wen's, gives negative play weights whose
-  partial sums stay positive), so the diagnosis' own model is inverted analytically
+* ``fraction < 1``: ``p_0 = 1 - fraction > 0`` and every partial sum of the weights is > 0 (the
+  diagnosis bounds the fraction to 0..1: negative play weights would run the loop clockwise), so
+  the diagnosis' own model is inverted analytically
   (:func:`flexfmu.sensing.hysteresis.inverse`, ``source = "diagnosis"``).
 * otherwise (``fraction = 1``: no linear share, no inverse): the PI model is fitted by NNLS
   (:func:`flexfmu.sensing.hysteresis.fit`, ``FALLBACK_PLAYS`` plays) on the record's fitting part
   (the samples the diagnosis fitted on), force -> voltage / ``scale_in`` (``source = "pi_fit"``).
 
 ``scale_out = scale_in``: the compensated voltage reads as the bench's linear calibration; set it
-to the observer's ``sensitivity`` in a flight system.
+to the observer's ``sensitivity`` in a flight system. A saturating-centre-line ``hysteresis`` (the
+plays with the output map ``nonlinearity2/3``) is compensated for its plays only: the FMU has no
+port for the output map (issue 17 asks for the whole law; not done).
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ def static_scale(d) -> float:
     and readout, no hysteresis, no offset) against a static force at the motor: the linearised
     sensitivity, as the observer's ``sensitivity`` is defined (the bridge's own slight
     curvature is the ``nonlinearity`` cause's, not the compensator's)."""
-    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
     m = d.measurement
     fields = {**d.readout.chain_fields(), "sample_rate": None}     # static: every point sampled
     F = np.linspace(0.0, 1e-3 * max(float(np.max(np.abs(m.u))), 1e-6), 9)   # the slope at zero load
@@ -76,7 +78,7 @@ def static_scale(d) -> float:
 def forward_model(d) -> tuple[hysteresis.PrandtlIshlinskii, float, str]:
     """(forward PI model force -> reading [N], ``scale_in`` [V/N], source) of a diagnosis that
     names hysteresis (module docstring)."""
-    from flexfmu.diagnosis.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
     scale_in = static_scale(d)
     m = d.measurement
     s = d.config.sensor
