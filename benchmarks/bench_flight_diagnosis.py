@@ -5,7 +5,7 @@ reading it, the baseline replay with its start-state sensitivities, each candida
 the second-cause search, and writing the outputs with plots.
 Run: ``python benchmarks/bench_flight_diagnosis.py [--stop 10]``.
 
-``--confusion`` instead prints the flights' part of issue 17's confusion table (the bench's is
+``--confusion`` instead prints the flights' part of the diagnosis' confusion table (the bench's is
 ``benchmarks/bench_diagnose_causes.py``): the 16 flights of the independent flexible simulator of
 ``tests/test_flight_diagnosis_independent.py`` (one effect each, the manoeuvre early or late,
 rotor lag 20-60 ms), truth x answer, with precision and recall per cause and the median held-out

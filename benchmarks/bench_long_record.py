@@ -1,4 +1,4 @@
-"""Benchmark: ``flexfmu diagnose`` of a 27-minute bench record at 1 kHz (issue 18, "Long records").
+"""Benchmark: ``flexfmu diagnose`` of a 27-minute bench record at 1 kHz.
 
 The record (1 620 001 rows, about 59 MB of CSV) repeats the 60 s thesis stair of
 ``benchmarks/bench_diagnose.py`` (creep on the stair, the library chain, the quiet record's

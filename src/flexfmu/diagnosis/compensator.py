@@ -33,7 +33,7 @@ is the loop's unknown start, which the compensator's relaxed start takes up).
 ``scale_out = scale_in``: the compensated voltage reads as the bench's linear calibration; set it
 to the observer's ``sensitivity`` in a flight system. A saturating-centre-line ``hysteresis`` (the
 plays with the output map ``nonlinearity2/3``) is compensated for its plays only: the FMU has no
-port for the output map (issue 17 asks for the whole law; not done).
+port for the output map (the whole law's inverse is not done yet).
 """
 from __future__ import annotations
 

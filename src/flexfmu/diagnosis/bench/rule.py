@@ -59,7 +59,7 @@ of the excess is ``unexplained`` (:func:`describe_residual`).
 The split, the threshold and the parsimony rule are :mod:`flexfmu.diagnosis.selection`'s,
 shared with the rotor and flight records.
 
-Issue 17 (``docs/diagnosis.md``, Selection rule): the record's sensitivity is a calibration note
+Calibration (``docs/diagnosis.md``, Selection rule): the record's sensitivity is a calibration note
 inside ``SENSITIVITY_TOLERANCE`` (the baseline uses it, the candidates without a scale carry it
 bounded to the tolerance); a fit that is not physical (:func:`unphysical`: a bound, a clockwise
 or sub-noise loop, a resonance the record cannot show, a delay under a tenth of a sample) is not
@@ -705,7 +705,7 @@ def decimate(m: Measurement) -> tuple[Measurement, dict | None]:
 
 
 #: a bench record of more than LONG_RECORD_SAMPLES samples (after decimation; 2 min at 1 kHz) is
-#: fitted on its first LONG_FIT_SAMPLES samples and scored on all (issue 18: a 27-minute record at
+#: fitted on its first LONG_FIT_SAMPLES samples and scored on all (a 27-minute record at
 #: 1 kHz has 1.6 M samples; the fits need enough data to be significant, not every sample):
 #: 60 s at 1 kHz, the size whose diagnosis benchmarks/bench_diagnose.py times
 LONG_RECORD_SAMPLES = 120_000

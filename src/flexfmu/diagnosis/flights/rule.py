@@ -17,7 +17,7 @@ cause                  parameters                 outputs that can show it
                                                   flight excites the hinge modes
 =====================  =========================  =====================================
 
-A cause is scored by blocked cross-validation over the whole record (issue 17, item 5): the
+A cause is scored by blocked cross-validation over the whole record: the
 windows form :data:`N_FOLDS` contiguous blocks in time, each block is predicted by the
 parameters fitted on the other blocks (refitted from the whole-record fit), and the pooled
 out-of-fold residual of every window is scored with the shared rule
@@ -27,7 +27,7 @@ manoeuvre anywhere in the record can confirm a cause. ``folds`` in diagnosis.jso
 block's span, scores, gain and fitted parameters; the reported parameters are the fit on every
 window. Two causes are searched greedily (the best single, then the best second given it:
 screened on the whole-record fit, kept only if significant on the pooled out-of-fold score).
-Calibration (item 3): a sensor gain or a mass (thrust-to-weight) within the calibration
+Calibration: a sensor gain or a mass (thrust-to-weight) within the calibration
 tolerance (:data:`flexfmu.diagnosis.selection.SENSITIVITY_TOLERANCE`, or the rig's
 ``[readout] sensitivity_tolerance``) that changes the score significantly goes into the
 baseline and is a note in ``calibration``, not a cause; a candidate whose fit lies within it
@@ -310,7 +310,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
             pooled([_params_of(base, list(q), list(q.values())) for q in per])
 
     # calibration: a sensitivity or a thrust-to-weight (mass) offset within the calibration
-    # tolerance is a note and goes into the baseline, not a cause (issue 17, item 3)
+    # tolerance is a note and goes into the baseline, not a cause
     tol = record.sensitivity_tolerance if record.sensitivity_tolerance is not None else SENSITIVITY_TOLERANCE
     tol_src = ("rig file ([readout] sensitivity_tolerance)" if record.sensitivity_tolerance is not None
                else TOLERANCE_SOURCE)
