@@ -23,7 +23,7 @@ def test_bench_cosim_quick(tmp_path, fmu_dir):
     line = next(x for x in r.stdout.splitlines() if x.startswith("RATIOS "))
     ratios = json.loads(line[len("RATIOS "):])
     assert set(ratios) == {"cosim_over_loop", "cosim_over_loop_per_step", "libcosim_over_project",
-                           "fmpy_ssp_over_project", "sweep_speedup_2_workers"}
+                           "fmpy_ssp_over_project", "ecos_over_project", "sweep_speedup_2_workers"}
     for k, v in ratios.items():
         assert v is not None and math.isfinite(v) and v > 0, (k, v)
     data = json.loads(out.read_text())

@@ -54,7 +54,7 @@ def test_two_arm_craft_in_the_plane_is_the_planar_flexible_airframe():
         assert np.abs([aw[1], d[14], d[16], d[19], d[20]]).max() < 1e-9 * np.abs(a2).max()
     # the trajectories: same RK4 substeps, 0.3 s of varying thrusts from a deflected, moving state
     planar = FlexibleAirframe(P2, x0=0.2, z0=1.0, phi0=0.1, beta1_0=0.02, beta2_0=-0.01, vx0=0.5,
-                              omega0=0.3, h=0.001)
+                              omega0=0.3, h=0.001, integrator="rk4")
     flex = f3.Flexible3DAirframe(p3, method="rk4", start_at_hover=False)
     flex.state = _planar_to_3d(p3, planar.state[:5], planar.state[5:])
     flex.set_step(0.001)
