@@ -1,5 +1,5 @@
 """ClampedArm FMU: Clamped-arm bench rig, I beta'' + c beta' + K beta = F lever (thesis 5.2; flexfmu.sensing.rig)."""
-from flexfmu.fmu.sensing import ClampedArmSlave
+from flexfmu.fmu.sensing_slaves import ClampedArmSlave
 
 
 class ClampedArm(ClampedArmSlave):

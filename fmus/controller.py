@@ -1,5 +1,5 @@
 """Controller FMU: planar geometric PD controller on the rigid model (flexfmu.flight.controller)."""
-from flexfmu.fmu.flight import ControllerSlave
+from flexfmu.fmu.flight_slaves import ControllerSlave
 
 
 class Controller(ControllerSlave):

@@ -5,7 +5,7 @@ flexfmu/derive.py), hinge damping Eq. 3.44, integrated by ETDRK4 with the linear
 hinge dynamics exact (parameter ``integrator``; "rk4": the reference RK4 with
 substeps sized for the hinge mode at the K and c set), docs/flight-integrator.md.
 """
-from flexfmu.fmu.flight import FlexibleAirframeSlave
+from flexfmu.fmu.flight_slaves import FlexibleAirframeSlave
 
 
 class FlexibleAirframe(FlexibleAirframeSlave):

@@ -1,6 +1,6 @@
 """HysteresisCompensator FMU: the analytic Prandtl-Ishlinskii inverse of a gauge's fitted hysteresis
 applied to the recorded voltage before the observer (thesis 7.3.2; flexfmu.sensing.hysteresis)."""
-from flexfmu.fmu.sensing import HysteresisCompensatorSlave
+from flexfmu.fmu.sensing_slaves import HysteresisCompensatorSlave
 
 
 class HysteresisCompensator(HysteresisCompensatorSlave):

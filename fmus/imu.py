@@ -1,6 +1,6 @@
 """Imu FMU: planar accelerometer (specific force in body axes at r_x, r_z) and gyro with the
 noise density, bias and rate of the TDK ICM-42688-P datasheet (flexfmu.sensing.imu)."""
-from flexfmu.fmu.sensing import ImuSlave
+from flexfmu.fmu.sensing_slaves import ImuSlave
 
 
 class Imu(ImuSlave):

@@ -1,5 +1,5 @@
 """Playback FMU: one column of a CSV played back as the force [N] (thesis 5.2; flexfmu.sensing.playback)."""
-from flexfmu.fmu.sensing import PlaybackSlave
+from flexfmu.fmu.sensing_slaves import PlaybackSlave
 
 
 class Playback(PlaybackSlave):

@@ -1,5 +1,5 @@
 """PlaybackCommand FMU: one CSV column played back as rotor commands u1 = u2 [rad2/s2] (flexfmu.sensing.playback)."""
-from flexfmu.fmu.sensing import PlaybackCommandSlave
+from flexfmu.fmu.sensing_slaves import PlaybackCommandSlave
 
 
 class PlaybackCommand(PlaybackCommandSlave):

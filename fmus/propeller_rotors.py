@@ -1,5 +1,5 @@
 """PropellerRotors FMU: Rotors with the measured thrust curve Eq. 5.7 and 16 Hz idle (thesis 5.3)."""
-from flexfmu.fmu.sensing import PropellerRotorsSlave
+from flexfmu.fmu.sensing_slaves import PropellerRotorsSlave
 
 
 class PropellerRotors(PropellerRotorsSlave):

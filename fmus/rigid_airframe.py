@@ -1,5 +1,5 @@
 """RigidAirframe FMU: the rigid 2D multirotor of thesis Eq. 3.36 (flexfmu.flight.rigid)."""
-from flexfmu.fmu.flight import RigidAirframeSlave
+from flexfmu.fmu.flight_slaves import RigidAirframeSlave
 
 
 class RigidAirframe(RigidAirframeSlave):

@@ -1,5 +1,5 @@
 """Rotors FMU: thrust f = c_f |w| w of thesis Eq. 3.26 (flexfmu.flight.rotors)."""
-from flexfmu.fmu.flight import QuadraticRotorsSlave
+from flexfmu.fmu.flight_slaves import QuadraticRotorsSlave
 
 
 class Rotors(QuadraticRotorsSlave):

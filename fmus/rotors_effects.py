@@ -2,7 +2,7 @@
 flexfmu.flight.rotor_effects as a parameter: motor lag tau_m, ground effect R,
 thrust factors k1, k2, speed saturation w_max. Every default is neutral: swapped in
 for Rotors it changes nothing until a parameter is set."""
-from flexfmu.fmu.flight import RotorEffectsSlave
+from flexfmu.fmu.flight_slaves import RotorEffectsSlave
 
 
 class RotorsEffects(RotorEffectsSlave):

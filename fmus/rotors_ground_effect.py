@@ -1,7 +1,7 @@
 """RotorsGroundEffect FMU: Rotors (Eq. 3.26) with the Cheeseman-Bennett ground effect
 1 / (1 - (R / 4 z)^2) from the input height (flexfmu.flight.rotor_effects). Default R:
 the thesis' 13 inch propeller (5.3), 0.1651 m; R = 0 gives Rotors exactly."""
-from flexfmu.fmu.flight import RotorEffectsSlave
+from flexfmu.fmu.flight_slaves import RotorEffectsSlave
 from flexfmu.flight.rotor_effects import R_THESIS
 
 

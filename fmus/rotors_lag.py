@@ -1,7 +1,7 @@
 """RotorsLag FMU: Rotors (Eq. 3.26) with a first-order motor lag on the rotor speed
 (flexfmu.flight.rotor_effects). Default tau_m = 0.08 s from thesis 5.3 (the motor does
 not follow a 1 Hz, 12 N thrust sine); tau_m = 0 gives Rotors exactly."""
-from flexfmu.fmu.flight import RotorEffectsSlave
+from flexfmu.fmu.flight_slaves import RotorEffectsSlave
 from flexfmu.flight.rotor_effects import TAU_M_THESIS
 
 

@@ -1,5 +1,5 @@
 """StrainSensorCreep FMU: Strain sensor with Prony-series creep (flexfmu.sensing.strain_sensor)."""
-from flexfmu.fmu.sensing import StrainSensorSlave
+from flexfmu.fmu.sensing_slaves import StrainSensorSlave
 
 
 class StrainSensorCreep(StrainSensorSlave):

@@ -1,5 +1,5 @@
 """StrainSensorHysteresis FMU: Strain sensor with rate-independent Prandtl-Ishlinskii hysteresis (flexfmu.sensing.strain_sensor)."""
-from flexfmu.fmu.sensing import StrainSensorSlave
+from flexfmu.fmu.sensing_slaves import StrainSensorSlave
 
 
 class StrainSensorHysteresis(StrainSensorSlave):

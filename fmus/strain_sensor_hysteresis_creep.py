@@ -1,5 +1,5 @@
 """StrainSensorHysteresisCreep FMU: Strain sensor with creep then hysteresis (flexfmu.sensing.strain_sensor)."""
-from flexfmu.fmu.sensing import StrainSensorSlave
+from flexfmu.fmu.sensing_slaves import StrainSensorSlave
 
 
 class StrainSensorHysteresisCreep(StrainSensorSlave):

@@ -1,7 +1,7 @@
 """ThrustObserver FMU: each rotor's thrust from the arm voltages and the Imu, by an augmented
 Kalman filter on the flexible model with thrust rates, cruise/transient IMM
 (flexfmu.sensing.thrust_observer); bench parameters only."""
-from flexfmu.fmu.sensing import ThrustObserverSlave
+from flexfmu.fmu.sensing_slaves import ThrustObserverSlave
 
 
 class ThrustObserver(ThrustObserverSlave):

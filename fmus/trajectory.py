@@ -1,5 +1,5 @@
 """Trajectory FMU: the rest-to-rest reference of thesis Eq. 3.46 (flexfmu.flight.trajectory)."""
-from flexfmu.fmu.flight import TrajectorySlave
+from flexfmu.fmu.flight_slaves import TrajectorySlave
 
 
 class Trajectory(TrajectorySlave):

@@ -92,9 +92,8 @@ def run_case(args):
 
 
 def plot(label, t, d, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexfmu.plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for i, a in zip((1, 2), ax):
         a.plot(t, d[f"f{i}"], "k", lw=1.5, label="true")

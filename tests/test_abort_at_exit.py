@@ -74,7 +74,7 @@ def test_two_fmus_through_plain_fmpy_lose_the_package_the_helper_does_not(fmu_di
 _STRESS = """
 import os, sys
 import fmpy, numpy, lxml.etree                      # imported once, before the forks
-import flexfmu.fmu.flight
+import flexfmu.fmu.flight_slaves
 from flexfmu.cosim.pythonfmu_exit import simulate_fmu
 n, paths = int(sys.argv[1]), sys.argv[2:]
 child, running, bad = False, 0, []

@@ -146,7 +146,6 @@ def test_layout_doc_names_only_modules_that_exist():
 PRIVATE_IMPORTS_ALLOWED = {
     ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
     ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
-    ("flexfmu.diagnosis.flight", "flexfmu.diagnosis.diagnose._select"): "h-diagflight",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._clean"): "h-diagbench",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
@@ -157,8 +156,6 @@ PRIVATE_IMPORTS_ALLOWED = {
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.fits._fit_exp_tail"): "h-diagbench",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._parabolic"): "h-diagbench",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._runs"): "h-diagbench",
-    ("flexfmu.diagnosis.rotor_series", "flexfmu.diagnosis.diagnose._ranking"): "h-diagbench",
-    ("flexfmu.diagnosis.rotor_series", "flexfmu.diagnosis.diagnose._select"): "h-diagbench",
     ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
     ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
     ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._span"): "h-diagbench",
@@ -290,9 +287,7 @@ def test_scripts_call_the_library_not_the_command_line():
 
 
 #: files that still choose the matplotlib backend themselves, with their owner (emptied at merge)
-OWN_PLOT_SETUP = {"src/flexfmu/diagnosis/report.py": "h-diagbench",
-                  "src/flexfmu/diagnosis/flight.py": "h-diagflight",
-                  "orchestration/thrust_observer.py": "h-diagflight"}
+OWN_PLOT_SETUP: dict[str, str] = {}
 
 
 def test_one_plotting_setup():

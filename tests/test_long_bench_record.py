@@ -56,7 +56,7 @@ def test_short_record_has_no_subset(tmp_path):
 
 @pytest.mark.parametrize("bad, words", [
     ("1.5,,3\n", ["row 3", "'force'", "empty cell"]),
-    ("1.5,inf,3\n", ["row 3", "'force'", "not a finite number"]),
+    ("1.5,inf,3\n", ["row 3", "'force'", "is not finite"]),
     ("1.5,x,3\n", ["row 3", "'force'", "'x' is not a number"]),
     ("1.5\n", ["row 3", "'force'", "empty cell"]),
     ("1.0,2,3\n", ["row 3", "'time'", "does not increase"]),

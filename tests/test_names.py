@@ -61,13 +61,14 @@ def test_system_files_name_built_models():
 
 def test_one_meaning_per_module_name():
     """A module name is used by one module only. ``commands/`` is exempt: each of its modules
-    is named after the ``flexfmu`` subcommand it implements, on purpose. The allow-list names
-    the renames still owned by other helpers (the lead empties it at merge)."""
+    is named after the ``flexfmu`` subcommand it implements, on purpose; so are the role modules
+    of the diagnosis' record kinds (below)."""
     allowed = {
-        # h-fmi3: fmu/flight.py -> fmu/flight_slaves.py, fmu/sensing.py -> fmu/sensing_slaves.py;
-        # h-diagflight: diagnosis/flight.py -> diagnosis/flight_diagnosis.py (or a flight/ subpackage)
-        "flight": {"flexfmu.flight", "flexfmu.fmu.flight", "flexfmu.diagnosis.flight"},
-        "sensing": {"flexfmu.sensing", "flexfmu.fmu.sensing"},
+        # the diagnosis' record kinds (bench/, flights/, rotor/) each have a module per role, named
+        # after the role: the same meaning (that kind's selection rule, that kind's replay) each time
+        "rule": {"flexfmu.diagnosis.bench.rule", "flexfmu.diagnosis.flights.rule"},
+        "replay": {"flexfmu.diagnosis.replay", "flexfmu.diagnosis.bench.replay",
+                   "flexfmu.diagnosis.flights.replay", "flexfmu.diagnosis.rotor.replay"},
     }
     by_name: dict[str, set[str]] = {}
     for p in SRC.rglob("*.py"):

@@ -32,7 +32,7 @@ from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import ReadoutParams, bridge_output
 from flexfmu.sensing.gauge import gauge_resistance_change
 
-#: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.fmu.sensing)
+#: StrainSensor FMU parameters that are SensorDesign fields (flexfmu.fmu.sensing_slaves)
 _DESIGN_FIELDS = ("Ls", "Lc", "b", "d", "e", "E", "GF")
 
 

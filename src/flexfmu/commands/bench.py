@@ -16,7 +16,7 @@ from flexfmu._checks import option, parse_number
 from flexfmu.analysis.recorded_bench import record_bench
 from flexfmu.cosim import builders
 from flexfmu.errors import FlexError
-from flexfmu.fmu.sensing import PROFILE_IDS
+from flexfmu.fmu.sensing_slaves import PROFILE_IDS
 from flexfmu.outdir import output_dir
 
 

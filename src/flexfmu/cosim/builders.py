@@ -101,7 +101,7 @@ def bench(profile: str, sensor: str, seed: int = 0, stop: float | None = None, s
     """``bench.toml`` for one measurement: ``profile`` (sine, sweep, stair, impulse), ``sensor``
     (:data:`SENSOR_FMUS`), the readout's noise ``seed``, ``sample_rate`` [Hz], ``excitation`` [V]
     and amplifier ``gain``; ``stop`` [s] defaults to the whole profile (:data:`DEFAULT_STOP`)."""
-    from flexfmu.fmu.sensing import PROFILE_IDS
+    from flexfmu.fmu.sensing_slaves import PROFILE_IDS
     if sensor not in SENSOR_FMUS:
         raise FlexError(f"sensor {sensor!r}: use one of {', '.join(SENSOR_FMUS)}")
     if profile not in PROFILE_IDS:

@@ -153,7 +153,7 @@ def simulate_fmu(filename, **kwargs):
     runs several of them and exits: the FMU is unpacked once into the project's cache (kept,
     shared by processes; :mod:`flexfmu.unpack`; fmpy's own temporary folder is deleted after
     each run, and the next flexfmu FMU of the process then finds the ``flexfmu`` package it
-    imported from there gone: ``No module named 'flexfmu.fmu.sensing'`` after Trajectory), and the exit
+    imported from there gone: ``No module named 'flexfmu.fmu.sensing_slaves'`` after Trajectory), and the exit
     handler is installed (:func:`install`)."""
     import fmpy
 

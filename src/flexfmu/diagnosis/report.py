@@ -9,7 +9,7 @@
   (outputs and residuals in noise levels; per-output gains).
 
 The one report writer of every record kind (bench, rotor, flight); plots through
-:mod:`flexfmu.diagnosis.plotting`.
+:mod:`flexfmu.plotting`.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.diagnosis import signals as R
-from flexfmu.diagnosis.plotting import pyplot, save
+from flexfmu.plotting import pyplot, save
 
 _MAX_POINTS = 20000   # scatter plots are thinned to this many points
 

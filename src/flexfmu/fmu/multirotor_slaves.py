@@ -12,7 +12,7 @@ from flexfmu.flight.trajectory3d import FIELDS as TRAJ_FIELDS
 from flexfmu.flight.trajectory3d import OUTPUTS as TRAJ_OUTPUTS
 from flexfmu.flight.trajectory3d import PoseTrajectory
 from flexfmu.fmu.base import FlexSlave
-from flexfmu.fmu.sensing import StepperSlave
+from flexfmu.fmu.sensing_slaves import StepperSlave
 from flexfmu.sensing.imu3d import Imu3DParams, Imu3DStepper
 
 #: craft parameter ports: name -> (unit, description)

@@ -43,7 +43,7 @@ from flexfmu.flight.rotors import (
 )
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
-from flexfmu.fmu.flight import RotorsSlave
+from flexfmu.fmu.flight_slaves import RotorsSlave
 from flexfmu.sensing import hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
@@ -256,11 +256,14 @@ class ThrustObserverSlave(StepperSlave):
 
     inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
     outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat")
+    #: parameters added since the first builds, declared last
+    ADDED = ("payload_tau",)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = ThrustObserverParams()
-        codec.declare(self, d)              # bench or datasheet values and the filter tuning
+        names = [n for n in codec.parameters(ThrustObserverParams) if n not in self.ADDED]
+        codec.declare(self, d, names)       # bench or datasheet values and the filter tuning
         self.port("v1", "input", "V", "recorded bridge voltage of arm 1 (left)")
         self.port("v2", "input", "V", "recorded bridge voltage of arm 2 (right)")
         self.port("acc_x", "input", "m/s2", "Imu specific force along body x")
@@ -272,6 +275,7 @@ class ThrustObserverSlave(StepperSlave):
         self.port("beta2_hat", "output", "rad", "estimated hinge angle of arm 2")
         self.port("payload_hat", "output", "kg", "mass on the body beyond m_b that the flight shows "
                   "(regression of the external-load states on the specific force; 0 without them)")
+        codec.declare(self, d, self.ADDED)  # after the ports of earlier builds: no value reference moves
         self.model = None
 
     def make_model(self):
