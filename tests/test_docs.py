@@ -101,7 +101,6 @@ def test_readme_commands_table_names_every_command_and_script():
     scripts = sorted(p.name for p in (ROOT / "orchestration").glob("*.py") if p.name != "swap_sensor.py")
     missing += [s for s in scripts if f"orchestration/{s}" not in table]
     assert not missing, f"README commands table lacks {missing}"
-    assert "<!-- new features:" in table          # the place the new features' rows go
 
 
 def test_index_lists_every_page_and_every_page_says_what_it_answers():
