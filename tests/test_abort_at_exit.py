@@ -1,4 +1,4 @@
-"""No abort at exit after running the project's FMUs through fmpy (flexfmu.cosim.pythonfmu_exit).
+"""No abort at exit after running the project's FMUs through fmpy (flexfmu.fmu.pythonfmu_exit).
 
 pythonfmu 0.7's first-loaded binary releases its static ``pyState`` twice at process exit
 (the C++ static destructor, then ``finalizePythonInterpreter``): a write into freed heap
@@ -17,7 +17,7 @@ FOUR = ("Trajectory", "Controller", "Rotors", "RigidAirframe")
 
 _STATE = """
 import sys
-from flexfmu.cosim import pythonfmu_exit as px
+from flexfmu.fmu import pythonfmu_exit as px
 for p in sys.argv[1:]:
     px.simulate_fmu(p, stop_time=0.01, output_interval=0.001)
 before = px.state_pointers()
@@ -35,7 +35,7 @@ for p in sys.argv[1:]:
 
 _FOUR = """
 import sys
-from flexfmu.cosim.pythonfmu_exit import simulate_fmu
+from flexfmu.fmu.pythonfmu_exit import simulate_fmu
 for p in sys.argv[1:]:
     simulate_fmu(p, stop_time=0.01, output_interval=0.001)
 print("ok")
@@ -75,7 +75,7 @@ _STRESS = """
 import os, sys
 import fmpy, numpy, lxml.etree                      # imported once, before the forks
 import flexfmu.fmu.flight_slaves
-from flexfmu.cosim.pythonfmu_exit import simulate_fmu
+from flexfmu.fmu.pythonfmu_exit import simulate_fmu
 n, paths = int(sys.argv[1]), sys.argv[2:]
 child, running, bad = False, 0, []
 for i in range(n):
@@ -118,7 +118,8 @@ def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
 _FMI3 = """
 import sys
 from pathlib import Path
-from flexfmu.cosim import master, pythonfmu_exit as px
+from flexfmu.cosim import master
+from flexfmu.fmu import pythonfmu_exit as px
 from flexfmu.cosim.scenario import Options, configure
 s = configure("traj1", Options(stop=0.01, airframe="rigid", sensors=False))
 for c in s.components.values():

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.cosim import pythonfmu_exit
+from flexfmu.fmu import pythonfmu_exit
 from flexfmu.cosim.system import System
 from flexfmu.cosim.system import n_steps as _n_steps
 from flexfmu.errors import FlexError, SimulationError

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.cosim import pythonfmu_exit
+from flexfmu.fmu import pythonfmu_exit
 from flexfmu.cosim.system import System
 from flexfmu.errors import FlexError, SimulationError
 

@@ -23,7 +23,7 @@ FMPy's ``simulate_fmu`` has, each a function of this module:
 5. :class:`Recorder`: the recorded variables at every communication point;
 6. :func:`terminate`, then every instantiated FMU is freed (:func:`free`),
    however the run ended (and at interpreter exit, each loaded pythonfmu
-   library's teardown is run in the right order: :mod:`flexfmu.cosim.pythonfmu_exit`).
+   library's teardown is run in the right order: :mod:`flexfmu.fmu.pythonfmu_exit`).
 
 An FMU error (status error/fatal) or a non-finite output stops the run with
 a :class:`flexfmu.errors.SimulationError` naming the instance, the variable
@@ -51,7 +51,7 @@ from fmpy.fmi2 import (
 )
 
 from flexfmu import interrupt, unpack
-from flexfmu.cosim import pythonfmu_exit
+from flexfmu.fmu import pythonfmu_exit
 from flexfmu.cosim.system import System, check_variables, parameter_variables, validate
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.fmu.build import fmu_path

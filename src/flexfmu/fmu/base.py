@@ -96,6 +96,8 @@ class FlexSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        from flexfmu.fmu import pythonfmu_exit
+        pythonfmu_exit.install_in_python_host()      # no heap corruption at the host's exit
         self._units: set[str] = set()
         self._outputs: list[str] = []
         self._reals: dict[int, str] = {}    # value reference -> attribute of every Real port

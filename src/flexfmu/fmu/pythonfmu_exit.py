@@ -33,9 +33,10 @@ the second ``finalizePythonInterpreter`` at exit find nothing to release. The fu
 not exported: its offset is read from the library file's ELF symbol table, and its first
 bytes in memory are compared with the file's before it is called.
 
-:func:`install` registers the handler (once); the project's master, :func:`simulate_fmu`
-(``fmpy.simulate_fmu`` for users), the libcosim and the Ecos runners install it. A user
-script that drives the FMUs itself calls ``flexfmu.cosim.pythonfmu_exit.install()`` once.
+:func:`install` registers the handler (once); every flexfmu FMU installs it when it is
+instantiated in a Python process (:func:`install_in_python_host`: plain ``fmpy.simulate_fmu``
+included), and so do the project's master, :func:`simulate_fmu`, the libcosim and the Ecos
+runners.
 """
 from __future__ import annotations
 
@@ -61,6 +62,23 @@ def install() -> None:
     if not _installed:
         atexit.register(finalize_loaded)
         _installed = True
+
+
+def install_in_python_host() -> None:
+    """:func:`install`, if the process is a Python interpreter (fmpy, libcosimpy, a user's
+    script): every flexfmu FMU calls this when it is instantiated, so a host that knows
+    nothing of this module (plain ``fmpy.simulate_fmu``) is safe too. Not in a C/C++ host,
+    where pythonfmu made the interpreter itself and finalises it from
+    ``finalizePythonInterpreter``: an atexit handler calling that function from inside its
+    own ``Py_Finalize`` would re-enter it."""
+    import os
+
+    try:
+        exe = os.path.basename(os.path.realpath("/proc/self/exe"))
+    except OSError:
+        return
+    if exe.startswith("python"):
+        install()
 
 
 def _symbols(data: bytes, names) -> dict:
