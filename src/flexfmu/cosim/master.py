@@ -418,6 +418,18 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
             ins.read()
 
 
+def _step_own_rate(ins: Instance, n: int, n_steps: int, t: float, h: float) -> None:
+    """One component's step at macro step ``n``: the master's step, or its own ``every`` steps
+    (less at the end of the run) with its outputs held until :meth:`Instance.publish`."""
+    try:
+        if ins.every == 1:
+            ins.do_step(t, h)
+        else:
+            ins.step_held(t, min(ins.every, n_steps - n) * h)
+    except FMICallException as exc:
+        _fail(ins, "doStep", t, exc)
+
+
 def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float,
                    jacobi: bool) -> None:
     """Phase 4 with components at their own step: macro step ``n`` (of ``n_steps``).
@@ -431,13 +443,7 @@ def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float
         for ins, vals in zip(stepping, inputs):
             ins.write(vals)
         for ins in stepping:
-            try:
-                if ins.every == 1:
-                    ins.do_step(t, h)
-                else:
-                    ins.step_held(t, min(ins.every, n_steps - n) * h)
-            except FMICallException as exc:
-                _fail(ins, "doStep", t, exc)
+            _step_own_rate(ins, n, n_steps, t, h)
         for ins in stepping:
             if ins.every == 1:
                 ins.read()
@@ -446,13 +452,7 @@ def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float
             if n % ins.every:
                 continue
             ins.write(_inputs(seq, ins))
-            try:
-                if ins.every == 1:
-                    ins.do_step(t, h)
-                else:
-                    ins.step_held(t, min(ins.every, n_steps - n) * h)
-            except FMICallException as exc:
-                _fail(ins, "doStep", t, exc)
+            _step_own_rate(ins, n, n_steps, t, h)
             if ins.every == 1:
                 ins.read()
     for ins in seq:
