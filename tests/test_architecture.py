@@ -143,25 +143,7 @@ def test_layout_doc_names_only_modules_that_exist():
 
 #: private names (``_x``) still imported across modules: (importing module, "module.name") -> owner.
 #: The lead empties this list at merge; a new private import across modules fails the test.
-PRIVATE_IMPORTS_ALLOWED = {
-    ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
-    ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._clean"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._lstsq"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._span"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.fits._damped_sine_fit"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.fits._fit_exp_tail"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._parabolic"): "h-diagbench",
-    ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis.signals._runs"): "h-diagbench",
-    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._corr"): "h-diagbench",
-    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
-    ("flexfmu.diagnosis.signals", "flexfmu.diagnosis._numeric._span"): "h-diagbench",
-    ("flexfmu.diagnosis.statistics", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
-    ("flexfmu.sensing.records", "flexfmu.sensing.measurement._read_toml"): "h-diagflight",
-}
+PRIVATE_IMPORTS_ALLOWED: dict = {}
 
 
 def _private_imports(source: str, name: str, package: bool = False) -> set[tuple[str, str]]:

@@ -16,11 +16,11 @@ def _f(x):
     return x if math.isfinite(x) else None
 
 
-def _clean(obj):
+def json_safe(obj):
     if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
+        return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -28,16 +28,16 @@ def _clean(obj):
     if isinstance(obj, (float, np.floating)):
         return _f(obj)
     if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
+        return json_safe(obj.tolist())
     return obj
 
 
-def _dot(a, b) -> float:
+def dot(a, b) -> float:
     """1-D dot product without BLAS (multithreaded BLAS stalls on a loaded machine for long vectors)."""
     return float(np.einsum("i,i->", a, b))
 
 
-def _lstsq(X, y):
+def lstsq(X, y):
     """Least squares for a tall, thin X by its (column-scaled) normal equations, without threaded BLAS."""
     nrm = np.sqrt(np.einsum("ij,ij->j", X, X))
     nrm[nrm == 0] = 1.0
@@ -48,18 +48,18 @@ def _lstsq(X, y):
     return sol / nrm
 
 
-def _mv(X, s):
+def matvec(X, s):
     return np.einsum("ij,j->i", X, s)
 
 
-def _corr(a, b):
+def corr(a, b):
     a = a - a.mean()
     b = b - b.mean()
-    den = math.sqrt(_dot(a, a) * _dot(b, b))
-    return _dot(a, b) / den if den > 0 else None
+    den = math.sqrt(dot(a, a) * dot(b, b))
+    return dot(a, b) / den if den > 0 else None
 
 
-def _span(x):
+def robust_span(x):
     """Robust span: 99.5th minus 0.5th percentile (the full span for short records)."""
     if x.size < 50:
         return float(np.ptp(x))

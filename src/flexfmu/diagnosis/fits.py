@@ -7,10 +7,10 @@ import math
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from flexfmu.diagnosis._numeric import _dot, _mv
+from flexfmu.diagnosis._numeric import dot, matvec
 
 
-def _fit_exp_tail(tt, rr, tau_lo, tau_hi):
+def fit_exp_tail(tt, rr, tau_lo, tau_hi):
     """Least squares ``rr = a + b exp(-tt/tau)``: (a, b, tau, sse, sse_const)."""
     if tt.size > 400:
         m = tt.size // 400
@@ -18,22 +18,22 @@ def _fit_exp_tail(tt, rr, tau_lo, tau_hi):
         tt = tt[:k].reshape(-1, m).mean(1)
         rr = rr[:k].reshape(-1, m).mean(1)
     rc = rr - rr.mean()
-    sst = _dot(rc, rc)
+    sst = dot(rc, rc)
 
     def fit(tau):
         e = np.exp(-tt / tau)
         ec = e - e.mean()
-        see = _dot(ec, ec)
+        see = dot(ec, ec)
         if see <= 0:
             return sst, 0.0, float(rr.mean())
-        b = _dot(ec, rc) / see
-        return sst - b * _dot(ec, rc), b, float(rr.mean()) - b * float(e.mean())
+        b = dot(ec, rc) / see
+        return sst - b * dot(ec, rc), b, float(rr.mean()) - b * float(e.mean())
 
     taus = np.geomspace(tau_lo, tau_hi, 48)
     E = np.exp(-tt[None, :] / taus[:, None])
     Ec = E - E.mean(1, keepdims=True)
     see = np.einsum("ij,ij->i", Ec, Ec)
-    ser = _mv(Ec, rc)
+    ser = matvec(Ec, rc)
     with np.errstate(divide="ignore", invalid="ignore"):
         sse = np.where(see > 0, sst - ser**2 / see, sst)
     k = int(np.argmin(sse))
@@ -48,7 +48,7 @@ def _fit_exp_tail(tt, rr, tau_lo, tau_hi):
     return a, b, tau, s_, sst
 
 
-def _damped_sine_fit(tt, x, f_guess, f_lo, f_hi):
+def damped_sine_fit(tt, x, f_guess, f_lo, f_hi):
     """``x = exp(-sigma tt) (A cos 2 pi f tt + B sin 2 pi f tt) + c0``: (f, sigma, amplitude, r2).
 
     Variable projection: Nelder-Mead on (f, log sigma), the linear part by
@@ -56,19 +56,19 @@ def _damped_sine_fit(tt, x, f_guess, f_lo, f_hi):
     """
     n = tt.size
     xc = x - x.mean()
-    sst = _dot(xc, xc)
+    sst = dot(xc, xc)
     sx = float(x.sum())
-    xx = _dot(x, x)
+    xx = dot(x, x)
 
     def solve(f, sig):
         e = np.exp(-sig * tt)
         w = 2 * math.pi * f * tt
         ec, es = e * np.cos(w), e * np.sin(w)
-        G = np.array([[_dot(ec, ec), _dot(ec, es), ec.sum()],
-                      [0.0, _dot(es, es), es.sum()],
+        G = np.array([[dot(ec, ec), dot(ec, es), ec.sum()],
+                      [0.0, dot(es, es), es.sum()],
                       [0.0, 0.0, float(n)]])
         G[1, 0], G[2, 0], G[2, 1] = G[0, 1], G[0, 2], G[1, 2]
-        rhs = np.array([_dot(ec, x), _dot(es, x), sx])
+        rhs = np.array([dot(ec, x), dot(es, x), sx])
         try:
             sol = np.linalg.solve(G, rhs)
         except np.linalg.LinAlgError:

@@ -17,17 +17,17 @@ from scipy import signal as _sig
 from scipy.ndimage import median_filter
 
 from flexfmu import _checks
-from flexfmu.diagnosis._numeric import _clean, _corr, _dot, _lstsq, _mv, _span
-from flexfmu.diagnosis.fits import _damped_sine_fit, _fit_exp_tail
+from flexfmu.diagnosis._numeric import corr, dot, json_safe, lstsq, matvec, robust_span
+from flexfmu.diagnosis.fits import damped_sine_fit, fit_exp_tail
 from flexfmu.diagnosis.signals import (
     DEFAULTS,
-    _parabolic,
-    _runs,
     branch_curves,
     first_order_lag,
     input_direction,
+    parabolic_offset,
     residual_psd,
     transfer,
+    true_runs,
     uniform,
     xcorr,
 )
@@ -107,13 +107,13 @@ def _drift(c):
     if n < 3 or dur <= 0:
         return out
     tc = t - t.mean()
-    slope = _dot(tc, r - r.mean()) / _dot(tc, tc)
-    out.update(slope=slope, intercept=float(r.mean() - slope * t.mean()), corr_t=_corr(t, r),
+    slope = dot(tc, r - r.mean()) / dot(tc, tc)
+    out.update(slope=slope, intercept=float(r.mean() - slope * t.mean()), corr_t=corr(t, r),
                total=slope * dur, total_frac=slope * dur / c["span_y"] if c["span_y"] else None)
     cols = [np.ones(n), tc]
     if np.ptp(y0) > 0:
         cols.append(y0 - y0.mean())
-    sol = _lstsq(np.column_stack(cols), r)
+    sol = lstsq(np.column_stack(cols), r)
     out["slope_partial"] = float(sol[1])
     out["total_partial_frac"] = float(sol[1]) * dur / c["span_y"] if c["span_y"] else None
     span_u = float(np.ptp(u))
@@ -158,18 +158,18 @@ def _gain(c):
         return out
     z = y0 / s
     rc = r - r.mean()
-    sst = _dot(rc, rc)
+    sst = dot(rc, rc)
     X1 = np.column_stack([np.ones(n), z])
-    s1 = _lstsq(X1, r)
+    s1 = lstsq(X1, r)
     X2 = np.column_stack([np.ones(n), z, z * z])
-    s2 = _lstsq(X2, r)
-    e1, e2 = r - _mv(X1, s1), r - _mv(X2, s2)
-    r2l = 1.0 - _dot(e1, e1) / sst if sst > 0 else 0.0
-    r2q = 1.0 - _dot(e2, e2) / sst if sst > 0 else 0.0
+    s2 = lstsq(X2, r)
+    e1, e2 = r - matvec(X1, s1), r - matvec(X2, s2)
+    r2l = 1.0 - dot(e1, e1) / sst if sst > 0 else 0.0
+    r2q = 1.0 - dot(e2, e2) / sst if sst > 0 else 0.0
     b = float(s2[2]) / s**2
     out.update(a=float(s2[1]) / s, b=b, c=float(s2[0]), a_linear=float(s1[1]) / s, c_linear=float(s1[0]),
                r2_linear=r2l, r2_quadratic=r2q, r2_curvature=r2q - r2l,
-               curvature_rel=b * float(np.ptp(y0)) / 4.0, corr_y0=_corr(y0, r))
+               curvature_rel=b * float(np.ptp(y0)) / 4.0, corr_y0=corr(y0, r))
     return out
 
 
@@ -219,7 +219,7 @@ def _loop(c):
             per = np.array([q["period"] for q in cyc])
             out["cycle_area_median"] = float(np.median(areas))
             if len(cyc) >= 3 and per.max() > 1.5 * per.min():
-                out["cycle_area_corr_logperiod"] = _corr(np.log(per), areas)
+                out["cycle_area_corr_logperiod"] = corr(np.log(per), areas)
                 g = math.exp(float(np.mean(np.log(per))))
                 short, long_ = areas[per < g], areas[per >= g]
                 if short.size and long_.size and np.median(long_) != 0:
@@ -233,7 +233,7 @@ def _plateaus(c):
     """Still runs of the input: list of (i0, i1) on the uniform grid, with the smoothed input nearly constant."""
     direction, us = c["direction"], c["us"]
     tol = c["tol_u"]
-    st, sp = _runs(direction == 0)
+    st, sp = true_runs(direction == 0)
     out = []
     for a, b in zip(st, sp):
         if b - a < 2:
@@ -281,7 +281,7 @@ def _creep(c):
                     T = float(tt[-1])
                     tau_lo = max(2.0 * dt, 0.1 * float(tt[0]), 0.01)
                     tau_hi = max(3.0 * T, 2.0 * tau_lo)
-                    A, B, tau, sse, sst = _fit_exp_tail(tt, rr, tau_lo, tau_hi)
+                    A, B, tau, sse, sst = fit_exp_tail(tt, rr, tau_lo, tau_hi)
                     change = abs(B) * (math.exp(-tt[0] / tau) - math.exp(-tt[-1] / tau))
                     bounded = tau > 0.8 * tau_hi or tau < 1.2 * tau_lo
                     significant = bool(change > 3.0 * noise and sst > 0 and sse < 0.5 * sst)
@@ -321,11 +321,11 @@ def _creep(c):
                 continue
             Z = np.column_stack([np.ones_like(x), y0g - y0g.mean()])
             X = np.column_stack([Z, x])
-            sol = _lstsq(X, rg)
+            sol = lstsq(X, rg)
             # partial correlation: both with the constant and y0 regressed out
-            rx = x - _mv(Z, _lstsq(Z, x))
-            rr_ = rg - _mv(Z, _lstsq(Z, rg))
-            rows.append({"tau": float(tau), "corr": _corr(x, rg), "corr_partial": _corr(rx, rr_),
+            rx = x - matvec(Z, lstsq(Z, x))
+            rr_ = rg - matvec(Z, lstsq(Z, rg))
+            rows.append({"tau": float(tau), "corr": corr(x, rg), "corr_partial": corr(rx, rr_),
                          "coef": float(sol[2])})
     if rows:
         best = max(rows, key=lambda q: abs(q["corr_partial"] or 0.0))
@@ -350,12 +350,12 @@ def _delay(c):
         y0d = _sig.detrend(y0g)
         lags, cc = xcorr(yd, y0d, L)
         k = int(np.argmax(cc))
-        out["lag"] = (lags[k] + _parabolic(cc, k)) * dt
+        out["lag"] = (lags[k] + parabolic_offset(cc, k)) * dt
         out["lag_corr"] = float(cc[k])
         if np.ptp(du) > 0:
             lags2, c2 = xcorr(rg, du, L)
             k2 = int(np.argmax(np.abs(c2)))
-            out["r_du_lag"] = (lags2[k2] + _parabolic(np.abs(c2), k2)) * dt
+            out["r_du_lag"] = (lags2[k2] + parabolic_offset(np.abs(c2), k2)) * dt
             out["r_du_corr"] = float(c2[k2])
     f, H, coh, band, pxx = transfer(tg, y0g, yg, s)
     if band.sum() >= 1:
@@ -409,7 +409,7 @@ def _resonance(c):
             med = np.exp(np.interp(lf, grid, median_filter(lp, size=min(size, 2 * ng - 1), mode="nearest")))
             ratio = Pb / np.maximum(med, 1e-300)
             k = int(np.argmax(ratio))
-            off = _parabolic(np.log(Pb + 1e-300), k)
+            off = parabolic_offset(np.log(Pb + 1e-300), k)
             out["peak_freq"] = float(fb[k] + off * df)
             out["prominence"] = float(ratio[k])
             out["prominence_global"] = float(Pb[k] / np.median(Pb)) if np.median(Pb) > 0 else None
@@ -468,7 +468,7 @@ def _resonance(c):
             ttd, xd = tt, x
         if ttd.size < 12:
             continue
-        fq, sig, amp, r2 = _damped_sine_fit(ttd, xd, f0, f_lo, min(f_hi, 0.4 / (m * dt)))
+        fq, sig, amp, r2 = damped_sine_fit(ttd, xd, f0, f_lo, min(f_hi, 0.4 / (m * dt)))
         if m > 1:
             amp /= max(abs(np.sinc(fq * m * dt)), 0.1)
             amp *= math.exp(sig * (ttd[0] - tt[0]))
@@ -534,11 +534,11 @@ def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, setting
     rg = yg - y0g
     us, du, direction, thr = input_direction(tg, ug, s)
     _, sig_u = noise_d2(ug)
-    span_u = _span(ug)
+    span_u = robust_span(ug)
     ctx = {"t": t, "u": u, "y": y, "y0": y0, "r": r, "y_ext": y_ext, "s": s,
            "tg": tg, "dt": dt, "ug": ug, "yg": yg, "y0g": y0g, "rg": rg,
            "us": us, "du": du, "direction": direction, "du_threshold": thr,
-           "span_y": _span(y0) or None, "span_u": span_u,
+           "span_y": robust_span(y0) or None, "span_u": span_u,
            "tol_u": max(0.02 * span_u, 5.0 * (sig_u or 0.0), 1e-300), "noise_given": noise_rms}
     rms_d2, rms_mad = noise_d2(r)
     ctx["noise"] = noise_rms if noise_rms is not None else (rms_mad or rms_d2)
@@ -552,4 +552,4 @@ def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, setting
     out["record"] = {"n": int(t.size), "duration": float(t[-1] - t[0]), "dt": dt,
                      "uniform": bool(tg is t), "span_y": ctx["span_y"], "span_u": span_u,
                      "du_threshold": thr}
-    return _clean(out)
+    return json_safe(out)

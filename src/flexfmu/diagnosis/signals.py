@@ -13,7 +13,7 @@ import numpy as np
 from scipy import signal as _sig
 from scipy.ndimage import uniform_filter1d
 
-from flexfmu.diagnosis._numeric import _corr, _dot, _span  # noqa: F401
+from flexfmu.diagnosis._numeric import corr, dot, robust_span  # noqa: F401
 from flexfmu.diagnosis.statistics import noise_d2
 
 #: Default settings (seconds unless noted). Passed as ``settings=`` overrides.
@@ -79,7 +79,7 @@ def input_direction(t, u, settings: dict | None = None):
     if not sig_u:
         sig_u = noise_d2(u)[0] or 0.0
     sig_du = sig_u / (m * dt) * math.sqrt(2.0)
-    thr = max(5.0 * sig_du, 0.02 * _span(u), 1e-300)
+    thr = max(5.0 * sig_du, 0.02 * robust_span(u), 1e-300)
     direction = np.where(du > thr, 1, np.where(du < -thr, -1, 0)).astype(int)
     return us, du, direction, thr
 
@@ -106,14 +106,14 @@ def xcorr(a, b, maxlag: int):
     s1 = cs1[p + m] - cs1[p]
     s2 = cs2[p + m] - cs2[p]
     var_b = np.maximum(s2 - s1 * s1 / m, 0.0)
-    den = np.sqrt(_dot(aw, aw) * var_b)
+    den = np.sqrt(dot(aw, aw) * var_b)
     with np.errstate(invalid="ignore", divide="ignore"):
         c = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     lags = L - p
     return lags[::-1], c[::-1]
 
 
-def _parabolic(c, k):
+def parabolic_offset(c, k):
     """Sub-sample offset of an extremum at index k of c by a parabola through 3 points."""
     if 0 < k < c.size - 1:
         a, b, d = c[k - 1], c[k], c[k + 1]
@@ -189,7 +189,7 @@ def branch_curves(u, r, direction, n_bins: int = 20):
     return centres, out[0][0], out[1][0], out[0][1], out[1][1]
 
 
-def _runs(mask):
+def true_runs(mask):
     """(start, stop) index pairs of the True runs of a boolean array (stop exclusive)."""
     m = np.concatenate(([False], np.asarray(mask, bool), [False]))
     d = np.diff(m.astype(np.int8))

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy.stats import chi2
 
-from flexfmu.diagnosis._numeric import _dot
+from flexfmu.diagnosis._numeric import dot
 
 #: standard deviation of a normal variable per unit median absolute deviation, 1 / Phi^-1(3/4)
 MAD_TO_SIGMA = 1.482602218505602
@@ -48,7 +48,7 @@ def ljung_box(x, lags: int = 20) -> dict:
     if h < 1:
         return {"q": None, "lags": 0, "p": None, "log10_p": None, "rho1": None}
     x = x - x.mean()
-    den = _dot(x, x)
+    den = dot(x, x)
     if den <= 0:
         return {"q": 0.0, "lags": h, "p": 1.0, "log10_p": 0.0, "rho1": 0.0}
     nfft = 1 << int(math.ceil(math.log2(2 * n)))

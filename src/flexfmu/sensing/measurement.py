@@ -94,7 +94,7 @@ class Measurement:
         return float(self.t[-1] - self.t[0])
 
 
-def _read_toml(path: Path) -> dict:
+def read_rig_toml(path: Path) -> dict:
     if not path.is_file():
         raise FlexError(f"{path}: rig file not found (give --rig or put NAME.toml beside the CSV)")
     try:
@@ -267,7 +267,7 @@ def read(csv_path, rig_path=None) -> Measurement:
     rig_path = Path(rig_path) if rig_path is not None else csv_path.with_suffix(".toml")
     if not csv_path.is_file():
         raise FlexError(f"{csv_path}: file not found")
-    rig = _read_toml(rig_path)
+    rig = read_rig_toml(rig_path)
     setup = rig.get("setup")
     if setup == "flight":                 # a recorded flight: flexfmu.sensing.records.read
         raise FlexError(f"{rig_path}: setup = 'flight' is a flight record: read it with "

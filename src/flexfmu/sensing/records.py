@@ -13,7 +13,7 @@ def read(csv_path, rig_path=None):
     csv_path = Path(csv_path)
     rig_path = Path(rig_path) if rig_path is not None else csv_path.with_suffix(".toml")
     if csv_path.is_file() and rig_path.is_file():
-        rig = measurement._read_toml(rig_path)
+        rig = measurement.read_rig_toml(rig_path)
         if rig.get("setup") == "flight":
             return flight_record.read_flight(csv_path, rig_path, rig)
     return measurement.read(csv_path, rig_path)
