@@ -49,6 +49,9 @@ class _Run:
 #: every FMU's variables as main built them before the parameters moved onto their dataclass
 #: fields (name, type, unit, causality, variability, start, description, in value-reference order)
 BEFORE = Path(__file__).parent / "data" / "fmi2_model_descriptions_before.json"
+#: descriptions that changed since on purpose, (FMU, variable) -> now: a port declared from a
+#: shared field takes that field's one wording (Rotors' c_f is RotorEffectsParams.c_f)
+DESCRIBED_SINCE = {("Rotors", "c_f"): "lift coefficient (Eq. 3.26)"}
 
 
 def test_model_variables_are_those_of_the_build_before_the_codec(fmus):
@@ -64,7 +67,8 @@ def test_model_variables_are_those_of_the_build_before_the_codec(fmus):
         now = [{"name": v.name, "type": v.type, "unit": v.unit, "causality": v.causality,
                 "variability": v.variability, "start": v.start, "description": v.description}
                for v in md.modelVariables]
-        was = before[name]["variables"]
+        was = [dict(v, description=DESCRIBED_SINCE.get((name, v["name"]), v["description"]))
+               for v in before[name]["variables"]]
         if now[:len(was)] != was:                  # ports added since come after the old ones
             changed[name] = [(a, b) for a, b in zip(now, was) if a != b] or \
                 f"{len(now)} variables, were {len(was)}"

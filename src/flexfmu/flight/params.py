@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 
 from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
+from flexfmu.flight.rotors import C_F
 from flexfmu.thesis import FN_MEASURED, K_MEASURED, LOGDEC_MEASURED, G  # noqa: F401 (5.2.2, 5.3, Table 6.1)
 
 
@@ -67,10 +68,10 @@ class FlexibleParams:
 
     m_b: float = _checks.param(0.2, "kg", "body mass at the body centre", positive=True)
     J_b: float = _checks.param(0.0016, "kg.m2", "body inertia about its centre", positive=True)
-    m_a: float = _checks.param(0.13, "kg", "arm mass lumped at the motor", positive=True)
+    m_a: float = _checks.param(thesis.M_ARM, "kg", "arm mass lumped at the motor", positive=True)
     J_a: float = _checks.param(0.00026, "kg.m2", "arm inertia about the motor point", nonneg=True)
     l_h: float = _checks.param(0.1538, "m", "body centre to hinge", positive=True)
-    l_a: float = _checks.param(0.1542, "m", "hinge to motor", positive=True)
+    l_a: float = _checks.param(thesis.LEVER_TABLE61, "m", "hinge to motor", positive=True)
     K: float = _checks.param(K_MEASURED, "N.m/rad", thesis.description("K_MEASURED"), positive=True)
     c: float = _checks.param(
         C_THESIS, "N.m.s/rad", "hinge damping (thesis 0.606; consistent with 21.3 Hz and decrement 0.1094: 0.0218)", nonneg=True)
@@ -89,6 +90,26 @@ class FlexibleParams:
 
     def with_(self, **kw) -> "FlexibleParams":
         return replace(self, **kw)
+
+
+@dataclass(frozen=True)
+class HingeStart:
+    """Initial hinge angles of the flexible airframe (thesis 3.4.2): the static hover
+    deflection, or the two given angles."""
+
+    start_at_hover: bool = _checks.param(True, "1", "start the hinges at the static hover deflection "
+                                         "(else at beta1_0, beta2_0)")
+    beta1_0: float = _checks.param(0.0, "rad", "initial hinge angle 1 if not start_at_hover")
+    beta2_0: float = _checks.param(0.0, "rad", "initial hinge angle 2 if not start_at_hover")
+
+    def __post_init__(self):
+        _checks.check_params(self)          # finite angles
+
+    @property
+    def angles(self) -> tuple:
+        """(beta1_0, beta2_0) as :class:`flexfmu.flight.flexible.FlexibleAirframe` takes them
+        (``None``: the hover deflection)."""
+        return (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
 
 
 def equivalent_rigid(p: FlexibleParams = FlexibleParams()) -> RigidParams:
@@ -132,7 +153,7 @@ class ControllerParams:
     m: float = _checks.param(EQUIVALENT_RIGID.m, "kg", "mass of the controller's rigid model", positive=True)
     J: float = _checks.param(EQUIVALENT_RIGID.J, "kg.m2", "inertia of the controller's rigid model", positive=True)
     L: float = _checks.param(EQUIVALENT_RIGID.L, "m", "centre-to-motor distance of the rigid model", positive=True)
-    c_f: float = _checks.param(12.5e-4, "N.s2/rad2", "lift coefficient (Eq. 3.26)", positive=True)
+    c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient (Eq. 3.26)", positive=True)
     g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
     u_min: float = _checks.param(0.0, "rad2/s2", "lowest rotor command")
     u_max: float = _checks.param(1.0e5, "rad2/s2", "highest rotor command")

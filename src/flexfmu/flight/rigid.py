@@ -14,11 +14,34 @@ same as the flexible airframe's K beta + c beta'.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from flexfmu import _checks
 from flexfmu.flight.airframe import Airframe
-from flexfmu.flight.params import RigidParams
+from flexfmu.flight.params import FlexibleParams, RigidParams
+
+_ARM = FlexibleParams()     # the arm of the flexible model (Table 6.1)
+
+
+@dataclass(frozen=True)
+class RigidExtras:
+    """The rigid airframe's parameters beyond Eq. 3.36: the arm beyond the hinge section that
+    the hinge-moment output needs (:func:`arm_moments`, defaults the flexible model's arm), a
+    linear drag and the centre-of-mass offset (:func:`rates`; 0: Eq. 3.36)."""
+
+    m_a: float = _checks.param(_ARM.m_a, "kg", "arm mass at the motor (for the hinge moment output)", nonneg=True)
+    J_a: float = _checks.param(_ARM.J_a, "kg.m2", "arm inertia about the motor (hinge moment)", nonneg=True)
+    l_a: float = _checks.param(_ARM.l_a, "m", "hinge section to motor (hinge moment)", nonneg=True)
+    drag: float = _checks.param(0.0, "N.s/m", "linear drag on the body velocity (0: Eq. 3.36)")
+    cog: float = _checks.param(0.0, "m", "centre of mass along body x toward rotor 2 (0: Eq. 3.36)")
+
+    def __post_init__(self):
+        _checks.check_params(self)          # the range on each field
+
+
+_EXTRAS = RigidExtras()
 
 
 def rates(phi, vx, vz, omega, f1, f2, p: RigidParams, drag: float = 0.0, cog: float = 0.0,
@@ -54,9 +77,10 @@ def arm_moments(phi, ax, az, alpha, f1, f2, L: float, g: float, m_a: float, J_a:
 
 class RigidAirframe(Airframe):
     def __init__(self, p: RigidParams = RigidParams(), x0=1.0, z0=1.0, phi0=0.0,
-                 vx0=0.0, vz0=0.0, omega0=0.0, m_a=0.13, J_a=0.00026, l_a=0.1542,
-                 drag: float = 0.0, cog: float = 0.0):
-        """``drag`` [N s/m] and ``cog`` [m] as in :func:`rates` (0: Eq. 3.36)."""
+                 vx0=0.0, vz0=0.0, omega0=0.0, m_a=_EXTRAS.m_a, J_a=_EXTRAS.J_a, l_a=_EXTRAS.l_a,
+                 drag: float = _EXTRAS.drag, cog: float = _EXTRAS.cog):
+        """``drag`` [N s/m] and ``cog`` [m] as in :func:`rates` (0: Eq. 3.36); ``m_a``, ``J_a``,
+        ``l_a`` as in :func:`arm_moments` (:class:`RigidExtras` holds the defaults)."""
         self.p = p
         self.drag, self.cog = drag, cog
         self.m_a, self.J_a, self.l_a = m_a, J_a, l_a

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexfmu import _checks
 from flexfmu.errors import FlexError
 
 _C = np.array([126.0, -420.0, 540.0, -315.0, 70.0])  # coefficients of tau^5..tau^9
@@ -33,12 +34,12 @@ def shape(tau):
 class Trajectory:
     """Planar rest-to-rest move (Eq. 3.46)."""
 
-    x_start: float = 1.0   # [m]
-    z_start: float = 1.0   # [m]
-    x_end: float = 1.0     # [m]
-    z_end: float = 1.0     # [m]
-    t_start: float = 1.0   # [s]
-    duration: float = 5.0  # [s]
+    x_start: float = _checks.param(1.0, "m", "start position x")
+    z_start: float = _checks.param(1.0, "m", "start position z")
+    x_end: float = _checks.param(1.0, "m", "end position x")
+    z_end: float = _checks.param(1.0, "m", "end position z")
+    t_start: float = _checks.param(1.0, "s", "time the move starts")
+    duration: float = _checks.param(5.0, "s", "duration T of the move", positive=True)
 
     def __post_init__(self):
         for n in ("x_start", "z_start", "x_end", "z_end", "t_start", "duration"):

@@ -15,7 +15,7 @@ into the other (FMI value -> Python value):
 
 a field with ``choices`` travels as the index of its value (``strain_model``),
 an ``integer`` field as a whole float (``adc_bits``, ``seed``), a bool as an FMI
-Boolean. :func:`encode` is the way back (a dataclass -> FMU parameter values,
+Boolean, a text (``Playback.file``) as an FMI String. :func:`encode` is the way back (a dataclass -> FMU parameter values,
 what a system file or a replay sets).
 
 :func:`strain_sensor_params` is the one "StrainSensor FMU ports ->
@@ -63,13 +63,14 @@ def info(cls, name: str) -> dict:
 
 
 def encode_value(f: dataclasses.Field, value):
-    """The FMI value of ``value`` of field ``f`` (a float, or a bool for a Boolean port)."""
+    """The FMI value of ``value`` of field ``f`` (a float, a bool for a Boolean port, a str for a
+    String port)."""
     md = f.metadata
     if md["none"] is not None and (value is md["off"] or value == md["off"]):
         return float(md["none"])
     if md["choices"] is not None:
         return float(md["choices"].index(value))
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str)):
         return value
     if isinstance(value, tuple):
         return float(value[0])
@@ -93,6 +94,8 @@ def decode_value(f: dataclasses.Field, value, name: str | None = None):
         return ch[int(round(value))]
     if isinstance(_default(f), bool):
         return bool(value)
+    if isinstance(_default(f), str):
+        return str(value)
     if md["integer"]:
         if value != round(value):
             raise FlexError(f"{name} must be an integer, got {value}")
@@ -119,12 +122,14 @@ def decode(cls, values: Mapping, **fixed):
 def declare(slave, params, names=None) -> None:
     """Declare on the FMU ``slave`` one parameter port per field of ``params`` (``names``: which
     and in which order, default all): unit and description from the field, start = the
-    instance's value encoded. Bool fields become Boolean ports."""
+    instance's value encoded. Bool fields become Boolean ports, text fields String ports."""
     cls = type(params)
     for n, v in encode(params, names).items():
         md = _field(cls, n).metadata
         if isinstance(v, bool):
             slave.flag(n, md["doc"], v)
+        elif isinstance(v, str):
+            slave.text(n, md["doc"], v)
         else:
             slave.port(n, "parameter", md["unit"], md["doc"], v)
 
@@ -172,18 +177,24 @@ def documented() -> tuple:
         ControllerGains,
         ControllerParams,
         FlexibleParams,
+        HingeStart,
         RigidParams,
     )
+    from flexfmu.flight.rigid import RigidExtras
     from flexfmu.flight.rotor_effects import RotorEffectsParams
     from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
+    from flexfmu.flight.trajectory import Trajectory
     from flexfmu.sensing.bridge import ReadoutParams
+    from flexfmu.sensing.hysteresis import CompensatorParams
     from flexfmu.sensing.imu import ImuParams
-    from flexfmu.sensing.rig import ClampedArmParams
+    from flexfmu.sensing.playback import PlaybackParams
+    from flexfmu.sensing.rig import ClampedArmParams, ForceProfileParams, PropellerParams
     from flexfmu.sensing.thrust_observer import ThrustObserverParams
 
-    return (FlexibleParams, RigidParams, ControllerParams, ControllerGains, ThrustFeedbackGains,
-            RotorEffectsParams, beam.SensorDesign, StrainSensorParams, ReadoutParams, ClampedArmParams,
-            ImuParams, ThrustObserverParams)
+    return (FlexibleParams, HingeStart, RigidParams, RigidExtras, Trajectory, ControllerParams,
+            ControllerGains, ThrustFeedbackGains, RotorEffectsParams, PropellerParams, beam.SensorDesign,
+            StrainSensorParams, ReadoutParams, CompensatorParams, ClampedArmParams, ForceProfileParams,
+            PlaybackParams, ImuParams, ThrustObserverParams)
 
 
 def _cell(v) -> str:

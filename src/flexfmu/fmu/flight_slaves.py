@@ -13,10 +13,12 @@ from flexfmu.flight.params import (
     ControllerGains,
     ControllerParams,
     FlexibleParams,
+    HingeStart,
     RigidParams,
     hover_thrust,
 )
 from flexfmu.flight.rigid import RigidAirframe as RigidModel
+from flexfmu.flight.rigid import RigidExtras
 from flexfmu.flight.rotor_effects import RotorEffects, RotorEffectsParams
 from flexfmu.flight.rotors import C_F, thrust_quadratic
 from flexfmu.flight.thrust_feedback import (
@@ -61,7 +63,7 @@ class QuadraticRotorsSlave(RotorsSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.port("c_f", "parameter", "N.s2/rad2", "lift coefficient", C_F)
+        codec.declare(self, RotorEffectsParams(), ("c_f",))
         self.rotor_ports(hover_thrust() / C_F)
 
     def thrust(self, u):
@@ -190,17 +192,14 @@ class RigidAirframeSlave(AirframeSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         codec.declare(self, EQUIVALENT_RIGID)
-        self.port("m_a", "parameter", "kg", "arm mass at the motor (for the hinge moment output)", 0.13)
-        self.port("J_a", "parameter", "kg.m2", "arm inertia about the motor (hinge moment)", 0.00026)
-        self.port("l_a", "parameter", "m", "hinge section to motor (hinge moment)", 0.1542)
-        self.port("drag", "parameter", "N.s/m", "linear drag on the body velocity (0: Eq. 3.36)", 0.0)
-        self.port("cog", "parameter", "m", "centre of mass along body x toward rotor 2 (0: Eq. 3.36)", 0.0)
+        codec.declare(self, RigidExtras())
         self.airframe_ports()
 
     def make_model(self):
+        e = codec.read(self, RigidExtras)
         return RigidModel(codec.read(self, RigidParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
-                          vx0=self.vx0, vz0=self.vz0, omega0=self.omega0, m_a=self.m_a, J_a=self.J_a,
-                          l_a=self.l_a, drag=self.drag, cog=self.cog)
+                          vx0=self.vx0, vz0=self.vz0, omega0=self.omega0, m_a=e.m_a, J_a=e.J_a,
+                          l_a=e.l_a, drag=e.drag, cog=e.cog)
 
 
 class FlexibleAirframeSlave(AirframeSlave):
@@ -211,10 +210,7 @@ class FlexibleAirframeSlave(AirframeSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         codec.declare(self, FlexibleParams())
-        self.flag("start_at_hover", "start the hinges at the static hover deflection "
-                  "(else at beta1_0, beta2_0)", True)
-        self.port("beta1_0", "parameter", "rad", "initial hinge angle 1 if not start_at_hover", 0.0)
-        self.port("beta2_0", "parameter", "rad", "initial hinge angle 2 if not start_at_hover", 0.0)
+        codec.declare(self, HingeStart())
         self.airframe_ports()
         self.port("substeps", "local", "1", "integrator substeps per communication step (set at the first step)", 0)
         # declared last, so the value references of the ports before it are those of earlier builds
@@ -223,7 +219,7 @@ class FlexibleAirframeSlave(AirframeSlave):
                   "etdrk4")
 
     def make_model(self):
-        b1, b2 = (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
+        b1, b2 = codec.read(self, HingeStart).angles
         return FlexibleModel(codec.read(self, FlexibleParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
                              beta1_0=b1, beta2_0=b2, vx0=self.vx0, vz0=self.vz0, omega0=self.omega0,
                              integrator=self.integrator)
@@ -320,13 +316,7 @@ class TrajectorySlave(FlexSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = TrajectoryModel()
-        self.port("x_start", "parameter", "m", "start position x", d.x_start)
-        self.port("z_start", "parameter", "m", "start position z", d.z_start)
-        self.port("x_end", "parameter", "m", "end position x", d.x_end)
-        self.port("z_end", "parameter", "m", "end position z", d.z_end)
-        self.port("t_start", "parameter", "s", "time the move starts", d.t_start)
-        self.port("duration", "parameter", "s", "duration T of the move", d.duration)
+        codec.declare(self, TrajectoryModel())
         for n, u, desc in (("x_ref", "m", "reference position x"),
                            ("z_ref", "m", "reference position z"),
                            ("vx_ref", "m/s", "reference velocity x"),
@@ -337,8 +327,7 @@ class TrajectorySlave(FlexSlave):
         self.model = None
 
     def initialise(self):
-        self.model = TrajectoryModel(self.x_start, self.z_start, self.x_end, self.z_end,
-                                     self.t_start, self.duration)
+        self.model = codec.read(self, TrajectoryModel)
         self._update(self.time)
 
     def _update(self, t):

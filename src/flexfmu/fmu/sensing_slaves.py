@@ -32,11 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexfmu import _checks
-from flexfmu.errors import FlexError
 from flexfmu.flight.params import hover_thrust
 from flexfmu.flight.rotors import (
-    POLY_57,
     command_to_speed,
     speed_to_command,
     thrust_polynomial,
@@ -47,19 +44,21 @@ from flexfmu.fmu.flight_slaves import RotorsSlave
 from flexfmu.sensing import hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
+from flexfmu.sensing.playback import PlaybackParams
+from flexfmu.sensing.rig import ClampedArm as ArmModel
 from flexfmu.sensing.rig import (
-    IDLE_SPEED,
     ClampedArmParams,
+    ForceProfileParams,
+    PropellerParams,
     force_profile,
     speed_for_thrust,
 )
-from flexfmu.sensing.rig import ClampedArm as ArmModel
 from flexfmu.sensing.strain_sensor import StrainSensor as SensorModel
 from flexfmu.sensing.strain_sensor import StrainSensorParams
 from flexfmu.sensing.thrust_observer import ThrustObserver, ThrustObserverParams
 
 #: ForceProfile ``profile_id`` -> profile name of :func:`flexfmu.sensing.rig.force_profile`
-PROFILE_IDS = ("sine", "sweep", "stair", "impulse")
+PROFILE_IDS = codec.parameters(ForceProfileParams)["profile_id"].metadata["choices"]
 
 
 class StepperSlave(FlexSlave):
@@ -187,26 +186,13 @@ class HysteresisCompensatorSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.port("n_plays", "parameter", "1", f"number of plays of the fitted model (1..{hysteresis.MAX_PLAYS})",
-                  1.0)
-        for i in range(hysteresis.MAX_PLAYS):
-            self.port(f"r{i}", "parameter", "N", f"threshold of play {i} of the fitted model (force units, "
-                      "strictly increasing, r0 = 0)", float(i))
-            self.port(f"p{i}", "parameter", "1", f"weight of play {i} of the fitted model (reading per "
-                      "force; p0 > 0 and every partial sum p0 + .. + pi > 0)", 1.0 if i == 0 else 0.0)
-        self.port("scale_in", "parameter", "V/N", "linear calibration of the fit: reading = v_in / scale_in "
-                  "(bench record)", 2.071e-3)
-        self.port("scale_out", "parameter", "V/N", "v_out = scale_out x compensated force (the observer's "
-                  "sensitivity)", 2.071e-3)
-        self.flag("relaxed", "start every play at the first reading (a settled sensor)", True)
+        codec.declare(self, hysteresis.CompensatorParams())
         self.port("v_in", "input", "V", "recorded bridge voltage (readout.v_out)")
         self.port("v_out", "output", "V", "hysteresis-compensated voltage")
         self.model = None
 
     def make_model(self):
-        names = ["n_plays"] + [f"{k}{i}" for i in range(hysteresis.MAX_PLAYS) for k in "rp"]
-        forward = hysteresis.from_parameters({n: getattr(self, n) for n in names})
-        return hysteresis.Compensator(forward, self.scale_in, self.scale_out, bool(self.relaxed))
+        return hysteresis.compensator(codec.read(self, hysteresis.CompensatorParams))
 
     def advance(self, t, dt):
         return (self.model.step(self.v_in),)
@@ -328,35 +314,12 @@ class ForceProfileSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.port("profile_id", "parameter", "1", "0 = sine, 1 = sweep, 2 = stair, 3 = impulse", 0.0)
-        self.port("t0", "parameter", "s", "start of the sine, sweep and stair", 0.0)
-        self.port("frequency", "parameter", "Hz", "sine frequency", 0.2)
-        self.port("f_min", "parameter", "N", "lowest force of the sine and sweep", 0.0)
-        self.port("f_max", "parameter", "N", "highest force of the sine and sweep", 12.0)
-        self.port("cycles", "parameter", "1", "sweep: periods per period length (integer)", 4.0)
-        self.port("low", "parameter", "N", "stair: first and last level", 2.0)
-        self.port("high", "parameter", "N", "stair: top level", 12.0)
-        self.port("stair_step", "parameter", "N", "stair: level increment", 2.0)
-        self.port("dwell", "parameter", "s", "stair: time per level", 5.0)
-        self.port("amplitude", "parameter", "N", "impulse: pulse height above the baseline", 5.0)
-        self.port("width", "parameter", "s", "impulse: pulse length", 2e-3)
-        self.port("impulse_time", "parameter", "s", "impulse: pulse start", 0.05)
-        self.port("baseline", "parameter", "N", "impulse: force outside the pulse", 0.0)
+        codec.declare(self, ForceProfileParams())
         self.port("force", "output", "N", "force at the motor position")
         self.model = None
 
     def profile_kwargs(self) -> tuple[str, dict]:
-        i = self.profile_id
-        if i != round(i) or not 0 <= i < len(PROFILE_IDS):
-            raise FlexError(f"profile_id must be one of 0..{len(PROFILE_IDS) - 1} "
-                            f"({', '.join(PROFILE_IDS)}), got {i}")
-        name = PROFILE_IDS[int(round(i))]
-        kw = {"sine": dict(frequency=self.frequency, f_min=self.f_min, f_max=self.f_max, t0=self.t0),
-              "sweep": dict(cycles=int(round(self.cycles)), f_min=self.f_min, f_max=self.f_max, t0=self.t0),
-              "stair": dict(low=self.low, high=self.high, step=self.stair_step, dwell=self.dwell, t0=self.t0),
-              "impulse": dict(amplitude=self.amplitude, width=self.width, t0=self.impulse_time,
-                              baseline=self.baseline)}[name]
-        return name, kw
+        return codec.read(self, ForceProfileParams).profile()
 
     def make_model(self):
         name, kw = self.profile_kwargs()
@@ -379,20 +342,13 @@ class _PlaybackSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.text("file", "CSV file (header row, comma separated); relative paths: to the "
-                  "host's working directory, or in a system file to that file; empty = outputs 0", "")
-        self.text("column", "CSV column to play", self.default_column)
-        self.text("time_column", "CSV column holding the time [s], strictly increasing", "time")
-        self.port("scale", "parameter", "1", "factor applied to the played value", 1.0)
-        self.flag("hold", "true: zero-order hold (last row with time <= t); false: linear "
-                  "interpolation. Outside the recording the first/last value is held", False)
+        codec.declare(self, PlaybackParams(column=self.default_column))
         for name, desc in zip(self.outputs, self.out_descriptions):
             self.port(name, "output", self.out_unit, desc)
         self.model = None
 
     def make_model(self):
-        from flexfmu.sensing.playback import Player
-        return Player(self.file, self.column, self.time_column, self.scale, self.hold)
+        return codec.read(self, PlaybackParams).player()
 
     def advance(self, t, dt):
         v = self.model(t + dt)
@@ -432,16 +388,11 @@ class PropellerRotorsSlave(RotorsSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.port("idle_speed", "parameter", "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
-                  IDLE_SPEED)
-        self.port("p2", "parameter", "N.s2", "quadratic coefficient of the thrust curve, N per (rev/s)^2 "
-                  "(Eq. 5.7: 0.0016)", POLY_57[0])
-        self.port("p1", "parameter", "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)", POLY_57[1])
-        self.port("p0", "parameter", "N", "constant term (Eq. 5.7: 0.24)", POLY_57[2])
+        codec.declare(self, PropellerParams())
         self.rotor_ports(float(speed_to_command(2 * np.pi * speed_for_thrust(hover_thrust()))), ", Eq. 5.7")
 
     def initialise(self):
-        _checks.scalar("idle_speed", self.idle_speed, nonneg=True)
+        codec.read(self, PropellerParams)         # the range on each field
         self.compute()
 
     def thrust(self, u):

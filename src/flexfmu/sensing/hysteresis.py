@@ -28,6 +28,7 @@ represented as well as its samples catch the reversals.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,6 +239,40 @@ def compensate(inverse_model: PrandtlIshlinskii, reading, relaxed: bool = True) 
 
 #: most plays a compensator takes (the HysteresisCompensator FMU's r0..r15, p0..p15 ports)
 MAX_PLAYS = 16
+
+
+
+def _compensator_fields() -> list:
+    """The fields of :class:`CompensatorParams`, in FMU port order."""
+    fields = [("n_plays", float, _checks.param(1.0, "1", f"number of plays of the fitted model (1..{MAX_PLAYS})"))]
+    for i in range(MAX_PLAYS):
+        fields += [(f"r{i}", float, _checks.param(float(i), "N", f"threshold of play {i} of the fitted model "
+                                                  "(force units, strictly increasing, r0 = 0)")),
+                   (f"p{i}", float, _checks.param(1.0 if i == 0 else 0.0, "1", f"weight of play {i} of the "
+                                                  "fitted model (reading per force; p0 > 0 and every partial "
+                                                  "sum p0 + .. + pi > 0)"))]
+    fields += [("scale_in", float, _checks.param(2.071e-3, "V/N", "linear calibration of the fit: reading = "
+                                                 "v_in / scale_in (bench record)")),
+               ("scale_out", float, _checks.param(2.071e-3, "V/N", "v_out = scale_out x compensated force "
+                                                  "(the observer's sensitivity)")),
+               ("relaxed", bool, _checks.param(True, "1", "start every play at the first reading (a settled sensor)"))]
+    return fields
+
+
+#: The HysteresisCompensator FMU's parameters: the fitted forward model (``n_plays`` plays
+#: ``r<i>``, ``p<i>``, as :func:`to_parameters` writes them; the default, one play of weight 1,
+#: passes the voltage through) and the two scales of :class:`Compensator` (thesis 7.3.2).
+CompensatorParams = dataclasses.make_dataclass("CompensatorParams", _compensator_fields(), frozen=True)
+CompensatorParams.__module__ = __name__
+CompensatorParams.__doc__ = ("The HysteresisCompensator FMU's parameters (thesis 7.3.2): the fitted forward "
+                             "PI model (n_plays, r<i>, p<i>) and the scales of Compensator.")
+
+
+def compensator(params) -> "Compensator":
+    """The :class:`Compensator` of :class:`CompensatorParams` ``params``."""
+    plays = {k: v for k, v in dataclasses.asdict(params).items() if k not in ("scale_in", "scale_out", "relaxed")}
+    forward = from_parameters(plays)
+    return Compensator(forward, params.scale_in, params.scale_out, bool(params.relaxed))
 
 
 class Compensator:

@@ -116,6 +116,24 @@ def _play(t, time: np.ndarray, values: np.ndarray, hold: bool):
     return values[np.clip(k, 0, values.size - 1)]
 
 
+@dataclass(frozen=True)
+class PlaybackParams:
+    """The parameters of a played-back recording (the Playback and PlaybackCommand FMUs, thesis 5.2):
+    which file and columns, the scale and the interpolation (module docstring)."""
+
+    file: str = _checks.param("", "1", "CSV file (header row, comma separated); relative paths: to the "
+                              "host's working directory, or in a system file to that file; empty = outputs 0")
+    column: str = _checks.param("force", "1", "CSV column to play")
+    time_column: str = _checks.param("time", "1", "CSV column holding the time [s], strictly increasing")
+    scale: float = _checks.param(1.0, "1", "factor applied to the played value")
+    hold: bool = _checks.param(False, "1", "true: zero-order hold (last row with time <= t); false: linear "
+                               "interpolation. Outside the recording the first/last value is held")
+
+    def player(self) -> "Player":
+        """The stepper of these parameters."""
+        return Player(self.file, self.column, self.time_column, self.scale, self.hold)
+
+
 class Player:
     """A recording as a stepper for the FMU wrappers: ``player(t) -> scale * value``.
 

@@ -290,6 +290,37 @@ def impulse(t, amplitude: float = 5.0, width: float = 2e-3, t0: float = 0.05, ba
 PROFILES = {"sine": sine, "sweep": sweep, "stair": stair, "impulse": impulse}
 
 
+@dataclass(frozen=True)
+class ForceProfileParams:
+    """The ForceProfile FMU's parameters: which profile of :func:`force_profile` (``profile_id``,
+    over FMI the index in :data:`PROFILES`) and the arguments of each (thesis 5.2.2)."""
+
+    profile_id: str = _checks.param("sine", "1", "0 = sine, 1 = sweep, 2 = stair, 3 = impulse",
+                                    choices=tuple(PROFILES))
+    t0: float = _checks.param(0.0, "s", "start of the sine, sweep and stair")
+    frequency: float = _checks.param(0.2, "Hz", "sine frequency")
+    f_min: float = _checks.param(0.0, "N", "lowest force of the sine and sweep")
+    f_max: float = _checks.param(12.0, "N", "highest force of the sine and sweep")
+    cycles: float = _checks.param(4.0, "1", "sweep: periods per period length (integer)")
+    low: float = _checks.param(2.0, "N", "stair: first and last level")
+    high: float = _checks.param(12.0, "N", "stair: top level")
+    stair_step: float = _checks.param(2.0, "N", "stair: level increment")
+    dwell: float = _checks.param(5.0, "s", "stair: time per level")
+    amplitude: float = _checks.param(5.0, "N", "impulse: pulse height above the baseline")
+    width: float = _checks.param(2e-3, "s", "impulse: pulse length")
+    impulse_time: float = _checks.param(0.05, "s", "impulse: pulse start")
+    baseline: float = _checks.param(0.0, "N", "impulse: force outside the pulse")
+
+    def profile(self) -> tuple[str, dict]:
+        """(name, keyword arguments) of :func:`force_profile` for these parameters."""
+        kw = {"sine": dict(frequency=self.frequency, f_min=self.f_min, f_max=self.f_max, t0=self.t0),
+              "sweep": dict(cycles=int(round(self.cycles)), f_min=self.f_min, f_max=self.f_max, t0=self.t0),
+              "stair": dict(low=self.low, high=self.high, step=self.stair_step, dwell=self.dwell, t0=self.t0),
+              "impulse": dict(amplitude=self.amplitude, width=self.width, t0=self.impulse_time,
+                              baseline=self.baseline)}[self.profile_id]
+        return self.profile_id, kw
+
+
 def force_profile(name: str, t, **kwargs):
     """Force [N] of a named profile (``sine``, ``sweep``, ``stair``, ``impulse``) on a time array."""
     if name not in PROFILES:
@@ -298,6 +329,28 @@ def force_profile(name: str, t, **kwargs):
 
 
 # ---------------------------------------------------------------- propeller bench
+
+@dataclass(frozen=True)
+class PropellerParams:
+    """The propeller bench's thrust curve (Eq. 5.7, speed in Hz) and idle speed (thesis 5.3);
+    the PropellerRotors FMU's parameters. The diagnosis of a thrust-stand record sets the
+    coefficients to the fitted curve."""
+
+    idle_speed: float = _checks.param(IDLE_SPEED, "Hz", "motor idle speed; Eq. 5.7 is clipped below it",
+                                      nonneg=True)
+    p2: float = _checks.param(POLY_57[0], "N.s2", "quadratic coefficient of the thrust curve, N per "
+                              "(rev/s)^2 (Eq. 5.7: 0.0016)")
+    p1: float = _checks.param(POLY_57[1], "N.s", "linear coefficient, N per rev/s (Eq. 5.7: -0.0205)")
+    p0: float = _checks.param(POLY_57[2], "N", "constant term (Eq. 5.7: 0.24)")
+
+    def __post_init__(self):
+        _checks.check_params(self)          # the range on each field
+
+    @property
+    def poly(self) -> tuple:
+        """(p2, p1, p0), as :func:`flexfmu.flight.rotors.thrust_polynomial` takes them."""
+        return (self.p2, self.p1, self.p0)
+
 
 def thrust_eq57(speed_hz):
     """Propeller thrust [N] from the motor speed [Hz = rev/s] (Eq. 5.7); F(16 Hz) = 0.322 N."""
