@@ -216,7 +216,8 @@ def test_pyproject_packages_are_the_tree():
 
 #: the thesis numbers that must be written once (in flexfmu/thesis.py): value -> name there
 THESIS_NUMBERS = {83.9: "K_MEASURED", 21.3: "FN_MEASURED", 0.1094: "LOGDEC_MEASURED",
-                  0.606: "C_PRINTED", -104.8: "NOISE_DB", 288.48: "K_DESIGN2", 6209.0: "K_REQUIRED"}
+                  0.606: "C_PRINTED", -104.8: "NOISE_DB", 288.48: "K_DESIGN2", 6209.0: "K_REQUIRED",
+                  0.1542: "LEVER_TABLE61"}
 
 
 def _literals(source: str) -> set[float]:

@@ -54,8 +54,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from flexfmu import thesis
 from flexfmu.errors import FlexError
-from flexfmu.flight.params import G
+from flexfmu.flight.params import FlexibleParams, G
 from flexfmu.flight.rotors import C_F
 
 #: 13 inch propeller diameter (thesis 5.4) [m]
@@ -67,7 +68,7 @@ ARM_LENGTH = 0.308
 #: centre-to-motor distance of the Fiberthex-like hexarotor [m]
 L_FIBERTHEX = (SPAN - PROP_DIAMETER) / 2.0
 #: arm mass lumped at the motor, its inertia about the motor point, hinge to motor (Table 6.1)
-M_ARM, J_ARM, L_HINGE_MOTOR = 0.13, 0.00026, 0.1542
+M_ARM, J_ARM, L_HINGE_MOTOR = thesis.M_ARM, FlexibleParams().J_a, thesis.LEVER_TABLE61
 #: total mass (thesis 1.3) [kg]
 M_FIBERTHEX = 2.5
 #: body mass: total minus six arms [kg]
