@@ -11,22 +11,28 @@ from flexfmu.flight.params import (
     ControllerGains,
     ControllerParams,
     FlexibleParams,
+    HingeStart,
     RigidParams,
 )
+from flexfmu.flight.rigid import RigidExtras
 from flexfmu.flight.rotor_effects import RotorEffectsParams
 from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
+from flexfmu.flight.trajectory import Trajectory
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import UNITS
 from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import READOUT_PRESETS, ReadoutParams
+from flexfmu.sensing.hysteresis import CompensatorParams
 from flexfmu.sensing.imu import ImuParams
-from flexfmu.sensing.rig import ClampedArmParams
+from flexfmu.sensing.playback import PlaybackParams
+from flexfmu.sensing.rig import ClampedArmParams, ForceProfileParams, PropellerParams
 from flexfmu.sensing.strain_sensor import StrainSensorParams
 from flexfmu.sensing.thrust_observer import ThrustObserverParams
 
 CLASSES = (ReadoutParams, ImuParams, ThrustObserverParams, ClampedArmParams, StrainSensorParams,
            beam.SensorDesign, FlexibleParams, RigidParams, ControllerParams, ControllerGains,
-           ThrustFeedbackGains, RotorEffectsParams)
+           ThrustFeedbackGains, RotorEffectsParams, HingeStart, RigidExtras, Trajectory, PropellerParams,
+           ForceProfileParams, PlaybackParams, CompensatorParams)
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)

@@ -10,13 +10,11 @@ Before ``t_start`` the reference holds the start, after ``t_start + T`` the end.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from flexfmu import _checks
-from flexfmu.errors import FlexError
 
 _C = np.array([126.0, -420.0, 540.0, -315.0, 70.0])  # coefficients of tau^5..tau^9
 
@@ -42,11 +40,7 @@ class Trajectory:
     duration: float = _checks.param(5.0, "s", "duration T of the move", positive=True)
 
     def __post_init__(self):
-        for n in ("x_start", "z_start", "x_end", "z_end", "t_start", "duration"):
-            if not math.isfinite(getattr(self, n)):
-                raise FlexError(f"trajectory parameter {n} = {getattr(self, n)!r} is not finite")
-        if not self.duration > 0:
-            raise FlexError(f"trajectory parameter duration = {self.duration} must be > 0 s")
+        _checks.check_params(self)          # finite, and the range on each field (duration > 0)
 
     def evaluate(self, t):
         """Return (x, z, vx, vz, ax, az) of the reference at time(s) t."""
