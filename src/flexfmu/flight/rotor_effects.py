@@ -86,7 +86,7 @@ class RotorEffectsParams:
         math.inf, "rad/s", "rotor speed saturation; 0: none", none=0.0, off=math.inf)
 
     def __post_init__(self):
-        _checks.check_params(self, ("c_f", "tau_m", "R", "z_min_ratio", "k1", "k2"))
+        _checks.check_params(self)          # the range on each field (w_max: inf is "none")
         if not self.z_min_ratio > 0.25:
             raise FlexError(f"z_min_ratio must be > 0.25 (the ground effect is singular at z = R/4), "
                             f"got {self.z_min_ratio:g}")

@@ -74,6 +74,10 @@ class QuadraticRotorsSlave(RotorsSlave):
 NO_SATURATION = codec.info(RotorEffectsParams, "w_max")["start"]
 #: the rotor-effect parameters (RotorEffectsParams fields after c_f), in port order
 EFFECTS = tuple(codec.parameters(RotorEffectsParams))[1:]
+#: effect parameters added since the first builds: declared after the rotor ports, so the value
+#: references of the ports before them do not move (docs/adding-a-variant.md, a new rotor effect)
+ADDED_EFFECTS = (
+)
 
 
 class RotorEffectsSlave(RotorsSlave):
@@ -89,13 +93,17 @@ class RotorEffectsSlave(RotorsSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        codec.declare(self, RotorEffectsParams(**self.defaults),
-                      ("c_f",) + tuple(n for n in EFFECTS if n in self.effects))
+        params = RotorEffectsParams(**self.defaults)
+        names = ("c_f",) + tuple(n for n in EFFECTS if n in self.effects)
+        codec.declare(self, params, tuple(n for n in names if n not in ADDED_EFFECTS))
         for name, neutral in codec.encode(RotorEffectsParams(), EFFECTS).items():
             if name not in self.effects:
                 setattr(self, name, neutral)
         self.rotor_ports(hover_thrust() / C_F, ", Eq. 3.26 with rotor effects",
                          height="height of the rotors above the ground (ground effect)")
+        added = tuple(n for n in names if n in ADDED_EFFECTS)
+        if added:
+            codec.declare(self, params, added)
         self.model = None
 
     def params(self) -> RotorEffectsParams:
