@@ -169,3 +169,46 @@ def test_the_rotor_effect_recipe_builds_swaps_and_flies(tmp_path):
     got = [f for pair in out["thrust"] for f in pair]
     assert got == pytest.approx(want, rel=1e-12, abs=0.0)
     assert got.count(0.0) == 4 and min(abs(f) for f in got if f) > 0.1
+
+
+# ------------------------------------------------------------------ a new diagnosis candidate
+
+DIAG_RECORDS = '''
+import sys
+sys.path.insert(0, TESTS)
+from pathlib import Path
+import independent_bench as ib
+_, TRUTH_BENT = ib.make_record(Path("."), "bent", ["nonlinearity"], seed=51)
+_, TRUTH_SCALED = ib.make_record(Path("."), "scaled", ["gain"], seed=5)
+'''
+
+DIAG_CHECK = '''
+import json
+out = {"bent": {"cause": d.cause, "parameters": d.parameters, "q": TRUTH_BENT[0]["q"],
+                "ranking": [r["cause"] if isinstance(r, dict) else str(r) for r in d.ranking]}}
+d2 = diagnose_bench(read("scaled.csv"), causes=("gain", "quadratic", "nonlinearity"))
+out["scaled"] = {"cause": d2.cause, "parameters": d2.parameters, "gain": TRUTH_SCALED[0]["gain"]}
+for name, dd in (("bent", d), ("scaled", d2)):
+    out[name]["heldout"] = {"baseline": dd.metrics(dd.baseline_pred)["rmse"],
+                            "extended": dd.metrics(dd.extended_pred)["rmse"]}
+json.dump(out, open("out.json", "w"), default=float)
+'''
+
+
+@pytest.mark.slow
+def test_the_diagnosis_candidate_recipe_names_the_new_cause(tmp_path):
+    blocks = _blocks("## A new diagnosis candidate", None)
+    assert [b[0].split(":")[0] for b in blocks] == ["after", "after", "run"]
+    pkg = _package_copy(tmp_path / "site")
+    run = _follow(pkg, blocks)
+    out = _run_child(tmp_path, pkg, DIAG_RECORDS.replace("TESTS", repr(str(ROOT / "tests"))) + run
+                     + DIAG_CHECK)
+    assert re.search(r"cause quadratic, n2 = [-\d.e]+", out["stdout"]), out["stdout"]
+    bent, scaled = out["bent"], out["scaled"]
+    # the bend is named by the new candidate, with the generator's sign, and explains the held-out part
+    assert bent["cause"] == "quadratic", bent
+    assert bent["parameters"]["n2"] * bent["q"] > 0
+    assert bent["heldout"]["extended"] < 0.5 * bent["heldout"]["baseline"]
+    # a record without the bend: no wrong extra cause, the gain it has is named
+    assert scaled["cause"] == "gain", scaled
+    assert scaled["parameters"]["gain"] == pytest.approx(scaled["gain"], abs=0.01)
