@@ -8,6 +8,7 @@ import pytest
 
 from flexfmu.errors import FlexError
 from flexfmu.flight.params import (
+    AirframeStart,
     ControllerGains,
     ControllerParams,
     FlexibleParams,
@@ -32,7 +33,7 @@ from flexfmu.sensing.thrust_observer import ThrustObserverParams
 CLASSES = (ReadoutParams, ImuParams, ThrustObserverParams, ClampedArmParams, StrainSensorParams,
            beam.SensorDesign, FlexibleParams, RigidParams, ControllerParams, ControllerGains,
            ThrustFeedbackGains, RotorEffectsParams, HingeStart, RigidExtras, Trajectory, PropellerParams,
-           ForceProfileParams, PlaybackParams, CompensatorParams)
+           ForceProfileParams, PlaybackParams, CompensatorParams, AirframeStart)
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)

@@ -93,6 +93,31 @@ class FlexibleParams:
 
 
 @dataclass(frozen=True)
+class AirframeStart:
+    """The initial pose and velocity of either planar airframe (Eq. 3.36, 3.4.2) and the
+    multiple-shooting restarts (``restarts_file``: empty, none)."""
+
+    x0: float = _checks.param(1.0, "m", "initial x")
+    z0: float = _checks.param(1.0, "m", "initial z")
+    phi0: float = _checks.param(0.0, "rad", "initial pitch angle")
+    vx0: float = _checks.param(0.0, "m/s", "initial velocity x")
+    vz0: float = _checks.param(0.0, "m/s", "initial velocity z")
+    omega0: float = _checks.param(0.0, "rad/s", "initial angular velocity")
+    restarts_file: str = _checks.param(
+        "", "1", "multiple shooting: CSV with columns time, x, z, phi, vx, vz, omega; at the end of a step "
+        "reaching a listed time the body is put at that pose and velocity (hinges kept). Empty (default): "
+        "no restarts")
+
+    def __post_init__(self):
+        _checks.check_params(self)          # finite numbers
+
+    @property
+    def state(self) -> dict:
+        """The initial state as the airframe models take it (x0 .. omega0)."""
+        return {k: getattr(self, k) for k in ("x0", "z0", "phi0", "vx0", "vz0", "omega0")}
+
+
+@dataclass(frozen=True)
 class HingeStart:
     """Initial hinge angles of the flexible airframe (thesis 3.4.2): the static hover
     deflection, or the two given angles."""

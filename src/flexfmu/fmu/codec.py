@@ -174,6 +174,7 @@ def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesig
 def documented() -> tuple:
     """The parameter dataclasses behind the FMUs' parameter ports (docs/parameters.md), in page order."""
     from flexfmu.flight.params import (
+        AirframeStart,
         ControllerGains,
         ControllerParams,
         FlexibleParams,
@@ -188,10 +189,14 @@ def documented() -> tuple:
     from flexfmu.sensing.hysteresis import CompensatorParams
     from flexfmu.sensing.imu import ImuParams
     from flexfmu.sensing.playback import PlaybackParams
-    from flexfmu.sensing.rig import ClampedArmParams, ForceProfileParams, PropellerParams
+    from flexfmu.sensing.rig import (
+        ClampedArmParams,
+        ForceProfileParams,
+        PropellerParams,
+    )
     from flexfmu.sensing.thrust_observer import ThrustObserverParams
 
-    return (FlexibleParams, HingeStart, RigidParams, RigidExtras, Trajectory, ControllerParams,
+    return (AirframeStart, FlexibleParams, HingeStart, RigidParams, RigidExtras, Trajectory, ControllerParams,
             ControllerGains, ThrustFeedbackGains, RotorEffectsParams, PropellerParams, beam.SensorDesign,
             StrainSensorParams, ReadoutParams, CompensatorParams, ClampedArmParams, ForceProfileParams,
             PlaybackParams, ImuParams, ThrustObserverParams)

@@ -10,6 +10,7 @@ from flexfmu.flight.controller import control
 from flexfmu.flight.flexible import FlexibleAirframe as FlexibleModel
 from flexfmu.flight.params import (
     EQUIVALENT_RIGID,
+    AirframeStart,
     ControllerGains,
     ControllerParams,
     FlexibleParams,
@@ -147,15 +148,7 @@ class AirframeSlave(FlexSlave):
     """
 
     def airframe_ports(self):
-        self.port("x0", "parameter", "m", "initial x", 1.0)
-        self.port("z0", "parameter", "m", "initial z", 1.0)
-        self.port("phi0", "parameter", "rad", "initial pitch angle", 0.0)
-        self.port("vx0", "parameter", "m/s", "initial velocity x", 0.0)
-        self.port("vz0", "parameter", "m/s", "initial velocity z", 0.0)
-        self.port("omega0", "parameter", "rad/s", "initial angular velocity", 0.0)
-        self.text("restarts_file", "multiple shooting: CSV with columns time, x, z, phi, vx, vz, omega; "
-                  "at the end of a step reaching a listed time the body is put at that pose and "
-                  "velocity (hinges kept). Empty (default): no restarts", "")
+        codec.declare(self, AirframeStart())
         self.port("f1", "input", "N", "thrust of rotor 1 (left)", hover_thrust())
         self.port("f2", "input", "N", "thrust of rotor 2 (right)", hover_thrust())
         self.port("fx_ext", "input", "N", "external force on the body centre, world x (a gust; 0: none)", 0.0)
@@ -168,9 +161,14 @@ class AirframeSlave(FlexSlave):
     def make_model(self):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def start(self) -> AirframeStart:
+        """The initial state and restarts the ports hold (checked)."""
+        return codec.read(self, AirframeStart)
+
     def initialise(self):
         self.model = self.make_model()
-        self._restarts = _read_restarts(self.restarts_file) if self.restarts_file else None
+        restarts = self.start().restarts_file
+        self._restarts = _read_restarts(restarts) if restarts else None
         self._publish()
 
     def _publish(self):
@@ -205,8 +203,7 @@ class RigidAirframeSlave(AirframeSlave):
 
     def make_model(self):
         e = codec.read(self, RigidExtras)
-        return RigidModel(codec.read(self, RigidParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
-                          vx0=self.vx0, vz0=self.vz0, omega0=self.omega0, m_a=e.m_a, J_a=e.J_a,
+        return RigidModel(codec.read(self, RigidParams), **self.start().state, m_a=e.m_a, J_a=e.J_a,
                           l_a=e.l_a, drag=e.drag, cog=e.cog)
 
 
@@ -228,8 +225,7 @@ class FlexibleAirframeSlave(AirframeSlave):
 
     def make_model(self):
         b1, b2 = codec.read(self, HingeStart).angles
-        return FlexibleModel(codec.read(self, FlexibleParams), x0=self.x0, z0=self.z0, phi0=self.phi0,
-                             beta1_0=b1, beta2_0=b2, vx0=self.vx0, vz0=self.vz0, omega0=self.omega0,
+        return FlexibleModel(codec.read(self, FlexibleParams), **self.start().state, beta1_0=b1, beta2_0=b2,
                              integrator=self.integrator)
 
     def do_step(self, current_time, step_size):

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from flexfmu.fmu import codec
 from flexfmu.sensing import beam, bridge, strain_sensor
 from flexfmu.sensing import rig as bench
 from flexfmu.sensing.beam import SensorDesign
@@ -107,23 +108,29 @@ class BenchChain:
                  every: int = 1, bridge_fields: dict | None = None, adc_range: float | None = None,
                  adc_bits: int | None = None, sample_rate: float | None = None):
         self.bridge_fields = dict(bridge_fields or {})   # r_top, r_bottom, r_pot of the rig [ohm]
-        self.adc_range = float(adc_range) if adc_range is not None else bridge.ReadoutParams().adc_range
-        self.adc_bits = None if adc_bits is None else int(adc_bits)
-        self.sample_rate = None if sample_rate is None else float(sample_rate)
+        # the replay's acquisition, held once: the Readout's parameters without noise (the record's
+        # range, bits and rate, or the Readout's defaults: +-0.1 V, every grid point, no quantisation)
+        self.acquisition = bridge.ReadoutParams(
+            excitation=float(excitation), gain=float(gain), noise_db=None,
+            sample_rate=None if sample_rate is None else float(sample_rate),
+            adc_bits=None if adc_bits is None else int(adc_bits),
+            **({} if adc_range is None else {"adc_range": float(adc_range)}), **self.bridge_fields)
         self.every = int(every)      # grid points per record sample (coarse evaluation, see voltage)
         self.t = np.asarray(t, float)
         self.force = np.asarray(force, float)
         self.design = design
-        self.excitation = float(excitation)
-        self.gain = float(gain)
         self.lever = beam.lever_arm(design)
         self._arm_cache: dict = {}
         self.evaluations = 0
 
+    excitation = property(lambda self: self.acquisition.excitation)      # [V]
+    gain = property(lambda self: self.acquisition.gain)
+    adc_range = property(lambda self: self.acquisition.adc_range)        # +- [V] at the ADC input
+    adc_bits = property(lambda self: self.acquisition.adc_bits)          # None: no quantisation
+    sample_rate = property(lambda self: self.acquisition.sample_rate)    # [Hz]; None: every grid point
+
     def replay_readout(self, quantise: bool = False, **changes) -> bridge.ReadoutParams:
-        return bridge.ReadoutParams(excitation=self.excitation, gain=self.gain, sample_rate=self.sample_rate,
-                              adc_bits=self.adc_bits if quantise else None, adc_range=self.adc_range,
-                              noise_db=None, **{**self.bridge_fields, **changes})
+        return self.acquisition.replace(adc_bits=self.adc_bits if quantise else None, **changes)
 
     def moment(self, arm: dict) -> np.ndarray:
         key = tuple(sorted(arm.items()))
@@ -137,19 +144,8 @@ class BenchChain:
         return m
 
     def sensor_params(self, cfg: Config) -> strain_sensor.StrainSensorParams:
-        s = dict(cfg.sensor)
-        design = self.design
-        if "GF" in s:
-            design = design.replace(GF=s.pop("GF"))
-        kw = dict(variant=cfg.sensor_variant, design=design)
-        if "creep_amplitude" in s:
-            kw["creep_amplitudes"] = (s.pop("creep_amplitude"),)
-        if "creep_tau" in s:
-            kw["creep_taus"] = (s.pop("creep_tau"),)
-        if "hysteresis_thresholds" in s:
-            kw["hysteresis_thresholds"] = int(round(s.pop("hysteresis_thresholds")))
-        kw.update(s)
-        return strain_sensor.StrainSensorParams(**kw)
+        """The sensor of ``cfg`` (StrainSensor port names and values) on the chain's design."""
+        return codec.strain_sensor_params(cfg.sensor_variant, cfg.sensor, self.design)
 
     def voltage(self, cfg: Config, coarse: bool = False, quantise: bool = True, stride: int = 1) -> np.ndarray:
         """Recorded voltage [V] on the grid for the configuration ``cfg``.
