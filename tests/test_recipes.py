@@ -14,12 +14,14 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from test_adding_a_variant import (
+    _package_copy,  # the installed layout, as the sensor recipe's test
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "adding-a-variant.md"
@@ -30,16 +32,6 @@ def _blocks(section: str, next_section: str | None) -> list[tuple[str, str]]:
     text = DOC.read_text()
     sec = text[text.index(section):text.index(next_section) if next_section else len(text)]
     return re.findall(r"```python\n# (.*?)\n(.*?)```", sec, re.S)
-
-
-def _package_copy(dest: Path) -> Path:
-    """The installed layout: flexfmu with its wrappers and shipped systems inside."""
-    pkg = dest / "flexfmu"
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    shutil.copytree(ROOT / "src" / "flexfmu", pkg, ignore=ignore)
-    shutil.copytree(ROOT / "fmus", pkg / "fmu" / "wrappers", ignore=ignore)
-    shutil.copytree(ROOT / "orchestration" / "systems", pkg / "cosim" / "systems", ignore=ignore)
-    return pkg
 
 
 def _target(pkg: Path, where: str) -> Path:
