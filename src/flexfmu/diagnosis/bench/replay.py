@@ -39,11 +39,13 @@ import numpy as np
 from flexfmu.diagnosis.bench.candidates import Config
 from flexfmu.diagnosis.replay import Grid, piecewise_constant, write_input, write_system
 from flexfmu.errors import FlexError
-from flexfmu.sensing import beam
+from flexfmu.fmu import codec
+from flexfmu.sensing import beam, bridge
 from flexfmu.sensing.measurement import Measurement
 
 #: ReadoutParams settings of a replay without a record: sample every step, no ADC, no noise (FMI has no None)
-REPLAY_READOUT = {"sample_rate": 0.0, "adc_bits": 0.0, "noise_db": -400.0}
+REPLAY_READOUT = codec.encode(bridge.ReadoutParams(sample_rate=None, adc_bits=None, noise_db=None),
+                              ("sample_rate", "adc_bits", "noise_db"))
 #: ADC range of a replay whose rig gives none, as a multiple of the record's largest |voltage|
 RANGE_MARGIN = 1.25
 
@@ -70,8 +72,9 @@ class ReplayReadout:
 
     def fmu_parameters(self) -> dict:
         """Readout FMU parameters (0 = off for bits and rate; the replay adds no noise)."""
-        return {"adc_range": float(self.adc_range), "adc_bits": float(self.adc_bits or 0),
-                "sample_rate": float(self.sample_rate or 0.0), "noise_db": -400.0}
+        return codec.encode(bridge.ReadoutParams(adc_range=self.adc_range, adc_bits=self.adc_bits,
+                                                 sample_rate=self.sample_rate, noise_db=None),
+                            ("adc_range", "adc_bits", "sample_rate", "noise_db"))
 
     def as_json(self) -> dict:
         return {"adc_range": self.adc_range, "adc_bits": self.adc_bits, "sample_rate": self.sample_rate,
