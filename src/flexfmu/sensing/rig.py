@@ -346,11 +346,6 @@ class PropellerParams:
     def __post_init__(self):
         _checks.check_params(self)          # the range on each field
 
-    @property
-    def poly(self) -> tuple:
-        """(p2, p1, p0), as :func:`flexfmu.flight.rotors.thrust_polynomial` takes them."""
-        return (self.p2, self.p1, self.p0)
-
 
 def thrust_eq57(speed_hz):
     """Propeller thrust [N] from the motor speed [Hz = rev/s] (Eq. 5.7); F(16 Hz) = 0.322 N."""
