@@ -57,7 +57,7 @@ def test_fmu_error_names_instance_and_time(fmu_dir):
     s = _hover_system(fmu_dir)
     s.set_parameter("trajectory", "duration", -1.0)
     with pytest.raises(SimulationError, match=r"trajectory \(Trajectory.fmu\): initialisation failed "
-                                              r"at t = 0 s: .*duration = -1.0 must be > 0"):
+                                              r"at t = 0 s: .*duration must be > 0, got -1"):
         master.simulate(s, fmu_dir=fmu_dir)
 
 
