@@ -244,6 +244,47 @@ def test_thesis_numbers_are_written_once():
     assert _literals("x = -104.8\ny = f(83.9)") == {104.8, -104.8, 83.9}
 
 
+#: parameter ports still declared by hand in the FMU layer (not from a dataclass field through
+#: flexfmu.fmu.codec): (file, port) -> why. The 3D craft's slaves are not converted yet.
+HAND_DECLARED = {("flight_slaves.py", "integrator"): "a model option (ETDRK4 or RK4), not a physical parameter"}
+HAND_DECLARED_FILES = {"multirotor_slaves.py": "3D craft, not converted yet",
+                       "multirotor_flexible.py": "3D craft, not converted yet"}
+
+
+def _hand_declared(source: str) -> set[str]:
+    """The ports a module declares by hand as parameters: ``self.port(name, "parameter", ..)``,
+    ``self.flag(name, ..)``, ``self.text(name, ..)`` (the name's source text)."""
+    out = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                and isinstance(node.func.value, ast.Name) and node.func.value.id == "self" and node.args:
+            kind = node.func.attr
+            second = node.args[1] if len(node.args) > 1 else None
+            if kind in ("flag", "text") or (kind == "port" and isinstance(second, ast.Constant)
+                                             and second.value == "parameter"):
+                a = node.args[0]
+                out.add(a.value if isinstance(a, ast.Constant) else ast.unparse(a))
+    return out
+
+
+def test_parameter_ports_come_from_dataclass_fields():
+    """One home per parameter: the FMU layer declares its parameter ports from the dataclass
+    fields (``codec.declare``), never by hand, except the listed ones; the check sees both forms."""
+    assert _hand_declared('self.port("a", "parameter", "m", "d", 1.0)\nself.port("b", "input", "m", "d")\n'
+                          'self.flag("c", "d", True)\nself.text(f"e{i}", "d", "")\n') == {"a", "c", "f'e{i}'"}
+    found = set()
+    for p in sorted((SRC / "fmu").glob("*.py")):
+        if p.name in ("base.py", "codec.py") or p.name in HAND_DECLARED_FILES:
+            continue
+        found |= {(p.name, n) for n in _hand_declared(p.read_text())}
+    for p in sorted((ROOT / "fmus").glob("*.py")):
+        found |= {(f"fmus/{p.name}", n) for n in _hand_declared(p.read_text())}
+    new = sorted(found - set(HAND_DECLARED))
+    assert not new, f"parameter ports declared by hand (give them a dataclass field): {new}"
+    gone = sorted(set(HAND_DECLARED) - found)
+    assert not gone, f"HAND_DECLARED entries no longer needed (remove them): {gone}"
+
+
 #: scripts still calling the command line, with their owner (the lead empties this at merge)
 SCRIPTS_CALLING_THE_CLI = {"orchestration/flight_diagnosis.py": "h-diagflight"}
 
