@@ -43,12 +43,13 @@ GF = 9.80665e-3
 # ------------------------------------------------------------------ generator
 
 def synthetic(seed: int, p=(4.0e-5, 4.0e-3, 0.004), noise=0.012, n_rows=11, zero_rows=(1,),
-              limit_rows=2, curve=True):
+              limit_rows=2, curve=True, noise_rel=0.0):
     """A static thrust-stand record: ESC steps 1000..2000 us, speed n [Hz] rising with the command,
     thrust [N] on the curve p (or c n^2 through the origin when ``curve`` is False) plus white noise.
     ``zero_rows`` (0-based) read a speed of ~0 rpm while the motor spins; the last ``limit_rows``
     are at the current limit: the speed falls while the command rises, the voltage sags, and the
-    thrust is 8 % short of the curve at that speed (not settled)."""
+    thrust is 8 % short of the curve at that speed (not settled). ``noise_rel`` adds noise in
+    proportion to the thrust (vibration grows with the speed)."""
     rng = np.random.default_rng(seed)
     esc = np.linspace(1000, 2000, n_rows)
     top = rng.uniform(260, 320)                                     # top speed [Hz]
@@ -56,7 +57,7 @@ def synthetic(seed: int, p=(4.0e-5, 4.0e-3, 0.004), noise=0.012, n_rows=11, zero
     n[0] = 0.0                                                      # first row: at rest
     f_true = (p[0] * n ** 2 + p[1] * n + p[2]) if curve else p[0] * n ** 2
     f_true[0] = p[2] if curve else 0.0
-    f = f_true + rng.normal(0, noise, n_rows)
+    f = f_true + rng.normal(0, 1, n_rows) * (noise + noise_rel * np.abs(f_true))
     current = 0.05 + 0.012 * np.maximum(f_true, 0) ** 1.5 * 40
     volt = 11.1 - 0.02 * current
     limit = list(range(n_rows - limit_rows, n_rows))
@@ -121,6 +122,28 @@ def test_synthetic_quadratic_through_origin_is_none(tmp_path, seed):
     assert sorted(f["rows"][0] for f in j["findings"]) == truth["zero"] + truth["limit"]
     assert j["cause"] == "none" and j["none_reason"].startswith("curve")
     assert j["baseline_parameters"]["c_f"] * (2 * math.pi) ** 2 == pytest.approx(4.5e-5, rel=0.05)
+
+
+@pytest.mark.parametrize("noise, noise_rel, min_hits", [(0.012, 0.0, 90), (0.004, 0.015, 60)])
+def test_paired_test_false_alarms_and_power(tmp_path, noise, noise_rel, min_hits):
+    """The paired leave-one-out test at its one-sided 5 % level: on 100 quadratics through the
+    origin (the nested model, 11 rows with a zero-speed row and two current-limit rows) it names
+    the curve at most 8 times (5 % and the binomial's spread), with noise constant or growing with
+    the thrust (measured: 1 and 0); on 100 curves with an offset p0 = 0.1 N (p1 = 0; the real
+    files' fitted p0 is up to 0.21 N) it names the curve at least 90 times with constant noise
+    (measured 96) and 60 times with noise growing with the thrust (measured 67: the top rows carry
+    0.06 N of noise)."""
+    false, hits = 0, 0
+    for s in range(100):
+        args = dict(noise=noise, noise_rel=noise_rel, zero_rows=(1,), limit_rows=2)
+        esc, rpm, gf, volt, cur, _ = synthetic(1000 + s, p=(4.5e-5, 0.0, 0.0), curve=False, **args)
+        j = diagnose(read(write(tmp_path, "n", esc, rpm, gf, volt, cur))).as_json()
+        false += j["cause"] != "none"
+        assert j["significance_test"]["alpha"] == 0.05
+        esc, rpm, gf, volt, cur, _ = synthetic(2000 + s, p=(4.0e-5, 0.0, 0.1), **args)
+        j = diagnose(read(write(tmp_path, "c", esc, rpm, gf, volt, cur))).as_json()
+        hits += j["cause"] == "thrust_curve"
+    assert false <= 8 and hits >= min_hits, (false, hits)
 
 
 def test_outlier_rows_would_hide_the_curve_without_the_checks(tmp_path):
@@ -235,7 +258,7 @@ def test_96_files_agree_with_an_independent_leave_one_out(tmp_path):
         agree += j["cause"] == _independent_loo(f)
         plain += j["cause"] == _independent_loo(f, plain=True)
     assert agree >= 0.9 * len(files), (agree, causes)
-    # the plain leave-one-out rule, fixed beforehand: measured 86 of 96 (89.6 %), one file short of
-    # the issue's 90 % (docs/diagnosis.md, Validation); this guards that level
-    assert plain >= 86, (plain, causes)
+    # the plain leave-one-out rule, fixed beforehand: measured 88 of 96 (91.7 %) with the paired
+    # test (86 with the bench's threshold); the Wilcoxon reference 87 (docs/diagnosis.md)
+    assert plain >= 87, (plain, causes)
     assert causes.get("thrust_curve", 0) > 48

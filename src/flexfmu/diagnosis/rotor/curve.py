@@ -10,8 +10,29 @@ the significance test almost no power. :func:`loo` instead leaves each
 usable row out once, fits both models on the others and predicts it, so
 every usable row is scored (``heldout_rows``) by a model that did not see it.
 :func:`noise` is the curve's residual rms on the usable rows with the
-degrees of freedom taken off (n - 3), the level the selection's threshold
-(:func:`flexfmu.diagnosis.selection.select`) is measured in.
+degrees of freedom taken off (n - 3).
+
+:func:`paired_test` decides whether the curve's left-out errors are smaller than the
+quadratic's by more than the noise explains. The two models predict the same left-out
+point, so that point's noise is common to both errors and cancels in their difference
+except through its product with the difference of the two predictions: with
+e_j = y - l_j and y = mu + eps,
+
+    e_0^2 - e_1^2 = (l_1 - l_0) (2 mu - l_0 - l_1) + 2 eps (l_1 - l_0),
+
+and eps is independent of l_0 and l_1 (both are fitted without that point). The noise term
+of the mean over N points has standard deviation s = 2 sigma rms(l_1 - l_0) / sqrt(N). The
+curve is significant when MSE_0 - MSE_1 > z s with z the one-sided 5 % point of the normal
+(:data:`Z_ALPHA`, the level of the Wilcoxon reference). Under the quadratic (the nested
+model: p1 = p0 = 0) the first term is on average negative (the 3-parameter prediction
+scatters more), so the test errs on the side of ``none``.
+
+The bench's threshold (:func:`flexfmu.diagnosis.selection.significance_threshold`, six
+standard deviations of the mean square of N white-noise samples, sigma^2 6 sqrt(2 / N)) is
+the spread of one model's held-out mean square, not of a paired difference in which the
+noise cancels: on 10 operating points it asked for an improvement of 2.7 sigma^2, which
+named the curve only when its left-out rmse was about 30 % lower (docs/diagnosis.md,
+"All 96 real thrust-stand records").
 """
 from __future__ import annotations
 
@@ -21,6 +42,8 @@ import numpy as np
 
 N_CURVE = 3          # thrust_curve parameters p2, p1, p0
 MIN_ROWS = 6         # usable rows needed to score by leave-one-out (5 to fit 3 parameters, 1 scored)
+ALPHA = 0.05         # one-sided level of :func:`paired_test` (that of the Wilcoxon reference)
+Z_ALPHA = 1.6448536269514722   # the normal's one-sided 5 % point, scipy.stats.norm.isf(ALPHA)
 
 
 def _hz(w) -> np.ndarray:
@@ -73,3 +96,22 @@ def noise(w, f, rows, floor: float = 0.0) -> float:
     r = np.asarray(f, float)[rows] - curve(np.asarray(w, float)[rows], p)
     dof = max(rows.size - N_CURVE, 1)
     return max(float(np.sqrt(np.sum(r ** 2) / dof)), floor)
+
+
+def paired_test(y, l0, l1, sigma: float) -> dict:
+    """Is the curve's leave-one-out MSE lower than the quadratic's beyond the noise? (module
+    docstring). ``y`` the measured thrust at the N left-out rows, ``l0``/``l1`` the quadratic's
+    and the curve's leave-one-out predictions there, ``sigma`` the noise rms
+    (:func:`noise`). Returns the improvement MSE_0 - MSE_1, its noise standard deviation s, z,
+    the one-sided p-value, the threshold ``Z_ALPHA s`` [N^2] and ``significant``."""
+    from scipy.stats import norm
+    y, l0, l1 = (np.asarray(a, float) for a in (y, l0, l1))
+    n = max(y.size, 1)
+    impr = float(np.mean((y - l0) ** 2 - (y - l1) ** 2))
+    s = 2.0 * float(sigma) * math.sqrt(float(np.mean((l1 - l0) ** 2))) / math.sqrt(n)
+    if s > 0:
+        z = impr / s
+    else:
+        z = math.inf if impr > 0 else (-math.inf if impr < 0 else 0.0)
+    return {"improvement_mse": impr, "noise_sd_mse": s, "z": float(z), "p": float(norm.sf(z)),
+            "alpha": ALPHA, "threshold_mse": Z_ALPHA * s, "significant": bool(impr > 0 and z > Z_ALPHA)}

@@ -7,9 +7,11 @@ f = p2 n^2 + p1 n + p0 (n in rev/s), also fitted by least squares. Rows with a s
 falls while the command rises), are listed in ``findings`` and excluded
 (:mod:`flexfmu.diagnosis.rotor.quality`). Each of the N usable rows is predicted by both
 models fitted on the other N - 1 (leave-one-out, :mod:`flexfmu.diagnosis.rotor.curve`);
-MSE_0 and MSE_c are over those N predictions, and the shared rule
-(:func:`flexfmu.diagnosis.selection.select`) applies with N_h = N. The noise level is the
-curve's residual on the usable rows (N - 3 degrees of freedom). With fewer than
+MSE_0 and MSE_c are over those N predictions. The curve is named when MSE_0 - MSE_c is
+significant by the paired test of :func:`flexfmu.diagnosis.rotor.curve.paired_test`
+(one-sided 5 %; the noise common to both left-out errors cancels), with the shared
+confidence (:func:`flexfmu.diagnosis.selection.confidence`) and ranking. The noise level is
+the curve's residual on the usable rows (N - 3 degrees of freedom). With fewer than
 ``curve.MIN_ROWS`` (6) usable rows nothing can be told: a one-line error names the file, the
 usable and excluded rows and the number needed (no ``none``, nothing written).
 """
@@ -22,7 +24,7 @@ import numpy as np
 from flexfmu.diagnosis.result import Diagnosis, metrics
 from flexfmu.diagnosis.rotor import curve, quality
 from flexfmu.diagnosis.rotor.replay import RotorConfig, rotor_grid, rotor_thrust
-from flexfmu.diagnosis.selection import ranking, select
+from flexfmu.diagnosis.selection import confidence, ranking
 from flexfmu.errors import FlexError
 from flexfmu.sensing.measurement import Measurement
 
@@ -55,7 +57,14 @@ def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
     y_h = y[rows]
     mse0 = float(np.mean((y_h - l0) ** 2))
     mses = {"thrust_curve": float(np.mean((y_h - l1) ** 2))}
-    cause, conf, sig, thr = select(mse0, mses, {"thrust_curve": curve.N_CURVE}, sigma ** 2, int(rows.size))
+    test = curve.paired_test(y_h, l0, l1, sigma)
+    thr = test["threshold_mse"]
+    if test["significant"]:
+        cause, sig = "thrust_curve", dict(mses)
+        conf = confidence(mse0, mses, cause, sigma ** 2)
+    else:                                    # as the shared rule: 1 with no improvement, 0.5 at the line
+        cause, sig = "none", {}
+        conf = float(np.clip(1.0 - 0.5 * max(test["improvement_mse"], 0.0) / thr, 0.0, 1.0)) if thr > 0 else 1.0
     reason = None
     if cause == "none":
         reason = ("curve no better on left-out points" if mses["thrust_curve"] >= mse0 else
@@ -68,7 +77,10 @@ def diagnose_rotor(m: Measurement, progress=None) -> Diagnosis:
     b_m = metrics(y[scored], l0, sp)
     e_m = metrics(y[scored], l1 if cause != "none" else l0, sp)
     gain = 1.0 - e_m["rmse"] / b_m["rmse"] if b_m["rmse"] > 0 else 0.0
-    extras = {"significance_threshold_mse": thr, "baseline_parameters": {"c_f": c_f},
+    extras = {"significance_threshold_mse": thr,
+              "significance_test": {"name": "paired leave-one-out z test (noise common to both errors cancels)",
+                                    **{k: test[k] for k in ("improvement_mse", "noise_sd_mse", "z", "p", "alpha")}},
+              "baseline_parameters": {"c_f": c_f},
               "units": {"speed": "rad/s (input converted from " + m.units.get("speed", "?") + ")",
                         "thrust": "N", "p2": "N/(rev/s)^2", "p1": "N/(rev/s)", "p0": "N"},
               # leave-one-out scores (vectorised library models; the FMU runs replay the full fits)
