@@ -5,15 +5,21 @@ points, when its time stamps are uniform (within 1e-6 of the median step), at mo
 apart and at least 100 of them (:func:`is_time_series`). Its input is then the commanded
 speed the bench sets, and its output the thrust the stand reads.
 
-* baseline: the thrust follows the command at once, f = c_f |w| w (Eq. 3.26), c_f fitted
-  on the first 70 % of the record;
+* baseline: the thrust follows the command at once, f = c_f |w| w (Eq. 3.26);
 * ``rotor_lag``: the motor speed lags the command with a first-order time constant tau_m,
-  :func:`flexfmu.flight.rotor_effects.simulate` (the RotorsLag FMU's model); tau_m and c_f
-  fitted on the first 70 % (tau_m by a bounded scalar search, c_f linear given tau_m).
+  :func:`flexfmu.flight.rotor_effects.simulate` (the RotorsLag FMU's model); tau_m by a
+  40-point log scan from the sample step to 2 s and a bounded search, c_f linear given tau_m.
 
-Both are scored on the last 30 % with the bench's significance rule
-(:func:`flexfmu.diagnosis.selection.select`), the noise being the robust second-difference
-estimate of the thrust (:func:`flexfmu.diagnosis.statistics.noise_rms`).
+The parameters written (and replayed) are fitted on the whole record. They are scored by
+blocked cross-validation over the whole record, not on its tail, so that a step anywhere in
+the record can confirm the lag: the record is cut into :data:`N_FOLDS` contiguous blocks in
+time, each block is predicted by both models fitted on the other blocks (c_f by least squares;
+tau_m at the scan's minimum on those blocks refined by a parabola through the scan's three
+points around it, in log tau), and the pooled out-of-fold errors of all samples go to the
+shared rule (:func:`flexfmu.diagnosis.selection.select`, N_h = every sample), the noise being
+the robust second-difference estimate of the thrust
+(:func:`flexfmu.diagnosis.statistics.noise_rms`). ``folds`` in ``diagnosis.json`` gives each
+block's span, out-of-fold mean squares and gain, and the parameters fitted without it.
 """
 from __future__ import annotations
 
@@ -23,14 +29,15 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from flexfmu.diagnosis.replay import Grid
-from flexfmu.diagnosis.result import Diagnosis
+from flexfmu.diagnosis.result import Diagnosis, metrics
 from flexfmu.diagnosis.rotor.replay import RotorConfig
-from flexfmu.diagnosis.selection import FIT_FRACTION, ranking, select
+from flexfmu.diagnosis.selection import ranking, select
 from flexfmu.diagnosis.statistics import noise_rms
 from flexfmu.flight.rotor_effects import RotorEffectsParams, simulate
 from flexfmu.flight.rotors import speed_to_command
 
 TAU_MAX = 2.0      # largest motor time constant searched [s]
+N_FOLDS = 4        # blocked cross-validation: contiguous blocks in time (as the flights)
 
 
 def is_time_series(m) -> bool:
@@ -47,51 +54,101 @@ def _thrust(m, c_f: float, tau: float) -> np.ndarray:
     return f
 
 
-def _c_f(m, tau: float, rows) -> float:
-    """Least-squares c_f through the origin of the thrust of a rotor lagging by tau."""
-    g = _thrust(m, 1.0, tau)[rows]
+def _c_f_of(g, y, rows) -> float:
+    """Least-squares c_f through the origin: y ~ c_f g on ``rows`` (g the thrust at c_f = 1)."""
+    g = g[rows]
     den = float(g @ g)
-    return float(g @ m.y[rows]) / den if den > 0 else 0.0
+    return float(g @ y[rows]) / den if den > 0 else 0.0
+
+
+def _sse(g, y, rows) -> float:
+    r = y[rows] - _c_f_of(g, y, rows) * g[rows]
+    return float(r @ r)
+
+
+def _parabola_tau(taus, sse) -> float:
+    """tau at the minimum of the scan's SSE, refined by a parabola through the three scan
+    points around it (uniform in log tau); the scan point itself at an edge or on a flat SSE."""
+    k = int(np.argmin(sse))
+    if k == 0 or k == len(taus) - 1:
+        return float(taus[k])
+    a, b, c = sse[k - 1], sse[k], sse[k + 1]
+    den = a - 2.0 * b + c
+    if not den > 0:
+        return float(taus[k])
+    h = math.log(taus[k + 1] / taus[k])
+    x = math.log(taus[k]) + float(np.clip(0.5 * h * (a - c) / den, -h, h))
+    return float(math.exp(x))
 
 
 def diagnose_rotor_series(m, progress=None) -> Diagnosis:
-    t = m.t
-    split = t[0] + FIT_FRACTION * (t[-1] - t[0])
-    fit, held = t <= split, t > split
-    c0 = _c_f(m, 0.0, fit)
-    base = _thrust(m, c0, 0.0)
-
-    def sse(tau):
-        c = _c_f(m, tau, fit)
-        r = m.y[fit] - _thrust(m, c, tau)[fit]
-        return float(r @ r)
-
+    t, y = m.t, m.y
+    n = t.size
+    every = np.ones(n, bool)
+    g0 = _thrust(m, 1.0, 0.0)                               # the baseline's thrust at c_f = 1
     dt = float(np.median(np.diff(t)))
     taus = np.geomspace(dt, TAU_MAX, 40)                   # a coarse scan, then a bounded search
-    k = int(np.argmin([sse(x) for x in taus]))
+    g_scan = [_thrust(m, 1.0, x) for x in taus]
+    # whole-record fit: the parameters written and replayed
+    c0 = _c_f_of(g0, y, every)
+    base = c0 * g0
+    k = int(np.argmin([_sse(g, y, every) for g in g_scan]))
     lo, hi = taus[max(k - 1, 0)], taus[min(k + 1, taus.size - 1)]
-    tau = float(minimize_scalar(sse, bounds=(lo, hi), method="bounded",
-                                options={"xatol": 1e-4 * lo}).x)
-    c1 = _c_f(m, tau, fit)
-    ext = _thrust(m, c1, tau)
-    sigma = max(noise_rms(m.y), 1e-5 * float(np.ptp(m.y)), 1e-12)
-    mse0 = float(np.mean((m.y[held] - base[held]) ** 2))
-    mses = {"rotor_lag": float(np.mean((m.y[held] - ext[held]) ** 2))}
-    cause, conf, sig, thr = select(mse0, mses, {"rotor_lag": 2}, sigma ** 2, int(held.sum()))
+    tau = float(minimize_scalar(lambda x: _sse(_thrust(m, 1.0, x), y, every), bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-4 * lo}).x)
+    g1 = _thrust(m, 1.0, tau)
+    c1 = _c_f_of(g1, y, every)
+    ext = c1 * g1
+    # blocked cross-validation: each block predicted by the fits on the other blocks
+    k_folds = min(N_FOLDS, n)
+    fold_of = np.minimum((np.arange(n) * k_folds) // n, k_folds - 1)
+    p0_cv, p1_cv = np.empty(n), np.empty(n)
+    fold_fits = []
+    for b in range(k_folds):
+        held, train = fold_of == b, fold_of != b
+        c0_b = _c_f_of(g0, y, train)
+        tau_b = _parabola_tau(taus, [_sse(g, y, train) for g in g_scan])
+        g_b = _thrust(m, 1.0, tau_b)
+        c1_b = _c_f_of(g_b, y, train)
+        p0_cv[held] = c0_b * g0[held]
+        p1_cv[held] = c1_b * g_b[held]
+        fold_fits.append({"c_f_baseline": c0_b, "tau_m": tau_b, "c_f": c1_b})
+    sigma = max(noise_rms(y), 1e-5 * float(np.ptp(y)), 1e-12)
+    mse0 = float(np.mean((y - p0_cv) ** 2))
+    mses = {"rotor_lag": float(np.mean((y - p1_cv) ** 2))}
+    cause, conf, sig, thr = select(mse0, mses, {"rotor_lag": 2}, sigma ** 2, n)
     if cause == "none" and mse0 > sigma ** 2 + thr:
         cause, conf = "unexplained", 0.5
     if progress:
         progress("rotor_lag", 1.0)
+    chosen_cv = p1_cv if cause == "rotor_lag" else p0_cv
+    folds = []
+    for b in range(k_folds):
+        held = fold_of == b
+        m0b = float(np.mean((y[held] - p0_cv[held]) ** 2))
+        m1b = float(np.mean((y[held] - p1_cv[held]) ** 2))
+        tb = t[held]
+        folds.append({"block": b, "t": [float(tb[0]), float(tb[-1])], "samples": int(held.sum()),
+                      "heldout_mse_baseline": m0b, "heldout_mse_extended": m1b,
+                      "gain": float(1.0 - math.sqrt(m1b / m0b)) if m0b > 0 else 0.0,
+                      "parameters": fold_fits[b]})
+    span = float(np.ptp(y))
+    b_m, e_m = metrics(y, p0_cv, span), metrics(y, chosen_cv, span)
     grid = Grid(t - t[0], dt, True, t, hold=True)
     base_cfg = RotorConfig("Rotors", {"c_f": c0})
     lag_cfg = RotorConfig("RotorsLag", {"c_f": c1, "tau_m": tau})
     extras = {"record_kind": "time series (step response)",
               "baseline_parameters": {"c_f": c0},
               "significance_threshold_mse": thr,
-              "scoring": f"fitted on t <= {split:g} s, scored on the {int(held.sum())} samples after",
+              # out-of-fold scores (the written parameters are the whole-record fits)
+              "baseline": b_m, "extended": e_m,
+              "gain": float(1.0 - e_m["rmse"] / b_m["rmse"]) if b_m["rmse"] > 0 else 0.0,
+              "folds": folds,
+              "scoring": (f"blocked cross-validation: {k_folds} contiguous blocks in time, each of the "
+                          f"{n} samples predicted by the fits on the other blocks"),
               "units": {"speed": "rad/s (command)", "thrust": "N", "tau_m": "s", "c_f": "N s2/rad2"}}
     return Diagnosis(m, cause, conf, {"tau_m": tau, "c_f": c1} if cause == "rotor_lag" else {},
-                     base, ext if cause == "rotor_lag" else base, held,
+                     base, ext if cause == "rotor_lag" else base, every,
                      ranking(mse0, mses, {"rotor_lag": 2}, sig, cause), sigma,
                      {"rotor_lag": lag_cfg}, lag_cfg if cause == "rotor_lag" else base_cfg,
                      base_cfg, grid, extras)
