@@ -115,34 +115,61 @@ def _true(p: ImuParams, phi, omega, ax, az, omega_dot):
     return np.stack(np.broadcast_arrays(acc_x, acc_z, np.asarray(omega, dtype=float)), axis=-1)
 
 
+class HeldSamples:
+    """The sample-and-hold clock and the noise stream of an IMU in time (the planar
+    :class:`ImuStepper` and :class:`flexfmu.sensing.imu3d.Imu3DStepper` share it).
+
+    :meth:`due` is True at the first call at or after each instant t0 + n / ``sample_rate``
+    (t0 the first time seen, :data:`_SAMPLE_TOL` of a period early counts); :meth:`take` then
+    adds ``bias`` and one standard normal per axis times ``std`` (drawn from
+    ``numpy.random.default_rng(seed)`` in axis order) to the true readings and holds them in
+    :attr:`held` until the next sample. :meth:`reset` restarts the clock and the noise stream."""
+
+    def __init__(self, seed: int, sample_rate: float, std, bias):
+        self.seed = int(seed)
+        self.sample_rate = sample_rate
+        self.std = std
+        self.bias = bias
+        self.reset()
+
+    def reset(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+        self._t0 = None
+        self._n_last = -1.0
+        self.held = (0.0,) * len(self.std)
+
+    def due(self, t: float) -> bool:
+        if self._t0 is None:
+            self._t0 = t
+        n = float(math.floor((t - self._t0) * self.sample_rate + _SAMPLE_TOL))
+        if n > self._n_last:
+            self._n_last = n
+            return True
+        return False
+
+    def take(self, true) -> tuple:
+        y = true + self.bias + self._rng.standard_normal(len(self.std)) * self.std
+        self.held = tuple(float(v) for v in y)
+        return self.held
+
+
 class ImuStepper:
     """The IMU in time: ``step(t, phi, omega, ax, az, omega_dot)`` -> (acc_x, acc_z, gyro).
 
     A sample is taken at the first call at or after each instant t0 + n / sample_rate (t0 the
-    first time seen) and held until the next."""
+    first time seen) and held until the next (:class:`HeldSamples`)."""
 
     def __init__(self, p: ImuParams = ImuParams()):
         self.p = p
-        self.reset()
+        self._samples = HeldSamples(p.seed, p.sample_rate, p.noise_std, p.bias)
 
     def reset(self) -> None:
-        self._rng = np.random.default_rng(int(self.p.seed))
-        self._t0 = None
-        self._n_last = -1.0
-        self._held = (0.0, 0.0, 0.0)
-        self._std = self.p.noise_std
-        self._bias = self.p.bias
+        self._samples.reset()
 
     def step(self, t: float, phi, omega, ax, az, omega_dot) -> tuple[float, float, float]:
-        if self._t0 is None:
-            self._t0 = t
-        n = float(math.floor((t - self._t0) * self.p.sample_rate + _SAMPLE_TOL))
-        if n > self._n_last:
-            self._n_last = n
-            y = _true(self.p, phi, omega, ax, az, omega_dot) + self._bias \
-                + self._rng.standard_normal(3) * self._std
-            self._held = (float(y[0]), float(y[1]), float(y[2]))
-        return self._held
+        if self._samples.due(t):
+            return self._samples.take(_true(self.p, phi, omega, ax, az, omega_dot))
+        return self._samples.held
 
 
 def record(t, phi, omega, ax, az, omega_dot, p: ImuParams = ImuParams()):

@@ -30,10 +30,9 @@ from flexfmu.sensing.imu import (
     ICM42688P_ACC_OFFSET,
     ICM42688P_GYRO_DENSITY,
     ICM42688P_GYRO_OFFSET,
+    HeldSamples,
 )
 
-#: tolerance on reaching a sampling instant [sample periods] (as the planar Imu's)
-SAMPLE_TOL = 1e-9
 _BIASES = ("acc_bias_x", "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
 
 
@@ -101,29 +100,19 @@ def specific_force(q, w, a, w_dot, r=(0.0, 0.0, 0.0), g: float = 9.81) -> np.nda
 
 class Imu3DStepper:
     """The IMU in time: ``step(t, q, w, a, w_dot)`` -> the six held readings. A sample is taken
-    at the first call at or after each instant t0 + n / sample_rate (t0 the first time seen)."""
+    at the first call at or after each instant t0 + n / sample_rate (t0 the first time seen;
+    the clock and noise of :class:`flexfmu.sensing.imu.HeldSamples`)."""
 
     def __init__(self, p: Imu3DParams = Imu3DParams()):
         self.p = p
-        self.reset()
+        self._samples = HeldSamples(p.seed, p.sample_rate, p.noise_std, p.bias)
 
     def reset(self) -> None:
-        self._rng = np.random.default_rng(int(self.p.seed))
-        self._t0 = None
-        self._n_last = -1.0
-        self._held = (0.0,) * 6
-        self._std = self.p.noise_std
-        self._bias = self.p.bias
+        self._samples.reset()
 
     def step(self, t: float, q, w, a, w_dot) -> tuple:
-        if self._t0 is None:
-            self._t0 = t
-        n = float(math.floor((t - self._t0) * self.p.sample_rate + SAMPLE_TOL))
-        if n > self._n_last:
-            self._n_last = n
+        if self._samples.due(t):
             p = self.p
-            true = np.concatenate([specific_force(q, w, a, w_dot, (p.r_x, p.r_y, p.r_z), p.g),
-                                   np.asarray(w, dtype=float)])
-            y = true + self._bias + self._rng.standard_normal(6) * self._std
-            self._held = tuple(float(v) for v in y)
-        return self._held
+            return self._samples.take(np.concatenate([specific_force(q, w, a, w_dot, (p.r_x, p.r_y, p.r_z), p.g),
+                                                      np.asarray(w, dtype=float)]))
+        return self._samples.held
