@@ -7,9 +7,15 @@
   rows are found, the curve is named, and p2, p1, p0 are within four standard errors of the truth
   (the errors the noise allows on the usable rows); a pure quadratic through the origin gets
   ``none``.
+* The paired leave-one-out test (one-sided 5 %) names the curve on at most 8 of 100 quadratics
+  through the origin and on at least 90 (constant noise) or 60 (noise growing with the thrust) of
+  100 curves with a 0.1 N offset.
 * On the 96 real files (``shared/data/thrust-stand``, skipped where absent) the verdict agrees with
   an independent leave-one-out comparison written here (numpy + scipy, none of the diagnosis'
-  code) in at least 90 % of the files.
+  code, one-sided Wilcoxon at 5 %) in at least 90 % of the files (87), and with the plain rule
+  (the curve's leave-one-out rmse at least ``PLAIN_MARGIN`` = 10 % below the quadratic's) in at
+  least 87; the data-quality counts, the causes and the median leave-one-out gain are those
+  docs/diagnosis.md states.
 """
 from __future__ import annotations
 
@@ -251,14 +257,28 @@ def test_96_files_agree_with_an_independent_leave_one_out(tmp_path):
     rig.write_text((DATA / "a1_11.toml").read_text(encoding="utf-8"), encoding="utf-8")
     files = sorted(SHARED.glob("*.csv"))
     assert len(files) == 96
-    agree, plain, causes = 0, 0, {}
+    agree, plain, causes, why, rows, files_with, clean, gains = 0, 0, {}, {}, {}, {}, 0, []
     for f in files:
-        j = diagnose(read(f, rig)).as_json()          # no file errors
+        j = diagnose(read(f, rig)).as_json()          # no file errors (none has too few points)
         causes[j["cause"]] = causes.get(j["cause"], 0) + 1
+        if j["cause"] == "none":
+            why[j["none_reason"]] = why.get(j["none_reason"], 0) + 1
+        for x in j["findings"]:
+            rows[x["kind"]] = rows.get(x["kind"], 0) + len(x["rows"])
+            files_with.setdefault(x["kind"], set()).add(f.stem)
+        clean += not j["findings"]
+        gains.append(next(r["score"] for r in j["ranking"] if r["cause"] == "thrust_curve"))
         agree += j["cause"] == _independent_loo(f)
         plain += j["cause"] == _independent_loo(f, plain=True)
+    # the numbers docs/diagnosis.md ("All 96 real thrust-stand records") states
+    assert rows == {"zero_speed": 44, "current_limit": 40} and clean == 26, (rows, clean)
+    assert {k: len(v) for k, v in files_with.items()} == {"zero_speed": 44, "current_limit": 27}
+    assert causes == {"thrust_curve": 60, "none": 36}, causes
+    assert why == {"curve no better on left-out points": 21,
+                   "curve better on left-out points by less than the noise explains": 15}, why
+    assert np.median(gains) == pytest.approx(0.45, abs=0.005) and min(gains) > -1.6 and max(gains) < 0.9
+    # the Wilcoxon reference: measured 87 of 96 (90.6 %)
     assert agree >= 0.9 * len(files), (agree, causes)
     # the plain leave-one-out rule, fixed beforehand: measured 88 of 96 (91.7 %) with the paired
     # test (86 with the bench's threshold); the Wilcoxon reference 87 (docs/diagnosis.md)
     assert plain >= 87, (plain, causes)
-    assert causes.get("thrust_curve", 0) > 48
