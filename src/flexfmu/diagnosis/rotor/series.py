@@ -88,26 +88,37 @@ def diagnose_rotor_series(m, progress=None) -> Diagnosis:
     g0 = _thrust(m, 1.0, 0.0)                               # the baseline's thrust at c_f = 1
     dt = float(np.median(np.diff(t)))
     taus = np.geomspace(dt, TAU_MAX, 40)                   # a coarse scan, then a bounded search
-    g_scan = [_thrust(m, 1.0, x) for x in taus]
+    # blocked cross-validation: contiguous blocks in time, each predicted by the fits on the others
+    k_folds = min(N_FOLDS, n)
+    fold_of = np.minimum((np.arange(n) * k_folds) // n, k_folds - 1)
+    yy = np.bincount(fold_of, y * y, k_folds)
+    # per scan point and block: sums g.y and g.g (g the thrust at c_f = 1), so that the SSE of the
+    # least-squares c_f on any set of blocks is yy - gy^2 / gg there, without keeping the scan
+    gy, gg = np.empty((taus.size, k_folds)), np.empty((taus.size, k_folds))
+    for i, x in enumerate(taus):
+        g = _thrust(m, 1.0, x)
+        gy[i], gg[i] = np.bincount(fold_of, g * y, k_folds), np.bincount(fold_of, g * g, k_folds)
+
+    def scan_sse(train):
+        a, b = gy[:, train].sum(axis=1), gg[:, train].sum(axis=1)
+        return yy[train].sum() - np.divide(a * a, b, out=np.zeros_like(a), where=b > 0)
+
     # whole-record fit: the parameters written and replayed
     c0 = _c_f_of(g0, y, every)
     base = c0 * g0
-    k = int(np.argmin([_sse(g, y, every) for g in g_scan]))
+    k = int(np.argmin(scan_sse(np.ones(k_folds, bool))))
     lo, hi = taus[max(k - 1, 0)], taus[min(k + 1, taus.size - 1)]
     tau = float(minimize_scalar(lambda x: _sse(_thrust(m, 1.0, x), y, every), bounds=(lo, hi),
                                 method="bounded", options={"xatol": 1e-4 * lo}).x)
     g1 = _thrust(m, 1.0, tau)
     c1 = _c_f_of(g1, y, every)
     ext = c1 * g1
-    # blocked cross-validation: each block predicted by the fits on the other blocks
-    k_folds = min(N_FOLDS, n)
-    fold_of = np.minimum((np.arange(n) * k_folds) // n, k_folds - 1)
     p0_cv, p1_cv = np.empty(n), np.empty(n)
     fold_fits = []
     for b in range(k_folds):
         held, train = fold_of == b, fold_of != b
         c0_b = _c_f_of(g0, y, train)
-        tau_b = _parabola_tau(taus, [_sse(g, y, train) for g in g_scan])
+        tau_b = _parabola_tau(taus, scan_sse(np.arange(k_folds) != b))
         g_b = _thrust(m, 1.0, tau_b)
         c1_b = _c_f_of(g_b, y, train)
         p0_cv[held] = c0_b * g0[held]
