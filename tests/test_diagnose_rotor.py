@@ -7,9 +7,15 @@
   rows are found, the curve is named, and p2, p1, p0 are within four standard errors of the truth
   (the errors the noise allows on the usable rows); a pure quadratic through the origin gets
   ``none``.
+* The paired leave-one-out test (one-sided 5 %) names the curve on at most 8 of 100 quadratics
+  through the origin and on at least 90 (constant noise) or 60 (noise growing with the thrust) of
+  100 curves with a 0.1 N offset.
 * On the 96 real files (``shared/data/thrust-stand``, skipped where absent) the verdict agrees with
   an independent leave-one-out comparison written here (numpy + scipy, none of the diagnosis'
-  code) in at least 90 % of the files.
+  code, one-sided Wilcoxon at 5 %) in at least 90 % of the files (87), and with the plain rule
+  (the curve's leave-one-out rmse at least ``PLAIN_MARGIN`` = 10 % below the quadratic's) in at
+  least 87; the data-quality counts, the causes and the median leave-one-out gain are those
+  docs/diagnosis.md states.
 """
 from __future__ import annotations
 
@@ -43,12 +49,13 @@ GF = 9.80665e-3
 # ------------------------------------------------------------------ generator
 
 def synthetic(seed: int, p=(4.0e-5, 4.0e-3, 0.004), noise=0.012, n_rows=11, zero_rows=(1,),
-              limit_rows=2, curve=True):
+              limit_rows=2, curve=True, noise_rel=0.0):
     """A static thrust-stand record: ESC steps 1000..2000 us, speed n [Hz] rising with the command,
     thrust [N] on the curve p (or c n^2 through the origin when ``curve`` is False) plus white noise.
     ``zero_rows`` (0-based) read a speed of ~0 rpm while the motor spins; the last ``limit_rows``
     are at the current limit: the speed falls while the command rises, the voltage sags, and the
-    thrust is 8 % short of the curve at that speed (not settled)."""
+    thrust is 8 % short of the curve at that speed (not settled). ``noise_rel`` adds noise in
+    proportion to the thrust (vibration grows with the speed)."""
     rng = np.random.default_rng(seed)
     esc = np.linspace(1000, 2000, n_rows)
     top = rng.uniform(260, 320)                                     # top speed [Hz]
@@ -56,7 +63,7 @@ def synthetic(seed: int, p=(4.0e-5, 4.0e-3, 0.004), noise=0.012, n_rows=11, zero
     n[0] = 0.0                                                      # first row: at rest
     f_true = (p[0] * n ** 2 + p[1] * n + p[2]) if curve else p[0] * n ** 2
     f_true[0] = p[2] if curve else 0.0
-    f = f_true + rng.normal(0, noise, n_rows)
+    f = f_true + rng.normal(0, 1, n_rows) * (noise + noise_rel * np.abs(f_true))
     current = 0.05 + 0.012 * np.maximum(f_true, 0) ** 1.5 * 40
     volt = 11.1 - 0.02 * current
     limit = list(range(n_rows - limit_rows, n_rows))
@@ -121,6 +128,28 @@ def test_synthetic_quadratic_through_origin_is_none(tmp_path, seed):
     assert sorted(f["rows"][0] for f in j["findings"]) == truth["zero"] + truth["limit"]
     assert j["cause"] == "none" and j["none_reason"].startswith("curve")
     assert j["baseline_parameters"]["c_f"] * (2 * math.pi) ** 2 == pytest.approx(4.5e-5, rel=0.05)
+
+
+@pytest.mark.parametrize("noise, noise_rel, min_hits", [(0.012, 0.0, 90), (0.004, 0.015, 60)])
+def test_paired_test_false_alarms_and_power(tmp_path, noise, noise_rel, min_hits):
+    """The paired leave-one-out test at its one-sided 5 % level: on 100 quadratics through the
+    origin (the nested model, 11 rows with a zero-speed row and two current-limit rows) it names
+    the curve at most 8 times (5 % and the binomial's spread), with noise constant or growing with
+    the thrust (measured: 1 and 0); on 100 curves with an offset p0 = 0.1 N (p1 = 0; the real
+    files' fitted p0 is up to 0.21 N) it names the curve at least 90 times with constant noise
+    (measured 96) and 60 times with noise growing with the thrust (measured 67: the top rows carry
+    0.06 N of noise)."""
+    false, hits = 0, 0
+    for s in range(100):
+        args = dict(noise=noise, noise_rel=noise_rel, zero_rows=(1,), limit_rows=2)
+        esc, rpm, gf, volt, cur, _ = synthetic(1000 + s, p=(4.5e-5, 0.0, 0.0), curve=False, **args)
+        j = diagnose(read(write(tmp_path, "n", esc, rpm, gf, volt, cur))).as_json()
+        false += j["cause"] != "none"
+        assert j["significance_test"]["alpha"] == 0.05
+        esc, rpm, gf, volt, cur, _ = synthetic(2000 + s, p=(4.0e-5, 0.0, 0.1), **args)
+        j = diagnose(read(write(tmp_path, "c", esc, rpm, gf, volt, cur))).as_json()
+        hits += j["cause"] == "thrust_curve"
+    assert false <= 8 and hits >= min_hits, (false, hits)
 
 
 def test_outlier_rows_would_hide_the_curve_without_the_checks(tmp_path):
@@ -228,14 +257,28 @@ def test_96_files_agree_with_an_independent_leave_one_out(tmp_path):
     rig.write_text((DATA / "a1_11.toml").read_text(encoding="utf-8"), encoding="utf-8")
     files = sorted(SHARED.glob("*.csv"))
     assert len(files) == 96
-    agree, plain, causes = 0, 0, {}
+    agree, plain, causes, why, rows, files_with, clean, gains = 0, 0, {}, {}, {}, {}, 0, []
     for f in files:
-        j = diagnose(read(f, rig)).as_json()          # no file errors
+        j = diagnose(read(f, rig)).as_json()          # no file errors (none has too few points)
         causes[j["cause"]] = causes.get(j["cause"], 0) + 1
+        if j["cause"] == "none":
+            why[j["none_reason"]] = why.get(j["none_reason"], 0) + 1
+        for x in j["findings"]:
+            rows[x["kind"]] = rows.get(x["kind"], 0) + len(x["rows"])
+            files_with.setdefault(x["kind"], set()).add(f.stem)
+        clean += not j["findings"]
+        gains.append(next(r["score"] for r in j["ranking"] if r["cause"] == "thrust_curve"))
         agree += j["cause"] == _independent_loo(f)
         plain += j["cause"] == _independent_loo(f, plain=True)
+    # the numbers docs/diagnosis.md ("All 96 real thrust-stand records") states
+    assert rows == {"zero_speed": 44, "current_limit": 40} and clean == 26, (rows, clean)
+    assert {k: len(v) for k, v in files_with.items()} == {"zero_speed": 44, "current_limit": 27}
+    assert causes == {"thrust_curve": 60, "none": 36}, causes
+    assert why == {"curve no better on left-out points": 21,
+                   "curve better on left-out points by less than the noise explains": 15}, why
+    assert np.median(gains) == pytest.approx(0.45, abs=0.005) and min(gains) > -1.6 and max(gains) < 0.9
+    # the Wilcoxon reference: measured 87 of 96 (90.6 %)
     assert agree >= 0.9 * len(files), (agree, causes)
-    # the plain leave-one-out rule, fixed beforehand: measured 86 of 96 (89.6 %), one file short of
-    # the issue's 90 % (docs/diagnosis.md, Validation); this guards that level
-    assert plain >= 86, (plain, causes)
-    assert causes.get("thrust_curve", 0) > 48
+    # the plain leave-one-out rule, fixed beforehand: measured 88 of 96 (91.7 %) with the paired
+    # test (86 with the bench's threshold); the Wilcoxon reference 87 (docs/diagnosis.md)
+    assert plain >= 87, (plain, causes)
