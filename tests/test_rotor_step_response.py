@@ -60,14 +60,14 @@ def test_rotor_lag_named_with_its_time_constant(tmp_path, tau, seed, fmu_dir):
     m1 = sum(f["samples"] * f["heldout_mse_extended"] for f in folds) / m.t.size
     assert j["gain"] == pytest.approx(1 - math.sqrt(m1 / m0), abs=1e-9) and j["gain"] > 0.5
     assert all(f["gain"] > 0.5 and f["parameters"]["tau_m"] == pytest.approx(tau, rel=0.1) for f in folds)
-    # the whole-record fits replayed by the FMUs (Rotors, RotorsLag) gain in-sample too; the
-    # RotorsLag replay runs one sample ahead of flexfmu.flight.rotor_effects.simulate after each
-    # step (up to 5 % of the span on tau 0.05 s), so its gain is lower than the vectorised one
+    # the whole-record fits replayed by the FMUs (Rotors, RotorsLag) gain in-sample too, and the
+    # replays are the vectorised models (RotorsLag on Jacobi: the lag steps [t, t + h] with the
+    # command of t, as flexfmu.flight.rotor_effects.simulate; tests/test_rotor_lag_timing.py)
     y = m.y
     b = np.loadtxt(out / "baseline.csv", delimiter=",", skiprows=1)[:, 1]
     e = np.loadtxt(out / "extended.csv", delimiter=",", skiprows=1)[:, 1]
     gain = 1 - np.sqrt(np.mean((y - e) ** 2)) / np.sqrt(np.mean((y - b) ** 2))
-    assert gain > 0.9 and j["fmu_vs_vectorised_max_relative"] < 0.06
+    assert gain > 0.9 and j["fmu_vs_vectorised_max_relative"] < 1e-9
     assert "RotorsLag" in (out / "extended.toml").read_text()
 
 

@@ -104,13 +104,20 @@ def saturate_command(u, w_max: float = math.inf):
     return np.clip(np.asarray(u, dtype=float), -lim, lim)
 
 
+def lag_step(w, w_c, a):
+    """One exact step of tau_m w' = w_c - w with w_c held [rad/s], given the decay
+    a = exp(-h / tau_m) of the step: ``w_c + (w - w_c) a``. The one home of the lag's step
+    formula (:func:`lag_speed`, :meth:`RotorEffects.step`, :func:`simulate`)."""
+    return w_c + (w - w_c) * a
+
+
 def lag_speed(w, w_c, h: float, tau_m: float):
     """Exact solution of tau_m w' = w_c - w over h [s] with w_c held [rad/s];
     ``tau_m = 0`` returns w_c."""
     w_c = np.asarray(w_c, dtype=float)
     if tau_m == 0.0:
         return w_c
-    return w_c + (np.asarray(w, dtype=float) - w_c) * math.exp(-h / tau_m)
+    return lag_step(np.asarray(w, dtype=float), w_c, math.exp(-h / tau_m))
 
 
 def ground_effect_ratio(z, R: float, z_min_ratio: float = 0.5):
@@ -177,7 +184,7 @@ def simulate(t, u1, u2, z, p: RotorEffectsParams = RotorEffectsParams()):
         w[0] = w_c[0]
         a = np.exp(-np.diff(t) / p.tau_m)
         for i in range(1, len(t)):
-            w[i] = w_c[i - 1] + (w[i - 1] - w_c[i - 1]) * a[i - 1]
+            w[i] = lag_step(w[i - 1], w_c[i - 1], a[i - 1])
         f = thrust(speed_to_command(w), z[:, None], k, p)
     return f[:, 0], f[:, 1]
 

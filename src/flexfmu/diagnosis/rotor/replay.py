@@ -1,6 +1,18 @@
-"""The rotor replay (thesis 5.3): ``PlaybackCommand -> Rotors`` (baseline, Eq. 3.26) or
-``PropellerRotors`` (the measured curve, Eq. 5.7 form); each row of a static thrust-stand
-record is played at t = k s (:func:`rotor_grid`)."""
+"""The rotor replay (thesis 5.3): ``PlaybackCommand -> Rotors`` (baseline, Eq. 3.26),
+``PropellerRotors`` (the measured curve, Eq. 5.7 form) or ``RotorsLag`` (a step-response
+record, :mod:`flexfmu.diagnosis.rotor.series`); each row of a static thrust-stand record is
+played at t = k s (:func:`rotor_grid`).
+
+Timing. The recorded command is held from its sample to the next (zero-order hold), and in
+FMI 2 an input set before ``doStep(t, h)`` holds over [t, t + h]. On the default
+Gauss-Seidel master the playback steps first, so the rotors' input over [t, t + h] is the
+playback's output after its step: the command of t + h. An algebraic rotor (Rotors,
+PropellerRotors, RotorsLag at tau_m = 0) then gives the thrust of t + h from the command of
+t + h, as it should; a rotor with state (a motor lag, :meth:`RotorConfig.has_state`) would
+integrate the command of the next interval, one sample ahead of the record. Its replay is
+therefore written with ``algorithm = "jacobi"``: every input is set from the outputs at t, so
+the lag steps [t, t + h] with the command of t, as
+:func:`flexfmu.flight.rotor_effects.simulate` does."""
 from __future__ import annotations
 
 import math
@@ -11,6 +23,7 @@ import numpy as np
 
 from flexfmu.diagnosis.replay import Grid, write_input, write_system
 from flexfmu.flight import rotors
+from flexfmu.flight.rotor_effects import TAU_M_THESIS
 from flexfmu.sensing.measurement import Measurement
 
 
@@ -25,6 +38,17 @@ class RotorConfig:
 
     fmu: str = "Rotors"
     parameters: dict | None = None
+
+    def has_state(self) -> bool:
+        """A rotor model whose thrust at t + h depends on the command over [t, t + h] (a motor
+        lag: RotorsLag, RotorsEffects with tau_m > 0), not on the command at t + h."""
+        p = self.parameters or {}
+        default = {"RotorsLag": TAU_M_THESIS, "RotorsEffects": 0.0}.get(self.fmu)
+        return default is not None and float(p.get("tau_m", default)) > 0.0
+
+    def algorithm(self) -> str:
+        """The master's algorithm of the replay (module docstring, Timing)."""
+        return "jacobi" if self.has_state() else "gauss-seidel"
 
     def system_parameters(self) -> dict:
         return {f"rotors.{k}": float(v) for k, v in (self.parameters or {}).items()}
@@ -45,9 +69,14 @@ def write_rotor_system(path: Path, m: Measurement, grid: Grid, cfg: RotorConfig,
     path = Path(path)
     write_input(path.parent / input_csv, grid.t, "u", rotors.speed_to_command(m.u))
     play = {"file": input_csv, "column": "u", "time_column": "time", "hold": True}
+    when = ("the rows are played at their own times from t = 0, each held until the next"
+            if grid.hold else "row k is played at t = k s")
+    notes = [title, f"Replay of {m.csv_path.name} (setup rotor): PlaybackCommand -> {cfg.fmu}; {when}."]
+    if cfg.has_state():
+        notes.append("Jacobi: the rotors step [t, t + h] with the command of t (the record's "
+                     "zero-order hold); Gauss-Seidel would feed them the command of t + h.")
     return write_system(
-        path, [title, f"Replay of {m.csv_path.name} (setup rotor): PlaybackCommand -> {cfg.fmu}; "
-                      f"row k is played at t = k s."], grid,
+        path, notes, grid,
         {"playback": ("PlaybackCommand", play), "rotors": (cfg.fmu, cfg.parameters or {})},
         {"rotors.u1": "playback.u1", "rotors.u2": "playback.u2"},
-        {"u": "playback.u1", "thrust": "rotors.f1"})
+        {"u": "playback.u1", "thrust": "rotors.f1"}, algorithm=cfg.algorithm())
