@@ -169,11 +169,18 @@ def _arm_voltage(moment, p: FlightModelParams, design):
     return p.sensor_gain * bridge_output(top, bottom, ReadoutParams(excitation=p.excitation, gain=p.gain))
 
 
-def replay(record, p: FlightModelParams, win: Windows, names, x0=None) -> dict:
+def rotor_key(p: FlightModelParams) -> tuple:
+    """The parameters the rotor thrusts depend on (with the record's commands): equal keys, equal
+    :func:`thrusts`."""
+    return (p.c_f, p.tau_m, p.R, p.k1, p.k2)
+
+
+def replay(record, p: FlightModelParams, win: Windows, names, x0=None, f=None) -> dict:
     """Every output in ``names`` on the record's grid, window by window (module docstring);
-    ``x0`` (windows, 6) replaces the windows' start states."""
+    ``x0`` (windows, 6) replaces the windows' start states; ``f`` = (f1, f2) are
+    :func:`thrusts` of ``record`` and ``p`` when the caller already has them (None: computed)."""
     t = record.t
-    f1, f2 = thrusts(record, p)
+    f1, f2 = thrusts(record, p) if f is None else f
     n, L = len(t), win.length
     idx = win.starts[:, None] + np.arange(L)[None, :]           # (windows, samples)
     valid = idx < n

@@ -74,8 +74,8 @@ R_MAX = 0.3   # largest rotor radius the ground-effect candidate may fit [m]
 #: blocked cross-validation: the windows in this many contiguous blocks in time; each block is
 #: scored by the parameters fitted on the others (a manoeuvre anywhere in the record can confirm)
 N_FOLDS = 4
-#: least-squares evaluations of a fold's refit (it starts from the whole-record fit)
-FOLD_NFEV = 20
+#: Gauss-Newton steps of a fold's refit from the whole-record fit, with that fit's Jacobian
+FOLD_STEPS = 1
 #: causes fitted first as calibrations: inside the calibration tolerance they go into the baseline
 CALIBRATION_CAUSES = ("sensor_gain", "mass")
 
@@ -246,8 +246,24 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         windows ``fit_m``, default all: every IMU has a bias, 20 mg and 0.5 dps for the
         ICM-42688-P) and the start states refined; with ``nuisances`` also (biases, refined
         start states)."""
+        return finish(raw_replay(params), fit_m, nuisances)
+
+    thrust_memo: dict = {}
+
+    def raw_replay(params):
+        """The replay without nuisances; the rotor thrusts are kept for the last few rotor
+        parameter sets (most candidates leave the rotors alone)."""
+        key = fm.rotor_key(params)
+        if key not in thrust_memo:
+            if len(thrust_memo) >= 8:
+                thrust_memo.pop(next(iter(thrust_memo)))
+            thrust_memo[key] = fm.thrusts(record, params)
+        return fm.replay(record, params, win, names, f=thrust_memo[key])
+
+    def finish(raw, fit_m=None, nuisances: bool = False):
+        """A raw replay with the IMU biases over ``fit_m`` and the start states refined."""
         fit_m = all_m if fit_m is None else fit_m
-        pr = fm.replay(record, params, win, names)
+        pr = dict(raw)                      # the biased outputs are new arrays
         bias = {}
         for k in imu:
             bias[k] = float(np.mean(y[k][fit_m] - pr[k][fit_m]))
@@ -259,8 +275,11 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     def pooled(param_sets):
         """Out-of-fold prediction: each block from the parameters fitted without it."""
         out = {k: np.zeros(n) for k in names}
+        raws = {}                            # folds with the same parameters share one replay
         for (fit_m, held), par in zip(folds, param_sets):
-            pr = predict(par, fit_m)
+            if par not in raws:
+                raws[par] = raw_replay(par)
+            pr = finish(raws[par], fit_m)
             for k in names:
                 out[k][held] = pr[k][held]
         return out
@@ -269,8 +288,12 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     thr0 = significance_threshold(1.0, n_h)                  # outputs in noise units
     no = _identifiable(record)
 
-    def spec(c, b):
+    def spec(c, b, calibrated=()):
         pn, x0, lo, hi = CANDIDATES[c]
+        if c in calibrated:                 # a calibration refitted with a cause: within its tolerance
+            p0_ = base0.sensor_gain if c == "sensor_gain" else base0.body.m
+            v0 = b.sensor_gain if c == "sensor_gain" else b.body.m
+            return pn, (v0,), (p0_ * (1 - tol),), (p0_ * (1 + tol),)
         if c == "mass":
             m0 = b.body.m
             lo = 0.3 * m0 if b.flex is None else max(0.3 * m0, 2 * b.flex.m_a + 0.02)  # m_b > 0
@@ -280,12 +303,12 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
             return pn, (K0,), (0.2 * K0,), (5.0 * K0,)
         return pn, x0, lo, hi
 
-    def fit(cs, start=None, fit_m=None, b=None, nfev=60):
+    def fit(cs, start=None, fit_m=None, b=None, nfev=60, with_jacobian=False, calibrated=()):
         b = base if b is None else b
         fit_m = all_m if fit_m is None else fit_m
         pn, x0, lo, hi = [], [], [], []
         for c in cs:
-            a_, b_, cl, ch = spec(c, b)
+            a_, b_, cl, ch = spec(c, b, calibrated)
             pn += a_
             x0 += b_
             lo += cl
@@ -299,15 +322,36 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
 
         sol = least_squares(f, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale=scale, diff_step=1e-4,
                             max_nfev=nfev)
-        return dict(zip(pn, map(float, sol.x)))
+        par = dict(zip(pn, map(float, sol.x)))
+        if with_jacobian:
+            return par, (pn, sol.x, sol.jac, np.array(lo, float), np.array(hi, float))
+        return par
 
-    def cross_validated(cs, start=None):
+    n_all = int(all_m.sum())
+    # rows of the whole-record residual (outputs stacked, each over all_m) that a fold fits on
+    fold_sel = [np.concatenate([np.flatnonzero(fit_m[all_m]) + j * n_all for j in range(len(names))])
+                 for fit_m, _ in folds]
+
+    def cross_validated(cs, start=None, calibrated=()):
         """(parameters fitted on every window, their prediction, per-fold parameters, pooled
-        out-of-fold prediction): each fold refitted from the whole-record fit."""
-        par = fit(cs, start)
-        per = [fit(cs, par, fit_m, nfev=FOLD_NFEV) for fit_m, _ in folds]
-        return par, predict(_params_of(base, list(par), list(par.values()))), per, \
-            pooled([_params_of(base, list(q), list(q.values())) for q in per])
+        out-of-fold prediction). Each fold is refitted from the whole-record fit by
+        :data:`FOLD_STEPS` Gauss-Newton steps with the whole-record fit's Jacobian restricted to
+        the fold's rows (a chord method: the residuals are the fold's own, exact; only the
+        Jacobian is shared); the first step needs no replay (the whole-record replay with the
+        fold's IMU biases)."""
+        par, (pn, z, J, lo, hi) = fit(cs, start, with_jacobian=True, calibrated=calibrated)
+        raw = raw_replay(_params_of(base, pn, z))
+        per = []
+        for (fit_m, _), rows in zip(folds, fold_sel):
+            Jf, zf = J[rows], z.copy()
+            r = resid(finish(raw, fit_m), fit_m)
+            for step in range(FOLD_STEPS):
+                dz = np.linalg.lstsq(Jf, -r, rcond=None)[0]
+                zf = np.clip(zf + dz, lo, hi)
+                if step + 1 < FOLD_STEPS:
+                    r = resid(predict(_params_of(base, pn, zf), fit_m), fit_m)
+            per.append(dict(zip(pn, map(float, zf))))
+        return par, finish(raw), per, pooled([_params_of(base, list(q), list(q.values())) for q in per])
 
     # calibration: a sensitivity or a thrust-to-weight (mass) offset within the calibration
     # tolerance is a note and goes into the baseline, not a cause
@@ -315,6 +359,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
     tol_src = ("rig file ([readout] sensitivity_tolerance)" if record.sensitivity_tolerance is not None
                else TOLERANCE_SOURCE)
     calibration = {}
+    base0 = base
     p_full0 = predict(base)
     for c in CALIBRATION_CAUSES:
         if c in no or (causes is not None and c not in causes):
@@ -414,6 +459,25 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
             cause, conf = "unexplained", 0.5
     if cause == "unexplained":
         params, ext, ext_cv, fold_params = {}, p0, p0_cv, [{} for _ in folds]
+    # a calibration is a nuisance of every model: with a cause named, the applied calibrations
+    # are refitted jointly with its parameters (within their tolerance), so that a calibration
+    # fitted without the cause does not keep part of the cause's signature (a frame drag's
+    # voltage signature went into a sensor gain of 1.009 and the drag came out 16 % low)
+    model_params = dict(params)
+    joint = [c for c in CALIBRATION_CAUSES if calibration.get(c, {}).get("applied")]
+    if cause not in ("none", "unexplained") and joint:
+        start = {**params, **{k: v for c in joint for k, v in calibration[c]["fitted"].items()}}
+        model_params, ext, fold_params, ext_cv = cross_validated(cause.split("+") + joint, start=start,
+                                                                 calibrated=joint)
+        cal_names = {k for c in joint for k in CANDIDATES[c][0]}
+        params = {k: v for k, v in model_params.items() if k not in cal_names}
+        for c in joint:
+            (k,) = CANDIDATES[c][0]
+            v = model_params[k]
+            r = v if c == "sensor_gain" else v / base0.body.m
+            calibration[c]["with_cause"] = {k: float(v), "ratio": float(r)}
+            calibration[c]["note"] += (f"; refitted jointly with the cause's parameters (within the "
+                                       f"tolerance): {c} {r:.4f} of the preset")
     evidence = {}
     if cause not in ("none", "unexplained"):
         for k in names:
@@ -438,7 +502,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         ranking.append(row)
     if progress:
         progress("done", 1.0)
-    p_ext = _params_of(base, list(params), list(params.values())) if params else base
+    p_ext = _params_of(base, list(model_params), list(model_params.values())) if model_params else base
     _, b0, x00 = predict(base, nuisances=True)
     _, b1, x01 = predict(p_ext, nuisances=True)
     return FlightDiagnosis(record=record, cause=cause, confidence=conf, parameters=params,
