@@ -1,7 +1,7 @@
 """Worked example of the flight diagnosis: a T3 flight whose rotor 2 gives 15 % less thrust
 than the model says, flown by the co-simulation (controller in the loop, RotorsEffects k2 =
-0.85, Imu, arm sensors), recorded at the thesis' noise, then diagnosed as a user would:
-``flexfmu diagnose flight.csv --out DIR``.
+0.85, Imu, arm sensors), recorded at the thesis' noise, then diagnosed with the library functions ``flexfmu diagnose
+flight.csv --out DIR`` uses (:func:`flexfmu.sensing.records.read`, :func:`flexfmu.diagnose`).
 
 Run: ``python orchestration/flight_diagnosis.py --out out/flight-diagnosis`` (about 30 s).
 It writes ``DIR/record/t3_weak_rotor2.csv`` + ``.toml`` and the diagnosis in ``DIR/diagnosis``
@@ -14,8 +14,10 @@ import json
 import sys
 from pathlib import Path
 
+import flexfmu
 from flexfmu.analysis.recorded_flight import record_flight
-from flexfmu.cli import main as flexfmu
+from flexfmu.errors import FlexError
+from flexfmu.sensing.records import read
 
 
 def main(argv=None) -> int:
@@ -26,11 +28,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rec = record_flight(args.out / "record", "t3_weak_rotor2", "traj3", effects={"k2": 0.85},
                         stop=args.stop, seed=1)
-    rc = flexfmu(["diagnose", str(rec), "--out", str(args.out / "diagnosis")])
-    if rc == 0:
-        j = json.loads((args.out / "diagnosis" / "diagnosis.json").read_text())
-        print(json.dumps({k: j[k] for k in ("cause", "parameters", "gain", "window_s")}))
-    return rc
+    try:
+        j = flexfmu.diagnose(read(rec), out=args.out / "diagnosis")
+    except FlexError as exc:
+        print(f"flight_diagnosis: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps({k: j[k] for k in ("cause", "parameters", "gain", "window_s")}))
+    return 0
 
 
 if __name__ == "__main__":

@@ -262,7 +262,7 @@ def test_thesis_numbers_are_written_once():
 
 
 #: scripts still calling the command line, with their owner (the lead empties this at merge)
-SCRIPTS_CALLING_THE_CLI = {"orchestration/flight_diagnosis.py": "h-diagflight"}
+SCRIPTS_CALLING_THE_CLI: dict[str, str] = {}
 
 
 def test_scripts_call_the_library_not_the_command_line():
