@@ -192,18 +192,21 @@ def replay(record, p: FlightModelParams, win: Windows, names, x0=None, f=None) -
     s = (win.x0 if x0 is None else x0).T.copy()                   # (6, windows)
     b = p.body
 
-    def der(y, a1, a2):
-        ax, az, al = rates(y[2], y[3], y[4], y[5], a1, a2, b, p.drag, p.cog)
-        return np.stack([y[3], y[4], y[5], ax, az, al])
+    kk = np.empty((4, 6, s.shape[1]))       # the RK4 stages, rows (x, z, phi, vx, vz, omega)
+
+    def der(y, a1, a2, out):
+        out[:3] = y[3:]
+        out[3], out[4], out[5] = rates(y[2], y[3], y[4], y[5], a1, a2, b, p.drag, p.cog)
+        return out
 
     for k in range(L):
         S[k] = s.T
         if k + 1 < L:
             a1, a2, h = F1[:, k], F2[:, k], H[:, k]
-            k1 = der(s, a1, a2)
-            k2 = der(s + 0.5 * h * k1, a1, a2)
-            k3 = der(s + 0.5 * h * k2, a1, a2)
-            k4 = der(s + h * k3, a1, a2)
+            k1 = der(s, a1, a2, kk[0])
+            k2 = der(s + 0.5 * h * k1, a1, a2, kk[1])
+            k3 = der(s + 0.5 * h * k2, a1, a2, kk[2])
+            k4 = der(s + h * k3, a1, a2, kk[3])
             s = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     S = np.transpose(S, (1, 0, 2))                                 # (windows, samples, 6)
     out = {}
