@@ -55,30 +55,49 @@ def flex_accelerations(y, f, K, p, drag=0.0):
     (sum m J_p^T J_p + ...) q'' = sum J_p^T (F - m a_b) + hinge terms. ``p.payload`` (if any)
     adds to the body's point mass; ``drag`` [N s/m]: a force -drag v on the body centre (air
     drag of the frame, which the project's airframes do not have)."""
-    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
+    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = (float(v) for v in y)
     cp, sp = math.cos(ph), math.sin(ph)
-    R = np.array([[cp, -sp], [sp, cp]])
     mb = p.m_b + getattr(p, "payload", 0.0)
-    Mm = np.zeros((5, 5))
-    Mm[0, 0] = Mm[1, 1] = mb
-    Mm[2, 2] = p.J_b
-    Q = np.array([-drag * vx, -mb * p.g - drag * vz, 0.0, -K * b1 - p.c * bd1, -K * b2 - p.c * bd2])
+    ma, la, g = p.m_a, p.l_a, p.g
+    # written out in scalars (the same terms as the matrix form in the docstring, 3x faster):
+    # Jp's columns are e_x, e_z, c2 = R (-r_z, r_x) for phi and c3 = R r_beta for beta_i
+    Mm = [[0.0] * 5 for _ in range(5)]
+    Mm[0][0] = Mm[1][1] = mb
+    Mm[2][2] = p.J_b
+    Q = [-drag * vx, -mb * g - drag * vz, 0.0, -K * b1 - p.c * bd1, -K * b2 - p.c * bd2]
     for i, (s, b, bd) in enumerate(((-1.0, b1, bd1), (1.0, b2, bd2))):
+        j = 3 + i
         cb, sb = math.cos(b), math.sin(b)
-        r = np.array([s * (p.l_h + p.l_a * cb), p.l_a * sb])       # motor in body axes
-        rb = np.array([-s * p.l_a * sb, p.l_a * cb])                # d r / d beta
-        rbb = np.array([-s * p.l_a * cb, -p.l_a * sb])
-        Jp = np.zeros((2, 5))
-        Jp[0, 0] = Jp[1, 1] = 1.0
-        Jp[:, 2] = R @ np.array([-r[1], r[0]])                       # d/dphi of R r
-        Jp[:, 3 + i] = R @ rb
-        jw = np.zeros(5)
-        jw[2], jw[3 + i] = 1.0, s
-        a_b = R @ (-r * om * om + 2.0 * om * bd * np.array([-rb[1], rb[0]]) + rbb * bd * bd)
-        n = R @ np.array([-s * sb, cb])                               # thrust direction
-        Mm += p.m_a * Jp.T @ Jp + p.J_a * np.outer(jw, jw)
-        Q += Jp.T @ (f[i] * n - np.array([0.0, p.m_a * p.g]) - p.m_a * a_b)
-    return np.linalg.solve(Mm, Q)
+        rx, rz = s * (p.l_h + la * cb), la * sb                 # motor in body axes
+        rbx, rbz = -s * la * sb, la * cb                        # d r / d beta
+        rbbx, rbbz = -s * la * cb, -la * sb
+        c2 = (cp * -rz - sp * rx, sp * -rz + cp * rx)          # d/dphi of R r
+        c3 = (cp * rbx - sp * rbz, sp * rbx + cp * rbz)
+        bx = -rx * om * om + 2.0 * om * bd * -rbz + rbbx * bd * bd    # a_b in body axes
+        bz = -rz * om * om + 2.0 * om * bd * rbx + rbbz * bd * bd
+        ab = (cp * bx - sp * bz, sp * bx + cp * bz)
+        nx, nz = cp * -s * sb - sp * cb, sp * -s * sb + cp * cb   # thrust direction
+        fi = float(f[i])
+        Fx, Fz = fi * nx - ma * ab[0], fi * nz - ma * g - ma * ab[1]
+        # m_a Jp^T Jp + J_a jw jw^T (jw = e_phi + s e_beta_i) and Jp^T (F - m_a a_b)
+        d22, d23, d33 = c2[0] * c2[0] + c2[1] * c2[1], c2[0] * c3[0] + c2[1] * c3[1], c3[0] * c3[0] + c3[1] * c3[1]
+        Mm[0][0] += ma
+        Mm[1][1] += ma
+        Mm[0][2] += ma * c2[0]
+        Mm[1][2] += ma * c2[1]
+        Mm[0][j] += ma * c3[0]
+        Mm[1][j] += ma * c3[1]
+        Mm[2][2] += ma * d22 + p.J_a
+        Mm[2][j] += ma * d23 + p.J_a * s
+        Mm[j][j] += ma * d33 + p.J_a
+        Q[0] += Fx
+        Q[1] += Fz
+        Q[2] += c2[0] * Fx + c2[1] * Fz
+        Q[j] += c3[0] * Fx + c3[1] * Fz
+    for a_ in range(5):                                          # symmetric
+        for b_ in range(a_):
+            Mm[a_][b_] = Mm[b_][a_]
+    return np.linalg.solve(np.array(Mm), np.array(Q))
 
 
 def gauge_sensitivity(m_cal=0.15):
