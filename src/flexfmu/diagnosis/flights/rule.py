@@ -74,6 +74,9 @@ R_MAX = 0.3   # largest rotor radius the ground-effect candidate may fit [m]
 #: blocked cross-validation: the windows in this many contiguous blocks in time; each block is
 #: scored by the parameters fitted on the others (a manoeuvre anywhere in the record can confirm)
 N_FOLDS = 4
+#: a second cause is fitted only if the score test predicts a drop of at least this fraction of the
+#: significance threshold (:func:`diagnose_flight`, ``predicted_drop``)
+SCREEN_MARGIN = 0.5
 #: Gauss-Newton steps of a fold's refit from the whole-record fit, with that fit's Jacobian
 FOLD_STEPS = 1
 #: causes fitted first as calibrations: inside the calibration tolerance they go into the baseline
@@ -328,6 +331,27 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         return par
 
     n_all = int(all_m.sum())
+    jacobians = {}                           # causes -> (parameter names, Jacobian at the whole-record fit)
+
+    def nominal(b, k):
+        return b.body.m if k == "mass" else b.flex.K if k == "K" else getattr(b, k)
+
+    def predicted_drop(first, params, r, c):
+        """Score test of adding ``c`` to the fitted ``first``: the drop of the whole-record mean
+        square that one Gauss-Newton step from the fit (``c`` at its baseline value, residual
+        ``r``) predicts, with ``first``'s Jacobian from its fit and ``c``'s columns by a secant to
+        its start value (or a 1 % step where the start is the baseline value). For a model linear
+        in the parameters it is the drop the full fit gives."""
+        pn1, J1 = jacobians[(first,)]
+        names_c, x0c, lo_c, hi_c = spec(c, base)
+        cols = []
+        for k, x0_, lo_, hi_ in zip(names_c, x0c, lo_c, hi_c):
+            v0 = nominal(base, k)
+            v1 = x0_ if abs(x0_ - v0) > 1e-12 else (v0 + 0.01 * (abs(v0) if v0 else hi_ - lo_))
+            q = {**params, k: v1}
+            cols.append((resid(predict(_params_of(base, list(q), list(q.values()))), all_m) - r) / (v1 - v0))
+        J = np.column_stack([J1] + cols)
+        return float(np.sum((J @ np.linalg.lstsq(J, r, rcond=None)[0]) ** 2)) / r.size
     # rows of the whole-record residual (outputs stacked, each over all_m) that a fold fits on
     fold_sel = [np.concatenate([np.flatnonzero(fit_m[all_m]) + j * n_all for j in range(len(names))])
                  for fit_m, _ in folds]
@@ -340,6 +364,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         Jacobian is shared); the first step needs no replay (the whole-record replay with the
         fold's IMU biases)."""
         par, (pn, z, J, lo, hi) = fit(cs, start, with_jacobian=True, calibrated=calibrated)
+        jacobians[tuple(cs)] = (pn, J)
         raw = raw_replay(_params_of(base, pn, z))
         per = []
         for (fit_m, _), rows in zip(folds, fold_sel):
@@ -429,8 +454,16 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         # a second cause, given the first: screened on the whole record, cross-validated if it passes
         best2 = None
         in1 = mse(ext, all_m)
+        r1 = resid(ext, all_m)
+        screened = {}
         for c in todo:
             if c == cause or calib_level.get(c):
+                continue
+            # the score test first: a second cause whose one-step predicted drop is below half the
+            # significance threshold is not fitted (a full fit could only drop less than that
+            # when the model is near linear in its parameters, as every candidate is near the fit)
+            screened[c] = predicted_drop(cause, params, r1, c)
+            if screened[c] <= SCREEN_MARGIN * thr:
                 continue
             par2 = fit([cause, c], start=params)
             pr2 = predict(_params_of(base, list(par2), list(par2.values())))
