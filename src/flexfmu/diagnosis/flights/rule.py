@@ -19,20 +19,26 @@ cause                  parameters                 outputs that can show it
 
 A cause is scored by blocked cross-validation over the whole record: the
 windows form :data:`N_FOLDS` contiguous blocks in time, each block is predicted by the
-parameters fitted on the other blocks (refitted from the whole-record fit), and the pooled
+parameters fitted on the other blocks (refitted from the whole-record fit by a Gauss-Newton step
+with that fit's Jacobian, :data:`FOLD_STEPS`), and the pooled
 out-of-fold residual of every window is scored with the shared rule
 (:func:`flexfmu.diagnosis.selection.select`) on the mean over the outputs of the squared
 residual in units of each output's noise (so every output weighs by its information); a
 manoeuvre anywhere in the record can confirm a cause. ``folds`` in diagnosis.json gives each
 block's span, scores, gain and fitted parameters; the reported parameters are the fit on every
 window. Two causes are searched greedily (the best single, then the best second given it:
-screened on the whole-record fit, kept only if significant on the pooled out-of-fold score).
+screened first by a score test, the drop of the whole-record score one Gauss-Newton step from
+the single's fit predicts, at least :data:`SCREEN_MARGIN` of the significance threshold; then by
+the whole-record pair fit; kept only if significant on the pooled out-of-fold score).
 Calibration: a sensor gain or a mass (thrust-to-weight) within the calibration
 tolerance (:data:`flexfmu.diagnosis.selection.SENSITIVITY_TOLERANCE`, or the rig's
 ``[readout] sensitivity_tolerance``) that changes the score significantly goes into the
 baseline and is a note in ``calibration``, not a cause; a candidate whose fit lies within it
 (a gain, the thrust factor both rotors share and their half difference, a mass) is not a cause
-either (``calibration``, ``calibration_level`` in the ranking).
+either (``calibration``, ``calibration_level`` in the ranking). With a cause named, the applied
+calibrations are nuisances of the extended model too: refitted jointly with the cause's
+parameters, within the tolerance (``with_cause`` in ``calibration``), so that a calibration fitted
+before any cause does not keep part of the cause's signature.
 If the baseline misses by more than noise and nothing removes half of the excess, the
 cause is ``unexplained``. The IMU's biases are nuisance offsets of every model (their mean
 residual over the fit windows), and so are the windows' start states
