@@ -7,9 +7,9 @@ Run: ``python benchmarks/bench_flight_diagnosis.py [--stop 10]``.
 
 ``--confusion`` instead prints the flights' part of the diagnosis' confusion table (the bench's is
 ``benchmarks/bench_diagnose_causes.py``): the 16 flights of the independent flexible simulator of
-``tests/test_flight_diagnosis_independent.py`` (one effect each, the manoeuvre early or late,
+``tests/test_flight_diagnosis_independent.py`` and its ``_late`` half (one effect each, the manoeuvre early or late,
 rotor lag 20-60 ms), truth x answer, with precision and recall per cause and the median held-out
-gain of the flights with an effect (about 6 min of CPU).
+gain of the flights with an effect (about 1.5 min of CPU).
 """
 from __future__ import annotations
 
@@ -31,17 +31,12 @@ def confusion() -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     import test_flight_diagnosis_independent as T
     from flexfmu.sensing.flight_record import write_flight
-    noise = T._noise()
     rows = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
-        for i, (name, (kw, cause, _)) in enumerate(T.FLIGHTS.items()):
-            kw = {"t_move": T.EARLY, **kw}
-            fl = T.flex_flight(T=4.0, sub=2, seed=60 + i, dither=50.0, move=T.MOVE, climb=T.CLIMB, d_move=1.5,
-                               smooth=True, **kw)
-            rng = np.random.default_rng(80 + i)
-            outs = {k: fl[k] + rng.normal(0.0, noise[k], fl["t"].shape) for k in T.OUT}
-            p = write_flight(Path(d), name, fl["t"], {"u1": fl["u1"], "u2": fl["u2"]}, outs, airframe="flexible")
+        for name, (_, cause, _) in T.FLIGHTS.items():
+            _, outs, cmds, t = T.simulate(name)
+            p = write_flight(Path(d), name, t, cmds, outs, airframe="flexible")
             j = F.diagnose_flight(read(p)).as_json()
             rows.append((name, cause, j["cause"], j["gain"]))
             print(f"  {name:24s} truth {cause:20s} answer {j['cause']:24s} gain {j['gain']:.3f}", flush=True)
