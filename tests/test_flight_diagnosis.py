@@ -160,6 +160,23 @@ def test_independent_rigid_flights(tmp_path, name, kw, cause, key, truth):
         assert j["gain"] > 0.5
 
 
+def test_one_gauss_newton_step_per_fold_is_the_converged_refit(tmp_path, monkeypatch):
+    """The folds are refitted by one Gauss-Newton step from the whole-record fit (FOLD_STEPS);
+    three steps (converged to 0.1 %) give the same cause, fold gains within 0.005 and fold
+    parameters within 1 %, on the drag+mass flight of the independent rigid simulator (a pair,
+    two calibration-free parameters)."""
+    from flexfmu.diagnosis.flights import rule
+    rec = read(_independent_flight(tmp_path, "pair", drag=0.4, m_true=0.5, seed=4))
+    one = diagnose_flight(rec).as_json()
+    monkeypatch.setattr(rule, "FOLD_STEPS", 3)
+    three = diagnose_flight(rec).as_json()
+    assert one["cause"] == three["cause"] == "drag+mass", (one["cause"], three["cause"])
+    for a, b in zip(one["folds"], three["folds"]):
+        assert a["gain"] == pytest.approx(b["gain"], abs=0.005), (a, b)
+        for k, v in b["parameters"].items():
+            assert a["parameters"][k] == pytest.approx(v, rel=0.01), (k, a["parameters"], b["parameters"])
+
+
 def test_independent_gust_flight_is_not_blamed_on_a_physical_cause(tmp_path):
     """A sideways gust (0.5 N) in a flight of the independent simulator: the replay does not
     know it, so the diagnosis may say unexplained or none, not name a physical cause with
