@@ -348,7 +348,7 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         ``r``) predicts, with ``first``'s Jacobian from its fit and ``c``'s columns by a secant to
         its start value (or a 1 % step where the start is the baseline value). For a model linear
         in the parameters it is the drop the full fit gives."""
-        pn1, J1 = jacobians[(first,)]
+        _, J1 = jacobians[(first,)]
         names_c, x0c, lo_c, hi_c = spec(c, base)
         cols = []
         for k, x0_, lo_, hi_ in zip(names_c, x0c, lo_c, hi_c):
@@ -461,15 +461,13 @@ def diagnose_flight(record, causes=None, progress=None) -> FlightDiagnosis:
         best2 = None
         in1 = mse(ext, all_m)
         r1 = resid(ext, all_m)
-        screened = {}
         for c in todo:
             if c == cause or calib_level.get(c):
                 continue
             # the score test first: a second cause whose one-step predicted drop is below half the
             # significance threshold is not fitted (a full fit could only drop less than that
             # when the model is near linear in its parameters, as every candidate is near the fit)
-            screened[c] = predicted_drop(cause, params, r1, c)
-            if screened[c] <= SCREEN_MARGIN * thr:
+            if predicted_drop(cause, params, r1, c) <= SCREEN_MARGIN * thr:
                 continue
             par2 = fit([cause, c], start=params)
             pr2 = predict(_params_of(base, list(par2), list(par2.values())))
