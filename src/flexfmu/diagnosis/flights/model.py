@@ -169,11 +169,18 @@ def _arm_voltage(moment, p: FlightModelParams, design):
     return p.sensor_gain * bridge_output(top, bottom, ReadoutParams(excitation=p.excitation, gain=p.gain))
 
 
-def replay(record, p: FlightModelParams, win: Windows, names, x0=None) -> dict:
+def rotor_key(p: FlightModelParams) -> tuple:
+    """The parameters the rotor thrusts depend on (with the record's commands): equal keys, equal
+    :func:`thrusts`."""
+    return (p.c_f, p.tau_m, p.R, p.k1, p.k2)
+
+
+def replay(record, p: FlightModelParams, win: Windows, names, x0=None, f=None) -> dict:
     """Every output in ``names`` on the record's grid, window by window (module docstring);
-    ``x0`` (windows, 6) replaces the windows' start states."""
+    ``x0`` (windows, 6) replaces the windows' start states; ``f`` = (f1, f2) are
+    :func:`thrusts` of ``record`` and ``p`` when the caller already has them (None: computed)."""
     t = record.t
-    f1, f2 = thrusts(record, p)
+    f1, f2 = thrusts(record, p) if f is None else f
     n, L = len(t), win.length
     idx = win.starts[:, None] + np.arange(L)[None, :]           # (windows, samples)
     valid = idx < n
@@ -185,18 +192,21 @@ def replay(record, p: FlightModelParams, win: Windows, names, x0=None) -> dict:
     s = (win.x0 if x0 is None else x0).T.copy()                   # (6, windows)
     b = p.body
 
-    def der(y, a1, a2):
-        ax, az, al = rates(y[2], y[3], y[4], y[5], a1, a2, b, p.drag, p.cog)
-        return np.stack([y[3], y[4], y[5], ax, az, al])
+    kk = np.empty((4, 6, s.shape[1]))       # the RK4 stages, rows (x, z, phi, vx, vz, omega)
+
+    def der(y, a1, a2, out):
+        out[:3] = y[3:]
+        out[3], out[4], out[5] = rates(y[2], y[3], y[4], y[5], a1, a2, b, p.drag, p.cog)
+        return out
 
     for k in range(L):
         S[k] = s.T
         if k + 1 < L:
             a1, a2, h = F1[:, k], F2[:, k], H[:, k]
-            k1 = der(s, a1, a2)
-            k2 = der(s + 0.5 * h * k1, a1, a2)
-            k3 = der(s + 0.5 * h * k2, a1, a2)
-            k4 = der(s + h * k3, a1, a2)
+            k1 = der(s, a1, a2, kk[0])
+            k2 = der(s + 0.5 * h * k1, a1, a2, kk[1])
+            k3 = der(s + 0.5 * h * k2, a1, a2, kk[2])
+            k4 = der(s + h * k3, a1, a2, kk[3])
             s = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     S = np.transpose(S, (1, 0, 2))                                 # (windows, samples, 6)
     out = {}
