@@ -36,7 +36,7 @@ from scipy.optimize import brentq
 from flexfmu.errors import FlexError
 from flexfmu.flight import _flexible_eom as eom
 from flexfmu.flight.airframe import Airframe
-from flexfmu.flight.integrate import substeps_for
+from flexfmu.flight.integrate import substeps_per_step
 from flexfmu.flight.params import FlexibleParams
 
 _terms = eom.stage_terms
@@ -317,10 +317,8 @@ class FlexibleAirframe(Airframe):
     def set_step(self, h: float) -> None:
         if h != self._h:
             self._h = h
-            if self.integrator == "rk4":
-                self.substeps = substeps_for(*self._rates, h)
-            else:
-                self.substeps = max(1, math.ceil(h / EXP_MAX_STEP - 1e-9))
+            self.substeps = substeps_per_step(h, self.integrator == "rk4", self._rates, EXP_MAX_STEP)
+            if self.integrator != "rk4":
                 self._lin = hinge_propagators(self.p, self._beta_lin, h / self.substeps)
 
     def _terms_at(self, y):

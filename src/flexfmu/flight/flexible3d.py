@@ -33,7 +33,7 @@ from scipy.optimize import least_squares
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight import _flexible3d_eom as eom
 from flexfmu.flight import multirotor as mr
-from flexfmu.flight.integrate import substeps_for
+from flexfmu.flight.integrate import substeps_per_step
 from flexfmu.flight.params import C_THESIS, K_MEASURED
 from flexfmu.sensing import beam
 from flexfmu.sensing.beam import SensorDesign
@@ -541,11 +541,8 @@ class Flexible3DAirframe:
     def set_step(self, h: float) -> None:
         if h != self._h:
             self._h = h
-            if self.method == "rk4":
-                self.substeps = substeps_for(*self._rates, h)
-            else:
-                self.substeps = max(1, math.ceil(h / LAWSON_MAX_STEP - 1e-9),
-                                    math.ceil(self._rates[0] * h / LAWSON_OMEGA_H - 1e-9))
+            self.substeps = substeps_per_step(h, self.method == "rk4", self._rates, LAWSON_MAX_STEP,
+                                              LAWSON_OMEGA_H)
 
     def step(self, f, h: float, t: float = float("nan")) -> None:
         f = [float(v) for v in f]

@@ -36,3 +36,19 @@ def substeps_for(omega: float, sigma: float, h: float,
     if h <= 0:
         return 1
     return max(1, math.ceil(omega * h / omega_h), math.ceil(sigma * h / sigma_h))
+
+
+def substeps_per_step(h: float, reference: bool, rates: tuple, max_step: float,
+                      omega_h: float | None = None) -> int:
+    """Substeps of one communication step h [s] of a flexible airframe (2D and 3D share it).
+
+    ``reference``: the reference RK4's, :func:`substeps_for` at the fastest hinge ``rates``
+    (oscillation [rad/s], decay [1/s]). Otherwise the exponential (ETDRK4) or Lawson scheme's,
+    whose linear hinge part is exact: substeps of at most ``max_step`` [s], and with
+    ``omega_h`` given of at most ``omega_h`` / (fastest oscillation rate) as well."""
+    if reference:
+        return substeps_for(*rates, h)
+    n = max(1, math.ceil(h / max_step - 1e-9))
+    if omega_h is not None:
+        n = max(n, math.ceil(rates[0] * h / omega_h - 1e-9))
+    return n
