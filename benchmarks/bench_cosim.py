@@ -247,7 +247,7 @@ def bench_calls(n_calls, fmu_dir):
 def bench_step_split(stop, fmu_dir):
     """Where a macro step of (a)'s co-simulation goes: the master run with its three FMI calls
     per instance (``Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
-    ``write`` = fmi2SetReal of all inputs) timed one by one; the master's own part is the step
+    ``write`` = fmi2SetReal of all inputs, as :meth:`master.Instance.bind` binds them) timed one by one; the master's own part is the step
     loop's time less those calls and less the timer's own cost (calibrated on an empty call).
     Per macro step, in microseconds."""
     import collections
@@ -255,7 +255,9 @@ def bench_step_split(stop, fmu_dir):
     s = flight_core(stop)
     one = flight_core(s.step)
     inst = master.Instance
-    orig = {k: getattr(inst, k) for k in ("do_step", "read", "write")}
+    # the FMI 2.0 calls an instance binds once instantiated (master.Instance.bind)
+    attrs = {"do_step": "_do_step2", "read": "_read2", "write": "_write2"}
+    orig = {k: getattr(inst, a) for k, a in attrs.items()}
     acc = collections.defaultdict(float)
     cnt = collections.defaultdict(int)
     clock = time.perf_counter
@@ -287,8 +289,8 @@ def bench_step_split(stop, fmu_dir):
     per_plain_call = (clock() - t0) / n_cal
     timer_cost = per_timed_call - per_plain_call         # what timing one call adds
     try:
-        for k in ("do_step", "read", "write"):
-            setattr(inst, k, timed(k))
+        for k, a in attrs.items():
+            setattr(inst, a, timed(k))
         master.simulate(one, fmu_dir=fmu_dir)             # load and unzip once
         acc.clear()
         cnt.clear()
@@ -303,8 +305,8 @@ def bench_step_split(stop, fmu_dir):
         master.simulate(s, fmu_dir=fmu_dir)
         t_run = clock() - t0
     finally:
-        for k in ("do_step", "read", "write"):
-            setattr(inst, k, orig[k])
+        for k, a in attrs.items():
+            setattr(inst, a, orig[k])
     steps = int(round(stop / s.step))
     # the stepping part: the run less a one-step run (load, initialise, first step)
     calls = {k: acc[k] - acc_setup.get(k, 0.0) for k in acc}

@@ -35,8 +35,9 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import byref
+from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -136,6 +137,24 @@ class Instance:
             self._do, self._get, self._set = (raw.get("fmi2DoStep"), raw.get("fmi2GetReal"),
                                               raw.get("fmi2SetReal"))
 
+    def bind(self):
+        """After instantiation: the instance's C handle, and (FMI 2.0) its three step-loop
+        calls bound to their constant arguments (component, value references, counts, buffers).
+
+        The bound calls are the binary's functions called through ctypes prototypes without
+        ``argtypes``, on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``,
+        the arrays; doStep's time and step are ``c_double`` set per call): ctypes then converts nothing
+        through ``from_param`` (about a fifth of a Python FMU's getReal through ctypes)."""
+        self._c = self.slave.component
+        if self.fmi == 2 and None not in (self._do, self._get, self._set):
+            cc = c_void_p(self._c)
+            fast = lambda f: CFUNCTYPE(f.restype)(cast(f, c_void_p).value)  # noqa: E731
+            self._t, self._h = c_double(), c_double()         # doStep's time and step, set per call
+            self._do_c = partial(fast(self._do), cc, self._t, self._h, c_int(1))
+            self._get_c = partial(fast(self._get), cc, self.out_vr, c_size_t(self._n_out), self.out_buf)
+            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in), self.in_buf)
+            self.do_step, self.read, self.write = self._do_step2, self._read2, self._write2
+
     def do_step(self, t: float, h: float):
         if self._do is None:                                    # pragma: no cover - other fmpy
             self.slave.fmi2DoStep(self._c, t, h, 1)
@@ -157,6 +176,25 @@ class Instance:
             if self._set is None:                               # pragma: no cover - other fmpy
                 self.slave.fmi2SetReal(self._c, self.in_vr, self._n_in, self.in_buf)
             elif (res := self._set(self._c, self.in_vr, self._n_in, self.in_buf)) > 1:
+                raise FMICallException(function="fmi2SetReal", status=res)
+
+    def _do_step2(self, t: float, h: float):
+        self._t.value = t
+        self._h.value = h
+        if (res := self._do_c()) > 1:
+            raise FMICallException(function="fmi2DoStep", status=res)
+
+    def _read2(self):
+        if self._n_out:
+            if (res := self._get_c()) > 1:
+                raise FMICallException(function="fmi2GetReal", status=res)
+            self.values = self.out_buf[:]
+        return self.values
+
+    def _write2(self, vals):
+        if self._n_in:
+            self.in_buf[:] = vals
+            if (res := self._set_c()) > 1:
                 raise FMICallException(function="fmi2SetReal", status=res)
 
     def _do_step3(self, t: float, h: float):
@@ -342,12 +380,12 @@ def instantiate(system: System, seq: list[Instance], callbacks, started: list) -
         try:
             if ins.fmi == 3:
                 ins.slave.instantiate(loggingOn=True, logMessage=_log_message(ins.log))
-                ins._c = ins.slave.component
+                ins.bind()
                 started.append(ins)
                 ins.slave.enterInitializationMode(startTime=t0, stopTime=system.stop)
             else:
                 ins.slave.instantiate(callbacks=callbacks, loggingOn=True)
-                ins._c = ins.slave.component
+                ins.bind()
                 started.append(ins)
                 ins.slave.setupExperiment(startTime=t0, stopTime=system.stop)
                 ins.slave.enterInitializationMode()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
+import operator
 import sys
 from xml.etree.ElementTree import Element, SubElement
 
@@ -67,6 +68,17 @@ class UnitReal(Real):
         node = super().to_xml()
         node.find("Real").set("unit", self.unit)
         return node
+
+
+def _values_getter(names: tuple):
+    """obj -> [float(obj.<name>) for name in names], the loop in C (operator.attrgetter)."""
+    if not names:
+        return lambda obj: []
+    if len(names) == 1:
+        one = operator.attrgetter(names[0])
+        return lambda obj: [float(one(obj))]
+    many = operator.attrgetter(*names)
+    return lambda obj: list(map(float, many(obj)))
 
 
 #: references to the wrapper modules' globals, one per class statement (see FlexSlave)
@@ -147,14 +159,35 @@ class FlexSlave(Fmi2Slave):
 
     def set_real(self, vrs, values):
         # the ports are plain attributes: set them directly (pythonfmu's per-variable
-        # getter/setter lambdas and type checks cost more than the models' own steps)
+        # getter/setter lambdas and type checks cost more than the models' own steps). A host
+        # sends the same value references at every step (its connections), so their names are
+        # looked up once per list (:meth:`_port_names`) and set in one dict update
+        if vrs != self._set_vrs:
+            names = self._port_names(vrs)
+            if names is None:
+                super().set_real(vrs, values)   # not a Real port: pythonfmu's own error
+                self._dirty = True
+                return
+            cls = type(self)
+            self._set_plain = not any(hasattr(getattr(cls, n, None), "__set__") for n in names)
+            self._set_names, self._set_vrs = names, list(vrs)
+        if self._set_plain:
+            self.__dict__.update(zip(self._set_names, values))
+        else:                                   # a port behind a descriptor (none today)
+            for n, v in zip(self._set_names, values):
+                setattr(self, n, v)
+        self._dirty = True
+
+    #: the value references of the last set_real / get_real and what they resolved to
+    _set_vrs = _get_vrs = None
+
+    def _port_names(self, vrs):
+        """The attributes of the Real ports ``vrs`` (a tuple), None if one is not a Real port."""
         names = self._reals
         try:
-            for vr, value in zip(vrs, values):
-                setattr(self, names[vr], value)
-        except KeyError:
-            super().set_real(vrs, values)   # not a Real port: pythonfmu's own error
-        self._dirty = True
+            return tuple(names[vr] for vr in vrs)
+        except (KeyError, TypeError):
+            return None
 
     _in_init = False
 
@@ -175,11 +208,13 @@ class FlexSlave(Fmi2Slave):
         elif self.feedthrough and self._dirty and self._initialised:
             self._dirty = False
             self.guarded(self.compute, what="output evaluation", t=self.time)
-        names = self._reals
-        try:
-            return [float(getattr(self, names[vr])) for vr in vrs]
-        except KeyError:
-            return super().get_real(vrs)    # not a Real port: pythonfmu's own error
+        if vrs != self._get_vrs:
+            names = self._port_names(vrs)
+            if names is None:
+                return super().get_real(vrs)    # not a Real port: pythonfmu's own error
+            self._getter = _values_getter(names)
+            self._get_vrs = list(vrs)
+        return self._getter(self)
 
     _initialised = False
 
@@ -236,7 +271,11 @@ class FlexSlave(Fmi2Slave):
 
     def check_outputs(self, t: float) -> None:
         """Fail with the variable name and time if an output is not finite."""
-        if math.isfinite(sum([getattr(self, n) for n in self._outputs])):
+        get = self.__dict__.get("_outputs_getter")
+        if get is None or len(self._outputs) != self._n_outputs_got:
+            get = self._outputs_getter = _values_getter(tuple(self._outputs))
+            self._n_outputs_got = len(self._outputs)
+        if math.isfinite(sum(get(self))):
             return                          # the common case: one check (a sum of finite values)
         for n in self._outputs:             # a NaN/inf somewhere (or the sum overflowed): name it
             v = getattr(self, n)

@@ -54,7 +54,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.signal import lfilter
 
 from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
@@ -221,6 +220,8 @@ class ClampedArm:
         qa = (-p11 * a0 + p01 * a1, p10 * a0 - p00 * a1)
         b_beta = np.array([b0, qb[0] + a0, qa[0]])
         b_vel = np.array([b1, qb[1] + a1, qa[1]])
+        from scipy.signal import lfilter     # here: scipy.signal's import (~0.5 s) only for fits
+
         f0 = float(f[0])
         df = f - f0
         df[0] = 0.0
