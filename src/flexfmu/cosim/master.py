@@ -317,6 +317,7 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
         di.in_src.append((idx[src], si.out_names.index(sv)))
     seq = [insts[n] for n in order]
     for ins in seq:
+        ins.in_from = [(seq[i], j) for i, j in ins.in_src]     # (source instance, position)
         ins.prepare_io()
     return seq
 
@@ -410,7 +411,7 @@ def instantiate(system: System, seq: list[Instance], callbacks, started: list) -
 
 def _inputs(seq: list[Instance], ins: Instance) -> list[float]:
     """The values of ``ins``' inputs: the published outputs of their sources."""
-    return [seq[i].values[j] for i, j in ins.in_src]
+    return [src.values[j] for src, j in ins.in_from]
 
 
 def initialise(seq: list[Instance], t0: float) -> None:
@@ -511,11 +512,8 @@ class Recorder:
         self.r = 0
 
     def record(self, t: float) -> None:
-        row = self.rows[self.r]
-        row[0] = t
         seq = self.seq
-        for k, (i, j) in enumerate(self.cols):
-            row[k + 1] = seq[i].values[j]
+        self.rows[self.r] = [t] + [seq[i].values[j] for i, j in self.cols]
         self.r += 1
 
     def columns(self) -> dict:

@@ -70,7 +70,7 @@ class UnitReal(Real):
         return node
 
 
-def _values_getter(names: tuple):
+def values_getter(names: tuple):
     """obj -> [float(obj.<name>) for name in names], the loop in C (operator.attrgetter)."""
     if not names:
         return lambda obj: []
@@ -212,7 +212,7 @@ class FlexSlave(Fmi2Slave):
             names = self._port_names(vrs)
             if names is None:
                 return super().get_real(vrs)    # not a Real port: pythonfmu's own error
-            self._getter = _values_getter(names)
+            self._getter = values_getter(names)
             self._get_vrs = list(vrs)
         return self._getter(self)
 
@@ -273,7 +273,7 @@ class FlexSlave(Fmi2Slave):
         """Fail with the variable name and time if an output is not finite."""
         get = self.__dict__.get("_outputs_getter")
         if get is None or len(self._outputs) != self._n_outputs_got:
-            get = self._outputs_getter = _values_getter(tuple(self._outputs))
+            get = self._outputs_getter = values_getter(tuple(self._outputs))
             self._n_outputs_got = len(self._outputs)
         if math.isfinite(sum(get(self))):
             return                          # the common case: one check (a sum of finite values)

@@ -42,7 +42,7 @@ from flexfmu.flight.rotors import (
     thrust_polynomial,
 )
 from flexfmu.fmu import codec
-from flexfmu.fmu.base import FlexSlave
+from flexfmu.fmu.base import FlexSlave, values_getter
 from flexfmu.fmu.flight_slaves import RotorsSlave
 from flexfmu.sensing import hysteresis
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
@@ -82,11 +82,14 @@ class StepperSlave(FlexSlave):
         raise NotImplementedError
 
     def _in(self):
-        return [getattr(self, n) for n in self.inputs]
+        get = type(self).__dict__.get("_inputs_getter")
+        if get is None:                     # once per class: its inputs' attributes, read in C
+            get = type(self)._inputs_getter = values_getter(self.inputs)
+        return get(self)
 
     def _publish(self, values):
-        for n, v in zip(self.outputs, values):
-            setattr(self, n, float(v))
+        # the ports are plain attributes (FlexSlave.port): one dict update
+        self.__dict__.update(zip(self.outputs, map(float, values)))
         self.check_outputs(self.time)
 
     def initialise(self):
