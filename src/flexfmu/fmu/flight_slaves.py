@@ -4,6 +4,8 @@ Controller, Rotors and Airframe FMUs the wrappers in ``fmus/`` name. Parameter
 ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from flexfmu.flight.controller import control
@@ -272,7 +274,11 @@ class ControllerSlave(FlexSlave):
         self.compute()
 
     def _ref_state(self):
-        return [getattr(self, n) for n in self._refs], [getattr(self, n) for n in self._states]
+        get = self.__dict__.get("_ref_state_getters")
+        if get is None:                     # once: the references' and states' attributes, read in C
+            get = self._ref_state_getters = (operator.attrgetter(*self._refs),
+                                             operator.attrgetter(*self._states))
+        return list(get[0](self)), list(get[1](self))
 
     def compute(self):
         ref, st = self._ref_state()
@@ -343,7 +349,7 @@ class TrajectorySlave(FlexSlave):
 
     def _update(self, t):
         (self.x_ref, self.z_ref, self.vx_ref, self.vz_ref,
-         self.ax_ref, self.az_ref) = (float(v) for v in self.model.evaluate(t))
+         self.ax_ref, self.az_ref) = map(float, self.model.evaluate(t))
 
     def do_step(self, current_time, step_size):
         self.time = current_time + step_size
