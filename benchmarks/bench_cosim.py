@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_cosim.py            # full size (about 5 min on 2 cores)
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
+    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a) in instructions per step (valgrind)
 
 It prints a table of wall times and ratios (not pass/fail; the aims are
 printed next to them):
@@ -345,6 +346,44 @@ def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
     return out
 
 
+# -- instructions -----------------------------------------------------------------------
+
+def child_run(what: str, stop: float, fmu_dir) -> None:
+    """One process of :func:`instructions_per_step`: (a)'s co-simulation or loop for ``stop`` s."""
+    s = flight_core(stop)
+    if what == "cosim":
+        master.simulate(s, fmu_dir=fmu_dir)
+    else:
+        monolithic(s)
+
+
+def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
+    """Machine instructions per macro step of (a)'s co-simulation and loop, counted by valgrind
+    (callgrind): for each, two processes running ``stops[0]`` and ``stops[1]`` s, their
+    difference over the steps between (imports, loading and initialisation cancel). A count,
+    not a time: it does not depend on the machine's load (about 5 min under valgrind)."""
+    import re
+
+    h = flight_core(1.0).step
+    n = int(round((stops[1] - stops[0]) / h))
+    out = {"steps": n}
+    with tempfile.TemporaryDirectory() as tmp:
+        for what in ("cosim", "loop"):
+            counts = []
+            for stop in stops:
+                r = subprocess.run(["valgrind", "--tool=callgrind",
+                                    f"--callgrind-out-file={tmp}/cg.out", sys.executable,
+                                    str(Path(__file__).resolve()), "--child-run", what, str(stop),
+                                    "--fmu-dir", str(fmu_dir)], capture_output=True, text=True)
+                m = re.search(r"refs:\s+([\d,]+)", r.stderr)
+                if r.returncode != 0 or m is None:
+                    sys.exit(f"bench_cosim: valgrind {what} {stop} s failed: {r.stderr.strip()[-300:]}")
+                counts.append(int(m.group(1).replace(",", "")))
+            out[f"{what}_instructions_per_step"] = (counts[1] - counts[0]) / n
+    out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
+    return out
+
+
 # -- report -----------------------------------------------------------------------------
 
 def machine() -> dict:
@@ -420,7 +459,17 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-points", type=int, help="(d): points (default 16, --quick 2)")
     ap.add_argument("--sweep-stop", type=float, help="(d): stop time of a point [s] "
                                                      "(default 2, --quick 0.05)")
+    ap.add_argument("--instructions", action="store_true",
+                    help="only count (a)'s instructions per macro step under valgrind (load-independent)")
+    ap.add_argument("--child-run", nargs=2, metavar=("WHAT", "STOP"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child_run:
+        child_run(args.child_run[0], float(args.child_run[1]), args.fmu_dir)
+        return 0
+    if args.instructions:
+        build_all(args.fmu_dir)
+        print(json.dumps(instructions_per_step(args.fmu_dir), indent=1))
+        return 0
     q = args.quick
     if args.repeat is None:
         args.repeat = 1 if q else 2
