@@ -449,7 +449,7 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
             ins.read()
     else:
         for ins in seq:
-            ins.write(_inputs(seq, ins))
+            ins.write([src.values[j] for src, j in ins.in_from])      # _inputs, inlined
             try:
                 ins.do_step(t, h)
             except FMICallException as exc:
@@ -502,22 +502,21 @@ def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float
 class Recorder:
     """Phase 5: the recorded columns, sampled from the published outputs."""
 
-    def __init__(self, system: System, seq: list[Instance], n_rows: int):
+    def __init__(self, system: System, seq: list[Instance], n_rows: int = 0):
+        # n_rows: the rows expected (kept for callers; the rows are a list until columns())
         idx = {ins.name: i for i, ins in enumerate(seq)}
         self.seq = seq
         self.names = list(system.record)
         self.cols = [(idx[inst], seq[idx[inst]].out_names.index(var))
                      for inst, var in system.record.values()]
-        self.rows = np.empty((n_rows, len(self.cols) + 1))
-        self.r = 0
+        self.rows: list[list[float]] = []       # one row per record, the array built once
+        self.pairs = [(seq[i], j) for i, j in self.cols]
 
     def record(self, t: float) -> None:
-        seq = self.seq
-        self.rows[self.r] = [t] + [seq[i].values[j] for i, j in self.cols]
-        self.r += 1
+        self.rows.append([t] + [ins.values[j] for ins, j in self.pairs])
 
     def columns(self) -> dict:
-        rec = self.rows[:self.r]
+        rec = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.cols) + 1)
         cols = {"time": rec[:, 0]}
         for k, col in enumerate(self.names):
             cols[col] = rec[:, k + 1]

@@ -172,7 +172,10 @@ class AirframeSlave(FlexSlave):
     def do_step(self, current_time, step_size):
         t = current_time
         self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
-        self.guarded(self.model.step, self.f1, self.f2, step_size, t, what="airframe step", t=t)
+        try:                                # guarded(), inlined: this runs at every step
+            self.model.step(self.f1, self.f2, step_size, t)
+        except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
+            self.guarded(_reraise, exc, what="airframe step", t=t)
         self.time = current_time + step_size
         if self._restarts is not None:
             times, states = self._restarts
@@ -234,6 +237,11 @@ class FlexibleAirframeSlave(AirframeSlave):
         ok = super().do_step(current_time, step_size)
         self.substeps = float(self.model.substeps)
         return ok
+
+
+def _reraise(exc: Exception):
+    """Raise ``exc`` again (inside :meth:`FlexSlave.guarded`, which turns it into an FMI error)."""
+    raise exc
 
 
 def _read_restarts(path: str):
