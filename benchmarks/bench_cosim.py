@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_cosim.py            # full size (about 5 min on 2 cores)
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
+    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a) in instructions per step (valgrind)
 
 It prints a table of wall times and ratios (not pass/fail; the aims are
 printed next to them):
@@ -247,7 +248,7 @@ def bench_calls(n_calls, fmu_dir):
 def bench_step_split(stop, fmu_dir):
     """Where a macro step of (a)'s co-simulation goes: the master run with its three FMI calls
     per instance (``Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
-    ``write`` = fmi2SetReal of all inputs) timed one by one; the master's own part is the step
+    ``write`` = fmi2SetReal of all inputs, as :meth:`master.Instance.bind` binds them) timed one by one; the master's own part is the step
     loop's time less those calls and less the timer's own cost (calibrated on an empty call).
     Per macro step, in microseconds."""
     import collections
@@ -255,7 +256,9 @@ def bench_step_split(stop, fmu_dir):
     s = flight_core(stop)
     one = flight_core(s.step)
     inst = master.Instance
-    orig = {k: getattr(inst, k) for k in ("do_step", "read", "write")}
+    # the FMI 2.0 calls an instance binds once instantiated (master.Instance.bind)
+    attrs = {"do_step": "_do_step2", "read": "_read2", "write": "_write2"}
+    orig = {k: getattr(inst, a) for k, a in attrs.items()}
     acc = collections.defaultdict(float)
     cnt = collections.defaultdict(int)
     clock = time.perf_counter
@@ -287,8 +290,8 @@ def bench_step_split(stop, fmu_dir):
     per_plain_call = (clock() - t0) / n_cal
     timer_cost = per_timed_call - per_plain_call         # what timing one call adds
     try:
-        for k in ("do_step", "read", "write"):
-            setattr(inst, k, timed(k))
+        for k, a in attrs.items():
+            setattr(inst, a, timed(k))
         master.simulate(one, fmu_dir=fmu_dir)             # load and unzip once
         acc.clear()
         cnt.clear()
@@ -303,8 +306,8 @@ def bench_step_split(stop, fmu_dir):
         master.simulate(s, fmu_dir=fmu_dir)
         t_run = clock() - t0
     finally:
-        for k in ("do_step", "read", "write"):
-            setattr(inst, k, orig[k])
+        for k, a in attrs.items():
+            setattr(inst, a, orig[k])
     steps = int(round(stop / s.step))
     # the stepping part: the run less a one-step run (load, initialise, first step)
     calls = {k: acc[k] - acc_setup.get(k, 0.0) for k in acc}
@@ -340,6 +343,44 @@ def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
         out[f"workers{w}_statuses"] = r.counts()
         out[f"point_mean_s_w{w}"] = float(np.mean([float(x["wall_time_s"]) for x in r.rows]))
     out["speedup_2_over_1"] = out["workers1_s"] / out["workers2_s"]
+    return out
+
+
+# -- instructions -----------------------------------------------------------------------
+
+def child_run(what: str, stop: float, fmu_dir) -> None:
+    """One process of :func:`instructions_per_step`: (a)'s co-simulation or loop for ``stop`` s."""
+    s = flight_core(stop)
+    if what == "cosim":
+        master.simulate(s, fmu_dir=fmu_dir)
+    else:
+        monolithic(s)
+
+
+def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
+    """Machine instructions per macro step of (a)'s co-simulation and loop, counted by valgrind
+    (callgrind): for each, two processes running ``stops[0]`` and ``stops[1]`` s, their
+    difference over the steps between (imports, loading and initialisation cancel). A count,
+    not a time: it does not depend on the machine's load (about 5 min under valgrind)."""
+    import re
+
+    h = flight_core(1.0).step
+    n = int(round((stops[1] - stops[0]) / h))
+    out = {"steps": n}
+    with tempfile.TemporaryDirectory() as tmp:
+        for what in ("cosim", "loop"):
+            counts = []
+            for stop in stops:
+                r = subprocess.run(["valgrind", "--tool=callgrind",
+                                    f"--callgrind-out-file={tmp}/cg.out", sys.executable,
+                                    str(Path(__file__).resolve()), "--child-run", what, str(stop),
+                                    "--fmu-dir", str(fmu_dir)], capture_output=True, text=True)
+                m = re.search(r"refs:\s+([\d,]+)", r.stderr)
+                if r.returncode != 0 or m is None:
+                    sys.exit(f"bench_cosim: valgrind {what} {stop} s failed: {r.stderr.strip()[-300:]}")
+                counts.append(int(m.group(1).replace(",", "")))
+            out[f"{what}_instructions_per_step"] = (counts[1] - counts[0]) / n
+    out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
     return out
 
 
@@ -418,7 +459,17 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-points", type=int, help="(d): points (default 16, --quick 2)")
     ap.add_argument("--sweep-stop", type=float, help="(d): stop time of a point [s] "
                                                      "(default 2, --quick 0.05)")
+    ap.add_argument("--instructions", action="store_true",
+                    help="only count (a)'s instructions per macro step under valgrind (load-independent)")
+    ap.add_argument("--child-run", nargs=2, metavar=("WHAT", "STOP"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child_run:
+        child_run(args.child_run[0], float(args.child_run[1]), args.fmu_dir)
+        return 0
+    if args.instructions:
+        build_all(args.fmu_dir)
+        print(json.dumps(instructions_per_step(args.fmu_dir), indent=1))
+        return 0
     q = args.quick
     if args.repeat is None:
         args.repeat = 1 if q else 2

@@ -35,8 +35,9 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import byref
+from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -136,6 +137,24 @@ class Instance:
             self._do, self._get, self._set = (raw.get("fmi2DoStep"), raw.get("fmi2GetReal"),
                                               raw.get("fmi2SetReal"))
 
+    def bind(self):
+        """After instantiation: the instance's C handle, and (FMI 2.0) its three step-loop
+        calls bound to their constant arguments (component, value references, counts, buffers).
+
+        The bound calls are the binary's functions called through ctypes prototypes without
+        ``argtypes``, on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``,
+        the arrays; doStep's time and step are ``c_double`` set per call): ctypes then converts nothing
+        through ``from_param`` (about a fifth of a Python FMU's getReal through ctypes)."""
+        self._c = self.slave.component
+        if self.fmi == 2 and None not in (self._do, self._get, self._set):
+            cc = c_void_p(self._c)
+            fast = lambda f: CFUNCTYPE(f.restype)(cast(f, c_void_p).value)  # noqa: E731
+            self._t, self._h = c_double(), c_double()         # doStep's time and step, set per call
+            self._do_c = partial(fast(self._do), cc, self._t, self._h, c_int(1))
+            self._get_c = partial(fast(self._get), cc, self.out_vr, c_size_t(self._n_out), self.out_buf)
+            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in), self.in_buf)
+            self.do_step, self.read, self.write = self._do_step2, self._read2, self._write2
+
     def do_step(self, t: float, h: float):
         if self._do is None:                                    # pragma: no cover - other fmpy
             self.slave.fmi2DoStep(self._c, t, h, 1)
@@ -157,6 +176,25 @@ class Instance:
             if self._set is None:                               # pragma: no cover - other fmpy
                 self.slave.fmi2SetReal(self._c, self.in_vr, self._n_in, self.in_buf)
             elif (res := self._set(self._c, self.in_vr, self._n_in, self.in_buf)) > 1:
+                raise FMICallException(function="fmi2SetReal", status=res)
+
+    def _do_step2(self, t: float, h: float):
+        self._t.value = t
+        self._h.value = h
+        if (res := self._do_c()) > 1:
+            raise FMICallException(function="fmi2DoStep", status=res)
+
+    def _read2(self):
+        if self._n_out:
+            if (res := self._get_c()) > 1:
+                raise FMICallException(function="fmi2GetReal", status=res)
+            self.values = self.out_buf[:]
+        return self.values
+
+    def _write2(self, vals):
+        if self._n_in:
+            self.in_buf[:] = vals
+            if (res := self._set_c()) > 1:
                 raise FMICallException(function="fmi2SetReal", status=res)
 
     def _do_step3(self, t: float, h: float):
@@ -279,6 +317,7 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
         di.in_src.append((idx[src], si.out_names.index(sv)))
     seq = [insts[n] for n in order]
     for ins in seq:
+        ins.in_from = [(seq[i], j) for i, j in ins.in_src]     # (source instance, position)
         ins.prepare_io()
     return seq
 
@@ -342,12 +381,12 @@ def instantiate(system: System, seq: list[Instance], callbacks, started: list) -
         try:
             if ins.fmi == 3:
                 ins.slave.instantiate(loggingOn=True, logMessage=_log_message(ins.log))
-                ins._c = ins.slave.component
+                ins.bind()
                 started.append(ins)
                 ins.slave.enterInitializationMode(startTime=t0, stopTime=system.stop)
             else:
                 ins.slave.instantiate(callbacks=callbacks, loggingOn=True)
-                ins._c = ins.slave.component
+                ins.bind()
                 started.append(ins)
                 ins.slave.setupExperiment(startTime=t0, stopTime=system.stop)
                 ins.slave.enterInitializationMode()
@@ -372,7 +411,7 @@ def instantiate(system: System, seq: list[Instance], callbacks, started: list) -
 
 def _inputs(seq: list[Instance], ins: Instance) -> list[float]:
     """The values of ``ins``' inputs: the published outputs of their sources."""
-    return [seq[i].values[j] for i, j in ins.in_src]
+    return [src.values[j] for src, j in ins.in_from]
 
 
 def initialise(seq: list[Instance], t0: float) -> None:
@@ -410,7 +449,7 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
             ins.read()
     else:
         for ins in seq:
-            ins.write(_inputs(seq, ins))
+            ins.write([src.values[j] for src, j in ins.in_from])      # _inputs, inlined
             try:
                 ins.do_step(t, h)
             except FMICallException as exc:
@@ -463,25 +502,21 @@ def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float
 class Recorder:
     """Phase 5: the recorded columns, sampled from the published outputs."""
 
-    def __init__(self, system: System, seq: list[Instance], n_rows: int):
+    def __init__(self, system: System, seq: list[Instance], n_rows: int = 0):
+        # n_rows: the rows expected (kept for callers; the rows are a list until columns())
         idx = {ins.name: i for i, ins in enumerate(seq)}
         self.seq = seq
         self.names = list(system.record)
         self.cols = [(idx[inst], seq[idx[inst]].out_names.index(var))
                      for inst, var in system.record.values()]
-        self.rows = np.empty((n_rows, len(self.cols) + 1))
-        self.r = 0
+        self.rows: list[list[float]] = []       # one row per record, the array built once
+        self.pairs = [(seq[i], j) for i, j in self.cols]
 
     def record(self, t: float) -> None:
-        row = self.rows[self.r]
-        row[0] = t
-        seq = self.seq
-        for k, (i, j) in enumerate(self.cols):
-            row[k + 1] = seq[i].values[j]
-        self.r += 1
+        self.rows.append([t] + [ins.values[j] for ins, j in self.pairs])
 
     def columns(self) -> dict:
-        rec = self.rows[:self.r]
+        rec = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.cols) + 1)
         cols = {"time": rec[:, 0]}
         for k, col in enumerate(self.names):
             cols[col] = rec[:, k + 1]

@@ -4,6 +4,8 @@ Controller, Rotors and Airframe FMUs the wrappers in ``fmus/`` name. Parameter
 ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from flexfmu.flight.controller import control
@@ -178,7 +180,10 @@ class AirframeSlave(FlexSlave):
     def do_step(self, current_time, step_size):
         t = current_time
         self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
-        self.guarded(self.model.step, self.f1, self.f2, step_size, t, what="airframe step", t=t)
+        try:                                # guarded(), inlined: this runs at every step
+            self.model.step(self.f1, self.f2, step_size, t)
+        except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
+            self.guarded(_reraise, exc, what="airframe step", t=t)
         self.time = current_time + step_size
         if self._restarts is not None:
             times, states = self._restarts
@@ -234,6 +239,11 @@ class FlexibleAirframeSlave(AirframeSlave):
         return ok
 
 
+def _reraise(exc: Exception):
+    """Raise ``exc`` again (inside :meth:`FlexSlave.guarded`, which turns it into an FMI error)."""
+    raise exc
+
+
 def _read_restarts(path: str):
     """(times, states) of an airframe's multiple-shooting restart file (the ``restarts_file`` parameter)."""
     from flexfmu.sensing.playback import read_column
@@ -272,7 +282,11 @@ class ControllerSlave(FlexSlave):
         self.compute()
 
     def _ref_state(self):
-        return [getattr(self, n) for n in self._refs], [getattr(self, n) for n in self._states]
+        get = self.__dict__.get("_ref_state_getters")
+        if get is None:                     # once: the references' and states' attributes, read in C
+            get = self._ref_state_getters = (operator.attrgetter(*self._refs),
+                                             operator.attrgetter(*self._states))
+        return list(get[0](self)), list(get[1](self))
 
     def compute(self):
         ref, st = self._ref_state()
@@ -336,7 +350,7 @@ class TrajectorySlave(FlexSlave):
 
     def _update(self, t):
         (self.x_ref, self.z_ref, self.vx_ref, self.vz_ref,
-         self.ax_ref, self.az_ref) = (float(v) for v in self.model.evaluate(t))
+         self.ax_ref, self.az_ref) = map(float, self.model.evaluate(t))
 
     def do_step(self, current_time, step_size):
         self.time = current_time + step_size
