@@ -1,4 +1,12 @@
-"""Shared fixtures: the FMUs are built once per test session into a temp folder."""
+"""Shared fixtures: the FMUs are built once per test session into a temp folder.
+
+Distribution over xdist workers (the README's ``-n auto --dist loadgroup``): a test that uses a
+module-, class- or session-scoped fixture of its own file is put in one ``xdist_group`` with
+every other test of that file that shares such a fixture with it (directly or through a chain
+of tests), so the fixture is built on one worker only; every other test is scheduled on its
+own, so a long file of independent tests is spread over all workers instead of making the
+wall time on one. xdist sends the groups (the units with more than one test) first.
+"""
 from __future__ import annotations
 
 import os
@@ -15,6 +23,38 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from flexfmu.fmu.build import build_all
+
+
+def _shared_fixtures(item) -> list[str]:
+    """The names of the non-function-scoped fixtures of ``item``'s own file that it uses."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return []
+    file = item.nodeid.split("::", 1)[0]
+    return sorted(name for name, defs in info.name2fixturedefs.items()
+                  if defs and defs[-1].scope != "function" and defs[-1].baseid.split("::", 1)[0] == file)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Group the tests of a file that share an expensive fixture (see the module docstring)."""
+    parent: dict[str, str] = {}
+
+    def find(k):
+        while parent.setdefault(k, k) != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    uses = {}
+    for item in items:
+        file = item.nodeid.split("::", 1)[0]
+        keys = [f"{file}::{name}" for name in _shared_fixtures(item)]
+        for k in keys[1:]:
+            parent[find(k)] = find(keys[0])
+        uses[item] = keys
+    for item, keys in uses.items():
+        if keys and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(find(keys[0])))
 
 
 @pytest.fixture(scope="session")
