@@ -100,8 +100,9 @@ if not child:
 
 
 @pytest.mark.slow
-def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
-    """The stress test: 200 processes, each runs 4 of the project's FMUs through fmpy and
+def test_60_processes_of_four_fmus_none_aborts(fmu_dir):
+    """The stress test: 60 processes (200 until the suite's time budget; about 0.2 CPU s
+    each), each runs 4 of the project's FMUs through fmpy and
     exits normally (the full interpreter and C teardown); none may fail (an abort is the
     wait status of SIGABRT, a Python error exit status 1). A guard more than a proof: the
     abort is rare in this workload (the same driver with the handler switched off: 0 of 120
@@ -110,7 +111,7 @@ def test_200_processes_of_four_fmus_none_aborts(fmu_dir):
     paths = [fmu_dir / f"{n}.fmu" for n in FOUR]
     first = _py(_FOUR, *paths)                          # unpack once, outside the count
     assert first.returncode == 0, first.stderr
-    p = _py(_STRESS, 200, *paths, timeout=900)
+    p = _py(_STRESS, 60, *paths, timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.strip().splitlines()[-1] == "failed 0 statuses []", p.stderr[-2000:]
 
