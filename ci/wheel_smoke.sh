@@ -7,14 +7,10 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 PY="${PYTHON:-python3}"
 WORK="$(mktemp -d "${TMPDIR:-/tmp}/flexfmu-wheel-XXXXXX")"
 trap 'rm -rf "$WORK"' EXIT
-"$PY" -m venv "$WORK/build-venv"
-"$WORK/build-venv/bin/pip" -q install build 2>/dev/null || true
-if "$WORK/build-venv/bin/python" -c "import build" 2>/dev/null; then
-    "$WORK/build-venv/bin/python" -m build -q --wheel --outdir "$WORK/dist" "$ROOT" >/dev/null
-else
-    "$WORK/build-venv/bin/pip" -q wheel --no-deps -w "$WORK/dist" "$ROOT"
-fi
+# one venv, not two: it builds the wheel (pip wheel: setuptools in pip's own isolated build
+# env, as python -m build did in a second venv with build installed) and then installs it
 "$PY" -m venv "$WORK/venv"
+"$WORK/venv/bin/pip" -q wheel --no-deps -w "$WORK/dist" "$ROOT"
 "$WORK/venv/bin/pip" -q install "$WORK"/dist/flexfmu-*.whl
 cd "$WORK" && mkdir user && cd user
 export FLEXFMU_CACHE="$WORK/cache"
