@@ -174,3 +174,56 @@ def nested_f_test(mse_small: float, mse_big: float, p_small: int, p_big: int, re
     F = (mse_small - mse_big) * n / dp / (mse_big * n / dof)
     p = float(f_dist.sf(F, dp, dof)) if F > 0 else 1.0
     return {"F": float(F), "p": p, "n_eff": float(n), "passes": bool(p < NESTED_ALPHA)}
+
+
+# ------------------------------------------------------------------ blocked k-fold in time
+
+#: contiguous blocks in time of the k-fold: each is held out once, the candidate refitted on the rest
+KFOLD_BLOCKS = 5
+
+
+def time_blocks(t, k: int = KFOLD_BLOCKS) -> list:
+    """``k`` contiguous blocks of equal duration over the record times ``t`` -> boolean masks
+    (every sample in exactly one block; fewer blocks if a block would hold under 10 samples)."""
+    t = np.asarray(t, float)
+    k = int(max(1, min(k, t.size // 10)))
+    edges = t[0] + (t[-1] - t[0]) * np.arange(1, k) / k
+    idx = np.searchsorted(edges, t, side="right")
+    return [idx == i for i in range(k)]
+
+
+def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2: float,
+               share: float = 0.0, min_excess_gain: float = 0.0) -> dict:
+    """Does the larger model beat the smaller on the pooled held-out error of a blocked k-fold?
+
+    ``pred_small`` and ``pred_big`` are record-length predictions in which block i's samples come
+    from the model fitted without block i (a model fitted on nothing, the baseline: its own
+    prediction). Pooled over all blocks (every sample held out once), with MSE_s and MSE_b the
+    held-out mean squares: the larger passes if
+
+    * MSE_s - MSE_b > max(:func:`significance_threshold` of the pooled count, ``share`` (MSE_s - sigma^2));
+    * the nested-model F test (:func:`nested_f_test`) on the pooled residual passes;
+    * its excess gain (:func:`excess_gain`) is at least ``min_excess_gain``;
+    * it is not worse than the smaller on most blocks: a block *fails* if the larger's held-out
+      MSE there is not below the smaller's; more than half failing: not significant.
+
+    Returns the pooled numbers, the test, the per-block rows and ``passes``."""
+    y = np.asarray(y, float)
+    ps, pb = np.asarray(pred_small, float), np.asarray(pred_big, float)
+    r_s, r_b = y - ps, y - pb
+    m_s, m_b = float(np.mean(r_s ** 2)), float(np.mean(r_b ** 2))
+    n = int(y.size)
+    thr = significance_threshold(sigma2, n)
+    need = max(thr, share * (m_s - sigma2))
+    ft = nested_f_test(m_s, m_b, p_small, p_big, r_b)
+    rows = []
+    for b in blocks:
+        ms_i, mb_i = float(np.mean(r_s[b] ** 2)), float(np.mean(r_b[b] ** 2))
+        rows.append({"samples": int(b.sum()), "mse_smaller": ms_i, "mse_larger": mb_i,
+                     "gain": 1.0 - math.sqrt(mb_i / ms_i) if ms_i > 0 else 0.0, "better": bool(mb_i < ms_i)})
+    fails = sum(not r["better"] for r in rows)
+    eg = excess_gain(m_b, m_s, sigma2)
+    ok = bool(m_s - m_b > need and ft["passes"] and eg >= min_excess_gain and 2 * fails <= len(rows))
+    return {"k": len(rows), "pooled_mse_smaller": m_s, "pooled_mse_larger": m_b, "threshold": thr,
+            "needed": need, "excess_gain": eg, "f_test": ft, "blocks_failed": fails, "blocks": rows,
+            "passes": ok}

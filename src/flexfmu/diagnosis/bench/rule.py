@@ -87,7 +87,9 @@ from flexfmu.diagnosis.selection import (
     nested_f_test,
     ranking,
     select,
+    kfold_test,
     significance_threshold,
+    time_blocks,
     within_calibration,
 )
 from flexfmu.diagnosis.statistics import noise_rms
@@ -287,76 +289,41 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         not_physical["gain"] = "within the calibration tolerance: a calibration note, not a cause"
     if cause in not_physical:
         cause = "none"
-    # the other fold: fitted on the last 70 %, scored on the first 30 % (the held-out head)
-    head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
-    back_fits = {}
+    # blocked k-fold in time (selection.time_blocks): each block held out once, the candidate
+    # refitted on the other blocks from its full fit (refit); the pooled held-out error decides
+    blocks = time_blocks(m.t)
+    cv_cache = {}
 
-    def refit_back(c):
-        """``c`` (a single, or a pair "a+b" in fit order) fitted on the last 70 % -> record prediction."""
-        if c not in back_fits:
-            if "+" in c:
-                a, b = c.split("+")
-                f = candidates.fit_pair(chain, m.y, ~head, back_single(a), back_single(b),
-                                        to_record=grid.to_record, hints=hints, stride=fit_stride)
-            else:
-                f = back_single(c)
-            back_fits[c] = grid.to_record(f.prediction)
-        return back_fits[c]
-
-    single_back = {}
-
-    def back_single(c):
-        if c not in single_back:
-            single_back[c] = candidates.fit(chain, m.y, ~head, c, to_record=grid.to_record, hints=hints,
-                                            stride=fit_stride)
-        return single_back[c]
-
-    y_b = m.y[head]
-    mse0_b = float(np.mean((y_b - base_rec[head]) ** 2))
-
-    def pooled(pred_tail, pred_back):
-        r = np.concatenate([y_h - pred_tail[held], y_b - pred_back[head]])
-        return float(np.mean(r ** 2)), r
-
-    def second_on_both_folds(row, c1, c2):
-        """The pair ``row`` against its first ``c1`` on both folds pooled (held-out tail and head):
-        significant (threshold on the pooled count), a share of what the first leaves, an excess
-        gain of PAIR_MIN_GAIN, and the nested F test."""
-        p1_back = refit_back(c1)
-        p12_back = refit_back(f"{c1}+{c2}")
-        m1, _ = pooled(grid.to_record(pair_fits[c1].prediction), p1_back)
-        m12, r12 = pooled(row["pred"], p12_back)
-        n_pool = int(held.sum() + head.sum())
-        thr_p = significance_threshold(sigma2, n_pool)
-        need = max(thr_p, PAIR_SHARE * (m1 - sigma2))
-        ft = nested_f_test(m1, m12, pair_fits[c1].n_params, row["fit"].n_params, r12)
-        head12 = float(np.mean((y_b - p12_back[head]) ** 2))
-        ok_ = (m1 - m12 > need and excess_gain(m12, m1, sigma2) >= PAIR_MIN_GAIN and ft["passes"]
-               and mse0_b - head12 > significance_threshold(sigma2, int(head.sum())))
-        return {"first": c1, "second": c2, "pooled_mse_first": m1, "pooled_mse_pair": m12,
-                "head_mse_first": float(np.mean((y_b - p1_back[head]) ** 2)),
-                "head_mse_pair": float(np.mean((y_b - p12_back[head]) ** 2)),
-                "threshold": thr_p, "f_test": ft, "passes": bool(ok_)}
-
-    # a single cause must hold on the other fold too: refitted on the last 70 %, it must improve the
-    # held-out head by more than the threshold of its count; if not, the next significant one
-    # (by the same rule) is tried, at most BACK_TRIES in all
-    head_checks = []
-    thr_b = significance_threshold(sigma2, int(head.sum()))
     def back_key(c):                         # the saturating loop: refitted as it was fitted
         return "nonlinearity+hysteresis" if c == "hysteresis" and "saturating" in hyst_form else c
 
+    def cv_pred(key, theta):
+        """The candidate ``key`` ("a" or "a+b") on the record, block i predicted by its refit without block i."""
+        if key not in cv_cache:
+            out = np.empty(n)
+            for blk in blocks:
+                out[blk] = refit(chain, m.y, ~blk, tuple(key.split("+")), theta, to_record=grid.to_record,
+                                 hints=hints, stride=fit_stride)[blk]
+            cv_cache[key] = out
+        return cv_cache[key]
+
+    # a single cause must be significant on the pooled held-out error of the k-fold (against the
+    # baseline, by the threshold of the pooled count and the nested F test, and not worse than the
+    # baseline on most blocks); if not, the next significant one (by the same rule) is tried, at
+    # most BACK_TRIES in all
+    head_checks = []
     for _ in range(BACK_TRIES):
         if cause == "none":
             break
-        mb = float(np.mean((y_b - refit_back(back_key(cause))[head]) ** 2))
-        head_checks.append({"cause": cause, "head_mse_baseline": mse0_b, "head_mse": mb, "threshold": thr_b,
-                            "holds": bool(mse0_b - mb > thr_b)})
-        if mse0_b - mb > thr_b:
+        kt = kfold_test(m.y, blocks, base_rec, cv_pred(back_key(cause), fits[cause].theta), 0,
+                        n_params[cause], sigma2)
+        head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
+        if kt["passes"]:
             break
-        not_physical[cause] = (f"does not hold on the other fold: refitted on the last 70 % it improves the "
-                               f"first 30 % by {(mse0_b - mb) / sigma2:.2g} noise powers, the threshold is "
-                               f"{thr_b / sigma2:.2g}")
+        not_physical[cause] = (f"not significant on the pooled held-out error of the {kt['k']}-fold: "
+                               f"improves it by {(kt['pooled_mse_smaller'] - kt['pooled_mse_larger']) / sigma2:.2g} "
+                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), F test p = {kt['f_test']['p']:.2g}, "
+                               f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks")
         rest = {c: v for c, v in sig.items() if c not in not_physical and c not in banned}
         cause = select(mse0, rest, n_params, sigma2, n_h, nested)[0] if rest else "none"
         cause = parsimony(cause, rest, mses, n_params, {c: y_h - p[held] for c, p in preds.items()}, nested)[0]
@@ -398,12 +365,15 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                                f"tolerance +-{tol:.2%}: a calibration note, not a cause")
                 ref1 = float(np.mean((y_h - grid.to_record(pair_fits[c1].prediction)[held]) ** 2))
                 f_test = nested_f_test(ref1, mse12, pair_fits[c1].n_params, pf.n_params, y_h - pp[held])
+                # the first must still be needed given the second (not a part the second makes redundant)
+                f_test2 = nested_f_test(mses[c2], mse12, n_params[c2], pf.n_params, y_h - pp[held])
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1,
-                             "not_physical": why, "f_test": f_test})
+                             "not_physical": why, "f_test": f_test, "f_test_second": f_test2})
             pair_rows += rows
             ids = {id(r) for r in rows}
             rows += [r for r in pair_rows if c1 in r["fit"].parts and id(r) not in ids]   # fitted from the other first
-            rows = [r for r in rows if not r["not_physical"] and r["f_test"]["passes"]]
+            rows = [r for r in rows if not r["not_physical"] and r["f_test"]["passes"]
+                    and r["f_test_second"]["passes"]]
             rows.sort(key=lambda r: r["mse"])
             if not rows:
                 continue
@@ -421,7 +391,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             {"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
              "excess_gain_given_first": round(excess_gain(r["mse"], mses[r["first"]], sigma2), 6),
-             "f_test_given_first": r["f_test"], "not_physical": r["not_physical"]}
+             "f_test_given_first": r["f_test"], "f_test_given_second": r["f_test_second"],
+             "not_physical": r["not_physical"]}
             for r in pair_rows]}
         if accepted:
             # near-equal accepted pairs: the fewest parameters (as within one first)
@@ -431,7 +402,12 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             # the second must hold on the other fold too: refitted on the last 70 % and scored on the
             # first 30 %, the pair against its first, pooled with the tail (two blocks in time)
             c1, c2 = best["fit"].parts
-            back = second_on_both_folds(best, c1, c2)
+            kt = kfold_test(m.y, blocks, cv_pred(c1, pair_fits[c1].theta), cv_pred(f"{c1}+{c2}", best["fit"].theta),
+                            pair_fits[c1].n_params, best["fit"].n_params, sigma2, share=PAIR_SHARE,
+                            min_excess_gain=PAIR_MIN_GAIN)
+            back = {"first": c1, "second": c2, "pooled_mse_first": kt["pooled_mse_smaller"],
+                    "pooled_mse_pair": kt["pooled_mse_larger"], "threshold": kt["threshold"],
+                    "f_test": kt["f_test"], "kfold": kt, "passes": kt["passes"]}
             extras["pair_folds"] = back
             if not back["passes"]:
                 accepted = []
@@ -478,9 +454,22 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     if cause not in ("none", "unexplained"):
         parts = (fits[cause].parts and "+".join(fits[cause].parts)) or back_key(cause)
-        pb = refit_back(parts)
-        extras["folds"] = [fold_row(m.t, m.y, held, base_rec, ext_pred, ~held)
-                           for ext_pred in [preds[cause]]] + [fold_row(m.t, m.y, head, base_rec, pb, ~head)]
+        head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
+        pb = refit(chain, m.y, ~head, tuple(parts.split("+")), fits[cause].theta, to_record=grid.to_record,
+                   hints=hints, stride=fit_stride)
+        extras["folds"] = [fold_row(m.t, m.y, held, base_rec, preds[cause], ~held),
+                           fold_row(m.t, m.y, head, base_rec, pb, ~head)]
+        pcv = cv_pred(parts, fits[cause].theta)
+        kb = [fold_row(m.t, m.y, blk, base_rec, pcv, ~blk) for blk in blocks]
+        for row, blk in zip(kb, blocks):
+            row["fitted_on"] = "the other blocks"
+        rb, re_ = (float(np.sqrt(np.mean((m.y - p_) ** 2))) for p_ in (base_rec, pcv))
+        extras["kfold"] = {"k": len(blocks), "blocks": kb, "rmse_baseline": rb, "rmse_extended": re_,
+                           "gain": 1.0 - re_ / rb if rb > 0 else 0.0,
+                           "excess_gain": excess_gain(re_ ** 2, rb ** 2, sigma2),
+                           "refit": (f"each block held out once; the cause refitted on the other blocks from its "
+                                     f"fit on the first {FIT_FRACTION:.0%} (at most {KFOLD_NFEV} least-squares "
+                                     f"evaluations per parameter, every {fit_stride}th sample)")}
     extras["best_single"] = best_single
     extras["evaluations"] = chain.evaluations
     for r in rows_ranked:
@@ -772,3 +761,62 @@ def write_systems(d: Diagnosis, tmp):
     se = replay.write_bench_system(tmp / "extended.toml", m, d.grid, d.config,
                                    f"Extended model of {m.name}: cause {d.cause}", readout=d.readout)
     return sb, se
+
+
+#: a fold's refit: bounded least squares from the full fit's parameters, at most this many
+#: evaluations per parameter (the full fits' grids are not searched again)
+KFOLD_NFEV = 3
+
+
+def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hints: dict | None = None,
+          stride: int = 1) -> np.ndarray:
+    """The candidate made of ``parts`` (one cause, or two as a pair's merged configuration)
+    refitted on the record samples ``train``, warm-started from ``theta`` (its fit on the fitting
+    part) -> its prediction on the record. The fold's fit uses every ``stride``-th sample of
+    ``train`` (``candidates._fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
+    evaluations per parameter; the prediction covers every sample."""
+    from scipy.optimize import least_squares
+    to_record = to_record or (lambda v: v)
+    h = float(chain.t[1] - chain.t[0])
+    dur = float(chain.t[-1] - chain.t[0])
+    specs = candidates._specs(chain, h, dur, hints or {})
+    ss = [specs[p] for p in parts]
+    sizes = [len(s.names) for s in ss]
+    lo = np.concatenate([np.asarray(s.bounds[0], float) for s in ss])
+    hi = np.concatenate([np.asarray(s.bounds[1], float) for s in ss])
+    y, _, simulate = candidates._fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
+    scale = max(float(np.std(y)), 1e-12)
+
+    def config(th):
+        cfgs, i = [], 0
+        for s, k in zip(ss, sizes):
+            cfgs.append(s.to_config(th[i:i + k]))
+            i += k
+        return cfgs[0] if len(cfgs) == 1 else candidates.merge_configs(cfgs[0], cfgs[1], chain.design.GF)
+
+    def residual(th):
+        try:
+            v = simulate(config(th))
+        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
+            return np.full(y.size, 1e3)
+        r = (v - y) / scale
+        return np.where(np.isfinite(r), r, 1e3)
+
+    th0 = np.clip(np.asarray(theta, float), lo, hi)
+    x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
+    i = 0
+    for p, k in zip(parts, sizes):
+        if p == "offset_drift":
+            x_scale[i:i + 2] = np.array([scale, scale / max(dur, 1e-9)]) / chain.gain
+        if p == "hysteresis":
+            x_scale[i + 4] = scale / chain.gain
+        i += k
+    th = th0
+    try:
+        res = least_squares(residual, th0, bounds=(lo, hi), x_scale=x_scale, method="trf",
+                            max_nfev=KFOLD_NFEV * th0.size, xtol=1e-8, ftol=1e-10)
+        if float(np.sum(res.fun ** 2)) <= float(np.sum(residual(th0) ** 2)):
+            th = res.x
+    except Exception:  # noqa: BLE001 - the warm start stands
+        pass
+    return to_record(chain.voltage(config(th)))
