@@ -193,7 +193,7 @@ def time_blocks(t, k: int = KFOLD_BLOCKS) -> list:
 
 
 def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2: float,
-               share: float = 0.0, min_excess_gain: float = 0.0) -> dict:
+               share: float = 0.0, min_excess_gain: float = 0.0, use_f_test: bool = True) -> dict:
     """Does the larger model beat the smaller on the pooled held-out error of a blocked k-fold?
 
     ``pred_small`` and ``pred_big`` are record-length predictions in which block i's samples come
@@ -202,7 +202,9 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
     held-out mean squares: the larger passes if
 
     * MSE_s - MSE_b > max(:func:`significance_threshold` of the pooled count, ``share`` (MSE_s - sigma^2));
-    * the nested-model F test (:func:`nested_f_test`) on the pooled residual passes;
+    * the nested-model F test (:func:`nested_f_test`) on the pooled residual passes (if
+      ``use_f_test``: between two candidates; against the baseline a larger residual that is a
+      second effect's slow curve is worth few effective samples, and the threshold decides);
     * its excess gain (:func:`excess_gain`) is at least ``min_excess_gain``;
     * it is not worse than the smaller on most blocks: a block *fails* if the larger's held-out
       MSE there is not below the smaller's; more than half failing: not significant.
@@ -223,7 +225,7 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
                      "gain": 1.0 - math.sqrt(mb_i / ms_i) if ms_i > 0 else 0.0, "better": bool(mb_i < ms_i)})
     fails = sum(not r["better"] for r in rows)
     eg = excess_gain(m_b, m_s, sigma2)
-    ok = bool(m_s - m_b > need and ft["passes"] and eg >= min_excess_gain and 2 * fails <= len(rows))
+    ok = bool(m_s - m_b > need and (ft["passes"] or not use_f_test) and eg >= min_excess_gain and 2 * fails <= len(rows))
     return {"k": len(rows), "pooled_mse_smaller": m_s, "pooled_mse_larger": m_b, "threshold": thr,
-            "needed": need, "excess_gain": eg, "f_test": ft, "blocks_failed": fails, "blocks": rows,
+            "needed": need, "excess_gain": eg, "f_test": ft, "f_test_used": bool(use_f_test), "blocks_failed": fails, "blocks": rows,
             "passes": ok}

@@ -316,13 +316,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         if cause == "none":
             break
         kt = kfold_test(m.y, blocks, base_rec, cv_pred(back_key(cause), fits[cause].theta), 0,
-                        n_params[cause], sigma2)
+                        n_params[cause], sigma2, use_f_test=False)
         head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
         if kt["passes"]:
             break
         not_physical[cause] = (f"not significant on the pooled held-out error of the {kt['k']}-fold: "
                                f"improves it by {(kt['pooled_mse_smaller'] - kt['pooled_mse_larger']) / sigma2:.2g} "
-                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), F test p = {kt['f_test']['p']:.2g}, "
+                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), "
                                f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks")
         rest = {c: v for c, v in sig.items() if c not in not_physical and c not in banned}
         cause = select(mse0, rest, n_params, sigma2, n_h, nested)[0] if rest else "none"
