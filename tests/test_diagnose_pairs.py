@@ -88,8 +88,7 @@ def _pair_effects(pair, seed):
 #: known misses since issue 17 (docs/diagnosis.md, Limits): with the record's sensitivity a
 #: nuisance inside its tolerance and every cause checked on the other fold, these two pairs are
 #: no longer both named (offset_drift+hysteresis: unexplained; nonlinearity+creep: nonlinearity)
-_KNOWN_MISS = {("offset_drift", "hysteresis"): "unexplained since issue 17",
-               ("nonlinearity", "creep"): "named nonlinearity, the creep missed, since issue 17"}
+_KNOWN_MISS = {}
 
 
 @pytest.mark.parametrize("pair", [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=_KNOWN_MISS[p]))

@@ -27,8 +27,8 @@ gives excitation and gain only. Truth is scored against the generator's own list
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
 * single-effect records (24): at most 1 in 24 gets a cause that is not there (``none``,
   ``unexplained`` and the right cause are not wrong causes);
-* two-effect records (8): at most 2 in 8 get a cause that is not there (the issue asks 1: not
-  reached, docs/diagnosis.md);
+* two-effect records (8): at most 1 in 8 gets a cause that is not there, at least 4 of 8 are
+  named exactly, and at least 7 of 8 name one of their two true causes (a miss is counted too);
 * records whose only difference is within the calibration tolerance (bridge convention, a 1 %
   gauge factor): no cause at all, and ``calibration`` carries the fitted sensitivity.
 """
@@ -303,9 +303,12 @@ def score(truth: set, cause: str) -> dict:
 # ------------------------------------------------------------------ the tests
 
 MAX_WRONG_SINGLES = 1       # of 24
-#: of 8; the issue asks at most 1: measured 2 (a Masing loop with an exponential drift named
-#: nonlinearity, a gain with Findley creep named hysteresis; docs/diagnosis.md, Limits)
-MAX_WRONG_PAIRS = 2
+MIN_EXACT_SINGLES = 20      # of 24: the effect named alone, or nothing on the 6 records without one
+#: of 8; measured 1 (a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md, Limits)
+MAX_WRONG_PAIRS = 1
+MIN_EXACT_PAIRS = 4         # of 8: both causes named, nothing else
+MIN_ONE_TRUE_PAIRS = 7      # of 8: at least one of the two true causes named
+MIN_MEDIAN_GAIN = 0.5       # median held-out gain over the records with an effect
 
 
 @pytest.fixture(scope="module")
@@ -347,6 +350,10 @@ def test_the_generator_is_not_the_project_chain():
 def test_single_effect_records_get_no_cause_that_is_not_there(singles):
     wrong = {k: (sorted(tr), j["cause"]) for k, (tr, j) in singles.items() if score(tr, j["cause"])["wrong"]}
     assert len(wrong) <= MAX_WRONG_SINGLES, wrong
+    # misses count too: the effect named alone (or nothing where there is none)
+    exact = [k for k, (tr, j) in singles.items() if score(tr, j["cause"])["hit"]]
+    assert len(exact) >= MIN_EXACT_SINGLES, sorted(set(singles) - set(exact))
+    assert float(np.median([j["gain"] for tr, j in singles.values() if tr])) >= MIN_MEDIAN_GAIN
 
 
 @pytest.mark.slow
@@ -365,17 +372,47 @@ def test_calibration_level_differences_are_notes_not_causes(singles):
 
 @pytest.mark.slow
 def test_two_effect_records_get_no_cause_that_is_not_there(pairs):
-    wrong = {k: (sorted(tr), j["cause"]) for k, (tr, j) in pairs.items() if score(tr, j["cause"])["wrong"]}
+    answers = {k: (sorted(tr), j["cause"]) for k, (tr, j) in pairs.items()}
+    wrong = {k: a for k, a in answers.items() if score(pairs[k][0], a[1])["wrong"]}
     assert len(wrong) <= MAX_WRONG_PAIRS, wrong
+    # and the misses: both named exactly on half, at least one true cause on 7 of 8
+    exact = [k for k, (tr, j) in pairs.items() if score(tr, j["cause"])["hit"]]
+    one = [k for k, (tr, j) in pairs.items() if set(tr) - set(score(tr, j["cause"])["missed"])]
+    assert len(exact) >= MIN_EXACT_PAIRS and len(one) >= MIN_ONE_TRUE_PAIRS, answers
+    assert float(np.median([j["gain"] for _, j in pairs.values()])) >= MIN_MEDIAN_GAIN
+
+
+@pytest.mark.slow
+def test_a_named_pair_holds_on_the_blocked_k_fold(pairs):
+    """Every named pair passed the k-fold of its second given its first: 5 blocks, the pooled
+    held-out error by the threshold, the F test at p < 1e-3, at most 2 of 5 blocks failed; and the
+    chosen cause's k-fold blocks cover the record, each held out once."""
+    named = 0
+    for k, (tr, j) in pairs.items():
+        if "+" not in j["cause"]:
+            continue
+        named += 1
+        kt = j["pair_folds"]["kfold"]
+        assert kt["passes"] and kt["k"] == 5 and kt["blocks_failed"] <= 2, (k, kt)
+        assert kt["f_test"]["p"] < 1e-3
+        assert kt["pooled_mse_smaller"] - kt["pooled_mse_larger"] > kt["threshold"]
+        spans = [b["span"] for b in j["kfold"]["blocks"]]
+        assert len(spans) == 5 and all(a[1] < b[0] for a, b in zip(spans, spans[1:])), (k, spans)
+        assert j["kfold"]["gain"] > 0.5, (k, j["kfold"])
+    assert named >= MIN_EXACT_PAIRS
 
 
 @pytest.mark.slow
 def test_every_named_cause_carries_its_folds_and_calibration(singles):
-    """Each named cause reports both blocks in time and the calibration note; gains scored on the
-    blocks are those of the written spans."""
+    """Each named cause reports both blocks in time (``folds``), the k-fold's five blocks
+    (``kfold``) and the calibration note; gains scored on the blocks are those of the written spans;
+    the single cause passed its k-fold check (``head_checks``' last try holds)."""
     for k, (tr, j) in singles.items():
         assert "calibration" in j and 0 < j["calibration"]["tolerance"] < 0.05
         if j["cause"] not in ("none", "unexplained"):
             spans = [f["span"] for f in j["folds"]]
             assert len(spans) == 2 and spans[0][0] > spans[1][1], (k, spans)     # tail, then head
             assert j["folds"][0]["gain"] == pytest.approx(j["gain"], abs=1e-9)
+            kb = j["kfold"]["blocks"]
+            assert len(kb) == 5 and kb[0]["span"][0] == 0.0, (k, kb)
+            assert j["head_checks"][-1]["holds"], (k, j["head_checks"])

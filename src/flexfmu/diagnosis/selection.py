@@ -13,6 +13,8 @@ holds what turns those scores into a verdict, the same for all kinds (``docs/dia
 * :func:`ranking` - the ranking rows of ``diagnosis.json``;
 * :func:`excess_gain` and :func:`confidence` - the held-out gain on the error beyond noise,
   and the confidence of a chosen cause (single or ``a+b``).
+* :func:`time_blocks` and :func:`kfold_test` - the blocked k-fold in time (``KFOLD_BLOCKS``
+  contiguous blocks, each held out once) and the significance rule on its pooled held-out error.
 
 ``nested`` maps a candidate to the candidates it contains (bench: ``NESTED`` of
 :mod:`flexfmu.diagnosis.bench.candidates`); a candidate is not counted as a rival of one it

@@ -64,8 +64,10 @@ inside ``SENSITIVITY_TOLERANCE`` (the baseline uses it, the candidates without a
 bounded to the tolerance); a fit that is not physical (:func:`unphysical`: a bound, a clockwise
 or sub-noise loop, a resonance the record cannot show, a delay under a tenth of a sample) is not
 significant; a larger candidate beats one it contains only by the nested F test
-(:func:`parsimony`); a single cause must hold on the other fold (refitted on the last 70 %,
-scored on the first 30 %) and a pair's second on both folds pooled; ``folds`` reports both.
+(:func:`parsimony`); the chosen single cause and a pair's second must hold on the blocked 5-fold
+in time (:func:`flexfmu.diagnosis.selection.kfold_test` on the pooled held-out error, each block's
+fit warm-started from the full fit by :func:`refit`); ``kfold`` reports the blocks, ``folds`` the
+tail and the head.
 """
 from __future__ import annotations
 
