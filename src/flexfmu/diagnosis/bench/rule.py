@@ -350,8 +350,11 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             if accepted:                     # the runner-up only when the first found no second
                 break
             rows = []
+            # a second whose single fit ran into a bound of its search (fitted alone on data that
+            # carry the first effect too) is still tried: the pair's joint fit is judged instead
             seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2
-                       and c not in not_physical and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
+                       and (c not in not_physical or not_physical[c].startswith(BOUND_REASON))
+                       and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
             for c2 in seconds[:PAIR_SECONDS]:
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
@@ -481,6 +484,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                      extras=extras, readout=acq)
 
 
+#: why a fit with a parameter on a bound of its search is not a finding (:func:`unphysical`)
+BOUND_REASON = "parameter at a bound of its search"
+
 #: a loop whose largest departure from its own branch-gain line is below this many noise rms is
 #: narrower than the noise
 LOOP_NOISE = 2.0
@@ -509,7 +515,7 @@ def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, hints: dic
     """
     walls = candidates.at_bounds(chain, fit_, hints)
     if walls:
-        return f"parameter at a bound of its search: {', '.join(walls)}"
+        return f"{BOUND_REASON}: {', '.join(walls)}"
     if "hysteresis" not in (fit_.parts or (fit_.cause,)):
         return None
     s = fit_.config.sensor
