@@ -66,6 +66,10 @@ NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
 #: causes diagnosed alone: the rig's mode is identified from the ringing after sharp steps; as a
 #: second effect it only took up the modal mismatch of records made without the rig's arm
 _ALONE = {"resonance"}
+#: |n2|, |n3| of the output map of a saturating loop (``nonlinearity`` paired with ``hysteresis``):
+#: a centre line that saturates towards both ends of the span is a cubic about mid-span, whose
+#: coefficients about zero strain are n2 = -3 m n3 at mid-span m ~ 0.5 (the nonlinearity alone: 0.5)
+MAP_BOUND = 5.0
 PAIR_GRID = 24   # at most this many grid points of the second candidate, with the first held
 #: pairs that are one model twice (a gain inside a gain): not tried as pairs
 _NO_PAIR = {frozenset(("gain", "nonlinearity")), frozenset(("gain", "hysteresis"))}
@@ -190,6 +194,8 @@ class Fit:
     train_rmse: float = math.nan
     theta: tuple = ()           # the fitted parameter vector (the start of a pair's fit)
     parts: tuple = ()           # a pair: the two causes, larger contribution first
+    form: str = ""              # the spec key of the form fitted (e.g. "offset_drift:exponential"); "" = cause
+    part_keys: tuple = ()       # a pair: the spec keys of its two parts
     ok: bool = True
     message: str = ""
 
@@ -224,6 +230,11 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: {"delay": max(0.0, th[0])}),
         "nonlinearity": _Spec(
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
+            lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
+            lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
+        "output_map": _Spec(
+            "nonlinearity", ("gain", "n2", "n3"), ([0.2, -MAP_BOUND, -MAP_BOUND], [5.0, MAP_BOUND, MAP_BOUND]),
+            [[1.0, 0.0, 0.0]],
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
         "hysteresis": _Spec(
@@ -412,6 +423,20 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
     return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0, 1.0, 0.0]]
 
 
+def spec_key(f: "Fit", other: str = "") -> str:
+    """The spec of ``f``'s form; the nonlinearity paired with hysteresis is the loop's output map
+    (:data:`MAP_BOUND`)."""
+    if f.cause == "nonlinearity" and other == "hysteresis":
+        return "output_map"
+    return f.form or f.cause
+
+
+def fit_key(f: "Fit") -> str:
+    """The spec keys of ``f`` joined by "+" ("a", "a:form", "a+b"): what a refit of the same
+    form takes (:func:`flexfmu.diagnosis.bench.rule.refit` looks each part up in ``_specs``)."""
+    return "+".join(f.part_keys) if f.part_keys else (f.form or f.cause)
+
+
 def can_pair(a: str, b: str) -> bool:
     """True if ``a`` and ``b`` are two different effects (not one containing the other)."""
     return a != b and frozenset((a, b)) not in _NO_PAIR and not {a, b} & _ALONE
@@ -452,7 +477,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     k = max(int(stride), 1)
     h = float(chain.t[1] - chain.t[0])
     specs = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})
-    sa, sb = specs[first.cause], specs[second.cause]
+    sa, sb = specs[spec_key(first, second.cause)], specs[spec_key(second, first.cause)]
     na = len(sa.names)
     GF0 = chain.design.GF
     train = np.asarray(train, bool)
@@ -516,7 +541,8 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
         for k, v in p.items():
             params[f"{cause}.{k}" if k in other else k] = float(v)
     return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
-               theta=tuple(float(v) for v in th), parts=(first.cause, second.cause))
+               theta=tuple(float(v) for v in th), parts=(first.cause, second.cause),
+               part_keys=(spec_key(first, second.cause), spec_key(second, first.cause)))
 
 
 def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
@@ -526,11 +552,12 @@ def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
     h = float(chain.t[1] - chain.t[0])
     dur = float(chain.t[-1] - chain.t[0])
     specs = _specs(chain, h, dur, hints or {})
-    parts = fit_.parts or (fit_.cause,)
+    keys = fit_.part_keys or (fit_.form or fit_.cause,)
     th = np.asarray(fit_.theta, float)
     out, i = [], 0
-    for c in parts:
-        s = specs[c]
+    for key in keys:
+        s = specs[key]
+        c = s.cause
         k = len(s.names)
         lo, hi = np.asarray(s.bounds[0], float), np.asarray(s.bounds[1], float)
         for j, name in enumerate(s.names):
@@ -541,6 +568,6 @@ def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
             v = th[i + j] if i + j < th.size else math.nan
             tol = 1e-3 * (hi[j] - lo[j])
             if (v <= lo[j] + tol and name != "fraction") or v >= hi[j] - tol:   # fraction 0: no loop
-                out.append(f"{c}.{name}" if fit_.parts else name)
+                out.append(f"{c}.{name}" if len(keys) > 1 else name)
         i += k
     return out

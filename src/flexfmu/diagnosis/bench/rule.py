@@ -315,7 +315,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     for _ in range(BACK_TRIES):
         if cause == "none":
             break
-        kt = kfold_test(m.y, blocks, base_rec, cv_pred(back_key(cause), fits[cause].theta), 0,
+        kt = kfold_test(m.y, blocks, base_rec, cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta), 0,
                         n_params[cause], sigma2)
         head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
         if kt["passes"]:
@@ -402,7 +402,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             # the second must hold on the other fold too: refitted on the last 70 % and scored on the
             # first 30 %, the pair against its first, pooled with the tail (two blocks in time)
             c1, c2 = best["fit"].parts
-            kt = kfold_test(m.y, blocks, cv_pred(c1, pair_fits[c1].theta), cv_pred(f"{c1}+{c2}", best["fit"].theta),
+            kt = kfold_test(m.y, blocks, cv_pred(candidates.fit_key(pair_fits[c1]), pair_fits[c1].theta),
+                            cv_pred(candidates.fit_key(best["fit"]), best["fit"].theta),
                             pair_fits[c1].n_params, best["fit"].n_params, sigma2, share=PAIR_SHARE,
                             min_excess_gain=PAIR_MIN_GAIN)
             back = {"first": c1, "second": c2, "pooled_mse_first": kt["pooled_mse_smaller"],
@@ -453,13 +454,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     if cause not in ("none", "unexplained"):
-        parts = (fits[cause].parts and "+".join(fits[cause].parts)) or back_key(cause)
+        parts = candidates.fit_key(fits[cause])
         head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
         pb = refit(chain, m.y, ~head, tuple(parts.split("+")), fits[cause].theta, to_record=grid.to_record,
                    hints=hints, stride=fit_stride)
         extras["folds"] = [fold_row(m.t, m.y, held, base_rec, preds[cause], ~held),
                            fold_row(m.t, m.y, head, base_rec, pb, ~head)]
-        pcv = cv_pred(parts, fits[cause].theta)
+        pcv = cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta)
         kb = [fold_row(m.t, m.y, blk, base_rec, pcv, ~blk) for blk in blocks]
         for row, blk in zip(kb, blocks):
             row["fitted_on"] = "the other blocks"
@@ -805,7 +806,7 @@ def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hint
     th0 = np.clip(np.asarray(theta, float), lo, hi)
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
     i = 0
-    for p, k in zip(parts, sizes):
+    for p, k in zip((s.cause for s in ss), sizes):
         if p == "offset_drift":
             x_scale[i:i + 2] = np.array([scale, scale / max(dur, 1e-9)]) / chain.gain
         if p == "hysteresis":
