@@ -131,21 +131,87 @@ def _rms(e):
     return float(np.sqrt(np.mean(np.asarray(e) ** 2)))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("spec", RECORDS, ids=[f"{p}-gain{g}" for p, g in RECORDS])
-def test_the_compensator_halves_the_held_out_force_error(tmp_path, spec):
+@pytest.fixture(scope="module")
+def diagnosed(tmp_path_factory):
+    """Each record diagnosed once: (t, force at the hinge, voltage, diagnosis, compensator file)."""
     from flexfmu.diagnosis import compensator
     from flexfmu.diagnosis.api import fit
-    from flexfmu.sensing import hysteresis
     from flexfmu.sensing.measurement import read
-    t, f, fh, v, rig = make(spec, seed=RECORDS.index(spec) + 3)
-    d = fit(read(_write(tmp_path, "r", t, f, v, rig)))
-    assert d.cause == "hysteresis", (d.cause, d.ranking[:3])
-    values = compensator.parameters(d)
+    tmp = tmp_path_factory.mktemp("whole_law")
+    out = {}
+    for i, spec in enumerate(RECORDS):
+        t, f, fh, v, rig = make(spec, seed=i + 3)
+        d = fit(read(_write(tmp, f"r{i}", t, f, v, rig)))
+        out[spec] = (t, fh, v, d, compensator.parameters(d))
+    return out
+
+
+def _errors(values, t, fh, v, sel):
+    """(uncompensated, compensated) rms force error [N] on ``sel``, both read with the bench's
+    linear calibration ``scale_out`` [V/N] (the compensator's output is at that scale)."""
+    from flexfmu.sensing import hysteresis
     law = hysteresis.law_from_parameters(values)
     comp = hysteresis.compensate_voltage(law, v, values["scale_in"], values["scale_out"])
+    cal = values["scale_out"]
+    return _rms(v[sel] / cal - fh[sel]), _rms(comp[sel] / cal - fh[sel])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spec", RECORDS, ids=[f"{p}-gain{g}" for p, g in RECORDS])
+def test_the_compensator_halves_the_held_out_force_error(diagnosed, spec):
+    """Named ``hysteresis`` with the saturating centre line, and on the held-out last 30 % the
+    whole law's inverse at least halves the rms force error (measured 0.38 -> 0.025 N on each)."""
+    t, fh, v, d, values = diagnosed[spec]
+    assert d.cause == "hysteresis", (d.cause, d.ranking[:3])
+    assert "saturating" in d.extras["hysteresis_form"]
+    assert values["nonlinearity2"] != 0.0 and values["nonlinearity3"] != 0.0     # the map is in the file
     held = t > t[0] + 0.7 * (t[-1] - t[0])
-    e_raw = _rms(v[held] / values["scale_in"] - fh[held])
-    e_comp = _rms(comp[held] / values["scale_out"] - fh[held])
-    print(spec, d.cause, round(e_raw, 4), round(e_comp, 4))
+    e_raw, e_comp = _errors(values, t, fh, v, held)
     assert 2.0 * e_comp <= e_raw, (e_raw, e_comp, d.parameters)
+
+
+@pytest.mark.slow
+def test_the_compensator_holds_on_another_record_of_the_gauge(diagnosed):
+    """The compensator of the gain-1 sine, on the whole gain-1 sweep (a record it never saw,
+    another profile, other rates): the error at least halved in every third of the record."""
+    _, _, _, _, values = diagnosed[("sine", 1)]
+    t, fh, v, _, _ = diagnosed[("sweep", 1)]
+    for k in range(3):
+        sel = (t >= t[-1] * k / 3) & (t <= t[-1] * (k + 1) / 3)
+        e_raw, e_comp = _errors(values, t, fh, v, sel)
+        assert 2.0 * e_comp <= e_raw, (k, e_raw, e_comp)
+
+
+@pytest.mark.slow
+def test_the_fmu_inverts_the_whole_law(diagnosed, fmu_dir, runner):
+    """The HysteresisCompensator FMU (through fmpy) with the file's parameters, the output map
+    among them, equals the library's whole-law compensation sample by sample."""
+    from flexfmu.diagnosis import compensator
+    from flexfmu.sensing import hysteresis
+    t, fh, v, d, values = diagnosed[("sine", 1)]
+    v = v[:400]
+    r = runner("HysteresisCompensator", compensator.fmu_parameters(values))
+    r.set(v_in=v[0])
+    got = [r.get("v_out")[0]]
+    for x in v[1:]:
+        r.set(v_in=x)
+        r.step(0.01)
+        got.append(r.get("v_out")[0])
+    ref = hysteresis.compensate_voltage(hysteresis.law_from_parameters(values), v, values["scale_in"],
+                                        values["scale_out"])
+    assert np.array(got) == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    plays_only = hysteresis.compensate_voltage(hysteresis.from_parameters(values), v, values["scale_in"],
+                                               values["scale_out"])
+    assert np.max(np.abs(plays_only - ref)) > 10 * np.max(np.abs(ref)) * 1e-3    # the map does something
+
+
+def test_the_output_map_inverse_is_exact_on_its_rising_branch():
+    """OutputMap.inverse undoes OutputMap.forward on the branch where the map rises, and a
+    reading beyond the branch's reach saturates at its end (no NaN)."""
+    from flexfmu.sensing.hysteresis import OutputMap
+    m = OutputMap(2.8, -1.87, 12.0, 0.3)
+    lo, hi = m.monotone_interval()
+    x = np.linspace(max(lo, -30.0), 0.999 * hi, 201)       # (at the end the slope is 0)
+    assert np.all(np.diff(m.forward(x)) > 0)
+    assert m.inverse(m.forward(x)) == pytest.approx(x, abs=1e-9)
+    assert float(m.inverse(1e6)) == pytest.approx(hi, rel=1e-9)

@@ -44,6 +44,7 @@ import numpy as np
 
 from flexfmu._toml import inline_table
 from flexfmu.errors import FlexError
+from flexfmu.diagnosis.bench.candidates import Config
 from flexfmu.sensing import beam, hysteresis, strain_sensor
 
 PARAMETERS_FILE = "compensator_parameters.json"
@@ -56,18 +57,19 @@ def names_hysteresis(cause: str) -> bool:
     return "hysteresis" in str(cause).split("+")
 
 
-def static_scale(d) -> float:
+def static_scale(d, cfg=None) -> float:
     """Slope [V/N] at zero load of the record's chain (fitted gauge factor, the record's bridge
     and readout, no hysteresis, no offset) against a static force at the motor: the linearised
     sensitivity, as the observer's ``sensitivity`` is defined (the bridge's own slight
     curvature is the ``nonlinearity`` cause's, not the compensator's)."""
-    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
+    from flexfmu.diagnosis.bench.candidates import BenchChain
     m = d.measurement
     fields = {**d.readout.chain_fields(), "sample_rate": None}     # static: every point sampled
     F = np.linspace(0.0, 1e-3 * max(float(np.max(np.abs(m.u))), 1e-6), 9)   # the slope at zero load
     chain = BenchChain(np.arange(F.size) * 1e-3, F, m.design, m.excitation, m.gain,
                        bridge_fields=m.readout, **fields)
-    cfg = Config(sensor={"GF": d.config.sensor["GF"]} if "GF" in d.config.sensor else {})
+    cfg = d.config if cfg is None else cfg
+    cfg = Config(sensor={"GF": cfg.sensor["GF"]} if "GF" in cfg.sensor else {})
     sens = strain_sensor.StrainSensor(chain.sensor_params(cfg))
     top, bot, _ = sens.simulate(chain.t, F * chain.lever)
     from flexfmu.sensing import bridge
@@ -75,36 +77,49 @@ def static_scale(d) -> float:
     return float(np.polyfit(F, v, 1)[0])
 
 
-def forward_model(d) -> tuple[hysteresis.PrandtlIshlinskii, float, str]:
-    """(forward PI model force -> reading [N], ``scale_in`` [V/N], source) of a diagnosis that
-    names hysteresis (module docstring)."""
-    from flexfmu.diagnosis.bench.candidates import BenchChain, Config
+def calibration_scale(d) -> float:
+    """Slope [V/N] at zero load of the record's chain with the baseline's gauge factor (the rig's,
+    times the record's calibration note inside its tolerance): the bench's linear calibration,
+    what an uncompensated reading is read with, and ``scale_out``."""
+    base = getattr(d, "baseline_config", None)
+    return static_scale(d, base if base is not None else Config())
+
+
+def forward_model(d) -> tuple[hysteresis.HysteresisLaw, float, str]:
+    """(the whole fitted law force -> reading [N], ``scale_in`` [V/N], source) of a diagnosis that
+    names hysteresis (module docstring): the plays, then the output map (``nonlinearity2/3`` of
+    a saturating centre line; identity for a straight one) and the loop's offset."""
+    from flexfmu.diagnosis.bench.candidates import BenchChain
     scale_in = static_scale(d)
     m = d.measurement
     s = d.config.sensor
     chain = BenchChain(m.t[:2], m.u[:2], m.design, m.excitation, m.gain)
     params = chain.sensor_params(Config(sensor_variant="hysteresis", sensor={
-        k: s[k] for k in ("hysteresis_fraction", "hysteresis_span", "hysteresis_shape", "GF") if k in s}))
+        k: s[k] for k in ("hysteresis_fraction", "hysteresis_span", "hysteresis_shape", "GF",
+                          "nonlinearity2", "nonlinearity3") if k in s}))
     pi_eps = strain_sensor.StrainSensor(params).pi
     s_F = abs(float(beam.strain_per_newton(params.design, params.strain_model)))   # [1/N]
+    offset = float(d.config.readout.get("offset", 0.0)) * m.gain / scale_in      # [N]
+    out_map = hysteresis.OutputMap(float(params.nonlinearity2), float(params.nonlinearity3),
+                                   float(params.force_ref), offset)
     if params.hysteresis_fraction < 1.0:
         model = hysteresis.PrandtlIshlinskii(tuple(pi_eps.r / s_F), tuple(pi_eps.p))
         try:
             hysteresis.inverse(model)
-            return model, scale_in, "diagnosis"
+            return hysteresis.HysteresisLaw(model, out_map), scale_in, "diagnosis"
         except FlexError:
             pass
     train = ~np.asarray(d.heldout_mask, bool)
     model = hysteresis.fit(m.u[train], m.y[train] / scale_in, n=FALLBACK_PLAYS)
-    return model, scale_in, "pi_fit"
+    return hysteresis.HysteresisLaw(model), scale_in, "pi_fit"
 
 
 def parameters(d) -> dict | None:
     """The compensator file's content, or None if the diagnosis does not name hysteresis."""
     if d.measurement.setup != "bench" or not names_hysteresis(d.cause):
         return None
-    model, scale_in, source = forward_model(d)
-    return {**hysteresis.to_parameters(model), "scale_in": scale_in, "scale_out": scale_in,
+    law, scale_in, source = forward_model(d)
+    return {**hysteresis.law_to_parameters(law), "scale_in": scale_in, "scale_out": calibration_scale(d),
             "relaxed": True, "source": source, "cause": d.cause,
             "measurement": str(d.measurement.csv_path)}
 
@@ -112,7 +127,8 @@ def parameters(d) -> dict | None:
 def fmu_parameters(values: dict) -> dict:
     """The HysteresisCompensator FMU parameters of a compensator file's content."""
     keys = ["n_plays", "scale_in", "scale_out", "relaxed"] + [
-        f"{k}{i}" for i in range(int(values["n_plays"])) for k in "rp"]
+        f"{k}{i}" for i in range(int(values["n_plays"])) for k in "rp"] + [
+        k for k in hysteresis.MAP_PORTS if k in values]
     return {k: values[k] for k in keys}
 
 

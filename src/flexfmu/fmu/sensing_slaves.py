@@ -178,7 +178,9 @@ class HysteresisCompensatorSlave(StepperSlave):
     Prandtl-Ishlinskii inverse of a gauge's fitted hysteresis applied to the recorded voltage,
     between a Readout and the ThrustObserver (thesis 7.3.2). Parameters: the fitted forward
     model (force -> reading [N], ``n_plays`` plays ``r<i>``, ``p<i>``, as
-    ``flexfmu.sensing.hysteresis.to_parameters`` writes them) and the two scales. Memory
+    ``flexfmu.sensing.hysteresis.to_parameters`` writes them), the output map after the plays
+    (``nonlinearity2``, ``nonlinearity3``, ``force_ref``, ``offset``: a saturating centre line;
+    defaults the identity) and the two scales. Memory
     operator on the samples: each call takes the input at the step end (the initial call the
     first sample); the default (one play of weight 1) passes the voltage through."""
 
@@ -201,12 +203,15 @@ class HysteresisCompensatorSlave(StepperSlave):
         self.flag("relaxed", "start every play at the first reading (a settled sensor)", True)
         self.port("v_in", "input", "V", "recorded bridge voltage (readout.v_out)")
         self.port("v_out", "output", "V", "hysteresis-compensated voltage")
+        for name, (unit, start, text) in hysteresis.MAP_PORTS.items():    # the output map: after the old ports
+            self.port(name, "parameter", unit, text, start)
         self.model = None
 
     def make_model(self):
-        names = ["n_plays"] + [f"{k}{i}" for i in range(hysteresis.MAX_PLAYS) for k in "rp"]
-        forward = hysteresis.from_parameters({n: getattr(self, n) for n in names})
-        return hysteresis.Compensator(forward, self.scale_in, self.scale_out, bool(self.relaxed))
+        names = (["n_plays"] + [f"{k}{i}" for i in range(hysteresis.MAX_PLAYS) for k in "rp"]
+                 + list(hysteresis.MAP_PORTS))
+        law = hysteresis.law_from_parameters({n: getattr(self, n) for n in names})
+        return hysteresis.Compensator(law, self.scale_in, self.scale_out, bool(self.relaxed))
 
     def advance(self, t, dt):
         return (self.model.step(self.v_in),)

@@ -236,6 +236,81 @@ def compensate(inverse_model: PrandtlIshlinskii, reading, relaxed: bool = True) 
     return simulate(inverse_model, y, w0)
 
 
+@dataclass(frozen=True)
+class OutputMap:
+    """The static output map after the plays of a saturating loop, in the reading's units: the
+    StrainSensor's nonlinearity (``strain_sensor.static_nonlinearity``, ``eps (1 + n2 s + n3
+    s^2)``, ``s = eps / strain_ref``) on the plays' output ``x`` [N], plus the loop's offset:
+
+        R = x (1 + n2 x / x_ref + n3 (x / x_ref)^2) + offset
+
+    ``x_ref`` [N] is the full-scale force (``force_ref``: ``s = x / x_ref``); ``offset`` [N] the
+    fitted readout offset over the linear calibration. The defaults are the identity."""
+
+    n2: float = 0.0          # [1]
+    n3: float = 0.0          # [1]
+    x_ref: float = 12.0      # [N]
+    offset: float = 0.0      # [N]
+
+    def __post_init__(self):
+        for k in ("n2", "n3", "offset"):
+            _checks.scalar(k, getattr(self, k))
+        _checks.scalar("x_ref", self.x_ref, positive=True)
+
+    @property
+    def identity(self) -> bool:
+        return self.n2 == 0.0 and self.n3 == 0.0 and self.offset == 0.0
+
+    def forward(self, x):
+        s = np.asarray(x, float) / self.x_ref
+        return np.asarray(x, float) * (1.0 + s * (self.n2 + self.n3 * s)) + self.offset
+
+    def monotone_interval(self) -> tuple[float, float]:
+        """(lo, hi) [N]: the interval around 0 on which the map rises (its slope
+        1 + 2 n2 s + 3 n3 s^2 > 0; at most 10 x_ref either side)."""
+        lim = 10.0 * self.x_ref
+        roots = np.roots([3.0 * self.n3, 2.0 * self.n2, 1.0]) if (self.n2 or self.n3) else np.array([])
+        roots = np.real(roots[np.isreal(roots)]) * self.x_ref
+        lo = max([r for r in roots if r < 0] + [-lim])
+        hi = min([r for r in roots if r > 0] + [lim])
+        return float(lo), float(hi)
+
+    def inverse(self, reading):
+        """x with ``forward(x) = reading``, on the rising branch around 0 (bisection, to 1e-12 of
+        the interval); a reading beyond what the branch reaches gets the branch's end (the
+        saturated map's largest or smallest output)."""
+        z = np.asarray(reading, float) - self.offset
+        if self.n2 == 0.0 and self.n3 == 0.0:
+            return z
+        lo, hi = self.monotone_interval()
+        a = np.full(z.shape, lo)
+        b = np.full(z.shape, hi)
+        f = lambda x: x * (1.0 + x / self.x_ref * (self.n2 + self.n3 * x / self.x_ref))   # noqa: E731
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            up = f(mid) < z
+            a = np.where(up, mid, a)
+            b = np.where(up, b, mid)
+        return 0.5 * (a + b)
+
+
+@dataclass(frozen=True)
+class HysteresisLaw:
+    """The whole fitted law force -> reading [N]: the plays (a PI model, force -> x) then the
+    static output map: ``R = map(PI(F))``. Its inverse (the compensation) is
+    ``F = PI^-1(map^-1(R))``."""
+
+    plays: PrandtlIshlinskii
+    output_map: OutputMap = OutputMap()
+
+    def forward(self, u, w0=None):
+        return self.output_map.forward(simulate(self.plays, u, w0))
+
+
+def _law(forward) -> HysteresisLaw:
+    return forward if isinstance(forward, HysteresisLaw) else HysteresisLaw(forward)
+
+
 #: most plays a compensator takes (the HysteresisCompensator FMU's r0..r15, p0..p15 ports)
 MAX_PLAYS = 16
 
@@ -243,17 +318,19 @@ MAX_PLAYS = 16
 class Compensator:
     """Hysteresis compensation of a bridge voltage in the sensing chain (thesis 7.3.2), one
     sample at a time: the reading ``v / scale_in`` [N] of a gauge whose hysteresis is the fitted
-    (forward, force -> reading) PI model ``forward`` goes through its analytic inverse
-    (:func:`inverse`), and the compensated force leaves as ``scale_out`` times it [V]:
+    law ``forward`` (a :class:`HysteresisLaw`, or a PI model: plays only) goes through the law's
+    inverse - the output map's (:meth:`OutputMap.inverse`), then the plays' analytic inverse
+    (:func:`inverse`) - and the compensated force leaves as ``scale_out`` times it [V]:
 
-        v_out_k = scale_out * PI^-1(v_in / scale_in)_k
+        v_out_k = scale_out * PI^-1(map^-1(v_in / scale_in))_k
 
     ``step(v)`` equals :func:`compensate_voltage` sample by sample (``relaxed``: every play
-    starts at the first reading, as :func:`compensate`)."""
+    starts at the first sample's output of the map's inverse, as :func:`compensate`)."""
 
-    def __init__(self, forward: PrandtlIshlinskii, scale_in: float, scale_out: float,
-                 relaxed: bool = True):
-        self.inverse = inverse(forward)
+    def __init__(self, forward, scale_in: float, scale_out: float, relaxed: bool = True):
+        law = _law(forward)
+        self.output_map = law.output_map
+        self.inverse = inverse(law.plays)
         self.scale_in = _checks.scalar("scale_in", scale_in, positive=True)
         self.scale_out = _checks.scalar("scale_out", scale_out, positive=True)
         self.relaxed = bool(relaxed)
@@ -264,17 +341,31 @@ class Compensator:
 
     def step(self, v: float) -> float:
         u = _checks.scalar("v_in", v) / self.scale_in
+        if not self.output_map.identity:
+            u = float(self.output_map.inverse(u))
         if self._pi is None:
             self._pi = PIStepper(self.inverse, np.full(self.inverse.r.shape, u) if self.relaxed else None)
         return self.scale_out * self._pi.step(u)
 
 
-def compensate_voltage(forward: PrandtlIshlinskii, v, scale_in: float, scale_out: float,
+def compensate_voltage(forward, v, scale_in: float, scale_out: float,
                        relaxed: bool = True) -> np.ndarray:
-    """:class:`Compensator` over a voltage record (vectorised over the plays)."""
+    """:class:`Compensator` over a voltage record (vectorised over the plays); ``forward`` a
+    :class:`HysteresisLaw` or a PI model (plays only)."""
+    law = _law(forward)
     scale_in = _checks.scalar("scale_in", scale_in, positive=True)
     scale_out = _checks.scalar("scale_out", scale_out, positive=True)
-    return scale_out * compensate(inverse(forward), _checks.array("v", v, ndim1=True) / scale_in, relaxed)
+    x = law.output_map.inverse(_checks.array("v", v, ndim1=True) / scale_in)
+    return scale_out * compensate(inverse(law.plays), x, relaxed)
+
+
+#: the HysteresisCompensator FMU's output-map ports (declared after the play ports): name ->
+#: (unit, default, description)
+MAP_PORTS = {"nonlinearity2": ("1", 0.0, "output map after the plays: R = x (1 + n2 s + n3 s^2) + offset, "
+                               "s = x / force_ref (the StrainSensor's nonlinearity2)"),
+             "nonlinearity3": ("1", 0.0, "output map's cubic coefficient n3 (the StrainSensor's nonlinearity3)"),
+             "force_ref": ("N", 12.0, "full-scale force of the output map (s = x / force_ref)"),
+             "offset": ("N", 0.0, "offset of the fitted law's reading (the readout offset over scale_in)")}
 
 
 def to_parameters(forward: PrandtlIshlinskii) -> dict:
@@ -287,6 +378,23 @@ def to_parameters(forward: PrandtlIshlinskii) -> dict:
     for i in range(n):
         out[f"r{i}"], out[f"p{i}"] = float(forward.r[i]), float(forward.p[i])
     return out
+
+
+def law_to_parameters(law) -> dict:
+    """:func:`to_parameters` of the plays and the output map's :data:`MAP_PORTS` of a
+    :class:`HysteresisLaw` (or a PI model: the identity map)."""
+    law = _law(law)
+    m = law.output_map
+    return {**to_parameters(law.plays), "nonlinearity2": float(m.n2), "nonlinearity3": float(m.n3),
+            "force_ref": float(m.x_ref), "offset": float(m.offset)}
+
+
+def law_from_parameters(values: dict) -> HysteresisLaw:
+    """The :class:`HysteresisLaw` of :func:`law_to_parameters`' dictionary (the map's ports
+    missing: the identity, as a compensator file written before the map had ports)."""
+    return HysteresisLaw(from_parameters(values), OutputMap(
+        float(values.get("nonlinearity2", 0.0)), float(values.get("nonlinearity3", 0.0)),
+        float(values.get("force_ref", 12.0)), float(values.get("offset", 0.0))))
 
 
 def from_parameters(values: dict) -> PrandtlIshlinskii:
