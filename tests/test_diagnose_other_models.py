@@ -77,10 +77,9 @@ CASES = {
 }
 
 
-#: known miss since issue 17 (docs/diagnosis.md, Limits): the exponential warm-up on a 20 s sine is
-#: named creep+delay - a creep of the mean load with a 15 s time constant and the record's
-#: sensitivity inside its tolerance is the same curve, and the drift candidate has no exponential form
-_KNOWN_MISS = {"offset_drift": "exponential warm-up named creep+delay (no exponential drift form)"}
+#: known misses (docs/diagnosis.md, Limits); none since the drift candidate has its exponential form
+#: (issue 17 item 4: the warm-up used to be named creep+delay)
+_KNOWN_MISS: dict = {}
 
 
 @pytest.mark.parametrize("cause", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=_KNOWN_MISS[c]))
@@ -95,6 +94,10 @@ def test_other_model_of_the_effect(tmp_path, cause):
     assert j["gain"] > 0.3
     if cause == "delay":
         assert j["parameters"]["delay"] == pytest.approx(5 / fs, rel=0.05)
+        assert j["parameters"]["form"] == "pure"
+    if cause == "offset_drift":          # the warm-up 4e-4 (1 - exp(-t / 15 s)) [V]: its form and constant
+        assert j["parameters"]["form"] == "exponential"
+        assert j["parameters"]["tau"] == pytest.approx(15.0, rel=0.3)
     if cause == "resonance":
         assert j["parameters"]["f_d"] == pytest.approx(9.0 * np.sqrt(1 - 0.04 ** 2), rel=0.05)
 

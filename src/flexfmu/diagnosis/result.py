@@ -54,7 +54,7 @@ class Diagnosis:
         e = self.metrics(self.extended_pred)
         gain = 1.0 - e["rmse"] / b["rmse"] if b["rmse"] > 0 else 0.0
         out = {"cause": self.cause, "confidence": round(float(self.confidence), 4),
-               "parameters": {k: float(v) for k, v in self.parameters.items()},
+               "parameters": {k: v if isinstance(v, str) else float(v) for k, v in self.parameters.items()},
                "baseline": b, "extended": e, "gain": float(gain), "heldout": self.heldout_span(),
                "ranking": self.ranking, "noise_rms": float(self.noise),
                "setup": self.measurement.setup, "measurement": str(self.measurement.csv_path)}

@@ -31,7 +31,10 @@ Recording chain
 ---------------
 ``v_bridge`` is the noiseless bridge output. The recorded ``v_out`` is
 
-    v_out = ADC( gain * (v_bridge(t - delay) + offset + drift (t - t0) + n) )  sampled and held
+    v_out = ADC( gain * (L[v_bridge](t - delay) + offset + D(t) + n) )  sampled and held
+
+    D(t) = drift (t - t0)                                  (drift_tau = 0: linear)
+    D(t) = drift drift_tau (1 - exp(-(t - t0) / drift_tau))  (an exponential, thermal drift)
 
 * ``n``: white Gaussian noise referred to the bridge output, one independent
   draw per sample, rms ``sqrt(10**(noise_db/10))``. The noise level is a
@@ -46,6 +49,13 @@ Recording chain
 * ``offset`` [V], ``drift`` [V/s]: an imbalance of the bridge and its slow
   thermal drift, referred to the bridge output (zero in the baseline; the
   ``offset_drift`` extension of the diagnosis unlocks them).
+* ``drift_tau`` [s]: the drift's time constant (0, the default: linear; the
+  ``offset_drift`` extension's exponential form): ``drift`` is then the initial
+  rate, and the imbalance settles at ``offset + drift drift_tau``.
+* ``lag`` [s]: a first-order lag ``L`` of the bridge output (0: none; the
+  ``delay`` extension's lag-plus-delay form), from rest at the first value:
+  ``l_k = l_{k-1} + (1 - exp(-(t_k - t_{k-1})/lag)) (v_k - l_{k-1})`` (:func:`lagged`),
+  the input held over each step's end value; then the delay.
 * ``delay`` [s]: a transport delay of the acquisition (zero in the
   baseline; the ``delay`` extension): the sample at t shows the bridge
   output at ``t - delay``, linearly interpolated between the bridge values
@@ -100,6 +110,11 @@ class ReadoutParams:
     drift: float = _checks.param(0.0, "V/s", "drift of the imbalance from the first time point")
     delay: float = _checks.param(0.0, "s", "transport delay of the acquisition (0..10 s)", nonneg=True, hi=10.0)
     seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True, lo=0)
+    drift_tau: float = _checks.param(
+        0.0, "s", "time constant of an exponential (thermal) drift: the imbalance moves by drift drift_tau "
+        "(1 - exp(-(t - t0)/drift_tau)); 0 = linear drift", nonneg=True)
+    lag: float = _checks.param(0.0, "s", "time constant of a first-order lag of the acquisition, before the "
+                               "delay (0..10 s); 0 = none", nonneg=True, hi=10.0)
 
     def __post_init__(self):
         _checks.check_params(self)          # the range on each field
@@ -203,14 +218,47 @@ def delayed(t, v, tq):
     return out
 
 
+def lagged(t, v, lag: float):
+    """First-order lag of the series (t, v) with time constant ``lag`` [s], from rest at v[0]:
+    ``l_k = l_{k-1} + (1 - exp(-(t_k - t_{k-1})/lag)) (v_k - l_{k-1})`` (the form
+    :class:`ReadoutStepper` evaluates per step; on a uniform grid by ``scipy.signal.lfilter``,
+    equal to rounding)."""
+    t = np.asarray(t, float)
+    v = np.asarray(v, float)
+    if v.size < 2:
+        return v.copy()
+    dt = np.diff(t)
+    if np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
+        from scipy.signal import lfilter
+        a = math.exp(-float(dt[0]) / lag)
+        rest = lfilter([1.0 - a], [1.0, -a], v[1:], zi=[a * v[0]])[0]
+        return np.concatenate(([v[0]], rest))
+    out = np.empty_like(v)
+    out[0] = v[0]
+    b = 1.0 - np.exp(-dt / lag)
+    for k in range(1, v.size):
+        out[k] = out[k - 1] + b[k - 1] * (v[k] - out[k - 1])
+    return out
+
+
+def drift_term(t, t0: float, readout: ReadoutParams):
+    """The imbalance's change since ``t0`` [V]: linear, or exponential for ``drift_tau`` > 0."""
+    dt = np.asarray(t, float) - t0
+    if readout.drift_tau > 0:
+        return readout.drift * readout.drift_tau * -np.expm1(-dt / readout.drift_tau)
+    return readout.drift * dt
+
+
 def acquired(t, v_bridge, readout: ReadoutParams):
-    """The voltage reaching the amplifier [V]: delay, offset and drift applied (module docstring)."""
+    """The voltage reaching the amplifier [V]: lag, delay, offset and drift applied (module docstring)."""
     t = np.asarray(t, float)
     v = np.asarray(v_bridge, float)
+    if readout.lag > 0:
+        v = lagged(t, v, readout.lag)
     if readout.delay > 0:
         v = delayed(t, v, t - readout.delay)
     if readout.offset != 0.0 or readout.drift != 0.0:
-        v = v + (readout.offset + readout.drift * (t - t[0]))
+        v = v + (readout.offset + drift_term(t, t[0], readout))
     return v
 
 
@@ -266,6 +314,7 @@ class ReadoutStepper:
         self._held = 0.0
         self._hist_t: list[float] = []
         self._hist_v: list[float] = []
+        self._lag: float | None = None
 
     def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
         r = self.readout
@@ -287,15 +336,21 @@ class ReadoutStepper:
         if self._t0 is None:
             self._t0 = t
         v_acq = v_bridge
+        if r.lag > 0:
+            if self._lag is None or t == self._t0:
+                self._lag = v_bridge
+            elif t > self._t_last:
+                self._lag = self._lag + (1.0 - math.exp(-(t - self._t_last) / r.lag)) * (v_bridge - self._lag)
+            v_acq = self._lag
         if r.delay > 0:
             if self._hist_t and t == self._hist_t[-1]:
-                self._hist_v[-1] = v_bridge
+                self._hist_v[-1] = v_acq
             else:
                 self._hist_t.append(t)
-                self._hist_v.append(v_bridge)
+                self._hist_v.append(v_acq)
             v_acq = self._delayed(t - r.delay)
         if r.offset != 0.0 or r.drift != 0.0:
-            v_acq = v_acq + (r.offset + r.drift * (t - self._t0))
+            v_acq = v_acq + (r.offset + float(drift_term(t, self._t0, r)))
         if r.sample_rate is None:
             take = True
         else:

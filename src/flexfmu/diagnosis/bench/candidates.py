@@ -214,6 +214,8 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     GF = chain.design.GF
     fs = 1.0 / h
     d_max = max(2 * h, min(1.0, 0.2 * duration))
+    dur = max(duration, 10 * h)
+    lag_max = max(4 * h, min(1.0, 0.1 * duration))      # a lag [s] longer than this is a creep or a drift
     specs = {
         "gain": _Spec(
             "gain", ("gain",), ([0.2], [5.0]), [[1.0]],
@@ -223,11 +225,24 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             "offset_drift", ("offset", "drift"), ([-1.0, -1.0], [1.0, 1.0]), [[0.0, 0.0]],        # [V], [V/s]
             lambda th: Config(readout={"offset": th[0], "drift": th[1]}),
             lambda th: {"offset": th[0], "drift": th[1]}),
+        "offset_drift:exponential": _Spec(
+            "offset_drift", ("offset", "drift", "log10_tau"),                  # [V], [V/s], log10 [s]
+            ([-1.0, -1.0, math.log10(0.05 * dur)], [1.0, 1.0, math.log10(20.0 * dur)]),
+            [[0.0, 0.0, math.log10(tau)] for tau in np.geomspace(0.1 * dur, 3.0 * dur, 5)],
+            lambda th: Config(readout={"offset": th[0], "drift": th[1], "drift_tau": 10.0 ** th[2]}),
+            lambda th: {"offset": th[0], "drift": th[1], "tau": 10.0 ** th[2],
+                        "settles_by": th[1] * 10.0 ** th[2]}),
         "delay": _Spec(
             "delay", ("delay",), ([0.0], [d_max]),
             [[d] for d in np.unique(np.concatenate(([0.0], np.geomspace(h, d_max, 24))))],
             lambda th: Config(readout={"delay": max(0.0, th[0])}),
             lambda th: {"delay": max(0.0, th[0])}),
+        "delay:lag": _Spec(
+            "delay", ("delay", "log10_lag"), ([0.0, math.log10(h)], [d_max, math.log10(lag_max)]),
+            [[d, math.log10(lag)] for d in np.unique(np.concatenate(([0.0], np.geomspace(h, d_max, 8))))
+             for lag in np.geomspace(2 * h, lag_max, 6)],
+            lambda th: Config(readout={"delay": max(0.0, th[0]), "lag": 10.0 ** th[1]}),
+            lambda th: {"delay": max(0.0, th[0]), "lag": 10.0 ** th[1]}),
         "nonlinearity": _Spec(
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
@@ -267,9 +282,19 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     }
     tol = float(hints.get("sensitivity_tolerance") or 0.0)
     if tol > 0:                        # the record's calibration, a nuisance inside its tolerance
-        for c in CALIBRATED:
-            specs[c] = _calibrated(specs[c], GF, tol)
+        for key, spec in list(specs.items()):
+            if spec.cause in CALIBRATED:
+                specs[key] = _calibrated(spec, GF, tol)
     return specs
+
+
+#: the forms physics gives a cause (spec keys, the simplest first) and their names in ``parameters["form"]``.
+#: A richer form replaces the simpler one only if it beats it by the nested F test on the fitting part
+#: (:func:`choose_form`); each carries its own parameter count.
+FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
+         "delay": ("delay", "delay:lag")}
+FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
+              "delay": "pure", "delay:lag": "lag_delay", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
 #: candidates without a scale of their own: they carry the record's sensitivity as a nuisance
@@ -314,7 +339,39 @@ def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
 
 def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
         stride: int = 1) -> Fit:
-    """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record).
+    """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record): every
+    form of :data:`FORMS` (a cause with one form: that one; a spec key ``"cause:form"``: that form),
+    the form chosen by :func:`choose_form`. Arguments as :func:`fit_form`."""
+    keys = FORMS.get(cause, (cause,))
+    fits = [fit_form(chain, y_record, train, k, to_record, hints, stride) for k in keys]
+    return choose_form(fits, y_record, train, to_record)
+
+
+def choose_form(fits: list, y_record, train, to_record=None) -> Fit:
+    """The simplest form (``fits[0]``) unless a richer one beats the best so far by the nested F
+    test (:func:`flexfmu.diagnosis.selection.nested_f_test`, alpha ``NESTED_ALPHA``) on the fitting
+    part, with each form's own parameter count; the tests are in ``Fit.message`` when a richer
+    form was tried."""
+    from flexfmu.diagnosis.selection import nested_f_test
+    to_record = to_record or (lambda v: v)
+    train = np.asarray(train, bool)
+    y = np.asarray(y_record, float)[train]
+    best = fits[0]
+    notes = []
+    for f in fits[1:]:
+        r = to_record(f.prediction)[train] - y
+        t = nested_f_test(best.train_rmse ** 2, f.train_rmse ** 2, best.n_params, f.n_params, r)
+        notes.append(f"{f.parameters.get('form')} against {best.parameters.get('form')}: F test p = {t['p']:.3g}")
+        if t["passes"] and f.train_rmse < best.train_rmse:
+            best = f
+    if notes:
+        best.message = "; ".join([best.message] * bool(best.message) + notes)
+    return best
+
+
+def fit_form(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
+             stride: int = 1) -> Fit:
+    """Fit the candidate form ``cause`` (a spec key) on the record samples ``train`` (bool mask on the record).
 
     ``to_record`` maps a prediction on the chain's grid to the record's
     samples (identity if the grid is the record's). ``hints``:
@@ -327,9 +384,11 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     """
     to_record = to_record or (lambda v: v)
     coarse = chain.every > 1
-    k = max(int(stride), 1) if cause in STRIDED else 1
     h = float(chain.t[1] - chain.t[0])
-    spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[cause]
+    key = cause
+    spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[key]
+    cause = spec.cause
+    k = max(int(stride), 1) if cause in STRIDED else 1
     y, sel, simulate = _fit_samples(chain, y_record, train, to_record, k)
     lo, hi = np.asarray(spec.bounds[0], float), np.asarray(spec.bounds[1], float)
     scale = max(float(np.std(y)), 1e-12)
@@ -367,7 +426,10 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     pred = chain.voltage(cfg)
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - np.asarray(y_record, float)[train]) ** 2)))
     params = {n: float(v) for n, v in spec.report(th).items()}
-    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th))
+    if key in FORM_NAMES:
+        params["form"] = FORM_NAMES[key]
+    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th),
+               form=key if key != cause else "")
 
 
 def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2,
@@ -535,11 +597,17 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     cfg = config(th)
     pred = chain.voltage(cfg)
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y_full[train]) ** 2)))
+    ka, kb = spec_key(first, second.cause), spec_key(second, first.cause)
     pa, pb = sa.report(th[:na]), sb.report(th[na:])
+    for p, key in ((pa, ka), (pb, kb)):
+        if key in FORM_NAMES and key != "output_map":
+            p["form"] = FORM_NAMES[key]
     params = {}
     for cause, p, other in ((first.cause, pa, pb), (second.cause, pb, pa)):
         for k, v in p.items():
-            params[f"{cause}.{k}" if k in other else k] = float(v)
+            params[f"{cause}.{k}" if k in other else k] = v if isinstance(v, str) else float(v)
+    if "output_map" in (ka, kb):                 # plays with a nonlinear output map: one saturating loop
+        params["form"] = FORM_NAMES["output_map+hysteresis"]
     return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
                theta=tuple(float(v) for v in th), parts=(first.cause, second.cause),
                part_keys=(spec_key(first, second.cause), spec_key(second, first.cause)))

@@ -245,7 +245,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, y_h - sp[held])
                  for c in ("hysteresis", "nonlinearity") if c not in not_physical}
         sat_info = {"mse": mse_sat, "not_physical": why, "f_tests": tests,
-                    "parameters": {k: float(v) for k, v in sat.parameters.items()}}
+                    "parameters": {k: v if isinstance(v, str) else float(v) for k, v in sat.parameters.items()}}
         if not why and all(t["passes"] for t in tests.values()) and mse_sat < mses["hysteresis"]:
             sat.cause, sat.parts = "hysteresis", ()
             pair_fits["hysteresis"] = fits["hysteresis"]       # the pairs start from the straight loop
