@@ -9,9 +9,10 @@ gives only excitation and gain).
 
 Effects (``EFFECTS``; each takes ``(t, x, xs, rng)`` and returns the changed ratio):
 
-* ``bouc_wen`` (with or without saturation): ``x' = mid + xs/2 ((1 - a) u + a z)`` on the centred,
-  normalised ratio ``u``, ``dz = du - beta |du| z - gamma du |z|`` (A = 1, n = 1), integrated on
-  a 10x finer grid;
+* ``bouc_wen`` (with or without its ``gamma`` term): Bouc-Wen's law with the load as the restoring
+  force and the output as the displacement, so the loop runs counter-clockwise in force-vs-output
+  (the output lags, as a passive gauge's; ``bouc_wen_clockwise`` is the loop the other way round),
+  integrated on a 10x finer grid;
 * ``backlash``: a play of its own half-width, mixed with the linear path;
 * ``creep1`` / ``creep2``: one or two first-order relaxations toward the input (the output starts
   short of its final value by the creeping fraction after a step);
@@ -67,6 +68,35 @@ def profile(kind, fs, freq=0.2):
 # ------------------------------------------------------------------ the effects' own forms
 
 def bouc_wen(x, xs, a, beta, gamma, sub=10):
+    """A Bouc-Wen loop that runs counter-clockwise in force-vs-output (the output lags the load).
+
+    Bouc-Wen's ``dz = du - beta |du| z - gamma du |z|`` (A = 1, n = 1) is a restoring force ``z``
+    against a displacement ``u``; here the load is the force, so the normalised ratio ``w`` plays
+    ``z`` and the hysteretic output ``q`` the displacement: ``dq = dw / (1 - (beta sgn(dw w) +
+    gamma) |w|)`` (the same law solved for the displacement; ``beta + gamma < 1``). After a
+    reversal ``q`` moves slowly (it lags); moving outwards with ``gamma > 0`` it moves faster
+    (a softening material's strain). ``x' = mid + xs/2 ((1 - a) w + a q)``, integrated on a
+    ``sub``-times finer grid. (:func:`bouc_wen_clockwise` is the loop the other way round.)"""
+    if beta + abs(gamma) >= 1.0:
+        raise ValueError("bouc_wen needs beta + |gamma| < 1 (the displacement stays finite)")
+    mid = 0.5 * (np.max(x) + np.min(x))
+    w = (x - mid) / (0.5 * xs)
+    q = np.empty_like(w)
+    qk = float(w[0])
+    q[0] = qk
+    for k in range(1, w.size):
+        dw = (w[k] - w[k - 1]) / sub
+        for j in range(sub):
+            wj = w[k - 1] + (j + 0.5) * dw
+            qk += dw / (1.0 - (beta * math.copysign(1.0, dw * wj) + gamma) * abs(wj))
+        q[k] = qk
+    return mid + 0.5 * xs * ((1 - a) * w + a * q)
+
+
+def bouc_wen_clockwise(x, xs, a, beta, gamma, sub=10):
+    """Bouc-Wen's ``z`` driven by the normalised ratio as its displacement: the output *leads* the
+    input, a loop that runs clockwise in force-vs-output, which no passive gauge does (kept to test
+    that such a loop is not named hysteresis). ``x' = mid + xs/2 ((1 - a) u + a z)``."""
     mid = 0.5 * (np.max(x) + np.min(x))
     u = (x - mid) / (0.5 * xs)
     z = np.empty_like(u)

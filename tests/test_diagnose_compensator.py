@@ -29,14 +29,15 @@ def _signed_area(x, y):
 
 
 def test_a_clockwise_loop_is_not_physical_hysteresis(tmp_path, fmu_dir):
-    """A loop that runs clockwise (the output leads the input: no passive material does; the
-    Bouc-Wen form of independent_bench runs so too) is not named hysteresis, and no compensator
+    """A loop that runs clockwise (the output leads the input: no passive material does; so does
+    independent_bench's ``bouc_wen_clockwise``, its ``bouc_wen`` the other way) is not named hysteresis, and no compensator
     is written: the fit bounds the play weights to a counter-clockwise loop."""
     t = np.linspace(0, 10, 2001)
     x = 0.5 * (1 - np.cos(2 * np.pi * 0.2 * t))
     assert _signed_area(x[t > 5], FORMS["backlash"](t, x, 1.0)[t > 5]) > 0
     assert _signed_area(x[t > 5], FORMS["clockwise"](t, x, 1.0)[t > 5]) < 0
-    assert _signed_area(x[t > 5], ib.bouc_wen(x, 1.0, 0.25, 0.4, -0.4)[t > 5]) < 0
+    assert _signed_area(x[t > 5], ib.bouc_wen_clockwise(x, 1.0, 0.25, 0.4, -0.4)[t > 5]) < 0
+    assert _signed_area(x[t > 5], ib.bouc_wen(x, 1.0, 0.25, 0.4, -0.4)[t > 5]) > 0
     csv, _ = ib.make_record(tmp_path, "cw", ["hysteresis"], seed=1, prof="sine", fs=200.0,
                             effects=[(FORMS["clockwise"], {})])
     d, result = run_diagnosis(measurement.read(csv), tmp_path / "diag", fmu_dir=fmu_dir, plots=False)
@@ -74,7 +75,8 @@ def test_diagnose_writes_a_compensator_that_shrinks_a_held_out_loop(tmp_path, fm
     m2 = measurement.read(csv2)
     F, v = m2.u, m2.y
     got = _fmu_compensate(runner, values, v)
-    ref = hysteresis.compensate_voltage(hysteresis.from_parameters(values), v, values["scale_in"], values["scale_out"])
+    ref = hysteresis.compensate_voltage(hysteresis.law_from_parameters(values), v, values["scale_in"],
+                                        values["scale_out"])
     assert got == pytest.approx(ref, rel=1e-12, abs=1e-15)
     lin, comp = v / values["scale_in"], got / values["scale_out"]
     w_lin, w_comp = characterise.loop_width(F, lin), characterise.loop_width(F, comp)

@@ -39,15 +39,17 @@ def test_creep_on_a_stair_is_creep(tmp_path, form, seed):
 
 @pytest.mark.parametrize("args, prof", [((0.3, 0.6, 0.2), "sine"), ((0.25, 0.4, -0.4), "sweep")])
 def test_independent_bench_bouc_wen_runs_clockwise_and_is_not_hysteresis(tmp_path, args, prof):
-    """independent_bench's Bouc-Wen loops run clockwise (the output leads the input; the shoelace
-    area of the loop is negative), which no passive material does: they are not named hysteresis
-    (issue 17: a fit is a finding only if it is physical; before, negative play weights fitted them)."""
+    """A Bouc-Wen loop turned to run clockwise (``ib.bouc_wen_clockwise``: the output leads the
+    input; the shoelace area of the loop is negative), which no passive material does, is not named
+    hysteresis (issue 17: a fit is a finding only if it is physical; before, negative play weights
+    fitted it). ``ib.bouc_wen`` itself runs counter-clockwise."""
     t = np.linspace(0, 10, 2001)
     x = 0.5 * (1 - np.cos(2 * np.pi * 0.2 * t))
-    y = ib.bouc_wen(x, 1.0, *args)
+    y = ib.bouc_wen_clockwise(x, 1.0, *args)
     sel = t > 5
-    assert 0.5 * float(np.sum(x[sel][:-1] * y[sel][1:] - x[sel][1:] * y[sel][:-1])) < 0
-    fx = (lambda t, x, xs: ib.bouc_wen(x, xs, *args), {})
+    area = lambda y: 0.5 * float(np.sum(x[sel][:-1] * y[sel][1:] - x[sel][1:] * y[sel][:-1]))   # noqa: E731
+    assert area(y) < 0 < area(ib.bouc_wen(x, 1.0, *args))
+    fx = (lambda t, x, xs: ib.bouc_wen_clockwise(x, xs, *args), {})
     _, j, _ = _diag(tmp_path, "bw", ["hysteresis"], seed=21, prof=prof, effects=[fx])
     assert "hysteresis" not in j["cause"].split("+"), j["cause"]
 
