@@ -44,7 +44,7 @@ from flexfmu.flight.rotors import (
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.flight_slaves import RotorsSlave
-from flexfmu.sensing import hysteresis
+from flexfmu.sensing import hysteresis, strain_sensor
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.rig import (
@@ -129,11 +129,20 @@ class StrainSensorSlave(StepperSlave):
         self.port("dr_top", "output", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "output", "1", "relative resistance change of the bottom gauge")
         self.port("strain", "output", "1", "strain the gauges respond to")
+        if "creep" in self.variant:          # more Prony terms: after the old ports (no value reference moves)
+            for name, unit, start, text in strain_sensor.extra_creep_ports():
+                self.port(name, "parameter", unit, text, start)
         self.model = None
 
     def sensor_params(self) -> StrainSensorParams:
         names = codec.DESIGN_PORTS + codec.strain_sensor_ports(self.variant)
-        return codec.strain_sensor_params(self.variant, {n: getattr(self, n) for n in names})
+        p = codec.strain_sensor_params(self.variant, {n: getattr(self, n) for n in names})
+        if "creep" in self.variant:
+            extra = {n: getattr(self, n) for n, *_ in strain_sensor.extra_creep_ports()}
+            amps, taus = strain_sensor.creep_terms({"creep_amplitude": p.creep_amplitudes[0],
+                                                    "creep_tau": p.creep_taus[0], **extra})
+            p = p.replace(creep_amplitudes=amps, creep_taus=taus)
+        return p
 
     def make_model(self):
         return SensorModel(self.sensor_params())

@@ -57,6 +57,32 @@ from flexfmu.sensing import beam, creep, hysteresis
 from flexfmu.sensing.gauge import gauge_resistance_change
 
 VARIANTS = ("linear", "hysteresis", "creep", "hysteresis_creep")
+#: Prony terms a creep FMU takes beyond its first (ports ``creep_amplitude2..``, ``creep_tau2..``,
+#: declared after the old ports): two time constants, or a power law (Findley) as a spectrum of terms
+EXTRA_CREEP_TERMS = 7
+
+
+def extra_creep_ports() -> list:
+    """[(name, unit, default, description)] of the creep FMUs' terms 2 .. EXTRA_CREEP_TERMS + 1."""
+    out = []
+    for i in range(2, EXTRA_CREEP_TERMS + 2):
+        out.append((f"creep_amplitude{i}", "1", 0.0, f"Prony amplitude c_{i} (0 = no term {i})"))
+        out.append((f"creep_tau{i}", "s", 1.0, f"Prony time constant tau_{i}"))
+    return out
+
+
+def creep_terms(values: dict) -> tuple[tuple, tuple]:
+    """(amplitudes, taus) of the Prony terms in ``values`` (port names -> floats): the first term
+    ``creep_amplitude``/``creep_tau`` (kept even at 0), then each ``creep_amplitude<i>`` that is
+    not 0 with its ``creep_tau<i>``. The keys are removed from ``values``."""
+    amps = [float(values.pop("creep_amplitude", 0.03))]
+    taus = [float(values.pop("creep_tau", 2.0))]
+    for i in range(2, EXTRA_CREEP_TERMS + 2):
+        a, tau = values.pop(f"creep_amplitude{i}", 0.0), values.pop(f"creep_tau{i}", 1.0)
+        if a != 0.0:
+            amps.append(float(a))
+            taus.append(float(tau))
+    return tuple(amps), tuple(taus)
 
 
 @dataclass(frozen=True)

@@ -146,10 +146,8 @@ class BenchChain:
         if "GF" in s:
             design = design.replace(GF=s.pop("GF"))
         kw = dict(variant=cfg.sensor_variant, design=design)
-        if "creep_amplitude" in s:
-            kw["creep_amplitudes"] = (s.pop("creep_amplitude"),)
-        if "creep_tau" in s:
-            kw["creep_taus"] = (s.pop("creep_tau"),)
+        if any(k.startswith("creep_") for k in s):
+            kw["creep_amplitudes"], kw["creep_taus"] = strain_sensor.creep_terms(s)
         if "hysteresis_thresholds" in s:
             kw["hysteresis_thresholds"] = int(round(s.pop("hysteresis_thresholds")))
         kw.update(s)
@@ -216,6 +214,8 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     d_max = max(2 * h, min(1.0, 0.2 * duration))
     dur = max(duration, 10 * h)
     lag_max = max(4 * h, min(1.0, 0.1 * duration))      # a lag [s] longer than this is a creep or a drift
+    taus5 = list(np.geomspace(max(3 * h, 0.02), max(4 * h, duration), 5))
+    findley_taus = np.geomspace(max(3 * h, 0.02), max(4 * h, 2.0 * duration), FINDLEY_TERMS)
     specs = {
         "gain": _Spec(
             "gain", ("gain",), ([0.2], [5.0]), [[1.0]],
@@ -270,6 +270,21 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: Config(sensor_variant="creep",
                               sensor={"creep_amplitude": th[0], "creep_tau": 10.0 ** th[1]}),
             lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1]}),
+        "creep:two": _Spec(
+            "creep", ("amplitude", "log10_tau", "amplitude2", "log10_tau2"),
+            ([-0.5, math.log10(2 * h), -0.5, math.log10(2 * h)],
+             [0.9, math.log10(max(4 * h, 2.0 * duration)), 0.9, math.log10(max(4 * h, 2.0 * duration))]),
+            [[0.02, math.log10(t1), 0.02, math.log10(t2)]
+             for i, t1 in enumerate(taus5) for t2 in taus5[i + 1:]],
+            lambda th: Config(sensor_variant="creep",
+                              sensor={"creep_amplitude": th[0], "creep_tau": 10.0 ** th[1],
+                                      "creep_amplitude2": th[2], "creep_tau2": 10.0 ** th[3]}),
+            lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1], "amplitude2": th[2], "tau2": 10.0 ** th[3]}),
+        "creep:findley": _Spec(
+            "creep", ("amplitude", "exponent"), ([-0.5, 0.05], [0.9, 0.95]),
+            [[a, n] for a in (0.03, 0.1) for n in (0.15, 0.3, 0.5)],
+            lambda th: Config(sensor_variant="creep", sensor=findley_terms(th[0], th[1], findley_taus)),
+            lambda th: {"amplitude": th[0], "exponent": th[1]}),
         "resonance": _Spec(
             "resonance", ("f_d", "log_decrement"), ([0.3, 0.003], [fs / 2.5, 3.0]),
             [[f, d] for f in np.unique(np.concatenate((np.geomspace(0.5, min(200.0, fs / 3.0), 32),
@@ -288,13 +303,35 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     return specs
 
 
+#: Prony terms of the power-law (Findley) creep form, log-spaced from 3 steps to twice the record
+FINDLEY_TERMS = 1 + strain_sensor.EXTRA_CREEP_TERMS
+
+
+def findley_terms(amplitude: float, exponent: float, taus) -> dict:
+    """The creep FMU's Prony ports of Findley's power law: a creep compliance rising as t^n.
+
+    ``int_0^inf (1 - exp(-t/tau)) tau^n dtau/tau = t^n Gamma(1 - n) / n`` (0 < n < 1), so terms on a
+    log grid of ``tau`` with amplitudes proportional to ``tau^n`` (``amplitude`` their sum, the
+    creeping share over the grid's span) creep as ``t^n`` between the grid's first and last tau."""
+    taus = np.asarray(taus, float)
+    w = taus ** float(exponent)
+    c = float(amplitude) * w / float(np.sum(w))
+    out = {"creep_amplitude": float(c[0]), "creep_tau": float(taus[0])}
+    for i in range(1, taus.size):
+        out[f"creep_amplitude{i + 1}"] = float(c[i])
+        out[f"creep_tau{i + 1}"] = float(taus[i])
+    return out
+
+
 #: the forms physics gives a cause (spec keys, the simplest first) and their names in ``parameters["form"]``.
 #: A richer form replaces the simpler one only if it beats it by the nested F test on the fitting part
 #: (:func:`choose_form`); each carries its own parameter count.
 FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
-         "delay": ("delay", "delay:lag")}
+         "delay": ("delay", "delay:lag"),
+         "creep": ("creep", "creep:findley", "creep:two")}
 FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
-              "delay": "pure", "delay:lag": "lag_delay", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
+              "delay": "pure", "delay:lag": "lag_delay",
+              "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
 #: candidates without a scale of their own: they carry the record's sensitivity as a nuisance
@@ -344,14 +381,16 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     the form chosen by :func:`choose_form`. Arguments as :func:`fit_form`."""
     keys = FORMS.get(cause, (cause,))
     fits = [fit_form(chain, y_record, train, k, to_record, hints, stride) for k in keys]
-    return choose_form(fits, y_record, train, to_record)
+    return choose_form(fits, y_record, train, to_record, chain, hints)
 
 
-def choose_form(fits: list, y_record, train, to_record=None) -> Fit:
+def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=None) -> Fit:
     """The simplest form (``fits[0]``) unless a richer one beats the best so far by the nested F
     test (:func:`flexfmu.diagnosis.selection.nested_f_test`, alpha ``NESTED_ALPHA``) on the fitting
-    part, with each form's own parameter count; the tests are in ``Fit.message`` when a richer
-    form was tried."""
+    part, with each form's own parameter count (a form of equal count, e.g. power-law creep
+    against one time constant: the same test with one degree of freedom); a richer form with a
+    parameter on a bound of its search (:func:`at_bounds`, given ``chain``) is not taken. The tests
+    are in ``Fit.message`` when a richer form was tried."""
     from flexfmu.diagnosis.selection import nested_f_test
     to_record = to_record or (lambda v: v)
     train = np.asarray(train, bool)
@@ -361,8 +400,10 @@ def choose_form(fits: list, y_record, train, to_record=None) -> Fit:
     for f in fits[1:]:
         r = to_record(f.prediction)[train] - y
         t = nested_f_test(best.train_rmse ** 2, f.train_rmse ** 2, best.n_params, f.n_params, r)
-        notes.append(f"{f.parameters.get('form')} against {best.parameters.get('form')}: F test p = {t['p']:.3g}")
-        if t["passes"] and f.train_rmse < best.train_rmse:
+        walls = at_bounds(chain, f, hints) if chain is not None else []
+        notes.append(f"{f.parameters.get('form')} against {best.parameters.get('form')}: F test p = {t['p']:.3g}"
+                     + (f", at a bound: {', '.join(walls)}" if walls else ""))
+        if t["passes"] and f.train_rmse < best.train_rmse and not walls:
             best = f
     if notes:
         best.message = "; ".join([best.message] * bool(best.message) + notes)
