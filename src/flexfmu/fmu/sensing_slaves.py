@@ -160,14 +160,18 @@ class ReadoutSlave(StepperSlave):
 
     inputs = ("dr_top", "dr_bottom")
     outputs = ("v_out", "v_bridge")
+    #: parameter ports added after the snapshot of tests/data: declared after the others
+    LATER = ("drift_tau", "lag")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        codec.declare(self, ReadoutParams())
+        names = tuple(codec.parameters(ReadoutParams))
+        codec.declare(self, ReadoutParams(), [n for n in names if n not in self.LATER])
         self.port("dr_top", "input", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "input", "1", "relative resistance change of the bottom gauge")
         self.port("v_out", "output", "V", "recorded voltage (gain, noise, sample-and-hold, ADC)")
         self.port("v_bridge", "output", "V", "noiseless bridge output")
+        codec.declare(self, ReadoutParams(), list(self.LATER))     # added since: no value reference moves
         self.model = None
 
     def readout_params(self) -> ReadoutParams:
