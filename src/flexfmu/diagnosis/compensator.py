@@ -30,10 +30,18 @@ is the loop's unknown start, which the compensator's relaxed start takes up).
   (:func:`flexfmu.sensing.hysteresis.fit`, ``FALLBACK_PLAYS`` plays) on the record's fitting part
   (the samples the diagnosis fitted on), force -> voltage / ``scale_in`` (``source = "pi_fit"``).
 
-``scale_out = scale_in``: the compensated voltage reads as the bench's linear calibration; set it
-to the observer's ``sensitivity`` in a flight system. A saturating-centre-line ``hysteresis`` (the
-plays with the output map ``nonlinearity2/3``) is compensated for its plays only: the FMU has no
-port for the output map (the whole law's inverse is not done yet).
+``scale_out`` is the bench's linear calibration (:func:`calibration_scale`: the chain's zero-load
+slope with the baseline's gauge factor): the compensated voltage reads as the bench's calibration,
+and an uncompensated reading read with the same scale is what the compensation is measured
+against; set it to the observer's ``sensitivity`` in a flight system.
+
+The whole law is inverted: a saturating-centre-line ``hysteresis`` (the plays with the output map
+``nonlinearity2/3`` after them) carries the map (``nonlinearity2``, ``nonlinearity3``,
+``force_ref``) and the loop's ``offset`` (the fitted readout offset over ``scale_in``, in N) in the
+file, and the compensator takes the reading through the map's inverse
+(:meth:`flexfmu.sensing.hysteresis.OutputMap.inverse`) before the plays' inverse
+(:class:`flexfmu.sensing.hysteresis.HysteresisLaw`). A straight one has the identity map (and its
+offset).
 """
 from __future__ import annotations
 
@@ -43,8 +51,8 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu._toml import inline_table
-from flexfmu.errors import FlexError
 from flexfmu.diagnosis.bench.candidates import Config
+from flexfmu.errors import FlexError
 from flexfmu.sensing import beam, hysteresis, strain_sensor
 
 PARAMETERS_FILE = "compensator_parameters.json"

@@ -374,6 +374,16 @@ def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
     return y, sel, simulate
 
 
+def specs(chain: BenchChain, hints: dict | None = None) -> dict:
+    """Every candidate form's search (spec key -> bounds, grid, configuration) for ``chain``'s grid."""
+    return _specs(chain, float(chain.t[1] - chain.t[0]), float(chain.t[-1] - chain.t[0]), hints or {})
+
+
+def fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
+    """Public form of :func:`_fit_samples` (the samples a fit uses and the simulation of them)."""
+    return _fit_samples(chain, y_record, train, to_record, stride)
+
+
 def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
         stride: int = 1) -> Fit:
     """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record): every

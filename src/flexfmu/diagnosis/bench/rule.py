@@ -84,10 +84,10 @@ from flexfmu.diagnosis.selection import (
     calibration_note,
     confidence,
     excess_gain,
+    kfold_test,
     nested_f_test,
     ranking,
     select,
-    kfold_test,
     significance_threshold,
     time_blocks,
     within_calibration,
@@ -774,18 +774,17 @@ def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hint
     """The candidate made of ``parts`` (one cause, or two as a pair's merged configuration)
     refitted on the record samples ``train``, warm-started from ``theta`` (its fit on the fitting
     part) -> its prediction on the record. The fold's fit uses every ``stride``-th sample of
-    ``train`` (``candidates._fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
+    ``train`` (``candidates.fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
     evaluations per parameter; the prediction covers every sample."""
     from scipy.optimize import least_squares
     to_record = to_record or (lambda v: v)
-    h = float(chain.t[1] - chain.t[0])
     dur = float(chain.t[-1] - chain.t[0])
-    specs = candidates._specs(chain, h, dur, hints or {})
+    specs = candidates.specs(chain, hints)
     ss = [specs[p] for p in parts]
     sizes = [len(s.names) for s in ss]
     lo = np.concatenate([np.asarray(s.bounds[0], float) for s in ss])
     hi = np.concatenate([np.asarray(s.bounds[1], float) for s in ss])
-    y, _, simulate = candidates._fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
+    y, _, simulate = candidates.fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
     scale = max(float(np.std(y)), 1e-12)
 
     def config(th):
