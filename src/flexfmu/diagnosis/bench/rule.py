@@ -64,8 +64,10 @@ inside ``SENSITIVITY_TOLERANCE`` (the baseline uses it, the candidates without a
 bounded to the tolerance); a fit that is not physical (:func:`unphysical`: a bound, a clockwise
 or sub-noise loop, a resonance the record cannot show, a delay under a tenth of a sample) is not
 significant; a larger candidate beats one it contains only by the nested F test
-(:func:`parsimony`); a single cause must hold on the other fold (refitted on the last 70 %,
-scored on the first 30 %) and a pair's second on both folds pooled; ``folds`` reports both.
+(:func:`parsimony`); the chosen single cause and a pair's second must hold on the blocked 5-fold
+in time (:func:`flexfmu.diagnosis.selection.kfold_test` on the pooled held-out error, each block's
+fit warm-started from the full fit by :func:`refit`); ``kfold`` reports the blocks, ``folds`` the
+tail and the head.
 """
 from __future__ import annotations
 
@@ -316,13 +318,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         if cause == "none":
             break
         kt = kfold_test(m.y, blocks, base_rec, cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta), 0,
-                        n_params[cause], sigma2)
+                        n_params[cause], sigma2, use_f_test=False)
         head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
         if kt["passes"]:
             break
         not_physical[cause] = (f"not significant on the pooled held-out error of the {kt['k']}-fold: "
                                f"improves it by {(kt['pooled_mse_smaller'] - kt['pooled_mse_larger']) / sigma2:.2g} "
-                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), F test p = {kt['f_test']['p']:.2g}, "
+                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), "
                                f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks")
         rest = {c: v for c, v in sig.items() if c not in not_physical and c not in banned}
         cause = select(mse0, rest, n_params, sigma2, n_h, nested)[0] if rest else "none"
@@ -348,8 +350,11 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             if accepted:                     # the runner-up only when the first found no second
                 break
             rows = []
+            # a second whose single fit ran into a bound of its search (fitted alone on data that
+            # carry the first effect too) is still tried: the pair's joint fit is judged instead
             seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2
-                       and c not in not_physical and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
+                       and (c not in not_physical or not_physical[c].startswith(BOUND_REASON))
+                       and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
             for c2 in seconds[:PAIR_SECONDS]:
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
@@ -480,6 +485,9 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                      extras=extras, readout=acq)
 
 
+#: why a fit with a parameter on a bound of its search is not a finding (:func:`unphysical`)
+BOUND_REASON = "parameter at a bound of its search"
+
 #: a loop whose largest departure from its own branch-gain line is below this many noise rms is
 #: narrower than the noise
 LOOP_NOISE = 2.0
@@ -508,7 +516,7 @@ def unphysical(chain: BenchChain, fit_, pred_rec, grid, sigma: float, hints: dic
     """
     walls = candidates.at_bounds(chain, fit_, hints)
     if walls:
-        return f"parameter at a bound of its search: {', '.join(walls)}"
+        return f"{BOUND_REASON}: {', '.join(walls)}"
     if "hysteresis" not in (fit_.parts or (fit_.cause,)):
         return None
     s = fit_.config.sensor
