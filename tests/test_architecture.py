@@ -144,8 +144,6 @@ def test_layout_doc_names_only_modules_that_exist():
 #: private names (``_x``) still imported across modules: (importing module, "module.name") -> owner.
 #: The lead empties this list at merge; a new private import across modules fails the test.
 PRIVATE_IMPORTS_ALLOWED = {
-    ("flexfmu.diagnosis.bench.rule", "flexfmu.diagnosis.bench.candidates._specs"): "h-sel",
-    ("flexfmu.diagnosis.bench.rule", "flexfmu.diagnosis.bench.candidates._fit_samples"): "h-sel",
     ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._dot"): "h-diagbench",
     ("flexfmu.diagnosis.fits", "flexfmu.diagnosis._numeric._mv"): "h-diagbench",
     ("flexfmu.diagnosis.residuals", "flexfmu.diagnosis._numeric._clean"): "h-diagbench",
