@@ -30,7 +30,7 @@ from collections.abc import Mapping
 
 from flexfmu import _checks
 from flexfmu.errors import FlexError
-from flexfmu.sensing import beam
+from flexfmu.sensing import beam, strain_sensor
 from flexfmu.sensing.strain_sensor import StrainSensorParams
 
 #: FMU port -> dataclass field holding a one-term tuple (the port sets the one term)
@@ -161,12 +161,16 @@ def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesig
 
     ``values`` holds any of the FMU's ports: the design's ``Ls .. GF`` (they replace the
     fields of ``design``, default the thesis' design 2), ``strain_model`` (index, or its
-    name), ``creep_amplitude``/``creep_tau`` (the one Prony term), and the other
+    name), ``creep_amplitude``/``creep_tau`` (the first Prony term; ``creep_amplitude<i>``/
+    ``creep_tau<i>``, the creep FMUs' later ports, add the terms that are not 0), and the other
     StrainSensorParams fields; the ones not given keep their defaults."""
     v = dict(values)
     geo = {k: v.pop(k) for k in DESIGN_PORTS if k in v}
     d = beam.PRESETS["design2"] if design is None else design
-    return decode(StrainSensorParams, v, variant=variant, design=d.replace(**geo) if geo else d)
+    fixed = {}
+    if any(n in v for n, *_ in strain_sensor.extra_creep_ports()):    # the creep FMUs' terms 2..
+        fixed["creep_amplitudes"], fixed["creep_taus"] = strain_sensor.creep_terms(v)
+    return decode(StrainSensorParams, v, variant=variant, design=d.replace(**geo) if geo else d, **fixed)
 
 
 # ------------------------------------------------------------------ the docs

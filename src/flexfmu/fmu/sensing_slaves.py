@@ -41,7 +41,7 @@ from flexfmu.flight.rotors import (
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave, values_getter
 from flexfmu.fmu.flight_slaves import RotorsSlave
-from flexfmu.sensing import hysteresis
+from flexfmu.sensing import hysteresis, strain_sensor
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
 from flexfmu.sensing.imu import ImuParams, ImuStepper
 from flexfmu.sensing.playback import PlaybackParams
@@ -131,10 +131,15 @@ class StrainSensorSlave(StepperSlave):
         self.port("dr_top", "output", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "output", "1", "relative resistance change of the bottom gauge")
         self.port("strain", "output", "1", "strain the gauges respond to")
+        if "creep" in self.variant:          # more Prony terms: after the old ports (no value reference moves)
+            for name, unit, start, text in strain_sensor.extra_creep_ports():
+                self.port(name, "parameter", unit, text, start)
         self.model = None
 
     def sensor_params(self) -> StrainSensorParams:
         names = codec.DESIGN_PORTS + codec.strain_sensor_ports(self.variant)
+        if "creep" in self.variant:
+            names += tuple(n for n, *_ in strain_sensor.extra_creep_ports())
         return codec.strain_sensor_params(self.variant, {n: getattr(self, n) for n in names})
 
     def make_model(self):
@@ -153,14 +158,18 @@ class ReadoutSlave(StepperSlave):
 
     inputs = ("dr_top", "dr_bottom")
     outputs = ("v_out", "v_bridge")
+    #: parameter ports added after the snapshot of tests/data: declared after the others
+    LATER = ("drift_tau", "lag")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        codec.declare(self, ReadoutParams())
+        names = tuple(codec.parameters(ReadoutParams))
+        codec.declare(self, ReadoutParams(), [n for n in names if n not in self.LATER])
         self.port("dr_top", "input", "1", "relative resistance change of the top gauge")
         self.port("dr_bottom", "input", "1", "relative resistance change of the bottom gauge")
         self.port("v_out", "output", "V", "recorded voltage (gain, noise, sample-and-hold, ADC)")
         self.port("v_bridge", "output", "V", "noiseless bridge output")
+        codec.declare(self, ReadoutParams(), list(self.LATER))     # added since: no value reference moves
         self.model = None
 
     def readout_params(self) -> ReadoutParams:
@@ -180,7 +189,9 @@ class HysteresisCompensatorSlave(StepperSlave):
     Prandtl-Ishlinskii inverse of a gauge's fitted hysteresis applied to the recorded voltage,
     between a Readout and the ThrustObserver (thesis 7.3.2). Parameters: the fitted forward
     model (force -> reading [N], ``n_plays`` plays ``r<i>``, ``p<i>``, as
-    ``flexfmu.sensing.hysteresis.to_parameters`` writes them) and the two scales. Memory
+    ``flexfmu.sensing.hysteresis.to_parameters`` writes them), the output map after the plays
+    (``nonlinearity2``, ``nonlinearity3``, ``force_ref``, ``offset``: a saturating centre line;
+    defaults the identity) and the two scales. Memory
     operator on the samples: each call takes the input at the step end (the initial call the
     first sample); the default (one play of weight 1) passes the voltage through."""
 
@@ -192,10 +203,12 @@ class HysteresisCompensatorSlave(StepperSlave):
         codec.declare(self, hysteresis.CompensatorParams())
         self.port("v_in", "input", "V", "recorded bridge voltage (readout.v_out)")
         self.port("v_out", "output", "V", "hysteresis-compensated voltage")
+        codec.declare(self, hysteresis.OutputMapParams())      # the output map: after the old ports
         self.model = None
 
     def make_model(self):
-        return hysteresis.compensator(codec.read(self, hysteresis.CompensatorParams))
+        return hysteresis.compensator(codec.read(self, hysteresis.CompensatorParams),
+                                      codec.read(self, hysteresis.OutputMapParams))
 
     def advance(self, t, dt):
         return (self.model.step(self.v_in),)

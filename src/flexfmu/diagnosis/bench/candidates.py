@@ -67,6 +67,10 @@ NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
 #: causes diagnosed alone: the rig's mode is identified from the ringing after sharp steps; as a
 #: second effect it only took up the modal mismatch of records made without the rig's arm
 _ALONE = {"resonance"}
+#: |n2|, |n3| of the output map of a saturating loop (``nonlinearity`` paired with ``hysteresis``):
+#: a centre line that saturates towards both ends of the span is a cubic about mid-span, whose
+#: coefficients about zero strain are n2 = -3 m n3 at mid-span m ~ 0.5 (the nonlinearity alone: 0.5)
+MAP_BOUND = 5.0
 PAIR_GRID = 24   # at most this many grid points of the second candidate, with the first held
 #: pairs that are one model twice (a gain inside a gain): not tried as pairs
 _NO_PAIR = {frozenset(("gain", "nonlinearity")), frozenset(("gain", "hysteresis"))}
@@ -186,6 +190,8 @@ class Fit:
     train_rmse: float = math.nan
     theta: tuple = ()           # the fitted parameter vector (the start of a pair's fit)
     parts: tuple = ()           # a pair: the two causes, larger contribution first
+    form: str = ""              # the spec key of the form fitted (e.g. "offset_drift:exponential"); "" = cause
+    part_keys: tuple = ()       # a pair: the spec keys of its two parts
     ok: bool = True
     message: str = ""
 
@@ -204,6 +210,10 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     GF = chain.design.GF
     fs = 1.0 / h
     d_max = max(2 * h, min(1.0, 0.2 * duration))
+    dur = max(duration, 10 * h)
+    lag_max = max(4 * h, min(1.0, 0.1 * duration))      # a lag [s] longer than this is a creep or a drift
+    taus5 = list(np.geomspace(max(3 * h, 0.02), max(4 * h, duration), 5))
+    findley_taus = np.geomspace(max(3 * h, 0.02), max(4 * h, 2.0 * duration), FINDLEY_TERMS)
     specs = {
         "gain": _Spec(
             "gain", ("gain",), ([0.2], [5.0]), [[1.0]],
@@ -213,13 +223,31 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             "offset_drift", ("offset", "drift"), ([-1.0, -1.0], [1.0, 1.0]), [[0.0, 0.0]],        # [V], [V/s]
             lambda th: Config(readout={"offset": th[0], "drift": th[1]}),
             lambda th: {"offset": th[0], "drift": th[1]}),
+        "offset_drift:exponential": _Spec(
+            "offset_drift", ("offset", "drift", "log10_tau"),                  # [V], [V/s], log10 [s]
+            ([-1.0, -1.0, math.log10(0.05 * dur)], [1.0, 1.0, math.log10(20.0 * dur)]),
+            [[0.0, 0.0, math.log10(tau)] for tau in np.geomspace(0.1 * dur, 3.0 * dur, 5)],
+            lambda th: Config(readout={"offset": th[0], "drift": th[1], "drift_tau": 10.0 ** th[2]}),
+            lambda th: {"offset": th[0], "drift": th[1], "tau": 10.0 ** th[2],
+                        "settles_by": th[1] * 10.0 ** th[2]}),
         "delay": _Spec(
             "delay", ("delay",), ([0.0], [d_max]),
             [[d] for d in np.unique(np.concatenate(([0.0], np.geomspace(h, d_max, 24))))],
             lambda th: Config(readout={"delay": max(0.0, th[0])}),
             lambda th: {"delay": max(0.0, th[0])}),
+        "delay:lag": _Spec(
+            "delay", ("delay", "log10_lag"), ([0.0, math.log10(h)], [d_max, math.log10(lag_max)]),
+            [[d, math.log10(lag)] for d in np.unique(np.concatenate(([0.0], np.geomspace(h, d_max, 8))))
+             for lag in np.geomspace(2 * h, lag_max, 6)],
+            lambda th: Config(readout={"delay": max(0.0, th[0]), "lag": 10.0 ** th[1]}),
+            lambda th: {"delay": max(0.0, th[0]), "lag": 10.0 ** th[1]}),
         "nonlinearity": _Spec(
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
+            lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
+            lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
+        "output_map": _Spec(
+            "nonlinearity", ("gain", "n2", "n3"), ([0.2, -MAP_BOUND, -MAP_BOUND], [5.0, MAP_BOUND, MAP_BOUND]),
+            [[1.0, 0.0, 0.0]],
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
         "hysteresis": _Spec(
@@ -240,6 +268,21 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             lambda th: Config(sensor_variant="creep",
                               sensor={"creep_amplitude": th[0], "creep_tau": 10.0 ** th[1]}),
             lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1]}),
+        "creep:two": _Spec(
+            "creep", ("amplitude", "log10_tau", "amplitude2", "log10_tau2"),
+            ([-0.5, math.log10(2 * h), -0.5, math.log10(2 * h)],
+             [0.9, math.log10(max(4 * h, 2.0 * duration)), 0.9, math.log10(max(4 * h, 2.0 * duration))]),
+            [[0.02, math.log10(t1), 0.02, math.log10(t2)]
+             for i, t1 in enumerate(taus5) for t2 in taus5[i + 1:]],
+            lambda th: Config(sensor_variant="creep",
+                              sensor={"creep_amplitude": th[0], "creep_tau": 10.0 ** th[1],
+                                      "creep_amplitude2": th[2], "creep_tau2": 10.0 ** th[3]}),
+            lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1], "amplitude2": th[2], "tau2": 10.0 ** th[3]}),
+        "creep:findley": _Spec(
+            "creep", ("amplitude", "exponent"), ([-0.5, 0.05], [0.9, 0.95]),
+            [[a, n] for a in (0.03, 0.1) for n in (0.15, 0.3, 0.5)],
+            lambda th: Config(sensor_variant="creep", sensor=findley_terms(th[0], th[1], findley_taus)),
+            lambda th: {"amplitude": th[0], "exponent": th[1]}),
         "resonance": _Spec(
             "resonance", ("f_d", "log_decrement"), ([0.3, 0.003], [fs / 2.5, 3.0]),
             [[f, d] for f in np.unique(np.concatenate((np.geomspace(0.5, min(200.0, fs / 3.0), 32),
@@ -252,9 +295,41 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     }
     tol = float(hints.get("sensitivity_tolerance") or 0.0)
     if tol > 0:                        # the record's calibration, a nuisance inside its tolerance
-        for c in CALIBRATED:
-            specs[c] = _calibrated(specs[c], GF, tol)
+        for key, spec in list(specs.items()):
+            if spec.cause in CALIBRATED:
+                specs[key] = _calibrated(spec, GF, tol)
     return specs
+
+
+#: Prony terms of the power-law (Findley) creep form, log-spaced from 3 steps to twice the record
+FINDLEY_TERMS = 1 + strain_sensor.EXTRA_CREEP_TERMS
+
+
+def findley_terms(amplitude: float, exponent: float, taus) -> dict:
+    """The creep FMU's Prony ports of Findley's power law: a creep compliance rising as t^n.
+
+    ``int_0^inf (1 - exp(-t/tau)) tau^n dtau/tau = t^n Gamma(1 - n) / n`` (0 < n < 1), so terms on a
+    log grid of ``tau`` with amplitudes proportional to ``tau^n`` (``amplitude`` their sum, the
+    creeping share over the grid's span) creep as ``t^n`` between the grid's first and last tau."""
+    taus = np.asarray(taus, float)
+    w = taus ** float(exponent)
+    c = float(amplitude) * w / float(np.sum(w))
+    out = {"creep_amplitude": float(c[0]), "creep_tau": float(taus[0])}
+    for i in range(1, taus.size):
+        out[f"creep_amplitude{i + 1}"] = float(c[i])
+        out[f"creep_tau{i + 1}"] = float(taus[i])
+    return out
+
+
+#: the forms physics gives a cause (spec keys, the simplest first) and their names in ``parameters["form"]``.
+#: A richer form replaces the simpler one only if it beats it by the nested F test on the fitting part
+#: (:func:`choose_form`); each carries its own parameter count.
+FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
+         "delay": ("delay", "delay:lag"),
+         "creep": ("creep", "creep:findley", "creep:two")}
+FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
+              "delay": "pure", "delay:lag": "lag_delay",
+              "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
 #: candidates without a scale of their own: they carry the record's sensitivity as a nuisance
@@ -297,9 +372,55 @@ def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
     return y, sel, simulate
 
 
+def specs(chain: BenchChain, hints: dict | None = None) -> dict:
+    """Every candidate form's search (spec key -> bounds, grid, configuration) for ``chain``'s grid."""
+    return _specs(chain, float(chain.t[1] - chain.t[0]), float(chain.t[-1] - chain.t[0]), hints or {})
+
+
+def fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
+    """Public form of :func:`_fit_samples` (the samples a fit uses and the simulation of them)."""
+    return _fit_samples(chain, y_record, train, to_record, stride)
+
+
 def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
         stride: int = 1) -> Fit:
-    """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record).
+    """Fit the candidate ``cause`` on the record samples ``train`` (bool mask on the record): every
+    form of :data:`FORMS` (a cause with one form: that one; a spec key ``"cause:form"``: that form),
+    the form chosen by :func:`choose_form`. Arguments as :func:`fit_form`."""
+    keys = FORMS.get(cause, (cause,))
+    fits = [fit_form(chain, y_record, train, k, to_record, hints, stride) for k in keys]
+    return choose_form(fits, y_record, train, to_record, chain, hints)
+
+
+def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=None) -> Fit:
+    """The simplest form (``fits[0]``) unless a richer one beats the best so far by the nested F
+    test (:func:`flexfmu.diagnosis.selection.nested_f_test`, alpha ``NESTED_ALPHA``) on the fitting
+    part, with each form's own parameter count (a form of equal count, e.g. power-law creep
+    against one time constant: the same test with one degree of freedom); a richer form with a
+    parameter on a bound of its search (:func:`at_bounds`, given ``chain``) is not taken. The tests
+    are in ``Fit.message`` when a richer form was tried."""
+    from flexfmu.diagnosis.selection import nested_f_test
+    to_record = to_record or (lambda v: v)
+    train = np.asarray(train, bool)
+    y = np.asarray(y_record, float)[train]
+    best = fits[0]
+    notes = []
+    for f in fits[1:]:
+        r = to_record(f.prediction)[train] - y
+        t = nested_f_test(best.train_rmse ** 2, f.train_rmse ** 2, best.n_params, f.n_params, r)
+        walls = at_bounds(chain, f, hints) if chain is not None else []
+        notes.append(f"{f.parameters.get('form')} against {best.parameters.get('form')}: F test p = {t['p']:.3g}"
+                     + (f", at a bound: {', '.join(walls)}" if walls else ""))
+        if t["passes"] and f.train_rmse < best.train_rmse and not walls:
+            best = f
+    if notes:
+        best.message = "; ".join([best.message] * bool(best.message) + notes)
+    return best
+
+
+def fit_form(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
+             stride: int = 1) -> Fit:
+    """Fit the candidate form ``cause`` (a spec key) on the record samples ``train`` (bool mask on the record).
 
     ``to_record`` maps a prediction on the chain's grid to the record's
     samples (identity if the grid is the record's). ``hints``:
@@ -312,9 +433,11 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     """
     to_record = to_record or (lambda v: v)
     coarse = chain.every > 1
-    k = max(int(stride), 1) if cause in STRIDED else 1
     h = float(chain.t[1] - chain.t[0])
-    spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[cause]
+    key = cause
+    spec = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})[key]
+    cause = spec.cause
+    k = max(int(stride), 1) if cause in STRIDED else 1
     y, sel, simulate = _fit_samples(chain, y_record, train, to_record, k)
     lo, hi = np.asarray(spec.bounds[0], float), np.asarray(spec.bounds[1], float)
     scale = max(float(np.std(y)), 1e-12)
@@ -352,7 +475,10 @@ def fit(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: d
     pred = chain.voltage(cfg)
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - np.asarray(y_record, float)[train]) ** 2)))
     params = {n: float(v) for n, v in spec.report(th).items()}
-    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th))
+    if key in FORM_NAMES:
+        params["form"] = FORM_NAMES[key]
+    return Fit(cause, len(spec.names), params, cfg, pred, rmse, ok=ok, message=msg, theta=tuple(float(v) for v in th),
+               form=key if key != cause else "")
 
 
 def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_best: int = 2,
@@ -408,6 +534,20 @@ def _hysteresis_starts(chain: BenchChain, y, train, coarse: bool, to_record, n_b
     return [x for _, x in scored[:n_best]] or [[0.05, 0.1, 0.0, 1.0, 0.0]]
 
 
+def spec_key(f: "Fit", other: str = "") -> str:
+    """The spec of ``f``'s form; the nonlinearity paired with hysteresis is the loop's output map
+    (:data:`MAP_BOUND`)."""
+    if f.cause == "nonlinearity" and other == "hysteresis":
+        return "output_map"
+    return f.form or f.cause
+
+
+def fit_key(f: "Fit") -> str:
+    """The spec keys of ``f`` joined by "+" ("a", "a:form", "a+b"): what a refit of the same
+    form takes (:func:`flexfmu.diagnosis.bench.rule.refit` looks each part up in ``_specs``)."""
+    return "+".join(f.part_keys) if f.part_keys else (f.form or f.cause)
+
+
 def can_pair(a: str, b: str) -> bool:
     """True if ``a`` and ``b`` are two different effects (not one containing the other)."""
     return a != b and frozenset((a, b)) not in _NO_PAIR and not {a, b} & _ALONE
@@ -448,7 +588,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     k = max(int(stride), 1)
     h = float(chain.t[1] - chain.t[0])
     specs = _specs(chain, h, float(chain.t[-1] - chain.t[0]), hints or {})
-    sa, sb = specs[first.cause], specs[second.cause]
+    sa, sb = specs[spec_key(first, second.cause)], specs[spec_key(second, first.cause)]
     na = len(sa.names)
     GF0 = chain.design.GF
     train = np.asarray(train, bool)
@@ -506,13 +646,20 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     cfg = config(th)
     pred = chain.voltage(cfg)
     rmse = float(np.sqrt(np.mean((to_record(pred)[train] - y_full[train]) ** 2)))
+    ka, kb = spec_key(first, second.cause), spec_key(second, first.cause)
     pa, pb = sa.report(th[:na]), sb.report(th[na:])
+    for p, key in ((pa, ka), (pb, kb)):
+        if key in FORM_NAMES and key != "output_map":
+            p["form"] = FORM_NAMES[key]
     params = {}
     for cause, p, other in ((first.cause, pa, pb), (second.cause, pb, pa)):
         for k, v in p.items():
-            params[f"{cause}.{k}" if k in other else k] = float(v)
+            params[f"{cause}.{k}" if k in other else k] = v if isinstance(v, str) else float(v)
+    if "output_map" in (ka, kb):                 # plays with a nonlinear output map: one saturating loop
+        params["form"] = FORM_NAMES["output_map+hysteresis"]
     return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
-               theta=tuple(float(v) for v in th), parts=(first.cause, second.cause))
+               theta=tuple(float(v) for v in th), parts=(first.cause, second.cause),
+               part_keys=(spec_key(first, second.cause), spec_key(second, first.cause)))
 
 
 def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
@@ -522,11 +669,12 @@ def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
     h = float(chain.t[1] - chain.t[0])
     dur = float(chain.t[-1] - chain.t[0])
     specs = _specs(chain, h, dur, hints or {})
-    parts = fit_.parts or (fit_.cause,)
+    keys = fit_.part_keys or (fit_.form or fit_.cause,)
     th = np.asarray(fit_.theta, float)
     out, i = [], 0
-    for c in parts:
-        s = specs[c]
+    for key in keys:
+        s = specs[key]
+        c = s.cause
         k = len(s.names)
         lo, hi = np.asarray(s.bounds[0], float), np.asarray(s.bounds[1], float)
         for j, name in enumerate(s.names):
@@ -537,6 +685,6 @@ def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
             v = th[i + j] if i + j < th.size else math.nan
             tol = 1e-3 * (hi[j] - lo[j])
             if (v <= lo[j] + tol and name != "fraction") or v >= hi[j] - tol:   # fraction 0: no loop
-                out.append(f"{c}.{name}" if fit_.parts else name)
+                out.append(f"{c}.{name}" if len(keys) > 1 else name)
         i += k
     return out

@@ -86,10 +86,10 @@ from flexfmu.diagnosis.selection import (
     calibration_note,
     confidence,
     excess_gain,
+    kfold_test,
     nested_f_test,
     ranking,
     select,
-    kfold_test,
     significance_threshold,
     time_blocks,
     within_calibration,
@@ -247,7 +247,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, y_h - sp[held])
                  for c in ("hysteresis", "nonlinearity") if c not in not_physical}
         sat_info = {"mse": mse_sat, "not_physical": why, "f_tests": tests,
-                    "parameters": {k: float(v) for k, v in sat.parameters.items()}}
+                    "parameters": {k: v if isinstance(v, str) else float(v) for k, v in sat.parameters.items()}}
         if not why and all(t["passes"] for t in tests.values()) and mse_sat < mses["hysteresis"]:
             sat.cause, sat.parts = "hysteresis", ()
             pair_fits["hysteresis"] = fits["hysteresis"]       # the pairs start from the straight loop
@@ -317,7 +317,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     for _ in range(BACK_TRIES):
         if cause == "none":
             break
-        kt = kfold_test(m.y, blocks, base_rec, cv_pred(back_key(cause), fits[cause].theta), 0,
+        kt = kfold_test(m.y, blocks, base_rec, cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta), 0,
                         n_params[cause], sigma2, use_f_test=False)
         head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
         if kt["passes"]:
@@ -407,7 +407,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             # the second must hold on the other fold too: refitted on the last 70 % and scored on the
             # first 30 %, the pair against its first, pooled with the tail (two blocks in time)
             c1, c2 = best["fit"].parts
-            kt = kfold_test(m.y, blocks, cv_pred(c1, pair_fits[c1].theta), cv_pred(f"{c1}+{c2}", best["fit"].theta),
+            kt = kfold_test(m.y, blocks, cv_pred(candidates.fit_key(pair_fits[c1]), pair_fits[c1].theta),
+                            cv_pred(candidates.fit_key(best["fit"]), best["fit"].theta),
                             pair_fits[c1].n_params, best["fit"].n_params, sigma2, share=PAIR_SHARE,
                             min_excess_gain=PAIR_MIN_GAIN)
             back = {"first": c1, "second": c2, "pooled_mse_first": kt["pooled_mse_smaller"],
@@ -458,13 +459,13 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     else:
         ext, params, cfg = preds[cause], fits[cause].parameters, fits[cause].config
     if cause not in ("none", "unexplained"):
-        parts = (fits[cause].parts and "+".join(fits[cause].parts)) or back_key(cause)
+        parts = candidates.fit_key(fits[cause])
         head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
         pb = refit(chain, m.y, ~head, tuple(parts.split("+")), fits[cause].theta, to_record=grid.to_record,
                    hints=hints, stride=fit_stride)
         extras["folds"] = [fold_row(m.t, m.y, held, base_rec, preds[cause], ~held),
                            fold_row(m.t, m.y, head, base_rec, pb, ~head)]
-        pcv = cv_pred(parts, fits[cause].theta)
+        pcv = cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta)
         kb = [fold_row(m.t, m.y, blk, base_rec, pcv, ~blk) for blk in blocks]
         for row, blk in zip(kb, blocks):
             row["fitted_on"] = "the other blocks"
@@ -781,18 +782,17 @@ def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hint
     """The candidate made of ``parts`` (one cause, or two as a pair's merged configuration)
     refitted on the record samples ``train``, warm-started from ``theta`` (its fit on the fitting
     part) -> its prediction on the record. The fold's fit uses every ``stride``-th sample of
-    ``train`` (``candidates._fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
+    ``train`` (``candidates.fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
     evaluations per parameter; the prediction covers every sample."""
     from scipy.optimize import least_squares
     to_record = to_record or (lambda v: v)
-    h = float(chain.t[1] - chain.t[0])
     dur = float(chain.t[-1] - chain.t[0])
-    specs = candidates._specs(chain, h, dur, hints or {})
+    specs = candidates.specs(chain, hints)
     ss = [specs[p] for p in parts]
     sizes = [len(s.names) for s in ss]
     lo = np.concatenate([np.asarray(s.bounds[0], float) for s in ss])
     hi = np.concatenate([np.asarray(s.bounds[1], float) for s in ss])
-    y, _, simulate = candidates._fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
+    y, _, simulate = candidates.fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
     scale = max(float(np.std(y)), 1e-12)
 
     def config(th):
@@ -813,7 +813,7 @@ def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hint
     th0 = np.clip(np.asarray(theta, float), lo, hi)
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
     i = 0
-    for p, k in zip(parts, sizes):
+    for p, k in zip((s.cause for s in ss), sizes):
         if p == "offset_drift":
             x_scale[i:i + 2] = np.array([scale, scale / max(dur, 1e-9)]) / chain.gain
         if p == "hysteresis":
