@@ -23,17 +23,18 @@ from flexfmu.fmu import codec
 from flexfmu.fmu.base import UNITS
 from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import READOUT_PRESETS, ReadoutParams
-from flexfmu.sensing.hysteresis import CompensatorParams
+from flexfmu.sensing.hysteresis import CompensatorParams, OutputMapParams
 from flexfmu.sensing.imu import ImuParams
 from flexfmu.sensing.playback import PlaybackParams
 from flexfmu.sensing.rig import ClampedArmParams, ForceProfileParams, PropellerParams
-from flexfmu.sensing.strain_sensor import StrainSensorParams
+from flexfmu.sensing.strain_sensor import ExtraCreepTerms, StrainSensorParams
 from flexfmu.sensing.thrust_observer import ThrustObserverParams
 
 CLASSES = (ReadoutParams, ImuParams, ThrustObserverParams, ClampedArmParams, StrainSensorParams,
            beam.SensorDesign, FlexibleParams, RigidParams, ControllerParams, ControllerGains,
            ThrustFeedbackGains, RotorEffectsParams, HingeStart, RigidExtras, Trajectory, PropellerParams,
-           ForceProfileParams, PlaybackParams, CompensatorParams, AirframeStart)
+           ForceProfileParams, PlaybackParams, CompensatorParams, AirframeStart, OutputMapParams,
+           ExtraCreepTerms)
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)

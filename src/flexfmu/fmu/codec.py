@@ -168,7 +168,7 @@ def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesig
     geo = {k: v.pop(k) for k in DESIGN_PORTS if k in v}
     d = beam.PRESETS["design2"] if design is None else design
     fixed = {}
-    if any(n in v for n, *_ in strain_sensor.extra_creep_ports()):    # the creep FMUs' terms 2..
+    if any(n in v for n in strain_sensor.extra_creep_ports()):    # the creep FMUs' terms 2..
         fixed["creep_amplitudes"], fixed["creep_taus"] = strain_sensor.creep_terms(v)
     return decode(StrainSensorParams, v, variant=variant, design=d.replace(**geo) if geo else d, **fixed)
 
@@ -190,7 +190,7 @@ def documented() -> tuple:
     from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
     from flexfmu.flight.trajectory import Trajectory
     from flexfmu.sensing.bridge import ReadoutParams
-    from flexfmu.sensing.hysteresis import CompensatorParams
+    from flexfmu.sensing.hysteresis import CompensatorParams, OutputMapParams
     from flexfmu.sensing.imu import ImuParams
     from flexfmu.sensing.playback import PlaybackParams
     from flexfmu.sensing.rig import (
@@ -202,7 +202,8 @@ def documented() -> tuple:
 
     return (AirframeStart, FlexibleParams, HingeStart, RigidParams, RigidExtras, Trajectory, ControllerParams,
             ControllerGains, ThrustFeedbackGains, RotorEffectsParams, PropellerParams, beam.SensorDesign,
-            StrainSensorParams, ReadoutParams, CompensatorParams, ClampedArmParams, ForceProfileParams,
+            StrainSensorParams, strain_sensor.ExtraCreepTerms, ReadoutParams, CompensatorParams, OutputMapParams,
+            ClampedArmParams, ForceProfileParams,
             PlaybackParams, ImuParams, ThrustObserverParams)
 
 

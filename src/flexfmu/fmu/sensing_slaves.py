@@ -132,14 +132,13 @@ class StrainSensorSlave(StepperSlave):
         self.port("dr_bottom", "output", "1", "relative resistance change of the bottom gauge")
         self.port("strain", "output", "1", "strain the gauges respond to")
         if "creep" in self.variant:          # more Prony terms: after the old ports (no value reference moves)
-            for name, unit, start, text in strain_sensor.extra_creep_ports():
-                self.port(name, "parameter", unit, text, start)
+            codec.declare(self, strain_sensor.ExtraCreepTerms())
         self.model = None
 
     def sensor_params(self) -> StrainSensorParams:
         names = codec.DESIGN_PORTS + codec.strain_sensor_ports(self.variant)
         if "creep" in self.variant:
-            names += tuple(n for n, *_ in strain_sensor.extra_creep_ports())
+            names += tuple(strain_sensor.extra_creep_ports())
         return codec.strain_sensor_params(self.variant, {n: getattr(self, n) for n in names})
 
     def make_model(self):

@@ -410,6 +410,9 @@ class OutputMapParams:
     offset: float = _checks.param(0.0, "N", "offset of the fitted law's reading (the readout offset over "
                                   "scale_in)")
 
+    def __post_init__(self):
+        _checks.check_params(self)          # the range on each field
+
 
 #: the names of the output-map ports (:class:`OutputMapParams`' fields)
 MAP_PORTS = tuple(f.name for f in dataclasses.fields(OutputMapParams))

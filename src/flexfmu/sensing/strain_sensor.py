@@ -47,6 +47,7 @@ vectorised :func:`StrainSensor.simulate` on a grid t_0..t_N equals
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -62,13 +63,26 @@ VARIANTS = ("linear", "hysteresis", "creep", "hysteresis_creep")
 EXTRA_CREEP_TERMS = 7
 
 
-def extra_creep_ports() -> list:
-    """[(name, unit, default, description)] of the creep FMUs' terms 2 .. EXTRA_CREEP_TERMS + 1."""
+def _extra_creep_fields() -> list:
     out = []
     for i in range(2, EXTRA_CREEP_TERMS + 2):
-        out.append((f"creep_amplitude{i}", "1", 0.0, f"Prony amplitude c_{i} (0 = no term {i})"))
-        out.append((f"creep_tau{i}", "s", 1.0, f"Prony time constant tau_{i}"))
+        out.append((f"creep_amplitude{i}", float, _checks.param(0.0, "1", f"Prony amplitude c_{i} (0 = no term {i})")))
+        out.append((f"creep_tau{i}", float, _checks.param(1.0, "s", f"Prony time constant tau_{i}", positive=True)))
     return out
+
+
+#: The creep StrainSensors' Prony terms 2 .. EXTRA_CREEP_TERMS + 1 (Eq. 5.4 with more terms), FMU
+#: ports declared after the older ones: ``creep_amplitude<i>`` (0 = no term ``i``), ``creep_tau<i>``.
+ExtraCreepTerms = dataclasses.make_dataclass("ExtraCreepTerms", _extra_creep_fields(), frozen=True,
+                                            namespace={"__post_init__": _checks.check_params})
+ExtraCreepTerms.__module__ = __name__
+ExtraCreepTerms.__doc__ = ("The creep StrainSensors' Prony terms 2 .. 8 (amplitude 0: no term), after "
+                           "the first term of StrainSensorParams.")
+
+
+def extra_creep_ports() -> list:
+    """The names of :class:`ExtraCreepTerms`' ports, in port order."""
+    return [f.name for f in dataclasses.fields(ExtraCreepTerms)]
 
 
 def creep_terms(values: dict) -> tuple[tuple, tuple]:
