@@ -34,7 +34,14 @@ import numpy as np
 
 from flexfmu.cosim import builders, loader, master, system
 from flexfmu.errors import FlexError
+from flexfmu.fmu import codec
+from flexfmu.sensing import bridge
 from flexfmu.sensing.playback import play
+
+#: Readout FMU settings of a replay (bench or flight): sample every step, no ADC, no noise, as
+#: the codec encodes "none" for FMI (which has no None)
+REPLAY_READOUT = codec.encode(bridge.ReadoutParams(sample_rate=None, adc_bits=None, noise_db=None),
+                              ("sample_rate", "adc_bits", "noise_db"))
 
 
 @dataclass

@@ -418,6 +418,20 @@ def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=N
     return best
 
 
+def scaled_residual(simulate, config, y, scale: float):
+    """The least-squares residual of a candidate: ``theta -> (simulate(config(theta)) - y) / scale``,
+    with 1e3 where the model rejects the parameters or gives a non-finite value (so a fit is
+    pushed back, never handed a NaN)."""
+    def residual(th):
+        try:
+            v = simulate(config(th))
+        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
+            return np.full(y.size, 1e3)
+        r = (v - y) / scale
+        return np.where(np.isfinite(r), r, 1e3)
+    return residual
+
+
 def fit_form(chain: BenchChain, y_record, train, cause: str, to_record=None, hints: dict | None = None,
              stride: int = 1) -> Fit:
     """Fit the candidate form ``cause`` (a spec key) on the record samples ``train`` (bool mask on the record).
@@ -442,13 +456,7 @@ def fit_form(chain: BenchChain, y_record, train, cause: str, to_record=None, hin
     lo, hi = np.asarray(spec.bounds[0], float), np.asarray(spec.bounds[1], float)
     scale = max(float(np.std(y)), 1e-12)
 
-    def residual(th):
-        try:
-            v = simulate(spec.to_config(th))
-        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
-            return np.full(y.size, 1e3)
-        r = (v - y) / scale
-        return np.where(np.isfinite(r), r, 1e3)
+    residual = scaled_residual(simulate, spec.to_config, y, scale)
 
     best, best_cost = None, math.inf
     grid = (spec.grid if cause != "hysteresis" else
@@ -601,13 +609,7 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     def config(th):
         return merge_configs(sa.to_config(th[:na]), sb.to_config(th[na:]), GF0)
 
-    def residual(th):
-        try:
-            v = simulate(config(th))
-        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
-            return np.full(y.size, 1e3)
-        r = (v - y) / scale
-        return np.where(np.isfinite(r), r, 1e3)
+    residual = scaled_residual(simulate, config, y, scale)
 
     th0 = np.clip(np.concatenate([first.theta, second.theta]), lo, hi)
     best, best_cost = th0, float(np.sum(residual(th0) ** 2))

@@ -37,15 +37,12 @@ from pathlib import Path
 import numpy as np
 
 from flexfmu.diagnosis.bench.candidates import Config
-from flexfmu.diagnosis.replay import Grid, piecewise_constant, write_input, write_system
+from flexfmu.diagnosis.replay import REPLAY_READOUT, Grid, piecewise_constant, write_input, write_system
 from flexfmu.errors import FlexError
 from flexfmu.fmu import codec
 from flexfmu.sensing import beam, bridge
 from flexfmu.sensing.measurement import Measurement
 
-#: ReadoutParams settings of a replay without a record: sample every step, no ADC, no noise (FMI has no None)
-REPLAY_READOUT = codec.encode(bridge.ReadoutParams(sample_rate=None, adc_bits=None, noise_db=None),
-                              ("sample_rate", "adc_bits", "noise_db"))
 #: ADC range of a replay whose rig gives none, as a multiple of the record's largest |voltage|
 RANGE_MARGIN = 1.25
 

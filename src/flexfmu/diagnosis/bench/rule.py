@@ -802,13 +802,7 @@ def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hint
             i += k
         return cfgs[0] if len(cfgs) == 1 else candidates.merge_configs(cfgs[0], cfgs[1], chain.design.GF)
 
-    def residual(th):
-        try:
-            v = simulate(config(th))
-        except Exception:  # noqa: BLE001 - a parameter the model rejects: a large residual
-            return np.full(y.size, 1e3)
-        r = (v - y) / scale
-        return np.where(np.isfinite(r), r, 1e3)
+    residual = candidates.scaled_residual(simulate, config, y, scale)
 
     th0 = np.clip(np.asarray(theta, float), lo, hi)
     x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)

@@ -23,6 +23,7 @@ import numpy as np
 
 from flexfmu.cosim import loader, master, system
 from flexfmu.diagnosis.flights.model import FlightModelParams, initial_hinge_angles
+from flexfmu.diagnosis.replay import REPLAY_READOUT
 
 
 def _csv(path: Path, names, columns) -> None:
@@ -82,7 +83,7 @@ def write_system(path: Path, record, p: FlightModelParams, starts, x0, biases: d
     for i in (1, 2):
         comps[f"sensor{i}"] = ("StrainSensor", {})
         comps[f"readout{i}"] = ("Readout", {"excitation": p.excitation, "gain": p.gain * p.sensor_gain,
-                                            "sample_rate": 0.0, "adc_bits": 0.0, "noise_db": -400.0})
+                                            **REPLAY_READOUT})
         conns += [(f"sensor{i}", "moment", "airframe", f"moment{i}"),
                   (f"sensor{i}", "beta", "airframe", f"beta{i}"),
                   (f"readout{i}", "dr_top", f"sensor{i}", "dr_top"),
