@@ -24,6 +24,14 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
+def _absolute(node: ast.ImportFrom, pkg: str) -> str:
+    """The absolute module a ``from ... import`` in package ``pkg`` names (relative levels resolved)."""
+    if not node.level:
+        return node.module or ""
+    base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def _imports(path: Path) -> set[str]:
     """Every flexfmu module ``path`` imports, at any depth of the file (lazy imports too)."""
     name = _module_name(path)
@@ -33,11 +41,7 @@ def _imports(path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names if a.name.startswith("flexfmu")}
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
+            mod = _absolute(node, pkg)
             if not mod.startswith("flexfmu"):
                 continue
             for a in node.names:          # "from pkg import module" names a module
@@ -155,11 +159,7 @@ def _private_imports(source: str, name: str, package: bool = False) -> set[tuple
     modules, out = {}, set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
+            mod = _absolute(node, pkg)
             if not mod.startswith("flexfmu"):
                 continue
             for a in node.names:
