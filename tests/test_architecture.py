@@ -245,10 +245,8 @@ def test_thesis_numbers_are_written_once():
 
 
 #: parameter ports still declared by hand in the FMU layer (not from a dataclass field through
-#: flexfmu.fmu.codec): (file, port) -> why. The 3D craft's slaves are not converted yet.
-HAND_DECLARED = {("flight_slaves.py", "integrator"): "a model option (ETDRK4 or RK4), not a physical parameter"}
-HAND_DECLARED_FILES = {"multirotor_slaves.py": "3D craft, not converted yet",
-                       "multirotor_flexible.py": "3D craft, not converted yet"}
+#: flexfmu.fmu.codec): (file, port) -> why. None: every parameter port comes from a field.
+HAND_DECLARED: dict = {}
 
 
 def _hand_declared(source: str) -> set[str]:
@@ -274,7 +272,7 @@ def test_parameter_ports_come_from_dataclass_fields():
                           'self.flag("c", "d", True)\nself.text(f"e{i}", "d", "")\n') == {"a", "c", "f'e{i}'"}
     found = set()
     for p in sorted((SRC / "fmu").glob("*.py")):
-        if p.name in ("base.py", "codec.py") or p.name in HAND_DECLARED_FILES:
+        if p.name in ("base.py", "codec.py"):
             continue
         found |= {(p.name, n) for n in _hand_declared(p.read_text())}
     for p in sorted((ROOT / "fmus").glob("*.py")):

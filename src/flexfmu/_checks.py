@@ -123,7 +123,7 @@ def option(*, positive: bool = False, nonneg: bool = False, nonzero: bool = Fals
 def param(default=None, unit: str = "1", doc: str = "", *, factory=None, positive: bool = False,
           nonneg: bool = False, lo: float | None = None, hi: float | None = None,
           integer: bool = False, none: float | None = None, none_below: float | None = None,
-          off=None, choices: tuple | None = None):
+          off=None, choices: tuple | None = None, as_text: bool = False):
     """A parameter's one home: a dataclass field with its unit, description and range.
 
     ``unit`` is an FMI unit name (``flexfmu.fmu.base.UNITS``), ``doc`` the description the
@@ -132,12 +132,13 @@ def param(default=None, unit: str = "1", doc: str = "", *, factory=None, positiv
     :func:`check_params` enforces and the docs print. A field whose Python value ``off``
     (default ``None``) means "none" declares its FMI stand-in: ``none`` is the value written
     for it, and a port value ``<= none`` (or ``< none_below`` if given) reads back as ``off``.
-    A text field with ``choices`` is the index of its value in them over FMI
-    (:mod:`flexfmu.fmu.codec` encodes and decodes)."""
+    A text field with ``choices`` is the index of its value in them over FMI, or with
+    ``as_text`` its text, a String port (:mod:`flexfmu.fmu.codec` encodes and decodes)."""
     import dataclasses
 
     md = {"unit": unit, "doc": doc, "positive": positive, "nonneg": nonneg, "lo": lo, "hi": hi,
-          "integer": integer, "none": none, "none_below": none_below, "off": off, "choices": choices}
+          "integer": integer, "none": none, "none_below": none_below, "off": off, "choices": choices,
+          "as_text": as_text}
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=md)
     return dataclasses.field(default=default, metadata=md)

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexfmu.errors import FlexError
+from flexfmu import _checks
 from flexfmu.flight import multirotor as mr
 
 #: the largest tilt of the thrust from the desired force the cylinder may ask for
@@ -47,16 +47,13 @@ class PoseGains:
     """Gains per unit mass (position) and per unit inertia (attitude); the planar defaults
     (:class:`flexfmu.flight.params.ControllerGains`: 2 rad/s and 12 rad/s, critically damped)."""
 
-    kp: float = 4.0      # [1/s2]
-    kd: float = 4.0      # [1/s]
-    kr: float = 144.0    # [1/s2]
-    kw: float = 24.0     # [1/s]
+    kp: float = _checks.param(4.0, "1/s2", "position proportional gain (per unit mass)", positive=True)
+    kd: float = _checks.param(4.0, "1/s", "position derivative gain (per unit mass)", positive=True)
+    kr: float = _checks.param(144.0, "1/s2", "attitude proportional gain (per unit inertia)", positive=True)
+    kw: float = _checks.param(24.0, "1/s", "attitude derivative gain (per unit inertia)", positive=True)
 
     def __post_init__(self):
-        for k in ("kp", "kd", "kr", "kw"):
-            v = getattr(self, k)
-            if not (math.isfinite(v) and v > 0):
-                raise FlexError(f"controller gain {k} = {v!r} must be a positive finite number")
+        _checks.check_params(self)
 
 
 def lateral_radius(p: mr.MultirotorParams, n_dirs: int = 360) -> float:
@@ -86,11 +83,11 @@ class PoseControllerParams:
 
     craft: mr.MultirotorParams = mr.FIBERTHEX
     gains: PoseGains = field(default_factory=PoseGains)
-    r_xy: float = -1.0     # lateral force cylinder radius [N]; < 0: lateral_radius(craft)
+    r_xy: float = _checks.param(-1.0, "N", "radius of the lateral force cylinder; < 0: from the rotor "
+                                "limits at hover (0: under-actuated, thrust follows the force)")
 
     def __post_init__(self):
-        if not math.isfinite(self.r_xy):
-            raise FlexError(f"controller parameter r_xy = {self.r_xy!r} must be finite")
+        _checks.check_params(self)
 
 
 def _cross(a, b):

@@ -30,11 +30,12 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 from scipy.optimize import least_squares
 
+from flexfmu import _checks
 from flexfmu.errors import FlexError, SimulationError
 from flexfmu.flight import _flexible3d_eom as eom
 from flexfmu.flight import multirotor as mr
 from flexfmu.flight.integrate import substeps_per_step
-from flexfmu.flight.params import C_THESIS, K_MEASURED
+from flexfmu.flight.params import C_CONSISTENT, C_THESIS, K_MEASURED
 from flexfmu.sensing import beam
 from flexfmu.sensing.beam import SensorDesign
 
@@ -125,6 +126,25 @@ class Flexible3DParams:
     def L(self) -> float:
         """Centre-to-motor distance of the undeformed arm [m]."""
         return self.l_h + self.l_a
+
+
+@dataclass(frozen=True)
+class Hinges3D:
+    """The hinge parameters of the flexible 3D airframe FMUs (all arms alike; the rest of
+    :class:`Flexible3DParams` comes from the craft, :func:`from_multirotor`)."""
+
+    K_flap: float = _checks.param(K_MEASURED, "N.m/rad", "flap hinge stiffness (thesis 5.2.2: 83.9 measured)",
+                                  positive=True)
+    K_lag: float = _checks.param(lag_stiffness(K_MEASURED), "N.m/rad", "lead-lag hinge stiffness (design 2 "
+                                 "is square: = K_flap; a b x d section: K_flap (b/d)^2)", positive=True)
+    c_flap: float = _checks.param(C_THESIS, "N.m.s/rad", f"flap hinge damping (thesis {C_THESIS}; consistent "
+                                  f"with 21.3 Hz and decrement 0.1094: {C_CONSISTENT:.4f})", nonneg=True)
+    c_lag: float = _checks.param(C_THESIS, "N.m.s/rad", "lead-lag hinge damping", nonneg=True)
+    start_at_hover: bool = _checks.param(True, "1", "start the hinges at the static deflection of the hover "
+                                         "at the initial attitude (else undeformed)")
+
+    def __post_init__(self):
+        _checks.check_params(self)
 
 
 def from_multirotor(mp: mr.MultirotorParams = mr.FIBERTHEX, K_f: float = K_MEASURED,

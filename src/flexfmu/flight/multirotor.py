@@ -54,7 +54,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from flexfmu import thesis
+from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
 from flexfmu.flight.params import FlexibleParams, G
 from flexfmu.flight.rotors import C_F
@@ -94,33 +94,32 @@ def _finite(name, v, positive=False, nonneg=False):
 class MultirotorParams:
     """A rigid N-rotor multirotor (module docstring for the conventions and sources)."""
 
-    n: int = 6                       # number of rotors [-]
-    L: float = L_FIBERTHEX           # centre of mass to rotor hub, in the body xy plane [m]
-    alpha: float = math.radians(20)  # tilt magnitude, alternating about the arms [rad]
-    psi0: float = 0.0                # azimuth of arm 1 from +x_B [rad] (pi/4: quadrotor in X)
-    h_r: float = 0.0                 # rotor hub height above the centre of mass along z_B [m]
-    m: float = M_FIBERTHEX           # total mass [kg]
-    Jxx: float = 0.0                 # body-axes inertia about the centre of mass [kg m2]
-    Jyy: float = 0.0                 # (0, 0, 0: the lumped Fiberthex-like estimate,
-    Jzz: float = 0.0                 #  :func:`lumped_inertia`)
-    c_f: float = C_F                 # lift coefficient, f = c_f |w| w (Eq. 3.26) [N s2/rad2]
-    kappa: float = 0.02              # drag-torque-to-thrust ratio [m]
-    g: float = G                     # gravity [m/s2]
-    m_a: float = M_ARM               # arm mass lumped at the motor (hinge moments) [kg]
-    J_a: float = J_ARM               # arm inertia about the motor point (hinge moments) [kg m2]
-    l_a: float = L_HINGE_MOTOR       # hinge section to motor (hinge moments) [m]
-    f_min: float = F_MIN             # lowest thrust of a rotor [N]
-    f_max: float = F_MAX             # highest thrust of a rotor [N]
+    n: int = 6                       # number of rotors [-] (fixed by the FMU wrapper, not a port)
+    L: float = _checks.param(L_FIBERTHEX, "m", "centre of mass to rotor hub, in the body xy plane",
+                             positive=True)
+    alpha: float = _checks.param(math.radians(20), "rad",
+                                 "rotor tilt about the arm, alternating sign (arm 1 +alpha)")
+    psi0: float = _checks.param(0.0, "rad", "azimuth of arm 1 from body x, counter-clockwise from above "
+                                "(pi/4: quadrotor in X)")
+    h_r: float = _checks.param(0.0, "m", "rotor hub height above the centre of mass along body z")
+    m: float = _checks.param(M_FIBERTHEX, "kg", "total mass (more than the arms' n m_a)")
+    Jxx: float = _checks.param(0.0, "kg.m2", "inertia about body x through the centre of mass (0, 0, 0: "
+                               "the lumped estimate, lumped_inertia)", nonneg=True)
+    Jyy: float = _checks.param(0.0, "kg.m2", "inertia about body y through the centre of mass", nonneg=True)
+    Jzz: float = _checks.param(0.0, "kg.m2", "inertia about body z through the centre of mass", nonneg=True)
+    c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient f = c_f |w| w (Eq. 3.26)", positive=True)
+    kappa: float = _checks.param(0.02, "m", "drag-torque-to-thrust ratio of a rotor", nonneg=True)
+    g: float = _checks.param(G, "m/s2", "gravitational acceleration", positive=True)
+    m_a: float = _checks.param(M_ARM, "kg", "arm mass lumped at the motor (hinge moments)", nonneg=True)
+    J_a: float = _checks.param(J_ARM, "kg.m2", "arm inertia about the motor point (hinge moments)", nonneg=True)
+    l_a: float = _checks.param(L_HINGE_MOTOR, "m", "hinge section to motor (hinge moments)", nonneg=True)
+    f_min: float = _checks.param(F_MIN, "N", "lowest thrust of a rotor", nonneg=True)
+    f_max: float = _checks.param(F_MAX, "N", "highest thrust of a rotor (more than f_min)")
 
     def __post_init__(self):
         if not (isinstance(self.n, int) and self.n >= 2):
             raise FlexError(f"multirotor parameter n = {self.n!r} must be an integer >= 2")
-        for k in ("L", "m", "c_f", "g", "f_max"):
-            _finite(k, getattr(self, k), positive=True)
-        for k in ("kappa", "m_a", "J_a", "l_a", "f_min", "Jxx", "Jyy", "Jzz"):
-            _finite(k, getattr(self, k), nonneg=True)
-        for k in ("alpha", "psi0", "h_r"):
-            _finite(k, getattr(self, k))
+        _checks.check_params(self)
         if not self.f_max > self.f_min:
             raise FlexError(f"multirotor parameter f_max = {self.f_max} must exceed f_min = {self.f_min}")
         if self.n * self.m_a >= self.m:

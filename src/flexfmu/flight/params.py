@@ -137,6 +137,43 @@ class HingeStart:
         return (None, None) if self.start_at_hover else (self.beta1_0, self.beta2_0)
 
 
+#: integrators of the planar flexible airframe (docs/flight-integrator.md; the choices of
+#: :class:`FlexibleOptions`, and :data:`flexfmu.flight.flexible.INTEGRATORS` must equal them)
+INTEGRATORS = ("etdrk4", "rk4")
+
+
+@dataclass(frozen=True)
+class FlexibleOptions:
+    """How the planar flexible airframe is integrated (a model option, not a physical parameter)."""
+
+    integrator: str = _checks.param(
+        "etdrk4", "1", "etdrk4 (default: exponential RK4, the linear hinge dynamics exact, 1 ms substeps) "
+        "or rk4 (the reference: RK4, substeps sized for the fastest hinge mode)",
+        choices=INTEGRATORS, as_text=True)
+
+
+@dataclass(frozen=True)
+class Pose3DStart:
+    """Initial pose and velocity of a 3D airframe (rigid or flexible): position, ZYX Euler
+    angles, world velocity, body angular velocity."""
+
+    x0: float = _checks.param(0.0, "m", "initial position x")
+    y0: float = _checks.param(0.0, "m", "initial position y")
+    z0: float = _checks.param(1.0, "m", "initial position z")
+    roll0: float = _checks.param(0.0, "rad", "initial roll (ZYX)")
+    pitch0: float = _checks.param(0.0, "rad", "initial pitch (ZYX)")
+    yaw0: float = _checks.param(0.0, "rad", "initial yaw (ZYX)")
+    vx0: float = _checks.param(0.0, "m/s", "initial velocity x (world)")
+    vy0: float = _checks.param(0.0, "m/s", "initial velocity y (world)")
+    vz0: float = _checks.param(0.0, "m/s", "initial velocity z (world)")
+    wx0: float = _checks.param(0.0, "rad/s", "initial angular velocity body x")
+    wy0: float = _checks.param(0.0, "rad/s", "initial angular velocity body y")
+    wz0: float = _checks.param(0.0, "rad/s", "initial angular velocity body z")
+
+    def __post_init__(self):
+        _checks.check_params(self)          # finite numbers
+
+
 def equivalent_rigid(p: FlexibleParams = FlexibleParams()) -> RigidParams:
     """The rigid body the flexible model becomes when K -> inf (inconsistency a)."""
     L = p.l_h + p.l_a

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexfmu.errors import FlexError
+from flexfmu import _checks
 from flexfmu.flight import multirotor as mr
 from flexfmu.flight.trajectory import shape
 
@@ -43,27 +43,23 @@ FIELDS = ("x_start", "y_start", "z_start", "x_end", "y_end", "z_end", "roll_star
 class PoseTrajectory:
     """A rest-to-rest pose move (module docstring); lengths in m, angles in rad, times in s."""
 
-    x_start: float = 0.0
-    y_start: float = 0.0
-    z_start: float = 1.0
-    x_end: float = 0.0
-    y_end: float = 0.0
-    z_end: float = 1.0
-    roll_start: float = 0.0
-    pitch_start: float = 0.0
-    yaw_start: float = 0.0
-    roll_end: float = 0.0
-    pitch_end: float = 0.0
-    yaw_end: float = 0.0
-    t_start: float = 1.0
-    duration: float = 5.0
+    x_start: float = _checks.param(0.0, "m", "start position x")
+    y_start: float = _checks.param(0.0, "m", "start position y")
+    z_start: float = _checks.param(1.0, "m", "start position z")
+    x_end: float = _checks.param(0.0, "m", "end position x")
+    y_end: float = _checks.param(0.0, "m", "end position y")
+    z_end: float = _checks.param(1.0, "m", "end position z")
+    roll_start: float = _checks.param(0.0, "rad", "start roll (ZYX)")
+    pitch_start: float = _checks.param(0.0, "rad", "start pitch (ZYX)")
+    yaw_start: float = _checks.param(0.0, "rad", "start yaw (ZYX)")
+    roll_end: float = _checks.param(0.0, "rad", "end roll (ZYX)")
+    pitch_end: float = _checks.param(0.0, "rad", "end pitch (ZYX)")
+    yaw_end: float = _checks.param(0.0, "rad", "end yaw (ZYX)")
+    t_start: float = _checks.param(1.0, "s", "time the move starts")
+    duration: float = _checks.param(5.0, "s", "duration T of the move", positive=True)
 
     def __post_init__(self):
-        for n in FIELDS:
-            if not math.isfinite(getattr(self, n)):
-                raise FlexError(f"trajectory parameter {n} = {getattr(self, n)!r} is not finite")
-        if not self.duration > 0:
-            raise FlexError(f"trajectory parameter duration = {self.duration} must be > 0 s")
+        _checks.check_params(self)
         q_s = mr.euler_to_quat(self.roll_start, self.pitch_start, self.yaw_start)
         q_e = mr.euler_to_quat(self.roll_end, self.pitch_end, self.yaw_end)
         Rs, Re = mr.quat_to_rot(q_s), mr.quat_to_rot(q_e)

@@ -13,7 +13,8 @@ into the other (FMI value -> Python value):
 * ``Readout.pot_setting`` ``< 0`` -> ``None`` (balanced potentiometer);
 * ``RotorsEffects.w_max`` ``<= 0`` -> ``inf`` (no speed saturation);
 
-a field with ``choices`` travels as the index of its value (``strain_model``),
+a field with ``choices`` travels as the index of its value (``strain_model``), or with
+``as_text`` as its text in a String port (``FlexibleAirframe.integrator``),
 an ``integer`` field as a whole float (``adc_bits``, ``seed``), a bool as an FMI
 Boolean, a text (``Playback.file``) as an FMI String. :func:`encode` is the way back (a dataclass -> FMU parameter values,
 what a system file or a replay sets).
@@ -69,7 +70,7 @@ def encode_value(f: dataclasses.Field, value):
     if md["none"] is not None and (value is md["off"] or value == md["off"]):
         return float(md["none"])
     if md["choices"] is not None:
-        return float(md["choices"].index(value))
+        return value if md.get("as_text") else float(md["choices"].index(value))
     if isinstance(value, (bool, str)):
         return value
     if isinstance(value, tuple):
@@ -88,6 +89,8 @@ def decode_value(f: dataclasses.Field, value, name: str | None = None):
     if md["choices"] is not None:
         ch = md["choices"]
         if isinstance(value, str):
+            if value not in ch:
+                raise FlexError(f"{name} must be one of {', '.join(ch)}, got {value!r}")
             return value
         if value != round(value) or not 0 <= value < len(ch):
             raise FlexError(f"{name} must be one of 0..{len(ch) - 1} ({', '.join(ch)}), got {value}")
@@ -119,24 +122,32 @@ def decode(cls, values: Mapping, **fixed):
     return cls(**kw)
 
 
-def declare(slave, params, names=None) -> None:
+def declare(slave, params, names=None, note: str = "") -> None:
     """Declare on the FMU ``slave`` one parameter port per field of ``params`` (``names``: which
-    and in which order, default all): unit and description from the field, start = the
-    instance's value encoded. Bool fields become Boolean ports, text fields String ports."""
+    and in which order, default all): unit and description from the field (``note`` appended,
+    e.g. whose model the value is), start = the instance's value encoded. Bool fields become
+    Boolean ports, text fields (and choices sent as text) String ports."""
     cls = type(params)
     for n, v in encode(params, names).items():
         md = _field(cls, n).metadata
+        doc = md["doc"] + note
         if isinstance(v, bool):
-            slave.flag(n, md["doc"], v)
+            slave.flag(n, doc, v)
         elif isinstance(v, str):
-            slave.text(n, md["doc"], v)
+            slave.text(n, doc, v)
         else:
-            slave.port(n, "parameter", md["unit"], md["doc"], v)
+            slave.port(n, "parameter", md["unit"], doc, v)
 
 
-def read(slave, cls, names=None, **fixed):
-    """``cls`` from the current values of the FMU ``slave``'s ports ``names`` (default all fields)."""
-    return decode(cls, {n: getattr(slave, n) for n in (names or parameters(cls))}, **fixed)
+def read(slave, cls, names=None, base=None, **fixed):
+    """``cls`` from the current values of the FMU ``slave``'s ports ``names`` (default all fields)
+    and ``fixed`` Python keyword values; ``base``: an instance whose other fields are kept (the
+    dataclass' defaults if None)."""
+    values = {n: getattr(slave, n) for n in (names or parameters(cls))}
+    if base is None:
+        return decode(cls, values, **fixed)
+    kw = {ALIASES.get(n, n): decode_value(_field(cls, n), v, n) for n, v in values.items()}
+    return dataclasses.replace(base, **kw, **fixed)
 
 
 # ------------------------------------------------------------------ the strain sensor

@@ -15,6 +15,7 @@ from flexfmu.flight.params import (
     AirframeStart,
     ControllerGains,
     ControllerParams,
+    FlexibleOptions,
     FlexibleParams,
     HingeStart,
     RigidParams,
@@ -224,14 +225,12 @@ class FlexibleAirframeSlave(AirframeSlave):
         self.airframe_ports()
         self.port("substeps", "local", "1", "integrator substeps per communication step (set at the first step)", 0)
         # declared last, so the value references of the ports before it are those of earlier builds
-        self.text("integrator", "etdrk4 (default: exponential RK4, the linear hinge dynamics exact, "
-                  "1 ms substeps) or rk4 (the reference: RK4, substeps sized for the fastest hinge mode)",
-                  "etdrk4")
+        codec.declare(self, FlexibleOptions())
 
     def make_model(self):
         b1, b2 = codec.read(self, HingeStart).angles
         return FlexibleModel(codec.read(self, FlexibleParams), **self.start().state, beta1_0=b1, beta2_0=b2,
-                             integrator=self.integrator)
+                             integrator=codec.read(self, FlexibleOptions).integrator)
 
     def do_step(self, current_time, step_size):
         ok = super().do_step(current_time, step_size)

@@ -6,34 +6,23 @@ from __future__ import annotations
 
 from flexfmu.flight import multirotor as mr
 from flexfmu.flight.controller3d import PoseController, PoseControllerParams, PoseGains
+from flexfmu.flight.params import Pose3DStart
 from flexfmu.flight.rigid3d import RigidMultirotor, output_names
 from flexfmu.flight.rotors import thrust_quadratic
-from flexfmu.flight.trajectory3d import FIELDS as TRAJ_FIELDS
 from flexfmu.flight.trajectory3d import OUTPUTS as TRAJ_OUTPUTS
 from flexfmu.flight.trajectory3d import PoseTrajectory
+from flexfmu.fmu import codec
 from flexfmu.fmu.base import FlexSlave
 from flexfmu.fmu.sensing_slaves import StepperSlave
 from flexfmu.sensing.imu3d import Imu3DParams, Imu3DStepper
 
-#: craft parameter ports: name -> (unit, description)
-CRAFT_PORTS = {
-    "m": ("kg", "total mass"),
-    "Jxx": ("kg.m2", "inertia about body x through the centre of mass"),
-    "Jyy": ("kg.m2", "inertia about body y through the centre of mass"),
-    "Jzz": ("kg.m2", "inertia about body z through the centre of mass"),
-    "L": ("m", "centre of mass to rotor hub, in the body xy plane"),
-    "alpha": ("rad", "rotor tilt about the arm, alternating sign (arm 1 +alpha)"),
-    "psi0": ("rad", "azimuth of arm 1 from body x, counter-clockwise from above"),
-    "h_r": ("m", "rotor hub height above the centre of mass along body z"),
-    "kappa": ("m", "drag-torque-to-thrust ratio of a rotor"),
-    "c_f": ("N.s2/rad2", "lift coefficient f = c_f |w| w (Eq. 3.26)"),
-    "g": ("m/s2", "gravitational acceleration"),
-    "m_a": ("kg", "arm mass lumped at the motor (hinge moments)"),
-    "J_a": ("kg.m2", "arm inertia about the motor point (hinge moments)"),
-    "l_a": ("m", "hinge section to motor (hinge moments)"),
-    "f_min": ("N", "lowest thrust of a rotor"),
-    "f_max": ("N", "highest thrust of a rotor"),
-}
+#: the craft's parameter ports (MultirotorParams fields; unit and description on the field), in
+#: port order (the value references of earlier builds)
+CRAFT_PORTS = ("m", "Jxx", "Jyy", "Jzz", "L", "alpha", "psi0", "h_r", "kappa", "c_f", "g", "m_a", "J_a",
+               "l_a", "f_min", "f_max")
+#: the trajectory's parameter ports (PoseTrajectory fields), in port order
+TRAJ_PORTS = ("x_start", "x_end", "y_start", "y_end", "z_start", "z_end", "roll_start", "roll_end",
+              "pitch_start", "pitch_end", "yaw_start", "yaw_end", "t_start", "duration")
 
 
 class CraftSlave(FlexSlave):
@@ -41,15 +30,13 @@ class CraftSlave(FlexSlave):
 
     craft: mr.MultirotorParams = mr.FIBERTHEX
     #: which of CRAFT_PORTS this FMU declares (all by default)
-    craft_ports: tuple = tuple(CRAFT_PORTS)
+    craft_ports: tuple = CRAFT_PORTS
 
-    def declare_craft(self, what: str = ""):
-        for k in self.craft_ports:
-            unit, desc = CRAFT_PORTS[k]
-            self.port(k, "parameter", unit, desc + what, getattr(self.craft, k))
+    def declare_craft(self, note: str = ""):
+        codec.declare(self, self.craft, self.craft_ports, note=note)
 
     def craft_params(self) -> mr.MultirotorParams:
-        return self.craft.with_(**{k: float(getattr(self, k)) for k in self.craft_ports})
+        return codec.read(self, mr.MultirotorParams, self.craft_ports, base=self.craft)
 
     @property
     def n(self) -> int:
@@ -97,16 +84,7 @@ class Airframe3DSlave(CraftSlave):
 
     def airframe_ports(self):
         self.declare_craft()
-        for k, u, d in (("x0", "m", "initial position x"), ("y0", "m", "initial position y"),
-                        ("z0", "m", "initial position z"), ("roll0", "rad", "initial roll (ZYX)"),
-                        ("pitch0", "rad", "initial pitch (ZYX)"), ("yaw0", "rad", "initial yaw (ZYX)"),
-                        ("vx0", "m/s", "initial velocity x (world)"),
-                        ("vy0", "m/s", "initial velocity y (world)"),
-                        ("vz0", "m/s", "initial velocity z (world)"),
-                        ("wx0", "rad/s", "initial angular velocity body x"),
-                        ("wy0", "rad/s", "initial angular velocity body y"),
-                        ("wz0", "rad/s", "initial angular velocity body z")):
-            self.port(k, "parameter", u, d, 1.0 if k == "z0" else 0.0)
+        codec.declare(self, Pose3DStart())
         f_h = mr.hover_thrusts(self.craft)
         for i in range(self.n):
             self.port(f"f{i + 1}", "input", "N", f"thrust of rotor {i + 1} along its axis n_{i + 1}",
@@ -128,9 +106,9 @@ class Airframe3DSlave(CraftSlave):
         raise NotImplementedError
 
     def initial_pose(self) -> dict:
-        return dict(position=(self.x0, self.y0, self.z0),
-                    q=mr.euler_to_quat(self.roll0, self.pitch0, self.yaw0),
-                    velocity=(self.vx0, self.vy0, self.vz0), omega=(self.wx0, self.wy0, self.wz0))
+        s = codec.read(self, Pose3DStart)
+        return dict(position=(s.x0, s.y0, s.z0), q=mr.euler_to_quat(s.roll0, s.pitch0, s.yaw0),
+                    velocity=(s.vx0, s.vy0, s.vz0), omega=(s.wx0, s.wy0, s.wz0))
 
     def _thrusts(self):
         return [getattr(self, k) for k in self._f_names]
@@ -201,13 +179,8 @@ class PoseControllerSlave(CraftSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.declare_craft(" (the controller's rigid model)")
-        g = PoseGains()
-        self.port("kp", "parameter", "1/s2", "position proportional gain (per unit mass)", g.kp)
-        self.port("kd", "parameter", "1/s", "position derivative gain (per unit mass)", g.kd)
-        self.port("kr", "parameter", "1/s2", "attitude proportional gain (per unit inertia)", g.kr)
-        self.port("kw", "parameter", "1/s", "attitude derivative gain (per unit inertia)", g.kw)
-        self.port("r_xy", "parameter", "N", "radius of the lateral force cylinder; < 0: from the "
-                  "rotor limits at hover (0: under-actuated, thrust follows the force)", -1.0)
+        codec.declare(self, PoseGains())
+        codec.declare(self, PoseControllerParams(self.craft), ("r_xy",))
         traj_units = ("m",) * 3 + ("m/s",) * 3 + ("m/s2",) * 3 + ("1",) * 4 + ("rad/s",) * 3 + ("rad/s2",) * 3
         start = dict(z_ref=1.0, qw_ref=1.0, z=1.0, qw=1.0)
         for k, u in zip(TRAJ_OUTPUTS, traj_units):
@@ -223,8 +196,9 @@ class PoseControllerSlave(CraftSlave):
         self.model = None
 
     def initialise(self):
-        gains = PoseGains(self.kp, self.kd, self.kr, self.kw)
-        self.model = PoseController(PoseControllerParams(self.craft_params(), gains, self.r_xy))
+        cp = codec.read(self, PoseControllerParams, ("r_xy",), craft=self.craft_params(),
+                        gains=codec.read(self, PoseGains))
+        self.model = PoseController(cp)
         self.compute()
 
     def compute(self):
@@ -244,15 +218,7 @@ class PoseTrajectorySlave(FlexSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = PoseTrajectory()
-        for k in ("x", "y", "z"):
-            self.port(f"{k}_start", "parameter", "m", f"start position {k}", getattr(d, f"{k}_start"))
-            self.port(f"{k}_end", "parameter", "m", f"end position {k}", getattr(d, f"{k}_end"))
-        for k in ("roll", "pitch", "yaw"):
-            self.port(f"{k}_start", "parameter", "rad", f"start {k} (ZYX)", 0.0)
-            self.port(f"{k}_end", "parameter", "rad", f"end {k} (ZYX)", 0.0)
-        self.port("t_start", "parameter", "s", "time the move starts", d.t_start)
-        self.port("duration", "parameter", "s", "duration T of the move", d.duration)
+        codec.declare(self, PoseTrajectory(), TRAJ_PORTS)
         units = ("m",) * 3 + ("m/s",) * 3 + ("m/s2",) * 3 + ("1",) * 4 + ("rad/s",) * 3 + ("rad/s2",) * 3
         descs = ("position",) * 3 + ("velocity",) * 3 + ("acceleration",) * 3 + (
             "attitude quaternion",) * 4 + ("body angular velocity",) * 3 + ("body angular acceleration",) * 3
@@ -261,7 +227,7 @@ class PoseTrajectorySlave(FlexSlave):
         self.model = None
 
     def initialise(self):
-        self.model = PoseTrajectory(**{k: float(getattr(self, k)) for k in TRAJ_FIELDS})
+        self.model = codec.read(self, PoseTrajectory, TRAJ_PORTS)
         self._update(self.time)
 
     def _update(self, t):
@@ -285,26 +251,7 @@ class Imu3DSlave(StepperSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = Imu3DParams()
-        for k in ("x", "y", "z"):
-            self.port(f"r_{k}", "parameter", "m", f"mounting point from the body centre along body {k}",
-                      getattr(d, f"r_{k}"))
-        self.port("acc_noise_density", "parameter", "m/s2/Hz0.5",
-                  "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))", d.acc_noise_density)
-        self.port("gyro_noise_density", "parameter", "rad/s/Hz0.5",
-                  "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", d.gyro_noise_density)
-        for k in ("x", "y", "z"):
-            self.port(f"acc_bias_{k}", "parameter", "m/s2",
-                      f"accelerometer bias, body {k} (ICM-42688-P zero-g offset 20 mg)",
-                      getattr(d, f"acc_bias_{k}"))
-        for k in ("x", "y", "z"):
-            self.port(f"gyro_bias_{k}", "parameter", "rad/s",
-                      f"gyro bias, body {k} (ICM-42688-P zero-rate offset 0.5 dps)",
-                      getattr(d, f"gyro_bias_{k}"))
-        self.port("sample_rate", "parameter", "Hz", "output data rate (12.5 Hz .. 32 kHz)", d.sample_rate)
-        self.port("g", "parameter", "m/s2", "gravitational acceleration", d.g)
-        self.port("seed", "parameter", "1", "noise seed (non-negative integer)", d.seed)
-        self.flag("ideal", "no noise and no bias (the exact kinematics)", d.ideal)
+        codec.declare(self, Imu3DParams())
         units = ("1",) * 4 + ("rad/s",) * 3 + ("m/s2",) * 3 + ("rad/s2",) * 3
         descs = ("attitude quaternion qw (body to world)", "attitude quaternion qx",
                  "attitude quaternion qy", "attitude quaternion qz",
@@ -322,14 +269,7 @@ class Imu3DSlave(StepperSlave):
         self.model = None
 
     def imu_params(self) -> Imu3DParams:
-        if self.seed != round(self.seed):
-            from flexfmu.errors import FlexError
-            raise FlexError(f"seed must be an integer, got {self.seed}")
-        names = ("r_x", "r_y", "r_z", "acc_noise_density", "gyro_noise_density", "acc_bias_x",
-                 "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
-                 "sample_rate", "g")
-        return Imu3DParams(**{k: float(getattr(self, k)) for k in names},
-                           seed=int(round(self.seed)), ideal=bool(self.ideal))
+        return codec.read(self, Imu3DParams)
 
     def make_model(self):
         return Imu3DStepper(self.imu_params())

@@ -24,7 +24,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flexfmu import _checks
-from flexfmu.errors import FlexError
 from flexfmu.sensing.imu import (
     ICM42688P_ACC_DENSITY,
     ICM42688P_ACC_OFFSET,
@@ -40,31 +39,33 @@ _BIASES = ("acc_bias_x", "acc_bias_y", "acc_bias_z", "gyro_bias_x", "gyro_bias_y
 class Imu3DParams:
     """A 3D MEMS IMU; defaults: ICM-42688-P (DS-000347) typical values, 200 Hz."""
 
-    r_x: float = 0.0                                  # mounting point, body x [m]
-    r_y: float = 0.0                                  # mounting point, body y [m]
-    r_z: float = 0.0                                  # mounting point, body z [m]
-    acc_noise_density: float = ICM42688P_ACC_DENSITY  # [m/s2/sqrt(Hz)] (70 ug/sqrt(Hz))
-    gyro_noise_density: float = ICM42688P_GYRO_DENSITY  # [rad/s/sqrt(Hz)] (2.8 mdps/sqrt(Hz))
-    acc_bias_x: float = ICM42688P_ACC_OFFSET          # [m/s2] (zero-g offset 20 mg)
-    acc_bias_y: float = ICM42688P_ACC_OFFSET          # [m/s2]
-    acc_bias_z: float = ICM42688P_ACC_OFFSET          # [m/s2]
-    gyro_bias_x: float = ICM42688P_GYRO_OFFSET        # [rad/s] (zero-rate offset 0.5 dps)
-    gyro_bias_y: float = ICM42688P_GYRO_OFFSET        # [rad/s]
-    gyro_bias_z: float = ICM42688P_GYRO_OFFSET        # [rad/s]
-    sample_rate: float = 200.0                        # output data rate [Hz] (the 5 ms step)
-    g: float = 9.81                                   # gravity of the simulation [m/s2]
-    seed: int = 0                                     # noise seed
-    ideal: bool = False                               # True: no noise and no bias
+    r_x: float = _checks.param(0.0, "m", "mounting point from the body centre along body x")
+    r_y: float = _checks.param(0.0, "m", "mounting point from the body centre along body y")
+    r_z: float = _checks.param(0.0, "m", "mounting point from the body centre along body z")
+    acc_noise_density: float = _checks.param(ICM42688P_ACC_DENSITY, "m/s2/Hz0.5",
+                                             "accelerometer noise density (ICM-42688-P: 70 ug/sqrt(Hz))",
+                                             nonneg=True)
+    gyro_noise_density: float = _checks.param(ICM42688P_GYRO_DENSITY, "rad/s/Hz0.5",
+                                              "gyro noise density (ICM-42688-P: 2.8 mdps/sqrt(Hz))", nonneg=True)
+    acc_bias_x: float = _checks.param(ICM42688P_ACC_OFFSET, "m/s2",
+                                      "accelerometer bias, body x (ICM-42688-P zero-g offset 20 mg)")
+    acc_bias_y: float = _checks.param(ICM42688P_ACC_OFFSET, "m/s2",
+                                      "accelerometer bias, body y (ICM-42688-P zero-g offset 20 mg)")
+    acc_bias_z: float = _checks.param(ICM42688P_ACC_OFFSET, "m/s2",
+                                      "accelerometer bias, body z (ICM-42688-P zero-g offset 20 mg)")
+    gyro_bias_x: float = _checks.param(ICM42688P_GYRO_OFFSET, "rad/s",
+                                       "gyro bias, body x (ICM-42688-P zero-rate offset 0.5 dps)")
+    gyro_bias_y: float = _checks.param(ICM42688P_GYRO_OFFSET, "rad/s",
+                                       "gyro bias, body y (ICM-42688-P zero-rate offset 0.5 dps)")
+    gyro_bias_z: float = _checks.param(ICM42688P_GYRO_OFFSET, "rad/s",
+                                       "gyro bias, body z (ICM-42688-P zero-rate offset 0.5 dps)")
+    sample_rate: float = _checks.param(200.0, "Hz", "output data rate (12.5 Hz .. 32 kHz)", positive=True)
+    g: float = _checks.param(9.81, "m/s2", "gravitational acceleration", nonneg=True)
+    seed: int = _checks.param(0, "1", "noise seed (non-negative integer)", integer=True, lo=0)
+    ideal: bool = _checks.param(False, "1", "no noise and no bias (the exact kinematics)")
 
     def __post_init__(self):
-        for n in ("r_x", "r_y", "r_z") + _BIASES:
-            _checks.scalar(n, getattr(self, n))
-        _checks.scalar("acc_noise_density", self.acc_noise_density, nonneg=True)
-        _checks.scalar("gyro_noise_density", self.gyro_noise_density, nonneg=True)
-        _checks.scalar("sample_rate", self.sample_rate, positive=True)
-        _checks.scalar("g", self.g, nonneg=True)
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise FlexError(f"seed must be a non-negative integer, got {self.seed}")
+        _checks.check_params(self)
 
     @property
     def noise_std(self) -> np.ndarray:
