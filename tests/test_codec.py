@@ -7,24 +7,31 @@ import math
 import pytest
 
 from flexfmu.errors import FlexError
+from flexfmu.flight.controller3d import PoseControllerParams, PoseGains
+from flexfmu.flight.flexible3d import Hinges3D
+from flexfmu.flight.multirotor import MultirotorParams
 from flexfmu.flight.params import (
     AirframeStart,
     ControllerGains,
     ControllerParams,
+    FlexibleOptions,
     FlexibleParams,
     HingeStart,
+    Pose3DStart,
     RigidParams,
 )
 from flexfmu.flight.rigid import RigidExtras
 from flexfmu.flight.rotor_effects import RotorEffectsParams
 from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
 from flexfmu.flight.trajectory import Trajectory
+from flexfmu.flight.trajectory3d import PoseTrajectory
 from flexfmu.fmu import codec
 from flexfmu.fmu.base import UNITS
 from flexfmu.sensing import beam
 from flexfmu.sensing.bridge import READOUT_PRESETS, ReadoutParams
 from flexfmu.sensing.hysteresis import CompensatorParams, OutputMapParams
 from flexfmu.sensing.imu import ImuParams
+from flexfmu.sensing.imu3d import Imu3DParams
 from flexfmu.sensing.playback import PlaybackParams
 from flexfmu.sensing.rig import ClampedArmParams, ForceProfileParams, PropellerParams
 from flexfmu.sensing.strain_sensor import ExtraCreepTerms, StrainSensorParams
@@ -34,13 +41,14 @@ CLASSES = (ReadoutParams, ImuParams, ThrustObserverParams, ClampedArmParams, Str
            beam.SensorDesign, FlexibleParams, RigidParams, ControllerParams, ControllerGains,
            ThrustFeedbackGains, RotorEffectsParams, HingeStart, RigidExtras, Trajectory, PropellerParams,
            ForceProfileParams, PlaybackParams, CompensatorParams, AirframeStart, OutputMapParams,
-           ExtraCreepTerms)
+           ExtraCreepTerms, MultirotorParams, Pose3DStart, Hinges3D, PoseGains, PoseControllerParams, PoseTrajectory,
+           Imu3DParams, FlexibleOptions)
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
 def test_every_parameter_field_has_a_known_unit_and_a_description(cls):
     ps = codec.parameters(cls)
-    assert len(ps) >= 3
+    assert len(ps) >= (1 if cls in (PoseControllerParams, FlexibleOptions) else 3)
     for name, f in ps.items():
         assert f.metadata["unit"] in UNITS, f"{cls.__name__}.{name}"
         assert len(f.metadata["doc"]) > 5, f"{cls.__name__}.{name}"
@@ -143,3 +151,27 @@ def test_ranges_on_the_fields_are_what_the_dataclasses_enforce():
                 with pytest.raises(FlexError, match=rf"^{name} must be"):
                     cls(**{name: bad})
                 cls(**{name: good})
+
+
+def test_a_choice_sent_as_text_is_a_string_port_checked_against_its_choices():
+    """FlexibleAirframe's ``integrator`` travels as its text (a String port) and an unknown
+    one is a one-line error naming the port; its choices are the flexible airframe's integrators."""
+    from flexfmu.flight import flexible, params
+
+    assert params.INTEGRATORS == flexible.INTEGRATORS
+    assert codec.encode(FlexibleOptions("rk4")) == {"integrator": "rk4"}
+    assert codec.decode(FlexibleOptions, {"integrator": "rk4"}) == FlexibleOptions("rk4")
+    with pytest.raises(FlexError, match=r"^integrator must be one of etdrk4, rk4, got 'rk5'$"):
+        codec.decode(FlexibleOptions, {"integrator": "rk5"})
+
+
+def test_read_keeps_the_other_fields_of_a_base_instance():
+    """A 3D FMU declares only some craft fields (the rotors: c_f); reading them back keeps the
+    craft's other fields, not the dataclass defaults."""
+    from flexfmu.flight import multirotor as mr
+
+    class Ports:
+        c_f = 2e-3
+
+    p = codec.read(Ports(), MultirotorParams, ("c_f",), base=mr.QUADROTOR)
+    assert p == mr.QUADROTOR.with_(c_f=2e-3) and p.n == 4 and p.m != MultirotorParams().m

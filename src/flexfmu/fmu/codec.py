@@ -188,21 +188,28 @@ def strain_sensor_params(variant: str, values: Mapping, design: beam.SensorDesig
 
 def documented() -> tuple:
     """The parameter dataclasses behind the FMUs' parameter ports (docs/parameters.md), in page order."""
+    from flexfmu.flight.controller3d import PoseControllerParams, PoseGains
+    from flexfmu.flight.flexible3d import Hinges3D
+    from flexfmu.flight.multirotor import MultirotorParams
     from flexfmu.flight.params import (
         AirframeStart,
         ControllerGains,
         ControllerParams,
+        FlexibleOptions,
         FlexibleParams,
         HingeStart,
+        Pose3DStart,
         RigidParams,
     )
     from flexfmu.flight.rigid import RigidExtras
     from flexfmu.flight.rotor_effects import RotorEffectsParams
     from flexfmu.flight.thrust_feedback import ThrustFeedbackGains
     from flexfmu.flight.trajectory import Trajectory
+    from flexfmu.flight.trajectory3d import PoseTrajectory
     from flexfmu.sensing.bridge import ReadoutParams
     from flexfmu.sensing.hysteresis import CompensatorParams, OutputMapParams
     from flexfmu.sensing.imu import ImuParams
+    from flexfmu.sensing.imu3d import Imu3DParams
     from flexfmu.sensing.playback import PlaybackParams
     from flexfmu.sensing.rig import (
         ClampedArmParams,
@@ -211,11 +218,12 @@ def documented() -> tuple:
     )
     from flexfmu.sensing.thrust_observer import ThrustObserverParams
 
-    return (AirframeStart, FlexibleParams, HingeStart, RigidParams, RigidExtras, Trajectory, ControllerParams,
-            ControllerGains, ThrustFeedbackGains, RotorEffectsParams, PropellerParams, beam.SensorDesign,
-            StrainSensorParams, strain_sensor.ExtraCreepTerms, ReadoutParams, CompensatorParams, OutputMapParams,
-            ClampedArmParams, ForceProfileParams,
-            PlaybackParams, ImuParams, ThrustObserverParams)
+    return (AirframeStart, FlexibleParams, HingeStart, FlexibleOptions, RigidParams, RigidExtras, Trajectory,
+            ControllerParams, ControllerGains, ThrustFeedbackGains, RotorEffectsParams, PropellerParams,
+            beam.SensorDesign, StrainSensorParams, strain_sensor.ExtraCreepTerms, ReadoutParams, CompensatorParams,
+            OutputMapParams, ClampedArmParams, ForceProfileParams,
+            PlaybackParams, ImuParams, ThrustObserverParams,
+            MultirotorParams, Pose3DStart, Hinges3D, PoseGains, PoseControllerParams, PoseTrajectory, Imu3DParams)
 
 
 def _cell(v) -> str:
