@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import time
 from pathlib import Path
+
+from _timing import best_of, load, print_best
 
 from flexfmu.cosim import loader, master, scenario
 from flexfmu.flight import controller3d as c3
@@ -36,12 +36,6 @@ from flexfmu.flight.rotors import thrust_quadratic
 from flexfmu.fmu.build import build_all, default_out
 
 AIM_S = 5.0
-
-
-def _timed(fn):
-    w, c = time.perf_counter(), time.process_time()
-    out = fn()
-    return time.perf_counter() - w, time.process_time() - c, out
 
 
 def fmpy_flight(stop: float, sensors: bool, airframe: str | None = "RigidHexarotor"):
@@ -80,7 +74,7 @@ def main(argv=None):
     stop, rounds = (1.0, 1) if a.quick else (10.0, a.repeat)
     build_all(default_out())
     step = loader.load("hexarotor").step
-    load0 = os.getloadavg()
+    load0 = load()
     shipped = loader.load("hexarotor").components["airframe"].fmu
     fmpy_flight(0.1, True)                       # warm-up: unzip, imports
     fmpy_flight(0.1, True, None)
@@ -89,26 +83,17 @@ def main(argv=None):
             ("c_library_loop", lambda: library_loop(stop, step))]
     if shipped != "RigidHexarotor":
         runs.insert(0, (f"shipped_{shipped}", lambda: fmpy_flight(stop, True, None)))
-    best = {}
-    for _ in range(rounds):
-        for key, fn in runs:
-            w, c, _ = _timed(fn)
-            if key not in best or w < best[key][0]:
-                best[key] = (w, c)
-    load1 = os.getloadavg()
-    print(f"hexarotor flight of {stop:g} s at a {step * 1e3:g} ms step, best of {rounds}; "
-          f"load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end")
-    print(f"{'run':<22}{'wall [s]':>10}{'cpu [s]':>10}")
-    for k, (w, c) in best.items():
-        print(f"{k:<22}{w:>10.3f}{c:>10.3f}")
+    best = best_of(runs, rounds)
+    load1 = load()
+    print_best(f"hexarotor flight of {stop:g} s at a {step * 1e3:g} ms step", best, rounds, load0, load1)
     wa, wb, wc = (best[k][0] for k in ("a_fmpy_sensors", "b_fmpy_no_sensors", "c_library_loop"))
     print(f"a / c = {wa / wc:.2f}   b / c = {wb / wc:.2f}   a / b = {wa / wb:.2f}")
     scaled = wa * 10.0 / stop
     print(f"(a) scaled to a 10 s flight: {scaled:.2f} s wall (aim <= {AIM_S:g} s)")
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps({"stop_s": stop, "step_s": step, "load_start": load0[0],
-                                      "load_end": load1[0],
+        a.json.write_text(json.dumps({"stop_s": stop, "step_s": step, "load_start": load0,
+                                      "load_end": load1,
                                       **{k: {"wall_s": w, "cpu_s": c} for k, (w, c) in best.items()}},
                                      indent=2))
     return 0

@@ -14,8 +14,8 @@ processes with an external timer).
 from __future__ import annotations
 
 import argparse
-import os
-import time
+
+from _timing import best_of, load, print_best
 
 from flexfmu.cosim import loader, master
 from flexfmu.fmu.build import build_all, default_out
@@ -40,24 +40,16 @@ def main(argv=None):
     stop = 1.0 if a.quick else 10.0
     kinds = tuple(AIRFRAMES) if a.airframe == "both" else (a.airframe,)
     build_all(default_out())
-    load0 = os.getloadavg()
+    load0 = load()
     for k in kinds:
         flight(k, 0.05)                                   # warm-up: unzip, imports
-    best = {}
-    for _ in range(a.rounds):
-        for k in kinds:
-            w, c = time.perf_counter(), time.process_time()
-            r = flight(k, stop)
-            w, c = time.perf_counter() - w, time.process_time() - c
-            assert len(r["time"]) > 1
-            if k not in best or w < best[k][0]:
-                best[k] = (w, c)
-    load1 = os.getloadavg()
-    print(f"hexarotor.toml, {stop:g} s of flight, six arm sensors, fmpy master, best of {a.rounds}; "
-          f"load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end")
-    print(f"{'airframe':<12}{'wall [s]':>10}{'cpu [s]':>10}")
-    for k, (w, c) in best.items():
-        print(f"{k:<12}{w:>10.3f}{c:>10.3f}")
+
+    def check(kind, r):
+        assert len(r["time"]) > 1, kind
+
+    best = best_of([(k, lambda k=k: flight(k, stop)) for k in kinds], a.rounds, check)
+    print_best(f"hexarotor.toml, {stop:g} s of flight, six arm sensors, fmpy master", best, a.rounds,
+               load0, load(), label="airframe")
     if len(best) == 2:
         print(f"flexible / rigid: wall {best['flexible'][0] / best['rigid'][0]:.2f}, "
               f"cpu {best['flexible'][1] / best['rigid'][1]:.2f}")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import FmuRunner
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
+from fmu_checks import assert_valid_with_units
 
 from flexfmu.analysis import flight3d
 from flexfmu.cosim import loader, master
@@ -22,13 +22,7 @@ EXT = ("fx_ext", "fy_ext", "fz_ext", "mx_ext", "my_ext", "mz_ext")
 
 @pytest.mark.parametrize("name", ["FlexibleHexarotor", "FlexibleQuadrotor"])
 def test_valid_with_units_and_descriptions(fmu_dir, name):
-    path = fmu_dir / f"{name}.fmu"
-    assert validate_fmu(str(path)) == []
-    md = read_model_description(str(path))
-    for v in md.modelVariables:
-        assert v.description, v.name
-        if v.type == "Real":
-            assert v.unit is not None, v.name
+    assert_valid_with_units(fmu_dir / f"{name}.fmu", declared_type_for_unit=False)
 
 
 @pytest.mark.parametrize("craft, n", [("Hexarotor", 6), ("Quadrotor", 4)])

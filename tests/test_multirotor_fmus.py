@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import FmuRunner
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
+from fmu_checks import assert_valid_with_units
 
 from flexfmu.cli import main
 from flexfmu.cosim import loader, master, ssp
@@ -25,13 +25,7 @@ NEW = ("RigidHexarotor", "RigidQuadrotor", "HexarotorController", "QuadrotorCont
 
 @pytest.mark.parametrize("name", NEW)
 def test_valid_with_units_and_descriptions(fmu_dir, name):
-    path = fmu_dir / f"{name}.fmu"
-    assert validate_fmu(str(path)) == []
-    md = read_model_description(str(path))
-    for v in md.modelVariables:
-        assert v.description, v.name
-        if v.type == "Real":
-            assert v.unit is not None or v.declaredType is not None, v.name
+    assert_valid_with_units(fmu_dir / f"{name}.fmu", declared_type_for_unit=True)
 
 
 def test_airframe_port_contract(fmu_dir):

@@ -75,17 +75,38 @@ def _replay(tmp_path, cfg, fmu_dir):
     return path, replay.run(path, grid, "thrust", fmu_dir)
 
 
+def _csv_times(tmp_path):
+    return np.loadtxt(tmp_path / "input.csv", delimiter=",", skiprows=1)[:, 0]
+
+
 def test_replay_of_a_recorded_step_runs_with_the_record(tmp_path, fmu_dir):
     """PlaybackCommand -> RotorsLag on the project master (as the rotor diagnosis replays a
-    step-response record): not one sample ahead (on Gauss-Seidel it got the command of t + h:
-    31 of the 41 samples off, by up to 86 %), while Rotors, algebraic, stays on Gauss-Seidel."""
+    step-response record): not one sample ahead (with the rows at their own times it got the
+    command of t + h: 31 of the 41 samples off, by up to 86 %). Both run on Gauss-Seidel with
+    the flight replay's timing (replay.write_commands): the lag's commands are played one step
+    late, the algebraic Rotors' at their own times."""
     t, u = _command()
     lag = RotorConfig("RotorsLag", {"c_f": CF, "tau_m": TAU})
     path, got = _replay(tmp_path, lag, fmu_dir)
     f1, _ = simulate(t, u, u, 1.0, RotorEffectsParams(c_f=CF, tau_m=TAU))
     np.testing.assert_allclose(got, f1, rtol=1e-9, atol=0)
     np.testing.assert_allclose(_speed(got), _by_hand(), rtol=1e-9)
-    assert 'algorithm = "jacobi"' in path.read_text()
+    assert 'algorithm = "gauss-seidel"' in path.read_text()
+    np.testing.assert_allclose(_csv_times(tmp_path), t + H, rtol=0, atol=1e-15)
     path, got = _replay(tmp_path, RotorConfig("Rotors", {"c_f": CF}), fmu_dir)
     assert 'algorithm = "gauss-seidel"' in path.read_text()
+    np.testing.assert_allclose(_csv_times(tmp_path), t, rtol=0, atol=0)
     np.testing.assert_allclose(got, CF * u, rtol=1e-12, atol=0)  # the thrust of the command of t
+
+
+def test_the_command_timing_is_one_function(tmp_path):
+    """write_commands: one step late for an integrating consumer, at the record's times for an
+    algebraic one; the values are the record's either way."""
+    t, u = _command()
+    for integrated, shift in ((True, H), (False, 0.0)):
+        p = tmp_path / f"c{integrated}.csv"
+        replay.write_commands(p, t, {"u1": u, "u2": 2 * u}, H, integrated)
+        assert p.read_text().splitlines()[0] == "time,u1,u2"
+        d = np.loadtxt(p, delimiter=",", skiprows=1)
+        np.testing.assert_array_equal(d[:, 0], t + shift)
+        np.testing.assert_array_equal(d[:, 1:], np.column_stack([u, 2 * u]))

@@ -7,8 +7,8 @@ thesis 5.3) as ordinary system files (``orchestration/README.md`` format) with t
 they play, so the baseline and the extended model of a diagnosis are files a user can run
 again on the project master (``flexfmu.cosim.master.simulate(flexfmu.cosim.loader.load(
 "DIR/extended.toml"))``) or edit. This module holds what they share: the :class:`Grid`
-that maps the master's steps to the record, :func:`write_input`, :func:`write_system`
-and :func:`run`.
+that maps the master's steps to the record, :func:`write_input`, :func:`write_commands` (the
+one command timing of the flight and rotor replays), :func:`write_system` and :func:`run`.
 
 Grids
 -----
@@ -79,6 +79,23 @@ def piecewise_constant(u) -> bool:
 def write_input(path: Path, t, name: str, values) -> None:
     data = np.column_stack([t, values])
     np.savetxt(path, data, delimiter=",", header=f"time,{name}", comments="", fmt="%.17g")
+
+
+def write_commands(path: Path, t, columns: dict, h: float, integrated: bool) -> None:
+    """Write the command CSV a replay's ``PlaybackCommand`` plays (``hold``): the one timing of
+    the flight and rotor replays, both on the Gauss-Seidel master.
+
+    The record holds each command from its sample to the next. On Gauss-Seidel the playback
+    steps first, so its consumer's input over [t, t + h] is the playback's output after its
+    step, the row at t + h. With ``integrated`` (a component with state steps over the interval
+    with the command: a motor lag, an airframe behind algebraic rotors) the rows are written one
+    step late, at t + h, so the step [t_i, t_i + h] sees the command recorded at t_i (what the
+    Jacobi master would pass, and what the vectorised models and the co-simulation that made a
+    flight record do). Without it the rows keep their times: an algebraic consumer (Rotors) gives
+    the output of t + h from the command of t + h. ``columns``: name -> values on ``t``."""
+    times = np.asarray(t, float) + (h if integrated else 0.0)
+    np.savetxt(path, np.column_stack([times, *columns.values()]), delimiter=",",
+               header=",".join(("time", *columns)), comments="", fmt="%.17g")
 
 
 def write_system(path: Path, comments: list, grid: Grid, components: dict, connections: dict,

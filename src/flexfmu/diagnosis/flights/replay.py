@@ -8,7 +8,8 @@ with the model's K and c (for ``arm_stiffness``: the fitted K), its hinges start
 the first sample's load (as the vectorised replay starts them) and kept across the restarts; a model with drag or a centre-of-mass offset, which
 FlexibleAirframe has not, keeps ``RigidAirframe`` (quasi-static voltages).
 The commands are played one sample late (the step [t_i, t_i+1] sees the command recorded
-at t_i, as in the co-simulation that made the record). The airframe's ``restarts_file`` restarts the body at every window start with the refined
+at t_i, as in the co-simulation that made the record), by the replays' one command timing,
+:func:`flexfmu.diagnosis.replay.write_commands`. The airframe's ``restarts_file`` restarts the body at every window start with the refined
 start state (multiple shooting); the Imu carries the fitted biases as its bias parameters
 (no noise); the Readouts sample every step with no ADC and no noise, their gain being the
 record's times the fitted sensor gain. The rotors read the simulated height (the library
@@ -23,7 +24,7 @@ import numpy as np
 
 from flexfmu.cosim import loader, master, system
 from flexfmu.diagnosis.flights.model import FlightModelParams, initial_hinge_angles
-from flexfmu.diagnosis.replay import REPLAY_READOUT
+from flexfmu.diagnosis.replay import REPLAY_READOUT, write_commands
 
 
 def _csv(path: Path, names, columns) -> None:
@@ -45,11 +46,9 @@ def write_system(path: Path, record, p: FlightModelParams, starts, x0, biases: d
         u1, u2 = record.inputs["u1"], record.inputs["u2"]
     else:
         u1, u2 = record.inputs["f1_cmd"] / p.c_f, record.inputs["f2_cmd"] / p.c_f
-    # a PlaybackCommand's output after doStep(t, h) is the row at t + h, and the rotors pass it on
-    # in the same step: played one sample late, the airframe steps [t_i, t_i+1] with the thrust
-    # of the command recorded at t_i, as the co-simulation that made the record did
-    h = float(np.median(np.diff(t)))
-    _csv(path.parent / cmd, ("time", "u1", "u2"), (t + h, u1, u2))
+    # the airframe integrates the thrust over each step: the commands are played one sample late,
+    # so it steps [t_i, t_i+1] with the thrust of the command recorded at t_i (write_commands)
+    write_commands(path.parent / cmd, t, {"u1": u1, "u2": u2}, float(np.median(np.diff(t))), integrated=True)
     later = np.asarray(starts)[1:]                 # the first window starts at the initial state
     _csv(path.parent / rst, ("time", "x", "z", "phi", "vx", "vz", "omega"),
          (t[later], *np.asarray(x0)[1:].T) if later.size else (t[:0], *np.zeros((6, 0))))

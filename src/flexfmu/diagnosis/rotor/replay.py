@@ -4,14 +4,14 @@ record, :mod:`flexfmu.diagnosis.rotor.series`); each row of a static thrust-stan
 played at t = k s (:func:`rotor_grid`).
 
 Timing. The recorded command is held from its sample to the next (zero-order hold), and in
-FMI 2 an input set before ``doStep(t, h)`` holds over [t, t + h]. On the default
-Gauss-Seidel master the playback steps first, so the rotors' input over [t, t + h] is the
-playback's output after its step: the command of t + h. An algebraic rotor (Rotors,
+FMI 2 an input set before ``doStep(t, h)`` holds over [t, t + h]. The replay runs on the
+Gauss-Seidel master, where the playback steps first: the rotors' input over [t, t + h] is the
+playback's output after its step, the row at t + h. An algebraic rotor (Rotors,
 PropellerRotors, RotorsLag at tau_m = 0) then gives the thrust of t + h from the command of
 t + h, as it should; a rotor with state (a motor lag, :meth:`RotorConfig.has_state`) would
-integrate the command of the next interval, one sample ahead of the record. Its replay is
-therefore written with ``algorithm = "jacobi"``: every input is set from the outputs at t, so
-the lag steps [t, t + h] with the command of t, as
+integrate the command of the next interval, one sample ahead of the record. Its command CSV is
+therefore written one step late (:func:`flexfmu.diagnosis.replay.write_commands`, the flight
+replay's timing too), so the lag steps [t, t + h] with the command of t, as
 :func:`flexfmu.flight.rotor_effects.simulate` does."""
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfmu.diagnosis.replay import Grid, write_input, write_system
+from flexfmu.diagnosis.replay import Grid, write_commands, write_system
 from flexfmu.flight import rotors
 from flexfmu.flight.rotor_effects import TAU_M_THESIS
 from flexfmu.sensing.measurement import Measurement
@@ -46,10 +46,6 @@ class RotorConfig:
         default = {"RotorsLag": TAU_M_THESIS, "RotorsEffects": 0.0}.get(self.fmu)
         return default is not None and float(p.get("tau_m", default)) > 0.0
 
-    def algorithm(self) -> str:
-        """The master's algorithm of the replay (module docstring, Timing)."""
-        return "jacobi" if self.has_state() else "gauss-seidel"
-
     def system_parameters(self) -> dict:
         return {f"rotors.{k}": float(v) for k, v in (self.parameters or {}).items()}
 
@@ -67,16 +63,18 @@ def write_rotor_system(path: Path, m: Measurement, grid: Grid, cfg: RotorConfig,
                        input_csv: str = "input.csv") -> Path:
     """Write the rotor replay system ``path`` (and its input CSV: the command |w| w per row)."""
     path = Path(path)
-    write_input(path.parent / input_csv, grid.t, "u", rotors.speed_to_command(m.u))
+    write_commands(path.parent / input_csv, grid.t, {"u": rotors.speed_to_command(m.u)}, grid.h,
+                   integrated=cfg.has_state())
     play = {"file": input_csv, "column": "u", "time_column": "time", "hold": True}
     when = ("the rows are played at their own times from t = 0, each held until the next"
             if grid.hold else "row k is played at t = k s")
     notes = [title, f"Replay of {m.csv_path.name} (setup rotor): PlaybackCommand -> {cfg.fmu}; {when}."]
     if cfg.has_state():
-        notes.append("Jacobi: the rotors step [t, t + h] with the command of t (the record's "
-                     "zero-order hold); Gauss-Seidel would feed them the command of t + h.")
+        notes.append(f"The command CSV is one step ({grid.h:g} s) late: on Gauss-Seidel the rotors step "
+                     "[t, t + h] with the command of t (the record's zero-order hold); the recorded u "
+                     "is the command over the step ending at its time.")
     return write_system(
         path, notes, grid,
         {"playback": ("PlaybackCommand", play), "rotors": (cfg.fmu, cfg.parameters or {})},
         {"rotors.u1": "playback.u1", "rotors.u2": "playback.u2"},
-        {"u": "playback.u1", "thrust": "rotors.f1"}, algorithm=cfg.algorithm())
+        {"u": "playback.u1", "thrust": "rotors.f1"})
