@@ -75,8 +75,9 @@ def _replay(tmp_path, cfg, fmu_dir):
     return path, replay.run(path, grid, "thrust", fmu_dir)
 
 
-def _csv_times(tmp_path):
-    return np.loadtxt(tmp_path / "input.csv", delimiter=",", skiprows=1)[:, 0]
+def _csv_times(path, name):
+    assert f'file = "{name}"' in path.read_text()
+    return np.loadtxt(path.parent / name, delimiter=",", skiprows=1)[:, 0]
 
 
 def test_replay_of_a_recorded_step_runs_with_the_record(tmp_path, fmu_dir):
@@ -92,10 +93,10 @@ def test_replay_of_a_recorded_step_runs_with_the_record(tmp_path, fmu_dir):
     np.testing.assert_allclose(got, f1, rtol=1e-9, atol=0)
     np.testing.assert_allclose(_speed(got), _by_hand(), rtol=1e-9)
     assert 'algorithm = "gauss-seidel"' in path.read_text()
-    np.testing.assert_allclose(_csv_times(tmp_path), t + H, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_csv_times(path, "input_one_step_late.csv"), t + H, rtol=0, atol=1e-15)
     path, got = _replay(tmp_path, RotorConfig("Rotors", {"c_f": CF}), fmu_dir)
     assert 'algorithm = "gauss-seidel"' in path.read_text()
-    np.testing.assert_allclose(_csv_times(tmp_path), t, rtol=0, atol=0)
+    np.testing.assert_allclose(_csv_times(path, "input.csv"), t, rtol=0, atol=0)
     np.testing.assert_allclose(got, CF * u, rtol=1e-12, atol=0)  # the thrust of the command of t
 
 

@@ -61,8 +61,9 @@ def test_rotor_lag_named_with_its_time_constant(tmp_path, tau, seed, fmu_dir):
     assert j["gain"] == pytest.approx(1 - math.sqrt(m1 / m0), abs=1e-9) and j["gain"] > 0.5
     assert all(f["gain"] > 0.5 and f["parameters"]["tau_m"] == pytest.approx(tau, rel=0.1) for f in folds)
     # the whole-record fits replayed by the FMUs (Rotors, RotorsLag) gain in-sample too, and the
-    # replays are the vectorised models (RotorsLag on Jacobi: the lag steps [t, t + h] with the
-    # command of t, as flexfmu.flight.rotor_effects.simulate; tests/test_rotor_lag_timing.py)
+    # replays are the vectorised models (RotorsLag's commands one step late: the lag steps
+    # [t, t + h] with the command of t, as flexfmu.flight.rotor_effects.simulate;
+    # tests/test_rotor_lag_timing.py)
     y = m.y
     b = np.loadtxt(out / "baseline.csv", delimiter=",", skiprows=1)[:, 1]
     e = np.loadtxt(out / "extended.csv", delimiter=",", skiprows=1)[:, 1]

@@ -60,9 +60,12 @@ def rotor_thrust(speed, cfg: RotorConfig) -> np.ndarray:
 
 
 def write_rotor_system(path: Path, m: Measurement, grid: Grid, cfg: RotorConfig, title: str,
-                       input_csv: str = "input.csv") -> Path:
-    """Write the rotor replay system ``path`` (and its input CSV: the command |w| w per row)."""
+                       input_csv: str | None = None) -> Path:
+    """Write the rotor replay system ``path`` (and its input CSV: the command |w| w per row;
+    default ``input.csv``, or ``input_one_step_late.csv`` for a rotor with state, whose rows are
+    one step late, so the baseline and the extended system of one diagnosis keep their own)."""
     path = Path(path)
+    input_csv = input_csv or ("input_one_step_late.csv" if cfg.has_state() else "input.csv")
     write_commands(path.parent / input_csv, grid.t, {"u": rotors.speed_to_command(m.u)}, grid.h,
                    integrated=cfg.has_state())
     play = {"file": input_csv, "column": "u", "time_column": "time", "hold": True}
