@@ -34,10 +34,6 @@ OUTPUTS = ("x_ref", "y_ref", "z_ref", "vx_ref", "vy_ref", "vz_ref", "ax_ref", "a
            "qw_ref", "qx_ref", "qy_ref", "qz_ref", "wx_ref", "wy_ref", "wz_ref",
            "wx_dot_ref", "wy_dot_ref", "wz_dot_ref")
 
-#: the parameters of a pose move, in the order of :class:`PoseTrajectory`
-FIELDS = ("x_start", "y_start", "z_start", "x_end", "y_end", "z_end", "roll_start",
-           "pitch_start", "yaw_start", "roll_end", "pitch_end", "yaw_end", "t_start", "duration")
-
 
 @dataclass(frozen=True)
 class PoseTrajectory:

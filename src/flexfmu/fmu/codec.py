@@ -249,7 +249,8 @@ def markdown() -> str:
             name = {v: k for k, v in ALIASES.items()}.get(n, n)
             none = "" if md["none"] is None else (f"< {md['none_below']:g}" if md["none_below"] is not None
                                                   else f"<= {md['none']:g}")
-            choices = f" ({', '.join(f'{i} = {c}' for i, c in enumerate(md['choices']))})" if md["choices"] else ""
+            choices = ("" if not md["choices"] else f"one of {', '.join(md['choices'])} (a String)"
+                       if md.get("as_text") else f" ({', '.join(f'{i} = {c}' for i, c in enumerate(md['choices']))})")
             doc = md["doc"].replace("|", "\\|")
             out.append(f"| `{name}` | {md['unit']} | {_cell(encode_value(f, _default(f)))} | "
                        f"{_checks.describe_range(md)}{choices} | {none} | {doc} |")
