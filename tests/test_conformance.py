@@ -47,7 +47,8 @@ class _Run:
 
 
 #: every FMU's variables as main built them before the parameters moved onto their dataclass
-#: fields (name, type, unit, causality, variability, start, description, in value-reference order)
+#: fields (name, type, unit, causality, variability, start, description, in value-reference order;
+#: the 3D craft's FMUs as main built them at 1743441, before theirs moved)
 BEFORE = Path(__file__).parent / "data" / "fmi2_model_descriptions_before.json"
 #: descriptions that changed since on purpose, (FMU, variable) -> now: a port declared from a
 #: shared field takes that field's one wording (Rotors' c_f is RotorEffectsParams.c_f)

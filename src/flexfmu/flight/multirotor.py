@@ -99,12 +99,12 @@ class MultirotorParams:
                              positive=True)
     alpha: float = _checks.param(math.radians(20), "rad",
                                  "rotor tilt about the arm, alternating sign (arm 1 +alpha)")
-    psi0: float = _checks.param(0.0, "rad", "azimuth of arm 1 from body x, counter-clockwise from above "
-                                "(pi/4: quadrotor in X)")
+    psi0: float = _checks.param(0.0, "rad", "azimuth of arm 1 from body x, counter-clockwise from above")
+    # (psi0 = pi/4: a quadrotor in X)
     h_r: float = _checks.param(0.0, "m", "rotor hub height above the centre of mass along body z")
-    m: float = _checks.param(M_FIBERTHEX, "kg", "total mass (more than the arms' n m_a)")
-    Jxx: float = _checks.param(0.0, "kg.m2", "inertia about body x through the centre of mass (0, 0, 0: "
-                               "the lumped estimate, lumped_inertia)", nonneg=True)
+    m: float = _checks.param(M_FIBERTHEX, "kg", "total mass")          # > n m_a (checked below)
+    # Jxx, Jyy, Jzz = 0, 0, 0: the lumped Fiberthex-like estimate (lumped_inertia)
+    Jxx: float = _checks.param(0.0, "kg.m2", "inertia about body x through the centre of mass", nonneg=True)
     Jyy: float = _checks.param(0.0, "kg.m2", "inertia about body y through the centre of mass", nonneg=True)
     Jzz: float = _checks.param(0.0, "kg.m2", "inertia about body z through the centre of mass", nonneg=True)
     c_f: float = _checks.param(C_F, "N.s2/rad2", "lift coefficient f = c_f |w| w (Eq. 3.26)", positive=True)
@@ -114,7 +114,7 @@ class MultirotorParams:
     J_a: float = _checks.param(J_ARM, "kg.m2", "arm inertia about the motor point (hinge moments)", nonneg=True)
     l_a: float = _checks.param(L_HINGE_MOTOR, "m", "hinge section to motor (hinge moments)", nonneg=True)
     f_min: float = _checks.param(F_MIN, "N", "lowest thrust of a rotor", nonneg=True)
-    f_max: float = _checks.param(F_MAX, "N", "highest thrust of a rotor (more than f_min)")
+    f_max: float = _checks.param(F_MAX, "N", "highest thrust of a rotor")       # > f_min (checked below)
 
     def __post_init__(self):
         if not (isinstance(self.n, int) and self.n >= 2):
