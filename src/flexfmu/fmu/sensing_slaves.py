@@ -256,9 +256,9 @@ class ThrustObserverSlave(StepperSlave):
     samples at t and outputs the prediction at t + h."""
 
     inputs = ("v1", "v2", "acc_x", "acc_z", "gyro")
-    outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat")
+    outputs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat", "m_a_hat")
     #: parameters added since the first builds, declared last
-    ADDED = ("payload_tau",)
+    ADDED = ("payload_tau", "m_total")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -277,13 +277,16 @@ class ThrustObserverSlave(StepperSlave):
         self.port("payload_hat", "output", "kg", "mass on the body beyond m_b that the flight shows "
                   "(regression of the external-load states on the specific force; 0 without them)")
         codec.declare(self, d, self.ADDED)  # after the ports of earlier builds: no value reference moves
+        self.port("m_a_hat", "output", "kg", "motor-side mass per arm the thrust uses: m_a, or with "
+                  "m_total given (m_total - m_b - payload_hat) / 2")
         self.model = None
 
     def make_model(self):
         return ThrustObserver(codec.read(self, ThrustObserverParams))
 
     def advance(self, t, dt):
-        return (*self.model.step(*self._in(), dt), self.model.payload_hat)
+        m = self.model
+        return (*m.step(*self._in(), dt), m.payload_hat, m.m_a_hat)
 
 
 # ------------------------------------------------------------------ bench rigs

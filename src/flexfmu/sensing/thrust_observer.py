@@ -166,12 +166,23 @@ class ThrustObserverParams:
     payload_tau: float = _checks.param(
         2.0, "s", "time constant of the in-flight payload estimate (a payload is a slow state: "
         "loaded on the ground, constant for seconds)", positive=True)
+    # None (FMI 0): not given, the bench m_a is used as it is
+    m_total: float | None = _checks.param(
+        None, "kg", "weighed total mass of the craft as it flies, payload on (a scale); the motor-side "
+        "mass m_a_hat = (m_total - m_b - payload_hat) / 2 then replaces m_a in the thrust; 0 = not given",
+        none=0.0, positive=True)
 
     def __post_init__(self):
         v = self.disturbance
         if not isinstance(v, (bool, np.bool_)) and v not in (0, 1):
             raise FlexError(f"thrust observer: disturbance must be true or false, got {v!r}")
         _checks.check_params(self)          # the range on each field
+        if self.m_total is not None:
+            if not v:
+                raise FlexError("thrust observer: m_total needs the payload estimate, i.e. disturbance = true")
+            if self.m_total <= self.m_b:
+                raise FlexError(f"thrust observer: m_total = {self.m_total:g} kg is not above the body mass "
+                                f"m_b = {self.m_b:g} kg (the weighed craft carries both arms)")
 
     def flexible(self) -> FlexibleParams:
         return FlexibleParams(m_b=self.m_b, J_b=self.J_b, m_a=self.m_a, J_a=self.J_a, l_h=self.l_h,
@@ -209,15 +220,24 @@ def model(s, p: ThrustObserverParams):
     return ds, y
 
 
-def hinge_thrust(moment, beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: int,
-                 p: ThrustObserverParams = ThrustObserverParams()):
-    """Thrust [N] of rotor ``arm`` from the hinge balance (module docstring), all inputs known."""
+def motor_mass_load(beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: int,
+                    p: ThrustObserverParams = ThrustObserverParams()):
+    """The hinge balance's thrust per kilogram of motor-side mass [N/kg], d f_i / d m_a (the
+    balance is linear in m_a): ``l_a (beta'' + s omega') + cos beta a_z,i - s sin beta a_x,i``
+    with the specific force ``(acc_x, acc_z)`` at the body centre; ``g cos beta`` in hover."""
     s = -1.0 if arm == 1 else 1.0
-    I_h = p.J_a + p.m_a * p.l_a ** 2
     axh = acc_x - s * omega ** 2 * p.l_h
     azh = acc_z + s * omega_dot * p.l_h
-    return (moment + I_h * (beta_ddot + s * omega_dot)
-            + p.m_a * p.l_a * (np.cos(beta) * azh - s * np.sin(beta) * axh)) / p.l_a
+    return p.l_a * (beta_ddot + s * omega_dot) + np.cos(beta) * azh - s * np.sin(beta) * axh
+
+
+def hinge_thrust(moment, beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: int,
+                 p: ThrustObserverParams = ThrustObserverParams()):
+    """Thrust [N] of rotor ``arm`` from the hinge balance (module docstring), all inputs known:
+    ``(M + J_a (beta'' + s omega')) / l_a + m_a`` :func:`motor_mass_load`."""
+    s = -1.0 if arm == 1 else 1.0
+    return ((moment + p.J_a * (beta_ddot + s * omega_dot)) / p.l_a
+            + p.m_a * motor_mass_load(beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm, p))
 
 
 class ThrustObserver:
@@ -311,9 +331,26 @@ class ThrustObserver:
         return np.array([v1 * k, v2 * k, gyro - p.gyro_bias, acc_x - p.acc_bias_x,
                          acc_z - p.acc_bias_z])
 
+    @property
+    def m_a_hat(self) -> float:
+        """Motor-side mass per arm [kg] the thrust uses: the bench ``m_a``, or with the weighed
+        ``m_total`` what is left of it beside the body-side mass the flight shows,
+        ``(m_total - m_b - payload_hat) / 2`` (a slow state, as ``payload_hat``)."""
+        p = self.p
+        return p.m_a if p.m_total is None else 0.5 * (p.m_total - p.m_b - self.payload_hat)
+
     def estimate(self):
         s = self.s0 + self.x
-        return float(s[5]), float(s[6]), float(s[0]), float(s[1])
+        f1, f2 = float(s[5]), float(s[6])
+        if self.p.m_total is not None:                  # the motor-side mass from m_total
+            p, dm = self.p, self.m_a_hat - self.p.m_a
+            ds, y = self.A @ self.x, self.y0 + self.C @ self.x     # the filter's rates and IMU
+            om, al = s[4], ds[4]
+            ax = y[3] + al * p.r_z + om * om * p.r_x              # specific force at the body centre
+            az = y[4] - al * p.r_x + om * om * p.r_z
+            f1 += dm * float(motor_mass_load(s[0], ds[2], om, al, ax, az, 1, p))
+            f2 += dm * float(motor_mass_load(s[1], ds[3], om, al, ax, az, 2, p))
+        return f1, f2, float(s[0]), float(s[1])
 
     def step(self, v1, v2, acc_x, acc_z, gyro, h: float):
         if h <= 0:
@@ -356,13 +393,14 @@ def observe(v1, v2, acc_x, acc_z, gyro, h: float, p: ThrustObserverParams = Thru
             with_payload: bool = False):
     """The observer over a record on a uniform grid of step ``h`` [s]; the FMU's outputs at the
     same grid (row k: the estimate at t_k from the samples up to t_(k-1); row 0: hover):
-    f1_hat, f2_hat, beta1_hat, beta2_hat and, ``with_payload``, payload_hat."""
+    f1_hat, f2_hat, beta1_hat, beta2_hat and, ``with_payload``, payload_hat and m_a_hat."""
     obs = ThrustObserver(p)
     cols = [np.asarray(c, dtype=float) for c in (v1, v2, acc_x, acc_z, gyro)]
     n = len(cols[0])
-    out = np.empty((n, 5))
-    out[0] = (*obs.estimate(), 0.0)
+    out = np.empty((n, 6))
+    out[0] = (*obs.estimate(), 0.0, obs.m_a_hat)
     for k in range(n - 1):
         out[k + 1, :4] = obs.step(*(c[k] for c in cols), h)
         out[k + 1, 4] = obs.payload_hat
-    return tuple(out[:, j] for j in range(5 if with_payload else 4))
+        out[k + 1, 5] = obs.m_a_hat
+    return tuple(out[:, j] for j in range(6 if with_payload else 4))
