@@ -91,7 +91,8 @@ def test_parameters_are_bench_quantities_only(fmu_dir):
 
 
 @pytest.mark.parametrize("params", [{"q_f": 0.02, "acc_bias_z": 0.1},
-                                    {"disturbance": False, "q_d_force": 9.0, "acc_bias_z": 0.1}])
+                                    {"disturbance": False, "q_d_force": 9.0, "acc_bias_z": 0.1},
+                                    {"m_total": 0.47, "acc_bias_z": 0.1}])
 def test_fmu_equals_the_library(runner, params):
     rng = np.random.default_rng(4)
     n = 300
@@ -99,14 +100,54 @@ def test_fmu_equals_the_library(runner, params):
     v0 = o.y0[0] * o.p.sensitivity / o.p.lever
     cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
             0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
-    ref = observe(*cols, H, ThrustObserverParams(**params))
+    ref = observe(*cols, H, ThrustObserverParams(**params), with_payload=True)
     r = runner("ThrustObserver", params)
-    outs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat")
+    outs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat", "m_a_hat")
     assert r.get(*outs) == pytest.approx([c[0] for c in ref], abs=1e-13)
     for k in range(n - 1):
         r.set(**{name: c[k] for name, c in zip(INPUTS, cols)})
         r.step(H)
         assert r.get(*outs) == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
+
+
+def test_stepper_equals_observe_and_m_total_moves_only_the_thrust():
+    """The stepper and ``observe`` agree (1e-12) with m_total given; m_total = None is the bench-m_a
+    observer bit for bit; with m_total the filter is the same (angles and payload_hat identical)
+    and each thrust moves by (m_a_hat - m_a) times the motor mass load, linear in m_total."""
+    rng = np.random.default_rng(5)
+    n = 200
+    o = ThrustObserver()
+    v0 = o.y0[0] * o.p.sensitivity / o.p.lever
+    cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
+            0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
+    p = ThrustObserverParams(m_total=0.47)
+    ref = observe(*cols, H, p, with_payload=True)
+    st = ThrustObserver(p)
+    for k in range(n - 1):
+        got = (*st.step(*(c[k] for c in cols), H), st.payload_hat, st.m_a_hat)
+        assert got == pytest.approx([c[k + 1] for c in ref], rel=1e-12, abs=1e-14), k
+    bench = observe(*cols, H, ThrustObserverParams(), with_payload=True)
+    assert np.array_equal(np.array(bench), np.array(observe(*cols, H, ThrustObserverParams(m_total=None),
+                                                            with_payload=True)))
+    assert np.all(bench[5] == ThrustObserverParams().m_a)
+    for j in (2, 3, 4):                                   # angles and payload_hat: the same filter
+        assert np.array_equal(bench[j], ref[j])
+    assert ref[5] == pytest.approx((0.47 - p.m_b - ref[4]) / 2, rel=1e-15)
+    other = observe(*cols, H, ThrustObserverParams(m_total=0.48), with_payload=True)
+    for j in (0, 1):                                      # linear in m_total: the shifts scale as 0.47 -> 0.48
+        lo, hi = ref[j] - bench[j], other[j] - bench[j]
+        m_lo, m_hi = ref[5] - p.m_a, other[5] - p.m_a
+        assert lo[1:] / m_lo[1:] == pytest.approx(hi[1:] / m_hi[1:], rel=1e-9)
+        assert np.median(lo[1:] / m_lo[1:]) == pytest.approx(p.g, rel=0.05)   # about g cos(beta) near hover
+
+
+@pytest.mark.parametrize("kw, text", [({"m_total": 0.46, "disturbance": False}, "disturbance = true"),
+                                      ({"m_total": 0.15}, "not above the body mass"),
+                                      ({"m_total": -0.1}, "m_total")])
+def test_m_total_errors_name_the_parameter(kw, text):
+    from flexfmu.errors import FlexError
+    with pytest.raises(FlexError, match=text):
+        ThrustObserverParams(**kw)
 
 
 def test_disturbance_states_are_observable():
