@@ -147,7 +147,7 @@ def test_stepper_equals_observe_and_m_total_moves_only_the_thrust():
 def test_m_total_errors_name_the_parameter(kw, text):
     from flexfmu.errors import FlexError
     with pytest.raises(FlexError, match=text):
-        ThrustObserverParams(**kw)
+        ThrustObserver(ThrustObserverParams(**kw))
 
 
 def test_disturbance_states_are_observable():

@@ -177,12 +177,8 @@ class ThrustObserverParams:
         if not isinstance(v, (bool, np.bool_)) and v not in (0, 1):
             raise FlexError(f"thrust observer: disturbance must be true or false, got {v!r}")
         _checks.check_params(self)          # the range on each field
-        if self.m_total is not None:
-            if not v:
-                raise FlexError("thrust observer: m_total needs the payload estimate, i.e. disturbance = true")
-            if self.m_total <= self.m_b:
-                raise FlexError(f"thrust observer: m_total = {self.m_total:g} kg is not above the body mass "
-                                f"m_b = {self.m_b:g} kg (the weighed craft carries both arms)")
+        if self.m_total is not None and not v:
+            raise FlexError("thrust observer: m_total needs the payload estimate, i.e. disturbance = true")
 
     def flexible(self) -> FlexibleParams:
         return FlexibleParams(m_b=self.m_b, J_b=self.J_b, m_a=self.m_a, J_a=self.J_a, l_h=self.l_h,
@@ -250,6 +246,9 @@ class ThrustObserver:
     ``payload_hat`` [kg]: the mass on the body beyond ``m_b`` that the flight shows (below)."""
 
     def __init__(self, p: ThrustObserverParams = ThrustObserverParams()):
+        if p.m_total is not None and p.m_total <= p.m_b:
+            raise FlexError(f"thrust observer: m_total = {p.m_total:g} kg is not above the body mass "
+                            f"m_b = {p.m_b:g} kg (the weighed craft carries both arms)")
         self.p = p
         f_h, b_h = hover_equilibrium(p.flexible())
         self.s0 = np.array([b_h, b_h, 0.0, 0.0, 0.0, f_h, f_h, 0.0, 0.0] + [0.0] * (3 * bool(p.disturbance)))
