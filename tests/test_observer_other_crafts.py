@@ -22,7 +22,7 @@ from flexfmu.sensing.thrust_observer import ThrustObserverParams, observe
 H = 1e-3
 BASE = Craft.project()
 OBS = ThrustObserverParams()
-#: name -> (the true craft, gauge sensitivity / bench calibration)
+#: name -> (the true craft, gauge sensitivity / bench calibration: both arms, or (left, right))
 CRAFTS = {
     "nominal": (BASE, 1.0),
     "K +10 %, c -10 %, J_b +10 %, m_b -10 %": (
@@ -36,13 +36,24 @@ CRAFTS = {
     "sensitivity +3 %": (BASE, 1.03),
     "m_a +10 %, payload 15 %, K -10 %, sensitivity -3 %": (
         Craft.project(m_a=1.1 * BASE.m_a, payload=0.15 * BASE.mass, K=0.9 * BASE.K), 0.97),
+    "sensitivity -3 % left, -1 % right": (BASE, (0.97, 0.99)),
 }
 COMBINED = "m_a +10 %, payload 15 %, K -10 %, sensitivity -3 %"
+#: gauges that differ from each other: the part m_total cannot correct
+UNEQUAL = "sensitivity -3 % left, -1 % right"
 #: the noise seed of each flight (the numbers of docs/thrust-observer.md)
-SEEDS = dict(zip(CRAFTS, (0, 1, 2, 4, 5, 7, 6, 8, 9)))
+SEEDS = dict(zip(CRAFTS, (0, 1, 2, 4, 5, 7, 6, 8, 9, 10)))
+
+
+def _sens(name, i=None):
+    s = CRAFTS[name][1]
+    s = (s, s) if isinstance(s, float) else s
+    return s if i is None else s[i - 1]
+
+
 #: crafts whose arm mass and gauge sensitivity are the bench's (the two calibration constants the
 #: flight alone cannot reveal, see test_arm_mass_and_sensitivity_errors_are_a_hover_bias)
-CALIBRATED = [n for n in CRAFTS if CRAFTS[n][1] == 1.0 and CRAFTS[n][0].m_a == BASE.m_a]
+CALIBRATED = [n for n in CRAFTS if _sens(n) == (1.0, 1.0) and CRAFTS[n][0].m_a == BASE.m_a]
 #: the flights also observed with a wrong weighed mass: name -> m_total / true total mass
 WRONG_TOTAL = {"nominal": 1.01, COMBINED: 0.99}
 HOVER = 0.5          # [s] the hover before the manoeuvre
@@ -78,9 +89,9 @@ def _flight(name):
     """The observer on the flight of craft ``name`` with the recorder's noise (drawn here): with the
     bench numbers alone (``bench``), with the weighed total mass (``m_total``) and, for the crafts of
     :data:`WRONG_TOTAL`, with a wrong one (``wrong_total``)."""
-    craft, sens = CRAFTS[name]
+    craft = CRAFTS[name][0]
     fl = dict(_simulate(craft))
-    fl["v1"], fl["v2"] = sens * fl["v1"], sens * fl["v2"]
+    fl["v1"], fl["v2"] = _sens(name, 1) * fl["v1"], _sens(name, 2) * fl["v2"]
     seed = SEEDS[name]
     rng = np.random.default_rng(100 + seed)
     imu = ImuParams(sample_rate=1.0 / H).noise_std
@@ -136,9 +147,10 @@ def test_change_from_hover_meets_the_goal_on_every_craft(flights, name):
 
 def _mirror(name):
     """The body-side mass the flight shows beyond the observer's m_b: (1 + e)(m_b + payload) - m_b
-    for a gauge sensitivity 1 + e (the gauges read (1 + e) times the body's load, the IMU does not)."""
-    craft, sens = CRAFTS[name]
-    return sens * (craft.m_b + craft.payload) - OBS.m_b
+    for a gauge sensitivity 1 + e (the gauges read (1 + e) times the body's load, the IMU does not;
+    e the two arms' mean)."""
+    craft = CRAFTS[name][0]
+    return 0.5 * sum(_sens(name)) * (craft.m_b + craft.payload) - OBS.m_b
 
 
 def test_payload_is_estimated_in_flight(flights):
@@ -147,10 +159,10 @@ def test_payload_is_estimated_in_flight(flights):
     0.0 g where there is none); a sensitivity error 1 + e shows as the mirrored body-side mass
     (1 + e)(m_b + payload) - m_b (-6.0 / +6.0 g for -3 / +3 %, 61.0 g for the combined craft's 69 g
     payload at -3 %), asserted within 1 g."""
-    for name, (c, s) in CRAFTS.items():
+    for name, (c, _) in CRAFTS.items():
         got = flights[name]["bench"]["payload_hat"]
         truth = c.m_b + c.payload - BASE.m_b
-        if s == 1.0:
+        if _sens(name) == (1.0, 1.0):
             assert got == pytest.approx(truth, abs=max(0.05 * abs(truth), 2e-3)), (name, got, truth)
         else:
             assert got == pytest.approx(_mirror(name), abs=1e-3), (name, got, _mirror(name))
@@ -160,8 +172,8 @@ def _bias_prediction(name, r, beta0):
     """The hover bias of the bench-numbers observer on craft ``name``: the hinge balance
     l_a f = M + m_a l_a a_z + ... read with a gauge sensitivity 1 + e and the bench m_a gives
     e M / l_a - (m_a - m_a,bench) g cos(beta) per rotor (M: that rotor's true hover moment)."""
-    craft, sens = CRAFTS[name]
-    return [(sens - 1.0) * r[i]["hover_moment_Nm"] / BASE.l_a - (craft.m_a - OBS.m_a) * BASE.g * np.cos(beta0)
+    craft = CRAFTS[name][0]
+    return [(_sens(name, i) - 1.0) * r[i]["hover_moment_Nm"] / BASE.l_a - (craft.m_a - OBS.m_a) * BASE.g * np.cos(beta0)
             for i in (1, 2)]
 
 
@@ -175,15 +187,16 @@ def test_arm_mass_and_sensitivity_errors_are_a_hover_bias(flights, name):
     the thrust change), a sensitivity error e one of e M / l_a (29 mN for 3 %: 17-21 %). The flight
     alone cannot reveal either: the gauges see the body-side share of the load, the IMU the specific
     force. Asserted: the hover bias is the prediction within 5 %; rms > 50 % where m_a is off,
-    > 10 % for the gauges alone (so the correction of the next test is what removes it)."""
+    > 5 % for the gauges alone (measured 5.8-20.5 %; so the correction of the next test is what
+    removes it)."""
     r = flights[name]["bench"]
     pred = _bias_prediction(name, r, flights[name]["beta0"])
     for i in (1, 2):
         assert r[i]["hover_bias_N"] == pytest.approx(pred[i - 1], rel=0.05), (name, i, r[i]["hover_bias_N"], pred)
-        assert r[i]["rms_percent"] > (50.0 if CRAFTS[name][0].m_a != BASE.m_a else 10.0), (name, i, r[i])
+        assert r[i]["rms_percent"] > (50.0 if CRAFTS[name][0].m_a != BASE.m_a else 5.0), (name, i, r[i])
 
 
-@pytest.mark.parametrize("name", list(CRAFTS))
+@pytest.mark.parametrize("name", [n for n in CRAFTS if n != UNEQUAL])
 def test_weighed_total_mass_meets_the_goal_on_every_craft(flights, name):
     """With m_total (the craft weighed as it flies) the observer uses the motor-side mass
     m_a_hat = (m_total - m_b - payload_hat) / 2: an m_a error is corrected, and a sensitivity error's
@@ -194,7 +207,7 @@ def test_weighed_total_mass_meets_the_goal_on_every_craft(flights, name):
     the hover bias is under 5 % of the one without m_total (measured <= 1.5 %), and m_a_hat is
     m_a - e (m_b + payload) / 2 within 0.5 g."""
     r, r0 = flights[name]["m_total"], flights[name]["bench"]
-    craft, sens = CRAFTS[name]
+    craft, sens = CRAFTS[name][0], _sens(name, 1)
     for i in (1, 2):
         assert r[i]["rms_percent"] <= 2.0, (name, i, r[i])
         assert r[i]["latency_s"] <= 0.018, (name, i, r[i])
@@ -225,3 +238,22 @@ def test_a_wrong_total_mass_is_a_hover_bias(flights, name):
             e = r0[i]["error"] + d / delta * (r[i]["error"] - r0[i]["error"])
             rms = 100 * float(np.sqrt(np.mean(e ** 2))) / r[i]["change_N"]
             assert rms <= 5.0, (name, i, d, rms)
+
+
+def test_unequal_gauges_keep_half_their_difference(flights):
+    """What m_total cannot correct: the two gauges' sensitivities differing (1 + e1, 1 + e2). The
+    mirrored payload holds their mean, so each thrust keeps (e_i - (e1 + e2) / 2) M_i / l_a, i.e.
+    -+(e1 - e2) / 2 times the hinge moment's thrust share: -+9.8 mN for -3 / -1 % (measured -9.7 /
+    +9.6 mN; without m_total -29.4 / -10.1 mN): asserted within 10 % of that prediction; rms 6.9 /
+    5.8 %, over the goal (asserted > 5 %). In hover a differential gauge error is an external
+    moment on the body, as a centre-of-mass offset is: the flight does not tell them apart."""
+    r = flights[UNEQUAL]["m_total"]
+    craft = CRAFTS[UNEQUAL][0]
+    e = [_sens(UNEQUAL, i) - 1.0 for i in (1, 2)]
+    m_a_hat = craft.m_a - 0.5 * sum(e) * (craft.m_b + craft.payload) / 2
+    assert r["m_a_hat"] == pytest.approx(m_a_hat, abs=5e-4)
+    for i in (1, 2):
+        pred = e[i - 1] * r[i]["hover_moment_Nm"] / BASE.l_a + (m_a_hat - craft.m_a) * BASE.g * np.cos(flights[UNEQUAL]["beta0"])
+        assert abs(pred) > 8e-3
+        assert r[i]["hover_bias_N"] == pytest.approx(pred, rel=0.1), (i, r[i]["hover_bias_N"], pred)
+        assert r[i]["rms_percent"] > 5.0, (i, r[i])
