@@ -70,6 +70,19 @@ mean. The IMU noise sets the floor: white noise of the gyro (differentiated: the
 differential thrust) and of the accelerometer (the collective) through the filter's
 band, which the cruise mode keeps narrow.
 
+Motor-side mass from the weighed craft
+--------------------------------------
+The flight shows the body-side mass (``payload_hat``: the gauges carry (m_b + payload) a_z / 2
+per arm, a sensitivity error 1 + e as (1 + e) times it) but neither the motor-side mass m_a nor
+the sensitivity: with the bench numbers an m_a error dm_a is a thrust error dm_a a_z, a
+sensitivity error one of e M / l_a. Given the craft's weighed total mass ``m_total`` (payload
+on), the thrust uses ``m_a_hat = (m_total - m_b - payload_hat) / 2`` instead of ``m_a``: the
+filter's thrust plus ``(m_a_hat - m_a)`` times the hinge balance's mass term
+(:func:`motor_mass_load`, on the filter's state). That removes an m_a error and pins the sum of
+the thrusts to m_total times the specific force, so a sensitivity error common to both gauges
+leaves only e times the differential hinge moment (docs/thrust-observer.md, "What the flight
+reveals, and what the weighed mass adds"). The filter itself does not change.
+
 Parameters are what a bench gives: masses, inertias and lengths (weighed and
 measured), K and c (static load and impulse, 5.2-5.3), the bridge sensitivity and
 noise (a calibration and a quiet record, chapter 5), the IMU's datasheet noise and its
