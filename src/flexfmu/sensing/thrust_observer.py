@@ -231,8 +231,8 @@ def model(s, p: ThrustObserverParams):
 
 def motor_mass_load(beta, beta_ddot, omega, omega_dot, acc_x, acc_z, arm: int,
                     p: ThrustObserverParams = ThrustObserverParams()):
-    """The hinge balance's thrust per kilogram of motor-side mass [N/kg], d f_i / d m_a (the
-    balance is linear in m_a): ``l_a (beta'' + s omega') + cos beta a_z,i - s sin beta a_x,i``
+    """The hinge balance's thrust per kilogram of motor-side mass [N/kg], d f_i / d m_a (the m_a
+    terms of arm i's equation in Eq. 3.45, module docstring; the balance is linear in m_a): ``l_a (beta'' + s omega') + cos beta a_z,i - s sin beta a_x,i``
     with the specific force ``(acc_x, acc_z)`` at the body centre; ``g cos beta`` in hover."""
     s = -1.0 if arm == 1 else 1.0
     axh = acc_x - s * omega ** 2 * p.l_h
