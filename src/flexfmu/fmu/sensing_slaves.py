@@ -30,6 +30,8 @@ so a system file switches the profile with one parameter.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from flexfmu.flight.params import hover_thrust
@@ -39,7 +41,7 @@ from flexfmu.flight.rotors import (
     thrust_polynomial,
 )
 from flexfmu.fmu import codec
-from flexfmu.fmu.base import FlexSlave, values_getter
+from flexfmu.fmu.base import FlexSlave, ReportedError, values_getter
 from flexfmu.fmu.flight_slaves import RotorsSlave
 from flexfmu.sensing import hysteresis, strain_sensor
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
@@ -87,9 +89,15 @@ class StepperSlave(FlexSlave):
         return get(self)
 
     def _publish(self, values):
-        # the ports are plain attributes (FlexSlave.port): one dict update
-        self.__dict__.update(zip(self.outputs, map(float, values)))
-        self.check_outputs(self.time)
+        # the ports are plain attributes (FlexSlave.port): one dict update; where the published
+        # outputs are all the FMU's outputs, their finiteness is one sum of the values published
+        vals = tuple(map(float, values))
+        self.__dict__.update(zip(self.outputs, vals))
+        every = self.__dict__.get("_publishes_all")
+        if every is None:
+            every = self._publishes_all = sorted(self.outputs) == sorted(self._outputs)
+        if not (every and math.isfinite(sum(vals))):
+            self.check_outputs(self.time)
 
     def initialise(self):
         self.model = self.make_model()
@@ -105,8 +113,12 @@ class StepperSlave(FlexSlave):
     def do_step(self, current_time, step_size):
         self._stepped = True
         self._dirty = False
-        vals = self.guarded(self.advance, current_time, step_size,
-                            what=f"{type(self).__name__} step", t=current_time)
+        try:                                # FlexSlave.guarded, inlined (one call a step less)
+            vals = self.advance(current_time, step_size)
+        except ReportedError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
+            self.fail(f"{type(self).__name__} step failed at t = {current_time:g} s: {exc}")
         self.time = current_time + step_size
         self._publish(vals)
         return True

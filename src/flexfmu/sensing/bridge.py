@@ -73,6 +73,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from math import isfinite
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -304,10 +305,15 @@ class ReadoutStepper:
         self.readout = readout or ReadoutParams()
         self.reset()
 
+    #: noise draws taken from the generator at a time (the same stream as one per sample)
+    NOISE_BLOCK = 1024
+
     def reset(self) -> None:
         self._wiper = self.readout.wiper
         self._lsb = self.readout.lsb
+        self._top = None if self.readout.adc_bits is None else 2 ** (int(self.readout.adc_bits) - 1)
         self._rng = np.random.default_rng(self.readout.seed)
+        self._noise: list[float] = []       # drawn ahead, used from the end (reversed block)
         self._t0: float | None = None
         self._t_last = -math.inf
         self._n_last = -1.0
@@ -318,11 +324,17 @@ class ReadoutStepper:
 
     def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
         r = self.readout
-        t = _checks.scalar("t", t)
+        try:                                # one check of the three inputs
+            ok = isfinite(t) and isfinite(dr_top) and isfinite(dr_bottom)
+        except TypeError:
+            ok = False
+        if not ok:                          # name the bad one (raises)
+            _checks.scalar("t", t)
+            _checks.scalar("dr_top", dr_top)
+            _checks.scalar("dr_bottom", dr_bottom)
+        t, a, b = float(t), float(dr_top), float(dr_bottom)
         if t < self._t_last:
             raise FlexError(f"t must not decrease: {t:g} after {self._t_last:g}")
-        a = _checks.scalar("dr_top", dr_top)
-        b = _checks.scalar("dr_bottom", dr_bottom)
         # scalar form of bridge_output / _adc / _sample_index: the same IEEE
         # operations in the same order, so the result equals record() bit for bit
         if r.linearised:
@@ -359,10 +371,12 @@ class ReadoutStepper:
             if take:
                 self._n_last = n
         if take:
-            noise = self._rng.standard_normal() * r.noise_rms
+            if not self._noise:             # the next NOISE_BLOCK draws, in the generator's order
+                self._noise = self._rng.standard_normal(self.NOISE_BLOCK).tolist()[::-1]
+            noise = self._noise.pop() * r.noise_rms
             v = min(max(r.gain * (v_acq + noise), -r.adc_range), r.adc_range)
-            if r.adc_bits is not None:
-                top = 2 ** (int(r.adc_bits) - 1)
+            if self._top is not None:
+                top = self._top
                 v = min(max(float(round(v / self._lsb)), -top), top - 1) * self._lsb
             self._held = float(v)
         self._t_last = t

@@ -37,6 +37,7 @@ Rate dependence: under a sine of angular frequency w each term lags by
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import isfinite
 
 import numpy as np
 
@@ -150,20 +151,53 @@ class PronyStepper:
     def __init__(self, model: Prony, x0=None):
         self.model = model
         self._x0 = x0
+        tau = np.asarray(model.tau, float)
+        # the terms that reach the output: a zero amplitude adds c_i x_i = +-0 to the sum
+        # (the output is unchanged as a number), so its state is not kept
+        self._live = [i for i, c in enumerate(model.c) if c != 0.0]
+        self._tau = tau[self._live]
+        self._c = [model.c[i] for i in self._live]
+        self._dt = None                     # the step of the cached decay factors
         self.reset()
 
     def reset(self) -> None:
-        self.state = None if self._x0 is None else np.asarray(self._x0, float).copy()
+        self._x = None if self._x0 is None else [float(v) for v in
+                                                np.asarray(self._x0, float)[self._live]]
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """The states x_i of the terms with a non-zero amplitude (None before the first step)."""
+        return None if self._x is None else np.array(self._x, float)
 
     def step(self, t: float, dt: float, u: float) -> float:
-        dt = _checks.scalar("dt", dt, nonneg=True)
-        u = _checks.scalar("u", u)
-        tau = np.asarray(self.model.tau)
-        if self.state is None:
-            self.state = np.full(tau.shape, u)
-        elif dt > 0:
-            self.state = state_update(self.state, u, decay(dt, tau))
-        return float(output(self.model, self.state, u))
+        """Per-step form of :func:`simulate` in Python floats: ``x_i = a_i x_i + (1 - a_i) u``
+        with ``a_i = decay(dt, tau)`` (numpy's exp, computed once per step size), ``y = G u +
+        sum_i c_i x_i`` summed in the order of :func:`weighted_sum`; equal to :func:`simulate`
+        bit for bit except that a zero-amplitude term is skipped (it adds a signed zero)."""
+        try:
+            ok = isfinite(u) and isfinite(dt) and dt >= 0
+        except TypeError:
+            ok = False
+        if not ok:
+            _checks.scalar("dt", dt, nonneg=True)
+            _checks.scalar("u", u)
+        u = float(u)
+        x = self._x
+        if x is None:
+            x = self._x = [u] * len(self._c)
+        elif dt > 0 and x:
+            if dt != self._dt:
+                self._a = decay(float(dt), self._tau).tolist()
+                self._dt = dt
+            for i, a in enumerate(self._a):
+                x[i] = a * x[i] + (1.0 - a) * u
+        if not x:
+            return self.model.G * u
+        c = self._c
+        y = c[0] * x[0]
+        for i in range(1, len(c)):
+            y = y + c[i] * x[i]
+        return self.model.G * u + y
 
 
 def fit(t, u, y, tau) -> Prony:

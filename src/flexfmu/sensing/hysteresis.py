@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from math import isfinite
 
 import numpy as np
 from scipy.optimize import nnls
@@ -162,18 +163,48 @@ def simulate(model: PrandtlIshlinskii, u, w0=None) -> np.ndarray:
 class PIStepper:
     """Stateful PI model: ``step(u) -> y``; identical to :func:`simulate` sample by sample."""
 
-    def __init__(self, model: PrandtlIshlinskii, w0=None):
+    def __init__(self, model: PrandtlIshlinskii, w0=None, relaxed: bool = False):
         self.model = model
         self._w0 = w0
+        self._relaxed = bool(relaxed) and w0 is None
+        self._r = [float(v) for v in model.thresholds]
+        self._p = [float(v) for v in model.weights]
         self.reset()
 
     def reset(self) -> None:
-        self.state = _initial(self.model.r, self._w0)
+        """The plays at ``w0`` (zero if not given), or with ``relaxed`` every play at the first
+        input (a sensor settled under its first load; the state is None until then)."""
+        self._w = None if self._relaxed else _initial(self.model.r, self._w0).tolist()
+
+    @property
+    def state(self) -> np.ndarray | None:
+        return None if self._w is None else np.array(self._w, float)
 
     def step(self, u: float) -> float:
-        u = _checks.scalar("u", u)
-        self.state = play_update(self.state, u, self.model.r)
-        return float(weighted_sum(self.state, self.model.p))
+        """One sample: the plays by :func:`play_update` and the output by :func:`weighted_sum`,
+        in Python floats (the same IEEE operations in the same order, as
+        :func:`play_outputs`: equal bit for bit)."""
+        try:
+            ok = isfinite(u)
+        except TypeError:
+            ok = False
+        if not ok:
+            _checks.scalar("u", u)
+        u = float(u)
+        w = self._w
+        if w is None:
+            w = self._w = [u] * len(self._r)
+        for i, ri in enumerate(self._r):
+            hi = u + ri
+            lo = u - ri
+            wi = w[i]
+            wi = hi if hi < wi else wi
+            w[i] = lo if lo > wi else wi
+        p = self._p
+        y = p[0] * w[0]
+        for i in range(1, len(p)):
+            y = y + p[i] * w[i]
+        return y
 
 
 def fit(u, y, thresholds=None, n: int = 10, r_max: float | None = None,

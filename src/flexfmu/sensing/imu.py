@@ -132,11 +132,23 @@ class HeldSamples:
         self.bias = bias
         self.reset()
 
+    #: samples' noise drawn from the generator at a time (the same stream as one sample a call)
+    NOISE_BLOCK = 512
+
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.seed)
+        self._noise: list = []              # rows drawn ahead, used from the end (reversed block)
         self._t0 = None
         self._n_last = -1.0
         self.held = (0.0,) * len(self.std)
+        self._std = [float(v) for v in np.asarray(self.std, float)]
+        self._bias = [float(v) for v in np.asarray(self.bias, float)]
+
+    def draw(self) -> list:
+        """The next sample's standard normals, one per axis (``standard_normal(n_axes)``)."""
+        if not self._noise:
+            self._noise = self._rng.standard_normal((self.NOISE_BLOCK, len(self.std))).tolist()[::-1]
+        return self._noise.pop()
 
     def due(self, t: float) -> bool:
         if self._t0 is None:
@@ -148,8 +160,9 @@ class HeldSamples:
         return False
 
     def take(self, true) -> tuple:
-        y = true + self.bias + self._rng.standard_normal(len(self.std)) * self.std
-        self.held = tuple(float(v) for v in y)
+        """Hold ``true + bias + noise * std`` (per axis, in that order of operations)."""
+        z = self.draw()
+        self.held = tuple([float(v) + b + zi * s for v, b, zi, s in zip(true, self._bias, z, self._std)])
         return self.held
 
 
@@ -167,8 +180,16 @@ class ImuStepper:
         self._samples.reset()
 
     def step(self, t: float, phi, omega, ax, az, omega_dot) -> tuple[float, float, float]:
+        """The held sample at ``t``: a new one if due, :func:`specific_force` in floats (numpy's
+        cos and sin of phi, the same operations in the same order: equal to :func:`record`)."""
         if self._samples.due(t):
-            return self._samples.take(_true(self.p, phi, omega, ax, az, omega_dot))
+            p = self.p
+            c, s = float(np.cos(phi)), float(np.sin(phi))
+            fz = az + p.g
+            w2 = omega * omega
+            acc_x = c * ax + s * fz - omega_dot * p.r_z - w2 * p.r_x
+            acc_z = -s * ax + c * fz + omega_dot * p.r_x - w2 * p.r_z
+            return self._samples.take((acc_x, acc_z, omega))
         return self._samples.held
 
 

@@ -48,6 +48,7 @@ vectorised :func:`StrainSensor.simulate` on a grid t_0..t_N equals
 from __future__ import annotations
 
 import dataclasses
+from math import isfinite
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -174,30 +175,41 @@ class StrainSensor:
 
     def reset(self) -> None:
         self._creep = creep.PronyStepper(self.prony)
-        self._pi_state: np.ndarray | None = None
+        self._plays = hysteresis.PIStepper(self.pi, relaxed=True)
         self._t_last: float | None = None
+        self._gf = float(self.params.design.GF)
+        _checks.scalar("GF", self._gf, nonzero=True)
 
     def _elastic(self, moment):
         return self._gain * moment  # beam.moment_to_strain, with its constant factor cached
 
     def step(self, t: float, dt: float, beta: float, moment: float) -> tuple[float, float, float]:
-        """Advance t -> t + dt with (beta, moment) held; return (dr_top, dr_bottom, strain) at t + dt."""
-        t = _checks.scalar("t", t)
-        dt = _checks.scalar("dt", dt, nonneg=True)
-        _checks.scalar("beta", beta)
-        eps = self._elastic(_checks.scalar("moment", moment))
+        """Advance t -> t + dt with (beta, moment) held; return (dr_top, dr_bottom, strain) at t + dt.
+
+        Per-step form of :meth:`simulate` in Python floats (the same IEEE operations in the
+        same order: equal bit for bit): the Prony terms by :class:`flexfmu.sensing.creep.PronyStepper`,
+        the plays by :class:`flexfmu.sensing.hysteresis.PIStepper`, the gauges Eq. 5.1."""
+        try:                                # one check of the four inputs (finite, dt >= 0)
+            ok = isfinite(t) and isfinite(dt) and dt >= 0 and isfinite(beta) and isfinite(moment)
+        except TypeError:
+            ok = False
+        if not ok:                          # name the bad input (raises)
+            _checks.scalar("t", t)
+            _checks.scalar("dt", dt, nonneg=True)
+            _checks.scalar("beta", beta)
+            _checks.scalar("moment", moment)
+        eps = self._gain * float(moment)
         if self.has_creep:
-            eps = self._creep.step(t, dt, eps)
+            eps = self._creep.step(t, float(dt), eps)
         if self.has_hysteresis:
-            if self._pi_state is None:
-                self._pi_state = np.full(self.pi.r.shape, eps)
-            self._pi_state = hysteresis.play_update(self._pi_state, eps, self.pi.r)
-            eps = float(hysteresis.weighted_sum(self._pi_state, self.pi.p))
+            eps = self._plays.step(eps)
         if self._nonlinear:
-            eps = float(static_nonlinearity(eps, self._strain_ref, self.params.nonlinearity2,
-                                            self.params.nonlinearity3))
-        top, bottom = gauge_resistance_change(eps, self.params.design.GF)
-        return float(top), float(bottom), float(eps)
+            s = eps / self._strain_ref      # static_nonlinearity, in floats
+            eps = eps * (1.0 + s * (self.params.nonlinearity2 + self.params.nonlinearity3 * s))
+        top = self._gf * eps                # gauge_resistance_change (Eq. 5.1)
+        if not isfinite(top):
+            _checks.scalar("strain", eps)
+        return top, -top, eps
 
     def simulate(self, t, moment, beta=None):
         """Vectorised run over a grid (does not touch the stepper state).
