@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_cosim.py            # full size (about 5 min on 2 cores)
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
-    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a) in instructions per step (valgrind)
+    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a), traj3: instructions per step (valgrind)
 
 It prints a table of wall times and ratios (not pass/fail; the aims are
 printed next to them):
@@ -245,86 +245,178 @@ def bench_calls(n_calls, fmu_dir):
             "setReal_2_us": us_set, "library_call_us": us_lib}
 
 
-def bench_step_split(stop, fmu_dir):
-    """Where a macro step of (a)'s co-simulation goes: the master run with its three FMI calls
-    per instance (``Instance.do_step`` = fmi2DoStep, ``read`` = fmi2GetReal of all outputs,
-    ``write`` = fmi2SetReal of all inputs, as :meth:`master.Instance.bind` binds them) timed one by one; the master's own part is the step
-    loop's time less those calls and less the timer's own cost (calibrated on an empty call).
-    Per macro step, in microseconds."""
+def bench_step_split(stop, fmu_dir, system=None):
+    """Where a macro step of a co-simulation goes (default (a)'s T3, 4 FMUs; ``system``: any
+    all-FMI 2.0 system at the master's step, e.g. traj3 with its 8 FMUs). In one run, timers
+    (``time.perf_counter``) around:
+
+    * each FMI call as the master makes it (the bound setReal, doStep, getReal calls of
+      :class:`flexfmu.cosim.master.StepPlan`): ``<fmu>.<call>`` = ctypes, libffi, pythonfmu's
+      C++ layer and the slave's Python;
+    * the slave's Python method that call reaches (``do_step``, ``get_real``, ``set_real`` of
+      the :class:`flexfmu.fmu.base.FlexSlave` instance, in the same process): ``py_<call>``;
+    * the model's library calls inside ``do_step`` (``model.step`` / ``outputs`` /
+      ``evaluate``, the controller's ``control`` and the rotors' ``thrust_quadratic``):
+      ``physics``.
+
+    So per FMU: C layer = call - py (less one timer), slave glue = py - physics (less the
+    inner timers), and the master's own part = the step loop less all calls (gathering the
+    inputs, the record row, the finiteness check, the loop). Each timer's own cost (calibrated
+    on an empty call) is subtracted once per timed call. Per macro step, in microseconds; the
+    timers add about 0.1 us each, so read the split, not the total."""
     import collections
 
-    s = flight_core(stop)
-    one = flight_core(s.step)
-    inst = master.Instance
-    # the FMI 2.0 calls an instance binds once instantiated (master.Instance.bind)
-    attrs = {"do_step": "_do_step2", "read": "_read2", "write": "_write2"}
-    orig = {k: getattr(inst, a) for k, a in attrs.items()}
+    from flexfmu.fmu import base, flight_slaves
+
+    s = flight_core(stop) if system is None else system
+    clock = time.perf_counter
     acc = collections.defaultdict(float)
     cnt = collections.defaultdict(int)
-    clock = time.perf_counter
+    on, cur = [False], [None]
 
-    def timed(kind):
-        f = orig[kind]
-
-        def wrapper(self, *a):
+    def timed(key_fn, f):
+        def wrapper(*a):
+            if not on[0]:
+                return f(*a)
             t0 = clock()
-            out = f(self, *a)
-            acc[self.name, kind] += clock() - t0
-            cnt[self.name, kind] += 1
+            out = f(*a)
+            k = key_fn()
+            acc[k] += clock() - t0
+            cnt[k] += 1
             return out
         return wrapper
 
-    def empty(self, *a):
-        return None
-    orig["_empty"] = empty
-    wrapped_empty = timed("_empty")
-    dummy = type("Dummy", (), {"name": "calibration"})()
+    empty = lambda *a: None                     # noqa: E731
+    w_empty = timed(lambda: "calibration", empty)
+    on[0] = True
     n_cal = 20000
     t0 = clock()
     for _ in range(n_cal):
-        wrapped_empty(dummy)
-    per_timed_call = (clock() - t0) / n_cal            # a timed empty call, the timer included
+        w_empty()
+    per_timed = (clock() - t0) / n_cal
     t0 = clock()
     for _ in range(n_cal):
-        empty(dummy)
-    per_plain_call = (clock() - t0) / n_cal
-    timer_cost = per_timed_call - per_plain_call         # what timing one call adds
+        empty()
+    timer_cost = per_timed - (clock() - t0) / n_cal
+    on[0] = False
+    acc.clear()
+    cnt.clear()
+
+    slaves = []
+    orig_init = base.FlexSlave.__init__
+
+    def init(self, **kw):
+        orig_init(self, **kw)
+        slaves.append(self)
+
+    def instrument_slaves():
+        for sl in slaves:
+            name = sl.instance_name
+            for meth in ("do_step", "get_real", "set_real"):
+                f = getattr(sl, meth)
+                if meth == "do_step":
+                    def f2(*a, _f=f, _n=name):
+                        cur[0] = _n
+                        return _f(*a)
+                    f = f2
+                setattr(sl, meth, timed(lambda n=name, m=meth: (n, "py_" + m), f))
+            m = getattr(sl, "model", None)
+            for meth in ("step", "outputs", "evaluate"):
+                if m is not None and callable(getattr(m, meth, None)):
+                    try:
+                        setattr(m, meth, timed(lambda: (cur[0], "physics"), getattr(m, meth)))
+                    except (AttributeError, TypeError):     # a frozen model: its class's method
+                        pass
+
+    orig_build = master.StepPlan.build.__func__
+    orig_run = master.StepPlan.run
+    loop = [0.0, 0]
+
+    def build(cls, seq, recorder, h, jacobi):
+        plan = orig_build(cls, seq, recorder, h, jacobi)
+        if plan is None or jacobi:
+            raise SystemExit("bench_cosim: the split needs a Gauss-Seidel run the StepPlan takes")
+        gs = []
+        for ins, st, tc, do, get in plan.gs:
+            n = ins.name
+            if st is not None:
+                st = (st[0], st[1], timed(lambda n=n: (n, "setReal"), st[2]))
+            gs.append((ins, st, tc, timed(lambda n=n: (n, "doStep"), do),
+                       None if get is None else timed(lambda n=n: (n, "getReal"), get)))
+        plan.gs = gs
+        instrument_slaves()
+        return plan
+
+    def run(self, t0, h, n_steps, *a):
+        on[0] = True
+        w0 = clock()
+        try:
+            return orig_run(self, t0, h, n_steps, *a)
+        finally:
+            loop[0] += clock() - w0
+            loop[1] += n_steps
+            on[0] = False
+
+    saved = {"control": flight_slaves.control, "thrust_quadratic": flight_slaves.thrust_quadratic}
     try:
-        for k, a in attrs.items():
-            setattr(inst, a, timed(k))
-        master.simulate(one, fmu_dir=fmu_dir)             # load and unzip once
-        acc.clear()
-        cnt.clear()
-        t0 = clock()
-        master.simulate(one, fmu_dir=fmu_dir)
-        t_setup = clock() - t0
-        acc_setup = dict(acc)
-        cnt_setup = dict(cnt)
-        acc.clear()
-        cnt.clear()
-        t0 = clock()
+        base.FlexSlave.__init__ = init
+        master.StepPlan.build = classmethod(build)
+        master.StepPlan.run = run
+        for k, f in saved.items():
+            setattr(flight_slaves, k, timed(lambda: (cur[0], "physics"), f))
         master.simulate(s, fmu_dir=fmu_dir)
-        t_run = clock() - t0
     finally:
-        for k, a in attrs.items():
-            setattr(inst, a, orig[k])
-    steps = int(round(stop / s.step))
-    # the stepping part: the run less a one-step run (load, initialise, first step)
-    calls = {k: acc[k] - acc_setup.get(k, 0.0) for k in acc}
-    ncalls = {k: cnt[k] - cnt_setup.get(k, 0) for k in cnt}
-    per = {f"{n}.{kind}": calls[n, kind] / (steps - 1) * 1e6 for (n, kind) in calls}
-    total_calls = sum(calls.values())
-    n_total = sum(ncalls.values())
-    loop = t_run - t_setup
-    own = loop - total_calls - n_total * timer_cost
-    return {"steps": steps, "step_us": loop / (steps - 1) * 1e6,
-            "fmi_calls_per_step": n_total / (steps - 1),
-            "per_step_us": per,
-            "doStep_us": sum(v for k, v in per.items() if k.endswith("do_step")),
-            "getReal_us": sum(v for k, v in per.items() if k.endswith("read")),
-            "setReal_us": sum(v for k, v in per.items() if k.endswith("write")),
-            "master_own_us": own / (steps - 1) * 1e6,
+        base.FlexSlave.__init__ = orig_init
+        master.StepPlan.build = classmethod(orig_build)
+        master.StepPlan.run = orig_run
+        for k, f in saved.items():
+            setattr(flight_slaves, k, f)
+    steps = loop[1]
+    us = lambda k: acc.get(k, 0.0) / steps * 1e6                      # noqa: E731
+    tc_us = lambda k: cnt.get(k, 0) / steps * timer_cost * 1e6          # noqa: E731
+    rows = {}
+    calls_total = 0.0
+    for ins_name in dict.fromkeys(k[0] for k in acc):
+        r = {}
+        for call, py in (("setReal", "py_set_real"), ("doStep", "py_do_step"), ("getReal", "py_get_real")):
+            outer = us((ins_name, call)) - tc_us((ins_name, call))
+            inner = us((ins_name, py)) - tc_us((ins_name, py))
+            calls_total += us((ins_name, call))
+            phys = us((ins_name, "physics")) - tc_us((ins_name, "physics")) if call == "doStep" else 0.0
+            if call == "doStep":
+                inner -= tc_us((ins_name, "physics"))
+            r[call] = {"call_us": outer, "c_layer_us": outer - inner - (tc_us((ins_name, py))),
+                       "slave_glue_us": inner - phys, "physics_us": phys}
+        rows[ins_name] = r
+    step_us = loop[0] / steps * 1e6
+    n_calls = sum(cnt.get((n, c), 0) for n in rows for c in ("setReal", "doStep", "getReal")) / steps
+    own = step_us - calls_total - n_calls * timer_cost * 1e6
+    sums = {k: sum(r[c][k] for r in rows.values() for c in r)
+            for k in ("c_layer_us", "slave_glue_us", "physics_us")}
+    return {"system": s.label, "steps": steps, "step_us": step_us, "fmi_calls_per_step": n_calls,
+            "per_fmu": rows, "master_own_us": own, **{f"total_{k}": v for k, v in sums.items()},
+            "doStep_us": sum(r["doStep"]["call_us"] for r in rows.values()),
+            "getReal_us": sum(r["getReal"]["call_us"] for r in rows.values()),
+            "setReal_us": sum(r["setReal"]["call_us"] for r in rows.values()),
             "timer_cost_us_per_call": timer_cost * 1e6}
+
+
+def split_table(sp: dict) -> str:
+    """The split of :func:`bench_step_split` as a text table (one row per FMU and call)."""
+    lines = [f"{sp['system']}: {sp['step_us']:.1f} us per macro step, "
+             f"{sp['fmi_calls_per_step']:.0f} FMI calls (timer {sp['timer_cost_us_per_call']:.2f} us "
+             "a call subtracted)",
+             f"{'FMU.call':<24}{'call':>8}{'C layer':>9}{'glue':>8}{'physics':>9}  [us per step]"]
+    for n, r in sp["per_fmu"].items():
+        for c, v in r.items():
+            if v["call_us"] > 0:
+                lines.append(f"{n + '.' + c:<24}{v['call_us']:>8.1f}{v['c_layer_us']:>9.1f}"
+                             f"{v['slave_glue_us']:>8.1f}{v['physics_us']:>9.1f}")
+    lines.append(f"{'all FMUs':<24}{sp['doStep_us'] + sp['getReal_us'] + sp['setReal_us']:>8.1f}"
+                 f"{sp['total_c_layer_us']:>9.1f}{sp['total_slave_glue_us']:>8.1f}"
+                 f"{sp['total_physics_us']:>9.1f}")
+    lines.append(f"{'master own':<24}{sp['master_own_us']:>8.1f}")
+    return "\n".join(lines)
 
 
 # -- (d) ------------------------------------------------------------------------------
@@ -350,6 +442,9 @@ def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
 
 def child_run(what: str, stop: float, fmu_dir) -> None:
     """One process of :func:`instructions_per_step`: (a)'s co-simulation or loop for ``stop`` s."""
+    if what == "traj3":                     # flexfmu run traj3's system: 8 FMUs with the sensors
+        master.simulate(scenario.configure("traj3", scenario.Options(stop=stop)), fmu_dir=fmu_dir)
+        return
     s = flight_core(stop)
     if what == "cosim":
         master.simulate(s, fmu_dir=fmu_dir)
@@ -358,17 +453,18 @@ def child_run(what: str, stop: float, fmu_dir) -> None:
 
 
 def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
-    """Machine instructions per macro step of (a)'s co-simulation and loop, counted by valgrind
+    """Machine instructions per macro step of (a)'s co-simulation and loop, and of ``flexfmu run
+    traj3``'s system (8 FMUs with the arm sensors and readouts), counted by valgrind
     (callgrind): for each, two processes running ``stops[0]`` and ``stops[1]`` s, their
     difference over the steps between (imports, loading and initialisation cancel). A count,
-    not a time: it does not depend on the machine's load (about 5 min under valgrind)."""
+    not a time: it does not depend on the machine's load (about 8 min under valgrind)."""
     import re
 
     h = flight_core(1.0).step
     n = int(round((stops[1] - stops[0]) / h))
     out = {"steps": n}
     with tempfile.TemporaryDirectory() as tmp:
-        for what in ("cosim", "loop"):
+        for what in ("cosim", "loop", "traj3"):
             counts = []
             for stop in stops:
                 r = subprocess.run(["valgrind", "--tool=callgrind",
@@ -486,6 +582,9 @@ def main(argv=None) -> int:
         if "c" in parts:
             r["c"] = bench_calls(2000 if q else 50000, args.fmu_dir)
             r["c"]["split"] = bench_step_split(0.3 if q else 10.0, args.fmu_dir)
+            r["c"]["split_traj3"] = bench_step_split(0.3 if q else 10.0, args.fmu_dir, scenario.configure(
+                "traj3", scenario.Options(stop=0.3 if q else 10.0)))
+            print(split_table(r["c"]["split"]) + "\n\n" + split_table(r["c"]["split_traj3"]) + "\n")
         if "d" in parts:
             r["d"] = bench_sweep(args.sweep_points or (2 if q else 16),
                                  args.sweep_stop or (0.05 if q else 2.0), args.fmu_dir, tmp)
