@@ -393,7 +393,7 @@ def bench_step_split(stop, fmu_dir, system=None):
     own = step_us - calls_total - n_calls * timer_cost * 1e6
     sums = {k: sum(r[c][k] for r in rows.values() for c in r)
             for k in ("c_layer_us", "slave_glue_us", "physics_us")}
-    return {"system": s.label, "steps": steps, "step_us": step_us, "fmi_calls_per_step": n_calls,
+    return {"system": "T3 flight (4 FMUs)" if system is None else s.label, "steps": steps, "step_us": step_us, "fmi_calls_per_step": n_calls,
             "per_fmu": rows, "master_own_us": own, **{f"total_{k}": v for k, v in sums.items()},
             "doStep_us": sum(r["doStep"]["call_us"] for r in rows.values()),
             "getReal_us": sum(r["getReal"]["call_us"] for r in rows.values()),
@@ -452,7 +452,7 @@ def child_run(what: str, stop: float, fmu_dir) -> None:
         monolithic(s)
 
 
-def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
+def instructions_per_step(fmu_dir, stops=(0.2, 0.6), kinds=("cosim", "loop", "traj3")) -> dict:
     """Machine instructions per macro step of (a)'s co-simulation and loop, and of ``flexfmu run
     traj3``'s system (8 FMUs with the arm sensors and readouts), counted by valgrind
     (callgrind): for each, two processes running ``stops[0]`` and ``stops[1]`` s, their
@@ -464,7 +464,7 @@ def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
     n = int(round((stops[1] - stops[0]) / h))
     out = {"steps": n}
     with tempfile.TemporaryDirectory() as tmp:
-        for what in ("cosim", "loop", "traj3"):
+        for what in kinds:
             counts = []
             for stop in stops:
                 r = subprocess.run(["valgrind", "--tool=callgrind",
@@ -476,7 +476,8 @@ def instructions_per_step(fmu_dir, stops=(0.2, 0.6)) -> dict:
                     sys.exit(f"bench_cosim: valgrind {what} {stop} s failed: {r.stderr.strip()[-300:]}")
                 counts.append(int(m.group(1).replace(",", "")))
             out[f"{what}_instructions_per_step"] = (counts[1] - counts[0]) / n
-    out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
+    if "cosim" in kinds and "loop" in kinds:
+        out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
     return out
 
 
