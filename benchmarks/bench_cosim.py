@@ -21,9 +21,10 @@ printed next to them):
     Aim: the project's master fastest.
 (c) one FMU call through fmpy's ctypes API on the Rotors FMU: fmi2DoStep,
     fmi2GetReal (2 outputs), fmi2SetReal (2 inputs), in microseconds, next to
-    the library call it wraps; and (a)'s co-simulation split per macro step into
-    each FMU's doStep, getReal and setReal and the master's own part (the step
-    loop less those calls and the timer's calibrated cost; ``split``).
+    the library call it wraps; and a macro step of (a)'s co-simulation (``split``)
+    and of traj3 with its sensors (``split_traj3``, 8 FMUs) split per FMU and FMI
+    call into pythonfmu's C layer, the slave's Python glue and the model's physics,
+    and the master's own part (:func:`bench_step_split`; printed as a table).
 (d) a sweep (flexfmu.sweep.runner.run_sweep) of N points (16 x 2 s) of T3 as in
     the system file (with its sensors and readouts) on 1 and on 2 worker
     processes, end to end (spawning the workers included: each worker's first
