@@ -312,6 +312,7 @@ class ReadoutStepper:
         self._wiper = self.readout.wiper
         self._lsb = self.readout.lsb
         self._top = None if self.readout.adc_bits is None else 2 ** (int(self.readout.adc_bits) - 1)
+        self._noise_rms = self.readout.noise_rms      # a property (sqrt of 10^(dB/10)): once
         self._rng = np.random.default_rng(self.readout.seed)
         self._noise: list[float] = []       # drawn ahead, used from the end (reversed block)
         self._t0: float | None = None
@@ -373,7 +374,7 @@ class ReadoutStepper:
         if take:
             if not self._noise:             # the next NOISE_BLOCK draws, in the generator's order
                 self._noise = self._rng.standard_normal(self.NOISE_BLOCK).tolist()[::-1]
-            noise = self._noise.pop() * r.noise_rms
+            noise = self._noise.pop() * self._noise_rms
             v = min(max(r.gain * (v_acq + noise), -r.adc_range), r.adc_range)
             if self._top is not None:
                 top = self._top
