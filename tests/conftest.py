@@ -6,6 +6,13 @@ every other test of that file that shares such a fixture with it (directly or th
 of tests), so the fixture is built on one worker only; every other test is scheduled on its
 own, so a long file of independent tests is spread over all workers instead of making the
 wall time on one. xdist sends the groups (the units with more than one test) first.
+
+CPU accounting: with ``FLEXFMU_TEST_CPU=DIR`` set, every process (each xdist worker, or the one
+process) appends one JSON line per test phase to ``DIR/cpu-<pid>.jsonl``: node id, xdist group,
+phase, CPU seconds (``os.times``, with the finished subprocesses: a number the machine's load
+leaves alone), written as each phase ends, so an interrupted run still counts what ran. ``python
+ci/suite_cpu.py DIR`` sums them per file and per group: the suite's CPU total, and whether
+one group is the critical path of ``--dist loadgroup`` (longer than the total over the workers).
 """
 from __future__ import annotations
 
@@ -14,7 +21,8 @@ import os
 for _k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):   # see flexfmu/__init__.py
     os.environ.setdefault(_k, "1")
 
-import shutil  # noqa: E402
+import json  # noqa: E402
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -55,6 +63,38 @@ def pytest_collection_modifyitems(config, items):
     for item, keys in uses.items():
         if keys and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(find(keys[0])))
+
+
+def _cpu_line(item, phase: str, seconds: float) -> None:
+    d = os.environ.get("FLEXFMU_TEST_CPU")
+    if not d:
+        return
+    m = item.get_closest_marker("xdist_group")
+    group = (m.args[0] if m.args else m.kwargs.get("name")) if m else None
+    Path(d).mkdir(parents=True, exist_ok=True)
+    with open(Path(d) / f"cpu-{os.getpid()}.jsonl", "a") as f:
+        f.write(json.dumps({"nodeid": item.nodeid, "group": group, "phase": phase,
+                            "cpu_s": round(seconds, 4)}) + "\n")
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children (the CLI tests' subprocesses)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _timed(phase):
+    @pytest.hookimpl(hookwrapper=True)
+    def hook(item):
+        t0 = _cpu()
+        yield
+        _cpu_line(item, phase, _cpu() - t0)
+    return hook
+
+
+pytest_runtest_setup = _timed("setup")
+pytest_runtest_call = _timed("call")
+pytest_runtest_teardown = _timed("teardown")
 
 
 @pytest.fixture(scope="session")
