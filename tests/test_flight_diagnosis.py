@@ -3,7 +3,7 @@ hidden in open-loop multisine flights of FlexibleAirframe and in flights from a 
 simulator written in this file (its own PD controller, drag and a centre-of-mass offset the
 project's FMUs do not have) and from the independent flexible simulator must be named and
 measured. The closed-loop co-simulated flights are in ``test_flight_diagnosis_cosim.py`` (the two
-files balance ``pytest -n 2 --dist loadfile``)."""
+files run side by side under ``--dist loadgroup``)."""
 from __future__ import annotations
 
 import json

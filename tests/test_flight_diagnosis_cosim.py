@@ -2,8 +2,9 @@
 co-simulated flights (T3, take-offs from 12 cm for the ground effect, hovers with gusts, a T2;
 controller in the loop) must be named and measured. The rest of the flight diagnosis' tests
 (open-loop multisine flights, the independent rigid and flexible simulators, bad files, the
-command) are in ``test_flight_diagnosis.py``; the two files balance ``pytest -n 2 --dist
-loadfile``."""
+command) are in ``test_flight_diagnosis.py``; this file's flights are one
+``xdist_group`` (tests/conftest.py), apart from that file's, so they run side by side under
+``--dist loadgroup``."""
 from __future__ import annotations
 
 import numpy as np

@@ -4,7 +4,7 @@ its own PD controller, its own rotor lag, frame drag, thrust factors and payload
 multisine on the commands, the recorder's noise drawn here), one effect each, the manoeuvre early
 (0.3-1.8 s) or late (2.2-3.7 s) in a 4 s record, rotor lags of 20-60 ms (the thesis' motors and the
 field notes' 33-62 ms). The 16 flights are split over two files so that ``pytest -n 2 --dist
-loadfile`` runs them side by side: this file the 8 with the manoeuvre early, and
+loadgroup`` runs them side by side: this file the 8 with the manoeuvre early, and
 ``test_flight_diagnosis_independent_late.py`` the 8 with it late; each file asserts on its own 8
 (so together at least as much as on all 16). Every flight is counted (no flight is skipped): none
 of the 8 wrong in each file; median held-out gain over each file's flights with an effect >= 0.5;

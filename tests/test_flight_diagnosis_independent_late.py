@@ -1,7 +1,7 @@
 """Issue 17, recorded flights: the 8 flights of the independent flexible simulator with the
 manoeuvre late in the record (2.2-3.7 s of 4 s); the flights, generator and checks are those of
 ``test_flight_diagnosis_independent.py`` (its docstring), which runs the 8 early ones, so that
-``pytest -n 2 --dist loadfile`` runs the two halves side by side."""
+``--dist loadgroup`` runs the two halves side by side."""
 from __future__ import annotations
 
 import pytest
