@@ -5,7 +5,9 @@ module-, class- or session-scoped fixture of its own file is put in one ``xdist_
 every other test of that file that shares such a fixture with it (directly or through a chain
 of tests), so the fixture is built on one worker only; every other test is scheduled on its
 own, so a long file of independent tests is spread over all workers instead of making the
-wall time on one. xdist sends the groups (the units with more than one test) first.
+wall time on one. xdist sends the groups (the units with more than one test) first, then the
+tests on their own, the ``slow`` ones first (under ``--dist loadgroup`` only: the items are not
+reordered in one process, where a file's module fixtures need its tests together).
 
 CPU accounting: with ``FLEXFMU_TEST_CPU=DIR`` set, every process (each xdist worker, or the one
 process) appends one JSON line per test phase to ``DIR/cpu-<pid>.jsonl``: node id, xdist group,
@@ -63,6 +65,10 @@ def pytest_collection_modifyitems(config, items):
     for item, keys in uses.items():
         if keys and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(find(keys[0])))
+    if config.getoption("dist", "no") == "loadgroup":
+        # xdist sends the units by their number of tests (a stable sort, so the tests on their
+        # own go in this order): the slow ones first, so no worker is left with one at the end
+        items.sort(key=lambda it: not (it.get_closest_marker("slow") and it.get_closest_marker("xdist_group") is None))
 
 
 def _cpu_line(item, phase: str, seconds: float) -> None:
