@@ -142,19 +142,30 @@ def ssp_file(tmp_path_factory, fmu_dir):
     return p
 
 
+@pytest.fixture(scope="module")
+def ssp_without_ssd(ssp_file):
+    """The archive's other members, compressed once: (that zip, the SSD's entry, its bytes)."""
+    base = ssp_file.with_name("without_ssd.ssp")
+    with zipfile.ZipFile(ssp_file) as zin, zipfile.ZipFile(base, "w") as zout:
+        for info in zin.infolist():
+            if info.filename == "SystemStructure.ssd":
+                ssd = (info, zin.read(info))
+            else:
+                zout.writestr(info, zin.read(info))
+    return base, *ssd
+
+
 @pytest.mark.parametrize("kind", ["truncate", "flip", "ssd_flip", "ssd_delete", "ssd_swap_lines"])
-def test_ssp_loader_fuzz(tmp_path, monkeypatch, ssp_file, kind):
+def test_ssp_loader_fuzz(tmp_path, monkeypatch, ssp_file, ssp_without_ssd, kind):
     monkeypatch.setenv("FLEXFMU_CACHE", str(tmp_path / "cache"))
     rng = np.random.default_rng([len(kind), ord(kind[-1])])
     for k in range(12):
         p = tmp_path / f"x{k}.ssp"
-        if kind.startswith("ssd_"):
-            with zipfile.ZipFile(ssp_file) as zin, zipfile.ZipFile(p, "w") as zout:
-                for info in zin.infolist():
-                    data = zin.read(info)
-                    if info.filename == "SystemStructure.ssd":
-                        data = corrupt(data, rng, kind[4:])
-                    zout.writestr(info, data)
+        if kind.startswith("ssd_"):      # the FMUs copied as compressed, the corrupted SSD added
+            base, info, ssd = ssp_without_ssd
+            shutil.copyfile(base, p)
+            with zipfile.ZipFile(p, "a") as zout:
+                zout.writestr(info, corrupt(ssd, rng, kind[4:]))
         else:
             p.write_bytes(corrupt(ssp_file.read_bytes(), rng, kind))
         try:
