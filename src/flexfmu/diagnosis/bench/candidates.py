@@ -279,9 +279,9 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
                                       "creep_amplitude2": th[2], "creep_tau2": 10.0 ** th[3]}),
             lambda th: {"amplitude": th[0], "tau": 10.0 ** th[1], "amplitude2": th[2], "tau2": 10.0 ** th[3]}),
         "creep:findley": _Spec(
-            "creep", ("amplitude", "exponent"), ([-0.5, 0.05], [0.9, 0.95]),
+            "creep", ("amplitude", "exponent"), ([-0.3, 0.05], [0.9, 0.95]),
             [[a, n] for a in (0.03, 0.1) for n in (0.15, 0.3, 0.5)],
-            lambda th: Config(sensor_variant="creep", sensor=findley_terms(th[0], th[1], findley_taus)),
+            lambda th: findley_config(th[0], th[1], findley_taus, dur, GF, _initial_bridge_voltage(chain)),
             lambda th: {"amplitude": th[0], "exponent": th[1]}),
         "resonance": _Spec(
             "resonance", ("f_d", "log_decrement"), ([0.3, 0.003], [fs / 2.5, 3.0]),
@@ -301,24 +301,56 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     return specs
 
 
+def _initial_bridge_voltage(chain: "BenchChain") -> float:
+    """The baseline's bridge output at the record's first sample [V] (computed once per chain)."""
+    v = chain.__dict__.get("_v0")
+    if v is None:
+        v = chain._v0 = float(chain.voltage(Config(), quantise=False)[0]) / chain.gain
+    return v
+
+
 #: Prony terms of the power-law (Findley) creep form, log-spaced from 3 steps to twice the record
 FINDLEY_TERMS = 1 + strain_sensor.EXTRA_CREEP_TERMS
 
 
-def findley_terms(amplitude: float, exponent: float, taus) -> dict:
-    """The creep FMU's Prony ports of Findley's power law: a creep compliance rising as t^n.
-
-    ``int_0^inf (1 - exp(-t/tau)) tau^n dtau/tau = t^n Gamma(1 - n) / n`` (0 < n < 1), so terms on a
-    log grid of ``tau`` with amplitudes proportional to ``tau^n`` (``amplitude`` their sum, the
-    creeping share over the grid's span) creep as ``t^n`` between the grid's first and last tau."""
+def findley_weights(exponent: float, taus, t_ref: float) -> np.ndarray:
+    """Prony amplitudes w_i >= 0 on the time constants ``taus`` [s] whose creep
+    sum_i w_i (1 - exp(-t/tau_i)) follows Findley's (t / t_ref)^n from the first tau to ``t_ref``
+    [s] (non-negative least squares in relative error on 48 log-spaced times: a monotone creep,
+    a compliance spectrum >= 0). The continuous spectrum tau^n (int (1 - exp(-t/tau)) tau^n dtau/tau
+    = t^n Gamma(1-n)/n) truncated at the grid's ends bends away from t^n near the record's end."""
+    from scipy.optimize import nnls
     taus = np.asarray(taus, float)
-    w = taus ** float(exponent)
-    c = float(amplitude) * w / float(np.sum(w))
-    out = {"creep_amplitude": float(c[0]), "creep_tau": float(taus[0])}
-    for i in range(1, taus.size):
-        out[f"creep_amplitude{i + 1}"] = float(c[i])
-        out[f"creep_tau{i + 1}"] = float(taus[i])
-    return out
+    tt = np.geomspace(taus[0], float(t_ref), 48)
+    target = (tt / float(t_ref)) ** float(exponent)
+    A = -np.expm1(-tt[:, None] / taus[None, :]) / target[:, None]
+    try:
+        return nnls(A, np.ones_like(tt), maxiter=50 * taus.size)[0]
+    except RuntimeError:                              # not converged: the plain spectrum tau^n
+        w = taus ** float(exponent)
+        return w / float(A[-1] @ w)
+
+
+def findley_config(amplitude: float, exponent: float, taus, t_ref: float, GF: float, v0: float) -> Config:
+    """The creep sensor's configuration of Findley's power law: strain = eps0 (1 + a (t/t_ref)^n)
+    after a load step eps0 (Eq. 5.4's Prony series with :func:`findley_weights`), ``a`` =
+    ``amplitude``, the creep reached after a load held for ``t_ref`` (the record's duration) as a
+    share of the instantaneous response.
+
+    A power law never settles, so the calibration is the *instantaneous* response (unlike the
+    exponential forms, whose calibration is the settled one: unity DC gain): the creep sensor's
+    unity-DC Prony series (G = 1 - sum c_i) is scaled by 1 + sum c_i (``sensor.GF``) so that G = 1,
+    and the load at the record's start is taken as held long before it (its creep has no rate
+    left, its reading is the calibration's): ``readout.offset`` = -(sum c_i) ``v0``, ``v0`` the
+    baseline's bridge voltage at the first sample."""
+    c = float(amplitude) * findley_weights(exponent, taus, t_ref)
+    C = float(np.sum(c))
+    k = 1.0 + C                                        # > 0: amplitude >= -0.3, sum(w) <~ 2.5
+    sensor = {"GF": GF * k, "creep_amplitude": float(c[0] / k), "creep_tau": float(taus[0])}
+    for i in range(1, len(taus)):
+        sensor[f"creep_amplitude{i + 1}"] = float(c[i] / k)
+        sensor[f"creep_tau{i + 1}"] = float(taus[i])
+    return Config(sensor_variant="creep", sensor=sensor, readout={"offset": -C * v0})
 
 
 #: the forms physics gives a cause (spec keys, the simplest first) and their names in ``parameters["form"]``.
@@ -353,6 +385,20 @@ def _calibrated(spec: _Spec, GF: float, tol: float) -> _Spec:
 STRIDED = ("hysteresis", "creep")
 
 
+def _lag_on_samples(chain: BenchChain, cfg: Config, steps: int) -> Config:
+    """``cfg`` for an evaluation on every ``steps``-th grid point (the record's samples, a fit's
+    stride) that predicts what ``cfg`` gives on the master's grid: a lag is discretised per step
+    (``bridge.lagged``: the input held over the step that ends at t_k, an effective lead of half a
+    step), so on points ``steps`` grid steps apart it leads by (steps - 1) / 2 grid steps more; the
+    delay makes up for it (before, a lag fitted on a 200 Hz record predicted 2 ms late on the grid)."""
+    lag = cfg.readout.get("lag")
+    if not lag or steps <= 1:
+        return cfg
+    shift = 0.5 * (steps - 1) * float(chain.t[1] - chain.t[0])
+    return Config(cfg.sensor_variant, cfg.arm, cfg.sensor,
+                  {**cfg.readout, "delay": float(cfg.readout.get("delay", 0.0)) + shift})
+
+
 def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
     """(measured samples fitted, their mask, cfg -> simulated samples) for every ``stride``-th
     record sample of ``train`` (the sensor and readout run on those samples only, the arm on the
@@ -365,9 +411,10 @@ def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
 
     def simulate(cfg):
         if k > 1:
-            return chain.voltage(cfg, coarse=coarse, quantise=False, stride=k)[sel]
+            return chain.voltage(_lag_on_samples(chain, cfg, (chain.every if coarse else 1) * k), coarse=coarse,
+                                 quantise=False, stride=k)[sel]
         if coarse:
-            return chain.voltage(cfg, coarse=True, quantise=False)[train]
+            return chain.voltage(_lag_on_samples(chain, cfg, chain.every), coarse=True, quantise=False)[train]
         return to_record(chain.voltage(cfg, quantise=False))[train]
     return y, sel, simulate
 
