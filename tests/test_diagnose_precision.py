@@ -178,7 +178,7 @@ def effect(cause, form, rng):
             return (lambda t, x, xs: _fft_delay(t, x, d)), {"delay": d}
         if form == "lag_delay":
             tau = float(rng.uniform(0.008, 0.02))
-            return (lambda t, x, xs: _fft_delay(t, _lag(t, x, tau), d)), {"delay": d + tau}
+            return (lambda t, x, xs: _fft_delay(t, _lag(t, x, tau), d)), {"delay": d, "lag": tau}
         hold = 2 * d                          # sample-and-hold at 1 / (2 d): a mean latency of d
         return (lambda t, x, xs: x[np.maximum(np.searchsorted(t, np.floor(t / hold) * hold), 0)]), {"delay": d}
     if cause == "nonlinearity":
@@ -223,7 +223,7 @@ def effect(cause, form, rng):
             t1, t2 = float(rng.uniform(0.3, 0.8)), float(rng.uniform(2.0, 5.0))
             return (lambda t, x, xs: (1 - c1 - c2) * x + c1 * _lag(t, x, t1) + c2 * _lag(t, x, t2)), {}
         c, n = float(rng.uniform(0.03, 0.06)), float(rng.uniform(0.2, 0.35))
-        return (lambda t, x, xs: _power_creep(t, x, c, n)), {}
+        return (lambda t, x, xs: _power_creep(t, x, c, n)), {"c": c, "n": n, "T": 10.0}
     raise ValueError(cause)
 
 
@@ -416,3 +416,38 @@ def test_every_named_cause_carries_its_folds_and_calibration(singles):
             kb = j["kfold"]["blocks"]
             assert len(kb) == 5 and kb[0]["span"][0] == 0.0, (k, kb)
             assert j["head_checks"][-1]["holds"], (k, j["head_checks"])
+
+
+def _truth(name, cause, form):
+    """The parameters ``effect`` drew for the record ``name`` (its first effect: the same draws as ``make``)."""
+    return effect(cause, form, np.random.default_rng(zlib.crc32(name.encode())))[1]
+
+
+@pytest.mark.slow
+def test_findley_creep_is_named_creep_in_its_power_law_form(singles, pairs):
+    """Findley's creep (each increment creeps by c (t / 10 s)^n) on a stair is ``creep``, form
+    ``power_law``, its creep after a load held for the record (30 s) within 10 % of c 3^n and its
+    exponent within 0.03 of n; beside a gain, the two are named (before, both were
+    ``hysteresis``: the creep forms kept a unity static gain, docs/diagnosis.md)."""
+    tr, j = singles["creep_power"]
+    assert j["cause"] == "creep" and j["parameters"]["form"] == "power_law", (j["cause"], j["parameters"])
+    d = _truth("creep_power", "creep", "power")
+    assert j["parameters"]["amplitude"] == pytest.approx(d["c"] * (30.0 / d["T"]) ** d["n"], rel=0.1)
+    assert j["parameters"]["exponent"] == pytest.approx(d["n"], abs=0.03)
+    tr, j = pairs["gain+creep"]
+    assert set(j["cause"].split("+")) == {"gain", "creep"}, j["cause"]
+    assert j["parameters"]["form"] == "power_law", j["parameters"]
+
+
+@pytest.mark.slow
+def test_a_lag_plus_delay_is_named_in_its_lag_delay_form(singles):
+    """A first-order lag (8.0 ms) before a 34.4 ms delay, on a gain-50 sweep: ``delay`` in the
+    ``lag_delay`` form (the nested F test on the fitting part), the lag plus the delay within 3 ms
+    of the truth's and the lag within a factor 2 of it (the two trade against each other on a
+    sweep up to 1 Hz; docs/diagnosis.md)."""
+    tr, j = singles["delay_lag"]
+    p = j["parameters"]
+    assert j["cause"] == "delay" and p["form"] == "lag_delay", (j["cause"], p)
+    d = _truth("delay_lag", "delay", "lag_delay")
+    assert p["delay"] + p["lag"] == pytest.approx(d["delay"] + d["lag"], abs=3e-3)
+    assert 0.5 * d["lag"] < p["lag"] < 2.0 * d["lag"]
