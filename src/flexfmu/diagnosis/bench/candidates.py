@@ -245,12 +245,6 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
-        "nonlinearity:offset": _Spec(
-            "nonlinearity", ("gain", "n2", "n3", "offset"), ([0.2, -MAP_BOUND, -MAP_BOUND, -1.0], [5.0, MAP_BOUND, MAP_BOUND, 1.0]),
-            [[1.0, 0.0, 0.0, 0.0]],
-            lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]},
-                              readout={"offset": th[3]}),
-            lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2], "offset": th[3]}),
         "output_map": _Spec(
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -MAP_BOUND, -MAP_BOUND], [5.0, MAP_BOUND, MAP_BOUND]),
             [[1.0, 0.0, 0.0]],
@@ -364,12 +358,10 @@ def findley_config(amplitude: float, exponent: float, taus, t_ref: float, GF: fl
 #: (:func:`choose_form`); each carries its own parameter count.
 FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
          "delay": ("delay", "delay:lag"),
-         "creep": ("creep", "creep:findley", "creep:two"),
-         "nonlinearity": ("nonlinearity", "nonlinearity:offset")}
+         "creep": ("creep", "creep:findley", "creep:two")}
 FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
               "delay": "pure", "delay:lag": "lag_delay",
-              "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law",
-              "nonlinearity": "through_zero", "nonlinearity:offset": "with_offset", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
+              "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
 #: candidates without a scale of their own: they carry the record's sensitivity as a nuisance
