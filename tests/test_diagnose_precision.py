@@ -25,10 +25,14 @@ acquisition are the thesis rig's: gain 1 (Keithley, 5 V, 21 bits, +-0.1 V, bridg
 gives excitation and gain only. Truth is scored against the generator's own list of effects.
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
-* single-effect records (24): at most 1 in 24 gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes);
-* two-effect records (8): at most 1 in 8 gets a cause that is not there, at least 4 of 8 are
-  named exactly, and at least 7 of 8 name one of their two true causes (a miss is counted too);
+* single-effect records (24): none gets a cause that is not there (``none``,
+  ``unexplained`` and the right cause are not wrong causes), at least 23 are exactly right;
+* two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
+  named exactly, and all 8 name one of their two true causes (a miss is counted too);
+* Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
+  10 % and its exponent within 0.03 of the truth, and beside a gain ``creep`` + ``gain``; the lag
+  plus delay is ``delay`` in its ``lag_delay`` form (lag + delay within 3 ms, the lag within a
+  factor 2);
 * records whose only difference is within the calibration tolerance (bridge convention, a 1 %
   gauge factor): no cause at all, and ``calibration`` carries the fitted sensitivity.
 """
@@ -302,12 +306,12 @@ def score(truth: set, cause: str) -> dict:
 
 # ------------------------------------------------------------------ the tests
 
-MAX_WRONG_SINGLES = 1       # of 24
-MIN_EXACT_SINGLES = 20      # of 24: the effect named alone, or nothing on the 6 records without one
-#: of 8; measured 1 (a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md, Limits)
-MAX_WRONG_PAIRS = 1
-MIN_EXACT_PAIRS = 4         # of 8: both causes named, nothing else
-MIN_ONE_TRUE_PAIRS = 7      # of 8: at least one of the two true causes named
+MAX_WRONG_SINGLES = 0       # of 24 (before the Findley form on the calibration's instantaneous response: 1)
+MIN_EXACT_SINGLES = 23      # of 24: the effect named alone, or nothing on the 6 records without one
+#: of 8 (before: 1, a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md)
+MAX_WRONG_PAIRS = 0
+MIN_EXACT_PAIRS = 5         # of 8: both causes named, nothing else
+MIN_ONE_TRUE_PAIRS = 8      # of 8: at least one of the two true causes named
 MIN_MEDIAN_GAIN = 0.5       # median held-out gain over the records with an effect
 
 
@@ -321,6 +325,7 @@ def singles(tmp_path_factory):
         csv, truth = make(tmp, spec)
         j = fit(read(csv)).as_json()
         out[spec[0]] = (truth, j)
+        print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}", j.get("parameters"))
     return out
 
 
@@ -333,6 +338,8 @@ def pairs(tmp_path_factory):
     for spec in PAIRS:
         csv, truth = make(tmp, spec)
         out[spec[0]] = (truth, fit(read(csv)).as_json())
+        print(spec[0], sorted(truth), "->", out[spec[0]][1]["cause"], f"gain {out[spec[0]][1]['gain']:.3f}",
+              out[spec[0]][1].get("parameters"))
     return out
 
 
