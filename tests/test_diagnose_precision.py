@@ -25,10 +25,14 @@ acquisition are the thesis rig's: gain 1 (Keithley, 5 V, 21 bits, +-0.1 V, bridg
 gives excitation and gain only. Truth is scored against the generator's own list of effects.
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
-* single-effect records (24): at most 1 in 24 gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes);
-* two-effect records (8): at most 1 in 8 gets a cause that is not there, at least 4 of 8 are
-  named exactly, and at least 7 of 8 name one of their two true causes (a miss is counted too);
+* single-effect records (24): none gets a cause that is not there (``none``,
+  ``unexplained`` and the right cause are not wrong causes), at least 23 are exactly right;
+* two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
+  named exactly, and all 8 name one of their two true causes (a miss is counted too);
+* Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
+  10 % and its exponent within 0.03 of the truth, and beside a gain ``creep`` + ``gain``; the lag
+  plus delay is ``delay`` in its ``lag_delay`` form (lag + delay within 3 ms, the lag within a
+  factor 2);
 * records whose only difference is within the calibration tolerance (bridge convention, a 1 %
   gauge factor): no cause at all, and ``calibration`` carries the fitted sensitivity.
 """
@@ -178,7 +182,7 @@ def effect(cause, form, rng):
             return (lambda t, x, xs: _fft_delay(t, x, d)), {"delay": d}
         if form == "lag_delay":
             tau = float(rng.uniform(0.008, 0.02))
-            return (lambda t, x, xs: _fft_delay(t, _lag(t, x, tau), d)), {"delay": d + tau}
+            return (lambda t, x, xs: _fft_delay(t, _lag(t, x, tau), d)), {"delay": d, "lag": tau}
         hold = 2 * d                          # sample-and-hold at 1 / (2 d): a mean latency of d
         return (lambda t, x, xs: x[np.maximum(np.searchsorted(t, np.floor(t / hold) * hold), 0)]), {"delay": d}
     if cause == "nonlinearity":
@@ -223,7 +227,7 @@ def effect(cause, form, rng):
             t1, t2 = float(rng.uniform(0.3, 0.8)), float(rng.uniform(2.0, 5.0))
             return (lambda t, x, xs: (1 - c1 - c2) * x + c1 * _lag(t, x, t1) + c2 * _lag(t, x, t2)), {}
         c, n = float(rng.uniform(0.03, 0.06)), float(rng.uniform(0.2, 0.35))
-        return (lambda t, x, xs: _power_creep(t, x, c, n)), {}
+        return (lambda t, x, xs: _power_creep(t, x, c, n)), {"c": c, "n": n, "T": 10.0}
     raise ValueError(cause)
 
 
@@ -302,12 +306,12 @@ def score(truth: set, cause: str) -> dict:
 
 # ------------------------------------------------------------------ the tests
 
-MAX_WRONG_SINGLES = 1       # of 24
-MIN_EXACT_SINGLES = 20      # of 24: the effect named alone, or nothing on the 6 records without one
-#: of 8; measured 1 (a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md, Limits)
-MAX_WRONG_PAIRS = 1
-MIN_EXACT_PAIRS = 4         # of 8: both causes named, nothing else
-MIN_ONE_TRUE_PAIRS = 7      # of 8: at least one of the two true causes named
+MAX_WRONG_SINGLES = 0       # of 24 (before the Findley form on the calibration's instantaneous response: 1)
+MIN_EXACT_SINGLES = 23      # of 24: the effect named alone, or nothing on the 6 records without one
+#: of 8 (before: 1, a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md)
+MAX_WRONG_PAIRS = 0
+MIN_EXACT_PAIRS = 5         # of 8: both causes named, nothing else
+MIN_ONE_TRUE_PAIRS = 8      # of 8: at least one of the two true causes named
 MIN_MEDIAN_GAIN = 0.5       # median held-out gain over the records with an effect
 
 
@@ -321,6 +325,7 @@ def singles(tmp_path_factory):
         csv, truth = make(tmp, spec)
         j = fit(read(csv)).as_json()
         out[spec[0]] = (truth, j)
+        print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}", j.get("parameters"))
     return out
 
 
@@ -333,6 +338,8 @@ def pairs(tmp_path_factory):
     for spec in PAIRS:
         csv, truth = make(tmp, spec)
         out[spec[0]] = (truth, fit(read(csv)).as_json())
+        print(spec[0], sorted(truth), "->", out[spec[0]][1]["cause"], f"gain {out[spec[0]][1]['gain']:.3f}",
+              out[spec[0]][1].get("parameters"))
     return out
 
 
@@ -416,3 +423,38 @@ def test_every_named_cause_carries_its_folds_and_calibration(singles):
             kb = j["kfold"]["blocks"]
             assert len(kb) == 5 and kb[0]["span"][0] == 0.0, (k, kb)
             assert j["head_checks"][-1]["holds"], (k, j["head_checks"])
+
+
+def _truth(name, cause, form):
+    """The parameters ``effect`` drew for the record ``name`` (its first effect: the same draws as ``make``)."""
+    return effect(cause, form, np.random.default_rng(zlib.crc32(name.encode())))[1]
+
+
+@pytest.mark.slow
+def test_findley_creep_is_named_creep_in_its_power_law_form(singles, pairs):
+    """Findley's creep (each increment creeps by c (t / 10 s)^n) on a stair is ``creep``, form
+    ``power_law``, its creep after a load held for the record (30 s) within 10 % of c 3^n and its
+    exponent within 0.03 of n; beside a gain, the two are named (before, both were
+    ``hysteresis``: the creep forms kept a unity static gain, docs/diagnosis.md)."""
+    tr, j = singles["creep_power"]
+    assert j["cause"] == "creep" and j["parameters"]["form"] == "power_law", (j["cause"], j["parameters"])
+    d = _truth("creep_power", "creep", "power")
+    assert j["parameters"]["amplitude"] == pytest.approx(d["c"] * (30.0 / d["T"]) ** d["n"], rel=0.1)
+    assert j["parameters"]["exponent"] == pytest.approx(d["n"], abs=0.03)
+    tr, j = pairs["gain+creep"]
+    assert set(j["cause"].split("+")) == {"gain", "creep"}, j["cause"]
+    assert j["parameters"]["form"] == "power_law", j["parameters"]
+
+
+@pytest.mark.slow
+def test_a_lag_plus_delay_is_named_in_its_lag_delay_form(singles):
+    """A first-order lag (8.0 ms) before a 34.4 ms delay, on a gain-50 sweep: ``delay`` in the
+    ``lag_delay`` form (the nested F test on the fitting part), the lag plus the delay within 3 ms
+    of the truth's and the lag within a factor 2 of it (the two trade against each other on a
+    sweep up to 1 Hz; docs/diagnosis.md)."""
+    tr, j = singles["delay_lag"]
+    p = j["parameters"]
+    assert j["cause"] == "delay" and p["form"] == "lag_delay", (j["cause"], p)
+    d = _truth("delay_lag", "delay", "lag_delay")
+    assert p["delay"] + p["lag"] == pytest.approx(d["delay"] + d["lag"], abs=3e-3)
+    assert 0.5 * d["lag"] < p["lag"] < 2.0 * d["lag"]
