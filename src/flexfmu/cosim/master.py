@@ -35,10 +35,9 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast, sizeof
+from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast
 from dataclasses import dataclass
 from functools import partial
-from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -249,14 +248,11 @@ def _fail(inst: Instance, what: str, t: float, exc: Exception | None = None,
 
 
 def simulate(system: System, fmu_dir: Path | None = None, progress=None,
-             record_every: int = 1, plan: bool = True) -> Result:
+             record_every: int = 1) -> Result:
     """Co-simulate ``system``; returns the recorded :class:`Result`.
 
     ``progress(fraction)`` is called now and then if given; ``record_every``
-    samples every n-th communication point. ``plan`` (default) runs the macro steps
-    through a :class:`StepPlan` where it applies (every component FMI 2.0 at the
-    master's step); ``plan=False`` runs the per-instance :func:`step` loop, the
-    reference the plan is tested against (bit-identical results).
+    samples every n-th communication point.
     """
     wall0 = _time.perf_counter()
     validate(system)                         # a step that divides the run, a stop after start
@@ -277,11 +273,6 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         jacobi = system.algorithm == "jacobi"
         multirate = any(ins.every > 1 for ins in seq)
         every = max(1, n_steps // 100)
-        fast = StepPlan.build(seq, recorder, h, jacobi) if plan and not multirate else None
-        if fast is not None:
-            fast.run(t0, h, n_steps, record_every, progress, every, pending)
-            terminate(seq, system.stop)
-            return Result(recorder.columns(), system, _time.perf_counter() - wall0)
         for n in range(n_steps):
             if multirate:
                 step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
@@ -427,20 +418,29 @@ def _inputs(seq: list[Instance], ins: Instance) -> list[float]:
     return [src.values[j] for src, j in ins.in_from]
 
 
+def _call(exc: FMICallException) -> str:
+    """The failed FMI call's name without its version prefix: ``fmi2SetReal`` -> ``setReal``."""
+    name = getattr(exc, "function", "") or "FMI call"
+    if re.match(r"fmi[23][A-Z]", name):
+        name = name[4].lower() + name[5:]
+    return name
+
+
 def initialise(seq: list[Instance], t0: float) -> None:
     """Phase 3: leave initialisation in execution order (each component's inputs set from
     the sources initialised before it), then propagate the initialised outputs once more,
     so that a feedback loop starts from initialised values."""
     for ins in seq:                      # pass 1: leave initialisation in order
-        ins.write(_inputs(seq, ins)) if all(seq[i].values for i, _ in ins.in_src) else None
         try:
+            if all(seq[i].values for i, _ in ins.in_src):
+                ins.write(_inputs(seq, ins))
             ins.slave.exitInitializationMode()
             ins.read()
         except FMICallException as exc:
             _fail(ins, "initialisation", t0, exc)
     for ins in seq:                      # pass 2: propagate initialised outputs
-        ins.write(_inputs(seq, ins))
         try:
+            ins.write(_inputs(seq, ins))
             ins.read()
         except FMICallException as exc:
             _fail(ins, "output evaluation", t0, exc)
@@ -448,38 +448,39 @@ def initialise(seq: list[Instance], t0: float) -> None:
 
 
 def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
-    """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step."""
+    """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step.
+
+    A failed setReal, doStep or getReal (status error or fatal) stops the run with a one-line
+    SimulationError naming the instance, the call and ``t`` (:func:`_fail`)."""
     if jacobi:
         inputs = [_inputs(seq, ins) for ins in seq]
-        for ins, vals in zip(seq, inputs):
-            ins.write(vals)
-        for ins in seq:
-            try:
+        ins = seq[0]
+        try:
+            for ins, vals in zip(seq, inputs):
+                ins.write(vals)
+            for ins in seq:
                 ins.do_step(t, h)
-            except FMICallException as exc:
-                _fail(ins, "doStep", t, exc)
-        for ins in seq:
-            ins.read()
+            for ins in seq:
+                ins.read()
+        except FMICallException as exc:
+            _fail(ins, _call(exc), t, exc)
     else:
         for ins in seq:
-            ins.write([src.values[j] for src, j in ins.in_from])      # _inputs, inlined
             try:
+                ins.write([src.values[j] for src, j in ins.in_from])      # _inputs, inlined
                 ins.do_step(t, h)
+                ins.read()
             except FMICallException as exc:
-                _fail(ins, "doStep", t, exc)
-            ins.read()
+                _fail(ins, _call(exc), t, exc)
 
 
 def _step_own_rate(ins: Instance, n: int, n_steps: int, t: float, h: float) -> None:
     """One component's step at macro step ``n``: the master's step, or its own ``every`` steps
     (less at the end of the run) with its outputs held until :meth:`Instance.publish`."""
-    try:
-        if ins.every == 1:
-            ins.do_step(t, h)
-        else:
-            ins.step_held(t, min(ins.every, n_steps - n) * h)
-    except FMICallException as exc:
-        _fail(ins, "doStep", t, exc)
+    if ins.every == 1:
+        ins.do_step(t, h)
+    else:
+        ins.step_held(t, min(ins.every, n_steps - n) * h)
 
 
 def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float,
@@ -488,188 +489,34 @@ def step_multirate(seq: list[Instance], n: int, n_steps: int, t: float, h: float
 
     A component with ``every`` = k > 1 steps at n = 0, k, 2k, ... from t over k h (less at
     the end of the run) on the inputs of that time, and publishes its outputs at the end of
-    that step; in between its outputs hold. The others step as in :func:`step`."""
+    that step; in between its outputs hold. The others step as in :func:`step` (failures
+    named the same way)."""
+    stepping = [ins for ins in seq if n % ins.every == 0]
     if jacobi:
-        stepping = [ins for ins in seq if n % ins.every == 0]
         inputs = [_inputs(seq, ins) for ins in stepping]
-        for ins, vals in zip(stepping, inputs):
-            ins.write(vals)
-        for ins in stepping:
-            _step_own_rate(ins, n, n_steps, t, h)
-        for ins in stepping:
-            if ins.every == 1:
-                ins.read()
+        ins = seq[0]
+        try:
+            for ins, vals in zip(stepping, inputs):
+                ins.write(vals)
+            for ins in stepping:
+                _step_own_rate(ins, n, n_steps, t, h)
+            for ins in stepping:
+                if ins.every == 1:
+                    ins.read()
+        except FMICallException as exc:
+            _fail(ins, _call(exc), t, exc)
     else:
-        for ins in seq:
-            if n % ins.every:
-                continue
-            ins.write(_inputs(seq, ins))
-            _step_own_rate(ins, n, n_steps, t, h)
-            if ins.every == 1:
-                ins.read()
+        for ins in stepping:
+            try:
+                ins.write(_inputs(seq, ins))
+                _step_own_rate(ins, n, n_steps, t, h)
+                if ins.every == 1:
+                    ins.read()
+            except FMICallException as exc:
+                _fail(ins, _call(exc), t, exc)
     for ins in seq:
         if ins.every > 1 and ((n + 1) % ins.every == 0 or n + 1 == n_steps):
             ins.publish()
-
-
-class StepPlan:
-    """Phase 4 precompiled: the macro steps of :func:`step` as flat lists of bound FMI 2.0
-    calls, built once per run (:meth:`build`), with no dictionary lookup, attribute chain or
-    new Python object per call beyond the values themselves.
-
-    * Each instance's inputs are set from its sources' ``out_buf`` (the ctypes array its
-      getReal fills): where they are a run of consecutive outputs of one source, in order,
-      the setReal is handed a view of that source's buffer (no copy at all); otherwise one
-      ``operator.itemgetter`` per source gathers them into the instance's ``in_buf``.
-    * doStep's time is one ``c_double`` per instance set per step, its step size set once.
-    * The record row is one tuple per instance (``itemgetter`` on its ``out_buf``), kept in a
-      list and turned into the columns once (:meth:`Recorder.columns`); the finiteness check
-      is one ``sum`` over each buffer, named per variable only when it fails.
-    * ``Instance.values`` (what :func:`step` passes around) is filled from the buffers at
-      the end of the run, or before an error is named.
-
-    The calls, their order and their arguments are those of :func:`step` (Gauss-Seidel or
-    Jacobi), so the results are bit-identical (``tests/test_step_plan.py``). Only for a run
-    where every component is an FMI 2.0 FMU at the master's step (``build`` returns None
-    otherwise: :func:`step` / :func:`step_multirate` run it)."""
-
-    def __init__(self, seq, recorder, h: float, jacobi: bool):
-        self.seq, self.recorder, self.jacobi = seq, recorder, jacobi
-        self.sets, self.dos, self.gets = [], [], []
-        for ins in seq:
-            ins._h.value = h
-            if ins._n_in:
-                self.sets.append((ins, *self._input_call(ins)))
-            self.dos.append((ins, ins._t, ins._do_c))
-            if ins._n_out:
-                self.gets.append((ins, ins._get_c))
-        # Gauss-Seidel: per instance its setReal (or None), doStep and getReal (or None), in order
-        sets = {id(e[0]): e for e in self.sets}
-        gets = {id(e[0]): e[1] for e in self.gets}
-        self.gs = [(ins, sets.get(id(ins)), ins._t, ins._do_c, gets.get(id(ins))) for ins in seq]
-        self.row = self._row_getter(recorder)
-        self.bufs = [ins.out_buf for ins in seq if ins._n_out]
-
-    @classmethod
-    def build(cls, seq, recorder, h: float, jacobi: bool):
-        if any(ins.fmi != 2 or ins.every != 1 or getattr(ins, "_do_c", None) is None
-               for ins in seq):
-            return None
-        return cls(seq, recorder, h, jacobi)
-
-    @staticmethod
-    def _input_call(ins):
-        """(gather or None, setReal call): the instance's inputs from its sources' buffers."""
-        src0, j0 = ins.in_from[0]
-        run = all(src is src0 and j == j0 + k for k, (src, j) in enumerate(ins.in_from))
-        if run:                                 # a view of the source's buffer: nothing copied
-            view = (fmi2Real * ins._n_in).from_buffer(src0.out_buf, j0 * sizeof(fmi2Real))
-            ins._in_view = view
-            return None, partial(ins._set_c.func, *ins._set_c.args[:3], view)
-        groups: list = []                       # consecutive inputs from one source
-        for src, j in ins.in_from:
-            if groups and groups[-1][0] is src:
-                groups[-1][1].append(j)
-            else:
-                groups.append((src, [j]))
-        parts = [_take(src.out_buf, js) for src, js in groups]
-        if len(parts) == 1:
-            gather = parts[0]
-        elif len(parts) == 2:
-            a, b = parts
-            gather = lambda: a() + b()                                   # noqa: E731
-        else:
-            gather = lambda: sum((p() for p in parts), ())               # noqa: E731
-        return gather, ins._set_c
-
-    @staticmethod
-    def _row_getter(recorder):
-        """time -> the record row ``(t, *recorded values)``, read from the output buffers."""
-        parts: list = []                        # consecutive record columns of one instance
-        for ins, j in recorder.pairs:
-            if parts and parts[-1][0] is ins:
-                parts[-1][1].append(j)
-            else:
-                parts.append((ins, [j]))
-        takes = [_take(ins.out_buf, js) for ins, js in parts]
-
-        def row(t):
-            out = (t,)
-            for take in takes:
-                out += take()
-            return out
-        return row
-
-    def _sync(self):
-        for ins in self.seq:
-            if ins._n_out:
-                ins.values = ins.out_buf[:]
-
-    def _failed(self, ins, what, t, exc):
-        self._sync()
-        _fail(ins, what, t, exc)
-
-    def run(self, t0, h, n_steps, record_every, progress, every, pending):
-        rows, row = self.recorder.rows, self.row
-        bufs, isfinite = self.bufs, math.isfinite
-        try:
-            for n in range(n_steps):
-                t = t0 + n * h
-                if self.jacobi:
-                    self._step_jacobi(t)
-                else:
-                    self._step_gs(t)
-                t_next = t0 + (n + 1) * h
-                if pending():
-                    raise KeyboardInterrupt
-                if not isfinite(sum(map(sum, bufs))):
-                    self._sync()
-                    _check_finite(self.seq, t_next)
-                if (n + 1) % record_every == 0:
-                    rows.append(row(t_next))
-                if progress and (n + 1) % every == 0:
-                    progress((n + 1) / n_steps)
-        finally:
-            self._sync()
-
-    def _step_gs(self, t):
-        for ins, st, tc, do, get in self.gs:
-            if st is not None:
-                if st[1] is not None:
-                    ins.in_buf[:] = st[1]()
-                if (res := st[2]()) > 1:
-                    self._failed(ins, "setReal", t, FMICallException(function="fmi2SetReal", status=res))
-            tc.value = t
-            if (res := do()) > 1:
-                self._failed(ins, "doStep", t, FMICallException(function="fmi2DoStep", status=res))
-            if get is not None and (res := get()) > 1:
-                self._failed(ins, "getReal", t, FMICallException(function="fmi2GetReal", status=res))
-
-    def _step_jacobi(self, t):
-        staged = [(ins, g(), st) for ins, g, st in self.sets if g is not None]
-        for ins, vals, _ in staged:
-            ins.in_buf[:] = vals
-        for ins, _, st in self.sets:
-            if (res := st()) > 1:
-                self._failed(ins, "setReal", t, FMICallException(function="fmi2SetReal", status=res))
-        for ins, tc, do in self.dos:
-            tc.value = t
-            if (res := do()) > 1:
-                self._failed(ins, "doStep", t, FMICallException(function="fmi2DoStep", status=res))
-        for ins, get in self.gets:
-            if (res := get()) > 1:
-                self._failed(ins, "getReal", t, FMICallException(function="fmi2GetReal", status=res))
-
-
-def _take(buf, js):
-    """A call returning ``tuple(buf[j] for j in js)`` (one ``operator.itemgetter``)."""
-    if len(js) == 1:
-        j = js[0]
-        return lambda: (buf[j],)                                         # noqa: E731
-    if js == list(range(js[0], js[0] + len(js))):
-        sl = slice(js[0], js[0] + len(js))
-        return lambda: tuple(buf[sl])                                    # noqa: E731
-    return partial(itemgetter(*js), buf)
 
 
 class Recorder:
