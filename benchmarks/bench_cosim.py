@@ -251,9 +251,10 @@ def bench_step_split(stop, fmu_dir, system=None):
     all-FMI 2.0 system at the master's step, e.g. traj3 with its 8 FMUs). In one run, timers
     (``time.perf_counter``) around:
 
-    * each FMI call as the master makes it (the bound setReal, doStep, getReal calls of
-      :class:`flexfmu.cosim.master.StepPlan`): ``<fmu>.<call>`` = ctypes, libffi, pythonfmu's
-      C++ layer and the slave's Python;
+    * each FMI call as the master's per-instance step loop makes it (each
+      :class:`flexfmu.cosim.master.Instance`'s bound ctypes calls ``_set_c``, ``_do_c``,
+      ``_get_c``, wrapped once the run is initialised): ``<fmu>.<call>`` = ctypes, libffi,
+      pythonfmu's C++ layer and the slave's Python;
     * the slave's Python method that call reaches (``do_step``, ``get_real``, ``set_real`` of
       the :class:`flexfmu.fmu.base.FlexSlave` instance, in the same process): ``py_<call>``;
     * the model's library calls inside ``do_step`` (``model.step`` / ``outputs`` /
@@ -262,7 +263,9 @@ def bench_step_split(stop, fmu_dir, system=None):
 
     So per FMU: C layer = call - py (less one timer), slave glue = py - physics (less the
     inner timers), and the master's own part = the step loop less all calls (gathering the
-    inputs, the record row, the finiteness check, the loop). Each timer's own cost (calibrated
+    inputs, the record row, the finiteness check, the loop: everything between the end of
+    :func:`~flexfmu.cosim.master.initialise` and the start of
+    :func:`~flexfmu.cosim.master.terminate`). Each timer's own cost (calibrated
     on an empty call) is subtracted once per timed call. Per macro step, in microseconds; the
     timers add about 0.1 us each, so read the split, not the total."""
     import collections
@@ -329,47 +332,40 @@ def bench_step_split(stop, fmu_dir, system=None):
                     except (AttributeError, TypeError):     # a frozen model: its class's method
                         pass
 
-    orig_build = master.StepPlan.build.__func__
-    orig_run = master.StepPlan.run
-    loop = [0.0, 0]
+    orig_initialise, orig_terminate = master.initialise, master.terminate
+    loop = [0.0, 0, None]            # stepping time [s], macro steps, start of the stepping
 
-    def build(cls, seq, recorder, h, jacobi):
-        plan = orig_build(cls, seq, recorder, h, jacobi)
-        if plan is None or jacobi:
-            raise SystemExit("bench_cosim: the split needs a Gauss-Seidel run the StepPlan takes")
-        gs = []
-        for ins, st, tc, do, get in plan.gs:
+    def initialise(seq, t0):
+        orig_initialise(seq, t0)
+        if any(getattr(ins, "_do_c", None) is None for ins in seq):
+            raise SystemExit("bench_cosim: the split needs every component an FMI 2.0 FMU "
+                             "(bound ctypes calls)")
+        for ins in seq:
             n = ins.name
-            if st is not None:
-                st = (st[0], st[1], timed(lambda n=n: (n, "setReal"), st[2]))
-            gs.append((ins, st, tc, timed(lambda n=n: (n, "doStep"), do),
-                       None if get is None else timed(lambda n=n: (n, "getReal"), get)))
-        plan.gs = gs
+            for call, attr in (("setReal", "_set_c"), ("doStep", "_do_c"), ("getReal", "_get_c")):
+                setattr(ins, attr, timed(lambda n=n, c=call: (n, c), getattr(ins, attr)))
         instrument_slaves()
-        return plan
-
-    def run(self, t0, h, n_steps, *a):
         on[0] = True
-        w0 = clock()
-        try:
-            return orig_run(self, t0, h, n_steps, *a)
-        finally:
-            loop[0] += clock() - w0
-            loop[1] += n_steps
+        loop[2] = clock()
+
+    def terminate(seq, t_stop):
+        if loop[2] is not None:
+            loop[0] += clock() - loop[2]
             on[0] = False
+        return orig_terminate(seq, t_stop)
 
     saved = {"control": flight_slaves.control, "thrust_quadratic": flight_slaves.thrust_quadratic}
     try:
         base.FlexSlave.__init__ = init
-        master.StepPlan.build = classmethod(build)
-        master.StepPlan.run = run
+        master.initialise, master.terminate = initialise, terminate
         for k, f in saved.items():
             setattr(flight_slaves, k, timed(lambda: (cur[0], "physics"), f))
         master.simulate(s, fmu_dir=fmu_dir)
+        loop[1] = int(round((s.stop - s.start) / s.step))
     finally:
+        on[0] = False
         base.FlexSlave.__init__ = orig_init
-        master.StepPlan.build = classmethod(orig_build)
-        master.StepPlan.run = orig_run
+        master.initialise, master.terminate = orig_initialise, orig_terminate
         for k, f in saved.items():
             setattr(flight_slaves, k, f)
     steps = loop[1]
