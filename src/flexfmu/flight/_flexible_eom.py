@@ -6,6 +6,8 @@ the thrust wrench of Eq. 3.43 obtained by virtual work in B.
 """
 from math import sin, cos
 
+from flexfmu.errors import FlexError
+
 PARAMS = ('m_b', 'J_b', 'm_a', 'J_a', 'l_h', 'l_a', 'K', 'c', 'g')
 
 
@@ -77,35 +79,190 @@ def mass_constants(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
     return (2*m_a + m_b, J_a + l_a**2*m_a)
 
 
-def stage_terms(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
-    _c0 = beta2 + phi
-    _c1 = sin(_c0)
-    _c2 = beta1 - phi
-    _c3 = sin(_c2)
-    _c4 = l_a*m_a
-    _c5 = _c3*_c4
-    _c6 = _c1*_c4
-    _c7 = cos(_c2)
-    _c8 = cos(_c0)
-    _c9 = l_a**2*m_a
-    _c10 = 2*m_a
-    _c11 = l_h*cos(beta1)
-    _c12 = _c11*_c4
-    _c13 = l_h*cos(beta2)
-    _c14 = _c13*_c4
-    _c15 = J_a + _c9
-    _c16 = beta2_d**2
-    _c17 = phi_d**2
-    _c18 = 2*phi_d
-    _c19 = _c18*beta2_d
-    _c20 = _c18*beta1_d
-    _c21 = beta1_d**2
-    _c22 = l_h*sin(beta2)
-    _c23 = sin(beta1)
-    _c24 = _c23*l_h
-    _c25 = _c7*g
-    _c26 = _c17*_c4
-    return (-_c4*(_c1 + _c3), _c5, -_c6, _c4*(-_c7 + _c8), _c4*_c7, _c4*_c8, 2*J_a + J_b + _c10*l_h**2 + 2*_c12 + 2*_c14 + 2*_c9, -_c12 - _c15, _c14 + _c15, -_c4*(-_c16*_c8 + _c17*_c7 - _c17*_c8 - _c19*_c8 - _c20*_c7 + _c21*_c7), -_c10*g + _c16*_c6 + _c17*_c5 + _c17*_c6 + _c19*_c6 - _c20*_c5 + _c21*_c5 - g*m_b, -_c4*(-_c16*_c22 - _c19*_c22 - _c20*_c24 + _c21*_c23*l_h - _c25 + _c8*g), -K*beta1 - _c24*_c26 - _c25*_c4 - beta1_d*c, -K*beta2 - _c22*_c26 - _c4*_c8*g - beta2_d*c, _c3, -_c1, _c7, _c8, -_c11 - l_a, _c13 + l_a, l_a, l_a)
+def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
+    """The accelerations of Eq. 3.45 for one parameter set, as two closures on
+    (phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
+    accelerations -> q'' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,
+    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form by the Schur
+    complement of its hinge block (flexfmu.flight.derive._schur_lines)."""
+    _p0 = l_a*m_a
+    _p1 = _p0*l_h
+    _p2 = l_a**2*m_a
+    _p3 = 2*m_a
+    _p4 = J_a + _p2
+    _k0 = -_p0
+    _k1 = _p0
+    _k2 = 2*_p1
+    _k3 = 2*J_a + J_b + 2*_p2 + _p3*l_h**2
+    _k4 = -_p1
+    _k5 = -_p4
+    _k6 = _p1
+    _k7 = _p4
+    _k8 = -_p3*g - g*m_b
+    _k9 = -l_h
+    _k10 = -l_a
+    _k11 = -g
+    _k12 = -K
+    _k13 = -c
+    _k14 = -_p0*g
+    _m = 2*m_a + m_b
+    _iI = 1/(J_a + l_a**2*m_a)
+
+    def accelerations(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
+        W1 = -beta1_d + phi_d
+        W2 = beta2_d + phi_d
+        _c0 = beta2 + phi
+        _c1 = sin(_c0)
+        _c2 = beta1 - phi
+        _c3 = sin(_c2)
+        _c4 = _c3*_k1
+        _c5 = cos(_c2)
+        _c6 = cos(_c0)
+        _c7 = cos(beta1)
+        _c8 = cos(beta2)
+        _c9 = W2**2
+        _c10 = W1**2
+        _c11 = sin(beta1)
+        _c12 = sin(beta2)
+        _c13 = phi_d**2
+        _c14 = _c13*_k4
+        M02 = _k0*(_c1 + _c3)
+        M03 = _c4
+        M04 = _c1*_k0
+        M12 = _k1*(-_c5 + _c6)
+        M13 = _c5*_k1
+        M14 = _c6*_k1
+        M22 = _c7*_k2 + _c8*_k2 + _k3
+        M23 = _c7*_k4 + _k5
+        M24 = _c8*_k6 + _k7
+        r0 = -_c1*f2 + _c3*f1 + _k1*(-_c10*_c5 + _c6*_c9) + fx_ext
+        r1 = _c1*_c9*_k1 + _c10*_c4 + _c5*f1 + _c6*f2 + _k8 + fz_ext
+        r2 = _k1*(_c10*_c11*_k9 + _c12*_c9*l_h + _c13*l_h*(_c11 - _c12) + _c5*g + _c6*_k11) + f1*(_c7*_k9 + _k10) + f2*(_c8*l_h + l_a) + m_ext
+        r3 = _c11*_c14 + _c5*_k14 + _k12*beta1 + _k13*beta1_d + f1*l_a
+        r4 = _c12*_c14 + _c6*_k14 + _k12*beta2 + _k13*beta2_d + f2*l_a
+        ci0 = M03*_iI
+        ci1 = M13*_iI
+        ci2 = M23*_iI
+        di0 = M04*_iI
+        di1 = M14*_iI
+        di2 = M24*_iI
+        s00 = -M03*ci0 - M04*di0 + _m
+        s01 = -M03*ci1 - M04*di1
+        s02 = M02 - M03*ci2 - M04*di2
+        s11 = -M13*ci1 - M14*di1 + _m
+        s12 = M12 - M13*ci2 - M14*di2
+        s22 = M22 - M23*ci2 - M24*di2
+        q00 = s11*s22 - s12**2
+        q01 = -s01*s22 + s02*s12
+        q02 = s01*s12 - s02*s11
+        det = q00*s00 + q01*s01 + q02*s02
+        if not det > 0.0:
+            raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
+        q11 = s00*s22 - s02**2
+        q12 = -s00*s12 + s01*s02
+        q22 = s00*s11 - s01**2
+        idet = 1/det
+        ag0 = -ci0*r3 - di0*r4 + r0
+        ag1 = -ci1*r3 - di1*r4 + r1
+        ag2 = -ci2*r3 - di2*r4 + r2
+        a0 = idet*(ag0*q00 + ag1*q01 + ag2*q02)
+        a1 = idet*(ag0*q01 + ag1*q11 + ag2*q12)
+        a2 = idet*(ag0*q02 + ag1*q12 + ag2*q22)
+        a3 = _iI*(-M03*a0 - M13*a1 - M23*a2 + r3)
+        a4 = _iI*(-M04*a0 - M14*a1 - M24*a2 + r4)
+        return (a0, a1, a2, a3, a4)
+
+    def accelerations_thrust(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
+        W1 = -beta1_d + phi_d
+        W2 = beta2_d + phi_d
+        _c0 = beta2 + phi
+        _c1 = sin(_c0)
+        _c2 = beta1 - phi
+        _c3 = sin(_c2)
+        _c4 = _c3*_k1
+        _c5 = cos(_c2)
+        _c6 = cos(_c0)
+        _c7 = cos(beta1)
+        _c8 = cos(beta2)
+        _c9 = W2**2
+        _c10 = W1**2
+        _c11 = _c7*_k9 + _k10
+        _c12 = _c8*l_h + l_a
+        _c13 = sin(beta1)
+        _c14 = sin(beta2)
+        _c15 = phi_d**2
+        _c16 = _c15*_k4
+        M02 = _k0*(_c1 + _c3)
+        M03 = _c4
+        M04 = _c1*_k0
+        M12 = _k1*(-_c5 + _c6)
+        M13 = _c5*_k1
+        M14 = _c6*_k1
+        M22 = _c7*_k2 + _c8*_k2 + _k3
+        M23 = _c7*_k4 + _k5
+        M24 = _c8*_k6 + _k7
+        r0 = -_c1*f2 + _c3*f1 + _k1*(-_c10*_c5 + _c6*_c9) + fx_ext
+        r1 = _c1*_c9*_k1 + _c10*_c4 + _c5*f1 + _c6*f2 + _k8 + fz_ext
+        r2 = _c11*f1 + _c12*f2 + _k1*(_c10*_c13*_k9 + _c14*_c9*l_h + _c15*l_h*(_c13 - _c14) + _c5*g + _c6*_k11) + m_ext
+        r3 = _c13*_c16 + _c5*_k14 + _k12*beta1 + _k13*beta1_d + f1*l_a
+        r4 = _c14*_c16 + _c6*_k14 + _k12*beta2 + _k13*beta2_d + f2*l_a
+        B00 = _c3
+        B10 = _c5
+        B20 = _c11
+        B30 = l_a
+        B01 = -_c1
+        B11 = _c6
+        B21 = _c12
+        B41 = l_a
+        ci0 = M03*_iI
+        ci1 = M13*_iI
+        ci2 = M23*_iI
+        di0 = M04*_iI
+        di1 = M14*_iI
+        di2 = M24*_iI
+        s00 = -M03*ci0 - M04*di0 + _m
+        s01 = -M03*ci1 - M04*di1
+        s02 = M02 - M03*ci2 - M04*di2
+        s11 = -M13*ci1 - M14*di1 + _m
+        s12 = M12 - M13*ci2 - M14*di2
+        s22 = M22 - M23*ci2 - M24*di2
+        q00 = s11*s22 - s12**2
+        q01 = -s01*s22 + s02*s12
+        q02 = s01*s12 - s02*s11
+        det = q00*s00 + q01*s01 + q02*s02
+        if not det > 0.0:
+            raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
+        q11 = s00*s22 - s02**2
+        q12 = -s00*s12 + s01*s02
+        q22 = s00*s11 - s01**2
+        idet = 1/det
+        ag0 = -ci0*r3 - di0*r4 + r0
+        ag1 = -ci1*r3 - di1*r4 + r1
+        ag2 = -ci2*r3 - di2*r4 + r2
+        a0 = idet*(ag0*q00 + ag1*q01 + ag2*q02)
+        a1 = idet*(ag0*q01 + ag1*q11 + ag2*q12)
+        a2 = idet*(ag0*q02 + ag1*q12 + ag2*q22)
+        a3 = _iI*(-M03*a0 - M13*a1 - M23*a2 + r3)
+        a4 = _iI*(-M04*a0 - M14*a1 - M24*a2 + r4)
+        ug0 = B00 - B30*ci0
+        ug1 = B10 - B30*ci1
+        ug2 = B20 - B30*ci2
+        u0 = idet*(q00*ug0 + q01*ug1 + q02*ug2)
+        u1 = idet*(q01*ug0 + q11*ug1 + q12*ug2)
+        u2 = idet*(q02*ug0 + q12*ug1 + q22*ug2)
+        u3 = _iI*(B30 - M03*u0 - M13*u1 - M23*u2)
+        u4 = _iI*(-M04*u0 - M14*u1 - M24*u2)
+        vg0 = B01 - B41*di0
+        vg1 = B11 - B41*di1
+        vg2 = B21 - B41*di2
+        v0 = idet*(q00*vg0 + q01*vg1 + q02*vg2)
+        v1 = idet*(q01*vg0 + q11*vg1 + q12*vg2)
+        v2 = idet*(q02*vg0 + q12*vg1 + q22*vg2)
+        v3 = _iI*(-M03*v0 - M13*v1 - M23*v2)
+        v4 = _iI*(B41 - M04*v0 - M14*v1 - M24*v2)
+        return (a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4)
+
+    return accelerations, accelerations_thrust
 
 
 def energy(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):

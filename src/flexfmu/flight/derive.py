@@ -123,38 +123,183 @@ def _emit(name, args, exprs, shape):
     return f"def {name}({', '.join(args)}):\n" + "\n".join(body) + "\n"
 
 
-#: layout of :func:`_flexible_eom.stage_terms` (the fast path of flexible.accelerations)
-STAGE_TERMS = ("M02", "M03", "M04", "M12", "M13", "M14", "M22", "M23", "M24",
-               "h0", "h1", "h2", "h3", "h4", "B00", "B01", "B10", "B11", "B20", "B21", "B30", "B41")
+#: the coordinates and rates the equations of motion depend on (not x, z, x', z': the craft's
+#: equations are invariant under translation and carry no drag; :func:`check_structure`)
+STAGE_ARGS = ("phi", "beta1", "beta2", "phi_d", "beta1_d", "beta2_d")
+#: the generated stage functions' inputs after :data:`STAGE_ARGS`: the thrusts and the external
+#: load (fx, fz in world axes on the body centre, a moment on the body; Q_ext = (fx, fz, m, 0, 0))
+STAGE_INPUTS = ("f1", "f2", "fx_ext", "fz_ext", "m_ext")
 
 
 def check_structure(d) -> None:
-    """The structure of M and B that the closed-form (Schur complement) solve of
-    :func:`flexfmu.flight.flexible.accelerations` relies on, checked on the derivation:
+    """The structure of M, h and B that the closed-form (Schur complement) solve of
+    :func:`_flexible_eom.stage_functions` relies on, checked on the derivation:
     M[0,1] = M[3,4] = 0, M[0,0] = M[1,1] = m (constant), M[3,3] = M[4,4] = I (constant:
-    the arm about its hinge) and B[3,1] = B[4,0] = 0 (each thrust loads its own hinge only)."""
-    M, B, q = d["M"], d["B"], d["q"]
+    the arm about its hinge), B[3,1] = B[4,0] = 0 (each thrust loads its own hinge only), and
+    M, h, B free of x, z, x', z' (the stage functions take only :data:`STAGE_ARGS`)."""
+    M, B, h, q, qd = d["M"], d["B"], d["h"], d["q"], d["qd"]
     zero = lambda e: sp.simplify(e) == 0  # noqa: E731
     ok = (zero(M[0, 1]) and zero(M[3, 4]) and zero(M[0, 0] - M[1, 1]) and zero(M[3, 3] - M[4, 4])
           and not (M[0, 0].free_symbols | M[3, 3].free_symbols) & set(q)
-          and zero(B[3, 1]) and zero(B[4, 0]))
+          and zero(B[3, 1]) and zero(B[4, 0])
+          and not (M.free_symbols | h.free_symbols | B.free_symbols) & {q[0], q[1], qd[0], qd[1]})
     if not ok:
         raise ValueError("derive: the mass matrix or thrust map lost the two-arm structure the "
-                         "closed-form solve in flexible.accelerations assumes (see check_structure)")
+                         "closed-form solve in _flexible_eom.stage_functions assumes (see check_structure)")
 
 
-def _stage_exprs(d):
-    """The entries of :data:`STAGE_TERMS`: the q-dependent upper triangle of M that the
-    Schur complement needs, h and the non-zero entries of B, with common subexpressions
-    shared across all three (one CSE)."""
-    M, h, B = d["M"], d["h"], d["B"]
-    return ([M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4], M[2, 2], M[2, 3], M[2, 4]]
-            + list(h) + [B[0, 0], B[0, 1], B[1, 0], B[1, 1], B[2, 0], B[2, 1], B[3, 0], B[4, 1]])
+def _hoist(exprs, params, consts):
+    """``exprs`` with every parameter-only subexpression (of more than one symbol or number)
+    replaced by a symbol ``_kN``; ``consts`` (expression -> symbol, shared between calls)
+    collects them, so that the generated factory computes them once per parameter set.
+    ``params``: the parameters' names."""
+    P = {s for e in exprs for s in e.free_symbols if s.name in params}
+
+    def const(e):
+        if e not in consts:
+            consts[e] = sp.Symbol(f"_k{len(consts)}")
+        return consts[e]
+
+    def walk(e):
+        if not e.args:
+            return e
+        if e.free_symbols <= P:
+            return const(e)
+        if e.is_Add or e.is_Mul:
+            pa = [a for a in e.args if a.free_symbols <= P]
+            rest = [walk(a) for a in e.args if not a.free_symbols <= P]
+            if len(pa) > 1 or (pa and pa[0].args):
+                pa = [const(e.func(*pa))]
+            return e.func(*pa, *rest)
+        return e.func(*[walk(a) for a in e.args])
+
+    return [walk(e) for e in exprs]
 
 
-def generate(path: Path = GENERATED) -> str:
-    """Derive the model and write the numeric module; return its source."""
-    d = derive()
+def _rates_form(e, qd):
+    """``e`` written in the arms' absolute angular rates W1 = phi' - beta1', W2 = phi' + beta2'
+    (Eq. 3.41a) where that is shorter: the centrifugal terms of the body rows are then
+    W_i^2 times a direction instead of three products each."""
+    W1, W2 = sp.symbols("W1 W2")
+    _, _, phi_d, b1d, b2d = qd
+    alt = sp.expand(e.subs({b1d: phi_d - W1, b2d: W2 - phi_d}))
+    alt = sp.factor_terms(sp.collect(alt, [W1**2, W2**2, phi_d**2]))
+    return alt if sp.count_ops(alt) < sp.count_ops(e) else e
+
+
+#: the symbols of the closed-form solve (the entries of M it reads) and of its right-hand sides
+_M_ENTRIES = ("M02", "M03", "M04", "M12", "M13", "M14", "M22", "M23", "M24")
+
+
+def _schur_lines(rhs_sets, m, iI):
+    """The closed-form solve of M a = r as assignments (name, expression): with the body-hinge
+    coupling columns c = M[0:3, 3], d = M[0:3, 4] and the hinge block I 1,
+
+        S = M_bb - (c c^T + d d^T) / I,   S a_b = r_b - (c r_3 + d r_4) / I,
+        a_3 = (r_3 - c . a_b) / I,        a_4 = (r_4 - d . a_b) / I,
+
+    S (3x3, symmetric positive definite) solved by its cofactors; one factorisation for every
+    right-hand side of ``rhs_sets`` (lists of 5 expressions, names prefixed a, u, v, ...).
+    The line ``("det", ...)`` is followed in the emitted code by the positive-definiteness check."""
+    M02, c0, d0, M12, c1, d1, M22, c2, d2 = sp.symbols(" ".join(_M_ENTRIES))
+    S = sp.Symbol
+    lines = [("ci0", c0 * iI), ("ci1", c1 * iI), ("ci2", c2 * iI),
+             ("di0", d0 * iI), ("di1", d1 * iI), ("di2", d2 * iI)]
+    ci = [S("ci0"), S("ci1"), S("ci2")]
+    di = [S("di0"), S("di1"), S("di2")]
+    c, dd = [c0, c1, c2], [d0, d1, d2]
+    Mb = {(0, 0): m, (0, 1): 0, (0, 2): M02, (1, 1): m, (1, 2): M12, (2, 2): M22}
+    for (i, j), v in Mb.items():
+        lines.append((f"s{i}{j}", v - c[i] * ci[j] - dd[i] * di[j]))
+    s = {(i, j): S(f"s{min(i, j)}{max(i, j)}") for i in range(3) for j in range(3)}
+    cof = {(0, 0): s[1, 1] * s[2, 2] - s[1, 2] ** 2, (0, 1): s[0, 2] * s[1, 2] - s[0, 1] * s[2, 2],
+           (0, 2): s[0, 1] * s[1, 2] - s[0, 2] * s[1, 1], (1, 1): s[0, 0] * s[2, 2] - s[0, 2] ** 2,
+           (1, 2): s[0, 1] * s[0, 2] - s[0, 0] * s[1, 2], (2, 2): s[0, 0] * s[1, 1] - s[0, 1] ** 2}
+    lines += [(f"q{i}{j}", v) for (i, j), v in cof.items() if (i, j) in ((0, 0), (0, 1), (0, 2))]
+    q = {(i, j): S(f"q{min(i, j)}{max(i, j)}") for i in range(3) for j in range(3)}
+    lines.append(("det", s[0, 0] * q[0, 0] + s[0, 1] * q[0, 1] + s[0, 2] * q[0, 2]))
+    lines.append(("CHECK", None))
+    lines += [(f"q{i}{j}", v) for (i, j), v in cof.items() if (i, j) in ((1, 1), (1, 2), (2, 2))]
+    lines.append(("idet", 1 / S("det")))
+    for k, r in enumerate(rhs_sets):
+        a = "auvw"[k]
+        gs = [S(f"{a}g{i}") for i in range(3)]
+        for i in range(3):
+            lines.append((f"{a}g{i}", r[i] - ci[i] * r[3] - di[i] * r[4]))
+        ab = [S(f"{a}{i}") for i in range(3)]
+        for i in range(3):
+            lines.append((f"{a}{i}", (q[i, 0] * gs[0] + q[i, 1] * gs[1] + q[i, 2] * gs[2]) * S("idet")))
+        lines.append((f"{a}3", (r[3] - c0 * ab[0] - c1 * ab[1] - c2 * ab[2]) * iI))
+        lines.append((f"{a}4", (r[4] - d0 * ab[0] - d1 * ab[1] - d2 * ab[2]) * iI))
+    return lines
+
+
+def _stage_source(d) -> str:
+    """Source of ``stage_functions(params)``: a factory (parameter-only subexpressions once per
+    parameter set) of two closures on :data:`STAGE_ARGS` and :data:`STAGE_INPUTS`:
+
+    * ``accelerations(...)``: q'' = M^-1 (h + B f + Q_ext) (5 floats);
+    * ``accelerations_thrust(...)``: the same, then M^-1 B[:, 0] and M^-1 B[:, 1], the
+      accelerations per newton of each thrust (15 floats: q'' is linear in f).
+
+    The entries of M, h + B f + Q_ext and B share one common-subexpression elimination per
+    closure; the solve is :func:`_schur_lines`."""
+    M, h, B, qd = d["M"], d["h"], d["B"], d["qd"]
+    f1, f2, fx, fz, mx = sp.symbols(" ".join(STAGE_INPUTS))
+    W1, W2 = sp.symbols("W1 W2")
+    phi_d, b1d, b2d = qd[2], qd[3], qd[4]
+    ext = [fx, fz, mx, 0, 0]
+    r = [_rates_form(h[i], qd) + B[i, 0] * f1 + B[i, 1] * f2 + ext[i] for i in range(5)]
+    Ments = [M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4], M[2, 2], M[2, 3], M[2, 4]]
+    Bcols = [[B[i, j] for i in range(5)] for j in range(2)]
+    m_s, iI_s = sp.symbols("_m _iI")
+    consts: dict = {}
+    rhs_syms = [sp.Symbol(f"r{i}") for i in range(5)]
+    bsyms = [[sp.Symbol(f"B{i}{j}") if Bcols[j][i] != 0 else 0 for i in range(5)] for j in range(2)]
+    bodies = []
+    for name, with_thrust in (("accelerations", False), ("accelerations_thrust", True)):
+        named = list(zip(_M_ENTRIES, Ments)) + [(f"r{i}", r[i]) for i in range(5)]
+        if with_thrust:
+            named += [(str(bsyms[j][i]), Bcols[j][i]) for j in range(2) for i in range(5) if Bcols[j][i] != 0]
+        exprs = _hoist([e for _, e in named], PARAMS, consts)
+        reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
+        uses_w = {W1, W2} & set().union(*(e.free_symbols for e in red), *(e.free_symbols for _, e in reps))
+        lines = []
+        if W1 in uses_w:
+            lines.append(f"        W1 = {sp.pycode(phi_d - b1d)}")
+        if W2 in uses_w:
+            lines.append(f"        W2 = {sp.pycode(phi_d + b2d)}")
+        lines += [f"        {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in reps]
+        lines += [f"        {n} = {sp.pycode(e, fully_qualified_modules=False)}" for (n, _), e in zip(named, red)]
+        sets = [rhs_syms] + (bsyms if with_thrust else [])
+        for n, e in _schur_lines(sets, m_s, iI_s):
+            if n == "CHECK":
+                lines.append("        if not det > 0.0:\n            raise FlexError(f\"flexible airframe: mass "
+                             "matrix not positive definite (Schur determinant {det})\")")
+            else:
+                lines.append(f"        {n} = {sp.pycode(e, fully_qualified_modules=False)}")
+        outs = [f"{a}{i}" for a in "auvw"[:len(sets)] for i in range(5)]
+        args = ", ".join(STAGE_ARGS + STAGE_INPUTS)
+        bodies.append(f"    def {name}({args}):\n" + "\n".join(lines)
+                      + f"\n        return ({', '.join(outs)})\n")
+    creps, cred = sp.cse(list(consts), symbols=sp.numbered_symbols("_p"))
+    head = [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in creps]
+    head += [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in zip(consts.values(), cred)]
+    head.append(f"    _m = {sp.pycode(M[0, 0], fully_qualified_modules=False)}")
+    head.append(f"    _iI = 1/({sp.pycode(M[3, 3], fully_qualified_modules=False)})")
+    doc = ('    """The accelerations of Eq. 3.45 for one parameter set, as two closures on\n'
+           f'    ({", ".join(STAGE_ARGS + STAGE_INPUTS)}):\n'
+           '    accelerations -> q\'\' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,\n'
+           '    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form by the Schur\n'
+           '    complement of its hinge block (flexfmu.flight.derive._schur_lines)."""\n')
+    return (f"def stage_functions({', '.join(PARAMS)}):\n" + doc + "\n".join(head) + "\n\n"
+            + "\n".join(bodies) + "\n    return accelerations, accelerations_thrust\n")
+
+
+def generate(path: Path = GENERATED, d: dict | None = None) -> str:
+    """Derive the model (or take the derivation ``d``) and write the numeric module; return
+    its source."""
+    d = derive() if d is None else d
     check_structure(d)
     q = [str(s) for s in d["q"]]
     qd = [str(s) for s in d["qd"]]
@@ -164,13 +309,13 @@ def generate(path: Path = GENERATED) -> str:
         'Eq. 3.40 (see flexfmu/flight/derive.py). Do not edit by hand.\n\n'
         'M(q) qdd = h(q, qd) + B(q) (f1, f2): Eq. 3.42 with D of Eq. 3.44 in h and\n'
         'the thrust wrench of Eq. 3.43 obtained by virtual work in B.\n"""\n'
-        "from math import sin, cos\n\n"
+        "from math import sin, cos\n\nfrom flexfmu.errors import FlexError\n\n"
         f"PARAMS = {tuple(par)!r}\n\n",
         _emit("mass_matrix", q + par, list(d["M"]), (5, 5)),
         _emit("bias", q + qd + par, list(d["h"]), (5, 1)),
         _emit("thrust_map", q + par, list(d["B"]), (5, 2)),
         _emit("mass_constants", par, [d["M"][0, 0], d["M"][3, 3]], (2, 1)),
-        _emit("stage_terms", q + qd + par, _stage_exprs(d), (len(STAGE_TERMS), 1)),
+        _stage_source(d),
         _emit("energy", q + qd + par, [d["E"]], None),
         _emit("motor_positions", q + par, list(d["P1"]) + list(d["P2"]), (4, 1)),
         _emit("thrust_directions", q + par, list(d["n1"]) + list(d["n2"]), (4, 1)),

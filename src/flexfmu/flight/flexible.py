@@ -13,7 +13,9 @@ their arms at the motors) to generalised forces by virtual work.
 M has the structure of a body with two arms (checked on the derivation by
 :func:`flexfmu.flight.derive.check_structure`): its hinge block is I 1 (I = J_a + m_a l_a^2,
 no hinge-hinge coupling), so q'' is solved in closed form through the 3x3 Schur complement
-of that block (:func:`_solve`), in plain floats.
+of that block, in plain floats, by closures generated with the equations
+(:func:`flexfmu.flight._flexible_eom.stage_functions`, one per parameter set:
+:func:`stage_functions`).
 
 Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md):
 
@@ -21,7 +23,8 @@ Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md
   linear hinge dynamics about the hover, q'' = -A (K beta + c beta') with A the hinge columns of
   M^-1 at the level hover pose, are integrated exactly (matrix exponential and phi-functions,
   once per K, c and step, :func:`hinge_propagators`); the rest of the equations enters at four
-  stages per macro step (one substep per ms). Four evaluations of the equations per 1 ms step.
+  stages per macro step (one substep per ms). Four evaluations of the equations per 1 ms step,
+  the first shared with the previous step's outputs (:meth:`FlexibleAirframe.accelerations`).
 * ``"rk4"`` (the reference): classic RK4 with substeps sized for the fastest linearised hinge
   mode (:func:`fastest_rates`, :func:`flexfmu.flight.integrate.substeps_for`).
 """
@@ -39,8 +42,6 @@ from flexfmu.flight.airframe import Airframe
 from flexfmu.flight.integrate import substeps_per_step
 from flexfmu.flight.params import FlexibleParams
 
-_terms = eom.stage_terms
-
 #: integrators of :class:`FlexibleAirframe` (docs/flight-integrator.md)
 INTEGRATORS = ("etdrk4", "rk4")
 #: longest substep [s] of the exponential integrator (its accuracy is shown at 1 ms)
@@ -48,66 +49,23 @@ EXP_MAX_STEP = 1e-3
 
 
 @lru_cache(maxsize=256)
-def _constants(pt: tuple):
-    """(m, 1/I): the constant diagonal entries of M (total mass, arm inertia about its hinge)."""
-    m, inertia = eom.mass_constants(*pt)
-    return float(m), 1.0 / inertia
-
-
-def _solve(T, m, iI, f1, f2, ext):
-    """q'' = M^-1 (h + B f + Q_ext) from the stage terms ``T`` (:data:`derive.STAGE_TERMS`)
-    by the Schur complement of the hinge block I 1: with the body-hinge coupling columns
-    c = M[0:3, 3], d = M[0:3, 4],
-
-        S = M_bb - (c c^T + d d^T) / I,   S a_b = r_b - (c r_3 + d r_4) / I,
-        a_3 = (r_3 - c . a_b) / I,        a_4 = (r_4 - d . a_b) / I,
-
-    S (3x3, symmetric positive definite) solved by its cofactors. Returns a list of 5 floats."""
-    (M02, c0, d0, M12, c1, d1, M22, c2, d2, h0, h1, h2, h3, h4,
-     B00, B01, B10, B11, B20, B21, B30, B41) = T
-    r0 = h0 + B00 * f1 + B01 * f2
-    r1 = h1 + B10 * f1 + B11 * f2
-    r2 = h2 + B20 * f1 + B21 * f2
-    r3 = h3 + B30 * f1
-    r4 = h4 + B41 * f2
-    if ext is not None:
-        r0 += ext[0]
-        r1 += ext[1]
-        r2 += ext[2]
-    ci0, ci1, ci2, di0, di1, di2 = c0 * iI, c1 * iI, c2 * iI, d0 * iI, d1 * iI, d2 * iI
-    s00 = m - c0 * ci0 - d0 * di0
-    s01 = -c0 * ci1 - d0 * di1
-    s02 = M02 - c0 * ci2 - d0 * di2
-    s11 = m - c1 * ci1 - d1 * di1
-    s12 = M12 - c1 * ci2 - d1 * di2
-    s22 = M22 - c2 * ci2 - d2 * di2
-    g0 = r0 - ci0 * r3 - di0 * r4
-    g1 = r1 - ci1 * r3 - di1 * r4
-    g2 = r2 - ci2 * r3 - di2 * r4
-    a00 = s11 * s22 - s12 * s12
-    a01 = s02 * s12 - s01 * s22
-    a02 = s01 * s12 - s02 * s11
-    det = s00 * a00 + s01 * a01 + s02 * a02
-    if not det > 0.0:
-        raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
-    a11 = s00 * s22 - s02 * s02
-    a12 = s01 * s02 - s00 * s12
-    a22 = s00 * s11 - s01 * s01
-    idet = 1.0 / det
-    ax = (a00 * g0 + a01 * g1 + a02 * g2) * idet
-    az = (a01 * g0 + a11 * g1 + a12 * g2) * idet
-    al = (a02 * g0 + a12 * g1 + a22 * g2) * idet
-    return [ax, az, al, (r3 - c0 * ax - c1 * az - c2 * al) * iI, (r4 - d0 * ax - d1 * az - d2 * al) * iI]
+def stage_functions(pt: tuple):
+    """(accelerations, accelerations_thrust) of :func:`flexfmu.flight._flexible_eom.stage_functions`
+    for the parameter tuple ``pt`` (``FlexibleParams.as_tuple()``), built once per tuple."""
+    return eom.stage_functions(*pt)
 
 
 def accelerations(q, qd, f, p: FlexibleParams | tuple, ext=None):
     """q'' of Eq. 3.45, M^-1 (h + B f + Q_ext), for one state (sequences of floats), as a list
     of 5 floats; ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz,
     m) [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
-    body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0)."""
+    body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0). M is
+    solved in closed form by the Schur complement of its hinge block (the generated
+    :func:`flexfmu.flight._flexible_eom.stage_functions`, docs/flight-integrator.md)."""
     pt = p if isinstance(p, tuple) else p.as_tuple()
-    m, iI = _constants(pt)
-    return _solve(_terms(*q, *qd, *pt), m, iI, float(f[0]), float(f[1]), ext)
+    fx, fz, mx = (0.0, 0.0, 0.0) if ext is None else ext
+    return list(stage_functions(pt)[0](q[2], q[3], q[4], qd[2], qd[3], qd[4], float(f[0]), float(f[1]),
+                                       fx, fz, mx))
 
 
 def energy(q, qd, p: FlexibleParams) -> float:
@@ -180,10 +138,35 @@ def _phi_functions(A: np.ndarray, k: int):
     return [X[:n, j * n:(j + 1) * n] for j in range(k + 1)]
 
 
+#: the state in the hinges' modal coordinates (docs/flight-integrator.md): body x, z, phi, the
+#: symmetric flap s = (beta1 + beta2) / 2 - beta_lin and the antisymmetric d = (beta1 - beta2) / 2,
+#: then the rates; the mirror symmetry of the craft (arm 1 <-> arm 2, x -> -x, phi -> -phi)
+#: couples s only with z and d only with x and phi in the linear hinge dynamics
+_MODAL = ("x", "z", "phi", "s", "d", "vx", "vz", "omega", "sv", "dv")
+_SYMMETRIC = ("z", "s", "vz", "sv")
+#: the constants of one ETDRK4 step (:func:`hinge_propagators`), in the order _etdrk4_step unpacks them
+_STEP_CONSTANTS = (
+    # L's acceleration rows (level pose) on the hinge state: x, phi, d on (d, d'); z, s on (s, s')
+    "lx_d", "lx_v", "lz_s", "lz_v", "lp_d", "lp_v", "ls_s", "ls_v", "ld_d", "ld_v",
+    # E/2 = exp(L h/2) on the stage coordinates: phi, omega from (d, d'); the hinge blocks
+    "hp_d", "hp_v", "ho_d", "ho_v", "hs_s", "hs_v", "hv_s", "hv_v", "hd_d", "hd_v", "hw_d", "hw_v",
+    # P = h/2 phi1(L h/2) on accelerations: body positions / rates per body acceleration (ap, av),
+    # phi, omega per d'' acceleration, the hinge rows per s'' and d''
+    "pap", "pav", "pp_d", "po_d", "ps_s", "pv_s", "pd_d", "pw_d",
+    # E = exp(L h): body x, z, phi, vx, vz, omega from the hinge state, the hinge blocks
+    "ex_d", "ex_v", "ez_s", "ez_v", "ep_d", "ep_v", "eu_d", "eu_v", "ew_s", "ew_v", "eo_d", "eo_v",
+    "es_s", "es_v", "ev_s", "ev_v", "ed_d", "ed_v", "ee_d", "ee_v",
+    # F1, F2, F3 of the final combination, each: body positions / rates per body acceleration,
+    # x, z, phi, vx, vz, omega and the hinge rows per s'' or d''
+    *(f"f{k}{n}" for k in "123" for n in ("ap", "av", "x_d", "z_s", "p_d", "u_d", "w_s", "o_d",
+                                           "s_s", "v_s", "d_d", "e_d")),
+)
+
+
 @lru_cache(maxsize=256)
-def hinge_propagators(p: FlexibleParams, beta: float, h: float):
+def hinge_propagators(p: FlexibleParams, beta: float, h: float) -> dict:
     """The linear hinge dynamics the exponential integrator integrates exactly, and the
-    matrix functions of ETDRK4 for a step h [s].
+    matrix functions of ETDRK4 for a step h [s], as the named floats of :data:`_STEP_CONSTANTS`.
 
     About the level pose with both hinges at ``beta`` [rad], Eq. 3.45 restricted to the hinge
     springs and dampers is linear in w = y - y* (y = (q, q'), y* the state with both hinges at
@@ -191,98 +174,174 @@ def hinge_propagators(p: FlexibleParams, beta: float, h: float):
 
         w' = L w:   q' = q',   q'' = -A (K (beta_i - beta) + c beta_i'),   A = M(0, 0, 0, beta, beta)^-1 [:, 3:5]
 
-    (A's hinge rows do not depend on x, z, phi: M rotates with phi, M = T^T M(0) T). Returns
-    (L's acceleration rows on the hinge state (5x4), E/2 = exp(L h/2) and E = exp(L h) as
-    (Phi 4x4 on z = (beta1, beta2, beta1', beta2'), G 6x4 from z into the body coordinates
-    (x, z, phi, vx, vz, omega)), and the acceleration columns (10x5) of the four matrices that
-    multiply N in Cox and Matthews' ETDRK4: P = h/2 phi_1(L h/2), and side by side (one pass)
-    F1 = h (phi_1 - 3 phi_2 + 4 phi_3)(L h), F2 = 2 h (phi_2 - 2 phi_3)(L h), F3 = h (4 phi_3 -
-    phi_2)(L h), as nested tuples of floats."""
+    (A's hinge rows do not depend on x, z, phi: M rotates with phi, M = T^T M(0) T). From one
+    matrix exponential each (:func:`_phi_functions`): E/2 = exp(L h/2), E = exp(L h), and the
+    four matrices that multiply N in Cox and Matthews' ETDRK4, P = h/2 phi_1(L h/2),
+    F1 = h (phi_1 - 3 phi_2 + 4 phi_3)(L h), F2 = 2 h (phi_2 - 2 phi_3)(L h),
+    F3 = h (4 phi_3 - phi_2)(L h). All in the modal coordinates :data:`_MODAL`, where the
+    craft's mirror symmetry leaves two 2x2 hinge blocks and a body coupling of one mode per
+    body coordinate: L's entries that symmetry makes zero are checked to be round-off (below
+    1e-12 of its largest entry) and set to zero, so the exponentials keep them zero. Checked
+    too is what the step takes for granted: a body acceleration reaches only its own position
+    and rate (L's body columns hold only q' = q'), and the body kinematics of E are exact
+    (x+ = x + t v)."""
     M = np.array(eom.mass_matrix(0.0, 0.0, 0.0, beta, beta, *p.as_tuple()), dtype=float)
     A = np.linalg.inv(M)[:, 3:]
     L = np.zeros((10, 10))
     L[:5, 5:] = np.eye(5)
     L[5:, [3, 4]] = -p.K * A
     L[5:, [8, 9]] = -p.c * A
-    zi, bi = [3, 4, 8, 9], [0, 1, 2, 5, 6, 7]
-    tup = lambda X: tuple(tuple(float(v) for v in row) for row in X)  # noqa: E731
-    Eh, p1h = _phi_functions(L * (0.5 * h), 1)
-    E, p1, p2, p3 = _phi_functions(L * h, 3)
-    blocks = lambda X: (tup(X[np.ix_(zi, zi)]), tup(X[np.ix_(bi, zi)]))  # noqa: E731
+    # modal coordinates: w = T u, u = Ti w (hinge pairs (3, 4) and (8, 9) to (s, d))
+    T = np.eye(10)
+    for i, j in ((3, 4), (8, 9)):
+        T[np.ix_([i, j], [i, j])] = [[1.0, 1.0], [1.0, -1.0]]
+    sym = np.array([n in _SYMMETRIC for n in _MODAL])
+    cross = sym[:, None] != sym[None, :]
+    Lm = np.linalg.solve(T, L @ T)
+    scale = np.max(np.abs(Lm))
+    if np.max(np.abs(Lm[cross])) > 1e-12 * scale:
+        raise FlexError(f"hinge_propagators: the linear hinge dynamics are not mirror-symmetric "
+                        f"(cross term {np.max(np.abs(Lm[cross])):.3g} of {scale:.3g})")
+    Lm[cross] = 0.0                 # round-off: the exponentials keep these entries exactly zero
+    Eh, p1h = _phi_functions(Lm * (0.5 * h), 1)
+    E, p1, p2, p3 = _phi_functions(Lm * h, 3)
+    body = [0, 1, 2, 5, 6, 7]
 
-    def cols(X):
-        """(a_p, a_v, body rows (6x2), hinge rows (4x2)) of X's acceleration columns: a body
-        acceleration reaches only its own position (a_p) and rate (a_v), as L's body columns
-        hold only q' = q' (checked)."""
+    def kinematic(X, t, name):
+        """X's body-to-body block is the exact kinematics x+ = x + t v, v+ = v."""
+        ref = np.eye(10)[np.ix_(body, body)]
+        ref[[0, 1, 2], [3, 4, 5]] = t
+        if not np.allclose(X[np.ix_(body, body)], ref, rtol=0, atol=1e-12 * max(1.0, t)):
+            raise FlexError(f"hinge_propagators: the body kinematics of {name} are not exact")
+
+    def acc_cols(X, name):
+        """Acceleration columns of X (on the modal accelerations x'', z'', phi'', s'', d''), and
+        (ap, av): what a body acceleration adds to its own position and rate (and nothing
+        else, checked)."""
         C = X[:, 5:]
         ap, av = C[0, 0], C[5, 0]
-        body = np.zeros((10, 3))
-        body[[0, 1, 2], [0, 1, 2]] = ap
-        body[[5, 6, 7], [0, 1, 2]] = av
-        if not np.allclose(C[:, :3], body, rtol=1e-9, atol=1e-12 * max(abs(ap), abs(av), 1e-30)):
-            raise FlexError("hinge_propagators: body columns of a phi-function are not diagonal")
-        return float(ap), float(av), tup(C[np.ix_(bi, [3, 4])]), tup(C[np.ix_(zi, [3, 4])])
+        ref = np.zeros((10, 3))
+        ref[[0, 1, 2], [0, 1, 2]] = ap
+        ref[[5, 6, 7], [0, 1, 2]] = av
+        if not np.allclose(C[:, :3], ref, rtol=1e-9, atol=1e-12 * max(abs(ap), abs(av), 1e-30)):
+            raise FlexError(f"hinge_propagators: body columns of {name} are not diagonal")
+        return C, ap, av
 
-    F = [cols(h * (p1 - 3 * p2 + 4 * p3)), cols(2 * h * (p2 - 2 * p3)), cols(h * (4 * p3 - p2))]
-    # the three of the final combination side by side: one pass over (N(y), N(a) + N(b), N(c))
-    F123 = (tuple(f[0] for f in F), tuple(f[1] for f in F),
-            tuple(sum((f[2][i] for f in F), ()) for i in range(6)),
-            tuple(sum((f[3][i] for f in F), ()) for i in range(4)))
-    return tup(L[5:][:, zi]), blocks(Eh), blocks(E), cols(0.5 * h * p1h), F123
+    La = Lm[5:]
+    kinematic(Eh, 0.5 * h, "exp(L h/2)")
+    kinematic(E, h, "exp(L h)")
 
-
-def _flow(B, t, w, cp, sp):
-    """exp(L t) w (:func:`hinge_propagators`; w in the state's order, hinge angles relative to
-    the linearisation angle), L taken at pitch phi (cp, sp = cos, sin): G's world x, z rows
-    rotated by R(phi)."""
-    Phi, G = B
-    z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
-    g0, g1, g2, g3, g4, g5 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in G]
-    k0, k1, k2, k3 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in Phi]
-    return [w[0] + t * w[5] + cp * g0 - sp * g1, w[1] + t * w[6] + sp * g0 + cp * g1,
-            w[2] + t * w[7] + g2, k0, k1,
-            w[5] + cp * g3 - sp * g4, w[6] + sp * g3 + cp * g4, w[7] + g5, k2, k3]
-
-
-def _add_app(base, C, n, cp, sp):
-    """base + C n for the acceleration columns C of a phi-function (:func:`hinge_propagators`)
-    and accelerations n (5), L taken at pitch phi."""
-    ap, av, Cb, Ch = C
-    n0, n1, n2, n3, n4 = n
-    g0, g1, g2, g3, g4, g5 = [r[0] * n3 + r[1] * n4 for r in Cb]
-    k0, k1, k2, k3 = [r[0] * n3 + r[1] * n4 for r in Ch]
-    return [base[0] + ap * n0 + cp * g0 - sp * g1, base[1] + ap * n1 + sp * g0 + cp * g1,
-            base[2] + ap * n2 + g2, base[3] + k0, base[4] + k1,
-            base[5] + av * n0 + cp * g3 - sp * g4, base[6] + av * n1 + sp * g3 + cp * g4,
-            base[7] + av * n2 + g5, base[8] + k2, base[9] + k3]
+    P, pap, pav = acc_cols(0.5 * h * p1h, "P")
+    k = {}
+    ix = {n: i for i, n in enumerate(_MODAL)}
+    s_, d_, sv, dv = ix["s"], ix["d"], ix["sv"], ix["dv"]
+    # L: accelerations (x, z, phi, s'', d'') = rows 0..4 of La
+    k.update(lx_d=La[0, d_], lx_v=La[0, dv], lz_s=La[1, s_], lz_v=La[1, sv], lp_d=La[2, d_],
+             lp_v=La[2, dv], ls_s=La[3, s_], ls_v=La[3, sv], ld_d=La[4, d_], ld_v=La[4, dv])
+    X = Eh
+    k.update(hp_d=X[2, d_], hp_v=X[2, dv], ho_d=X[7, d_], ho_v=X[7, dv], hs_s=X[s_, s_], hs_v=X[s_, sv],
+             hv_s=X[sv, s_], hv_v=X[sv, sv], hd_d=X[d_, d_], hd_v=X[d_, dv], hw_d=X[dv, d_], hw_v=X[dv, dv])
+    # P's columns: 0..2 body accelerations, 3 = s'', 4 = d''
+    k.update(pap=pap, pav=pav, pp_d=P[2, 4], po_d=P[7, 4], ps_s=P[s_, 3], pv_s=P[sv, 3],
+             pd_d=P[d_, 4], pw_d=P[dv, 4])
+    X = E
+    k.update(ex_d=X[0, d_], ex_v=X[0, dv], ez_s=X[1, s_], ez_v=X[1, sv], ep_d=X[2, d_], ep_v=X[2, dv],
+             eu_d=X[5, d_], eu_v=X[5, dv], ew_s=X[6, s_], ew_v=X[6, sv], eo_d=X[7, d_], eo_v=X[7, dv],
+             es_s=X[s_, s_], es_v=X[s_, sv], ev_s=X[sv, s_], ev_v=X[sv, sv], ed_d=X[d_, d_],
+             ed_v=X[d_, dv], ee_d=X[dv, d_], ee_v=X[dv, dv])
+    for n, F in zip("123", (h * (p1 - 3 * p2 + 4 * p3), 2 * h * (p2 - 2 * p3), h * (4 * p3 - p2))):
+        C, ap, av = acc_cols(F, f"F{n}")
+        k.update({f"f{n}ap": ap, f"f{n}av": av, f"f{n}x_d": C[0, 4], f"f{n}z_s": C[1, 3],
+                  f"f{n}p_d": C[2, 4], f"f{n}u_d": C[5, 4], f"f{n}w_s": C[6, 3], f"f{n}o_d": C[7, 4],
+                  f"f{n}s_s": C[s_, 3], f"f{n}v_s": C[sv, 3], f"f{n}d_d": C[d_, 4], f"f{n}e_d": C[dv, 4]})
+    assert set(k) == set(_STEP_CONSTANTS)
+    return {n: float(k[n]) for n in _STEP_CONSTANTS}
 
 
-def _add_app3(base, C, n1, n2, n3, cp, sp):
-    """base + C1 n1 + C2 n2 + C3 n3 for the side-by-side acceleration columns C of three
-    phi-functions (the last element of :func:`hinge_propagators`), L taken at pitch phi."""
-    (a1, a2, a3), (v1, v2, v3), Cb, Ch = C
-    x3, x4, y3, y4, u3, u4 = n1[3], n1[4], n2[3], n2[4], n3[3], n3[4]
-    g0, g1, g2, g3, g4, g5 = [r[0] * x3 + r[1] * x4 + r[2] * y3 + r[3] * y4 + r[4] * u3 + r[5] * u4
-                              for r in Cb]
-    k0, k1, k2, k3 = [r[0] * x3 + r[1] * x4 + r[2] * y3 + r[3] * y4 + r[4] * u3 + r[5] * u4
-                      for r in Ch]
-    b0 = a1 * n1[0] + a2 * n2[0] + a3 * n3[0]
-    b1 = a1 * n1[1] + a2 * n2[1] + a3 * n3[1]
-    b2 = a1 * n1[2] + a2 * n2[2] + a3 * n3[2]
-    c0 = v1 * n1[0] + v2 * n2[0] + v3 * n3[0]
-    c1 = v1 * n1[1] + v2 * n2[1] + v3 * n3[1]
-    c2 = v1 * n1[2] + v2 * n2[2] + v3 * n3[2]
-    return [base[0] + b0 + cp * g0 - sp * g1, base[1] + b1 + sp * g0 + cp * g1,
-            base[2] + b2 + g2, base[3] + k0, base[4] + k1,
-            base[5] + c0 + cp * g3 - sp * g4, base[6] + c1 + sp * g3 + cp * g4,
-            base[7] + c2 + g5, base[8] + k2, base[9] + k3]
+def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
+    """One step h [s] of Cox and Matthews' ETDRK4 on w' = L w + N(y) (w = y - y*, L the linear
+    hinge dynamics of :func:`hinge_propagators`, N = q'' - L w the rest, zero in the position
+    rows), as a function ``step(y, f1, f2, fx, fz, m, a) -> y+`` (``a``: q'' at y, 5 floats;
+    ``acc`` the generated accelerations):
 
+        a = E/2 w + P N(y),   b = E/2 w + P N(a),   c = E/2 a + P (2 N(b) - N(y)),
+        w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c).
 
-def _remainder(a, w, La, cp, sp):
-    """N = q'' - L w (5 accelerations) from q'' = ``a`` at the state w (relative form)."""
-    z0, z1, z2, z3 = w[3], w[4], w[8], w[9]
-    l0, l1, l2, l3, l4 = [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 for r in La]
-    return (a[0] - cp * l0 + sp * l1, a[1] - sp * l0 - cp * l1, a[2] - l2, a[3] - l3, a[4] - l4)
+    Exact for the linear hinge dynamics under a constant N (the held thrusts at a fixed pose);
+    fourth order otherwise. L is taken at this step's pitch: its world x, z rows are those of
+    the level pose rotated by R(phi) (Eq. 3.33), as M(q) rotates. Worked in the modal
+    coordinates :data:`_MODAL`; a stage needs only phi, the hinges and the rates (the equations
+    do not depend on x, z, x', z'), so the stages carry only those."""
+    (lx_d, lx_v, lz_s, lz_v, lp_d, lp_v, ls_s, ls_v, ld_d, ld_v,
+     hp_d, hp_v, ho_d, ho_v, hs_s, hs_v, hv_s, hv_v, hd_d, hd_v, hw_d, hw_v,
+     pap, pav, pp_d, po_d, ps_s, pv_s, pd_d, pw_d,
+     ex_d, ex_v, ez_s, ez_v, ep_d, ep_v, eu_d, eu_v, ew_s, ew_v, eo_d, eo_v,
+     es_s, es_v, ev_s, ev_v, ed_d, ed_v, ee_d, ee_v,
+     f1ap, f1av, f1x_d, f1z_s, f1p_d, f1u_d, f1w_s, f1o_d, f1s_s, f1v_s, f1d_d, f1e_d,
+     f2ap, f2av, f2x_d, f2z_s, f2p_d, f2u_d, f2w_s, f2o_d, f2s_s, f2v_s, f2d_d, f2e_d,
+     f3ap, f3av, f3x_d, f3z_s, f3p_d, f3u_d, f3w_s, f3o_d, f3s_s, f3v_s, f3d_d, f3e_d) = (
+        k[n] for n in _STEP_CONSTANTS)
+    bl, h2 = beta_lin, 0.5 * h
+    cos, sin = math.cos, math.sin
+
+    def rest(a, s, v, d, w, cp, sp):
+        """N = q'' - L w at modal hinge state (s, s', d, d') from q'' = a: level-frame L rows,
+        the body x, z rows rotated by the step's pitch (cp, sp = cos, sin)."""
+        lx = lx_d * d + lx_v * w
+        lz = lz_s * s + lz_v * v
+        a3, a4 = a[3], a[4]
+        return (a[0] - cp * lx + sp * lz, a[1] - sp * lx - cp * lz, a[2] - lp_d * d - lp_v * w,
+                0.5 * (a3 + a4) - ls_s * s - ls_v * v, 0.5 * (a3 - a4) - ld_d * d - ld_v * w)
+
+    def step(y, f1, f2, fx, fz, mx, a):
+        x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
+        cp, sp = cos(ph), sin(ph)
+        s, d, v, w = 0.5 * (b1 + b2) - bl, 0.5 * (b1 - b2), 0.5 * (bd1 + bd2), 0.5 * (bd1 - bd2)
+        n0, n1, n2, ns, nd = rest(a, s, v, d, w, cp, sp)
+        # E/2 w on the stage coordinates (phi, omega, s, s', d, d')
+        pe = ph + h2 * om + hp_d * d + hp_v * w
+        oe = om + ho_d * d + ho_v * w
+        se, ve, de, we = hs_s * s + hs_v * v, hv_s * s + hv_v * v, hd_d * d + hd_v * w, hw_d * d + hw_v * w
+        # stage a = E/2 w + P N(y)
+        pa, oa = pe + pap * n2 + pp_d * nd, oe + pav * n2 + po_d * nd
+        sa, va, da, wa = se + ps_s * ns, ve + pv_s * ns, de + pd_d * nd, we + pw_d * nd
+        A = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
+        a0, a1, a2, as_, ad = rest(A, sa, va, da, wa, cp, sp)
+        # stage b = E/2 w + P N(a)
+        pb, ob = pe + pap * a2 + pp_d * ad, oe + pav * a2 + po_d * ad
+        sb, vb, db, wb = se + ps_s * as_, ve + pv_s * as_, de + pd_d * ad, we + pw_d * ad
+        B = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
+        b0, b1_, b2_, bs, bd = rest(B, sb, vb, db, wb, cp, sp)
+        # stage c = E/2 a + P (2 N(b) - N(y))
+        m2, ms, md = 2.0 * b2_ - n2, 2.0 * bs - ns, 2.0 * bd - nd
+        pc = pa + h2 * oa + hp_d * da + hp_v * wa + pap * m2 + pp_d * md
+        oc = oa + ho_d * da + ho_v * wa + pav * m2 + po_d * md
+        sc, vc = hs_s * sa + hs_v * va + ps_s * ms, hv_s * sa + hv_v * va + pv_s * ms
+        dc, wc = hd_d * da + hd_v * wa + pd_d * md, hw_d * da + hw_v * wa + pw_d * md
+        C = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
+        c0, c1, c2, cs, cd = rest(C, sc, vc, dc, wc, cp, sp)
+        # w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c)
+        m0, m1, m2, ms, md = a0 + b0, a1 + b1_, a2 + b2_, as_ + bs, ad + bd
+        gx = ex_d * d + ex_v * w + f1x_d * nd + f2x_d * md + f3x_d * cd          # level frame
+        gz = ez_s * s + ez_v * v + f1z_s * ns + f2z_s * ms + f3z_s * cs
+        gu = eu_d * d + eu_v * w + f1u_d * nd + f2u_d * md + f3u_d * cd
+        gw = ew_s * s + ew_v * v + f1w_s * ns + f2w_s * ms + f3w_s * cs
+        sn = es_s * s + es_v * v + f1s_s * ns + f2s_s * ms + f3s_s * cs
+        vn = ev_s * s + ev_v * v + f1v_s * ns + f2v_s * ms + f3v_s * cs
+        dn = ed_d * d + ed_v * w + f1d_d * nd + f2d_d * md + f3d_d * cd
+        wn = ee_d * d + ee_v * w + f1e_d * nd + f2e_d * md + f3e_d * cd
+        return [x + h * vx + f1ap * n0 + f2ap * m0 + f3ap * c0 + cp * gx - sp * gz,
+                z + h * vz + f1ap * n1 + f2ap * m1 + f3ap * c1 + sp * gx + cp * gz,
+                ph + h * om + f1ap * n2 + f2ap * m2 + f3ap * c2 + ep_d * d + ep_v * w
+                + f1p_d * nd + f2p_d * md + f3p_d * cd,
+                bl + sn + dn, bl + sn - dn,
+                vx + f1av * n0 + f2av * m0 + f3av * c0 + cp * gu - sp * gw,
+                vz + f1av * n1 + f2av * m1 + f3av * c1 + sp * gu + cp * gw,
+                om + f1av * n2 + f2av * m2 + f3av * c2 + eo_d * d + eo_v * w
+                + f1o_d * nd + f2o_d * md + f3o_d * cd,
+                vn + wn, vn - wn]
+
+    return step
 
 
 class FlexibleAirframe(Airframe):
@@ -308,8 +367,10 @@ class FlexibleAirframe(Airframe):
         self._beta_lin = 0.5 * (beta1_0 + beta2_0)
         self._rates = fastest_rates(p, self._beta_lin)
         self._pt = p.as_tuple()
-        self._m, self._iI = _constants(self._pt)
-        self._cache = (None, None)          # (state tuple, stage terms there)
+        self._acc, self._acc_thrust = stage_functions(self._pt)
+        #: (state tuple, ext, f1, f2, the 15 floats of accelerations_thrust there): the step-end
+        #: evaluation that serves the outputs and the next step's first stage
+        self._end = None
         self._h = None
         if h is not None:
             self.set_step(h)
@@ -319,15 +380,21 @@ class FlexibleAirframe(Airframe):
             self._h = h
             self.substeps = substeps_per_step(h, self.integrator == "rk4", self._rates, EXP_MAX_STEP)
             if self.integrator != "rk4":
-                self._lin = hinge_propagators(self.p, self._beta_lin, h / self.substeps)
+                hs = h / self.substeps
+                self._etdrk4 = _etdrk4_step(self._acc, hinge_propagators(self.p, self._beta_lin, hs),
+                                            self._beta_lin, hs)
 
-    def _terms_at(self, y):
-        """Stage terms at state ``y``, reused when asked again for the same state (the step-end
-        evaluation serves the outputs and the next step's first stage)."""
-        key = tuple(y)
-        if self._cache[0] != key:
-            self._cache = (key, _terms(*y, *self._pt))
-        return self._cache[1]
+    def _acc_here(self, f1, f2):
+        """q'' at the current state with thrusts f1, f2 and ``ext``: from the step-end
+        evaluation when it was at this state and load (q'' is linear in f: a + u df1 + v df2),
+        else evaluated."""
+        e, y = self._end, self.state
+        if e is not None and e[1] == self.ext and e[0] == tuple(y):
+            a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
+            if g1 == 0.0 and g2 == 0.0:
+                return a[:5]
+            return tuple(a[i] + a[5 + i] * g1 + a[10 + i] * g2 for i in range(5))
+        return self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
 
     def step(self, f1, f2, h, t=float("nan")):
         self.set_step(h)
@@ -336,10 +403,13 @@ class FlexibleAirframe(Airframe):
         if not (math.isfinite(f1) and math.isfinite(f2)):
             from flexfmu.errors import SimulationError
             raise SimulationError(f"non-finite thrust input f1={f1}, f2={f2} at t={t:g} s")
-        y = self.state
-        hs = h / self.substeps
-        for _ in range(self.substeps):
-            y = self._etdrk4(y, float(f1), float(f2), hs)
+        f1, f2 = float(f1), float(f2)
+        fx, fz, mx = self.ext
+        a, y, stepper = self._acc_here(f1, f2), self.state, self._etdrk4
+        for i in range(self.substeps):
+            if i:
+                a = self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx)
+            y = stepper(y, f1, f2, fx, fz, mx, a)
         if not math.isfinite(sum(y)) and not all(math.isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
@@ -347,57 +417,27 @@ class FlexibleAirframe(Airframe):
                 f"with {self.substeps} substeps")
         self.state = y
 
-    def _etdrk4(self, y, f1, f2, h):
-        """One step of Cox and Matthews' ETDRK4 on w' = L w + N(y) (w = y - y*, L the linear
-        hinge dynamics of :func:`hinge_propagators`, N = q'' - L w the rest, zero in the
-        position rows):
-
-            a = E/2 w + P N(y),   b = E/2 w + P N(a),   c = E/2 a + P (2 N(b) - N(y)),
-            w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c).
-
-        Exact for the linear hinge dynamics under a constant N (the held thrusts at a fixed
-        pose); fourth order otherwise. L is taken at this step's pitch: its world x, z rows are
-        those of the level pose rotated by R(phi) (Eq. 3.33), as M(q) rotates."""
-        La, Eh, E, P, F123 = self._lin
-        m, iI, pt, ext = self._m, self._iI, self._pt, self.ext_or_none()
-        bl = self._beta_lin
-        cp, sp = math.cos(y[2]), math.sin(y[2])
-
-        def N(w):
-            """N at the state of relative form w."""
-            T = _terms(w[0], w[1], w[2], w[3] + bl, w[4] + bl, w[5], w[6], w[7], w[8], w[9], *pt)
-            return _remainder(_solve(T, m, iI, f1, f2, ext), w, La, cp, sp)
-
-        w = [y[0], y[1], y[2], y[3] - bl, y[4] - bl, y[5], y[6], y[7], y[8], y[9]]
-        h2 = 0.5 * h
-        nu = _remainder(_solve(self._terms_at(y), m, iI, f1, f2, ext), w, La, cp, sp)
-        ew = _flow(Eh, h2, w, cp, sp)
-        a = _add_app(ew, P, nu, cp, sp)
-        na = N(a)
-        nb = N(_add_app(ew, P, na, cp, sp))
-        nc = N(_add_app(_flow(Eh, h2, a, cp, sp), P, [2.0 * x - v for x, v in zip(nb, nu)], cp, sp))
-        wn = _add_app3(_flow(E, h, w, cp, sp), F123, nu, [x + v for x, v in zip(na, nb)], nc, cp, sp)
-        wn[3] += bl
-        wn[4] += bl
-        return wn
-
     def derivatives(self, y, f1, f2):
         """y' (the reference RK4's right-hand side)."""
-        return [*y[5:], *_solve(self._terms_at(y) if y is self.state else _terms(*y, *self._pt),
-                                self._m, self._iI, f1, f2, self.ext_or_none())]
+        if y is self.state:
+            return [*y[5:], *self._acc_here(f1, f2)]
+        return [*y[5:], *self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)]
 
     def accelerations(self, f1: float, f2: float):
-        """q'' at the current state with thrusts f1, f2 (and ``ext``)."""
-        return _solve(self._terms_at(self.state), self._m, self._iI, float(f1), float(f2),
-                      self.ext_or_none())
+        """q'' at the current state with thrusts f1, f2 (and ``ext``), as a list of 5 floats;
+        kept (with q'' per newton of each thrust) for the next step's first stage."""
+        y, f1, f2 = self.state, float(f1), float(f2)
+        r = self._acc_thrust(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
+        self._end = (tuple(y), self.ext, f1, f2, r)
+        return list(r[:5])
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = self.state
-        m1, m2 = hinge_moments((b1, b2), (bd1, bd2), self.p)
-        acc = self.accelerations(f1, f2)                                          # Eq. 3.45
+        K, c = self.p.K, self.p.c
+        ax, az, al, _, _ = self.accelerations(f1, f2)                             # Eq. 3.45
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
-                    beta1_dot=bd1, beta2_dot=bd2, moment1=m1, moment2=m2,
-                    ax=acc[0], az=acc[1], omega_dot=acc[2])
+                    beta1_dot=bd1, beta2_dot=bd2, moment1=K * b1 + c * bd1, moment2=K * b2 + c * bd2,
+                    ax=ax, az=az, omega_dot=al)
 
     def energy(self) -> float:
         return energy(self.state[:5], self.state[5:], self.p)
