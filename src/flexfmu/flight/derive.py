@@ -259,10 +259,16 @@ def _stage_source(d) -> str:
     bodies = []
     for name, with_thrust in (("accelerations", False), ("accelerations_thrust", True)):
         named = list(zip(_M_ENTRIES, Ments)) + [(f"r{i}", r[i]) for i in range(5)]
-        if with_thrust:
-            named += [(str(bsyms[j][i]), Bcols[j][i]) for j in range(2) for i in range(5) if Bcols[j][i] != 0]
         exprs = _hoist([e for _, e in named], PARAMS, consts)
         reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
+        if with_thrust:
+            # B in the same subexpressions, after the same lines: q'' is then the same to the bit
+            bn = [(str(bsyms[j][i]), Bcols[j][i]) for j in range(2) for i in range(5) if Bcols[j][i] != 0]
+            be = _hoist([e for _, e in bn], PARAMS, consts)
+            for sym, e in reps:
+                be = [b.xreplace({e: sym}) for b in be]
+            named += bn
+            red = list(red) + be
         uses_w = {W1, W2} & set().union(*(e.free_symbols for e in red), *(e.free_symbols for _, e in reps))
         lines = []
         if W1 in uses_w:
