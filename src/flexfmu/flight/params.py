@@ -138,7 +138,7 @@ class HingeStart:
 
 
 #: integrators of the planar flexible airframe (docs/flight-integrator.md; the choices of
-#: :class:`FlexibleOptions`, and :data:`flexfmu.flight.flexible.INTEGRATORS` must equal them)
+#: :class:`FlexibleOptions`; :mod:`flexfmu.flight.flexible` imports this one list)
 INTEGRATORS = ("etdrk4", "rk4")
 
 
