@@ -53,7 +53,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flexfmu.fmu import codec
-from flexfmu.sensing import beam, bridge, strain_sensor
+from flexfmu.sensing import beam, bridge, gauge, strain_sensor
 from flexfmu.sensing import rig as bench
 from flexfmu.sensing.beam import SensorDesign
 
@@ -125,7 +125,9 @@ class BenchChain:
         self.design = design
         self.lever = beam.lever_arm(design)
         self._arm_cache: dict = {}
+        self._strain_cache: dict = {}
         self.evaluations = 0
+        self.strain_cache_hits = 0
 
     excitation = property(lambda self: self.acquisition.excitation)      # [V]
     gain = property(lambda self: self.acquisition.gain)
@@ -173,9 +175,32 @@ class BenchChain:
         step = (self.every if coarse else 1) * max(int(stride), 1)
         if step > 1:
             t, m = t[::step], m[::step]
-        top, bot, _ = strain_sensor.StrainSensor(self.sensor_params(cfg)).simulate(t, m)
+        top, bot = self._gauges(self.sensor_params(cfg), cfg.arm, step, t, m)
         _, v = bridge.record(t, top, bot, self.replay_readout(quantise, **cfg.readout))
         return v
+
+    #: sensor strains kept by :meth:`_gauges` (the last few configurations' strains)
+    STRAIN_CACHE = 12
+
+    def _gauges(self, params: strain_sensor.StrainSensorParams, arm: dict, step: int, t, m):
+        """The gauges' resistance changes of the sensor ``params`` on the moment ``m`` at ``t``.
+
+        The sensor's strain (creep, plays, output map) does not depend on the gauge factor, which
+        only scales it into resistance (Eq. 5.1, ``gauge.gauge_resistance_change``): the strain of
+        a configuration that differs from a recent one only in ``GF`` or the readout (a fit's
+        finite differences in a branch gain, a sensitivity, an offset) is taken from a cache of the
+        last :data:`STRAIN_CACHE`, and the gauges are computed from it by the same function as
+        ``StrainSensor.simulate`` does, so the voltage is the same to the bit."""
+        key = (repr(params.replace(design=params.design.replace(GF=1.0))), tuple(sorted(arm.items())), step)
+        eps = self._strain_cache.get(key)
+        if eps is None:
+            eps = strain_sensor.StrainSensor(params).simulate(t, m)[2]
+            if len(self._strain_cache) >= self.STRAIN_CACHE:
+                self._strain_cache.pop(next(iter(self._strain_cache)))
+            self._strain_cache[key] = eps
+        else:
+            self.strain_cache_hits += 1
+        return gauge.gauge_resistance_change(eps, params.design.GF)
 
 
 @dataclass
