@@ -66,7 +66,7 @@ or sub-noise loop, a resonance the record cannot show, a delay under a tenth of 
 significant; a larger candidate beats one it contains only by the nested F test
 (:func:`parsimony`); the chosen single cause and a pair's second must hold on the blocked 5-fold
 in time (:func:`flexfmu.diagnosis.selection.kfold_test` on the pooled held-out error, each block's
-fit warm-started from the full fit by :func:`refit`); ``kfold`` reports the blocks, ``folds`` the
+fit a Gauss-Newton step from the full fit with its Jacobian, :class:`FoldRefit`); ``kfold`` reports the blocks, ``folds`` the
 tail and the head.
 """
 from __future__ import annotations
