@@ -66,7 +66,7 @@ or sub-noise loop, a resonance the record cannot show, a delay under a tenth of 
 significant; a larger candidate beats one it contains only by the nested F test
 (:func:`parsimony`); the chosen single cause and a pair's second must hold on the blocked 5-fold
 in time (:func:`flexfmu.diagnosis.selection.kfold_test` on the pooled held-out error, each block's
-fit a Gauss-Newton step from the full fit with its Jacobian, :class:`FoldRefit`); ``kfold`` reports the blocks, ``folds`` the
+fit warm-started from the full fit by :func:`refit`); ``kfold`` reports the blocks, ``folds`` the
 tail and the head.
 """
 from __future__ import annotations
@@ -295,15 +295,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     # refitted on the other blocks from its full fit (refit); the pooled held-out error decides
     blocks = time_blocks(m.t)
     cv_cache = {}
-    refitters = {}
-
-    def refitter(key, theta):
-        """One :class:`FoldRefit` per candidate (its Jacobian shared by the folds and the head)."""
-        k_ = (key, tuple(theta))
-        if k_ not in refitters:
-            refitters[k_] = FoldRefit(chain, m.y, tuple(key.split("+")), theta, to_record=grid.to_record,
-                                      hints=hints, stride=fit_stride)
-        return refitters[k_]
 
     def back_key(c):                         # the saturating loop: refitted as it was fitted
         return "nonlinearity+hysteresis" if c == "hysteresis" and "saturating" in hyst_form else c
@@ -313,7 +304,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         if key not in cv_cache:
             out = np.empty(n)
             for blk in blocks:
-                out[blk] = refitter(key, theta).predict(~blk)[blk]
+                out[blk] = refit(chain, m.y, ~blk, tuple(key.split("+")), theta, to_record=grid.to_record,
+                                 hints=hints, stride=fit_stride)[blk]
             cv_cache[key] = out
         return cv_cache[key]
 
@@ -469,7 +461,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     if cause not in ("none", "unexplained"):
         parts = candidates.fit_key(fits[cause])
         head = m.t < m.t[0] + (1.0 - FIT_FRACTION) * (m.t[-1] - m.t[0])
-        pb = refitter(parts, fits[cause].theta).predict(~head)
+        pb = refit(chain, m.y, ~head, tuple(parts.split("+")), fits[cause].theta, to_record=grid.to_record,
+                   hints=hints, stride=fit_stride)
         extras["folds"] = [fold_row(m.t, m.y, held, base_rec, preds[cause], ~held),
                            fold_row(m.t, m.y, head, base_rec, pb, ~head)]
         pcv = cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta)
@@ -481,8 +474,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                            "gain": 1.0 - re_ / rb if rb > 0 else 0.0,
                            "excess_gain": excess_gain(re_ ** 2, rb ** 2, sigma2),
                            "refit": (f"each block held out once; the cause refitted on the other blocks from its "
-                                     f"fit on the first {FIT_FRACTION:.0%} by {KFOLD_STEPS} Gauss-Newton step with "
-                                     f"that fit's Jacobian (shared by the blocks), every {fit_stride}th sample")}
+                                     f"fit on the first {FIT_FRACTION:.0%} (at most {KFOLD_NFEV} least-squares "
+                                     f"evaluations per parameter, every {fit_stride}th sample)")}
     extras["best_single"] = best_single
     extras["evaluations"] = chain.evaluations
     for r in rows_ranked:
@@ -779,121 +772,53 @@ def write_systems(d: Diagnosis, tmp):
     return sb, se
 
 
-#: a fold's refit: Gauss-Newton steps from the full fit's parameters with the full fit's Jacobian
-#: (a chord method, as the flights' folds): the Jacobian is taken once per candidate, by forward
-#: differences over every fitted sample of the record, and each fold uses its own rows of it
-#: (the residuals are the fold's own, exact). Each step is taken whole, or halved, or quartered,
-#: whichever first lowers the fold's own fitting error; none does: the full fit's parameters stand
-KFOLD_STEPS = 1
-#: forward-difference step of the shared Jacobian: this fraction of a parameter's scale (1/20 of its
-#: search range, or the record's scale for offsets and drifts)
-KFOLD_DIFF_STEP = 1e-3
-class FoldRefit:
-    """The candidate made of ``parts`` (one cause, or two as a pair's merged configuration),
-    refitted on a part of the record from ``theta`` (its fit on the fitting part), for any number
-    of parts (folds) at the cost of one Jacobian (:data:`KFOLD_STEPS`, module notes above).
-
-    The fits use every ``stride``-th record sample (``candidates.fit_samples``, as the full fits);
-    the predictions cover every sample. Cost: one evaluation per parameter and one at ``theta``
-    (the Jacobian), then per fold at most three evaluations on the fitted samples and one
-    prediction on the full grid (:meth:`predict`)."""
-
-    def __init__(self, chain: BenchChain, y_record, parts, theta, to_record=None, hints: dict | None = None,
-                 stride: int = 1):
-        self.chain = chain
-        self.to_record = to_record or (lambda v: v)
-        self.stride = k = max(int(stride), 1)
-        dur = float(chain.t[-1] - chain.t[0])
-        specs = candidates.specs(chain, hints)
-        ss = [specs[p] for p in parts]
-        sizes = [len(s.names) for s in ss]
-        self.lo = np.concatenate([np.asarray(s.bounds[0], float) for s in ss])
-        self.hi = np.concatenate([np.asarray(s.bounds[1], float) for s in ss])
-        y_record = np.asarray(y_record, float)
-        self.y, _, self._simulate = candidates.fit_samples(chain, y_record, np.ones(y_record.size, bool),
-                                                           self.to_record, k)
-        scale = max(float(np.std(self.y)), 1e-12)
-        self._ss, self._sizes = ss, sizes
-        x_scale = np.maximum(np.abs(self.hi - self.lo) / 20.0, 1e-9)
-        i = 0
-        for p, n_p in zip((s.cause for s in ss), sizes):
-            if p == "offset_drift":
-                x_scale[i:i + 2] = np.array([scale, scale / max(dur, 1e-9)]) / chain.gain
-            if p == "hysteresis":
-                x_scale[i + 4] = scale / chain.gain
-            i += n_p
-        self.x_scale = x_scale
-        self.theta = np.clip(np.asarray(theta, float), self.lo, self.hi)
-        self.r0 = self._residual(self.theta)
-        self._jacobian = None
-        self._predictions = {}
-
-    def config(self, th):
-        cfgs, i = [], 0
-        for s, k in zip(self._ss, self._sizes):
-            cfgs.append(s.to_config(th[i:i + k]))
-            i += k
-        return cfgs[0] if len(cfgs) == 1 else candidates.merge_configs(cfgs[0], cfgs[1], self.chain.design.GF)
-
-    def _residual(self, th):
-        """Simulated minus measured on every fitted sample; None where the model rejects ``th``."""
-        try:
-            r = self._simulate(self.config(th)) - self.y
-        except Exception:  # noqa: BLE001 - a parameter the model rejects
-            return None
-        return r if np.all(np.isfinite(r)) else None
-
-    @property
-    def jacobian(self) -> np.ndarray:
-        """d residual / d theta over every fitted sample, by forward differences (scaled columns:
-        per unit of ``x_scale``)."""
-        if self._jacobian is None:
-            J = np.zeros((self.y.size, self.theta.size))
-            if self.r0 is not None:
-                for j in range(self.theta.size):
-                    step = KFOLD_DIFF_STEP * self.x_scale[j]
-                    if self.theta[j] + step > self.hi[j]:
-                        step = -step
-                    th = self.theta.copy()
-                    th[j] += step
-                    r = self._residual(th)
-                    if r is not None:
-                        J[:, j] = (r - self.r0) / step * self.x_scale[j]
-            self._jacobian = J
-        return self._jacobian
-
-    def parameters(self, train) -> np.ndarray:
-        """The parameters refitted on the record samples ``train`` (bool mask on the record)."""
-        if self.r0 is None:
-            return self.theta
-        rows = np.asarray(train, bool)[::self.stride]
-        r = self.r0[rows]
-        c0 = float(r @ r)
-        th = self.theta
-        for _ in range(KFOLD_STEPS):
-            z = np.linalg.lstsq(self.jacobian[rows], -r, rcond=None)[0]
-            for a in (1.0, 0.5, 0.25):
-                cand = np.clip(th + a * z * self.x_scale, self.lo, self.hi)
-                rc = self._residual(cand)
-                if rc is not None and float(rc[rows] @ rc[rows]) < c0:
-                    th, r, c0 = cand, rc[rows], float(rc[rows] @ rc[rows])
-                    break
-            else:
-                break
-        return th
-
-    def predict(self, train) -> np.ndarray:
-        """The candidate refitted on ``train`` -> its prediction on every record sample."""
-        th = self.parameters(train)
-        key = tuple(float(v) for v in th)
-        if key not in self._predictions:
-            self._predictions[key] = self.to_record(self.chain.voltage(self.config(th)))
-        return self._predictions[key]
+#: a fold's refit: bounded least squares from the full fit's parameters, at most this many
+#: evaluations per parameter (the full fits' grids are not searched again)
+KFOLD_NFEV = 3
 
 
 def refit(chain: BenchChain, y_record, train, parts, theta, to_record=None, hints: dict | None = None,
           stride: int = 1) -> np.ndarray:
-    """The candidate made of ``parts`` refitted on the record samples ``train``, warm-started from
-    ``theta`` (its fit on the fitting part) -> its prediction on the record (:class:`FoldRefit`
-    for one fold; many folds of one candidate share one :class:`FoldRefit`)."""
-    return FoldRefit(chain, y_record, parts, theta, to_record, hints, stride).predict(train)
+    """The candidate made of ``parts`` (one cause, or two as a pair's merged configuration)
+    refitted on the record samples ``train``, warm-started from ``theta`` (its fit on the fitting
+    part) -> its prediction on the record. The fold's fit uses every ``stride``-th sample of
+    ``train`` (``candidates.fit_samples``, as the full fits) and at most :data:`KFOLD_NFEV`
+    evaluations per parameter; the prediction covers every sample."""
+    from scipy.optimize import least_squares
+    to_record = to_record or (lambda v: v)
+    dur = float(chain.t[-1] - chain.t[0])
+    specs = candidates.specs(chain, hints)
+    ss = [specs[p] for p in parts]
+    sizes = [len(s.names) for s in ss]
+    lo = np.concatenate([np.asarray(s.bounds[0], float) for s in ss])
+    hi = np.concatenate([np.asarray(s.bounds[1], float) for s in ss])
+    y, _, simulate = candidates.fit_samples(chain, y_record, np.asarray(train, bool), to_record, stride)
+    scale = max(float(np.std(y)), 1e-12)
+
+    def config(th):
+        cfgs, i = [], 0
+        for s, k in zip(ss, sizes):
+            cfgs.append(s.to_config(th[i:i + k]))
+            i += k
+        return cfgs[0] if len(cfgs) == 1 else candidates.merge_configs(cfgs[0], cfgs[1], chain.design.GF)
+
+    residual = candidates.scaled_residual(simulate, config, y, scale)
+
+    th0 = np.clip(np.asarray(theta, float), lo, hi)
+    x_scale = np.maximum(np.abs(hi - lo) / 20.0, 1e-9)
+    i = 0
+    for p, k in zip((s.cause for s in ss), sizes):
+        if p == "offset_drift":
+            x_scale[i:i + 2] = np.array([scale, scale / max(dur, 1e-9)]) / chain.gain
+        if p == "hysteresis":
+            x_scale[i + 4] = scale / chain.gain
+        i += k
+    th = th0
+    try:
+        res = least_squares(residual, th0, bounds=(lo, hi), x_scale=x_scale, method="trf",
+                            max_nfev=KFOLD_NFEV * th0.size, xtol=1e-8, ftol=1e-10)
+        if float(np.sum(res.fun ** 2)) <= float(np.sum(residual(th0) ** 2)):
+            th = res.x
+    except Exception:  # noqa: BLE001 - the warm start stands
+        pass
+    return to_record(chain.voltage(config(th)))
