@@ -51,31 +51,29 @@ RANGE_MARGIN = 1.25
 class ReplayReadout:
     """The acquisition a bench replay uses (module docstring); ``source``: key -> "rig" | "record"."""
 
-    adc_range: float                 # +- [V] at the ADC input
-    adc_bits: int | None             # None: no quantisation
-    sample_rate: float | None        # [Hz]; None: every grid point is a sample
+    acquisition: bridge.ReadoutParams  # adc_range, adc_bits, sample_rate of the replay (noise_db None)
     noise_rms: float | None          # [V] of the recorded voltage, from the rig; None: estimated
     record_max: float = 0.0          # largest |voltage| of the record [V]
     record_step: float | None = None  # the record's quantisation step [V] (None: none seen)
     source: dict | None = None
 
-    @property
-    def lsb(self) -> float:
-        return 0.0 if self.adc_bits is None else 2.0 * self.adc_range / 2.0 ** self.adc_bits
+    #: the acquisition fields the replay takes from the one holder, ``bridge.ReadoutParams``
+    FIELDS = ("adc_range", "adc_bits", "sample_rate")
+    adc_range = property(lambda self: self.acquisition.adc_range)
+    adc_bits = property(lambda self: self.acquisition.adc_bits)
+    sample_rate = property(lambda self: self.acquisition.sample_rate)
+    lsb = property(lambda self: self.acquisition.lsb)
 
     def chain_fields(self) -> dict:
         """Keyword arguments of :class:`flexfmu.diagnosis.bench.candidates.BenchChain`."""
-        return {"adc_range": self.adc_range, "adc_bits": self.adc_bits, "sample_rate": self.sample_rate}
+        return {k: getattr(self.acquisition, k) for k in self.FIELDS}
 
     def fmu_parameters(self) -> dict:
         """Readout FMU parameters (0 = off for bits and rate; the replay adds no noise)."""
-        return codec.encode(bridge.ReadoutParams(adc_range=self.adc_range, adc_bits=self.adc_bits,
-                                                 sample_rate=self.sample_rate, noise_db=None),
-                            ("adc_range", "adc_bits", "sample_rate", "noise_db"))
+        return codec.encode(self.acquisition, self.FIELDS + ("noise_db",))
 
     def as_json(self) -> dict:
-        return {"adc_range": self.adc_range, "adc_bits": self.adc_bits, "sample_rate": self.sample_rate,
-                "noise_rms": self.noise_rms, "lsb": self.lsb, "record_max_abs": self.record_max,
+        return {**self.chain_fields(), "noise_rms": self.noise_rms, "lsb": self.lsb, "record_max_abs": self.record_max,
                 "record_step": self.record_step, "source": dict(self.source or {})}
 
 
@@ -138,7 +136,8 @@ def bench_readout(m: Measurement, grid: "Grid | None" = None) -> ReplayReadout:
         rate, src["sample_rate"] = None, "record (non-uniform: every grid point)"
     noise = given.get("noise_rms")
     src["noise_rms"] = "rig (at least the estimate)" if noise is not None else "record (estimated)"
-    return ReplayReadout(float(rng_), bits, rate, noise, y_max, step, src)
+    acq = bridge.ReadoutParams(adc_range=float(rng_), adc_bits=bits, sample_rate=rate, noise_db=None)
+    return ReplayReadout(acq, noise, y_max, step, src)
 
 
 #: largest master step of a bench replay [s]: the rig's 21.3 Hz mode needs a fine step
