@@ -44,8 +44,11 @@ def _signal(md, t):
 
 def _moves(md):
     """A trajectory (an FMU with no inputs) moves within the run: every ``*_end`` parameter
-    0.5 from its start, the move from t = 0 over 0.5 s."""
+    0.5 from its start, the move from t = 0 over 0.5 s. The ThrustObserver runs with its
+    weighed total mass on."""
     pars = {v.name: v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"}
+    if "m_total" in pars:       # ThrustObserver: the weighed total mass, off at 0; on, m_a_hat moves
+        return {"m_total": float(pars["m_b"].start) + 2 * float(pars["m_a"].start) + 0.01}
     if any(v.causality == "input" for v in md.modelVariables):
         return {}
     out = {n: float(v.start) + 0.5 for n, v in pars.items() if n.endswith("_end")}

@@ -71,3 +71,27 @@ def test_fmu_failure_from_keyboard_interrupt_is_an_interrupt():
                            log=["Fatal py exception encountered: KeyboardInterrupt"])
     with pytest.raises(KeyboardInterrupt):
         master._fail(inst, "doStep", 1.0)
+
+
+def test_a_ctrl_c_that_an_extension_turns_into_another_error_is_the_ctrl_c(monkeypatch, capsys):
+    """A SIGINT during a C extension's import comes out as another error (scipy's HiGHS module:
+    "ImportError: initialization failed", seen at 0.8 s into ``flexfmu run`` on a loaded
+    machine): the command line still says ``interrupted``, exit 130, not a traceback."""
+    import threading
+
+    from flexfmu import cli
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("the SIGINT handler is installed only in the main thread")
+
+    def parser():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)                    # the handler raises KeyboardInterrupt here
+        except KeyboardInterrupt as exc:
+            raise ImportError("initialization failed") from exc
+        raise AssertionError("no SIGINT arrived")
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    assert cli.main([]) == 130
+    assert capsys.readouterr().err.strip() == "flexfmu: interrupted"

@@ -47,27 +47,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run(argv: list[str] | None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:     # a bad option: one line printed; --help/--version exit 0
+        if not exc.code:
+            raise
+        return exc.code if isinstance(exc.code, int) else 2
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        rc = args.func(args)
+    except FlexError as exc:
+        interrupt.check()            # a failure caused by a Ctrl-C is the Ctrl-C
+        print(f"flexfmu: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    interrupt.check()
+    return int(rc or 0)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         with interrupt.handling():
-            parser = build_parser()
             try:
-                args = parser.parse_args(argv)
-            except SystemExit as exc:     # a bad option: one line printed; --help/--version exit 0
-                if not exc.code:
-                    raise
-                return exc.code if isinstance(exc.code, int) else 2
-            if not getattr(args, "func", None):
-                parser.print_help()
-                return 2
-            try:
-                rc = args.func(args)
-            except FlexError as exc:
-                interrupt.check()            # a failure caused by a Ctrl-C is the Ctrl-C
-                print(f"flexfmu: error: {' '.join(str(exc).split())}", file=sys.stderr)
-                return 2
-            interrupt.check()
-            return int(rc or 0)
+                return _run(argv)
+            except Exception:
+                # a Ctrl-C raised inside a C extension's import or call can come out as another
+                # error (scipy's HiGHS module init: "ImportError: initialization failed"): it is
+                # the Ctrl-C
+                interrupt.check()
+                raise
     except KeyboardInterrupt:
         print("flexfmu: interrupted", file=sys.stderr)
         return 130

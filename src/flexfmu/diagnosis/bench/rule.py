@@ -213,8 +213,12 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     n_h = int(held.sum())
     not_physical = {c: why for c, f in fits.items()
                     if (why := unphysical(chain, f, preds[c], grid, sigma, hints))}
-    if "delay" in fits and "delay" not in not_physical and fits["delay"].parameters["delay"] < 0.1 / rate:
-        not_physical["delay"] = (f"{fits['delay'].parameters['delay'] * 1e3:.3g} ms, under a tenth of the sample "
+    # the timing a delay candidate finds is its delay plus its lag (a first-order lag delays a slow
+    # signal by its time constant: a pure delay may be fitted as a lag with no delay)
+    timing = (fits["delay"].parameters["delay"] + fits["delay"].parameters.get("lag", 0.0)
+              if "delay" in fits else 0.0)
+    if "delay" in fits and "delay" not in not_physical and timing < 0.1 / rate:
+        not_physical["delay"] = (f"{timing * 1e3:.3g} ms of delay and lag, under a tenth of the sample "
                                  f"interval ({1e3 / rate:.3g} ms): within the record's timing resolution")
     # the replay rings with the recorded force's own noise (input_noise_response); a resonance that
     # removes no more than that ringing plus the threshold has found the replay's artefact, not the rig
