@@ -90,16 +90,21 @@ def test_parameters_are_bench_quantities_only(fmu_dir):
     assert {v.name for v in md.modelVariables if v.causality == "input"} == set(INPUTS)
 
 
+def _noisy_hover(rng, n: int) -> list:
+    """The observer's inputs (v1, v2, acc_x, acc_z, gyro) at the hover voltage, with noise."""
+    o = ThrustObserver()
+    v0 = o.y0[0] * o.p.sensitivity / o.p.lever
+    return [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
+            0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
+
+
 @pytest.mark.parametrize("params", [{"q_f": 0.02, "acc_bias_z": 0.1},
                                     {"disturbance": False, "q_d_force": 9.0, "acc_bias_z": 0.1},
                                     {"m_total": 0.47, "acc_bias_z": 0.1}])
 def test_fmu_equals_the_library(runner, params):
     rng = np.random.default_rng(4)
     n = 300
-    o = ThrustObserver()
-    v0 = o.y0[0] * o.p.sensitivity / o.p.lever
-    cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
-            0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
+    cols = _noisy_hover(rng, n)
     ref = observe(*cols, H, ThrustObserverParams(**params), with_payload=True)
     r = runner("ThrustObserver", params)
     outs = ("f1_hat", "f2_hat", "beta1_hat", "beta2_hat", "payload_hat", "m_a_hat")
@@ -116,10 +121,7 @@ def test_stepper_equals_observe_and_m_total_moves_only_the_thrust():
     and each thrust moves by (m_a_hat - m_a) times the motor mass load, linear in m_total."""
     rng = np.random.default_rng(5)
     n = 200
-    o = ThrustObserver()
-    v0 = o.y0[0] * o.p.sensitivity / o.p.lever
-    cols = [v0 + 2e-4 * rng.standard_normal(n), v0 + 2e-4 * rng.standard_normal(n),
-            0.05 * rng.standard_normal(n), 9.81 + 0.1 * rng.standard_normal(n), 0.01 * rng.standard_normal(n)]
+    cols = _noisy_hover(rng, n)
     p = ThrustObserverParams(m_total=0.47)
     ref = observe(*cols, H, p, with_payload=True)
     st = ThrustObserver(p)
