@@ -55,7 +55,7 @@ def flex_accelerations(y, f, K, p, drag=0.0):
     (sum m J_p^T J_p + ...) q'' = sum J_p^T (F - m a_b) + hinge terms. ``p.payload`` (if any)
     adds to the body's point mass; ``drag`` [N s/m]: a force -drag v on the body centre (air
     drag of the frame, which the project's airframes do not have)."""
-    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = (float(v) for v in y)
+    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = np.asarray(y, dtype=float).tolist()
     cp, sp = math.cos(ph), math.sin(ph)
     mb = p.m_b + getattr(p, "payload", 0.0)
     ma, la, g = p.m_a, p.l_a, p.g
@@ -94,10 +94,34 @@ def flex_accelerations(y, f, K, p, drag=0.0):
         Q[1] += Fz
         Q[2] += c2[0] * Fx + c2[1] * Fz
         Q[j] += c3[0] * Fx + c3[1] * Fz
-    for a_ in range(5):                                          # symmetric
-        for b_ in range(a_):
-            Mm[a_][b_] = Mm[b_][a_]
-    return np.linalg.solve(np.array(Mm), np.array(Q))
+    return np.array(_solve(Mm, Q))
+
+
+def _solve(Mm, Q):
+    """M^-1 Q for the symmetric mass matrix of :func:`flex_accelerations` (its upper triangle):
+    a linear solve, no physics. Its (x, z) block is diagonal (the translations do not couple),
+    so the block is eliminated (Schur complement) and the remaining 3x3 system solved by its
+    adjugate; the same numbers as ``numpy.linalg.solve`` to round-off, in a fifth of the time
+    (the flights of the tests make about 36,000 solves each)."""
+    m0, m1 = Mm[0][0], Mm[1][1]
+    a2, a3, a4 = Mm[0][2], Mm[0][3], Mm[0][4]
+    b2, b3, b4 = Mm[1][2], Mm[1][3], Mm[1][4]
+    i0, i1 = 1.0 / m0, 1.0 / m1
+    s22 = Mm[2][2] - a2 * a2 * i0 - b2 * b2 * i1
+    s23 = Mm[2][3] - a2 * a3 * i0 - b2 * b3 * i1
+    s24 = Mm[2][4] - a2 * a4 * i0 - b2 * b4 * i1
+    s33 = Mm[3][3] - a3 * a3 * i0 - b3 * b3 * i1
+    s34 = Mm[3][4] - a3 * a4 * i0 - b3 * b4 * i1
+    s44 = Mm[4][4] - a4 * a4 * i0 - b4 * b4 * i1
+    q0, q1 = Q[0] * i0, Q[1] * i1
+    r2, r3, r4 = Q[2] - a2 * q0 - b2 * q1, Q[3] - a3 * q0 - b3 * q1, Q[4] - a4 * q0 - b4 * q1
+    c22, c23, c24 = s33 * s44 - s34 * s34, s24 * s34 - s23 * s44, s23 * s34 - s24 * s33
+    c33, c34, c44 = s22 * s44 - s24 * s24, s23 * s24 - s22 * s34, s22 * s33 - s23 * s23
+    idet = 1.0 / (s22 * c22 + s23 * c23 + s24 * c24)
+    x2 = (c22 * r2 + c23 * r3 + c24 * r4) * idet
+    x3 = (c23 * r2 + c33 * r3 + c34 * r4) * idet
+    x4 = (c24 * r2 + c34 * r3 + c44 * r4) * idet
+    return [q0 - (a2 * x2 + a3 * x3 + a4 * x4) * i0, q1 - (b2 * x2 + b3 * x3 + b4 * x4) * i1, x2, x3, x4]
 
 
 def gauge_sensitivity(m_cal=0.15):

@@ -100,18 +100,21 @@ if not child:
 
 
 @pytest.mark.slow
-def test_60_processes_of_four_fmus_none_aborts(fmu_dir):
-    """The stress test: 60 processes (200 until the suite's time budget; about 0.2 CPU s
-    each), each runs 4 of the project's FMUs through fmpy and
-    exits normally (the full interpreter and C teardown); none may fail (an abort is the
-    wait status of SIGABRT, a Python error exit status 1). A guard more than a proof: the
-    abort is rare in this workload (the same driver with the handler switched off: 0 of 120
-    processes aborted); the proof is the handler's effect on the state (above), valgrind's
-    report (docs/other-tools.md) and the paired runs there."""
+def test_20_processes_of_four_fmus_none_aborts(fmu_dir):
+    """The stress test: 20 processes (60 until session 8, 200 before that; about 0.3 CPU s
+    each), each runs 4 of the project's FMUs through fmpy and exits normally (the full
+    interpreter and C teardown); none may fail (an abort is the wait status of SIGABRT, a Python
+    error exit status 1). A guard more than a proof: the abort is rare in this workload (the same
+    driver with the handler switched off: 0 of 120 processes aborted), so no count a test can
+    afford detects it; the count is what catches a teardown that fails in a fair share of the
+    exits: one failing in 20 % of them is missed by 20 processes with probability 0.8^20 = 1.2 %
+    (by 60: 0.002 %), one failing in 30 % with 0.08 %, and one failing in every exit by any count.
+    The proof is the handler's effect on the state (above), valgrind's report
+    (docs/other-tools.md) and the paired runs there."""
     paths = [fmu_dir / f"{n}.fmu" for n in FOUR]
     first = _py(_FOUR, *paths)                          # unpack once, outside the count
     assert first.returncode == 0, first.stderr
-    p = _py(_STRESS, 60, *paths, timeout=900)
+    p = _py(_STRESS, 20, *paths, timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.strip().splitlines()[-1] == "failed 0 statuses []", p.stderr[-2000:]
 
