@@ -3,7 +3,8 @@
 Distribution over xdist workers (the README's ``-n auto --dist loadgroup``): a test that uses a
 module-, class- or session-scoped fixture of its own file is put in one ``xdist_group`` with
 every other test of that file that shares such a fixture with it (directly or through a chain
-of tests), so the fixture is built on one worker only; every other test is scheduled on its
+of tests), and so is every test of any file that uses one of the session fixtures of
+:data:`CROSS_FILE` here, so the fixture is built on one worker only; every other test is scheduled on its
 own, so a long file of independent tests is spread over all workers instead of making the
 wall time on one. xdist sends the groups (the units with more than one test) first, then the
 tests on their own, the ``slow`` ones first (under ``--dist loadgroup`` only: the items are not
@@ -35,6 +36,11 @@ from fmpy.fmi2 import FMU2Slave
 from flexfmu.fmu.build import build_all
 
 
+#: session fixtures of this file that tests of several files share (each is built once per
+#: worker): every test that uses one, directly or through another fixture, joins one group
+CROSS_FILE = ("t3_observer_open_loop",)
+
+
 def _shared_fixtures(item) -> list[str]:
     """The names of the non-function-scoped fixtures of ``item``'s own file that it uses."""
     info = getattr(item, "_fixtureinfo", None)
@@ -59,6 +65,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         file = item.nodeid.split("::", 1)[0]
         keys = [f"{file}::{name}" for name in _shared_fixtures(item)]
+        keys += [f"tests/conftest.py::{name}" for name in CROSS_FILE if name in getattr(item, "fixturenames", ())]
         for k in keys[1:]:
             parent[find(k)] = find(keys[0])
         uses[item] = keys
@@ -163,3 +170,19 @@ def runner(fmu_dir):
     yield make
     for r in opened:
         r.close()
+
+
+#: the faults of the T3 observer flights (flexfmu.cosim.builders.observer_flight)
+T3_FAULTS = ("nominal", "weak", "lag", "ground", "all")
+
+
+@pytest.fixture(scope="session")
+def t3_observer_open_loop(fmu_dir):
+    """T3's observer system, open loop (no thrust feedback), 3.5 s (the hover and the first 2.5 s
+    of the manoeuvre), one flight per fault: test_thrust_observer.py's bounds on all of it and
+    test_thrust_feedback.py's open-loop peaks on its first 3.0 s (a flight to 3.5 s is, sample for
+    sample, the flight to 3.0 s up to 3.0 s: no component's parameter depends on the stop time;
+    checked on the weak-rotor flight, max difference 0). One flight set for both files."""
+    import flexfmu
+    from flexfmu.analysis import observer as obs_analysis
+    return {f: flexfmu.simulate(obs_analysis.flight_system(3, f, stop=3.5), fmu_dir=fmu_dir) for f in T3_FAULTS}

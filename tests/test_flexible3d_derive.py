@@ -3,12 +3,14 @@ produces (generate() also checks the compact per-arm form against the Lagrangian
 import pytest
 
 from flexfmu.flight import derive3d
+from test_derive import check_up_to_date
 
 
 @pytest.mark.slow
 def test_generated_code_up_to_date(tmp_path):
-    fresh = derive3d.generate(tmp_path / "eom.py")
-    assert fresh == derive3d.GENERATED.read_text(), "run: python -m flexfmu.flight.derive3d"
+    """Regenerated and compared unless ci/generated_stamps.json covers the files as they are
+    (tests/test_derive.py's docstring; the compact form's check is the test below)."""
+    print(check_up_to_date("flexible3d", derive3d, tmp_path))
 
 
 def test_compact_form_is_the_lagrangians_and_a_wrong_one_is_caught(monkeypatch):

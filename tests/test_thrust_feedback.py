@@ -57,11 +57,22 @@ def test_fmu_equals_the_library(runner):
         loop.step(lib[4:], tuple(fh), H)
 
 
+def _peak(result, stop=3.0):
+    """Peak position error [m] over the first ``stop`` seconds of ``result``."""
+    keep = np.asarray(result.time) <= stop + 1e-9
+    return obs_analysis.position_error({k: np.asarray(result[k])[keep] for k in ("x", "z", "x_ref", "z_ref")})["peak_m"]
+
+
 @pytest.fixture(scope="module")
-def runs(fmu_dir):
-    return {(f, fb): obs_analysis.position_error(
-        flexfmu.simulate(obs_analysis.flight_system(3, f, fb, stop=3.0), fmu_dir=fmu_dir))["peak_m"]
-        for f in ("nominal", "weak", "lag", "ground", "all") for fb in (False, True)}
+def runs(fmu_dir, t3_observer_open_loop):
+    """Peak position error on T3's first 3.0 s per (fault, feedback): open loop, the 3.5 s flights
+    test_thrust_observer.py also uses (tests/conftest.py, sample for sample the 3.0 s flights up to
+    3.0 s); with the feedback, flown here for 3.0 s."""
+    out = {}
+    for f, r in t3_observer_open_loop.items():
+        out[f, False] = _peak(r)
+        out[f, True] = _peak(flexfmu.simulate(obs_analysis.flight_system(3, f, True, stop=3.0), fmu_dir=fmu_dir))
+    return out
 
 
 def test_feedback_directions_on_t3(runs):

@@ -245,12 +245,10 @@ def test_observer_on_t2_meets_the_bound(fmu_dir):
 
 
 @pytest.fixture(scope="module")
-def t3_runs(fmu_dir):
-    """T3 (observer system) for 3.5 s: the hover and the first 2.5 s of the manoeuvre."""
-    out = {}
-    for fault in ("nominal", "weak", "lag", "ground", "all"):
-        out[fault] = flexfmu.simulate(obs_analysis.flight_system(3, fault, stop=3.5), fmu_dir=fmu_dir)
-    return out
+def t3_runs(t3_observer_open_loop):
+    """T3 (observer system) for 3.5 s: the hover and the first 2.5 s of the manoeuvre (flown once
+    for this file and test_thrust_feedback.py: tests/conftest.py)."""
+    return t3_observer_open_loop
 
 
 @pytest.mark.parametrize("fault", ["nominal", "weak", "lag", "ground", "all"])
