@@ -55,7 +55,12 @@ def flex_accelerations(y, f, K, p, drag=0.0):
     (sum m J_p^T J_p + ...) q'' = sum J_p^T (F - m a_b) + hinge terms. ``p.payload`` (if any)
     adds to the body's point mass; ``drag`` [N s/m]: a force -drag v on the body centre (air
     drag of the frame, which the project's airframes do not have)."""
-    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = np.asarray(y, dtype=float).tolist()
+    return np.array(_accelerations(np.asarray(y, dtype=float).tolist(), [float(v) for v in f], K, p, drag))
+
+
+def _accelerations(y, f, K, p, drag):
+    """:func:`flex_accelerations` on floats: ``y`` (at least 10) and ``f`` (2) as lists, q'' as a list."""
+    x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y[:10]
     cp, sp = math.cos(ph), math.sin(ph)
     mb = p.m_b + getattr(p, "payload", 0.0)
     ma, la, g = p.m_a, p.l_a, p.g
@@ -77,7 +82,7 @@ def flex_accelerations(y, f, K, p, drag=0.0):
         bz = -rz * om * om + 2.0 * om * bd * rbx + rbbz * bd * bd
         ab = (cp * bx - sp * bz, sp * bx + cp * bz)
         nx, nz = cp * -s * sb - sp * cb, sp * -s * sb + cp * cb   # thrust direction
-        fi = float(f[i])
+        fi = f[i]
         Fx, Fz = fi * nx - ma * ab[0], fi * nz - ma * g - ma * ab[1]
         # m_a Jp^T Jp + J_a jw jw^T (jw = e_phi + s e_beta_i) and Jp^T (F - m_a a_b)
         d22, d23, d33 = c2[0] * c2[0] + c2[1] * c2[1], c2[0] * c3[0] + c2[1] * c3[1], c3[0] * c3[0] + c3[1] * c3[1]
@@ -94,15 +99,15 @@ def flex_accelerations(y, f, K, p, drag=0.0):
         Q[1] += Fz
         Q[2] += c2[0] * Fx + c2[1] * Fz
         Q[j] += c3[0] * Fx + c3[1] * Fz
-    return np.array(_solve(Mm, Q))
+    return _solve(Mm, Q)
 
 
 def _solve(Mm, Q):
     """M^-1 Q for the symmetric mass matrix of :func:`flex_accelerations` (its upper triangle):
     a linear solve, no physics. Its (x, z) block is diagonal (the translations do not couple),
     so the block is eliminated (Schur complement) and the remaining 3x3 system solved by its
-    adjugate; the same numbers as ``numpy.linalg.solve`` to round-off, in a fifth of the time
-    (the flights of the tests make about 36,000 solves each)."""
+    adjugate: ``numpy.linalg.solve``'s numbers to round-off (7e-16 relative on 2,000 random
+    matrices of this pattern), without its per-call overhead (a 4 s flight makes 36,000 solves)."""
     m0, m1 = Mm[0][0], Mm[1][1]
     a2, a3, a4 = Mm[0][2], Mm[0][3], Mm[0][4]
     b2, b3, b4 = Mm[1][2], Mm[1][3], Mm[1][4]
@@ -169,12 +174,14 @@ def flex_flight(K=None, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0, craft: Craft
     for _ in range(50):                      # static hover: K b = l_a f - m_a g l_a cos b, 2 f cos b = m g
         b0 = (p.l_a * m * p.g / (2 * math.cos(b0)) - p.m_a * p.g * p.l_a * math.cos(b0)) / K
     f_h = m * p.g / (2 * math.cos(b0))
-    y = np.array([1.0, 1.0, 0.0, b0, b0, 0.0, 0.0, 0.0, 0.0, 0.0, f_h, f_h])
+    # the state as a list of floats: the RK4 below does numpy's elementwise operations, in the
+    # same order, on scalars (a 12-element array costs more in numpy's overhead than it computes)
+    y = [1.0, 1.0, 0.0, b0, b0, 0.0, 0.0, 0.0, 0.0, 0.0, f_h, f_h]
 
     def deriv(y, fc):
         fr = y[10:12] if tau > 0 else fc
-        lag = (fc - y[10:12]) / tau if tau > 0 else np.zeros(2)
-        return np.concatenate([y[5:10], flex_accelerations(y[:10], fr, K, p, drag), lag])
+        lag = [(fc[0] - y[10]) / tau, (fc[1] - y[11]) / tau] if tau > 0 else [0.0, 0.0]
+        return y[5:10] + _accelerations(y, fr, K, p, drag) + lag
 
     n = len(t)
     st, acc, u, f = np.empty((n, 12)), np.empty((n, 5)), np.empty((n, 2)), np.empty((n, 2))
@@ -185,22 +192,23 @@ def flex_flight(K=None, T=3.0, dt=1e-3, sub=5, seed=0, dither=50.0, craft: Craft
         Td = m * math.hypot(ax_d, az_d)
         torque = Jt * (144.0 * (math.atan2(-ax_d, az_d) - phi) - 24.0 * om)
         u[i] = (Td / 2 - torque / (2 * L)) / CF + ms[i], (Td / 2 + torque / (2 * L)) / CF + ms[i]
-        fc = CF * np.asarray(k) * u[i]
+        fc = (CF * np.asarray(k) * u[i]).tolist()
         if tau <= 0:                   # no lag: the thrust c_f u_i is held over [t_i, t_i+1]; the
             y[10:12] = fc              # outputs at t_i saw the one that ended at t_i
             f[i] = fc
-            acc[i] = flex_accelerations(y[:10], f[i - 1] if i else f[0], K, p, drag)
+            acc[i] = _accelerations(y, (f[i - 1] if i else f[0]).tolist(), K, p, drag)
         else:                          # lag: the thrust state at t_i
             f[i] = y[10:12]
-            acc[i] = flex_accelerations(y[:10], f[i], K, p, drag)
+            acc[i] = _accelerations(y, y[10:12], K, p, drag)
         st[i] = y
         h = dt / sub
+        hh, h6 = 0.5 * h, h / 6
         for _ in range(sub):
             k_1 = deriv(y, fc)
-            k_2 = deriv(y + 0.5 * h * k_1, fc)
-            k_3 = deriv(y + 0.5 * h * k_2, fc)
-            k_4 = deriv(y + h * k_3, fc)
-            y = y + h / 6 * (k_1 + 2 * k_2 + 2 * k_3 + k_4)
+            k_2 = deriv([a + hh * b for a, b in zip(y, k_1)], fc)
+            k_3 = deriv([a + hh * b for a, b in zip(y, k_2)], fc)
+            k_4 = deriv([a + h * b for a, b in zip(y, k_3)], fc)
+            y = [a + h6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k_1, k_2, k_3, k_4)]
     phi = st[:, 2]
     cp, sp = np.cos(phi), np.sin(phi)
     mom = K * st[:, 3:5] + p.c * st[:, 8:10]

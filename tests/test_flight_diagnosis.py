@@ -88,14 +88,14 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, T + dt / 2, dt)
     x_ref = 1.0 + 0.5 * (1 - np.cos(np.pi * np.clip((t - 0.5) / 5.0, 0, 1)))    # moving until 5.5 s
-    s = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+    s = (1.0, 1.0, 0.0, 0.0, 0.0, 0.0)          # the state as floats (the RK4 below in scalars)
     rows = []
 
     def rhs(y, f1, f2, d):
         p_, vx_, vz_, om_ = y[2], y[3], y[4], y[5]
         T_ = f1 + f2
-        return np.array([vx_, vz_, om_, (-math.sin(p_) * T_ - drag * vx_ + d) / m_true,
-                         (math.cos(p_) * T_ - drag * vz_) / m_true - G, (L * (f2 - f1) - cog * T_ + 0.1 * d) / J])
+        return (vx_, vz_, om_, (-math.sin(p_) * T_ - drag * vx_ + d) / m_true,
+                (math.cos(p_) * T_ - drag * vz_) / m_true - G, (L * (f2 - f1) - cog * T_ + 0.1 * d) / J)
 
     def gust_force(tt):
         """A sideways gust [N] (peak ``gust``) of 0.2 s at 1.5 s and, reversed, at 4.8 s, and the
@@ -124,12 +124,13 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
         rows.append([tt, u1, u2, x, z, phi, om + disturbance * math.sin(2 * math.pi * 37.0 * tt),
                      acc_x, acc_z])
         h = dt / sub
-        for _ in range(sub):
+        hh, h6 = 0.5 * h, h / 6
+        for _ in range(sub):                 # the same operations, in the same order, per element
             k_1 = rhs(s, f1, f2, d)
-            k_2 = rhs(s + 0.5 * h * k_1, f1, f2, d)
-            k_3 = rhs(s + 0.5 * h * k_2, f1, f2, d)
-            k_4 = rhs(s + h * k_3, f1, f2, d)
-            s = s + h / 6 * (k_1 + 2 * k_2 + 2 * k_3 + k_4)
+            k_2 = rhs([a + hh * b for a, b in zip(s, k_1)], f1, f2, d)
+            k_3 = rhs([a + hh * b for a, b in zip(s, k_2)], f1, f2, d)
+            k_4 = rhs([a + h * b for a, b in zip(s, k_3)], f1, f2, d)
+            s = [a + h6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k_1, k_2, k_3, k_4)]
     a = np.array(rows)
     noise = {"x": 2e-4, "z": 2e-4, "phi": 1e-3, "gyro": 2e-3, "acc_x": 0.02, "acc_z": 0.02}
     outs = {k: a[:, j] + rng.normal(0, noise[k], len(t))
