@@ -35,7 +35,6 @@ from fmpy.fmi2 import FMU2Slave
 
 from flexfmu.fmu.build import build_all
 
-
 #: session fixtures of this file that tests of several files share (each is built once per
 #: worker): every test that uses one, directly or through another fixture, joins one group
 CROSS_FILE = ("t3_observer_open_loop",)

@@ -1,9 +1,9 @@
 """The committed numeric EOM of the flexible 3D multirotor is what the sympy derivation
 produces (generate() also checks the compact per-arm form against the Lagrangian's)."""
 import pytest
+from test_derive import check_up_to_date
 
 from flexfmu.flight import derive3d
-from test_derive import check_up_to_date
 
 
 @pytest.mark.slow
