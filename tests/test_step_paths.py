@@ -49,9 +49,9 @@ def test_failed_call_in_the_step_loop_is_one_line(fmu_dir, monkeypatch, algorith
         if self.name == "readout1":
             real, n = getattr(self, attr), [0]
 
-            def call_():
+            def call_(*a):              # setReal gets its packed inputs, getReal nothing
                 n[0] += 1
-                return 3 if n[0] >= 5 else real()
+                return 3 if n[0] >= 5 else real(*a)
             setattr(self, attr, call_)
     monkeypatch.setattr(master.Instance, "bind", failing_bind)
     with pytest.raises(SimulationError) as e:

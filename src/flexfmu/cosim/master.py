@@ -35,7 +35,7 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast
+from ctypes import CFUNCTYPE, PYFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast, memmove
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -85,8 +85,10 @@ class Result:
 class Instance:
     """One FMU instance (FMI 2.0 or 3.0) with cached value references and ctypes buffers.
 
-    ``values`` are the outputs its connections and the record see; a component with its
-    own communication step (``every`` macro steps) reads into ``held`` when it steps and
+    Its published outputs (what its connections and the record see) live in the run's one
+    flat list of outputs (``flat[lo:hi]``, :func:`load`; ``values`` is a copy of them); its
+    inputs are gathered from that list in one ``operator.itemgetter`` call. A component with
+    its own communication step (``every`` macro steps) reads into ``held`` when it steps and
     publishes them at the end of its step (:meth:`publish`)."""
 
     def __init__(self, name, path: Path, md, unzip_dir, log, every: int = 1):
@@ -105,8 +107,17 @@ class Instance:
         self.out_names = [v.name for v in md.modelVariables if v.causality == "output"]
         self.in_names: list[str] = []
         self.in_src: list[tuple[int, int]] = []   # (source instance index, position)
-        self.values: list[float] = []
-        self.held: list[float] = []
+        self.flat: list[float] = []               # the run's outputs (shared by its instances)
+        self.lo = self.hi = 0                     # this instance's outputs: flat[lo:hi]
+        self.has_values = False                   # read at least once (initialisation)
+        self.held: tuple = ()
+        # doStep's time and step: one pair of c_double per run, shared by its instances (load)
+        self._t, self._h = c_double(), c_double()
+
+    @property
+    def values(self) -> list[float]:
+        """The published outputs (a copy of ``flat[lo:hi]``)."""
+        return self.flat[self.lo:self.hi]
 
     def vr(self, var: str, what: str) -> int:
         v = self.vars.get(var)
@@ -114,117 +125,139 @@ class Instance:
             raise FlexError(f"{what}: {self.name} ({self.path.name}) has no variable {var!r}")
         return v.valueReference
 
-    def prepare_io(self):
+    def prepare_io(self, flat: list, lo: int, positions: list[int]):
+        """The ctypes buffers and value references, and the instance's place in the run's flat
+        list of outputs: its outputs at ``flat[lo:lo + len(out_names)]``, its inputs at the
+        ``positions`` of that list (in ``in_names`` order)."""
+        import operator
+        import struct
+        self.flat, self.lo, self.hi = flat, lo, lo + len(self.out_names)
         self.out_vr = (fmi2ValueReference * len(self.out_names))(
             *[self.vars[n].valueReference for n in self.out_names])
         self.out_buf = (fmi2Real * len(self.out_names))()
         self.in_vr = (fmi2ValueReference * len(self.in_names))(
             *[self.vars[n].valueReference for n in self.in_names])
         self.in_buf = (fmi2Real * len(self.in_names))()
+        self._n_out, self._n_in = len(self.out_names), len(self.in_names)
+        # the inputs as one tuple from the flat list (itemgetter of one index gives the value)
+        if self._n_in == 1:
+            one = operator.itemgetter(positions[0])
+            self._gather = lambda f: (one(f),)
+        elif self._n_in:
+            self._gather = operator.itemgetter(*positions)
+        else:
+            self._gather = lambda f: ()
+        # packed C doubles in (handed to setReal as its values pointer), Python floats out
+        self._pack = struct.Struct(f"{self._n_in}d").pack
+        self._unpack = struct.Struct(f"{self._n_out}d").unpack
         # the binary's ctypes functions as fmpy loaded them (argtypes set), called without
-        # fmpy's per-call wrapper (its logging hook and status check, done here instead):
-        # the step loop makes ~11 such calls per macro step
+        # fmpy's per-call wrapper (its logging hook and status check, done here instead)
         raw = getattr(self.slave, "_functions", {})
         self._c = self.slave.component          # set again once instantiated
-        self._n_out, self._n_in = len(self.out_names), len(self.in_names)
-        if self.fmi == 3:        # fmi3 value reference and float64 are the same C types
-            from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+        if self.fmi == 3:
             self._do, self._get, self._set = (raw.get("fmi3DoStep"), raw.get("fmi3GetFloat64"),
                                               raw.get("fmi3SetFloat64"))
-            self._flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]
-            self.do_step, self.read, self.write = self._do_step3, self._read3, self._write3
         else:
             self._do, self._get, self._set = (raw.get("fmi2DoStep"), raw.get("fmi2GetReal"),
                                               raw.get("fmi2SetReal"))
+        self._fn = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64") if self.fmi == 3 else (
+            "fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
     def bind(self):
-        """After instantiation: the instance's C handle, and (FMI 2.0) its three step-loop
-        calls bound to their constant arguments (component, value references, counts, buffers).
+        """After instantiation: the instance's C handle and its three step-loop calls bound to
+        their constant arguments, each returning the FMI status: ``_set_c(packed)`` (the
+        inputs as packed C doubles), ``_do_c()`` (from ``_t`` over ``_h``), ``_get_c()`` (into
+        ``out_buf``).
 
-        The bound calls are the binary's functions called through ctypes prototypes without
-        ``argtypes``, on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``,
-        the arrays; doStep's time and step are ``c_double`` set per call): ctypes then converts nothing
-        through ``from_param`` (about a fifth of a Python FMU's getReal through ctypes)."""
+        FMI 2.0: the binary's functions called through ctypes prototypes without ``argtypes``,
+        on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``, the arrays,
+        the c_double time and step; setReal's values a bytes object, passed as its buffer's
+        pointer): ctypes then converts nothing through ``from_param``. A pythonfmu FMU's calls
+        keep the GIL (a ``PYFUNCTYPE`` prototype): its C++ layer takes the GIL at every call
+        (``PyGILState_Ensure``), so releasing it around the call only hands it back and forth."""
         self._c = self.slave.component
-        if self.fmi == 2 and None not in (self._do, self._get, self._set):
+        if None in (self._do, self._get, self._set):     # pragma: no cover - other fmpy
+            self._bind_fmpy()
+        elif self.fmi == 2:
             cc = c_void_p(self._c)
-            fast = lambda f: CFUNCTYPE(f.restype)(cast(f, c_void_p).value)  # noqa: E731
-            self._t, self._h = c_double(), c_double()         # doStep's time and step, set per call
+            proto = PYFUNCTYPE if _is_pythonfmu(self.md) else CFUNCTYPE
+            fast = lambda f: proto(f.restype)(cast(f, c_void_p).value)  # noqa: E731
             self._do_c = partial(fast(self._do), cc, self._t, self._h, c_int(1))
             self._get_c = partial(fast(self._get), cc, self.out_vr, c_size_t(self._n_out), self.out_buf)
-            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in), self.in_buf)
-            self.do_step, self.read, self.write = self._do_step2, self._read2, self._write2
+            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in))
+        else:                    # FMI 3.0: fmpy's functions (argtypes), the buffers given
+            from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+            flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]
+            c, n_in, n_out, buf = self._c, self._n_in, self._n_out, self.in_buf
+            do, get, set_ = self._do, self._get, self._set
+
+            def set_c(packed):
+                memmove(buf, packed, 8 * n_in)
+                return set_(c, self.in_vr, n_in, buf, n_in)
+            self._set_c = set_c
+            self._do_c = lambda: do(c, self._t.value, self._h.value, True, *flags)
+            self._get_c = lambda: get(c, self.out_vr, n_out, self.out_buf, n_out)
+
+    def _bind_fmpy(self):  # pragma: no cover - an fmpy without the raw functions
+        s, n_in, n_out = self.slave, self._n_in, self._n_out
+
+        def set_c(packed):
+            memmove(self.in_buf, packed, 8 * n_in)
+            s.fmi2SetReal(self._c, self.in_vr, n_in, self.in_buf)
+            return 0
+
+        def do_c():
+            s.fmi2DoStep(self._c, self._t.value, self._h.value, 1)
+            return 0
+
+        def get_c():
+            s.fmi2GetReal(self._c, self.out_vr, n_out, self.out_buf)
+            return 0
+        self._set_c, self._do_c, self._get_c = set_c, do_c, get_c
 
     def do_step(self, t: float, h: float):
-        if self._do is None:                                    # pragma: no cover - other fmpy
-            self.slave.fmi2DoStep(self._c, t, h, 1)
-        elif (res := self._do(self._c, t, h, 1)) > 1:
-            raise FMICallException(function="fmi2DoStep", status=res)
-
-    def read(self):
-        if self._n_out:
-            if self._get is None:                               # pragma: no cover - other fmpy
-                self.slave.fmi2GetReal(self._c, self.out_vr, self._n_out, self.out_buf)
-            elif (res := self._get(self._c, self.out_vr, self._n_out, self.out_buf)) > 1:
-                raise FMICallException(function="fmi2GetReal", status=res)
-            self.values = self.out_buf[:]
-        return self.values
-
-    def write(self, vals):
-        if self._n_in:
-            self.in_buf[:] = vals
-            if self._set is None:                               # pragma: no cover - other fmpy
-                self.slave.fmi2SetReal(self._c, self.in_vr, self._n_in, self.in_buf)
-            elif (res := self._set(self._c, self.in_vr, self._n_in, self.in_buf)) > 1:
-                raise FMICallException(function="fmi2SetReal", status=res)
-
-    def _do_step2(self, t: float, h: float):
         self._t.value = t
         self._h.value = h
         if (res := self._do_c()) > 1:
-            raise FMICallException(function="fmi2DoStep", status=res)
+            raise FMICallException(function=self._fn[1], status=res)
 
-    def _read2(self):
-        if self._n_out:
-            if (res := self._get_c()) > 1:
-                raise FMICallException(function="fmi2GetReal", status=res)
-            self.values = self.out_buf[:]
-        return self.values
+    def fetch(self) -> tuple:
+        """getReal of the outputs, as a tuple (not published)."""
+        if not self._n_out:
+            return ()
+        if (res := self._get_c()) > 1:
+            raise FMICallException(function=self._fn[2], status=res)
+        return self._unpack(self.out_buf)
 
-    def _write2(self, vals):
-        if self._n_in:
-            self.in_buf[:] = vals
-            if (res := self._set_c()) > 1:
-                raise FMICallException(function="fmi2SetReal", status=res)
+    def read(self):
+        """getReal of the outputs, published (``flat[lo:hi]``); returns them."""
+        vals = self.fetch()
+        self.flat[self.lo:self.hi] = vals
+        self.has_values = True
+        return vals
 
-    def _do_step3(self, t: float, h: float):
-        if (res := self._do(self._c, t, h, True, *self._flags)) > 1:
-            raise FMICallException(function="fmi3DoStep", status=res)
+    def write(self, vals):
+        """setReal of the inputs ``vals`` (in ``in_names`` order)."""
+        if self._n_in and (res := self._set_c(self._pack(*vals))) > 1:
+            raise FMICallException(function=self._fn[0], status=res)
 
-    def _read3(self):
-        if self._n_out:
-            n = self._n_out
-            if (res := self._get(self._c, self.out_vr, n, self.out_buf, n)) > 1:
-                raise FMICallException(function="fmi3GetFloat64", status=res)
-            self.values = self.out_buf[:]
-        return self.values
-
-    def _write3(self, vals):
-        if self._n_in:
-            n = self._n_in
-            self.in_buf[:] = vals
-            if (res := self._set(self._c, self.in_vr, n, self.in_buf, n)) > 1:
-                raise FMICallException(function="fmi3SetFloat64", status=res)
+    def inputs(self) -> tuple:
+        """The values of the inputs: the published outputs of their sources."""
+        return self._gather(self.flat)
 
     def step_held(self, t: float, h: float):
         """A slow component's step (``h`` = its own step): its outputs are held, not published."""
-        live = self.values
         self.do_step(t, h)
-        self.held = self.read()
-        self.values = live
+        self.held = self.fetch()
 
     def publish(self):
-        self.values = self.held
+        if len(self.held) == self.hi - self.lo:
+            self.flat[self.lo:self.hi] = self.held
+
+
+def _is_pythonfmu(md) -> bool:
+    """Whether the FMU was generated by PythonFMU (its C layer calls Python at every FMI call)."""
+    return "pythonfmu" in (getattr(md, "generationTool", None) or "").lower()
 
 
 def _fail(inst: Instance, what: str, t: float, exc: Exception | None = None,
@@ -273,6 +306,8 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         jacobi = system.algorithm == "jacobi"
         multirate = any(ins.every > 1 for ins in seq)
         every = max(1, n_steps // 100)
+        flat, isfinite = recorder.flat, math.isfinite
+        times, rows, row = recorder.times.append, recorder.rows.append, recorder.row
         for n in range(n_steps):
             if multirate:
                 step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
@@ -281,9 +316,11 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             t_next = t0 + (n + 1) * h
             if pending():
                 raise KeyboardInterrupt
-            _check_finite(seq, t_next)
-            if (n + 1) % record_every == 0:
-                recorder.record(t_next)
+            if not isfinite(sum(flat)):          # one sum of every published output
+                _check_finite(seq, t_next)
+            if (n + 1) % record_every == 0:      # Recorder.record, inlined
+                times(t_next)
+                rows(row(flat))
             if progress and (n + 1) % every == 0:
                 progress((n + 1) / n_steps)
         terminate(seq, system.stop)
@@ -320,9 +357,17 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
         di.in_names.append(dv)
         di.in_src.append((idx[src], si.out_names.index(sv)))
     seq = [insts[n] for n in order]
+    # one flat list of every instance's outputs, in execution order; one time and step
+    flat: list[float] = []
+    lo = {}
+    for ins in seq:
+        lo[ins.name] = len(flat)
+        flat.extend([0.0] * len(ins.out_names))
+    t_c, h_c = c_double(), c_double()
     for ins in seq:
         ins.in_from = [(seq[i], j) for i, j in ins.in_src]     # (source instance, position)
-        ins.prepare_io()
+        ins._t, ins._h = t_c, h_c
+        ins.prepare_io(flat, lo[ins.name], [lo[src.name] + j for src, j in ins.in_from])
     return seq
 
 
@@ -413,9 +458,9 @@ def instantiate(system: System, seq: list[Instance], callbacks, started: list) -
                 _fail(ins, f"setting parameter {k} = {v}", t0, exc, variable=k)
 
 
-def _inputs(seq: list[Instance], ins: Instance) -> list[float]:
+def _inputs(seq: list[Instance], ins: Instance) -> tuple:
     """The values of ``ins``' inputs: the published outputs of their sources."""
-    return [src.values[j] for src, j in ins.in_from]
+    return ins.inputs()
 
 
 def _call(exc: FMICallException) -> str:
@@ -432,7 +477,7 @@ def initialise(seq: list[Instance], t0: float) -> None:
     so that a feedback loop starts from initialised values."""
     for ins in seq:                      # pass 1: leave initialisation in order
         try:
-            if all(seq[i].values for i, _ in ins.in_src):
+            if all(seq[i].has_values for i, _ in ins.in_src):
                 ins.write(_inputs(seq, ins))
             ins.slave.exitInitializationMode()
             ins.read()
@@ -465,11 +510,24 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
         except FMICallException as exc:
             _fail(ins, _call(exc), t, exc)
     else:
+        # Instance.write, do_step and read, inlined (this runs at every macro step): the
+        # inputs gathered from the flat list of outputs and packed, the outputs unpacked
+        # into it; doStep's time and step are one c_double pair for the whole run
+        if not seq:
+            return
+        flat = seq[0].flat
+        seq[0]._t.value = t
+        seq[0]._h.value = h
         for ins in seq:
             try:
-                ins.write([src.values[j] for src, j in ins.in_from])      # _inputs, inlined
-                ins.do_step(t, h)
-                ins.read()
+                if ins._n_in and (res := ins._set_c(ins._pack(*ins._gather(flat)))) > 1:
+                    raise FMICallException(function=ins._fn[0], status=res)
+                if (res := ins._do_c()) > 1:
+                    raise FMICallException(function=ins._fn[1], status=res)
+                if ins._n_out:
+                    if (res := ins._get_c()) > 1:
+                        raise FMICallException(function=ins._fn[2], status=res)
+                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
             except FMICallException as exc:
                 _fail(ins, _call(exc), t, exc)
 
@@ -524,19 +582,33 @@ class Recorder:
 
     def __init__(self, system: System, seq: list[Instance], n_rows: int = 0):
         # n_rows: the rows expected (kept for callers; the rows are a list until columns())
+        import operator
         idx = {ins.name: i for i, ins in enumerate(seq)}
         self.seq = seq
         self.names = list(system.record)
         self.cols = [(idx[inst], seq[idx[inst]].out_names.index(var))
                      for inst, var in system.record.values()]
-        self.rows: list[list[float]] = []       # one row per record, the array built once
         self.pairs = [(seq[i], j) for i, j in self.cols]
+        self.times: list[float] = []
+        self.rows: list[tuple] = []             # one row per record, the array built once
+        self.flat = seq[0].flat if seq else []
+        at = [ins.lo + j for ins, j in self.pairs]
+        if len(at) == 1:
+            one = operator.itemgetter(at[0])
+            self.row = lambda f: (one(f),)
+        else:
+            self.row = operator.itemgetter(*at) if at else (lambda f: ())
 
     def record(self, t: float) -> None:
-        self.rows.append([t] + [ins.values[j] for ins, j in self.pairs])
+        self.times.append(t)
+        self.rows.append(self.row(self.flat))
 
     def columns(self) -> dict:
-        rec = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.cols) + 1)
+        n = len(self.rows)
+        rec = np.empty((n, len(self.cols) + 1))
+        rec[:, 0] = self.times
+        if self.cols:
+            rec[:, 1:] = np.array(self.rows, dtype=float).reshape(n, len(self.cols))
         cols = {"time": rec[:, 0]}
         for k, col in enumerate(self.names):
             cols[col] = rec[:, k + 1]
