@@ -126,6 +126,7 @@ class FlexSlave(Fmi2Slave):
         elif causality == "output":
             self._outputs.append(name)
         self._units.add(unit)
+        self._outputs_sum = None            # check_outputs' getter, rebuilt with the next check
         var = UnitReal(name, unit, causality=_CAUS[causality], description=description, **kw)
         self.register_variable(var)
         self._reals[var.value_reference] = name
@@ -202,19 +203,26 @@ class FlexSlave(Fmi2Slave):
     def get_real(self, vrs):
         # FMI 2.0: outputs are computable in Initialization Mode (libcosim reads
         # them there to propagate initial values): build the model on demand
-        if self._in_init and self._dirty:
-            self._dirty = False
-            self.guarded(self.initialise, what="initialisation", t=self.time)
-        elif self.feedthrough and self._dirty and self._initialised:
-            self._dirty = False
-            self.guarded(self.compute, what="output evaluation", t=self.time)
+        if self._dirty:
+            if self._in_init:
+                self._dirty = False
+                self.guarded(self.initialise, what="initialisation", t=self.time)
+            elif self.feedthrough and self._initialised:
+                self._dirty = False
+                self.guarded(self.compute, what="output evaluation", t=self.time)
         if vrs != self._get_vrs:
             names = self._port_names(vrs)
             if names is None:
                 return super().get_real(vrs)    # not a Real port: pythonfmu's own error
-            self._getter = values_getter(names)
+            # the ports in one attrgetter (a tuple of 2 or more; one port: a pair, halved)
+            self._get_many = (operator.attrgetter(*(names if len(names) != 1 else names * 2))
+                              if names else (lambda obj: ()))
+            self._get_one = len(names) == 1
             self._get_vrs = list(vrs)
-        return self._getter(self)
+        # values_getter(names)(self), inlined: this runs at every getReal
+        if self._get_one:
+            return [float(self._get_many(self)[0])]
+        return list(map(float, self._get_many(self)))
 
     _initialised = False
 
@@ -269,12 +277,16 @@ class FlexSlave(Fmi2Slave):
         self.log(text, status=Fmi2Status.error, category="logStatusError")
         raise ReportedError(text)
 
+    #: check_outputs' getter of every output port (a tuple, summed), None until the first check
+    _outputs_sum = None
+
     def check_outputs(self, t: float) -> None:
         """Fail with the variable name and time if an output is not finite."""
-        get = self.__dict__.get("_outputs_getter")
-        if get is None or len(self._outputs) != self._n_outputs_got:
-            get = self._outputs_getter = values_getter(tuple(self._outputs))
-            self._n_outputs_got = len(self._outputs)
+        get = self._outputs_sum
+        if get is None:                     # once (again after a port is declared)
+            outs = tuple(self._outputs)
+            get = self._outputs_sum = (operator.attrgetter(*(outs if len(outs) != 1 else outs * 2))
+                                       if outs else (lambda obj: ()))
         if math.isfinite(sum(get(self))):
             return                          # the common case: one check (a sum of finite values)
         for n in self._outputs:             # a NaN/inf somewhere (or the sum overflowed): name it

@@ -4,6 +4,7 @@ Controller, Rotors and Airframe FMUs the wrappers in ``fmus/`` name. Parameter
 ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
+import math
 import operator
 
 import numpy as np
@@ -178,11 +179,17 @@ class AirframeSlave(FlexSlave):
         self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
         vars(self).update(self.model.outputs(self.f1, self.f2))   # the ports are plain attributes
 
+    #: the FMU has the local ``substeps`` (the integrator's substeps, set after every step)
+    _substeps_port = False
+    #: whether the model's outputs() are all the output ports (then their sum is the check)
+    _publishes_all = None
+
     def do_step(self, current_time, step_size):
         t = current_time
-        self.model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
+        model = self.model
+        model.ext = (self.fx_ext, self.fz_ext, self.m_ext)
         try:                                # guarded(), inlined: this runs at every step
-            self.model.step(self.f1, self.f2, step_size, t)
+            model.step(self.f1, self.f2, step_size, t)
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
             self.guarded(_reraise, exc, what="airframe step", t=t)
         self.time = current_time + step_size
@@ -190,9 +197,19 @@ class AirframeSlave(FlexSlave):
             times, states = self._restarts
             i = int(np.searchsorted(times, self.time - 1e-9 * step_size))
             if i < times.size and abs(times[i] - self.time) <= 1e-9 * max(step_size, 1.0):
-                self.model.restart(*states[i])
-        self._publish()
-        self.check_outputs(self.time)
+                model.restart(*states[i])
+        # _publish() and check_outputs(), inlined: the outputs dict published in one update,
+        # its values' sum the finiteness check where it holds every output port
+        out = model.outputs(self.f1, self.f2)
+        d = vars(self)
+        d.update(out)
+        every = self._publishes_all
+        if every is None:
+            every = self._publishes_all = set(out) == set(self._outputs)
+        if not (every and math.isfinite(sum(out.values()))):
+            self.check_outputs(self.time)
+        if self._substeps_port:
+            self.substeps = float(model.substeps)
         return True
 
 
@@ -232,10 +249,7 @@ class FlexibleAirframeSlave(AirframeSlave):
         return FlexibleModel(codec.read(self, FlexibleParams), **self.start().state, beta1_0=b1, beta2_0=b2,
                              integrator=codec.read(self, FlexibleOptions).integrator)
 
-    def do_step(self, current_time, step_size):
-        ok = super().do_step(current_time, step_size)
-        self.substeps = float(self.model.substeps)
-        return ok
+    _substeps_port = True       # AirframeSlave.do_step sets it after every step
 
 
 def _reraise(exc: Exception):
@@ -280,8 +294,10 @@ class ControllerSlave(FlexSlave):
         self.params = self.controller_params()
         self.compute()
 
+    _ref_state_getters = None
+
     def _ref_state(self):
-        get = self.__dict__.get("_ref_state_getters")
+        get = self._ref_state_getters
         if get is None:                     # once: the references' and states' attributes, read in C
             get = self._ref_state_getters = (operator.attrgetter(*self._refs),
                                              operator.attrgetter(*self._states))
@@ -289,8 +305,10 @@ class ControllerSlave(FlexSlave):
 
     def compute(self):
         ref, st = self._ref_state()
-        self.u1, self.u2, self.f1_cmd, self.f2_cmd = control(ref, st, self.params)
-        self.check_outputs(self.time)
+        out = self.u1, self.u2, self.f1_cmd, self.f2_cmd = control(ref, st, self.params)
+        # check_outputs(), in its cheapest form where these four are all the outputs
+        if not (len(self._outputs) == 4 and math.isfinite(sum(out))):
+            self.check_outputs(self.time)
 
 
 class ControllerThrustFeedbackSlave(ControllerSlave):
