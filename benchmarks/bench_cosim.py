@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_cosim.py            # full size (about 5 min on 2 cores)
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
-    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a), traj3: instructions per step (valgrind)
+    .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a), traj3, the master: instructions per step
 
 It prints a table of wall times and ratios (not pass/fail; the aims are
 printed next to them):
@@ -437,43 +437,119 @@ def bench_sweep(n_points, stop, fmu_dir, tmp: Path):
 
 # -- instructions -----------------------------------------------------------------------
 
-def child_run(what: str, stop: float, fmu_dir) -> None:
-    """One process of :func:`instructions_per_step`: (a)'s co-simulation or loop for ``stop`` s."""
-    if what == "traj3":                     # flexfmu run traj3's system: 8 FMUs with the sensors
-        master.simulate(scenario.configure("traj3", scenario.Options(stop=stop)), fmu_dir=fmu_dir)
+_CGCTL = r"""
+#include <valgrind/callgrind.h>
+void cg_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; }
+void cg_stop(void) { CALLGRIND_STOP_INSTRUMENTATION; CALLGRIND_DUMP_STATS; }
+"""
+
+
+def _child_system(what: str, stop: float):
+    if what in ("traj3", "traj3_master"):   # flexfmu run traj3's system: 8 FMUs with the sensors
+        return scenario.configure("traj3", scenario.Options(stop=stop))
+    return flight_core(stop)
+
+
+def child_run(what: str, stop: float, fmu_dir, cgctl: str | None = None) -> None:
+    """One process of :func:`instructions_per_step`: (a)'s co-simulation (``cosim``) or loop
+    (``loop``), or traj3 (``traj3``), for ``stop`` s. ``*_master``: the same co-simulation with
+    every bound FMI call replaced by ``bool`` (returns 0 or 1, an fmi2OK/fmi2Warning), so that
+    only the master's own Python is left. ``cgctl``: the callgrind client-request library,
+    counting switched on at the first macro step (the loop's first airframe step) and off at
+    ``terminate`` (the loop's end)."""
+    import ctypes
+
+    cg = ctypes.CDLL(cgctl) if cgctl else None
+    started = [False]
+
+    def start():
+        if cg is not None and not started[0]:
+            started[0] = True
+            cg.cg_start()
+
+    if what == "loop":
+        from flexfmu.flight import flexible
+        step0 = flexible.FlexibleAirframe.step
+
+        def step(self, *a):
+            start()
+            return step0(self, *a)
+        flexible.FlexibleAirframe.step = step
+        monolithic(flight_core(stop))
+        if cg is not None:
+            cg.cg_stop()
         return
-    s = flight_core(stop)
-    if what == "cosim":
-        master.simulate(s, fmu_dir=fmu_dir)
-    else:
-        monolithic(s)
+    for name in ("step", "step_multirate"):
+        f = getattr(master, name)
+
+        def wrapped(*a, _f=f):
+            start()
+            return _f(*a)
+        setattr(master, name, wrapped)
+    term = master.terminate
+
+    def terminate(*a):
+        if cg is not None:
+            cg.cg_stop()
+        return term(*a)
+    master.terminate = terminate
+    if what.endswith("_master"):
+        init = master.initialise
+
+        def initialise(seq, t0):
+            init(seq, t0)
+            for ins in seq:
+                ins._set_c = ins._do_c = ins._get_c = bool
+        master.initialise = initialise
+    master.simulate(_child_system(what, stop), fmu_dir=fmu_dir)
 
 
-def instructions_per_step(fmu_dir, stops=(0.2, 0.6), kinds=("cosim", "loop", "traj3")) -> dict:
-    """Machine instructions per macro step of (a)'s co-simulation and loop, and of ``flexfmu run
-    traj3``'s system (8 FMUs with the arm sensors and readouts), counted by valgrind
-    (callgrind): for each, two processes running ``stops[0]`` and ``stops[1]`` s, their
-    difference over the steps between (imports, loading and initialisation cancel). A count,
-    not a time: it does not depend on the machine's load (about 8 min under valgrind)."""
+def instructions_per_step(fmu_dir, stops=(0.02, 0.12),
+                          kinds=("cosim", "loop", "traj3", "cosim_master", "traj3_master")) -> dict:
+    """Machine instructions per macro step of (a)'s co-simulation and loop, of ``flexfmu run
+    traj3``'s system (8 FMUs with the arm sensors and readouts), and of the master's own Python
+    in each co-simulation (``*_master``: the FMI calls replaced by ``bool``), counted by
+    valgrind (callgrind) over the stepping only: callgrind starts with instrumentation off
+    and a two-function C library of its client requests (built here with gcc) switches it on
+    at the first macro step and off at ``terminate``; for each kind, two processes running
+    ``stops[0]`` and ``stops[1]`` s, their difference over the steps between. A count, not a
+    time: it does not depend on the machine's load (about 2 min per kind on a quiet machine).
+    Without gcc or valgrind/callgrind.h, the whole processes are counted (imports, loading
+    and initialisation cancel in the difference, at 0.2 and 0.6 s)."""
     import re
+    import shutil as _sh
 
     h = flight_core(1.0).step
-    n = int(round((stops[1] - stops[0]) / h))
-    out = {"steps": n}
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
+        lib = None
+        if _sh.which("gcc") and Path("/usr/include/valgrind/callgrind.h").is_file():
+            (Path(tmp) / "cgctl.c").write_text(_CGCTL)
+            r = subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", f"{tmp}/cgctl.so",
+                                f"{tmp}/cgctl.c"], capture_output=True, text=True)
+            lib = f"{tmp}/cgctl.so" if r.returncode == 0 else None
+        if lib is None:
+            stops = (0.2, 0.6)
+            kinds = tuple(k for k in kinds if not k.endswith("_master"))
+            print("bench_cosim: no gcc or valgrind/callgrind.h: counting whole processes",
+                  file=sys.stderr)
+        n = int(round((stops[1] - stops[0]) / h))
+        out["steps"] = n
+        out["counted"] = "stepping only" if lib else "whole processes"
         for what in kinds:
             counts = []
             for stop in stops:
-                r = subprocess.run(["valgrind", "--tool=callgrind",
-                                    f"--callgrind-out-file={tmp}/cg.out", sys.executable,
-                                    str(Path(__file__).resolve()), "--child-run", what, str(stop),
-                                    "--fmu-dir", str(fmu_dir)], capture_output=True, text=True)
-                m = re.search(r"refs:\s+([\d,]+)", r.stderr)
+                cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out"]
+                cmd += ["--instr-atstart=no"] if lib else []
+                cmd += [sys.executable, str(Path(__file__).resolve()), "--child-run", what, str(stop),
+                        "--fmu-dir", str(fmu_dir)] + (["--cgctl", lib] if lib else [])
+                r = subprocess.run(cmd, capture_output=True, text=True)
+                m = re.search(r"(?:Collected :|refs:)\s+([\d,]+)", r.stderr)
                 if r.returncode != 0 or m is None:
                     sys.exit(f"bench_cosim: valgrind {what} {stop} s failed: {r.stderr.strip()[-300:]}")
                 counts.append(int(m.group(1).replace(",", "")))
             out[f"{what}_instructions_per_step"] = (counts[1] - counts[0]) / n
-    if "cosim" in kinds and "loop" in kinds:
+    if "cosim_instructions_per_step" in out and "loop_instructions_per_step" in out:
         out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
     return out
 
@@ -555,14 +631,18 @@ def main(argv=None) -> int:
                                                      "(default 2, --quick 0.05)")
     ap.add_argument("--instructions", action="store_true",
                     help="only count (a)'s instructions per macro step under valgrind (load-independent)")
+    ap.add_argument("--kinds", help="--instructions: which counts, comma-separated (default "
+                                    "cosim,loop,traj3,cosim_master,traj3_master)")
     ap.add_argument("--child-run", nargs=2, metavar=("WHAT", "STOP"), help=argparse.SUPPRESS)
+    ap.add_argument("--cgctl", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child_run:
-        child_run(args.child_run[0], float(args.child_run[1]), args.fmu_dir)
+        child_run(args.child_run[0], float(args.child_run[1]), args.fmu_dir, args.cgctl)
         return 0
     if args.instructions:
         build_all(args.fmu_dir)
-        print(json.dumps(instructions_per_step(args.fmu_dir), indent=1))
+        kw = {"kinds": tuple(args.kinds.split(","))} if args.kinds else {}
+        print(json.dumps(instructions_per_step(args.fmu_dir, **kw), indent=1))
         return 0
     q = args.quick
     if args.repeat is None:
