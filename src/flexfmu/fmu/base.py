@@ -81,6 +81,56 @@ def values_getter(names: tuple):
     return lambda obj: list(map(float, many(obj)))
 
 
+#: port names -> their compiled accessors (:func:`port_accessors`), for the life of the process
+_ACCESSORS: dict = {}
+
+
+def port_accessors(names: tuple):
+    """(set, get, plain, finite, publish) for the attributes ``names``, as small functions
+    compiled once per tuple of names (about a fifth of the instructions of a dict update over
+    a zip, or of ``list(map(float, attrgetter))``, for a few ports):
+
+    * ``set(obj, values)``: ``obj.<name> = value`` for each (``values`` of the same length);
+    * ``get(obj)``: ``[float(obj.<name>), ...]`` (what getReal returns);
+    * ``plain(obj)``: ``[obj.<name>, ...]``;
+    * ``finite(obj)``: whether the sum of the attributes is finite (sum of no attribute: True);
+    * ``publish(obj, values)``: each value converted by ``float`` and set, and whether their
+      sum is finite.
+
+    None if a name is not a Python identifier (callers then take the generic path)."""
+    hit = _ACCESSORS.get(names)
+    if hit is None:
+        import keyword
+        if not all(n.isidentifier() and not keyword.iskeyword(n) for n in names):
+            return None
+        attrs = [f"obj.{n}" for n in names]
+        loc = [f"a{i}" for i in range(len(names))]
+        tgt = ", ".join(attrs) + ("," if len(names) == 1 else "")
+        unpack = ", ".join(loc) + ("," if len(names) == 1 else "")
+        total = " + ".join(attrs) or "0.0"
+        src = [
+            "def set_(obj, values):",
+            f"    {tgt} = values" if names else "    pass",
+            "def get(obj):",
+            f"    return [{', '.join(f'float({a})' for a in attrs)}]",
+            "def plain(obj):",
+            f"    return [{', '.join(attrs)}]",
+            "def finite(obj):",
+            f"    return isfinite({total})",
+            "def publish(obj, values):",
+        ]
+        if names:
+            src += [f"    {unpack} = values"]
+            src += [f"    {v} = float({v})" for v in loc]
+            src += [f"    {tgt} = {unpack}", f"    return isfinite({' + '.join(loc)})"]
+        else:
+            src += ["    return True"]
+        ns: dict = {"isfinite": math.isfinite}
+        exec("\n".join(src), ns)               # noqa: S102 - names checked as identifiers
+        hit = _ACCESSORS[names] = (ns["set_"], ns["get"], ns["plain"], ns["finite"], ns["publish"])
+    return hit
+
+
 #: references to the wrapper modules' globals, one per class statement (see FlexSlave)
 _WRAPPER_GLOBALS: list = []
 
@@ -162,21 +212,17 @@ class FlexSlave(Fmi2Slave):
         # the ports are plain attributes: set them directly (pythonfmu's per-variable
         # getter/setter lambdas and type checks cost more than the models' own steps). A host
         # sends the same value references at every step (its connections), so their names are
-        # looked up once per list (:meth:`_port_names`) and set in one dict update
+        # looked up once per list (:meth:`_port_names`) and set by one compiled setter
+        # (:func:`port_accessors`)
         if vrs != self._set_vrs:
             names = self._port_names(vrs)
-            if names is None:
+            acc = None if names is None else port_accessors(names)
+            if acc is None:
                 super().set_real(vrs, values)   # not a Real port: pythonfmu's own error
                 self._dirty = True
                 return
-            cls = type(self)
-            self._set_plain = not any(hasattr(getattr(cls, n, None), "__set__") for n in names)
-            self._set_names, self._set_vrs = names, list(vrs)
-        if self._set_plain:
-            self.__dict__.update(zip(self._set_names, values))
-        else:                                   # a port behind a descriptor (none today)
-            for n, v in zip(self._set_names, values):
-                setattr(self, n, v)
+            self._setter, self._set_vrs = acc[0], list(vrs)
+        self._setter(self, values)
         self._dirty = True
 
     #: the value references of the last set_real / get_real and what they resolved to
@@ -212,17 +258,11 @@ class FlexSlave(Fmi2Slave):
                 self.guarded(self.compute, what="output evaluation", t=self.time)
         if vrs != self._get_vrs:
             names = self._port_names(vrs)
-            if names is None:
+            acc = None if names is None else port_accessors(names)
+            if acc is None:
                 return super().get_real(vrs)    # not a Real port: pythonfmu's own error
-            # the ports in one attrgetter (a tuple of 2 or more; one port: a pair, halved)
-            self._get_many = (operator.attrgetter(*(names if len(names) != 1 else names * 2))
-                              if names else (lambda obj: ()))
-            self._get_one = len(names) == 1
-            self._get_vrs = list(vrs)
-        # values_getter(names)(self), inlined: this runs at every getReal
-        if self._get_one:
-            return [float(self._get_many(self)[0])]
-        return list(map(float, self._get_many(self)))
+            self._getter, self._get_vrs = acc[1], list(vrs)
+        return self._getter(self)
 
     _initialised = False
 
@@ -277,17 +317,17 @@ class FlexSlave(Fmi2Slave):
         self.log(text, status=Fmi2Status.error, category="logStatusError")
         raise ReportedError(text)
 
-    #: check_outputs' getter of every output port (a tuple, summed), None until the first check
+    #: check_outputs' test of every output port (their sum is finite), None until the first check
     _outputs_sum = None
 
     def check_outputs(self, t: float) -> None:
         """Fail with the variable name and time if an output is not finite."""
-        get = self._outputs_sum
-        if get is None:                     # once (again after a port is declared)
-            outs = tuple(self._outputs)
-            get = self._outputs_sum = (operator.attrgetter(*(outs if len(outs) != 1 else outs * 2))
-                                       if outs else (lambda obj: ()))
-        if math.isfinite(sum(get(self))):
+        finite = self._outputs_sum
+        if finite is None:                  # once (again after a port is declared)
+            acc = port_accessors(tuple(self._outputs))
+            finite = self._outputs_sum = (acc[3] if acc is not None else
+                                          (lambda obj: math.isfinite(sum(values_getter(tuple(obj._outputs))(obj)))))
+        if finite(self):
             return                          # the common case: one check (a sum of finite values)
         for n in self._outputs:             # a NaN/inf somewhere (or the sum overflowed): name it
             v = getattr(self, n)

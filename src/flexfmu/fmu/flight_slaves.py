@@ -5,7 +5,6 @@ ports come from the parameter dataclasses through :mod:`flexfmu.fmu.codec`."""
 from __future__ import annotations
 
 import math
-import operator
 
 import numpy as np
 
@@ -33,7 +32,7 @@ from flexfmu.flight.thrust_feedback import (
 )
 from flexfmu.flight.trajectory import Trajectory as TrajectoryModel
 from flexfmu.fmu import codec
-from flexfmu.fmu.base import FlexSlave
+from flexfmu.fmu.base import FlexSlave, port_accessors
 
 
 class RotorsSlave(FlexSlave):
@@ -298,10 +297,10 @@ class ControllerSlave(FlexSlave):
 
     def _ref_state(self):
         get = self._ref_state_getters
-        if get is None:                     # once: the references' and states' attributes, read in C
-            get = self._ref_state_getters = (operator.attrgetter(*self._refs),
-                                             operator.attrgetter(*self._states))
-        return list(get[0](self)), list(get[1](self))
+        if get is None:                     # once: the references' and states' attributes
+            get = self._ref_state_getters = (port_accessors(self._refs)[2],
+                                             port_accessors(self._states)[2])
+        return get[0](self), get[1](self)
 
     def compute(self):
         ref, st = self._ref_state()

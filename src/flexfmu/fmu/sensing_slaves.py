@@ -41,7 +41,7 @@ from flexfmu.flight.rotors import (
     thrust_polynomial,
 )
 from flexfmu.fmu import codec
-from flexfmu.fmu.base import FlexSlave, ReportedError, values_getter
+from flexfmu.fmu.base import FlexSlave, ReportedError, port_accessors, values_getter
 from flexfmu.fmu.flight_slaves import RotorsSlave
 from flexfmu.sensing import hysteresis, strain_sensor
 from flexfmu.sensing.bridge import ReadoutParams, ReadoutStepper
@@ -88,12 +88,18 @@ class StepperSlave(FlexSlave):
             get = type(self)._inputs_getter = values_getter(self.inputs)
         return get(self)
 
+    #: whether ``outputs`` are all the FMU's output ports (then the check is their sum); once
+    _publishes_all = None
+    #: publish(self, values) -> whether their sum is finite (port_accessors), set at the first step
+    _publisher = None
+
     def _publish(self, values):
         # the ports are plain attributes (FlexSlave.port): one dict update; where the published
         # outputs are all the FMU's outputs, their finiteness is one sum of the values published
+        # (do_step has this inlined)
         vals = tuple(map(float, values))
         self.__dict__.update(zip(self.outputs, vals))
-        every = self.__dict__.get("_publishes_all")
+        every = self._publishes_all
         if every is None:
             every = self._publishes_all = sorted(self.outputs) == sorted(self._outputs)
         if not (every and math.isfinite(sum(vals))):
@@ -120,8 +126,24 @@ class StepperSlave(FlexSlave):
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FMI error
             self.fail(f"{type(self).__name__} step failed at t = {current_time:g} s: {exc}")
         self.time = current_time + step_size
-        self._publish(vals)
+        # _publish(vals), inlined (this runs at every step): one compiled function converts,
+        # sets and sums the outputs (port_accessors)
+        pub = self._publisher
+        if pub is None:
+            acc = port_accessors(tuple(self.outputs))
+            pub = self._publisher = acc[4] if acc is not None else _publish_generic
+            self._publishes_all = sorted(self.outputs) == sorted(self._outputs)
+        if not (pub(self, vals) and self._publishes_all):
+            self.check_outputs(self.time)
         return True
+
+
+def _publish_generic(slave, values) -> bool:
+    """StepperSlave's publish for output names that are not identifiers: set, and whether the
+    sum is finite."""
+    vals = tuple(map(float, values))
+    slave.__dict__.update(zip(slave.outputs, vals))
+    return math.isfinite(sum(vals))
 
 
 # ------------------------------------------------------------------ StrainSensor
