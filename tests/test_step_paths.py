@@ -6,7 +6,10 @@ steppers.
 * a setReal or getReal that fails (status error) inside the step loop stops the run with a
   one-line SimulationError naming the instance, the call and the time (Gauss-Seidel, Jacobi);
 * the sensors' steppers equal their vectorised forms (numpy) bit for bit, past the noise
-  blocks the steppers draw ahead (Readout 1024, Imu 512 samples).
+  blocks the steppers draw ahead (Readout 1024, Imu 512 samples);
+* the master's one flat list of outputs: each instance's slice in execution order, its inputs
+  gathered from its sources' positions; the FMUs' compiled port accessors (set, get, the
+  finiteness check, publish).
 """
 from __future__ import annotations
 
@@ -105,3 +108,46 @@ def test_strain_sensor_step_equals_simulate(variant):
     for k in range(3):
         np.testing.assert_array_equal(got[:, k], ref[k])
     assert np.ptp(ref[2]) > 0
+
+
+def test_port_accessors_set_get_check_and_publish():
+    """The compiled port accessors FlexSlave's setReal/getReal, check_outputs and the sensors'
+    publish use (flexfmu.fmu.base.port_accessors): one, several and no ports; a NaN or an
+    overflow makes the check False; a name that is no identifier gets None (the generic path)."""
+    import math
+    from types import SimpleNamespace
+
+    from flexfmu.fmu.base import port_accessors
+
+    o = SimpleNamespace(a=0.0, b=0.0)
+    set_, get, plain, finite, publish = port_accessors(("a", "b"))
+    set_(o, [1.5, np.float64(2.5)])
+    assert (o.a, o.b) == (1.5, 2.5)
+    assert get(o) == [1.5, 2.5] and all(type(v) is float for v in get(o))
+    assert plain(o) == [1.5, 2.5] and finite(o)
+    o.b = math.nan
+    assert not finite(o)
+    assert publish(o, (np.float64(3.0), 1e308)) and type(o.a) is float and o.b == 1e308
+    assert not publish(o, (1e308, 1e308))          # finite values whose sum overflows
+    one = port_accessors(("a",))
+    one[0](o, [7.0])
+    assert o.a == 7.0 and one[1](o) == [7.0] and one[4](o, [math.inf]) is False
+    none = port_accessors(())
+    assert none[1](o) == [] and none[3](o) and none[4](o, ())
+    assert port_accessors(("a", "not an identifier")) is None
+    assert port_accessors(("a", "class")) is None
+
+
+def test_flat_outputs_layout(fmu_dir):
+    """master.load lays every instance's read outputs into one flat list in execution order,
+    and each instance's inputs are gathered from it at its sources' positions."""
+    s = scenario.configure("traj3", scenario.Options(stop=0.002))
+    seq = master.load(s, fmu_dir, {})
+    flat = seq[0].flat
+    assert all(ins.flat is flat for ins in seq)
+    assert [ins.lo for ins in seq] == [sum(len(i.out_names) for i in seq[:k]) for k in range(len(seq))]
+    assert len(flat) == sum(len(ins.out_names) for ins in seq)
+    flat[:] = [float(k) for k in range(len(flat))]
+    for ins in seq:
+        assert list(ins.inputs()) == [float(src.lo + j) for src, j in ins.in_from]
+        assert ins.values == flat[ins.lo:ins.hi]
