@@ -497,25 +497,34 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
 
     A failed setReal, doStep or getReal (status error or fatal) stops the run with a one-line
     SimulationError naming the instance, the call and ``t`` (:func:`_fail`)."""
+    if not seq:
+        return
+    flat = seq[0].flat
     if jacobi:
-        inputs = [_inputs(seq, ins) for ins in seq]
+        # every input from the outputs at t, then all step, then all are read (Instance.write,
+        # do_step and read, inlined as below)
+        packed = [ins._pack(*ins._gather(flat)) if ins._n_in else None for ins in seq]
+        seq[0]._t.value = t
+        seq[0]._h.value = h
         ins = seq[0]
         try:
-            for ins, vals in zip(seq, inputs):
-                ins.write(vals)
+            for ins, p in zip(seq, packed):
+                if p is not None and (res := ins._set_c(p)) > 1:
+                    raise FMICallException(function=ins._fn[0], status=res)
             for ins in seq:
-                ins.do_step(t, h)
+                if (res := ins._do_c()) > 1:
+                    raise FMICallException(function=ins._fn[1], status=res)
             for ins in seq:
-                ins.read()
+                if ins._n_out:
+                    if (res := ins._get_c()) > 1:
+                        raise FMICallException(function=ins._fn[2], status=res)
+                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
         except FMICallException as exc:
             _fail(ins, _call(exc), t, exc)
     else:
         # Instance.write, do_step and read, inlined (this runs at every macro step): the
         # inputs gathered from the flat list of outputs and packed, the outputs unpacked
         # into it; doStep's time and step are one c_double pair for the whole run
-        if not seq:
-            return
-        flat = seq[0].flat
         seq[0]._t.value = t
         seq[0]._h.value = h
         for ins in seq:
