@@ -52,10 +52,13 @@ Recording chain
 * ``drift_tau`` [s]: the drift's time constant (0, the default: linear; the
   ``offset_drift`` extension's exponential form): ``drift`` is then the initial
   rate, and the imbalance settles at ``offset + drift drift_tau``.
-* ``lag`` [s]: a first-order lag ``L`` of the bridge output (0: none; the
-  ``delay`` extension's lag-plus-delay form), from rest at the first value:
-  ``l_k = l_{k-1} + (1 - exp(-(t_k - t_{k-1})/lag)) (v_k - l_{k-1})`` (:func:`lagged`),
-  the input held over each step's end value; then the delay.
+* ``lag`` [s]: a first-order lag ``L`` of the bridge output, ``lag dl/dt = v - l``
+  (0: none; the ``delay`` extension's lag-plus-delay form), from rest at the first value,
+  solved exactly for the input linear between the time points (first-order hold, the
+  same interpolation as the delay's): with ``x = (t_k - t_{k-1})/lag``,
+  ``l_k = l_{k-1} + (1 - e^-x) (v_{k-1} - l_{k-1}) + (1 - (1 - e^-x)/x) (v_k - v_{k-1})``
+  (:func:`lag_coefficients`, :func:`lag_step`; derivation in :func:`lag_coefficients`);
+  then the delay.
 * ``delay`` [s]: a transport delay of the acquisition (zero in the
   baseline; the ``delay`` extension): the sample at t shows the bridge
   output at ``t - delay``, linearly interpolated between the bridge values
@@ -219,26 +222,72 @@ def delayed(t, v, tq):
     return out
 
 
+#: below this dt/lag the ramp coefficient is its Taylor series (1 - (1 - e^-x)/x cancels there)
+_LAG_SERIES_X = 1e-2
+
+
+def lag_coefficients(dt, lag: float):
+    """``(c_hold, c_ramp)`` of one step of the first-order lag ``lag dl/dt = v - l`` over a step
+    ``dt`` [s] (float or array, >= 0) whose input is linear between the step's ends (first-order
+    hold): the exact solution is ``l_k = l_{k-1} + c_hold (v_{k-1} - l_{k-1}) + c_ramp (v_k - v_{k-1})``
+    (:func:`lag_step`), with ``x = dt / lag``,
+
+        c_hold = 1 - e^-x,        c_ramp = 1 - (1 - e^-x) / x.
+
+    Derivation: on the step, ``v(s) = v_{k-1} + r s`` with ``r = (v_k - v_{k-1}) / dt``; the ODE's
+    solution is ``l(s) = v(s) - r lag + C e^(-s/lag)``, ``C = l_{k-1} - v_{k-1} + r lag`` from
+    ``l(0) = l_{k-1}``, so ``l_k = v_k - r lag + (l_{k-1} - v_{k-1} + r lag) e^-x``, which is the
+    form above (``tests/test_readout_lag.py`` checks it in sympy). Properties: DC gain 1 (a
+    constant input stays: the step is ``l_prev + c_hold (v - l_prev)`` then), ``dt = 0`` leaves
+    ``l`` unchanged (``c_hold = c_ramp = 0``), so a step of the input at a time point (the time
+    given twice, the old value then the new) gives ``1 - e^(-(t - t_j)/lag)`` of it exactly at
+    every later point, and a ramp-then-hold input its exact response. The input held over the
+    step at its end value (zero-order hold, ``l_k = l_{k-1} + c_hold (v_k - l_{k-1})``, the form
+    before) leads the continuous lag of a smooth input by half a step; this form has no lead
+    (docs/sensor-chain.md). ``c_ramp`` is
+    its Taylor series ``x/2 - x^2/6 + ...`` for ``x`` < ``_LAG_SERIES_X`` (relative error below
+    1e-15 there; the closed form loses ``eps / x`` to cancellation)."""
+    x = np.asarray(dt, float) / float(lag)
+    c_hold = -np.expm1(-x)
+    xs = np.minimum(x, _LAG_SERIES_X)
+    series = xs * (0.5 - xs * (1 / 6 - xs * (1 / 24 - xs * (1 / 120 - xs * (1 / 720 - xs / 5040)))))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c_ramp = np.where(x < _LAG_SERIES_X, series, 1.0 - c_hold / np.where(x > 0, x, 1.0))
+    return c_hold, c_ramp
+
+
+def lag_step(l_prev, v_prev, v, c_hold, c_ramp):
+    """One exact first-order-hold step of the lag (coefficients of :func:`lag_coefficients`):
+    ``l_prev + c_hold (v_prev - l_prev) + c_ramp (v - v_prev)``; floats or arrays. The one place
+    the step is written: :func:`lagged` (off a uniform grid) and :class:`ReadoutStepper` call it,
+    so the two agree bit for bit there."""
+    return l_prev + c_hold * (v_prev - l_prev) + c_ramp * (v - v_prev)
+
+
 def lagged(t, v, lag: float):
-    """First-order lag of the series (t, v) with time constant ``lag`` [s], from rest at v[0]:
-    ``l_k = l_{k-1} + (1 - exp(-(t_k - t_{k-1})/lag)) (v_k - l_{k-1})`` (the form
-    :class:`ReadoutStepper` evaluates per step; on a uniform grid by ``scipy.signal.lfilter``,
-    equal to rounding)."""
+    """First-order lag ``lag dl/dt = v - l`` of the series (t, v) with time constant ``lag`` [s], the
+    input linear between the time points, from rest at the first value: :func:`lag_step` with
+    :func:`lag_coefficients` per step (the per-step form :class:`ReadoutStepper` evaluates). On a
+    uniform grid the same recursion ``l_k = e^-x l_{k-1} + c_ramp v_k + (1 - e^-x - c_ramp) v_{k-1}``
+    by ``scipy.signal.lfilter``, equal to it to rounding. Repeated first times (a re-evaluation
+    at ``t[0]``) each restart from their own value, as the stepper does."""
     t = np.asarray(t, float)
     v = np.asarray(v, float)
     if v.size < 2:
         return v.copy()
     dt = np.diff(t)
-    if np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
+    c_hold, c_ramp = lag_coefficients(dt, lag)
+    if dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
         from scipy.signal import lfilter
         a = math.exp(-float(dt[0]) / lag)
-        rest = lfilter([1.0 - a], [1.0, -a], v[1:], zi=[a * v[0]])[0]
+        cr = float(c_ramp[0])
+        c1 = (1.0 - a) - cr             # c_hold - c_ramp, summing with c_ramp to 1 - a: DC gain 1
+        rest = lfilter([cr, c1], [1.0, -a], v[1:], zi=[c1 * v[0] + a * v[0]])[0]
         return np.concatenate(([v[0]], rest))
-    out = np.empty_like(v)
-    out[0] = v[0]
-    b = 1.0 - np.exp(-dt / lag)
-    for k in range(1, v.size):
-        out[k] = out[k - 1] + b[k - 1] * (v[k] - out[k - 1])
+    out = v.copy()                      # the leading repeats of t[0] keep their own values
+    n0 = int(np.searchsorted(t, t[0], side="right"))
+    for k in range(n0, v.size):
+        out[k] = lag_step(out[k - 1], v[k - 1], v[k], c_hold[k - 1], c_ramp[k - 1])
     return out
 
 
@@ -321,7 +370,9 @@ class ReadoutStepper:
         self._held = 0.0
         self._hist_t: list[float] = []
         self._hist_v: list[float] = []
-        self._lag: float | None = None
+        self._lag: float | None = None     # the lag's state, its input at the last time,
+        self._lag_in = 0.0                  # and the coefficients of the last step length
+        self._lag_dt, self._lag_c = -1.0, (0.0, 0.0)
 
     def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
         r = self.readout
@@ -353,7 +404,11 @@ class ReadoutStepper:
             if self._lag is None or t == self._t0:
                 self._lag = v_bridge
             elif t > self._t_last:
-                self._lag = self._lag + (1.0 - math.exp(-(t - self._t_last) / r.lag)) * (v_bridge - self._lag)
+                dt = t - self._t_last
+                if dt != self._lag_dt:          # a fixed-step master: the coefficients once
+                    self._lag_dt, self._lag_c = dt, tuple(float(c) for c in lag_coefficients(dt, r.lag))
+                self._lag = float(lag_step(self._lag, self._lag_in, v_bridge, *self._lag_c))
+            self._lag_in = v_bridge             # the input at the step's end: the next ramp's start
             v_acq = self._lag
         if r.delay > 0:
             if self._hist_t and t == self._hist_t[-1]:
