@@ -410,20 +410,6 @@ def _calibrated(spec: _Spec, GF: float, tol: float) -> _Spec:
 STRIDED = ("hysteresis", "creep")
 
 
-def _lag_on_samples(chain: BenchChain, cfg: Config, steps: int) -> Config:
-    """``cfg`` for an evaluation on every ``steps``-th grid point (the record's samples, a fit's
-    stride) that predicts what ``cfg`` gives on the master's grid: a lag is discretised per step
-    (``bridge.lagged``: the input held over the step that ends at t_k, an effective lead of half a
-    step), so on points ``steps`` grid steps apart it leads by (steps - 1) / 2 grid steps more; the
-    delay makes up for it (before, a lag fitted on a 200 Hz record predicted 2 ms late on the grid)."""
-    lag = cfg.readout.get("lag")
-    if not lag or steps <= 1:
-        return cfg
-    shift = 0.5 * (steps - 1) * float(chain.t[1] - chain.t[0])
-    return Config(cfg.sensor_variant, cfg.arm, cfg.sensor,
-                  {**cfg.readout, "delay": float(cfg.readout.get("delay", 0.0)) + shift})
-
-
 def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
     """(measured samples fitted, their mask, cfg -> simulated samples) for every ``stride``-th
     record sample of ``train`` (the sensor and readout run on those samples only, the arm on the
@@ -436,10 +422,9 @@ def _fit_samples(chain: BenchChain, y_record, train, to_record, stride: int):
 
     def simulate(cfg):
         if k > 1:
-            return chain.voltage(_lag_on_samples(chain, cfg, (chain.every if coarse else 1) * k), coarse=coarse,
-                                 quantise=False, stride=k)[sel]
+            return chain.voltage(cfg, coarse=coarse, quantise=False, stride=k)[sel]
         if coarse:
-            return chain.voltage(_lag_on_samples(chain, cfg, chain.every), coarse=True, quantise=False)[train]
+            return chain.voltage(cfg, coarse=True, quantise=False)[train]
         return to_record(chain.voltage(cfg, quantise=False))[train]
     return y, sel, simulate
 
