@@ -276,14 +276,14 @@ def lagged(t, v, lag: float):
     if v.size < 2:
         return v.copy()
     dt = np.diff(t)
-    c_hold, c_ramp = lag_coefficients(dt, lag)
     if dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
         from scipy.signal import lfilter
         a = math.exp(-float(dt[0]) / lag)
-        cr = float(c_ramp[0])
+        cr = float(lag_coefficients(dt[0], lag)[1])
         c1 = (1.0 - a) - cr             # c_hold - c_ramp, summing with c_ramp to 1 - a: DC gain 1
         rest = lfilter([cr, c1], [1.0, -a], v[1:], zi=[c1 * v[0] + a * v[0]])[0]
         return np.concatenate(([v[0]], rest))
+    c_hold, c_ramp = lag_coefficients(dt, lag)
     out = v.copy()                      # the leading repeats of t[0] keep their own values
     n0 = int(np.searchsorted(t, t[0], side="right"))
     for k in range(n0, v.size):
