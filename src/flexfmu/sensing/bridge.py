@@ -228,8 +228,8 @@ _LAG_SERIES_X = 1e-2
 
 def lag_coefficients(dt, lag: float):
     """``(c_hold, c_ramp)`` of one step of the first-order lag ``lag dl/dt = v - l`` over a step
-    ``dt`` [s] (float or array, >= 0) whose input is linear between the step's ends (first-order
-    hold): the exact solution is ``l_k = l_{k-1} + c_hold (v_{k-1} - l_{k-1}) + c_ramp (v_k - v_{k-1})``
+    ``dt`` [s] (>= 0) whose input is linear between the step's ends (first-order hold): the exact
+    solution is ``l_k = l_{k-1} + c_hold (v_{k-1} - l_{k-1}) + c_ramp (v_k - v_{k-1})``
     (:func:`lag_step`), with ``x = dt / lag``,
 
         c_hold = 1 - e^-x,        c_ramp = 1 - (1 - e^-x) / x.
@@ -244,23 +244,21 @@ def lag_coefficients(dt, lag: float):
     every later point, and a ramp-then-hold input its exact response. The input held over the
     step at its end value (zero-order hold, ``l_k = l_{k-1} + c_hold (v_k - l_{k-1})``, the form
     before) leads the continuous lag of a smooth input by half a step; this form has no lead
-    (docs/sensor-chain.md). ``c_ramp`` is
-    its Taylor series ``x/2 - x^2/6 + ...`` for ``x`` < ``_LAG_SERIES_X`` (relative error below
-    1e-15 there; the closed form loses ``eps / x`` to cancellation)."""
-    x = np.asarray(dt, float) / float(lag)
-    c_hold = -np.expm1(-x)
-    xs = np.minimum(x, _LAG_SERIES_X)
-    series = xs * (0.5 - xs * (1 / 6 - xs * (1 / 24 - xs * (1 / 120 - xs * (1 / 720 - xs / 5040)))))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c_ramp = np.where(x < _LAG_SERIES_X, series, 1.0 - c_hold / np.where(x > 0, x, 1.0))
-    return c_hold, c_ramp
+    (docs/sensor-chain.md). ``c_ramp`` is its Taylor series ``x/2 - x^2/6 + ...`` for ``x`` <
+    ``_LAG_SERIES_X`` (relative error below 1e-15 there; the closed form loses ``eps / x`` to
+    cancellation). Floats (``math``): the stepper calls it once a step."""
+    x = dt / lag
+    c_hold = -math.expm1(-x)
+    if x < _LAG_SERIES_X:
+        return c_hold, x * (0.5 - x * (1 / 6 - x * (1 / 24 - x * (1 / 120 - x * (1 / 720 - x / 5040)))))
+    return c_hold, 1.0 - c_hold / x
 
 
 def lag_step(l_prev, v_prev, v, c_hold, c_ramp):
     """One exact first-order-hold step of the lag (coefficients of :func:`lag_coefficients`):
-    ``l_prev + c_hold (v_prev - l_prev) + c_ramp (v - v_prev)``; floats or arrays. The one place
-    the step is written: :func:`lagged` (off a uniform grid) and :class:`ReadoutStepper` call it,
-    so the two agree bit for bit there."""
+    ``l_prev + c_hold (v_prev - l_prev) + c_ramp (v - v_prev)``. The one place the step is written:
+    :func:`lagged` (off a uniform grid) and :class:`ReadoutStepper` call it, so the two agree bit
+    for bit there."""
     return l_prev + c_hold * (v_prev - l_prev) + c_ramp * (v - v_prev)
 
 
@@ -279,16 +277,16 @@ def lagged(t, v, lag: float):
     if dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
         from scipy.signal import lfilter
         a = math.exp(-float(dt[0]) / lag)
-        cr = float(lag_coefficients(dt[0], lag)[1])
+        cr = lag_coefficients(float(dt[0]), lag)[1]
         c1 = (1.0 - a) - cr             # c_hold - c_ramp, summing with c_ramp to 1 - a: DC gain 1
         rest = lfilter([cr, c1], [1.0, -a], v[1:], zi=[c1 * v[0] + a * v[0]])[0]
         return np.concatenate(([v[0]], rest))
-    c_hold, c_ramp = lag_coefficients(dt, lag)
-    out = v.copy()                      # the leading repeats of t[0] keep their own values
+    out = v.tolist()                    # the leading repeats of t[0] keep their own values
+    vs = v.tolist()
     n0 = int(np.searchsorted(t, t[0], side="right"))
-    for k in range(n0, v.size):
-        out[k] = lag_step(out[k - 1], v[k - 1], v[k], c_hold[k - 1], c_ramp[k - 1])
-    return out
+    for k, h in enumerate(dt[n0 - 1:].tolist(), start=n0):
+        out[k] = lag_step(out[k - 1], vs[k - 1], vs[k], *lag_coefficients(h, lag))
+    return np.array(out)
 
 
 def drift_term(t, t0: float, readout: ReadoutParams):
@@ -370,9 +368,8 @@ class ReadoutStepper:
         self._held = 0.0
         self._hist_t: list[float] = []
         self._hist_v: list[float] = []
-        self._lag: float | None = None     # the lag's state, its input at the last time,
-        self._lag_in = 0.0                  # and the coefficients of the last step length
-        self._lag_dt, self._lag_c = -1.0, (0.0, 0.0)
+        self._lag: float | None = None     # the lag's state and its input at the last time
+        self._lag_in = 0.0
 
     def step(self, t: float, dr_top: float, dr_bottom: float) -> tuple[float, float]:
         r = self.readout
@@ -404,10 +401,7 @@ class ReadoutStepper:
             if self._lag is None or t == self._t0:
                 self._lag = v_bridge
             elif t > self._t_last:
-                dt = t - self._t_last
-                if dt != self._lag_dt:          # a fixed-step master: the coefficients once
-                    self._lag_dt, self._lag_c = dt, tuple(float(c) for c in lag_coefficients(dt, r.lag))
-                self._lag = float(lag_step(self._lag, self._lag_in, v_bridge, *self._lag_c))
+                self._lag = lag_step(self._lag, self._lag_in, v_bridge, *lag_coefficients(t - self._t_last, r.lag))
             self._lag_in = v_bridge             # the input at the step's end: the next ramp's start
             v_acq = self._lag
         if r.delay > 0:
