@@ -76,8 +76,8 @@ from __future__ import annotations
 
 import bisect
 import math
-from math import isfinite
 from dataclasses import dataclass, replace
+from math import isfinite
 
 import numpy as np
 
