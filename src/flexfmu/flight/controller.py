@@ -20,26 +20,26 @@ f1 = f2 = m g / 2.
 """
 from __future__ import annotations
 
-import math
+from math import atan2, cos, pi, sin
 
 from flexfmu.flight.params import ControllerParams
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+_TWO_PI = 2 * pi
 
 
 def allocate(ref, state, p: ControllerParams = ControllerParams()):
-    """Steps 1-5: the thrusts (f1, f2) [N] the rigid model allocates (before Eq. 3.26 and clipping)."""
+    """Steps 1-5: the thrusts (f1, f2) [N] the rigid model allocates (before Eq. 3.26 and clipping).
+    The parameters are read as one tuple (``ControllerParams._allocation``), the wrap of step 4
+    inline: the same operations in the same order as written above."""
     xr, zr, vxr, vzr, axr, azr = ref
     x, z, phi, vx, vz, om = state
-    k = p.gains
-    Fx = p.m * (axr + k.kp * (xr - x) + k.kd * (vxr - vx))
-    Fz = p.m * (azr + k.kp * (zr - z) + k.kd * (vzr - vz) + p.g)
-    phi_d = math.atan2(-Fx, Fz)
-    T = -Fx * math.sin(phi) + Fz * math.cos(phi)
-    tau = p.J * (k.kr * _wrap(phi_d - phi) - k.kw * om)
-    return 0.5 * (T - tau / p.L), 0.5 * (T + tau / p.L)
+    m, g, kp, kd, kr, kw, J, L = p._allocation
+    Fx = m * (axr + kp * (xr - x) + kd * (vxr - vx))
+    Fz = m * (azr + kp * (zr - z) + kd * (vzr - vz) + g)
+    phi_d = atan2(-Fx, Fz)
+    T = -Fx * sin(phi) + Fz * cos(phi)
+    tau = J * (kr * ((phi_d - phi + pi) % _TWO_PI - pi) - kw * om)      # kr wrap(phi_d - phi)
+    return 0.5 * (T - tau / L), 0.5 * (T + tau / L)
 
 
 def control(ref, state, p: ControllerParams = ControllerParams()):
@@ -48,9 +48,18 @@ def control(ref, state, p: ControllerParams = ControllerParams()):
     ref = (x_ref, z_ref, vx_ref, vz_ref, ax_ref, az_ref),
     state = (x, z, phi, vx, vz, omega).
     Returns (u1, u2, f1_cmd, f2_cmd): rotor commands [rad2/s2] and the
-    thrusts [N] they stand for (after clipping).
+    thrusts [N] they stand for (after clipping to [u_min, u_max]; a NaN passes, as through
+    min(max(u, u_min), u_max)).
     """
     f1, f2 = allocate(ref, state, p)
-    u1 = min(max(f1 / p.c_f, p.u_min), p.u_max)
-    u2 = min(max(f2 / p.c_f, p.u_min), p.u_max)
-    return u1, u2, u1 * p.c_f, u2 * p.c_f
+    c_f, lo, hi = p._limits
+    u1, u2 = f1 / c_f, f2 / c_f
+    if u1 < lo:
+        u1 = lo
+    elif u1 > hi:
+        u1 = hi
+    if u2 < lo:
+        u2 = lo
+    elif u2 > hi:
+        u2 = hi
+    return u1, u2, u1 * c_f, u2 * c_f

@@ -282,20 +282,21 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
     bl, h2 = beta_lin, 0.5 * h
     cos, sin = math.cos, math.sin
 
-    def rest(a, s, v, d, w, cp, sp):
-        """N = q'' - L w at modal hinge state (s, s', d, d') from q'' = a: level-frame L rows,
-        the body x, z rows rotated by the step's pitch (cp, sp = cos, sin)."""
-        lx = lx_d * d + lx_v * w
-        lz = lz_s * s + lz_v * v
-        a3, a4 = a[3], a[4]
-        return (a[0] - cp * lx + sp * lz, a[1] - sp * lx - cp * lz, a[2] - lp_d * d - lp_v * w,
-                0.5 * (a3 + a4) - ls_s * s - ls_v * v, 0.5 * (a3 - a4) - ld_d * d - ld_v * w)
+    # N = q'' - L w at the modal hinge state (s, s', d, d') from q'' = (a0 .. a4): level-frame L
+    # rows, the body x, z rows rotated by the step's pitch (cp, sp = cos, sin), written out at
+    # each of the four stages (one function call and tuple fewer per stage):
+    #   lx = lx_d d + lx_v w,  lz = lz_s s + lz_v v,
+    #   N = (a0 - cp lx + sp lz, a1 - sp lx - cp lz, a2 - lp_d d - lp_v w,
+    #        (a3 + a4)/2 - ls_s s - ls_v v, (a3 - a4)/2 - ld_d d - ld_v w)
 
     def step(y, f1, f2, fx, fz, mx, a):
         x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
         cp, sp = cos(ph), sin(ph)
         s, d, v, w = 0.5 * (b1 + b2) - bl, 0.5 * (b1 - b2), 0.5 * (bd1 + bd2), 0.5 * (bd1 - bd2)
-        n0, n1, n2, ns, nd = rest(a, s, v, d, w, cp, sp)
+        A0, A1, A2, A3, A4 = a
+        lx, lz = lx_d * d + lx_v * w, lz_s * s + lz_v * v
+        n0, n1, n2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * d - lp_v * w
+        ns, nd = 0.5 * (A3 + A4) - ls_s * s - ls_v * v, 0.5 * (A3 - A4) - ld_d * d - ld_v * w
         # E/2 w on the stage coordinates (phi, omega, s, s', d, d')
         pe = ph + h2 * om + hp_d * d + hp_v * w
         oe = om + ho_d * d + ho_v * w
@@ -303,21 +304,27 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         # stage a = E/2 w + P N(y)
         pa, oa = pe + pap * n2 + pp_d * nd, oe + pav * n2 + po_d * nd
         sa, va, da, wa = se + ps_s * ns, ve + pv_s * ns, de + pd_d * nd, we + pw_d * nd
-        A = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
-        a0, a1, a2, as_, ad = rest(A, sa, va, da, wa, cp, sp)
+        A0, A1, A2, A3, A4 = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
+        lx, lz = lx_d * da + lx_v * wa, lz_s * sa + lz_v * va
+        a0, a1, a2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * da - lp_v * wa
+        as_, ad = 0.5 * (A3 + A4) - ls_s * sa - ls_v * va, 0.5 * (A3 - A4) - ld_d * da - ld_v * wa
         # stage b = E/2 w + P N(a)
         pb, ob = pe + pap * a2 + pp_d * ad, oe + pav * a2 + po_d * ad
         sb, vb, db, wb = se + ps_s * as_, ve + pv_s * as_, de + pd_d * ad, we + pw_d * ad
-        B = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
-        b0, b1_, b2_, bs, bd = rest(B, sb, vb, db, wb, cp, sp)
+        A0, A1, A2, A3, A4 = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
+        lx, lz = lx_d * db + lx_v * wb, lz_s * sb + lz_v * vb
+        b0, b1_, b2_ = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * db - lp_v * wb
+        bs, bd = 0.5 * (A3 + A4) - ls_s * sb - ls_v * vb, 0.5 * (A3 - A4) - ld_d * db - ld_v * wb
         # stage c = E/2 a + P (2 N(b) - N(y))
         m2, ms, md = 2.0 * b2_ - n2, 2.0 * bs - ns, 2.0 * bd - nd
         pc = pa + h2 * oa + hp_d * da + hp_v * wa + pap * m2 + pp_d * md
         oc = oa + ho_d * da + ho_v * wa + pav * m2 + po_d * md
         sc, vc = hs_s * sa + hs_v * va + ps_s * ms, hv_s * sa + hv_v * va + pv_s * ms
         dc, wc = hd_d * da + hd_v * wa + pd_d * md, hw_d * da + hw_v * wa + pw_d * md
-        C = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
-        c0, c1, c2, cs, cd = rest(C, sc, vc, dc, wc, cp, sp)
+        A0, A1, A2, A3, A4 = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
+        lx, lz = lx_d * dc + lx_v * wc, lz_s * sc + lz_v * vc
+        c0, c1, c2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * dc - lp_v * wc
+        cs, cd = 0.5 * (A3 + A4) - ls_s * sc - ls_v * vc, 0.5 * (A3 - A4) - ld_d * dc - ld_v * wc
         # w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c)
         m0, m1, m2, ms, md = a0 + b0, a1 + b1_, a2 + b2_, as_ + bs, ad + bd
         gx = ex_d * d + ex_v * w + f1x_d * nd + f2x_d * md + f3x_d * cd          # level frame
@@ -365,6 +372,7 @@ class FlexibleAirframe(Airframe):
         self._beta_lin = 0.5 * (beta1_0 + beta2_0)
         self._rates = fastest_rates(p, self._beta_lin)
         self._pt = p.as_tuple()
+        self._Kc = (p.K, p.c)
         self._acc, self._acc_thrust = stage_functions(self._pt)
         #: (state tuple, ext, f1, f2, the 15 floats of accelerations_thrust there): the step-end
         #: evaluation that serves the outputs and the next step's first stage
@@ -391,11 +399,14 @@ class FlexibleAirframe(Airframe):
             a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
             if g1 == 0.0 and g2 == 0.0:
                 return a[:5]
-            return tuple(a[i] + a[5 + i] * g1 + a[10 + i] * g2 for i in range(5))
+            a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4 = a
+            return (a0 + u0 * g1 + v0 * g2, a1 + u1 * g1 + v1 * g2, a2 + u2 * g1 + v2 * g2,
+                    a3 + u3 * g1 + v3 * g2, a4 + u4 * g1 + v4 * g2)
         return self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
 
     def step(self, f1, f2, h, t=float("nan")):
-        self.set_step(h)
+        if h != self._h:
+            self.set_step(h)
         if self.integrator == "rk4":
             return super().step(f1, f2, h, t)
         if not (math.isfinite(f1) and math.isfinite(f2)):
@@ -430,9 +441,12 @@ class FlexibleAirframe(Airframe):
         return list(r[:5])
 
     def outputs(self, f1: float = 0.0, f2: float = 0.0) -> dict:
-        x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = self.state
-        K, c = self.p.K, self.p.c
-        ax, az, al, _, _ = self.accelerations(f1, f2)                             # Eq. 3.45
+        y, f1, f2, ext = self.state, float(f1), float(f2), self.ext
+        x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = y
+        K, c = self._Kc
+        r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, *ext)     # Eq. 3.45, as accelerations()
+        self._end = (tuple(y), ext, f1, f2, r)
+        ax, az, al = r[0], r[1], r[2]
         return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
                     beta1_dot=bd1, beta2_dot=bd2, moment1=K * b1 + c * bd1, moment2=K * b2 + c * bd2,
                     ax=ax, az=az, omega_dot=al)

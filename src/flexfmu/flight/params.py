@@ -225,3 +225,8 @@ class ControllerParams:
         _checks.check_params(self)          # the range on each field
         if not self.u_max > self.u_min:
             raise FlexError(f"u_max = {self.u_max} must exceed u_min = {self.u_min}")
+        g = self.gains
+        # the constants of one controller evaluation, read once per step as a tuple
+        # (flexfmu.flight.controller: no attribute chains per step); not a field
+        object.__setattr__(self, "_allocation", (self.m, self.g, g.kp, g.kd, g.kr, g.kw, self.J, self.L))
+        object.__setattr__(self, "_limits", (self.c_f, self.u_min, self.u_max))

@@ -27,7 +27,10 @@ def command_to_speed(u):
 
 
 def thrust_quadratic(u, c_f: float = C_F):
-    """Eq. 3.26: f = c_f |w| w = c_f u [N] for a command u = |w| w [rad2/s2]."""
+    """Eq. 3.26: f = c_f |w| w = c_f u [N] for a command u = |w| w [rad2/s2]. A float u gives
+    a float (the same IEEE product, without numpy's per-call cost: the FMU calls it per step)."""
+    if type(u) is float:
+        return c_f * u
     return c_f * np.asarray(u, dtype=float)
 
 

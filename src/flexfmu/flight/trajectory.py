@@ -41,6 +41,12 @@ class Trajectory:
 
     def __post_init__(self):
         _checks.check_params(self)          # finite, and the range on each field (duration > 0)
+        dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
+        T = self.duration
+        # per trajectory, not per call (not fields): the constants of _evaluate_float, and its
+        # values before and after the move (the formula's own values at tau = 0 and 1)
+        object.__setattr__(self, "_consts", (self.t_start, T, T ** 2, self.x_start, self.z_start, dx, dz))
+        object.__setattr__(self, "_ends", (self._formula(0.0, 0.0, 0.0), self._formula(1.0, 0.0, 0.0)))
 
     def evaluate(self, t):
         """Return (x, z, vx, vz, ax, az) of the reference at time(s) t."""
@@ -56,27 +62,32 @@ class Trajectory:
         return (self.x_start + dx * s, self.z_start + dz * s,
                 dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
 
+    def _formula(self, s, ds, dds):
+        """(x, z, vx, vz, ax, az) from s, ds/dtau, d2s/dtau2, as :meth:`evaluate` forms them."""
+        _, T, T2, x0, z0, dx, dz = self._consts
+        return (x0 + dx * s, z0 + dz * s, dx * ds / T, dz * ds / T, dx * dds / T2, dz * dds / T2)
 
     def _evaluate_float(self, t: float):
         """:meth:`evaluate` at one time, in floats: the same operations in the same order as
         the array path (so the same values to the last bit: the coefficients' products are
         formed as there, the powers by pow, the sums left to right), without numpy's per-call
-        cost (an FMU evaluates one time per step)."""
-        T = self.duration
-        tau = (t - self.t_start) / T
-        tc = min(max(tau, 0.0), 1.0)
+        cost (an FMU evaluates one time per step); before and after the move the values
+        the formula gives there, formed once."""
+        t0, T, T2, x0, z0, dx, dz = self._consts
+        tau = (t - t0) / T
+        if not 0.0 < tau < 1.0:
+            if tau <= 0.0:
+                return self._ends[0]
+            if tau >= 1.0:
+                return self._ends[1]
+        tc = tau
         a0, a1, a2, a3, a4 = _CS
+        b0, b1, b2, b3, b4 = _CD
+        d0, d1, d2, d3, d4 = _CDD
         s = a0 * tc ** 5 + a1 * tc ** 6 + a2 * tc ** 7 + a3 * tc ** 8 + a4 * tc ** 9
-        if 0.0 < tau < 1.0:
-            b0, b1, b2, b3, b4 = _CD
-            d0, d1, d2, d3, d4 = _CDD
-            ds = b0 * tc ** 4 + b1 * tc ** 5 + b2 * tc ** 6 + b3 * tc ** 7 + b4 * tc ** 8
-            dds = d0 * tc ** 3 + d1 * tc ** 4 + d2 * tc ** 5 + d3 * tc ** 6 + d4 * tc ** 7
-        else:
-            ds = dds = 0.0
-        dx, dz = self.x_end - self.x_start, self.z_end - self.z_start
-        return (self.x_start + dx * s, self.z_start + dz * s,
-                dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
+        ds = b0 * tc ** 4 + b1 * tc ** 5 + b2 * tc ** 6 + b3 * tc ** 7 + b4 * tc ** 8
+        dds = d0 * tc ** 3 + d1 * tc ** 4 + d2 * tc ** 5 + d3 * tc ** 6 + d4 * tc ** 7
+        return (x0 + dx * s, z0 + dz * s, dx * ds / T, dz * ds / T, dx * dds / T2, dz * dds / T2)
 
 
 #: the coefficients of s, ds/dtau, d2s/dtau2 as shape() forms them (c, c (5 + k), c (5 + k) (4 + k))
