@@ -28,6 +28,7 @@ the right and z up.
 """
 from __future__ import annotations
 
+import ast
 import textwrap
 from pathlib import Path
 
@@ -234,6 +235,51 @@ def _schur_lines(rhs_sets, m, iI):
     return lines
 
 
+class _FewerOperations(ast.NodeTransformer):
+    """Rewrites of a generated float expression that drop its unary minus operations and
+    leave every value the same to the bit (IEEE 754, round to nearest, whose rounding is
+    symmetric): (-a) b = -(a b), (-a) + b = b - a, a + (-b) = a - b, a - (-b) = a + b,
+    (-a) - b = -(a + b), -(-a) = a. Only the sign of an exact zero can change (-0.0 for
+    0.0), which no later sum or product keeps. A negated constant is folded by the compiler
+    and kept. Each float operation of CPython allocates its result, so an operation fewer
+    is about 100 instructions fewer (docs/flight-integrator.md, "What a step costs")."""
+
+    @staticmethod
+    def _neg(n):
+        return isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub) and not isinstance(n.operand, ast.Constant)
+
+    def visit_UnaryOp(self, node):
+        node = self.generic_visit(node)
+        if self._neg(node) and self._neg(node.operand):
+            return node.operand.operand
+        return node
+
+    def visit_BinOp(self, node):
+        node = self.generic_visit(node)
+        a, b, op, neg = node.left, node.right, node.op, self._neg
+        usub = lambda e: ast.UnaryOp(ast.USub(), e)          # noqa: E731
+        if isinstance(op, ast.Mult) and (neg(a) or neg(b)):
+            if neg(a) and neg(b):
+                return ast.BinOp(a.operand, ast.Mult(), b.operand)
+            return usub(ast.BinOp(a.operand if neg(a) else a, ast.Mult(), b.operand if neg(b) else b))
+        if isinstance(op, ast.Add):
+            if neg(b):
+                return self.visit_BinOp(ast.BinOp(a, ast.Sub(), b.operand))
+            if neg(a):
+                return ast.BinOp(b, ast.Sub(), a.operand)
+        if isinstance(op, ast.Sub):
+            if neg(b):
+                return self.visit_BinOp(ast.BinOp(a, ast.Add(), b.operand))
+            if neg(a):
+                return usub(ast.BinOp(a.operand, ast.Add(), b))
+        return node
+
+
+def _fewer_operations(src: str) -> str:
+    """``src`` (a Python float expression) with :class:`_FewerOperations` applied."""
+    return ast.unparse(_FewerOperations().visit(ast.parse(src, mode="eval")))
+
+
 def _stage_source(d) -> str:
     """Source of ``stage_functions(params)``: a factory (parameter-only subexpressions once per
     parameter set) of two closures on :data:`STAGE_ARGS` and :data:`STAGE_INPUTS`:
@@ -271,19 +317,22 @@ def _stage_source(d) -> str:
             red = list(red) + be
         uses_w = {W1, W2} & set().union(*(e.free_symbols for e in red), *(e.free_symbols for _, e in reps))
         lines = []
+
+        def code(e):
+            return _fewer_operations(sp.pycode(e, fully_qualified_modules=False))
         if W1 in uses_w:
-            lines.append(f"        W1 = {sp.pycode(phi_d - b1d)}")
+            lines.append(f"        W1 = {code(phi_d - b1d)}")
         if W2 in uses_w:
-            lines.append(f"        W2 = {sp.pycode(phi_d + b2d)}")
-        lines += [f"        {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in reps]
-        lines += [f"        {n} = {sp.pycode(e, fully_qualified_modules=False)}" for (n, _), e in zip(named, red)]
+            lines.append(f"        W2 = {code(phi_d + b2d)}")
+        lines += [f"        {s} = {code(e)}" for s, e in reps]
+        lines += [f"        {n} = {code(e)}" for (n, _), e in zip(named, red)]
         sets = [rhs_syms] + (bsyms if with_thrust else [])
         for n, e in _schur_lines(sets, m_s, iI_s):
             if n == "CHECK":
                 lines.append("        if not det > 0.0:\n            raise FlexError(f\"flexible airframe: mass "
                              "matrix not positive definite (Schur determinant {det})\")")
             else:
-                lines.append(f"        {n} = {sp.pycode(e, fully_qualified_modules=False)}")
+                lines.append(f"        {n} = {code(e)}")
         outs = [f"{a}{i}" for a in "auvw"[:len(sets)] for i in range(5)]
         args = ", ".join(STAGE_ARGS + STAGE_INPUTS)
         bodies.append(f"    def {name}({args}):\n" + "\n".join(lines)
