@@ -120,11 +120,11 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         _c6 = cos(_c0)
         _c7 = cos(beta1)
         _c8 = cos(beta2)
-        _c9 = W2 ** 2
-        _c10 = W1 ** 2
+        _c9 = W2 * W2
+        _c10 = W1 * W1
         _c11 = sin(beta1)
         _c12 = sin(beta2)
-        _c13 = phi_d ** 2
+        _c13 = phi_d * phi_d
         _c14 = _c13 * _k4
         M02 = _k0 * (_c1 + _c3)
         M03 = _c4
@@ -152,15 +152,15 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         s11 = _m - (M13 * ci1 + M14 * di1)
         s12 = M12 - M13 * ci2 - M14 * di2
         s22 = M22 - M23 * ci2 - M24 * di2
-        q00 = s11 * s22 - s12 ** 2
+        q00 = s11 * s22 - s12 * s12
         q01 = s02 * s12 - s01 * s22
         q02 = s01 * s12 - s02 * s11
         det = q00 * s00 + q01 * s01 + q02 * s02
         if not det > 0.0:
             raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
-        q11 = s00 * s22 - s02 ** 2
+        q11 = s00 * s22 - s02 * s02
         q12 = s01 * s02 - s00 * s12
-        q22 = s00 * s11 - s01 ** 2
+        q22 = s00 * s11 - s01 * s01
         idet = 1 / det
         ag0 = r0 - (ci0 * r3 + di0 * r4)
         ag1 = r1 - (ci1 * r3 + di1 * r4)
@@ -184,11 +184,11 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         _c6 = cos(_c0)
         _c7 = cos(beta1)
         _c8 = cos(beta2)
-        _c9 = W2 ** 2
-        _c10 = W1 ** 2
+        _c9 = W2 * W2
+        _c10 = W1 * W1
         _c11 = sin(beta1)
         _c12 = sin(beta2)
-        _c13 = phi_d ** 2
+        _c13 = phi_d * phi_d
         _c14 = _c13 * _k4
         M02 = _k0 * (_c1 + _c3)
         M03 = _c4
@@ -224,15 +224,15 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         s11 = _m - (M13 * ci1 + M14 * di1)
         s12 = M12 - M13 * ci2 - M14 * di2
         s22 = M22 - M23 * ci2 - M24 * di2
-        q00 = s11 * s22 - s12 ** 2
+        q00 = s11 * s22 - s12 * s12
         q01 = s02 * s12 - s01 * s22
         q02 = s01 * s12 - s02 * s11
         det = q00 * s00 + q01 * s01 + q02 * s02
         if not det > 0.0:
             raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
-        q11 = s00 * s22 - s02 ** 2
+        q11 = s00 * s22 - s02 * s02
         q12 = s01 * s02 - s00 * s12
-        q22 = s00 * s11 - s01 ** 2
+        q22 = s00 * s11 - s01 * s01
         idet = 1 / det
         ag0 = r0 - (ci0 * r3 + di0 * r4)
         ag1 = r1 - (ci1 * r3 + di1 * r4)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from math import isfinite
 
 import numpy as np
 from scipy.optimize import brentq
@@ -409,17 +410,16 @@ class FlexibleAirframe(Airframe):
             self.set_step(h)
         if self.integrator == "rk4":
             return super().step(f1, f2, h, t)
-        if not (math.isfinite(f1) and math.isfinite(f2)):
+        if not (isfinite(f1) and isfinite(f2)):
             from flexfmu.errors import SimulationError
             raise SimulationError(f"non-finite thrust input f1={f1}, f2={f2} at t={t:g} s")
         f1, f2 = float(f1), float(f2)
         fx, fz, mx = self.ext
-        a, y, stepper = self._acc_here(f1, f2), self.state, self._etdrk4
-        for i in range(self.substeps):
-            if i:
-                a = self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx)
-            y = stepper(y, f1, f2, fx, fz, mx, a)
-        if not math.isfinite(sum(y)) and not all(math.isfinite(v) for v in y):
+        stepper = self._etdrk4
+        y = stepper(self.state, f1, f2, fx, fz, mx, self._acc_here(f1, f2))
+        for _ in range(self.substeps - 1):
+            y = stepper(y, f1, f2, fx, fz, mx, self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx))
+        if not isfinite(sum(y)) and not all(isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
                 f"airframe state diverged (non-finite) during the step from t={t:g} s "
@@ -447,9 +447,9 @@ class FlexibleAirframe(Airframe):
         r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, *ext)     # Eq. 3.45, as accelerations()
         self._end = (tuple(y), ext, f1, f2, r)
         ax, az, al = r[0], r[1], r[2]
-        return dict(x=x, z=z, phi=phi, vx=vx, vz=vz, omega=om, beta1=b1, beta2=b2,
-                    beta1_dot=bd1, beta2_dot=bd2, moment1=K * b1 + c * bd1, moment2=K * b2 + c * bd2,
-                    ax=ax, az=az, omega_dot=al)
+        return {"x": x, "z": z, "phi": phi, "vx": vx, "vz": vz, "omega": om, "beta1": b1, "beta2": b2,
+                "beta1_dot": bd1, "beta2_dot": bd2, "moment1": K * b1 + c * bd1, "moment2": K * b2 + c * bd2,
+                "ax": ax, "az": az, "omega_dot": al}
 
     def energy(self) -> float:
         return energy(self.state[:5], self.state[5:], self.p)
