@@ -45,3 +45,38 @@ def test_fmu_equals_library(runner):
         r.step(0.01)
         assert r.get(*names) == pytest.approx([float(v) for v in lib.evaluate(r.t)], abs=1e-12)
     assert r.get("x_ref", "z_ref", "vz_ref") == pytest.approx([2.0, 2.0, 0.0], abs=1e-12)
+
+
+def _float_as_written(tr, t):
+    """The one-time path as first written (the clipped tau through the polynomials, powers by
+    pow, sums left to right): what the per-step code must equal to the bit."""
+    from flexfmu.flight.trajectory import _CD, _CDD, _CS
+    T = tr.duration
+    tau = (t - tr.t_start) / T
+    tc = min(max(tau, 0.0), 1.0)
+    s = sum(c * tc ** (5 + k) for k, c in enumerate(_CS))
+    if 0.0 < tau < 1.0:
+        ds = sum(c * tc ** (4 + k) for k, c in enumerate(_CD))
+        dds = sum(c * tc ** (3 + k) for k, c in enumerate(_CDD))
+    else:
+        ds = dds = 0.0
+    dx, dz = tr.x_end - tr.x_start, tr.z_end - tr.z_start
+    return (tr.x_start + dx * s, tr.z_start + dz * s,
+            dx * ds / T, dz * ds / T, dx * dds / T**2, dz * dds / T**2)
+
+
+def test_float_path_to_the_bit():
+    """One time as a float (the FMU's per-step path: constants and the values before and
+    after the move formed once) gives the floats of the path as first written to the bit,
+    before, at the ends of, during and after the move, also for negative displacements; and
+    the array path's values to round-off (numpy's power and C's pow differ in the last bit)."""
+    for tr in (Trajectory(x_end=2.0, z_end=2.0), Trajectory(x_start=0.3, z_start=2.5, x_end=-1.2,
+                                                             z_end=0.25, t_start=0.5, duration=2.5)):
+        ts = np.concatenate([[0.0, tr.t_start, tr.t_start + tr.duration],
+                             np.linspace(-1.0, tr.t_start + tr.duration + 2.0, 997)])
+        arr = np.array([np.asarray(v, dtype=float) for v in tr.evaluate(ts)])
+        for i, t in enumerate(ts.tolist()):
+            got = tr.evaluate(t)
+            assert all(type(v) is float for v in got)
+            assert got == _float_as_written(tr, t)
+            assert np.allclose(got, arr[:, i], rtol=1e-12, atol=1e-12)

@@ -69,10 +69,10 @@ class Trajectory:
 
     def _evaluate_float(self, t: float):
         """:meth:`evaluate` at one time, in floats: the same operations in the same order as
-        the array path (so the same values to the last bit: the coefficients' products are
-        formed as there, the powers by pow, the sums left to right), without numpy's per-call
-        cost (an FMU evaluates one time per step); before and after the move the values
-        the formula gives there, formed once."""
+        the array path (the coefficients' products formed as there, the powers by pow, the
+        sums left to right; equal to round-off, as numpy's power and C's pow can differ in
+        the last bit), without numpy's per-call cost (an FMU evaluates one time per step);
+        before and after the move the values the formula gives there, formed once."""
         t0, T, T2, x0, z0, dx, dz = self._consts
         tau = (t - t0) / T
         if not 0.0 < tau < 1.0:
