@@ -284,19 +284,55 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
     cos, sin = math.cos, math.sin
 
     # N = q'' - L w at the modal hinge state (s, s', d, d') from q'' = (a0 .. a4): level-frame L
-    # rows, the body x, z rows rotated by the step's pitch (cp, sp = cos, sin), written out at
-    # each of the four stages (one function call and tuple fewer per stage):
+    # rows, the body x, z rows rotated by the step's pitch (cp, sp = cos, sin):
     #   lx = lx_d d + lx_v w,  lz = lz_s s + lz_v v,
     #   N = (a0 - cp lx + sp lz, a1 - sp lx - cp lz, a2 - lp_d d - lp_v w,
-    #        (a3 + a4)/2 - ls_s s - ls_v v, (a3 - a4)/2 - ld_d d - ld_v w)
+    #        (a3 + a4)/2 - ls_s s - ls_v v, (a3 - a4)/2 - ld_d d - ld_v w).
+    # The pitch, hinge rows of N are written out at each of the four stages. The body x, z rows
+    # enter only the step's end: there F1 N(y) + F2 (N(a) + N(b)) + F3 N(c) + E w of the x row
+    # is  sum_k F_k a0_k + cp (gx - LX) - sp (gz - LZ),  with gx the E, F terms on the hinge
+    # rows and LX = sum_k F_k lx_k, and each stage's hinge state is linear in (d, d', nd, ad,
+    # bd, cd) or (s, s', ns, as, bs, cs): so gx - LX etc. are four linear forms of six terms,
+    # their coefficients formed here once (_linear_forms), and no stage forms lx, lz, n0, n1.
+
+    def antisymmetric(d, w, nd, ad, bd, cd):
+        """(gx - LX, gu - UX) of the step's end as the stages form them (x and x' rows)."""
+        da, wa = hd_d * d + hd_v * w + pd_d * nd, hw_d * d + hw_v * w + pw_d * nd
+        db, wb = hd_d * d + hd_v * w + pd_d * ad, hw_d * d + hw_v * w + pw_d * ad
+        m = 2.0 * bd - nd
+        dc, wc = hd_d * da + hd_v * wa + pd_d * m, hw_d * da + hw_v * wa + pw_d * m
+        ly, la, lb, lc = (lx_d * d + lx_v * w, lx_d * da + lx_v * wa, lx_d * db + lx_v * wb,
+                          lx_d * dc + lx_v * wc)
+        md = ad + bd
+        return (ex_d * d + ex_v * w + f1x_d * nd + f2x_d * md + f3x_d * cd
+                - (f1ap * ly + f2ap * (la + lb) + f3ap * lc),
+                eu_d * d + eu_v * w + f1u_d * nd + f2u_d * md + f3u_d * cd
+                - (f1av * ly + f2av * (la + lb) + f3av * lc))
+
+    def symmetric(s, v, ns, as_, bs, cs):
+        """(gz - LZ, gw - UZ) of the step's end as the stages form them (z and z' rows)."""
+        sa, va = hs_s * s + hs_v * v + ps_s * ns, hv_s * s + hv_v * v + pv_s * ns
+        sb, vb = hs_s * s + hs_v * v + ps_s * as_, hv_s * s + hv_v * v + pv_s * as_
+        m = 2.0 * bs - ns
+        sc, vc = hs_s * sa + hs_v * va + ps_s * m, hv_s * sa + hv_v * va + pv_s * m
+        ly, la, lb, lc = (lz_s * s + lz_v * v, lz_s * sa + lz_v * va, lz_s * sb + lz_v * vb,
+                          lz_s * sc + lz_v * vc)
+        ms = as_ + bs
+        return (ez_s * s + ez_v * v + f1z_s * ns + f2z_s * ms + f3z_s * cs
+                - (f1ap * ly + f2ap * (la + lb) + f3ap * lc),
+                ew_s * s + ew_v * v + f1w_s * ns + f2w_s * ms + f3w_s * cs
+                - (f1av * ly + f2av * (la + lb) + f3av * lc))
+
+    unit = [tuple(float(i == j) for j in range(6)) for i in range(6)]
+    (xd, xw, xn, xa, xb, xc), (ud, uw, un, ua, ub, uc) = zip(*(antisymmetric(*e) for e in unit))
+    (zs, zv, zn, za, zb, zc), (ws, wv, wn_, wa_, wb_, wc_) = zip(*(symmetric(*e) for e in unit))
 
     def step(y, f1, f2, fx, fz, mx, a):
         x, z, ph, b1, b2, vx, vz, om, bd1, bd2 = y
         cp, sp = cos(ph), sin(ph)
         s, d, v, w = 0.5 * (b1 + b2) - bl, 0.5 * (b1 - b2), 0.5 * (bd1 + bd2), 0.5 * (bd1 - bd2)
-        A0, A1, A2, A3, A4 = a
-        lx, lz = lx_d * d + lx_v * w, lz_s * s + lz_v * v
-        n0, n1, n2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * d - lp_v * w
+        y0, y1, A2, A3, A4 = a
+        n2 = A2 - lp_d * d - lp_v * w
         ns, nd = 0.5 * (A3 + A4) - ls_s * s - ls_v * v, 0.5 * (A3 - A4) - ld_d * d - ld_v * w
         # E/2 w on the stage coordinates (phi, omega, s, s', d, d')
         pe = ph + h2 * om + hp_d * d + hp_v * w
@@ -305,16 +341,14 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         # stage a = E/2 w + P N(y)
         pa, oa = pe + pap * n2 + pp_d * nd, oe + pav * n2 + po_d * nd
         sa, va, da, wa = se + ps_s * ns, ve + pv_s * ns, de + pd_d * nd, we + pw_d * nd
-        A0, A1, A2, A3, A4 = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
-        lx, lz = lx_d * da + lx_v * wa, lz_s * sa + lz_v * va
-        a0, a1, a2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * da - lp_v * wa
+        a0, a1, A2, A3, A4 = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
+        a2 = A2 - lp_d * da - lp_v * wa
         as_, ad = 0.5 * (A3 + A4) - ls_s * sa - ls_v * va, 0.5 * (A3 - A4) - ld_d * da - ld_v * wa
         # stage b = E/2 w + P N(a)
         pb, ob = pe + pap * a2 + pp_d * ad, oe + pav * a2 + po_d * ad
         sb, vb, db, wb = se + ps_s * as_, ve + pv_s * as_, de + pd_d * ad, we + pw_d * ad
-        A0, A1, A2, A3, A4 = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
-        lx, lz = lx_d * db + lx_v * wb, lz_s * sb + lz_v * vb
-        b0, b1_, b2_ = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * db - lp_v * wb
+        b0, b1_, A2, A3, A4 = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
+        b2_ = A2 - lp_d * db - lp_v * wb
         bs, bd = 0.5 * (A3 + A4) - ls_s * sb - ls_v * vb, 0.5 * (A3 - A4) - ld_d * db - ld_v * wb
         # stage c = E/2 a + P (2 N(b) - N(y))
         m2, ms, md = 2.0 * b2_ - n2, 2.0 * bs - ns, 2.0 * bd - nd
@@ -322,27 +356,26 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         oc = oa + ho_d * da + ho_v * wa + pav * m2 + po_d * md
         sc, vc = hs_s * sa + hs_v * va + ps_s * ms, hv_s * sa + hv_v * va + pv_s * ms
         dc, wc = hd_d * da + hd_v * wa + pd_d * md, hw_d * da + hw_v * wa + pw_d * md
-        A0, A1, A2, A3, A4 = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
-        lx, lz = lx_d * dc + lx_v * wc, lz_s * sc + lz_v * vc
-        c0, c1, c2 = A0 - cp * lx + sp * lz, A1 - sp * lx - cp * lz, A2 - lp_d * dc - lp_v * wc
+        c0, c1, A2, A3, A4 = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
+        c2 = A2 - lp_d * dc - lp_v * wc
         cs, cd = 0.5 * (A3 + A4) - ls_s * sc - ls_v * vc, 0.5 * (A3 - A4) - ld_d * dc - ld_v * wc
         # w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c)
         m0, m1, m2, ms, md = a0 + b0, a1 + b1_, a2 + b2_, as_ + bs, ad + bd
-        gx = ex_d * d + ex_v * w + f1x_d * nd + f2x_d * md + f3x_d * cd          # level frame
-        gz = ez_s * s + ez_v * v + f1z_s * ns + f2z_s * ms + f3z_s * cs
-        gu = eu_d * d + eu_v * w + f1u_d * nd + f2u_d * md + f3u_d * cd
-        gw = ew_s * s + ew_v * v + f1w_s * ns + f2w_s * ms + f3w_s * cs
+        gx = xd * d + xw * w + xn * nd + xa * ad + xb * bd + xc * cd        # level frame, less L's part
+        gu = ud * d + uw * w + un * nd + ua * ad + ub * bd + uc * cd
+        gz = zs * s + zv * v + zn * ns + za * as_ + zb * bs + zc * cs
+        gw = ws * s + wv * v + wn_ * ns + wa_ * as_ + wb_ * bs + wc_ * cs
         sn = es_s * s + es_v * v + f1s_s * ns + f2s_s * ms + f3s_s * cs
         vn = ev_s * s + ev_v * v + f1v_s * ns + f2v_s * ms + f3v_s * cs
         dn = ed_d * d + ed_v * w + f1d_d * nd + f2d_d * md + f3d_d * cd
         wn = ee_d * d + ee_v * w + f1e_d * nd + f2e_d * md + f3e_d * cd
-        return [x + h * vx + f1ap * n0 + f2ap * m0 + f3ap * c0 + cp * gx - sp * gz,
-                z + h * vz + f1ap * n1 + f2ap * m1 + f3ap * c1 + sp * gx + cp * gz,
+        return [x + h * vx + f1ap * y0 + f2ap * m0 + f3ap * c0 + cp * gx - sp * gz,
+                z + h * vz + f1ap * y1 + f2ap * m1 + f3ap * c1 + sp * gx + cp * gz,
                 ph + h * om + f1ap * n2 + f2ap * m2 + f3ap * c2 + ep_d * d + ep_v * w
                 + f1p_d * nd + f2p_d * md + f3p_d * cd,
                 bl + sn + dn, bl + sn - dn,
-                vx + f1av * n0 + f2av * m0 + f3av * c0 + cp * gu - sp * gw,
-                vz + f1av * n1 + f2av * m1 + f3av * c1 + sp * gu + cp * gw,
+                vx + f1av * y0 + f2av * m0 + f3av * c0 + cp * gu - sp * gw,
+                vz + f1av * y1 + f2av * m1 + f3av * c1 + sp * gu + cp * gw,
                 om + f1av * n2 + f2av * m2 + f3av * c2 + eo_d * d + eo_v * w
                 + f1o_d * nd + f2o_d * md + f3o_d * cd,
                 vn + wn, vn - wn]
