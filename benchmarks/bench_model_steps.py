@@ -22,6 +22,9 @@ requests (a two-line C library built here with gcc) count the next ``--steps`` s
 A count of instructions, not a time: it does not depend on the machine's load. Prints the table
 (per macro step) and, with ``--json``, writes it. ``--md5`` prints the MD5 of the recorded columns
 of T3's loop and co-simulation (10 s) instead: the check that a change is only code.
+``--against COMMIT`` flies tests/test_flight_integrator.py's closed-loop flights (every (K, c) of its
+grid, ETDRK4 and RK4) with this code and with COMMIT's and prints their largest differences
+(hinge angles [rad] / position [m] / pitch [rad]) as a table.
 """
 from __future__ import annotations
 
@@ -110,6 +113,55 @@ def md5s(stop: float = 10.0, cosim: bool = True) -> dict:
     return out
 
 
+def _grid_flights(out: str) -> None:
+    """In one tree's process: tests/test_flight_integrator.py's closed-loop flights (this
+    checkout's test file, the tree's flexfmu) at every (K, c) of its grid, ETDRK4 and RK4, saved."""
+    import importlib.util
+
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location("fi", HERE.parent / "tests" / "test_flight_integrator.py")
+    fi = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fi)
+    np.savez(out, **{f"{K}_{c}_{i}": fi.flight(K, c, i) for K, c in fi.GRID for i in ("etdrk4", "rk4")})
+
+
+def against(commit: str) -> list:
+    """The flights of tests/test_flight_integrator.py in this checkout and in ``commit``'s code
+    (``git archive``; ``PYTHONPATH`` on it): per (K, c), the largest differences of this code
+    from that code (ETDRK4 and RK4) and of this code's ETDRK4 from its RK4 (what the test
+    bounds), as hinge angles [rad] / position [m] / pitch [rad]."""
+    import numpy as np
+
+    sys.path.insert(0, str(HERE))
+    import bench_flight_speed as bfs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        old = bfs._tree(commit, tmp)
+        res = {}
+        for name, src in (("old", old / "src"), ("new", HERE.parent / "src")):
+            path = tmp / f"{name}.npz"
+            r = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--grid-flights", str(path)],
+                               env=dict(os.environ, PYTHONPATH=str(src)), capture_output=True, text=True)
+            if r.returncode != 0:
+                sys.exit(f"bench_model_steps: the flights of {name} failed: {r.stderr.strip()[-300:]}")
+            res[name] = dict(np.load(path))
+
+    def diff(a, b):
+        return (float(np.max(np.abs(a[:, 3:5] - b[:, 3:5]))), float(np.max(np.abs(a[:, :2] - b[:, :2]))),
+                float(np.max(np.abs(a[:, 2] - b[:, 2]))))
+    rows = []
+    for key in sorted({k.rsplit("_", 1)[0] for k in res["new"]}, key=lambda k: [-float(v) for v in k.split("_")]):
+        K, c = key.split("_")
+        rows.append({"K": float(K), "c": float(c),
+                     "etdrk4_new_vs_old": diff(res["new"][key + "_etdrk4"], res["old"][key + "_etdrk4"]),
+                     "rk4_new_vs_old": diff(res["new"][key + "_rk4"], res["old"][key + "_rk4"]),
+                     "etdrk4_vs_rk4_new": diff(res["new"][key + "_etdrk4"], res["new"][key + "_rk4"]),
+                     "etdrk4_vs_rk4_old": diff(res["old"][key + "_etdrk4"], res["old"][key + "_rk4"])})
+    return rows
+
+
 def _models(s):
     """The library models of ``s``'s four flight components, built as ``monolithic`` builds them."""
     from flexfmu.flight.flexible import FlexibleAirframe
@@ -196,10 +248,24 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="also write the table as JSON")
     ap.add_argument("--md5", action="store_true",
                     help="print the MD5 of the loop's and the co-simulation's recorded columns (10 s) instead")
+    ap.add_argument("--against", metavar="COMMIT",
+                    help="instead: tests/test_flight_integrator.py's flights, this code against COMMIT's")
+    ap.add_argument("--grid-flights", help=argparse.SUPPRESS)
     ap.add_argument("--child", nargs=2, metavar=("RECORD", "LIB"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         child(args.child[0], args.child[1], args.steps)
+        return 0
+    if args.grid_flights:
+        _grid_flights(args.grid_flights)
+        return 0
+    if args.against:
+        fmt = lambda v: " / ".join(f"{x:.1e}" for x in v)          # noqa: E731
+        print("| K | c | ETDRK4 this vs " + args.against + " | RK4 this vs " + args.against
+              + " | ETDRK4 vs RK4, this | ETDRK4 vs RK4, " + args.against + " |\n|---|---|---|---|---|---|")
+        for r in against(args.against):
+            print(f"| {r['K']:g} | {r['c']:g} | {fmt(r['etdrk4_new_vs_old'])} | {fmt(r['rk4_new_vs_old'])} | "
+                  f"{fmt(r['etdrk4_vs_rk4_new'])} | {fmt(r['etdrk4_vs_rk4_old'])} |")
         return 0
     if args.md5:
         print(json.dumps(md5s(), indent=1))
