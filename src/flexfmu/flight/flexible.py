@@ -477,7 +477,8 @@ class FlexibleAirframe(Airframe):
         y, f1, f2, ext = self.state, float(f1), float(f2), self.ext
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = y
         K, c = self._Kc
-        r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, *ext)     # Eq. 3.45, as accelerations()
+        fx, fz, mx = ext
+        r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, fx, fz, mx)     # Eq. 3.45, as accelerations()
         self._end = (tuple(y), ext, f1, f2, r)
         ax, az, al = r[0], r[1], r[2]
         return {"x": x, "z": z, "phi": phi, "vx": vx, "vz": vz, "omega": om, "beta1": b1, "beta2": b2,
