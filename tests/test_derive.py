@@ -31,9 +31,10 @@ def test_fewer_operations_is_exact_and_drops_the_minus_signs():
         new = derive._fewer_operations(src)
         assert minus(new) <= minus(src), (src, new)
         dropped += minus(src) - minus(new)
+        f_new, f_src = (eval(f"lambda {', '.join(names)}: {e}") for e in (new, src))
         for _ in range(2000):
-            env = {n: rng.choice([-1, 1]) * rng.random() * 10 ** rng.randint(-8, 8) for n in names}
-            assert eval(new, env) == eval(src, env), (src, new, env)
+            env = [rng.choice([-1, 1]) * rng.random() * 10 ** rng.randint(-8, 8) for n in names]
+            assert f_new(*env) == f_src(*env), (src, new, env)
     assert dropped >= 10
     assert derive._fewer_operations("W1**2 + s01**2") == "W1 * W1 + s01 * s01"
     for _ in range(2000):
