@@ -37,8 +37,12 @@ the end ``DIR/sweep.csv`` holds every point sorted by index and
 
 Where the points run:
 
-* ``workers = N >= 1``: a pool of N processes (``spawn``, one BLAS thread
-  each); this process never loads an FMU;
+* ``workers = N >= 1``: a pool of N processes (one BLAS thread each); this
+  process never loads an FMU. On Linux (and wherever ``forkserver`` exists)
+  the workers are forked from one server process that imported the master
+  and the FMUs' model modules (:data:`PRELOAD`: numpy, scipy, fmpy, the
+  physics) once, so a worker's first point does not pay those imports again
+  (about 1.3 s of CPU per worker otherwise); elsewhere they are ``spawn``-ed;
 * ``workers = 0``: in this process (debugging);
 * ``scheduler = "tcp://host:8786"`` (or a ``dask.distributed.Client``): the
   points are tasks on a Dask distributed cluster. Its workers need this
@@ -302,6 +306,8 @@ def run_sweep(system_ref, axes: list, out: Path, *, stop=None, step=None, algori
     from flexfmu.cosim.scenario import Options, configure
 
     wall0 = time.perf_counter()
+    if scheduler is None and isinstance(workers, int) and workers > 0:
+        _start_pool_server()                 # the workers' imports, while this process sets up
     axes = [a if isinstance(a, Axis) else parse_axis(a) for a in axes]
     s = configure(system_ref, Options(airframe=airframe, stop=stop, step=step,
                                       algorithm=algorithm))
@@ -423,32 +429,89 @@ def _execute(tasks, workers, scheduler):
 
 def _worker_init(parent: int) -> None:
     """Pool worker set-up: Ctrl-C is the parent's to handle; end this process if
-    the parent dies (a killed sweep leaves no orphans); quiet exit (above)."""
+    the sweep's process dies (a killed sweep leaves no orphans: a forked worker's
+    own parent is the fork server, so the watch waits on multiprocessing's
+    sentinel of the process that asked for the worker, not on ``getppid``); quiet
+    exit (above)."""
+    import multiprocessing as mp
     import signal
     import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _install_quiet_exit()
+    owner = mp.parent_process()
 
     def watch():
-        while True:
-            if os.getppid() != parent:
-                os._exit(3)
-            time.sleep(0.5)
+        if owner is not None:
+            owner.join()                     # returns when the sweep's process has ended
+        else:                                # pragma: no cover (no sentinel: poll the pid)
+            while os.getppid() == parent:
+                time.sleep(0.5)
+        os._exit(3)
     threading.Thread(target=watch, name="flexfmu-parent-watch", daemon=True).start()
 
 
-def _execute_pool(tasks, workers):
+#: modules the fork server imports once for all workers: the master, the point's evaluation
+#: and the modules the FMUs' wrappers import (``fmus/*.py``), with numpy, scipy and fmpy
+#: below them. A name missing here costs only time (each worker imports it on its first point).
+PRELOAD = ("flexfmu.sweep.runner", "flexfmu.cosim.master", "flexfmu.analysis.flight_metrics",
+           "flexfmu.fmu.flight_slaves", "flexfmu.fmu.sensing_slaves",
+           "flexfmu.fmu.multirotor_slaves", "flexfmu.fmu.multirotor_flexible")
+
+
+def _pool_context():
+    """``forkserver`` with :data:`PRELOAD` where it exists (the fork server is one process per
+    sweep process, started on the first pool and reused by later ones), else ``spawn``.
+    Forking from the server is safe: it has loaded no FMU and runs no thread."""
     import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    if "forkserver" not in mp.get_all_start_methods():   # pragma: no cover (Windows)
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["__main__", *PRELOAD])
+    return ctx
+
+
+def _start_pool_server() -> None:
+    """Start the fork server now (its imports then overlap this process's set-up of the
+    sweep), with the workers' environment (:data:`_CHILD_ENV`), which it keeps."""
+    if _pool_context().get_start_method() != "forkserver":     # pragma: no cover
+        return
+    from multiprocessing import forkserver
+
+    saved = {k: os.environ.get(k) for k in _CHILD_ENV}
+    for k, v in _CHILD_ENV.items():
+        os.environ.setdefault(k, v)
+    try:
+        forkserver.ensure_running()
+    finally:
+        _restore(saved)
+
+
+def _restore(saved: dict) -> None:
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+def _make_pool(workers: int):
+    """The worker pool (:func:`_pool_context`, :func:`_worker_init`)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def _execute_pool(tasks, workers):
+    from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    ctx = mp.get_context("spawn")
     saved = {k: os.environ.get(k) for k in _CHILD_ENV}
-    for k, v in _CHILD_ENV.items():          # read by numpy's BLAS as the children import it
+    for k, v in _CHILD_ENV.items():          # read by numpy's BLAS as the server imports it
         os.environ.setdefault(k, v)
-    ex = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
-                             initializer=_worker_init, initargs=(os.getpid(),))
+    ex = _make_pool(min(workers, len(tasks)))
     pending = {}
     it = iter(tasks)
     finished_all = False
@@ -482,11 +545,7 @@ def _execute_pool(tasks, workers):
                 proc.terminate()
             for proc in procs:
                 proc.join(5)
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        _restore(saved)
 
 
 def _describe(t: Task) -> str:
