@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_user_paths.py --old 3839341 --old 433e757 --repeat 2
     .venv/bin/python benchmarks/bench_user_paths.py --only sweep --repeat 3       # old = 3839341
     .venv/bin/python benchmarks/bench_user_paths.py --phases [--old 433e757]      # what limits the sweep
+    .venv/bin/python benchmarks/bench_user_paths.py --worker-cpu --repeat 3       # spawned vs forked worker
 
 The paths, each in its own process of a side's code (``PYTHONPATH=<tree>/src``, the tree as
 working folder, so each side imports its own flexfmu and builds its own FMUs):
@@ -36,6 +37,10 @@ initialisation, the stepping, terminate/free and the evaluation, and the parent'
 creation to its first line of Python, then the imports) and the CPU share it got (CPU time /
 wall time of its points); and the machine's other load over the sweep (``/proc/stat``: busy and
 steal time of all cores less this sweep's CPU).
+
+``--worker-cpu`` (this checkout, one process) gives a worker's own CPU before its first point
+and for its first two points, a spawned worker (the pool before) against one forked from the
+sweep's fork server, alternating.
 """
 from __future__ import annotations
 
@@ -468,6 +473,47 @@ def phases(json_out: Path | None, olds: list, repeat: int) -> int:
     return 0
 
 
+def worker_cpu(repeat: int) -> int:
+    """``--worker-cpu``: a worker's own CPU before its first point and for its first two points
+    (traj3, 0.5 s), a spawned worker (the pool before) against one forked from the server
+    (``runner._make_pool``), alternating in this process ``--repeat`` times (at least 3)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from flexfmu.cosim.scenario import Options, configure
+    from flexfmu.sweep import runner
+    from flexfmu.sweep.axes import check_axes, parse_axis
+
+    s = configure("traj3", Options(stop=0.5))
+    paths = check_axes(s, [parse_axis("airframe.K=83.9")], None)
+    task = runner.Task(0, s, [("airframe", "K", 83.9)], {k: str(p) for k, p in paths.items()})
+    for k, v in runner._CHILD_ENV.items():
+        os.environ.setdefault(k, v)
+    cpu = "__import__('time').process_time()"
+    rows = {"spawn": [], "fork server": []}
+    for i in range(max(3, repeat)):
+        for kind in rows:
+            ex = (ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=runner._worker_init,
+                                      initargs=(os.getpid(),)) if kind == "spawn" else runner._make_pool(1))
+            try:
+                ex.submit(eval, "1").result()           # up (the fork server: its imports done)
+                c0 = ex.submit(eval, cpu).result()
+                ex.submit(runner.run_point, task).result()
+                c1 = ex.submit(eval, cpu).result()
+                ex.submit(runner.run_point, task).result()
+                c2 = ex.submit(eval, cpu).result()
+            finally:
+                ex.shutdown()
+            rows[kind].append((c0, c1 - c0, c2 - c1))
+            _say(f"--worker-cpu {i + 1}: {kind}: {c0:.3f} / {c1 - c0:.3f} / {c2 - c1:.3f} s "
+                 f"(load {os.getloadavg()[0]:.1f})")
+    print(f"{'worker CPU [s], median':<24}{'before point 1':>16}{'point 1':>10}{'point 2':>10}{'start + extra of point 1':>26}")
+    for kind, v in rows.items():
+        med = [statistics.median(x[j] for x in v) for j in range(3)]
+        print(f"{kind:<24}{med[0]:>16.3f}{med[1]:>10.3f}{med[2]:>10.3f}{med[0] + med[1] - med[2]:>26.3f}")
+    return 0
+
+
 # -- main -----------------------------------------------------------------------------------------
 
 def main(argv=None) -> int:
@@ -480,6 +526,8 @@ def main(argv=None) -> int:
                     help="measure only these paths (repeatable; default all)")
     ap.add_argument("--chapter6-quick", action="store_true", help="chapter6.py --quick (4 bisection steps)")
     ap.add_argument("--phases", action="store_true", help="what limits the sweep on 2 workers (this checkout)")
+    ap.add_argument("--worker-cpu", action="store_true",
+                    help="a spawned worker's own CPU against a forked one's (this checkout, this process)")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--child-phases", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -489,6 +537,10 @@ def main(argv=None) -> int:
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
     print(f"load average at start: {os.getloadavg()}", flush=True)
+    if args.worker_cpu:
+        rc = worker_cpu(args.repeat)
+        print(f"load average at end: {os.getloadavg()}")
+        return rc
     if args.phases:
         rc = phases(args.json, args.old or [], args.repeat)
         print(f"load average at end: {os.getloadavg()}")
