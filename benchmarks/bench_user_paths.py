@@ -525,7 +525,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", action="append", choices=list(PATHS),
                     help="measure only these paths (repeatable; default all)")
     ap.add_argument("--chapter6-quick", action="store_true", help="chapter6.py --quick (4 bisection steps)")
-    ap.add_argument("--phases", action="store_true", help="what limits the sweep on 2 workers (this checkout)")
+    ap.add_argument("--phases", action="store_true", help="what limits the sweep on 2 workers (this checkout and each --old)")
     ap.add_argument("--worker-cpu", action="store_true",
                     help="a spawned worker's own CPU against a forked one's (this checkout, this process)")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
