@@ -216,7 +216,7 @@ def table(sides: list, rounds: list, paths: list) -> str:
     olds = [s for s in sides if s != "new"]
     keys: list = []
     for r in rounds:
-        for s in sides:
+        for s in reversed(sides):                          # "new" first: the paths' order
             for k in r[s]:
                 if k not in keys and not k.startswith("n/a"):
                     keys.append(k)
