@@ -476,7 +476,7 @@ def phases(json_out: Path | None, olds: list, repeat: int) -> int:
 def worker_cpu(repeat: int) -> int:
     """``--worker-cpu``: a worker's own CPU before its first point and for its first two points
     (traj3, 0.5 s), a spawned worker (the pool before) against one forked from the server
-    (``runner._make_pool``), alternating in this process ``--repeat`` times (at least 3)."""
+    (``runner.make_pool``), alternating in this process ``--repeat`` times (at least 3)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
@@ -487,14 +487,14 @@ def worker_cpu(repeat: int) -> int:
     s = configure("traj3", Options(stop=0.5))
     paths = check_axes(s, [parse_axis("airframe.K=83.9")], None)
     task = runner.Task(0, s, [("airframe", "K", 83.9)], {k: str(p) for k, p in paths.items()})
-    for k, v in runner._CHILD_ENV.items():
+    for k, v in runner.CHILD_ENV.items():
         os.environ.setdefault(k, v)
     cpu = "__import__('time').process_time()"
     rows = {"spawn": [], "fork server": []}
     for i in range(max(3, repeat)):
         for kind in rows:
-            ex = (ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=runner._worker_init,
-                                      initargs=(os.getpid(),)) if kind == "spawn" else runner._make_pool(1))
+            ex = (ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=runner.worker_init,
+                                      initargs=(os.getpid(),)) if kind == "spawn" else runner.make_pool(1))
             try:
                 ex.submit(eval, "1").result()           # up (the fork server: its imports done)
                 c0 = ex.submit(eval, cpu).result()

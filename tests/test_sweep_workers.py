@@ -23,7 +23,7 @@ NEEDED = {"flexfmu.cosim.master", "flexfmu.fmu.flight_slaves", "flexfmu.fmu.sens
 
 
 def test_a_worker_starts_with_the_models_imported():
-    ex = runner._make_pool(1)
+    ex = runner.make_pool(1)
     try:
         mods = ex.submit(eval, "set(__import__('sys').modules)").result(timeout=300)
         cpu = ex.submit(eval, "__import__('time').process_time()").result(timeout=60)

@@ -136,7 +136,7 @@ def _ensure_fmus(task: Task):
 
 #: environment of the pool's worker processes: one BLAS thread each (the models are
 #: scalar Python; N processes x M BLAS threads would only oversubscribe the cores)
-_CHILD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+CHILD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 _QUIET_EXIT = []
 
 
@@ -427,7 +427,7 @@ def _execute(tasks, workers, scheduler):
         yield from _execute_pool(tasks, workers)
 
 
-def _worker_init(parent: int) -> None:
+def worker_init(parent: int) -> None:
     """Pool worker set-up: Ctrl-C is the parent's to handle; end this process if
     the sweep's process dies (a killed sweep leaves no orphans: a forked worker's
     own parent is the fork server, so the watch waits on multiprocessing's
@@ -474,13 +474,13 @@ def _pool_context():
 
 def _start_pool_server() -> None:
     """Start the fork server now (its imports then overlap this process's set-up of the
-    sweep), with the workers' environment (:data:`_CHILD_ENV`), which it keeps."""
+    sweep), with the workers' environment (:data:`CHILD_ENV`), which it keeps."""
     if _pool_context().get_start_method() != "forkserver":     # pragma: no cover
         return
     from multiprocessing import forkserver
 
-    saved = {k: os.environ.get(k) for k in _CHILD_ENV}
-    for k, v in _CHILD_ENV.items():
+    saved = {k: os.environ.get(k) for k in CHILD_ENV}
+    for k, v in CHILD_ENV.items():
         os.environ.setdefault(k, v)
     try:
         forkserver.ensure_running()
@@ -496,22 +496,22 @@ def _restore(saved: dict) -> None:
             os.environ[k] = v
 
 
-def _make_pool(workers: int):
-    """The worker pool (:func:`_pool_context`, :func:`_worker_init`)."""
+def make_pool(workers: int):
+    """The worker pool (:func:`_pool_context`, :func:`worker_init`)."""
     from concurrent.futures import ProcessPoolExecutor
 
     return ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
-                               initializer=_worker_init, initargs=(os.getpid(),))
+                               initializer=worker_init, initargs=(os.getpid(),))
 
 
 def _execute_pool(tasks, workers):
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    saved = {k: os.environ.get(k) for k in _CHILD_ENV}
-    for k, v in _CHILD_ENV.items():          # read by numpy's BLAS as the server imports it
+    saved = {k: os.environ.get(k) for k in CHILD_ENV}
+    for k, v in CHILD_ENV.items():          # read by numpy's BLAS as the server imports it
         os.environ.setdefault(k, v)
-    ex = _make_pool(min(workers, len(tasks)))
+    ex = make_pool(min(workers, len(tasks)))
     pending = {}
     it = iter(tasks)
     finished_all = False
