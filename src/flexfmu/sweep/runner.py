@@ -306,14 +306,14 @@ def run_sweep(system_ref, axes: list, out: Path, *, stop=None, step=None, algori
     from flexfmu.cosim.scenario import Options, configure
 
     wall0 = time.perf_counter()
-    if scheduler is None and isinstance(workers, int) and workers > 0:
-        _start_pool_server()                 # the workers' imports, while this process sets up
     axes = [a if isinstance(a, Axis) else parse_axis(a) for a in axes]
     s = configure(system_ref, Options(airframe=airframe, stop=stop, step=step,
                                       algorithm=algorithm))
     paths = check_axes(s, axes, fmu_dir)
     if not isinstance(workers, int) or workers < 0:
         raise FlexError(f"--workers {workers}: give a whole number >= 1 (0: in this process)")
+    if scheduler is None and workers > 0:    # a valid sweep: the workers' imports start now,
+        _start_pool_server()                 # while this process writes and copies its files
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     definition = _definition(s, axes, {"airframe": airframe})
