@@ -217,6 +217,7 @@ class Fit:
     parts: tuple = ()           # a pair: the two causes, larger contribution first
     form: str = ""              # the spec key of the form fitted (e.g. "offset_drift:exponential"); "" = cause
     part_keys: tuple = ()       # a pair: the spec keys of its two parts
+    forms: dict = field(default_factory=dict, repr=False)   # the other forms fitted (spec key -> Fit)
     ok: bool = True
     message: str = ""
 
@@ -234,6 +235,8 @@ class _Spec:
 def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
     GF = chain.design.GF
     fs = 1.0 / h
+    # the bridge output at full-scale strain [V] (Eq. 5.2): the unit of a static map's offset
+    v_fs = 0.5 * chain.excitation * abs(GF * chain.sensor_params(Config()).strain_ref)
     d_max = max(2 * h, min(1.0, 0.2 * duration))
     dur = max(duration, 10 * h)
     lag_max = max(4 * h, min(1.0, 0.1 * duration))      # a lag [s] longer than this is a creep or a drift
@@ -270,6 +273,13 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -0.5, -0.5], [5.0, 0.5, 0.5]), [[1.0, 0.0, 0.0]],
             lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]}),
             lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2]}),
+        "nonlinearity:offset": _Spec(
+            "nonlinearity", ("gain", "n2", "n3", "offset"),          # offset in full-scale bridge outputs
+            ([0.2, -MAP_BOUND, -MAP_BOUND, -1.0], [5.0, MAP_BOUND, MAP_BOUND, 1.0]),
+            [[1.0, 0.0, 0.0, 0.0]],                                   # and _map_starts (linear, fit_form)
+            lambda th: Config(sensor={"GF": GF * th[0], "nonlinearity2": th[1], "nonlinearity3": th[2]},
+                              readout={"offset": th[3] * v_fs}),
+            lambda th: {"gain": th[0], "GF": GF * th[0], "n2": th[1], "n3": th[2], "offset": th[3] * v_fs}),
         "output_map": _Spec(
             "nonlinearity", ("gain", "n2", "n3"), ([0.2, -MAP_BOUND, -MAP_BOUND], [5.0, MAP_BOUND, MAP_BOUND]),
             [[1.0, 0.0, 0.0]],
@@ -324,6 +334,25 @@ def _specs(chain: BenchChain, h: float, duration: float, hints: dict) -> dict:
             if spec.cause in CALIBRATED:
                 specs[key] = _calibrated(spec, GF, tol)
     return specs
+
+
+def _map_starts(spec: _Spec, y, simulate) -> list:
+    """The start of a static map with an offset (``nonlinearity:offset``), by linear least squares:
+    the bridge is linear in the strain to a few 1e-4 of full scale, so the output is about
+    g (v1 + n2 v2 + n3 v3) + c, with v1 the output of the plain gauge and v2, v3 what n2 = 1 and
+    n3 = 1 add (three evaluations); (g, g n2, g n3, c) from y, clipped to the bounds."""
+    try:
+        v1 = simulate(spec.to_config([1.0, 0.0, 0.0, 0.0]))
+        v2 = simulate(spec.to_config([1.0, 1.0, 0.0, 0.0])) - v1
+        v3 = simulate(spec.to_config([1.0, 0.0, 1.0, 0.0])) - v1
+        c1 = simulate(spec.to_config([1.0, 0.0, 0.0, 1.0])) - v1          # one full-scale offset
+        X = np.column_stack([v1, v2, v3, c1])
+        a = np.linalg.lstsq(X, np.asarray(y, float), rcond=None)[0]
+    except Exception:  # noqa: BLE001 - a map the model rejects: the plain start stands
+        return []
+    if not np.all(np.isfinite(a)) or abs(a[0]) < 1e-9:
+        return []
+    return [[float(a[0]), float(a[1] / a[0]), float(a[2] / a[0]), float(a[3])]]
 
 
 def _initial_bridge_voltage(chain: "BenchChain") -> float:
@@ -383,9 +412,10 @@ def findley_config(amplitude: float, exponent: float, taus, t_ref: float, GF: fl
 #: (:func:`choose_form`); each carries its own parameter count.
 FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
          "delay": ("delay", "delay:lag"),
-         "creep": ("creep", "creep:findley", "creep:two")}
+         "creep": ("creep", "creep:findley", "creep:two"),
+         "nonlinearity": ("nonlinearity", "nonlinearity:offset")}
 FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
-              "delay": "pure", "delay:lag": "lag_delay",
+              "delay": "pure", "delay:lag": "lag_delay", "nonlinearity:offset": "with_offset",
               "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
@@ -487,7 +517,14 @@ def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=N
             best = f
     if notes:
         best.message = "; ".join([best.message] * bool(best.message) + notes)
+    best.forms = {(f.form or f.cause): f for f in fits if f is not best}
     return best
+
+
+def form_fit(f: Fit, key: str) -> Fit:
+    """The fit of ``f``'s cause in the form ``key`` (``f`` itself, or one of the other forms fitted
+    beside it, :func:`choose_form`); ``f`` if that form was not fitted."""
+    return f if (f.form or f.cause) == key else f.forms.get(key, f)
 
 
 def scaled_residual(simulate, config, y, scale: float):
@@ -533,6 +570,8 @@ def fit_form(chain: BenchChain, y_record, train, cause: str, to_record=None, hin
     best, best_cost = None, math.inf
     grid = (spec.grid if cause != "hysteresis" else
             _hysteresis_starts(chain, y, sel if k > 1 else train, coarse, to_record, stride=k))
+    if key == "nonlinearity:offset":
+        grid = list(grid) + _map_starts(spec, y, simulate)
     for g in grid:
         th = np.clip(np.asarray(g, float), lo, hi)
         c = float(np.sum(residual(th) ** 2))
@@ -620,6 +659,16 @@ def spec_key(f: "Fit", other: str = "") -> str:
     if f.cause == "nonlinearity" and other == "hysteresis":
         return "output_map"
     return f.form or f.cause
+
+
+def pair_part(f: "Fit", other: str) -> "Fit":
+    """The fit of ``f``'s cause that a pair with ``other`` starts from: ``f``, except the
+    nonlinearity beside hysteresis, which is the loop's output map (:func:`spec_key`) and starts
+    from the nonlinearity's form through zero (the loop has an offset of its own: a map's offset
+    beside it would be the same parameter twice, and its vector does not fit the map's)."""
+    if f.cause == "nonlinearity" and other == "hysteresis":
+        return form_fit(f, "nonlinearity")
+    return f
 
 
 def fit_key(f: "Fit") -> str:

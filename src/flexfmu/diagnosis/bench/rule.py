@@ -243,8 +243,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     sat_info = None
     if "hysteresis" in fits and "nonlinearity" in fits:
         pair_fits = dict(fits)
-        sat = candidates.fit_pair(chain, m.y, train, fits["nonlinearity"], fits["hysteresis"],
-                                  to_record=grid.to_record, hints=hints, stride=fit_stride)
+        sat = candidates.fit_pair(chain, m.y, train, candidates.pair_part(fits["nonlinearity"], "hysteresis"),
+                                  fits["hysteresis"], to_record=grid.to_record, hints=hints, stride=fit_stride)
         sp = grid.to_record(sat.prediction)
         mse_sat = float(np.mean((y_h - sp[held]) ** 2))
         why = unphysical(chain, sat, sp, grid, sigma, hints)
@@ -362,7 +362,8 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             for c2 in seconds[:PAIR_SECONDS]:
                 if any(set(r["fit"].parts) == {c1, c2} for r in pair_rows):
                     continue
-                pf = candidates.fit_pair(chain, m.y, train, pair_fits[c1], pair_fits[c2], to_record=grid.to_record,
+                pf = candidates.fit_pair(chain, m.y, train, candidates.pair_part(pair_fits[c1], c2),
+                                         candidates.pair_part(pair_fits[c2], c1), to_record=grid.to_record,
                                          hints=hints, stride=fit_stride)
                 pp = grid.to_record(pf.prediction)
                 mse12 = float(np.mean((y_h - pp[held]) ** 2))
