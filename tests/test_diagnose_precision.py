@@ -284,12 +284,14 @@ def make(tmp: Path, spec, seed: int = 0):
         fn, _ = effect(c, form, rng)
         ratio = fn(t, ratio, xs)
         truth.add(c)
+    clean = rig["excitation"] * ratio * rig["gain"]       # the noise-free record: what a gain is scored against
     v = rig["excitation"] * (ratio + rig["noise"] / rig["excitation"] * rng.standard_normal(t.size)) * rig["gain"]
     lsb = 2 * rig["rng"] / 2 ** rig["bits"]
     v = np.clip(np.round(np.clip(v, -rig["rng"], rig["rng"]) / lsb), -2 ** (rig["bits"] - 1),
                 2 ** (rig["bits"] - 1) - 1) * lsb
     f_rec = f + 2e-3 * rng.standard_normal(t.size)
     csv = tmp / f"{name.replace('+', '_')}.csv"
+    np.save(tmp / f"{csv.stem}.clean.npy", clean)
     np.savetxt(csv, np.column_stack([t, f_rec, v]), delimiter=",", header="time,force,voltage",
                comments="", fmt=("%.6f", "%.6f", "%.10g"))
     (tmp / f"{csv.stem}.toml").write_text(
@@ -302,6 +304,18 @@ def score(truth: set, cause: str) -> dict:
     """hit: the named causes are the truth; wrong: the names that are not there."""
     named = set() if cause in ("none", "unexplained") else set(cause.split("+"))
     return {"hit": named == truth, "wrong": sorted(named - truth), "missed": sorted(truth - named)}
+
+
+def against_truth(csv: Path, d) -> dict:
+    """The diagnosis ``d`` of the record ``csv`` scored on its held-out part against the generator's
+    noise-free record (``make`` writes it beside the csv): baseline and extension rms errors [V], the
+    gain 1 - rmse_e / rmse_b, and the extension's error in noise rms of the record."""
+    clean = np.load(csv.with_name(f"{csv.stem}.clean.npy"))
+    h = d.heldout_mask
+    rb = float(np.sqrt(np.mean((d.baseline_pred[h] - clean[h]) ** 2)))
+    re = float(np.sqrt(np.mean((d.extended_pred[h] - clean[h]) ** 2)))
+    return {"rmse_baseline": rb, "rmse_extended": re, "gain": 1.0 - re / rb if rb > 0 else 0.0,
+            "rmse_noise": re / float(d.noise)}
 
 
 # ------------------------------------------------------------------ the tests
@@ -323,7 +337,9 @@ def singles(tmp_path_factory):
     out = {}
     for spec in SINGLES:
         csv, truth = make(tmp, spec)
-        j = fit(read(csv)).as_json()
+        d = fit(read(csv))
+        j = d.as_json()
+        j["against_truth"] = against_truth(csv, d)
         out[spec[0]] = (truth, j)
         print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}", j.get("parameters"))
     return out
@@ -458,3 +474,20 @@ def test_a_lag_plus_delay_is_named_in_its_lag_delay_form(singles):
     d = _truth("delay_lag", "delay", "lag_delay")
     assert p["delay"] + p["lag"] == pytest.approx(d["delay"] + d["lag"], abs=3e-3)
     assert 0.5 * d["lag"] < p["lag"] < 2.0 * d["lag"]
+
+
+@pytest.mark.slow
+def test_a_tanh_saturation_is_named_nonlinearity_in_its_offset_form(singles):
+    """A tanh about the record's mid-span (the generator's ``sat``: 2-12 N on a stair, exact bridge)
+    is, about zero strain, a cubic with a constant term: ``nonlinearity`` in its ``with_offset``
+    form (before it, ``unexplained``: the map through zero left 2.6e-4 V against the baseline's
+    3.4e-4 V), |n2|, |n3| inside MAP_BOUND, and the extended model within 2 noise rms of the
+    generator's noise-free record on the held-out part, 90 % of the baseline's error there removed
+    (docs/diagnosis.md, Forms of one cause)."""
+    from flexfmu.diagnosis.bench.candidates import MAP_BOUND
+    tr, j = singles["nl_tanh"]
+    p = j["parameters"]
+    assert j["cause"] == "nonlinearity" and p["form"] == "with_offset", (j["cause"], p)
+    assert max(abs(p["n2"]), abs(p["n3"])) < MAP_BOUND
+    t = j["against_truth"]
+    assert t["gain"] >= 0.9 and t["rmse_noise"] <= 2.0, t

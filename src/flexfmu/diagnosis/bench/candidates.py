@@ -18,6 +18,10 @@ gain          ``sensor.GF`` scaled by ``gain``                          1
 offset_drift  ``readout.offset`` [V] and ``readout.drift`` [V/s]        2
 delay         ``readout.delay`` [s] (transport delay)                   1
 nonlinearity  ``sensor.GF`` scale and ``sensor.nonlinearity2/3``        3
+              (through zero); form ``with_offset``: the same map with    4
+              ``readout.offset`` and |n2|, |n3| <= MAP_BOUND (a map
+              about the record's own range, e.g. a tanh saturation
+              about mid-span, is a cubic with a constant term)
 hysteresis    StrainSensorHysteresis: ``hysteresis_fraction`` (0..1:    5
               the play weights are >= 0, a passive loop that runs
               counter-clockwise), ``hysteresis_span``,
@@ -69,7 +73,8 @@ NESTED = {"nonlinearity": ("gain",), "hysteresis": ("gain",)}
 _ALONE = {"resonance"}
 #: |n2|, |n3| of the output map of a saturating loop (``nonlinearity`` paired with ``hysteresis``):
 #: a centre line that saturates towards both ends of the span is a cubic about mid-span, whose
-#: coefficients about zero strain are n2 = -3 m n3 at mid-span m ~ 0.5 (the nonlinearity alone: 0.5)
+#: coefficients about zero strain are n2 = -3 m n3 at mid-span m ~ 0.5 (the nonlinearity through zero:
+#: 0.5; its ``with_offset`` form, a map about the record's own range, takes this bound too)
 MAP_BOUND = 5.0
 PAIR_GRID = 24   # at most this many grid points of the second candidate, with the first held
 #: pairs that are one model twice (a gain inside a gain): not tried as pairs
@@ -415,7 +420,8 @@ FORMS = {"offset_drift": ("offset_drift", "offset_drift:exponential"),
          "creep": ("creep", "creep:findley", "creep:two"),
          "nonlinearity": ("nonlinearity", "nonlinearity:offset")}
 FORM_NAMES = {"offset_drift": "linear", "offset_drift:exponential": "exponential",
-              "delay": "pure", "delay:lag": "lag_delay", "nonlinearity:offset": "with_offset",
+              "delay": "pure", "delay:lag": "lag_delay",
+              "nonlinearity": "through_zero", "nonlinearity:offset": "with_offset",
               "creep": "one_time_constant", "creep:two": "two_time_constants", "creep:findley": "power_law", "hysteresis": "straight", "output_map+hysteresis": "saturating"}
 
 
