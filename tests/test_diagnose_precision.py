@@ -26,13 +26,15 @@ gives excitation and gain only. Truth is scored against the generator's own list
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
 * single-effect records (24): none gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes), at least 23 are exactly right;
+  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right;
 * two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
   named exactly, and all 8 name one of their two true causes (a miss is counted too);
 * Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
   10 % and its exponent within 0.03 of the truth, and beside a gain ``creep`` + ``gain``; the lag
   plus delay is ``delay`` in its ``lag_delay`` form (lag + delay within 3 ms, the lag within a
-  factor 2);
+  factor 2); the tanh saturation is ``nonlinearity`` in its ``with_offset`` form, |n2|, |n3| inside
+  the map bound, and on the held-out part the extension is within 2 noise rms of the generator's
+  noise-free record and removes at least 90 % of the baseline's error against it;
 * records whose only difference is within the calibration tolerance (bridge convention, a 1 %
   gauge factor): no cause at all, and ``calibration`` carries the fitted sensitivity.
 """
@@ -321,7 +323,9 @@ def against_truth(csv: Path, d) -> dict:
 # ------------------------------------------------------------------ the tests
 
 MAX_WRONG_SINGLES = 0       # of 24 (before the Findley form on the calibration's instantaneous response: 1)
-MIN_EXACT_SINGLES = 23      # of 24: the effect named alone, or nothing on the 6 records without one
+#: of 24: the effect named alone, or nothing on the 6 records without one (before the nonlinearity's
+#: with_offset form: 23, the tanh saturation unexplained)
+MIN_EXACT_SINGLES = 24
 #: of 8 (before: 1, a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md)
 MAX_WRONG_PAIRS = 0
 MIN_EXACT_PAIRS = 5         # of 8: both causes named, nothing else
