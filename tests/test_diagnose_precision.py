@@ -26,13 +26,15 @@ gives excitation and gain only. Truth is scored against the generator's own list
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
 * single-effect records (24): none gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes), at least 23 are exactly right;
+  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right;
 * two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
   named exactly, and all 8 name one of their two true causes (a miss is counted too);
 * Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
   10 % and its exponent within 0.03 of the truth, and beside a gain ``creep`` + ``gain``; the lag
   plus delay is ``delay`` in its ``lag_delay`` form (lag + delay within 3 ms, the lag within a
-  factor 2);
+  factor 2); the tanh saturation is ``nonlinearity`` in its ``with_offset`` form, |n2|, |n3| inside
+  the map bound, and on the held-out part the extension is within 2 noise rms of the generator's
+  noise-free record and removes at least 90 % of the baseline's error against it;
 * records whose only difference is within the calibration tolerance (bridge convention, a 1 %
   gauge factor): no cause at all, and ``calibration`` carries the fitted sensitivity.
 """
@@ -284,12 +286,14 @@ def make(tmp: Path, spec, seed: int = 0):
         fn, _ = effect(c, form, rng)
         ratio = fn(t, ratio, xs)
         truth.add(c)
+    clean = rig["excitation"] * ratio * rig["gain"]       # the noise-free record: what a gain is scored against
     v = rig["excitation"] * (ratio + rig["noise"] / rig["excitation"] * rng.standard_normal(t.size)) * rig["gain"]
     lsb = 2 * rig["rng"] / 2 ** rig["bits"]
     v = np.clip(np.round(np.clip(v, -rig["rng"], rig["rng"]) / lsb), -2 ** (rig["bits"] - 1),
                 2 ** (rig["bits"] - 1) - 1) * lsb
     f_rec = f + 2e-3 * rng.standard_normal(t.size)
     csv = tmp / f"{name.replace('+', '_')}.csv"
+    np.save(tmp / f"{csv.stem}.clean.npy", clean)
     np.savetxt(csv, np.column_stack([t, f_rec, v]), delimiter=",", header="time,force,voltage",
                comments="", fmt=("%.6f", "%.6f", "%.10g"))
     (tmp / f"{csv.stem}.toml").write_text(
@@ -304,10 +308,24 @@ def score(truth: set, cause: str) -> dict:
     return {"hit": named == truth, "wrong": sorted(named - truth), "missed": sorted(truth - named)}
 
 
+def against_truth(csv: Path, d) -> dict:
+    """The diagnosis ``d`` of the record ``csv`` scored on its held-out part against the generator's
+    noise-free record (``make`` writes it beside the csv): baseline and extension rms errors [V], the
+    gain 1 - rmse_e / rmse_b, and the extension's error in noise rms of the record."""
+    clean = np.load(csv.with_name(f"{csv.stem}.clean.npy"))
+    h = d.heldout_mask
+    rb = float(np.sqrt(np.mean((d.baseline_pred[h] - clean[h]) ** 2)))
+    re = float(np.sqrt(np.mean((d.extended_pred[h] - clean[h]) ** 2)))
+    return {"rmse_baseline": rb, "rmse_extended": re, "gain": 1.0 - re / rb if rb > 0 else 0.0,
+            "rmse_noise": re / float(d.noise)}
+
+
 # ------------------------------------------------------------------ the tests
 
 MAX_WRONG_SINGLES = 0       # of 24 (before the Findley form on the calibration's instantaneous response: 1)
-MIN_EXACT_SINGLES = 23      # of 24: the effect named alone, or nothing on the 6 records without one
+#: of 24: the effect named alone, or nothing on the 6 records without one (before the nonlinearity's
+#: with_offset form: 23, the tanh saturation unexplained)
+MIN_EXACT_SINGLES = 24
 #: of 8 (before: 1, a gain with Findley creep on a stair named hysteresis: docs/diagnosis.md)
 MAX_WRONG_PAIRS = 0
 MIN_EXACT_PAIRS = 5         # of 8: both causes named, nothing else
@@ -323,7 +341,9 @@ def singles(tmp_path_factory):
     out = {}
     for spec in SINGLES:
         csv, truth = make(tmp, spec)
-        j = fit(read(csv)).as_json()
+        d = fit(read(csv))
+        j = d.as_json()
+        j["against_truth"] = against_truth(csv, d)
         out[spec[0]] = (truth, j)
         print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}", j.get("parameters"))
     return out
@@ -458,3 +478,20 @@ def test_a_lag_plus_delay_is_named_in_its_lag_delay_form(singles):
     d = _truth("delay_lag", "delay", "lag_delay")
     assert p["delay"] + p["lag"] == pytest.approx(d["delay"] + d["lag"], abs=3e-3)
     assert 0.5 * d["lag"] < p["lag"] < 2.0 * d["lag"]
+
+
+@pytest.mark.slow
+def test_a_tanh_saturation_is_named_nonlinearity_in_its_offset_form(singles):
+    """A tanh about the record's mid-span (the generator's ``sat``: 2-12 N on a stair, exact bridge)
+    is, about zero strain, a cubic with a constant term: ``nonlinearity`` in its ``with_offset``
+    form (before it, ``unexplained``: the map through zero left 2.6e-4 V against the baseline's
+    3.4e-4 V), |n2|, |n3| inside MAP_BOUND, and the extended model within 2 noise rms of the
+    generator's noise-free record on the held-out part, 90 % of the baseline's error there removed
+    (docs/diagnosis.md, Forms of one cause)."""
+    from flexfmu.diagnosis.bench.candidates import MAP_BOUND
+    tr, j = singles["nl_tanh"]
+    p = j["parameters"]
+    assert j["cause"] == "nonlinearity" and p["form"] == "with_offset", (j["cause"], p)
+    assert max(abs(p["n2"]), abs(p["n3"])) < MAP_BOUND
+    t = j["against_truth"]
+    assert t["gain"] >= 0.9 and t["rmse_noise"] <= 2.0, t
