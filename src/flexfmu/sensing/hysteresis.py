@@ -121,29 +121,91 @@ def _initial(r: np.ndarray, w0) -> np.ndarray:
     return w.astype(float).copy()
 
 
+#: samples per block of :func:`play_scan` (at most; the in-block pass is one numpy step per
+#: position, over all blocks and thresholds, the pass over the blocks one step per block)
+SCAN_BLOCK = 256
+
+
+def play_scan(lo: np.ndarray, hi: np.ndarray, w0) -> np.ndarray:
+    """The recursion ``w_k = lo_k if lo_k > v else v``, ``v = hi_k if hi_k < w_(k-1) else w_(k-1)``
+    (:func:`play_update`'s clamp with its tie rule, ``lo <= hi``) from ``w_(-1) = w0``, for every
+    column at once and without a loop over the samples: array (n, m) like ``lo``.
+
+    A run of clamp steps is again one map of the same kind: applied to a state w it leaves w as
+    it is if no step clamps it (w inside every band, ``max lo <= w <= min hi``), and otherwise
+    gives the float the run gives a state from below (``a``: the run from -inf) or from above
+    (``b``: from +inf), since once a step clamps w, w's run and that one hold the same float.
+    Runs compose, so the recursion is an associative scan, done here in blocks of at most
+    :data:`SCAN_BLOCK` samples: in each block the runs from its start to each of its samples (a
+    and b by one numpy step per position, over all blocks and columns; the bands' running max
+    and min by ``accumulate``), then the state entering each block (one step per block), then
+    every sample as its run applied to its block's entering state. Only comparisons and
+    selections: every output is one of the floats ``lo_k``, ``hi_k``, ``w0`` that the
+    sample-by-sample recursion picks, the same to the bit, signed zeros included
+    (``tests/test_play_scan.py``)."""
+    n, m = lo.shape
+    if n == 0:
+        return np.empty((0, m))
+    L = min(SCAN_BLOCK, n)
+    B = -(-n // L)
+    pad = B * L - n
+    if pad:                                     # no-op steps after the end
+        lo = np.concatenate([lo, np.full((pad, m), -np.inf)])
+        hi = np.concatenate([hi, np.full((pad, m), np.inf)])
+    lo3 = np.ascontiguousarray(lo.reshape(B, L, m).transpose(1, 0, 2))      # (position, block, column)
+    hi3 = np.ascontiguousarray(hi.reshape(B, L, m).transpose(1, 0, 2))
+    X = np.empty((L, 2, B, m))                  # [j, 0]: the run from -inf to position j; [j, 1]: from +inf
+    X[0, 0], X[0, 1] = lo3[0], hi3[0]
+    for j in range(1, L):
+        x = X[j]
+        np.copyto(x, X[j - 1])
+        np.copyto(x, hi3[j], where=hi3[j] < x)
+        np.copyto(x, lo3[j], where=lo3[j] > x)
+    lo_max = np.maximum.accumulate(lo3, axis=0)
+    hi_min = np.minimum.accumulate(hi3, axis=0)
+    a_end, b_end = X[-1, 0].tolist(), X[-1, 1].tolist()
+    l_end, h_end = lo_max[-1].tolist(), hi_min[-1].tolist()
+    starts = np.empty((B, m))
+    w = [float(v) for v in np.asarray(w0, float)]
+    for i in range(B):                          # the state entering each block, in Python floats
+        starts[i] = w
+        ai, bi, li, hi_ = a_end[i], b_end[i], l_end[i], h_end[i]
+        w = [ai[c] if wc < li[c] else (bi[c] if wc > hi_[c] else wc) for c, wc in enumerate(w)]
+    s0 = starts[None]
+    W = np.where(s0 < lo_max, X[:, 0], np.where(s0 > hi_min, X[:, 1], s0))
+    return W.transpose(1, 0, 2).reshape(B * L, m)[:n]
+
+
+#: play outputs kept by :func:`play_outputs` (the last few inputs): a fit varies the play
+#: weights (fraction, shape) and the gauge factor far more often than the thresholds, and the
+#: plays depend on the input and the thresholds only
+PLAY_CACHE = 4
+PLAY_CACHE_CELLS = 4_000_000        # larger outputs (samples x thresholds) are not kept
+_play_cache: dict = {}
+
+
 def play_outputs(u, thresholds, w0=None) -> np.ndarray:
     """Play outputs for an input sequence: array (len(u), len(thresholds)).
 
-    This is the regressor matrix of the PI model (``y = play_outputs @ p``).
-    """
+    This is the regressor matrix of the PI model (``y = play_outputs @ p``): the recursion
+    ``w_k = max(u_k - r, min(u_k + r, w_(k-1)))`` of :func:`play_update` for every threshold,
+    computed as an associative scan (:func:`play_scan`), equal bit for bit to the
+    sample-by-sample form (:class:`PIStepper`). The outputs of the last :data:`PLAY_CACHE`
+    inputs (the same bytes of u, thresholds and w0) are kept and returned as copies."""
     u = _checks.array("u", u, ndim1=True)
     r = _checks.array("thresholds", thresholds, ndim1=True, nonneg=True)
     w = _initial(r, w0)
-    out = np.empty((u.size, r.size))
-    ul = u.tolist()
-    # one threshold at a time in Python floats: the same IEEE operations as
-    # play_update (max(u - r, min(u + r, w))), many times faster than a numpy
-    # call per sample
-    for i, ri in enumerate(r.tolist()):
-        wi = float(w[i])
-        col = [0.0] * len(ul)
-        for k, uk in enumerate(ul):
-            lo = uk - ri
-            hi = uk + ri
-            wi = hi if hi < wi else wi
-            wi = lo if lo > wi else wi
-            col[k] = wi
-        out[:, i] = col
+    key = None
+    if u.size * r.size <= PLAY_CACHE_CELLS:
+        key = (u.astype(float).tobytes(), r.astype(float).tobytes(), w.tobytes())
+        hit = _play_cache.get(key)
+        if hit is not None:
+            return hit.copy()
+    out = play_scan(u[:, None] - r[None, :], u[:, None] + r[None, :], w)
+    if key is not None:
+        if len(_play_cache) >= PLAY_CACHE:
+            _play_cache.pop(next(iter(_play_cache)))
+        _play_cache[key] = out.copy()
     return out
 
 
