@@ -41,19 +41,23 @@ def main() -> int:
         u = np.cumsum(rng.standard_normal(n)) * 1e-6
         r = hy.threshold_grid(8, 2e-5)
         w0 = np.full(8, u[0])
-        t_loop, t_scan = [], []
+        t_loop, t_scan, t_hit = [], [], []
         for _ in range(7):
             t0 = time.perf_counter()
             a = loop(u, r, w0)
+            hy._play_cache.clear()              # the scan itself, not the cache
             t1 = time.perf_counter()
             b = hy.play_outputs(u, r, w0)
             t2 = time.perf_counter()
             t_loop.append(t1 - t0)
             t_scan.append(t2 - t1)
+            hy.play_outputs(u, r, w0)
+            t_hit.append(time.perf_counter() - t2)
         same = a.tobytes() == b.tobytes()
         ml, ms = statistics.median(t_loop), statistics.median(t_scan)
         print(f"{n} samples x 8 plays: loop {ml * 1e3:.1f} ms, scan {ms * 1e3:.1f} ms, "
-              f"scan / loop = {ms / ml:.3f} (same bits: {same})")
+              f"scan / loop = {ms / ml:.3f} (same bits: {same}); a cached repeat "
+              f"{statistics.median(t_hit) * 1e3:.1f} ms")
     print(f"load average {os.getloadavg()[0]:.2f}")
     return 0
 

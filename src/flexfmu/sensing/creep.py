@@ -103,10 +103,20 @@ def output(model: Prony, x: np.ndarray, u):
     return model.G * u + weighted_sum(x, np.asarray(model.c))
 
 
+#: filter states kept by :func:`filter_states` (the last few inputs): a fit varies the amplitudes
+#: and the gauge factor more often than the time constants, and the states depend on t, u and
+#: tau only
+STATES_CACHE = 4
+STATES_CACHE_CELLS = 4_000_000      # larger state arrays (samples x terms) are not kept
+_states_cache: dict = {}
+
+
 def filter_states(t, u, tau, x0=None) -> np.ndarray:
     """States x_i(t_k) of ``tau_i x' = u - x`` on the grid (array len(t) x len(tau)).
 
-    These are the regressors of the Prony fit; same recursion as :class:`PronyStepper`.
+    These are the regressors of the Prony fit; same recursion as :class:`PronyStepper`. The
+    states of the last :data:`STATES_CACHE` inputs (the same bytes of t, u, tau and x0) are kept
+    and returned as copies.
     """
     t = _checks.time_grid("t", t)
     u = _checks.array("u", u, ndim1=True)
@@ -115,6 +125,22 @@ def filter_states(t, u, tau, x0=None) -> np.ndarray:
     x = np.full(tau.shape, u[0]) if x0 is None else _checks.array("x0", x0).astype(float).copy()
     if x.shape != tau.shape:
         raise FlexError(f"x0 must have one value per tau ({tau.size})")
+    key = None
+    if t.size * tau.size <= STATES_CACHE_CELLS:
+        key = (np.asarray(t, float).tobytes(), u.astype(float).tobytes(), tau.tobytes(), x.tobytes())
+        hit = _states_cache.get(key)
+        if hit is not None:
+            return hit.copy()
+    out = _filter_states(t, u, tau, x)
+    if key is not None:
+        if len(_states_cache) >= STATES_CACHE:
+            _states_cache.pop(next(iter(_states_cache)))
+        _states_cache[key] = out.copy()
+    return out
+
+
+def _filter_states(t, u, tau, x) -> np.ndarray:
+    """:func:`filter_states` from the checked arrays (the per-sample recursion)."""
     out = np.empty((t.size, tau.size))
     out[0] = x
     if t.size > 1:
