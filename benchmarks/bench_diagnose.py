@@ -9,6 +9,8 @@ baseline and extended co-simulation through the FMUs, plots and report. Each pha
     python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
     python benchmarks/bench_diagnose.py --length 160 --rate 10000   # 1.6 M samples
     python benchmarks/bench_diagnose.py --pair     # hysteresis + creep: the pair search runs in full
+    python benchmarks/bench_diagnose.py --pair --kfold-cost   # also: what ranking every single
+                                                              # candidate on the 5-fold would add
 
 It also prints the time per record second and per sample: a long, fast record is decimated to
 the rig's bandwidth (``flexfmu.diagnosis.bench.rule.decimate``), so the time follows the record's
@@ -39,6 +41,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     ap.add_argument("--pair", action="store_true",
                     help="hysteresis and creep in the record (the pair search runs in full)")
+    ap.add_argument("--kfold-cost", action="store_true",
+                    help="after the diagnosis, time the blocked 5-fold refits of every single candidate "
+                         "(what ranking all of them on the pooled folds would add to the fit time)")
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
@@ -80,6 +85,7 @@ def main(argv=None) -> int:
         pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, Path(tmp), "force", "voltage", diag)
         report.write_report(Path(tmp) / "report.md", d.as_json(), diag, pngs, m.name)
         t4 = time.perf_counter()
+    kfold = kfold_cost(d) if args.kfold_cost else None
     out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
            "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
            "residuals_s": t3d - t3,
@@ -103,9 +109,50 @@ def main(argv=None) -> int:
           + (f"(decimated x{dec['factor']} to {dec['rate_used_hz']:g} Hz, {dec['samples_used']} samples: "
              f"the rig's bandwidth)" if dec else "(not decimated: at most "
              f"{D.DECIMATE_SAMPLES} samples or {2 * D.DECIMATE_RATE:g} Hz)"))
+    if kfold:
+        out["kfold_cost"] = kfold
+        print(f"  ranking every single candidate on the blocked {kfold['k']}-fold: "
+              f"{kfold['refits']} refits, {kfold['total_s']:.2f} s more fit time "
+              f"({kfold['total_s'] / out['fit_s']:.2f} x the fit time of {out['fit_s']:.2f} s; "
+              f"already refitted: {', '.join(kfold['already']) or 'none'})")
+        for c, v in kfold["per_candidate_s"].items():
+            print(f"    {c:>14s}: {v:6.2f} s")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0
+
+
+def kfold_cost(d) -> dict:
+    """The time of the blocked k-fold refits (``rule.refit`` on every block, as the rule's
+    ``cv_pred`` does) of every single candidate of the diagnosis ``d`` that the rule did not
+    refit already (the chosen cause, its fall-backs and a pair's first are refitted by it)."""
+    from flexfmu.diagnosis.bench import candidates, replay
+    from flexfmu.diagnosis.bench import rule as D
+    from flexfmu.diagnosis.bench.candidates import BenchChain
+    from flexfmu.diagnosis.selection import SENSITIVITY_TOLERANCE, time_blocks
+    m = d.measurement
+    grid = replay.bench_grid(m)
+    acq = replay.bench_readout(m, grid)
+    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
+                       bridge_fields=m.readout, **acq.chain_fields())
+    hints = {"frequencies": D.residual_peaks(m.t, m.y - d.baseline_pred),
+             "sensitivity_tolerance": SENSITIVITY_TOLERANCE}
+    stride = int(d.extras.get("fit_stride", 1))
+    blocks = time_blocks(m.t)
+    done = {c["cause"] for c in d.extras.get("head_checks", [])}
+    if "pair_folds" in d.extras:
+        done.add(d.extras["pair_folds"]["first"])
+    per = {}
+    for c, f in d.fits.items():
+        if "+" in c or f.parts or c in done:
+            continue
+        t0 = time.perf_counter()
+        for blk in blocks:
+            D.refit(chain, m.y, ~blk, tuple(candidates.fit_key(f).split("+")), f.theta, to_record=grid.to_record,
+                    hints=hints, stride=stride)
+        per[c] = time.perf_counter() - t0
+    return {"k": len(blocks), "refits": len(per) * len(blocks), "per_candidate_s": per,
+            "total_s": float(sum(per.values())), "already": sorted(done)}
 
 
 if __name__ == "__main__":
