@@ -45,7 +45,7 @@ def main() -> int:
         for _ in range(7):
             t0 = time.perf_counter()
             a = loop(u, r, w0)
-            hy._play_cache.clear()              # the scan itself, not the cache
+            hy.clear_play_cache()            # the scan itself, not the cache
             t1 = time.perf_counter()
             b = hy.play_outputs(u, r, w0)
             t2 = time.perf_counter()

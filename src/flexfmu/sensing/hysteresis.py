@@ -184,6 +184,11 @@ PLAY_CACHE_CELLS = 4_000_000        # larger outputs (samples x thresholds) are 
 _play_cache: dict = {}
 
 
+def clear_play_cache() -> None:
+    """Forget the play outputs :func:`play_outputs` keeps (a benchmark of the scan itself)."""
+    _play_cache.clear()
+
+
 def play_outputs(u, thresholds, w0=None) -> np.ndarray:
     """Play outputs for an input sequence: array (len(u), len(thresholds)).
 
