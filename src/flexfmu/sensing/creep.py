@@ -107,7 +107,7 @@ def output(model: Prony, x: np.ndarray, u):
 #: and the gauge factor more often than the time constants, and the states depend on t, u and
 #: tau only
 STATES_CACHE = 4
-STATES_CACHE_CELLS = 4_000_000      # larger state arrays (samples x terms) are not kept
+STATES_CACHE_CELLS = 1_000_000      # larger state arrays (samples x terms, 8 MB) are not kept
 _states_cache: dict = {}
 
 

@@ -180,7 +180,7 @@ def play_scan(lo: np.ndarray, hi: np.ndarray, w0) -> np.ndarray:
 #: weights (fraction, shape) and the gauge factor far more often than the thresholds, and the
 #: plays depend on the input and the thresholds only
 PLAY_CACHE = 4
-PLAY_CACHE_CELLS = 4_000_000        # larger outputs (samples x thresholds) are not kept
+PLAY_CACHE_CELLS = 1_000_000        # larger outputs (samples x thresholds, 8 MB) are not kept
 _play_cache: dict = {}
 
 
