@@ -295,33 +295,28 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
     # bd, cd) or (s, s', ns, as, bs, cs): so gx - LX etc. are four linear forms of six terms,
     # their coefficients formed here once (_linear_forms), and no stage forms lx, lz, n0, n1.
 
-    def antisymmetric(d, w, nd, ad, bd, cd):
-        """(gx - LX, gu - UX) of the step's end as the stages form them (x and x' rows)."""
-        da, wa = hd_d * d + hd_v * w + pd_d * nd, hw_d * d + hw_v * w + pw_d * nd
-        db, wb = hd_d * d + hd_v * w + pd_d * ad, hw_d * d + hw_v * w + pw_d * ad
-        m = 2.0 * bd - nd
-        dc, wc = hd_d * da + hd_v * wa + pd_d * m, hw_d * da + hw_v * wa + pw_d * m
-        ly, la, lb, lc = (lx_d * d + lx_v * w, lx_d * da + lx_v * wa, lx_d * db + lx_v * wb,
-                          lx_d * dc + lx_v * wc)
-        md = ad + bd
-        return (ex_d * d + ex_v * w + f1x_d * nd + f2x_d * md + f3x_d * cd
-                - (f1ap * ly + f2ap * (la + lb) + f3ap * lc),
-                eu_d * d + eu_v * w + f1u_d * nd + f2u_d * md + f3u_d * cd
-                - (f1av * ly + f2av * (la + lb) + f3av * lc))
+    def end_forms(hd, hv, pd, wd, wv, pw, l_d, l_v, e_d, e_v, f1, f2, f3, u_d, u_v, g1, g2, g3):
+        """The step's end of one symmetry class as the stages form it: for the antisymmetric
+        hinge state (d, w, nd, ad, bd, cd) the (x, x') rows' (gx - LX, gu - UX), for the symmetric
+        one (s, v, ns, as, bs, cs) the (z, z') rows' (gz - LZ, gw - UZ)."""
+        def form(d, w, nd, ad, bd, cd):
+            da, wa = hd * d + hv * w + pd * nd, wd * d + wv * w + pw * nd
+            db, wb = hd * d + hv * w + pd * ad, wd * d + wv * w + pw * ad
+            m = 2.0 * bd - nd
+            dc, wc = hd * da + hv * wa + pd * m, wd * da + wv * wa + pw * m
+            ly, la, lb, lc = (l_d * d + l_v * w, l_d * da + l_v * wa, l_d * db + l_v * wb,
+                              l_d * dc + l_v * wc)
+            md = ad + bd
+            return (e_d * d + e_v * w + f1 * nd + f2 * md + f3 * cd
+                    - (f1ap * ly + f2ap * (la + lb) + f3ap * lc),
+                    u_d * d + u_v * w + g1 * nd + g2 * md + g3 * cd
+                    - (f1av * ly + f2av * (la + lb) + f3av * lc))
+        return form
 
-    def symmetric(s, v, ns, as_, bs, cs):
-        """(gz - LZ, gw - UZ) of the step's end as the stages form them (z and z' rows)."""
-        sa, va = hs_s * s + hs_v * v + ps_s * ns, hv_s * s + hv_v * v + pv_s * ns
-        sb, vb = hs_s * s + hs_v * v + ps_s * as_, hv_s * s + hv_v * v + pv_s * as_
-        m = 2.0 * bs - ns
-        sc, vc = hs_s * sa + hs_v * va + ps_s * m, hv_s * sa + hv_v * va + pv_s * m
-        ly, la, lb, lc = (lz_s * s + lz_v * v, lz_s * sa + lz_v * va, lz_s * sb + lz_v * vb,
-                          lz_s * sc + lz_v * vc)
-        ms = as_ + bs
-        return (ez_s * s + ez_v * v + f1z_s * ns + f2z_s * ms + f3z_s * cs
-                - (f1ap * ly + f2ap * (la + lb) + f3ap * lc),
-                ew_s * s + ew_v * v + f1w_s * ns + f2w_s * ms + f3w_s * cs
-                - (f1av * ly + f2av * (la + lb) + f3av * lc))
+    antisymmetric = end_forms(hd_d, hd_v, pd_d, hw_d, hw_v, pw_d, lx_d, lx_v, ex_d, ex_v,
+                              f1x_d, f2x_d, f3x_d, eu_d, eu_v, f1u_d, f2u_d, f3u_d)
+    symmetric = end_forms(hs_s, hs_v, ps_s, hv_s, hv_v, pv_s, lz_s, lz_v, ez_s, ez_v,
+                          f1z_s, f2z_s, f3z_s, ew_s, ew_v, f1w_s, f2w_s, f3w_s)
 
     unit = [tuple(float(i == j) for j in range(6)) for i in range(6)]
     (xd, xw, xn, xa, xb, xc), (ud, uw, un, ua, ub, uc) = zip(*(antisymmetric(*e) for e in unit))
