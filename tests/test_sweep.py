@@ -10,12 +10,12 @@ from __future__ import annotations
 import csv
 import os
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from sweep_runs import sweep_after_first_point
 
 from flexfmu.cli import main
 from flexfmu.errors import FlexError
@@ -172,14 +172,8 @@ def test_cli_killed_sweep_resumes(serial, tmp_path, fmu_dir):
     cmd = [sys.executable, "-m", "flexfmu.cli", "sweep", "traj3", "--param", AXES[0],
            "--param", AXES[1], "--stop", str(STOP), "--workers", "1", "--out", str(out),
            "--fmu-dir", str(fmu_dir), "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = sweep_after_first_point(cmd, out, 60)
     pcsv = out / "points.csv"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None:
-        if pcsv.exists() and len(pcsv.read_text().splitlines()) >= 2:     # header + 1 point
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, proc.communicate()
     kids = _children(proc.pid)
     assert kids                                    # the worker process (and a resource tracker)
     os.kill(proc.pid, signal.SIGKILL)

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+from sweep_runs import sweep_after_first_point
 
 from flexfmu.sweep import runner
 
@@ -66,14 +67,7 @@ def test_a_killed_sweep_leaves_no_worker_running(tmp_path, fmu_dir):
     cmd = [sys.executable, "-m", "flexfmu.cli", "sweep", "traj3", "--param", "airframe.K=40,60,80,100,120,140",
            "--stop", "0.5", "--workers", "2", "--out", str(out), "--fmu-dir", str(fmu_dir),
            "--no-progress", "--no-plot"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    pcsv = out / "points.csv"
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and proc.poll() is None:
-        if pcsv.exists() and len(pcsv.read_text().splitlines()) >= 2:     # header + 1 point
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, proc.communicate()
+    proc = sweep_after_first_point(cmd, out, 240)
     tree = _descendants(proc.pid)
     assert len(tree) >= 3, tree            # fork server, 2 workers (and the resource tracker)
     os.kill(proc.pid, signal.SIGKILL)
