@@ -300,9 +300,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     blocks = time_blocks(m.t)
     cv_cache = {}
 
-    def back_key(c):                         # the saturating loop: refitted as it was fitted
-        return "nonlinearity+hysteresis" if c == "hysteresis" and "saturating" in hyst_form else c
-
     def cv_pred(key, theta):
         """The candidate ``key`` ("a" or "a+b") on the record, block i predicted by its refit without block i."""
         if key not in cv_cache:
