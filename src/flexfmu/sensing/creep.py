@@ -43,6 +43,7 @@ import numpy as np
 
 from flexfmu import _checks
 from flexfmu.errors import FlexError
+from flexfmu.sensing.array_cache import ArrayCache
 from flexfmu.sensing.hysteresis import weighted_sum
 
 
@@ -107,8 +108,7 @@ def output(model: Prony, x: np.ndarray, u):
 #: and the gauge factor more often than the time constants, and the states depend on t, u and
 #: tau only
 STATES_CACHE = 4
-STATES_CACHE_CELLS = 1_000_000      # larger state arrays (samples x terms, 8 MB) are not kept
-_states_cache: dict = {}
+_states_cache = ArrayCache(STATES_CACHE)   # states of more than 1 M cells (8 MB) are not kept
 
 
 def filter_states(t, u, tau, x0=None) -> np.ndarray:
@@ -125,18 +125,11 @@ def filter_states(t, u, tau, x0=None) -> np.ndarray:
     x = np.full(tau.shape, u[0]) if x0 is None else _checks.array("x0", x0).astype(float).copy()
     if x.shape != tau.shape:
         raise FlexError(f"x0 must have one value per tau ({tau.size})")
-    key = None
-    if t.size * tau.size <= STATES_CACHE_CELLS:
-        key = (np.asarray(t, float).tobytes(), u.astype(float).tobytes(), tau.tobytes(), x.tobytes())
-        hit = _states_cache.get(key)
-        if hit is not None:
-            return hit.copy()
-    out = _filter_states(t, u, tau, x)
-    if key is not None:
-        if len(_states_cache) >= STATES_CACHE:
-            _states_cache.pop(next(iter(_states_cache)))
-        _states_cache[key] = out.copy()
-    return out
+    key = _states_cache.key(t.size * tau.size, t, u, tau, x)
+    hit = _states_cache.get(key)
+    if hit is not None:
+        return hit
+    return _states_cache.put(key, _filter_states(t, u, tau, x))
 
 
 def _filter_states(t, u, tau, x) -> np.ndarray:

@@ -37,6 +37,7 @@ from scipy.optimize import nnls
 
 from flexfmu import _checks
 from flexfmu.errors import FlexError
+from flexfmu.sensing.array_cache import ArrayCache
 
 
 @dataclass(frozen=True)
@@ -180,8 +181,7 @@ def play_scan(lo: np.ndarray, hi: np.ndarray, w0) -> np.ndarray:
 #: weights (fraction, shape) and the gauge factor far more often than the thresholds, and the
 #: plays depend on the input and the thresholds only
 PLAY_CACHE = 4
-PLAY_CACHE_CELLS = 1_000_000        # larger outputs (samples x thresholds, 8 MB) are not kept
-_play_cache: dict = {}
+_play_cache = ArrayCache(PLAY_CACHE)       # outputs of more than 1 M cells (8 MB) are not kept
 
 
 def clear_play_cache() -> None:
@@ -200,18 +200,11 @@ def play_outputs(u, thresholds, w0=None) -> np.ndarray:
     u = _checks.array("u", u, ndim1=True)
     r = _checks.array("thresholds", thresholds, ndim1=True, nonneg=True)
     w = _initial(r, w0)
-    key = None
-    if u.size * r.size <= PLAY_CACHE_CELLS:
-        key = (u.astype(float).tobytes(), r.astype(float).tobytes(), w.tobytes())
-        hit = _play_cache.get(key)
-        if hit is not None:
-            return hit.copy()
-    out = play_scan(u[:, None] - r[None, :], u[:, None] + r[None, :], w)
-    if key is not None:
-        if len(_play_cache) >= PLAY_CACHE:
-            _play_cache.pop(next(iter(_play_cache)))
-        _play_cache[key] = out.copy()
-    return out
+    key = _play_cache.key(u.size * r.size, u, r, w)
+    hit = _play_cache.get(key)
+    if hit is not None:
+        return hit
+    return _play_cache.put(key, play_scan(u[:, None] - r[None, :], u[:, None] + r[None, :], w))
 
 
 def weighted_sum(W: np.ndarray, p: np.ndarray) -> np.ndarray:
