@@ -1,6 +1,7 @@
 """The README is a short front door and the docs are findable: its links and anchors resolve,
-its commands table names every command and scenario script, every docs page is listed in
-docs/index.md and opens with what it answers, and no issue or work-item number is left in
+it has the front door's sections (the two commands, .ci/run's test command word for word; 6-8
+next steps, each one command and a page; every FMU), docs/commands.md names every command and
+scenario script, every docs page is listed in docs/index.md and opens with what it answers, and no issue or work-item number is left in
 the product (code, messages, systems, docs)."""
 from __future__ import annotations
 
@@ -91,16 +92,71 @@ def test_slug_is_githubs():
     assert _slug("All 96 real thrust-stand records") == "all-96-real-thrust-stand-records"
 
 
-def test_readme_commands_table_names_every_command_and_script():
-    text = README.read_text()
-    table = text[text.index("## Commands"):]
-    table = table[: table.index("\n## ", 5)]
+def _section(text: str, heading: str) -> str:
+    """The body of the section ``heading`` (a ``## `` line) up to the next ``## ``."""
+    body = text[text.index(heading) + len(heading):]
+    return body[: body.index("\n## ")] if "\n## " in body else body
+
+
+def test_commands_page_names_every_command_and_script():
+    table = (DOCS / "commands.md").read_text()
     commands = sorted(p.stem.replace("_", "-") for p in (ROOT / "src/flexfmu/commands").glob("*.py")
                       if p.name != "__init__.py")
     missing = [c for c in commands if f"`flexfmu {c}" not in table]
     scripts = sorted(p.name for p in (ROOT / "orchestration").glob("*.py") if p.name != "swap_sensor.py")
     missing += [s for s in scripts if f"orchestration/{s}" not in table]
-    assert not missing, f"README commands table lacks {missing}"
+    assert not missing, f"docs/commands.md lacks {missing}"
+
+
+README_SECTIONS = ["## Two commands", "## What you get", "## What to do next",
+                   "## A master script in Python", "## The FMUs, and swapping one",
+                   "## What is checked", "## What is not done yet"]
+
+
+def test_readme_has_the_front_door_sections_in_order():
+    text = README.read_text()
+    at = [text.find(h + "\n") for h in README_SECTIONS]
+    assert -1 not in at, [h for h, i in zip(README_SECTIONS, at) if i < 0]
+    assert at == sorted(at), "README sections out of order"
+
+
+def test_readme_next_steps_are_six_to_eight_commands_each_with_a_page():
+    rows = [r for r in _section(README.read_text(), "## What to do next").splitlines()
+            if r.startswith("| ") and not r.startswith("| to ")]
+    assert 6 <= len(rows) <= 8, len(rows)
+    for r in rows:
+        cells = [c.strip() for c in r.strip("|").split(" | ")]
+        assert len(cells) == 3, r
+        assert re.fullmatch(r"`[^`]+`", cells[1]), f"one command per row: {r}"
+        assert "](docs/" in cells[2], f"a link into docs/: {r}"
+
+
+def _ci_test_command() -> str:
+    lines = [ln for ln in (ROOT / ".ci/run").read_text().splitlines() if "pytest" in ln]
+    assert len(lines) == 1, lines
+    return lines[0].strip()
+
+
+def test_readme_and_testing_page_show_the_ci_test_command_and_the_main_job():
+    """The README's two commands are what a user types: the test command is .ci/run's, word for
+    word (docs/testing.md shows the same), and the main job is the install plus ``flexfmu run``."""
+    ci = _ci_test_command()
+    two = [ln.strip() for ln in _section(README.read_text(), "## Two commands").splitlines()
+           if ln.startswith("    ")]
+    assert len(two) == 2, two
+    main, tests = two
+    assert tests == ci, (tests, ci)
+    assert f"    {ci}\n" in (DOCS / "testing.md").read_text()
+    assert main.startswith("python3 -m venv .venv && .venv/bin/pip install -e . && .venv/bin/flexfmu run ")
+
+
+def test_readme_fmu_table_lists_every_fmu_once():
+    table = _section(README.read_text(), "## The FMUs, and swapping one")
+    rows = "\n".join(r for r in table.splitlines() if r.startswith("| ") and not r.startswith("| role "))
+    listed = re.findall(r"`([A-Z][A-Za-z0-9]+)`", rows)
+    shipped = sorted(m.group(1) for f in (ROOT / "fmus").glob("*.py")
+                     for m in re.finditer(r"^class (\w+)\(", f.read_text(), re.M))
+    assert sorted(listed) == shipped, (set(listed) ^ set(shipped))
 
 
 def test_index_lists_every_page_and_every_page_says_what_it_answers():
