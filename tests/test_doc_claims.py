@@ -89,7 +89,7 @@ CLAIMS = [
      ["check_none_wrong(results)"]),
     ("README.md", "16 of 16 named right [none wrong]", LATE, "test_none_of_the_8_late_flights_wrong",
      ["check_none_wrong(results)"]),
-    ("README.md", "median held-out gain [at least 0.5 in each half of 8]", INDEP, "check_median_gain",
+    ("README.md", "median held-out gain 0.88 [at least 0.5 in each half of 8]", INDEP, "check_median_gain",
      ["np.median(gains) >= 0.5"]),
     ("README.md", "every diagnosed model closer to the generator's noise-free outputs than the baseline "
      "[on every flight with an effect]", INDEP, "check_closer_to_the_truth",
@@ -275,6 +275,9 @@ MISMATCHES = [
      "'at most 1 of 19 wrong asserted'"),
     ("the result is `unexplained` (the gusts)", "test_flight_diagnosis_cosim.py",
      "test_gust_only_flight_is_not_a_physical_cause", 'assert j["cause"] == "unexplained"',
+     "asserted as unexplained or none or confidence < 0.5: the page says so, or the test asserts unexplained"),
+    ("two sideways gusts (`unexplained`). All are named right.", "test_flight_diagnosis.py",
+     "test_independent_gust_flight_is_not_blamed_on_a_physical_cause", 'assert j["cause"] == "unexplained"',
      "asserted as unexplained or none or confidence < 0.5: the page says so, or the test asserts unexplained"),
     ("(every single is scored against that record too: `against_truth`)", PRECISION,
      "test_single_effect_records_get_no_cause_that_is_not_there", "against_truth",
