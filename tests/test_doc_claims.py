@@ -197,8 +197,18 @@ CLAIMS = [
      "noise-free record and is within 2 noise rms of it", PRECISION,
      "test_a_tanh_saturation_is_named_nonlinearity_in_its_offset_form",
      ['t = j["against_truth"]', 't["gain"] >= 0.9 and t["rmse_noise"] <= 2.0']),
+    ("docs/diagnosis.md", "(`tests/test_diagnose_other_models.py` asserts tau within 30 % of 15 s)",
+     "test_diagnose_other_models.py", "test_other_model_of_the_effect",
+     ['j["parameters"]["form"] == "exponential"', 'j["parameters"]["tau"] == pytest.approx(15.0, rel=0.3)']),
+    ("docs/diagnosis.md", "false alarms at most 8 of 100 asserted (measured 1 with constant 0.012 N noise, 0 with "
+     "0.004 N plus 1.5 % of the thrust), curves named at least 90 of 100 (measured 96) and 60 of 100", ROTOR,
+     "test_paired_test_false_alarms_and_power",
+     ["assert false <= 8 and hits >= min_hits"]),
     ("docs/diagnosis.md", "Measured: **16 of 16 right** (asserted: none of the 8 wrong in each file)", INDEP,
      "check_none_wrong", ["assert not wrong, wrong"]),
+    ("docs/diagnosis.md", "The test asserts lag within 25 %, the thrust factors, mass and gain within 1-2 %, K "
+     "within 3 %, and drag within 3 %", INDEP, "check_parameters",
+     ['assert j["parameters"][k] == pytest.approx(v, rel=rel)']),
     ("docs/diagnosis.md", "The test asserts each of these medians is at least 0.5", "test_flight_diagnosis_cosim.py",
      "test_cosim_flights_causes_right", ["assert all(m >= 0.5 for m, _ in aff.values())"]),
 ]
@@ -292,3 +302,17 @@ MISMATCHES = [
 def test_diagnosis_page_claims_its_tests_do_not_assert(row):
     words, test_file, func, code, fix = row
     assert _words(words) not in _doc("docs/diagnosis.md") or _words(code) in _source(test_file, func), fix
+
+
+def test_independent_flights_tolerances_are_the_pages():
+    """docs/diagnosis.md: lag within 25 %, thrust factors and mass 2 %, gain 1 % ("1-2 %"), K 3 %,
+    drag 3 %: the relative tolerances of every flight in the test's FLIGHTS table."""
+    src, tree = _tree(INDEP)
+    node = next(n for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "FLIGHTS")
+    seg = ast.get_source_segment(src, node)
+    tol = {}
+    for k, rel in re.findall(r'"(\w+)": \((?:[^()]|\([^()]*\))*?, ([\d.]+)\)', seg):
+        if k != "k":                      # the generator's thrust factors (k1, k2), not a tolerance
+            tol.setdefault(k, set()).add(float(rel))
+    assert tol == {"tau_m": {0.25}, "k1": {0.02}, "k2": {0.02}, "mass": {0.02}, "drag": {0.03},
+                   "sensor_gain": {0.01}, "K": {0.03}}, tol
