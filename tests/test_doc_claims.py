@@ -74,10 +74,10 @@ CLAIMS = [
      "test_two_effect_records_get_no_cause_that_is_not_there",
      ["assert len(wrong) <= MAX_WRONG_PAIRS",
       "assert len(exact) >= MIN_EXACT_PAIRS and len(one) >= MIN_ONE_TRUE_PAIRS"]),
-    ("README.md", "median held-out gain 0.95 singles, 0.92 pairs [at least 0.5]", PRECISION,
+    ("README.md", "median held-out gain on the noisy record 0.95 singles, 0.92 pairs [at least 0.5]", PRECISION,
      "test_two_effect_records_get_no_cause_that_is_not_there",
      ['assert float(np.median([j["gain"] for _, j in pairs.values()])) >= MIN_MEDIAN_GAIN']),
-    ("README.md", "median held-out gain 0.95 singles", PRECISION,
+    ("README.md", "median held-out gain on the noisy record 0.95 singles", PRECISION,
      "test_single_effect_records_get_no_cause_that_is_not_there",
      ['assert float(np.median([j["gain"] for tr, j in singles.values() if tr])) >= MIN_MEDIAN_GAIN']),
     ("README.md", "a sensitivity within the thesis' calibration scatter (1.73 %) is a calibration note, "
