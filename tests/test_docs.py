@@ -176,3 +176,35 @@ def test_readme_picture_is_committed_png():
     assert len(imgs) == 1, imgs                   # one picture of the main job
     png = ROOT / imgs[0]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def _readme_shell_commands():
+    """Every command the README shows: its indented command lines and the backticked commands of
+    its next-steps table, split at ``&&``."""
+    text = README.read_text()
+    lines = [ln.strip() for ln in text.splitlines() if ln.startswith("    ") and not ln.startswith("     ")]
+    lines = [ln for ln in lines if ln.startswith(("python3 ", ".venv/", "flexfmu "))]
+    lines += re.findall(r"\| `(\.venv/bin/[^`]+)` \|", text)
+    return [c.strip() for ln in lines for c in ln.split("&&")]
+
+
+def test_every_readme_command_parses_and_names_files_that_exist():
+    """Each ``flexfmu ...`` the README shows parses with the real command line (no run), each
+    script and input file it names exists in the checkout."""
+    import shlex
+
+    from flexfmu.cli import build_parser
+    cmds = _readme_shell_commands()
+    assert len(cmds) >= 12, cmds
+    parser = build_parser()
+    for c in cmds:
+        argv = shlex.split(c)
+        exe = argv[0].rsplit("/", 1)[-1]
+        if exe == "flexfmu":
+            args = parser.parse_args(argv[1:])
+            assert getattr(args, "func", None), c
+        elif exe in ("python", "python3") and argv[1:2] != ["-m"]:
+            assert (ROOT / argv[1]).is_file(), c
+        for a in argv[1:]:
+            if a.endswith((".csv", ".toml")) and "/" in a and not a.startswith("out/"):
+                assert (ROOT / a).is_file(), (c, a)
