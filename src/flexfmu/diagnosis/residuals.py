@@ -419,8 +419,21 @@ def _resonance(c):
             out["peak_rms"] = math.sqrt(exc)
             out["peak_rms_noise"] = math.sqrt(exc) / noise if noise else None
             out["search_band"] = [float(fb[0]), float(fb[-1])]
-    # ringing after input transients: still stretches right after a moving stretch
-    ring = out["ringing"]
+    out["ringing"] = _ringing(c, c["rg"])
+    return out
+
+
+def _ringing(c, xg) -> dict:
+    """Ringing of the signal ``xg`` (on the uniform grid of ``c``) after input transients: the
+    still stretches right after a moving stretch, a damped sine fitted to each (a quadratic in
+    time removed first), the 10 with the largest baseline change before them. ``xg`` the
+    residual (the ``resonance`` section) or the record itself (:func:`record_ringing`)."""
+    s = c["s"]
+    tg, dt, y0g = c["tg"], c["dt"], c["y0g"]
+    noise = c["noise"] or 0.0
+    fs = 1.0 / dt
+    ring = {"n_events": 0, "n_ringing": 0, "frequency": None, "log_decrement": None,
+            "zeta": None, "amplitude_rel": None, "events": []}
     events = []
     nmin = int(math.ceil(s["ring_min"] / dt))
     nwin = int(round(s["ring_window"] / dt))
@@ -440,7 +453,7 @@ def _resonance(c):
         tt = tg[a:b] - tg[a]
         if tt.size < 16:
             continue
-        x = rg[a:b]
+        x = xg[a:b]
         T = float(tt[-1])
         # remove slow structure (creep tail, drift) by a quadratic
         x = x - np.polyval(np.polyfit(tt, x, 2), tt)
@@ -486,7 +499,9 @@ def _resonance(c):
         ring["zeta"] = dec / math.sqrt(4 * math.pi**2 + dec**2)
         rel = [e["amplitude_rel"] for e in good if e["amplitude_rel"] is not None]
         ring["amplitude_rel"] = float(np.median(rel)) if rel else None
-    return out
+    return ring
+
+
 
 
 def _whiteness(c):
@@ -503,6 +518,46 @@ def _whiteness(c):
 
 _FUNCS = {"noise": _noise, "drift": _drift, "gain": _gain, "loop": _loop, "creep": _creep,
           "delay": _delay, "resonance": _resonance, "whiteness": _whiteness}
+
+
+def _context(t, u, y, y0, noise_rms, y_ext, settings) -> dict:
+    """What every section reads: the record on a uniform grid, the input's direction and still
+    runs, the noise (given, else :func:`noise_d2`'s robust value of the residual)."""
+    s = {**DEFAULTS, **(settings or {})}
+    r = y - y0
+    tg, dt, (ug, yg, y0g) = uniform(t, u, y, y0)
+    rg = yg - y0g
+    us, du, direction, thr = input_direction(tg, ug, s)
+    _, sig_u = noise_d2(ug)
+    span_u = robust_span(ug)
+    ctx = {"t": t, "u": u, "y": y, "y0": y0, "r": r, "y_ext": y_ext, "s": s,
+           "tg": tg, "dt": dt, "ug": ug, "yg": yg, "y0g": y0g, "rg": rg,
+           "us": us, "du": du, "direction": direction, "du_threshold": thr,
+           "span_y": robust_span(y0) or None, "span_u": span_u,
+           "tol_u": max(0.02 * span_u, 5.0 * (sig_u or 0.0), 1e-300), "noise_given": noise_rms}
+    rms_d2, rms_mad = noise_d2(r)
+    ctx["noise"] = noise_rms if noise_rms is not None else (rms_mad or rms_d2)
+    ctx["still_runs"] = _plateaus(ctx)
+    return ctx
+
+
+def record_ringing(t, u, y, noise_rms: float, settings: dict | None = None) -> dict:
+    """The record's own free ringing after its input's transients (a stair's steps): the
+    ``ringing`` statistics of the ``resonance`` section (:func:`_ringing`) on the record ``y``
+    itself instead of a residual. Once the input holds still, the output rings at its mode's
+    damped frequency and decays by its decrement however the mode was excited, so this measures
+    the mode the record shows (``frequency`` [Hz], ``log_decrement``; None if nothing rang above
+    4 noise rms; ``n_events`` the still stretches after a moving one). ``noise_rms`` [V] > 0."""
+    t = _checks.time_grid("t", t)
+    u = _checks.array("u", u, ndim1=True)
+    y = _checks.array("y", y, ndim1=True)
+    _checks.same_length(t, u=u, y=y)
+    noise_rms = _checks.scalar("noise_rms", noise_rms, positive=True)
+    if t.size < 3:
+        raise FlexError(f"a ringing measurement needs at least 3 samples, got {t.size}")
+    c = _context(t, u, y, np.zeros_like(y), noise_rms, None, settings)
+    c["y0g"] = c["yg"]                  # the step size of each event: the record's own change
+    return json_safe(_ringing(c, c["yg"]))
 
 
 def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, settings: dict | None = None) -> dict:
@@ -528,21 +583,8 @@ def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, setting
         raise FlexError(f"a residual diagnosis needs at least 3 samples, got {t.size}")
     if noise_rms is not None:
         noise_rms = _checks.scalar("noise_rms", noise_rms, positive=True)
-    s = {**DEFAULTS, **(settings or {})}
-    r = y - y0
-    tg, dt, (ug, yg, y0g) = uniform(t, u, y, y0)
-    rg = yg - y0g
-    us, du, direction, thr = input_direction(tg, ug, s)
-    _, sig_u = noise_d2(ug)
-    span_u = robust_span(ug)
-    ctx = {"t": t, "u": u, "y": y, "y0": y0, "r": r, "y_ext": y_ext, "s": s,
-           "tg": tg, "dt": dt, "ug": ug, "yg": yg, "y0g": y0g, "rg": rg,
-           "us": us, "du": du, "direction": direction, "du_threshold": thr,
-           "span_y": robust_span(y0) or None, "span_u": span_u,
-           "tol_u": max(0.02 * span_u, 5.0 * (sig_u or 0.0), 1e-300), "noise_given": noise_rms}
-    rms_d2, rms_mad = noise_d2(r)
-    ctx["noise"] = noise_rms if noise_rms is not None else (rms_mad or rms_d2)
-    ctx["still_runs"] = _plateaus(ctx)
+    ctx = _context(t, u, y, y0, noise_rms, y_ext, settings)
+    s, thr, span_u = ctx["s"], ctx["du_threshold"], ctx["span_u"]
     out = {}
     for name in _SECTIONS:
         try:

@@ -2,7 +2,8 @@
 
 :func:`noise_d2` is the project's one white-noise estimator (the diagnosis,
 its residual diagnostics and the reports all use it); :func:`noise_rms` is its
-robust (MAD) value alone. :func:`ljung_box` tests a residual for whiteness.
+robust (MAD) value, or that of a higher order of differences where the residual carries structure
+near the sample rate. :func:`ljung_box` tests a residual for whiteness.
 """
 from __future__ import annotations
 
@@ -62,17 +63,50 @@ def ljung_box(x, lags: int = 20) -> dict:
     return {"q": q, "lags": h, "p": float(chi2.sf(q, h)), "log10_p": lp / math.log(10), "rho1": float(rho[0])}
 
 
-def noise_rms(r, order: int = 2) -> float:
-    """Robust white-noise rms of a residual: 1.4826 MAD of its second differences / sqrt(6)
-    (:func:`noise_d2`); the plain standard deviation for fewer than 5 samples.
+#: orders of the differences :func:`noise_rms` tries, lowest first, and by how much a higher order's
+#: estimate must undercut the lower one's to be taken (white noise gives the same value at every
+#: order, to a few % at 2000 samples; structure gives a value that falls with the order)
+NOISE_ORDERS = (2, 4, 6)
+NOISE_ORDER_STEP = 1.25
 
-    ``order`` 4: of its fourth differences, / sqrt(70) (white noise: variance C(8, 4) sigma^2;
-    a smooth signal of frequency f loses (2 pi f dt)^4): for a signal, like a recorded input,
-    whose own curvature is not small against its noise at the sample rate."""
-    r = np.asarray(r, float)
-    if r.size < 5 or (order != 2 and r.size < 2 * order + 1):
-        return float(np.std(r))
-    if order == 2:
-        return noise_d2(r)[1]
-    d = np.diff(r, n=order)
+
+def diff_noise(r, order: int) -> float:
+    """1.4826 MAD of the ``order``-th differences of ``r`` / sqrt(C(2 order, order)): the white-noise
+    rms seen through them (white noise: variance C(2k, k) sigma^2; a tone at f keeps
+    (2 sin(pi f dt))^k of its amplitude, so structure at a tenth of the sample rate, the clamped
+    arm's 21.3 Hz mode on a 200 Hz record, keeps 0.44 of it through k = 2, 0.19 through 4, 0.08
+    through 6)."""
+    d = np.diff(np.asarray(r, float), n=order)
     return MAD_TO_SIGMA * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(math.comb(2 * order, order))
+
+
+def noise_rms(r, order: int | None = None) -> float:
+    """Robust white-noise rms of a residual; the plain standard deviation for fewer than 5 samples.
+
+    Default (``order`` None): :func:`diff_noise` of order 2 (1.4826 MAD of the second differences /
+    sqrt(6), :func:`noise_d2`'s robust value), unless a higher order of :data:`NOISE_ORDERS` (4, 6)
+    reads less by more than :data:`NOISE_ORDER_STEP` (1.25x) than the order before it: then that
+    order (and so on). White noise reads the same at every order; a residual that carries
+    structure near the sample rate (the ringing of the arm's 21.3 Hz mode after the steps of a
+    200 Hz stair record: 4.5e-5 V on second differences against 5.75e-6 V of noise, 6.4e-6 V on
+    sixth) reads less at each higher order. ``order`` 2, 4 or 6: that order alone (4: for a
+    signal, like a recorded input, whose own curvature is not small against its noise at the
+    sample rate)."""
+    r = np.asarray(r, float)
+    if r.size < 5:
+        return float(np.std(r))
+    if order is not None:
+        if order == 2:
+            return noise_d2(r)[1]
+        if r.size < 2 * order + 1:
+            return float(np.std(r))
+        return diff_noise(r, order)
+    est = noise_d2(r)[1]
+    for k in NOISE_ORDERS[1:]:
+        if r.size < 4 * k:
+            break
+        nxt = diff_noise(r, k)
+        if not nxt * NOISE_ORDER_STEP < est:
+            break
+        est = nxt
+    return est

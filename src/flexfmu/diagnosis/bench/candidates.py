@@ -490,7 +490,8 @@ def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=N
     test (:func:`flexfmu.diagnosis.selection.nested_f_test`, alpha ``NESTED_ALPHA``) on the fitting
     part, with each form's own parameter count (a form of equal count, e.g. power-law creep
     against one time constant: the same test with one degree of freedom); a richer form with a
-    parameter on a bound of its search (:func:`at_bounds`, given ``chain``) is not taken. The tests
+    parameter on a bound of its search (:func:`at_bounds`, given ``chain``) or one the record
+    cannot resolve (:func:`form_unresolved`: a lag) is not taken. The tests
     are in ``Fit.message`` when a richer form was tried."""
     from flexfmu.diagnosis.selection import nested_f_test
     to_record = to_record or (lambda v: v)
@@ -502,14 +503,47 @@ def choose_form(fits: list, y_record, train, to_record=None, chain=None, hints=N
         r = to_record(f.prediction)[train] - y
         t = nested_f_test(best.train_rmse ** 2, f.train_rmse ** 2, best.n_params, f.n_params, r)
         walls = at_bounds(chain, f, hints) if chain is not None else []
+        unresolved = form_unresolved(f, best, y_record, train, to_record)
         notes.append(f"{f.parameters.get('form')} against {best.parameters.get('form')}: F test p = {t['p']:.3g}"
-                     + (f", at a bound: {', '.join(walls)}" if walls else ""))
-        if t["passes"] and f.train_rmse < best.train_rmse and not walls:
+                     + (f", at a bound: {', '.join(walls)}" if walls else "")
+                     + (f", {unresolved}" if unresolved else ""))
+        if t["passes"] and f.train_rmse < best.train_rmse and not walls and not unresolved:
             best = f
     if notes:
         best.message = "; ".join([best.message] * bool(best.message) + notes)
     best.forms = {(f.form or f.cause): f for f in fits if f is not best}
     return best
+
+
+#: a lag plus delay is named only if it removes at least this share of what the pure delay leaves
+#: beyond noise, on the rms (``selection.excess_gain``; the pairs' ``PAIR_MIN_GAIN``)
+LAG_MIN_EXCESS_GAIN = 0.2
+
+
+def form_unresolved(f: Fit, simpler: Fit, y_record, train, to_record=None) -> str:
+    """Why the record cannot resolve the richer form ``f`` against ``simpler`` ("" if it can).
+
+    Lag plus delay (``delay:lag``) against the pure delay: on a slow input a first-order lag of
+    tau delays by tau and lowers the amplitude at f by only (2 pi f tau)^2 / 2, so a small lag
+    passes the F test on whatever model error the pure delay leaves (a replay that is not the
+    record's generator: the precision test's pure FFT delay at 100 Hz took a 1.3 ms lag, 3.3e-5
+    of the 1 Hz amplitude, 0.07 noise rms). The lag is resolvable only if it removes at least
+    :data:`LAG_MIN_EXCESS_GAIN` of the pure delay's error beyond noise on the fitting part
+    (``selection.excess_gain`` of the two train mean squares, the noise the robust
+    :func:`flexfmu.diagnosis.statistics.noise_rms` of the pure delay's residual there)."""
+    if (f.form or f.cause) != "delay:lag" or (simpler.form or simpler.cause) != "delay":
+        return ""
+    from flexfmu.diagnosis.selection import excess_gain
+    from flexfmu.diagnosis.statistics import noise_rms
+    to_record = to_record or (lambda v: v)
+    train = np.asarray(train, bool)
+    r = to_record(simpler.prediction)[train] - np.asarray(y_record, float)[train]
+    s2 = noise_rms(r) ** 2
+    g = excess_gain(f.train_rmse ** 2, simpler.train_rmse ** 2, s2)
+    if g >= LAG_MIN_EXCESS_GAIN:
+        return ""
+    return (f"lag {f.parameters.get('lag', 0.0) * 1e3:.3g} ms not resolvable: removes {g:.2g} of the pure "
+            f"delay's error beyond noise (needs {LAG_MIN_EXCESS_GAIN:g})")
 
 
 def form_fit(f: Fit, key: str) -> Fit:
@@ -774,6 +808,46 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
     return Fit(f"{first.cause}+{second.cause}", na + len(sb.names), params, cfg, pred, rmse, ok=ok, message=msg,
                theta=tuple(float(v) for v in th), parts=(first.cause, second.cause),
                part_keys=(spec_key(first, second.cause), spec_key(second, first.cause)))
+
+
+def resonance_unseen(fit_: Fit, t, u, y, sigma: float) -> str | None:
+    """Why the ``resonance`` fit ``fit_`` is not the mode the record ``(t, u, y)`` shows, or None.
+
+    A resonance is a finding only if its mode is excited and seen. Where the input holds still
+    after moving (a stair's steps), the record rings freely at its own mode however it was
+    excited: :func:`flexfmu.diagnosis.residuals.record_ringing` measures that frequency and
+    decrement on the record itself (noise ``sigma`` [V]). Not physical:
+
+    * the record has such still stretches but nothing rings above 4 noise rms after any of them
+      (the mode is not excited, or not seen);
+    * it rings, and its ringing is at least as close to the rig's own mode (``ClampedArmParams``:
+      the thesis' 21.3 Hz, decrement 0.1094) as to the fitted one, distance the root sum of
+      squares of the relative differences of frequency and decrement: the fit took up something
+      else (the timing of the steps, a creep's tail), not a mode the record shows.
+
+    A record without still stretches after moving (a sine, a sweep) shows no free ringing: None
+    (the fit is judged by the selection alone)."""
+    if fit_.cause != "resonance":
+        return None
+    from flexfmu.diagnosis.residuals import record_ringing
+    ring = record_ringing(t, u, y, max(float(sigma), 1e-300))
+    if not ring["n_events"]:
+        return None
+    f_c, d_c = float(fit_.parameters["f_d"]), float(fit_.parameters["log_decrement"])
+    if not ring["n_ringing"]:
+        return (f"the record shows no ringing above 4 noise rms after any of its {ring['n_events']} "
+                f"still stretches: its mode is not excited or not seen, so the fitted {f_c:.4g} Hz "
+                f"(decrement {d_c:.3g}) is not a finding")
+    rig_ = bench.ClampedArmParams()
+    f_m, d_m = float(ring["frequency"]), float(ring["log_decrement"])
+
+    def dist(f, d):
+        return math.hypot((f - f_m) / f_m, (d - d_m) / max(abs(d_m), 1e-3))
+    if dist(rig_.f_d, rig_.log_decrement) <= dist(f_c, d_c):
+        return (f"the record rings at {f_m:.4g} Hz, decrement {d_m:.3g} after {ring['n_ringing']} of its "
+                f"steps: the rig's own mode ({rig_.f_d:.4g} Hz, {rig_.log_decrement:.4g}) is as close "
+                f"to it as the fitted {f_c:.4g} Hz, {d_c:.3g}, which takes up something else")
+    return None
 
 
 def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
