@@ -584,7 +584,7 @@ def diagnostics(t, u, y, y0, noise_rms: float | None = None, y_ext=None, setting
     if noise_rms is not None:
         noise_rms = _checks.scalar("noise_rms", noise_rms, positive=True)
     ctx = _context(t, u, y, y0, noise_rms, y_ext, settings)
-    s, thr, span_u = ctx["s"], ctx["du_threshold"], ctx["span_u"]
+    thr, span_u, dt, tg = ctx["du_threshold"], ctx["span_u"], ctx["dt"], ctx["tg"]
     out = {}
     for name in _SECTIONS:
         try:
