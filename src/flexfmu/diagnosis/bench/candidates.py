@@ -533,17 +533,23 @@ def form_unresolved(f: Fit, simpler: Fit, y_record, train, to_record=None) -> st
     :func:`flexfmu.diagnosis.statistics.noise_rms` of the pure delay's residual there)."""
     if (f.form or f.cause) != "delay:lag" or (simpler.form or simpler.cause) != "delay":
         return ""
-    from flexfmu.diagnosis.selection import excess_gain
-    from flexfmu.diagnosis.statistics import noise_rms
-    to_record = to_record or (lambda v: v)
-    train = np.asarray(train, bool)
-    r = to_record(simpler.prediction)[train] - np.asarray(y_record, float)[train]
-    s2 = noise_rms(r) ** 2
-    g = excess_gain(f.train_rmse ** 2, simpler.train_rmse ** 2, s2)
+    g = lag_excess_gain(f, simpler, y_record, train, to_record)
     if g >= LAG_MIN_EXCESS_GAIN:
         return ""
     return (f"lag {f.parameters.get('lag', 0.0) * 1e3:.3g} ms not resolvable: removes {g:.2g} of the pure "
             f"delay's error beyond noise (needs {LAG_MIN_EXCESS_GAIN:g})")
+
+
+def lag_excess_gain(lagged: Fit, pure: Fit, y_record, train, to_record=None) -> float:
+    """``selection.excess_gain`` of the lag-plus-delay fit ``lagged`` over the pure delay ``pure``
+    on the fitting part ``train``: 1 - sqrt((MSE_lag - s^2) / (MSE_pure - s^2)), s the robust noise
+    rms (:func:`flexfmu.diagnosis.statistics.noise_rms`) of the pure delay's residual there."""
+    from flexfmu.diagnosis.selection import excess_gain
+    from flexfmu.diagnosis.statistics import noise_rms
+    to_record = to_record or (lambda v: v)
+    train = np.asarray(train, bool)
+    r = to_record(pure.prediction)[train] - np.asarray(y_record, float)[train]
+    return float(excess_gain(lagged.train_rmse ** 2, pure.train_rmse ** 2, noise_rms(r) ** 2))
 
 
 def form_fit(f: Fit, key: str) -> Fit:
@@ -810,6 +816,11 @@ def fit_pair(chain: BenchChain, y_record, train, first: Fit, second: Fit, to_rec
                part_keys=(spec_key(first, second.cause), spec_key(second, first.cause)))
 
 
+#: the largest distance (root sum of squares of the relative differences of frequency and decrement)
+#: between a fitted resonance and the record's own ringing (:func:`resonance_unseen`)
+RINGING_MISMATCH = 0.5
+
+
 def resonance_unseen(fit_: Fit, t, u, y, sigma: float) -> str | None:
     """Why the ``resonance`` fit ``fit_`` is not the mode the record ``(t, u, y)`` shows, or None.
 
@@ -823,7 +834,8 @@ def resonance_unseen(fit_: Fit, t, u, y, sigma: float) -> str | None:
     * it rings, and its ringing is at least as close to the rig's own mode (``ClampedArmParams``:
       the thesis' 21.3 Hz, decrement 0.1094) as to the fitted one, distance the root sum of
       squares of the relative differences of frequency and decrement: the fit took up something
-      else (the timing of the steps, a creep's tail), not a mode the record shows.
+      else (the timing of the steps, a creep's tail), not a mode the record shows;
+    * it rings, and the fitted mode is more than :data:`RINGING_MISMATCH` (that distance) off it.
 
     A record without still stretches after moving (a sine, a sweep) shows no free ringing: None
     (the fit is judged by the selection alone)."""
@@ -847,6 +859,10 @@ def resonance_unseen(fit_: Fit, t, u, y, sigma: float) -> str | None:
         return (f"the record rings at {f_m:.4g} Hz, decrement {d_m:.3g} after {ring['n_ringing']} of its "
                 f"steps: the rig's own mode ({rig_.f_d:.4g} Hz, {rig_.log_decrement:.4g}) is as close "
                 f"to it as the fitted {f_c:.4g} Hz, {d_c:.3g}, which takes up something else")
+    if dist(f_c, d_c) > RINGING_MISMATCH:
+        return (f"the record rings at {f_m:.4g} Hz, decrement {d_m:.3g} after {ring['n_ringing']} of its "
+                f"steps, the fitted mode {f_c:.4g} Hz, {d_c:.3g} is {dist(f_c, d_c):.2g} off it "
+                f"(at most {RINGING_MISMATCH:g}): not the mode the record shows")
     return None
 
 
