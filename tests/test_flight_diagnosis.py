@@ -81,10 +81,11 @@ CF = 12.5e-4
 
 
 def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0, dt=1e-3, sub=10,
-                        disturbance=0.0, m_true=M, gust=0.0):
+                        disturbance=0.0, m_true=M, gust=0.0, clean=None):
     """A move-and-hold flight from a rigid-body simulator written here: PD position and
     attitude control at 1 kHz (commands held between samples), RK4 with 10 substeps, an
-    accelerometer and gyro from the specific force written out in world axes, white noise."""
+    accelerometer and gyro from the specific force written out in world axes, white noise.
+    ``clean``: a dict that receives the noise-free outputs (the truth the record's noise hides)."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, T + dt / 2, dt)
     x_ref = 1.0 + 0.5 * (1 - np.cos(np.pi * np.clip((t - 0.5) / 5.0, 0, 1)))    # moving until 5.5 s
@@ -135,6 +136,8 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
     noise = {"x": 2e-4, "z": 2e-4, "phi": 1e-3, "gyro": 2e-3, "acc_x": 0.02, "acc_z": 0.02}
     outs = {k: a[:, j] + rng.normal(0, noise[k], len(t))
             for j, k in zip(range(3, 9), ("x", "z", "phi", "gyro", "acc_x", "acc_z"))}
+    if clean is not None:
+        clean.update({k: a[:, j] for j, k in zip(range(3, 9), ("x", "z", "phi", "gyro", "acc_x", "acc_z"))})
     return write_flight(tmp_path, name, a[:, 0], {"u1": a[:, 1], "u2": a[:, 2]}, outs,
                         airframe="rigid", airframe_params={"m": M, "J": J, "L": L})
 
@@ -148,8 +151,18 @@ def _independent_flight(tmp_path, name, drag=0.0, cog=0.0, k1=1.0, seed=0, T=6.0
     ("pair", {"drag": 0.4, "m_true": 0.5}, "drag+mass", None, None),
 ])
 def test_independent_rigid_flights(tmp_path, name, kw, cause, key, truth):
-    j = diagnose_flight(read(_independent_flight(tmp_path, name, **kw, seed=len(name)))).as_json()
+    clean = {}
+    dg = diagnose_flight(read(_independent_flight(tmp_path, name, **kw, seed=len(name), clean=clean)))
+    j = dg.as_json()
     assert j["cause"] == cause, (j["cause"], j["ranking"][:3])
+    if cause not in ("none", "unexplained"):
+        # scored against the simulator's noise-free outputs: the diagnosed model's pooled held-out
+        # prediction removes more than half of the baseline's error against the truth
+        h = dg.heldout_mask
+        err = {kind: float(np.sqrt(np.mean([np.mean(((pred[k] - clean[k])[h] / dg.noise[k]) ** 2) for k in clean])))
+               for kind, pred in (("baseline", dg.baseline_cv), ("extended", dg.extended_cv))}
+        print(name, "held-out error against the noise-free truth (noise levels):", err)
+        assert err["extended"] < 0.5 * err["baseline"], err
     if "+" in cause:
         first, second = cause.split("+")
         assert set(j["contributions"]) == {first, second}
@@ -180,11 +193,10 @@ def test_one_gauss_newton_step_per_fold_is_the_converged_refit(tmp_path, monkeyp
 
 def test_independent_gust_flight_is_not_blamed_on_a_physical_cause(tmp_path):
     """A sideways gust (0.5 N) in a flight of the independent simulator: the replay does not
-    know it, so the diagnosis may say unexplained or none, not name a physical cause with
-    confidence."""
+    know it, and no physical cause explains it: the diagnosis says ``unexplained``."""
     j = diagnose_flight(read(_independent_flight(tmp_path, "gust", gust=0.5, seed=3))).as_json()
     print("independent gust:", j["cause"], round(j["confidence"], 3), round(j["baseline"]["rmse"], 2))
-    assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
+    assert j["cause"] == "unexplained", (j["cause"], j["confidence"], j["ranking"][:3])
 
 
 # ----------------------------------------------------------- an independent flexible generator

@@ -4,15 +4,29 @@ controller in the loop) must be named and measured. The rest of the flight diagn
 (open-loop multisine flights, the independent rigid and flexible simulators, bad files, the
 command) are in ``test_flight_diagnosis.py``; this file's flights are one
 ``xdist_group`` (tests/conftest.py), apart from that file's, so they run side by side under
-``--dist loadgroup``."""
+``--dist loadgroup``.
+
+Every flight is counted (none is skipped). The gains are scored twice: on the noisy record (the
+diagnosis' own ``gain``, the medians docs/diagnosis.md prints) and against the generator's
+noise-free truth: each flight with an effect is flown a second time with the same commands and
+the noise scaled by 1e-9 (the controller reads the airframe's states, so the commands are the
+same: asserted), and the diagnosis' pooled held-out predictions are compared with that clean
+copy (:func:`against_truth`)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from flexfmu.analysis.recorded_flight import record_flight
+from flexfmu.analysis.recorded_flight import flight_system, record_flight
+from flexfmu.cosim import master
 from flexfmu.diagnosis.flights.rule import diagnose_flight
 from flexfmu.sensing.records import read
+
+#: the noise scale of the clean copy of a flight (0 is not a level in dB)
+CLEAN = 1e-9
+#: the median, over the flights with an effect, of the fraction of the baseline's held-out error
+#: against the noise-free truth that the diagnosed model removes (docs/diagnosis.md)
+MIN_MEDIAN_TRUTH_GAIN = 0.5
 
 #: (name, effect, noise scale, with voltages, expected cause, {parameter: truth})
 COSIM = [
@@ -36,15 +50,36 @@ COSIM = [
 ]
 
 
+def against_truth(dg, rec, scenario, eff, seed, heights=None):
+    """The diagnosis ``dg`` of record ``rec`` scored against the generator's noise-free truth: the
+    same flight flown again with the noise scaled by :data:`CLEAN` (same commands, asserted).
+    Returns {"baseline", "extended": rms error [noise levels, rms over the record's outputs] of
+    the pooled held-out (out-of-fold) prediction against the clean outputs, "gain": 1 -
+    extended / baseline (the fraction of the baseline's error against the truth removed)}."""
+    r = master.simulate(flight_system(scenario, eff, CLEAN, seed, 5.0, "flexible", heights))
+    for u in ("u1", "u2"):          # the same flight: the controller reads the airframe, not the sensors
+        np.testing.assert_allclose(np.asarray(r[u]), rec.inputs[u], rtol=1e-9, atol=1e-9, err_msg=u)
+    h = dg.heldout_mask
+    err = {kind: float(np.sqrt(np.mean([np.mean(((pred[k] - np.asarray(r[k]))[h] / dg.noise[k]) ** 2)
+                                        for k in rec.outputs])))
+           for kind, pred in (("baseline", dg.baseline_cv), ("extended", dg.extended_cv))}
+    err["gain"] = 1.0 - err["extended"] / err["baseline"]
+    return err
+
+
 @pytest.fixture(scope="module")
 def cosim_results(tmp_path_factory, fmu_dir):
+    """name -> (diagnosis.json, expected cause, {parameter: truth}, scores against the noise-free
+    truth (:func:`against_truth`; None for the flights without an effect))."""
     d = tmp_path_factory.mktemp("flights")
     out = {}
     for i, (name, eff, ns, v, cause, truth) in enumerate(COSIM):
         low = name.startswith("ground")          # a take-off from 12 cm (T1 shape) for the ground effect
-        p = record_flight(d, name, "traj1" if low else "traj3", effects=eff, noise_scale=ns, voltages=v,
-                          stop=5.0, seed=i, heights=(0.12, 0.7) if low else None)
-        out[name] = (diagnose_flight(read(p)).as_json(), cause, truth)
+        sc, heights = ("traj1", (0.12, 0.7)) if low else ("traj3", None)
+        rec = read(record_flight(d, name, sc, effects=eff, noise_scale=ns, voltages=v,
+                                 stop=5.0, seed=i, heights=heights))
+        dg = diagnose_flight(rec)
+        out[name] = (dg.as_json(), cause, truth, against_truth(dg, rec, sc, eff, i, heights) if eff else None)
     return out
 
 
@@ -59,12 +94,14 @@ EXTRA = [
 
 @pytest.fixture(scope="module")
 def extra_results(tmp_path_factory, fmu_dir):
+    """As :func:`cosim_results` (scored against the truth where a cause is expected)."""
     d = tmp_path_factory.mktemp("flights_extra")
     out = {}
     for i, (name, sc, eff, ns, v, cause, truth) in enumerate(EXTRA):
-        p = record_flight(d, name, sc, effects=eff, noise_scale=ns, voltages=v,
-                          stop=5.0, seed=40 + i)
-        out[name] = (diagnose_flight(read(p)).as_json(), cause, truth)
+        rec = read(record_flight(d, name, sc, effects=eff, noise_scale=ns, voltages=v,
+                                 stop=5.0, seed=40 + i))
+        dg = diagnose_flight(rec)
+        out[name] = (dg.as_json(), cause, truth, against_truth(dg, rec, sc, eff, 40 + i) if cause else None)
     return out
 
 
@@ -72,7 +109,7 @@ def _summary(results):
     """Causes right, and per cause the median held-out gain of each output that carried the
     evidence (issue 13's numbers), printed for the README."""
     per = {}
-    for n, (j, c, _) in results.items():
+    for n, (j, c, *_) in results.items():
         if c and j["cause"] == c and c != "none":
             for k, g in j["gain_per_output"].items():
                 if j["evidence"].get(k, {}).get("carries_evidence"):
@@ -85,7 +122,7 @@ def _summary_affected(results, miss=3.0):
     by more than ``miss`` noise levels beyond the noise (``gain_room_per_output``): the outputs
     the cause measurably affects; with how many pairs that is."""
     per = {}
-    for n, (j, c, _) in results.items():
+    for n, (j, c, *_) in results.items():
         if c and j["cause"] == c and c != "none":
             for k, g in j["gain_per_output"].items():
                 if j["gain_room_per_output"][k]["miss_beyond_noise"] > miss:
@@ -95,20 +132,21 @@ def _summary_affected(results, miss=3.0):
 
 def test_cosim_flights_causes_right(cosim_results, extra_results):
     allr = {**cosim_results, **{n: r for n, r in extra_results.items() if r[1]}}
-    wrong = [(n, j["cause"], c) for n, (j, c, _) in allr.items() if j["cause"] != c]
-    print({n: (j["cause"], round(j["gain"], 3)) for n, (j, _, _) in allr.items()})
-    volt = [n for n, (j, _, _) in allr.items() if "v1" in j["noise_rms"]]
+    wrong = [(n, j["cause"], c) for n, (j, c, *_) in allr.items() if j["cause"] != c]
+    print({n: (j["cause"], round(j["gain"], 3)) for n, (j, *_) in allr.items()})
+    volt = [n for n, (j, *_) in allr.items() if "v1" in j["noise_rms"]]
     print(f"causes right: {len(allr) - len(wrong)} of {len(allr)} "
           f"({sum(n not in dict((w[0], 1) for w in wrong) for n in volt)} of {len(volt)} with voltages); "
           f"median held-out gain per cause and evidence-carrying output: {_summary(allr)}")
     aff = _summary_affected(allr)
     print(f"median held-out gain per cause over outputs missed by > 3 noise levels (median, pairs): {aff}")
     assert all(m >= 0.5 for m, _ in aff.values()), aff
-    assert len(wrong) <= max(1, len(allr) // 16), wrong
+    assert len(allr) == 19 and len(volt) == 14
+    assert not wrong, wrong
 
 
 def test_gust_hover_and_t2_parameters(extra_results):
-    for name, (j, cause, truth) in extra_results.items():
+    for name, (j, cause, truth, _) in extra_results.items():
         if cause in (None, "none"):
             continue
         for k, v in truth.items():
@@ -121,7 +159,7 @@ def test_gust_only_flight_is_not_a_physical_cause(extra_results):
     """A gust is a real disturbance the replay does not know: the diagnosis must not blame a
     physical cause for it with confidence."""
     j = extra_results["gust_soft_hinge"][0]
-    assert j["cause"] in ("unexplained", "none") or j["confidence"] < 0.5, (j["cause"], j["confidence"])
+    assert j["cause"] == "unexplained", (j["cause"], j["confidence"])
 
 
 def test_soft_hinge_on_a_gust_hover_is_reported_not_identifiable(extra_results):
@@ -134,11 +172,11 @@ def test_soft_hinge_on_a_gust_hover_is_reported_not_identifiable(extra_results):
 
 
 def test_cosim_flights_parameters_and_gains(cosim_results):
+    """Every flight (all are named right: test_cosim_flights_causes_right) gives its parameters
+    within tolerance; the flights without an effect none."""
     gains = []
-    right = {n: r for n, r in cosim_results.items() if r[0]["cause"] == r[1]}
-    # the same count test_cosim_flights_causes_right allows (one wrong in 16), not a skipped miss
-    assert len(right) >= len(cosim_results) - max(1, len(cosim_results) // 16), sorted(set(cosim_results) - set(right))
-    for name, (j, cause, truth) in right.items():
+    for name, (j, cause, truth, _) in cosim_results.items():
+        assert j["cause"] == cause, (name, j["cause"], cause)
         if cause == "none":
             assert not j["parameters"], (name, j["parameters"])
             continue
@@ -147,9 +185,24 @@ def test_cosim_flights_parameters_and_gains(cosim_results):
             # lag: weakly excited by T3's smooth commands; ground effect: R from a 4 % thrust change
             tol = 0.25 * v if k == "tau_m" else 0.03 * v if k == "R" else 0.01 * abs(v)
             assert j["parameters"][k] == pytest.approx(v, abs=tol), (name, k, j["parameters"])
-        # recomputed from the predictions: the extended model is closer on the held-out part
-        assert j["extended"]["rmse"] < j["baseline"]["rmse"]
     assert np.median(gains) >= 0.5, gains
+
+
+def test_cosim_flights_closer_to_the_noise_free_truth(cosim_results, extra_results):
+    """Scored against the generator's noise-free outputs, not the noisy record the fits saw: on
+    every one of the 19 flights with an effect, the diagnosed model's pooled held-out prediction
+    is closer to the truth than the baseline's, and the median fraction of the baseline's error
+    against the truth that it removes is at least MIN_MEDIAN_TRUTH_GAIN."""
+    allr = {**cosim_results, **{n: r for n, r in extra_results.items() if r[1]}}
+    err = {n: e for n, (_, c, _, e) in allr.items() if c != "none"}
+    print("held-out rms error against the noise-free truth (baseline -> diagnosed, noise levels; gain):",
+          {n: f"{e['baseline']:.3f} -> {e['extended']:.3f} ({e['gain']:.3f})" for n, e in err.items()})
+    gains = [e["gain"] for e in err.values()]
+    print(f"median gain against the truth {np.median(gains):.3f}, lowest {min(gains):.3f}")
+    assert len(err) == 17
+    worse = {n: e for n, e in err.items() if not e["extended"] < e["baseline"]}
+    assert not worse, worse
+    assert np.median(gains) >= MIN_MEDIAN_TRUTH_GAIN, gains
 
 
 def test_outputs_that_carry_the_evidence(cosim_results):
