@@ -62,6 +62,8 @@ LATE = "test_flight_diagnosis_independent_late.py"
 OBS = "test_thrust_observer.py"
 CRAFTS = "test_observer_other_crafts.py"
 ROTOR = "test_diagnose_rotor.py"
+COSIM = "test_flight_diagnosis_cosim.py"
+FLIGHT = "test_flight_diagnosis.py"
 
 #: (page, its words, test file, test function, code the function must contain)
 CLAIMS = [
@@ -209,8 +211,40 @@ CLAIMS = [
     ("docs/diagnosis.md", "The test asserts lag within 25 %, the thrust factors, mass and gain within 1-2 %, K "
      "within 3 %, and drag within 3 %", INDEP, "check_parameters",
      ['assert j["parameters"][k] == pytest.approx(v, rel=rel)']),
-    ("docs/diagnosis.md", "The test asserts each of these medians is at least 0.5", "test_flight_diagnosis_cosim.py",
+    ("docs/diagnosis.md", "The test asserts each of these medians is at least 0.5", COSIM,
      "test_cosim_flights_causes_right", ["assert all(m >= 0.5 for m, _ in aff.values())"]),
+    ("docs/diagnosis.md", "All 19 get the right cause (14 of 14 with voltages; asserted: none wrong, every flight "
+     "counted)", COSIM, "test_cosim_flights_causes_right",
+     ["assert len(allr) == 19 and len(volt) == 14", "assert not wrong, wrong"]),
+    ("docs/diagnosis.md", "every flight counted)", COSIM, "test_cosim_flights_parameters_and_gains",
+     ['assert j["cause"] == cause, (name, j["cause"], cause)']),
+    ("docs/diagnosis.md", "the diagnosed model's pooled held-out prediction is closer to that truth than the "
+     "baseline's on all 17 flights with an effect (asserted), and the median fraction of the baseline's error "
+     "against the truth it removes is", COSIM, "test_cosim_flights_closer_to_the_noise_free_truth",
+     ["assert len(err) == 17", "assert not worse, worse", "assert np.median(gains) >= MIN_MEDIAN_TRUTH_GAIN"]),
+    ("docs/diagnosis.md", "(asserted: at least 0.5)", COSIM, "test_cosim_flights_closer_to_the_noise_free_truth",
+     ["assert np.median(gains) >= MIN_MEDIAN_TRUTH_GAIN"]),
+    ("docs/diagnosis.md", "the same flight flown again with the noise scaled by 1e-9 (the same commands, "
+     "asserted)", COSIM, "against_truth",
+     ["flight_system(scenario, eff, CLEAN, seed, 5.0", "np.testing.assert_allclose(np.asarray(r[u]), rec.inputs[u]",
+      "pred[k] - np.asarray(r[k]))[h]", "dg.baseline_cv), (\"extended\", dg.extended_cv)",
+      'err["gain"] = 1.0 - err["extended"] / err["baseline"]']),
+    ("docs/diagnosis.md", "the result is `unexplained` (the gusts; asserted)", COSIM,
+     "test_gust_only_flight_is_not_a_physical_cause", ['assert j["cause"] == "unexplained"']),
+    ("docs/diagnosis.md", "two sideways gusts (`unexplained`). All are named right (asserted: each its cause, "
+     "the gusts `unexplained`)", FLIGHT, "test_independent_gust_flight_is_not_blamed_on_a_physical_cause",
+     ['assert j["cause"] == "unexplained"']),
+    ("docs/diagnosis.md", "All are named right (asserted: each its cause", FLIGHT, "test_independent_rigid_flights",
+     ['assert j["cause"] == cause']),
+    ("docs/diagnosis.md", "the diagnosed model's pooled held-out error against the simulator's noise-free outputs "
+     "is under half the baseline's (asserted)", FLIGHT, "test_independent_rigid_flights",
+     ['if cause not in ("none", "unexplained"):', "pred[k] - clean[k])[h]",
+      'assert err["extended"] < 0.5 * err["baseline"], err']),
+    ("docs/diagnosis.md", "`test_independent_bench_bouc_wen_runs_clockwise_and_is_not_hysteresis` now asserts that "
+     "the same loop on the same sine is not `hysteresis`", "test_diagnose_pairs.py",
+     "test_independent_bench_bouc_wen_runs_clockwise_and_is_not_hysteresis",
+     ["ib.bouc_wen_clockwise(x, xs, *args)", "seed=21, prof=prof",
+      'assert "hysteresis" not in j["cause"].split("+")']),
 ]
 
 #: the thresholds of the precision test, by value (README and docs/diagnosis.md quote them)
@@ -229,6 +263,11 @@ def test_the_page_states_what_the_test_asserts(row):
     src = _source(test_file, func)
     missing = [c for c in code if _words(c) not in src]
     assert not missing, f"tests/{test_file}::{func} no longer asserts {missing} ({page}: {words!r})"
+
+
+def test_the_flight_truth_threshold_is_the_pages():
+    assert _constant(COSIM, "MIN_MEDIAN_TRUTH_GAIN") == 0.5
+    assert _constant(COSIM, "CLEAN") == 1e-9
 
 
 def test_the_precision_thresholds_are_the_numbers_the_pages_quote():
@@ -256,9 +295,8 @@ def _defined() -> frozenset[str]:
     return frozenset(out)
 
 
-#: a test a page names that no longer exists: (page, test name, the fix)
-DANGLING = {("docs/diagnosis.md", "test_strongly_saturating_bouc_wen_is_hysteresis"):
-            "removed in 948abd2; name the test that now covers the saturating Bouc-Wen sine, or drop the name"}
+#: a test a page names that no longer exists: (page, test name, the fix); none today
+DANGLING: dict = {}
 
 
 @pytest.mark.parametrize("page", ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))])
@@ -279,16 +317,6 @@ def test_known_dangling_test_names_are_still_dangling(key):
 #: where docs/diagnosis.md says more than its test asserts (the page is not this file's to edit):
 #: (its words, test file, function, the code the test would need, the fix proposed)
 MISMATCHES = [
-    ("All 19 get the right cause (14 of 14 with voltages)", "test_flight_diagnosis_cosim.py",
-     "test_cosim_flights_causes_right", "assert not wrong",
-     "the test allows max(1, 19 // 16) = 1 wrong: assert not wrong (measured 19 of 19), or the page says "
-     "'at most 1 of 19 wrong asserted'"),
-    ("the result is `unexplained` (the gusts)", "test_flight_diagnosis_cosim.py",
-     "test_gust_only_flight_is_not_a_physical_cause", 'assert j["cause"] == "unexplained"',
-     "asserted as unexplained or none or confidence < 0.5: the page says so, or the test asserts unexplained"),
-    ("two sideways gusts (`unexplained`). All are named right.", "test_flight_diagnosis.py",
-     "test_independent_gust_flight_is_not_blamed_on_a_physical_cause", 'assert j["cause"] == "unexplained"',
-     "asserted as unexplained or none or confidence < 0.5: the page says so, or the test asserts unexplained"),
     ("(every single is scored against that record too: `against_truth`)", PRECISION,
      "test_single_effect_records_get_no_cause_that_is_not_there", "against_truth",
      "computed for every single but asserted only on the tanh record: assert on every single with an effect "
