@@ -220,10 +220,8 @@ CLAIMS = [
      ['assert j["cause"] == cause, (name, j["cause"], cause)']),
     ("docs/diagnosis.md", "the diagnosed model's pooled held-out prediction is closer to that truth than the "
      "baseline's on all 17 flights with an effect (asserted), and the median fraction of the baseline's error "
-     "against the truth it removes is", COSIM, "test_cosim_flights_closer_to_the_noise_free_truth",
+     "against the truth it removes is 0.97 (asserted: at least 0.5)", COSIM, "test_cosim_flights_closer_to_the_noise_free_truth",
      ["assert len(err) == 17", "assert not worse, worse", "assert np.median(gains) >= MIN_MEDIAN_TRUTH_GAIN"]),
-    ("docs/diagnosis.md", "(asserted: at least 0.5)", COSIM, "test_cosim_flights_closer_to_the_noise_free_truth",
-     ["assert np.median(gains) >= MIN_MEDIAN_TRUTH_GAIN"]),
     ("docs/diagnosis.md", "the same flight flown again with the noise scaled by 1e-9 (the same commands, "
      "asserted)", COSIM, "against_truth",
      ["flight_system(scenario, eff, CLEAN, seed, 5.0", "np.testing.assert_allclose(np.asarray(r[u]), rec.inputs[u]",
