@@ -70,7 +70,7 @@ def test_rotor_lag_on_an_excited_flight(dithered):
     """Smooth T3 commands excite a lag little (held-out gains 0.1-0.3); a multisine does."""
     j = dithered["lag"]
     assert j["cause"] == "rotor_lag", (j["cause"], j["ranking"][:3])
-    assert j["parameters"]["tau_m"] == pytest.approx(0.04, rel=0.1)      # 0.0373: 7 % low (README)
+    assert j["parameters"]["tau_m"] == pytest.approx(0.04, rel=0.1)      # 0.0384: 4 % low (docs/diagnosis.md)
     carried = [k for k, e in j["evidence"].items() if e["carries_evidence"]]
     assert carried and np.median([j["gain_per_output"][k] for k in carried]) >= 0.5, j["gain_per_output"]
 
