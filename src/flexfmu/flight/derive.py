@@ -188,50 +188,78 @@ def _rates_form(e, qd):
     return alt if sp.count_ops(alt) < sp.count_ops(e) else e
 
 
-#: the symbols of the closed-form solve (the entries of M it reads) and of its right-hand sides
-_M_ENTRIES = ("M02", "M03", "M04", "M12", "M13", "M14", "M22", "M23", "M24")
+#: the symbols of the closed-form solve: the entries of M it reads (the body-hinge and body-pitch
+#: couplings of the translation) and of the reduced matrix T (:func:`reduced_matrix`)
+_M_ENTRIES = ("M02", "M03", "M04", "M12", "M13", "M14")
+_T_ENTRIES = ("T00", "T01", "T02", "T12")
 
 
-def _schur_lines(rhs_sets, m, iI):
-    """The closed-form solve of M a = r as assignments (name, expression): with the body-hinge
-    coupling columns c = M[0:3, 3], d = M[0:3, 4] and the hinge block I 1,
+def reduced_matrix(M):
+    """The Schur complement of M's translation block m 1 (rows x, z), on (phi, beta1, beta2):
 
-        S = M_bb - (c c^T + d d^T) / I,   S a_b = r_b - (c r_3 + d r_4) / I,
-        a_3 = (r_3 - c . a_b) / I,        a_4 = (r_4 - d . a_b) / I,
+        T = M_rr - M_rt M_rt^T / m,
 
-    S (3x3, symmetric positive definite) solved by its cofactors; one factorisation for every
-    right-hand side of ``rhs_sets`` (lists of 5 expressions, names prefixed a, u, v, ...).
-    The line ``("det", ...)`` is followed in the emitted code by the positive-definiteness check."""
-    M02, c0, d0, M12, c1, d1, M22, c2, d2 = sp.symbols(" ".join(_M_ENTRIES))
+    simplified (trigsimp: the arm's unit direction, sin^2 + cos^2 = 1, and the angle sums), as a
+    dict (i, j) -> expression for i <= j. T is the inertia the hinges and the pitch see once the
+    body's translation is eliminated: it does not depend on phi (the craft's inertia rotates with
+    it), its hinge diagonal T11 = T22 is a constant (each arm's mass at a fixed distance from its
+    hinge) and T12 holds cos(beta1 + beta2) (the two arms' mass pulling on the shared body).
+    Checked here: T free of x, z, phi, and T11 = T22 constant (what :func:`_solve_lines` takes)."""
+    m = M[0, 0]
+    R = (2, 3, 4)
+    T = {}
+    for a in range(3):
+        for b in range(a, 3):
+            i, j = R[a], R[b]
+            e = sp.trigsimp(sp.expand(M[i, j] - (M[i, 0] * M[j, 0] + M[i, 1] * M[j, 1]) / m))
+            e = sp.expand(e)
+            T[a, b] = sp.collect(e, sorted(e.atoms(sp.sin, sp.cos), key=str), evaluate=True)
+    q = {s for e in M for s in e.free_symbols} - set(sp.symbols(" ".join(PARAMS), positive=True))
+    if (not sp.simplify(T[1, 1] - T[2, 2]) == 0 or T[1, 1].free_symbols & q
+            or any(sp.Symbol(n) in e.free_symbols for e in T.values() for n in ("x", "z", "phi"))):
+        raise ValueError("derive: the reduced matrix of the hinges and pitch lost the structure "
+                         "_solve_lines assumes (T11 = T22 constant, T free of x, z, phi)")
+    return T
+
+
+def _solve_lines(rhs_sets, im, t, tt):
+    """The closed-form solve of M a = r as assignments (name, expression), eliminating the
+    translation block m 1 first (the body coordinates x, z: M[0:2, 0:2] = m 1):
+
+        g = r_r - M_rt (r_t / m),   T a_r = g,   a_t = (r_t - M_rt^T a_r) / m,
+
+    with r = (phi, beta1, beta2), t = (x, z) and T = :func:`reduced_matrix` (symbols T00, T01,
+    T02, T12; T11 = T22 = ``t``, a constant, ``tt`` = t^2), solved by its cofactors; one
+    factorisation for every right-hand side of ``rhs_sets`` (lists of 5 expressions, names
+    prefixed a, u, v, ...). The line ``("det", ...)`` is followed in the emitted code by the
+    positive-definiteness check."""
+    M02, c0, d0, M12, c1, d1 = sp.symbols(" ".join(_M_ENTRIES))
+    T00, T01, T02, T12 = sp.symbols(" ".join(_T_ENTRIES))
     S = sp.Symbol
-    lines = [("ci0", c0 * iI), ("ci1", c1 * iI), ("ci2", c2 * iI),
-             ("di0", d0 * iI), ("di1", d1 * iI), ("di2", d2 * iI)]
-    ci = [S("ci0"), S("ci1"), S("ci2")]
-    di = [S("di0"), S("di1"), S("di2")]
-    c, dd = [c0, c1, c2], [d0, d1, d2]
-    Mb = {(0, 0): m, (0, 1): 0, (0, 2): M02, (1, 1): m, (1, 2): M12, (2, 2): M22}
-    for (i, j), v in Mb.items():
-        lines.append((f"s{i}{j}", v - c[i] * ci[j] - dd[i] * di[j]))
-    s = {(i, j): S(f"s{min(i, j)}{max(i, j)}") for i in range(3) for j in range(3)}
-    cof = {(0, 0): s[1, 1] * s[2, 2] - s[1, 2] ** 2, (0, 1): s[0, 2] * s[1, 2] - s[0, 1] * s[2, 2],
-           (0, 2): s[0, 1] * s[1, 2] - s[0, 2] * s[1, 1], (1, 1): s[0, 0] * s[2, 2] - s[0, 2] ** 2,
-           (1, 2): s[0, 1] * s[0, 2] - s[0, 0] * s[1, 2], (2, 2): s[0, 0] * s[1, 1] - s[0, 1] ** 2}
-    lines += [(f"q{i}{j}", v) for (i, j), v in cof.items() if (i, j) in ((0, 0), (0, 1), (0, 2))]
+    Ts = {(0, 0): T00, (0, 1): T01, (0, 2): T02, (1, 1): t, (1, 2): T12, (2, 2): t}
+    s = {(i, j): Ts[min(i, j), max(i, j)] for i in range(3) for j in range(3)}
+    cof = {(0, 0): tt - T12 ** 2, (0, 1): s[0, 2] * s[1, 2] - s[0, 1] * t,
+           (0, 2): s[0, 1] * s[1, 2] - s[0, 2] * t, (1, 1): s[0, 0] * t - s[0, 2] ** 2,
+           (1, 2): s[0, 1] * s[0, 2] - s[0, 0] * s[1, 2], (2, 2): s[0, 0] * t - s[0, 1] ** 2}
+    lines = [(f"q{i}{j}", v) for (i, j), v in cof.items() if (i, j) in ((0, 0), (0, 1), (0, 2))]
     q = {(i, j): S(f"q{min(i, j)}{max(i, j)}") for i in range(3) for j in range(3)}
     lines.append(("det", s[0, 0] * q[0, 0] + s[0, 1] * q[0, 1] + s[0, 2] * q[0, 2]))
     lines.append(("CHECK", None))
     lines += [(f"q{i}{j}", v) for (i, j), v in cof.items() if (i, j) in ((1, 1), (1, 2), (2, 2))]
     lines.append(("idet", 1 / S("det")))
+    cols = ((M02, M12), (c0, c1), (d0, d1))            # M_rt: the rows phi, beta1, beta2 on (x, z)
     for k, r in enumerate(rhs_sets):
         a = "auvw"[k]
+        tx, tz = S(f"{a}x"), S(f"{a}z")
+        lines += [(f"{a}x", r[0] * im), (f"{a}z", r[1] * im)]
         gs = [S(f"{a}g{i}") for i in range(3)]
+        for i, (mx_, mz_) in enumerate(cols):
+            lines.append((f"{a}g{i}", r[2 + i] - (mx_ * tx + mz_ * tz)))
+        ar = [S(f"{a}{i}") for i in (2, 3, 4)]
         for i in range(3):
-            lines.append((f"{a}g{i}", r[i] - ci[i] * r[3] - di[i] * r[4]))
-        ab = [S(f"{a}{i}") for i in range(3)]
-        for i in range(3):
-            lines.append((f"{a}{i}", (q[i, 0] * gs[0] + q[i, 1] * gs[1] + q[i, 2] * gs[2]) * S("idet")))
-        lines.append((f"{a}3", (r[3] - c0 * ab[0] - c1 * ab[1] - c2 * ab[2]) * iI))
-        lines.append((f"{a}4", (r[4] - d0 * ab[0] - d1 * ab[1] - d2 * ab[2]) * iI))
+            lines.append((f"{a}{i + 2}", (q[i, 0] * gs[0] + q[i, 1] * gs[1] + q[i, 2] * gs[2]) * S("idet")))
+        for row, (ra, (m2, m3, m4)) in enumerate(((r[0], (M02, c0, d0)), (r[1], (M12, c1, d1)))):
+            lines.append((f"{a}{row}", (ra - (m2 * ar[0] + m3 * ar[1] + m4 * ar[2])) * im))
     return lines
 
 
@@ -304,22 +332,25 @@ def _stage_source(d) -> str:
       accelerations per newton of each thrust (15 floats: q'' is linear in f).
 
     The entries of M, h + B f + Q_ext and B share one common-subexpression elimination per
-    closure; the solve is :func:`_schur_lines`."""
+    closure; the solve is :func:`_solve_lines` on :func:`reduced_matrix`."""
     M, h, B, qd = d["M"], d["h"], d["B"], d["qd"]
     f1, f2, fx, fz, mx = sp.symbols(" ".join(STAGE_INPUTS))
     W1, W2 = sp.symbols("W1 W2")
     phi_d, b1d, b2d = qd[2], qd[3], qd[4]
     ext = [fx, fz, mx, 0, 0]
     r = [_rates_form(h[i], qd) + B[i, 0] * f1 + B[i, 1] * f2 + ext[i] for i in range(5)]
-    Ments = [M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4], M[2, 2], M[2, 3], M[2, 4]]
+    Ments = [M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4]]
+    T = reduced_matrix(M)
+    Tents = [T[0, 0], T[0, 1], T[0, 2], T[1, 2]]
     Bcols = [[B[i, j] for i in range(5)] for j in range(2)]
-    m_s, iI_s = sp.symbols("_m _iI")
+    im_s, t_s, tt_s = sp.symbols("_im _t _tt")
     consts: dict = {}
     rhs_syms = [sp.Symbol(f"r{i}") for i in range(5)]
     bsyms = [[sp.Symbol(f"B{i}{j}") if Bcols[j][i] != 0 else 0 for i in range(5)] for j in range(2)]
     bodies = []
     for name, with_thrust in (("accelerations", False), ("accelerations_thrust", True)):
-        named = list(zip(_M_ENTRIES, Ments)) + [(f"r{i}", r[i]) for i in range(5)]
+        named = (list(zip(_M_ENTRIES, Ments)) + list(zip(_T_ENTRIES, Tents))
+                 + [(f"r{i}", r[i]) for i in range(5)])
         exprs = _hoist([e for _, e in named], PARAMS, consts)
         reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
         if with_thrust:
@@ -342,7 +373,7 @@ def _stage_source(d) -> str:
         lines += [f"        {s} = {code(e)}" for s, e in reps]
         lines += [f"        {n} = {code(e)}" for (n, _), e in zip(named, red)]
         sets = [rhs_syms] + (bsyms if with_thrust else [])
-        for n, e in _schur_lines(sets, m_s, iI_s):
+        for n, e in _solve_lines(sets, im_s, t_s, tt_s):
             if n == "CHECK":
                 lines.append("        if not det > 0.0:\n            raise FlexError(f\"flexible airframe: mass "
                              "matrix not positive definite (Schur determinant {det})\")")
@@ -355,13 +386,15 @@ def _stage_source(d) -> str:
     creps, cred = sp.cse(list(consts), symbols=sp.numbered_symbols("_p"))
     head = [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in creps]
     head += [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in zip(consts.values(), cred)]
-    head.append(f"    _m = {sp.pycode(M[0, 0], fully_qualified_modules=False)}")
-    head.append(f"    _iI = 1/({sp.pycode(M[3, 3], fully_qualified_modules=False)})")
+    head.append(f"    _im = 1/({sp.pycode(M[0, 0], fully_qualified_modules=False)})")
+    head.append(f"    _t = {sp.pycode(sp.factor(T[1, 1]), fully_qualified_modules=False)}")
+    head.append("    _tt = _t*_t")
     doc = ('    """The accelerations of Eq. 3.45 for one parameter set, as two closures on\n'
            f'    ({", ".join(STAGE_ARGS + STAGE_INPUTS)}):\n'
            '    accelerations -> q\'\' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,\n'
-           '    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form by the Schur\n'
-           '    complement of its hinge block (flexfmu.flight.derive._schur_lines)."""\n')
+           '    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form: the translation\n'
+           '    eliminated, the reduced T of (phi, beta1, beta2) by its cofactors\n'
+           '    (flexfmu.flight.derive.reduced_matrix, _solve_lines)."""\n')
     return (f"def stage_functions({', '.join(PARAMS)}):\n" + doc + "\n".join(head) + "\n\n"
             + "\n".join(bodies) + "\n    return accelerations, accelerations_thrust\n")
 

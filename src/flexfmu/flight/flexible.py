@@ -442,11 +442,25 @@ class FlexibleAirframe(Airframe):
             from flexfmu.errors import SimulationError
             raise SimulationError(f"non-finite thrust input f1={f1}, f2={f2} at t={t:g} s")
         f1, f2 = float(f1), float(f2)
-        fx, fz, mx = self.ext
-        stepper = self._etdrk4
-        y = stepper(self.state, f1, f2, fx, fz, mx, self._acc_here(f1, f2))
-        for _ in range(self.substeps - 1):
-            y = stepper(y, f1, f2, fx, fz, mx, self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx))
+        ext = self.ext
+        fx, fz, mx = ext
+        stepper, y, e = self._etdrk4, self.state, self._end
+        # q'' here: _acc_here written out (the same floats)
+        if e is not None and e[1] == ext and e[0] == tuple(y):
+            a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
+            if g1 == 0.0 and g2 == 0.0:
+                a = a[:5]
+            else:
+                a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4 = a
+                a = (a0 + u0 * g1 + v0 * g2, a1 + u1 * g1 + v1 * g2, a2 + u2 * g1 + v2 * g2,
+                     a3 + u3 * g1 + v3 * g2, a4 + u4 * g1 + v4 * g2)
+        else:
+            a = self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx)
+        y = stepper(y, f1, f2, fx, fz, mx, a)
+        if self.substeps != 1:
+            for _ in range(self.substeps - 1):
+                y = stepper(y, f1, f2, fx, fz, mx,
+                            self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx))
         if not isfinite(sum(y)) and not all(isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
