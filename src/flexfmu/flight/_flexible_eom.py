@@ -80,10 +80,11 @@ def mass_constants(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
 
 
 def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
-    """The accelerations of Eq. 3.45 for one parameter set, as two closures on
+    """The accelerations of Eq. 3.45 for one parameter set, as closures on
     (phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
-    accelerations -> q'' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,
-    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form: the translation
+    accelerations -> q'' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_end -> the same
+    and S, what accelerations_resolve(S, g1, g2) needs for q'' at the thrusts f1 + g1, f2 + g2
+    (the same state; q'' is linear in f). M solved in closed form: the translation
     eliminated, the reduced T of (phi, beta1, beta2) by its cofactors
     (flexfmu.flight.derive.reduced_matrix, _solve_lines)."""
     _p0 = l_a*m_a
@@ -184,7 +185,7 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4))
         return (a0, a1, a2, a3, a4)
 
-    def accelerations_thrust(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
+    def accelerations_end(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
         W1 = phi_d - beta1_d
         W2 = beta2_d + phi_d
         _c0 = beta2 + phi
@@ -247,29 +248,28 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         a4 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
         a0 = _im * (r0 - (M02 * a2 + M03 * a3 + M04 * a4))
         a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4))
-        ux = B00 * _im
-        uz = B10 * _im
-        ug0 = B20 - M02 * ux - M12 * uz
-        ug1 = B30 - M03 * ux - M13 * uz
-        ug2 = -(M04 * ux + M14 * uz)
-        u2 = idet * (q00 * ug0 + q01 * ug1 + q02 * ug2)
-        u3 = idet * (q01 * ug0 + q11 * ug1 + q12 * ug2)
-        u4 = idet * (q02 * ug0 + q12 * ug1 + q22 * ug2)
-        u0 = _im * (B00 - M02 * u2 - M03 * u3 - M04 * u4)
-        u1 = _im * (B10 - M12 * u2 - M13 * u3 - M14 * u4)
-        vx = B01 * _im
-        vz = B11 * _im
-        vg0 = B21 - M02 * vx - M12 * vz
-        vg1 = -(M03 * vx + M13 * vz)
-        vg2 = B41 - M04 * vx - M14 * vz
-        v2 = idet * (q00 * vg0 + q01 * vg1 + q02 * vg2)
-        v3 = idet * (q01 * vg0 + q11 * vg1 + q12 * vg2)
-        v4 = idet * (q02 * vg0 + q12 * vg1 + q22 * vg2)
-        v0 = _im * (B01 - M02 * v2 - M03 * v3 - M04 * v4)
-        v1 = _im * (B11 - M12 * v2 - M13 * v3 - M14 * v4)
-        return (a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4)
+        return (a0, a1, a2, a3, a4, (r0, r1, r2, r3, r4, B00, B10, B20, B01, B11, B21, M02, M03, M04, M12, M13, M14, q00, q01, q02, q11, q12, q22, idet))
 
-    return accelerations, accelerations_thrust
+    def accelerations_resolve(S, g1, g2):
+        r0, r1, r2, r3, r4, B00, B10, B20, B01, B11, B21, M02, M03, M04, M12, M13, M14, q00, q01, q02, q11, q12, q22, idet = S
+        r0 = r0 + (B00 * g1 + B01 * g2)
+        r1 = r1 + (B10 * g1 + B11 * g2)
+        r2 = r2 + (B20 * g1 + B21 * g2)
+        r3 = r3 + l_a * g1
+        r4 = r4 + l_a * g2
+        ax = _im * r0
+        az = _im * r1
+        ag0 = r2 - (M02 * ax + M12 * az)
+        ag1 = r3 - (M03 * ax + M13 * az)
+        ag2 = r4 - (M04 * ax + M14 * az)
+        a2 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
+        a3 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
+        a4 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
+        a0 = _im * (r0 - (M02 * a2 + M03 * a3 + M04 * a4))
+        a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4))
+        return (a0, a1, a2, a3, a4)
+
+    return accelerations, accelerations_end, accelerations_resolve
 
 
 def energy(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):

@@ -325,13 +325,18 @@ def _fewer_operations(src: str) -> str:
 
 def _stage_source(d) -> str:
     """Source of ``stage_functions(params)``: a factory (parameter-only subexpressions once per
-    parameter set) of two closures on :data:`STAGE_ARGS` and :data:`STAGE_INPUTS`:
+    parameter set) of three closures, the first two on :data:`STAGE_ARGS` and :data:`STAGE_INPUTS`:
 
     * ``accelerations(...)``: q'' = M^-1 (h + B f + Q_ext) (5 floats);
-    * ``accelerations_thrust(...)``: the same, then M^-1 B[:, 0] and M^-1 B[:, 1], the
-      accelerations per newton of each thrust (15 floats: q'' is linear in f).
+    * ``accelerations_end(...)``: the same 5 floats to the bit, then S (a tuple: h + B f + Q_ext,
+      the state-dependent entries of B, the entries of M and the factorisation of T the solve
+      reads);
+    * ``accelerations_resolve(S, g1, g2)``: q'' at the same state with the thrusts f1 + g1,
+      f2 + g2 (q'' is linear in f: the right-hand side plus B (g1, g2), solved again on the kept
+      factorisation; round-off from a fresh evaluation), what the next step's first stage needs
+      when the thrusts changed since the step-end outputs.
 
-    The entries of M, h + B f + Q_ext and B share one common-subexpression elimination per
+    The entries of M, T, h + B f + Q_ext and B share one common-subexpression elimination per
     closure; the solve is :func:`_solve_lines` on :func:`reduced_matrix`."""
     M, h, B, qd = d["M"], d["h"], d["B"], d["qd"]
     f1, f2, fx, fz, mx = sp.symbols(" ".join(STAGE_INPUTS))
@@ -348,7 +353,7 @@ def _stage_source(d) -> str:
     rhs_syms = [sp.Symbol(f"r{i}") for i in range(5)]
     bsyms = [[sp.Symbol(f"B{i}{j}") if Bcols[j][i] != 0 else 0 for i in range(5)] for j in range(2)]
     bodies = []
-    for name, with_thrust in (("accelerations", False), ("accelerations_thrust", True)):
+    for name, with_thrust in (("accelerations", False), ("accelerations_end", True)):
         named = (list(zip(_M_ENTRIES, Ments)) + list(zip(_T_ENTRIES, Tents))
                  + [(f"r{i}", r[i]) for i in range(5)])
         exprs = _hoist([e for _, e in named], PARAMS, consts)
@@ -372,31 +377,50 @@ def _stage_source(d) -> str:
             lines.append(f"        W2 = {code(phi_d + b2d)}")
         lines += [f"        {s} = {code(e)}" for s, e in reps]
         lines += [f"        {n} = {code(e)}" for (n, _), e in zip(named, red)]
-        sets = [rhs_syms] + (bsyms if with_thrust else [])
-        for n, e in _solve_lines(sets, im_s, t_s, tt_s):
+        solve = _solve_lines([rhs_syms], im_s, t_s, tt_s)
+        for n, e in solve:
             if n == "CHECK":
                 lines.append("        if not det > 0.0:\n            raise FlexError(f\"flexible airframe: mass "
                              "matrix not positive definite (Schur determinant {det})\")")
             else:
                 lines.append(f"        {n} = {code(e)}")
-        outs = [f"{a}{i}" for a in "auvw"[:len(sets)] for i in range(5)]
+        outs = ", ".join(f"a{i}" for i in range(5))
         args = ", ".join(STAGE_ARGS + STAGE_INPUTS)
+        if with_thrust:
+            # what accelerations_resolve needs: r, the state-dependent entries of B, the entries of
+            # M and the factorisation of T that the solve reads
+            bvar = [n for n, e in bn if e.free_symbols - set(sp.symbols(" ".join(PARAMS), positive=True))]
+            keep = ["r0", "r1", "r2", "r3", "r4"] + bvar + list(_M_ENTRIES) + [
+                n for n, _ in solve if n.startswith("q") or n == "idet"]
+            outs += f", ({', '.join(keep)})"
+            # accelerations_resolve(S, g1, g2): q'' at thrusts f1 + g1, f2 + g2 (q'' is linear in f:
+            # r + B (g1, g2), then the solve on the kept factorisation)
+            rl = [f"        {', '.join(keep)} = S"]
+            for i in range(5):
+                terms = [f"{code(bsyms[j][i] if bsyms[j][i] == 0 or str(bsyms[j][i]) in bvar else Bcols[j][i])} * g{j + 1}"
+                         for j in range(2) if bsyms[j][i] != 0]
+                rl.append(f"        r{i} = r{i} + " + (f"({' + '.join(terms)})" if len(terms) > 1 else terms[0]))
+            rl += [f"        {n} = {code(e)}" for n, e in solve if n.startswith("a")]
+            resolve = ("    def accelerations_resolve(S, g1, g2):\n" + "\n".join(rl)
+                       + f"\n        return ({', '.join(f'a{i}' for i in range(5))})\n")
         bodies.append(f"    def {name}({args}):\n" + "\n".join(lines)
-                      + f"\n        return ({', '.join(outs)})\n")
+                      + f"\n        return ({outs})\n")
+    bodies.append(resolve)
     creps, cred = sp.cse(list(consts), symbols=sp.numbered_symbols("_p"))
     head = [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in creps]
     head += [f"    {s} = {sp.pycode(e, fully_qualified_modules=False)}" for s, e in zip(consts.values(), cred)]
     head.append(f"    _im = 1/({sp.pycode(M[0, 0], fully_qualified_modules=False)})")
     head.append(f"    _t = {sp.pycode(sp.factor(T[1, 1]), fully_qualified_modules=False)}")
     head.append("    _tt = _t*_t")
-    doc = ('    """The accelerations of Eq. 3.45 for one parameter set, as two closures on\n'
+    doc = ('    """The accelerations of Eq. 3.45 for one parameter set, as closures on\n'
            f'    ({", ".join(STAGE_ARGS + STAGE_INPUTS)}):\n'
-           '    accelerations -> q\'\' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,\n'
-           '    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form: the translation\n'
+           '    accelerations -> q\'\' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_end -> the same\n'
+           '    and S, what accelerations_resolve(S, g1, g2) needs for q\'\' at the thrusts f1 + g1, f2 + g2\n'
+           '    (the same state; q\'\' is linear in f). M solved in closed form: the translation\n'
            '    eliminated, the reduced T of (phi, beta1, beta2) by its cofactors\n'
            '    (flexfmu.flight.derive.reduced_matrix, _solve_lines)."""\n')
     return (f"def stage_functions({', '.join(PARAMS)}):\n" + doc + "\n".join(head) + "\n\n"
-            + "\n".join(bodies) + "\n    return accelerations, accelerations_thrust\n")
+            + "\n".join(bodies) + "\n    return accelerations, accelerations_end, accelerations_resolve\n")
 
 
 def generate(path: Path = GENERATED, d: dict | None = None) -> str:

@@ -49,7 +49,8 @@ EXP_MAX_STEP = 1e-3
 
 @lru_cache(maxsize=256)
 def stage_functions(pt: tuple):
-    """(accelerations, accelerations_thrust) of :func:`flexfmu.flight._flexible_eom.stage_functions`
+    """(accelerations, accelerations_end, accelerations_resolve) of
+    :func:`flexfmu.flight._flexible_eom.stage_functions`
     for the parameter tuple ``pt`` (``FlexibleParams.as_tuple()``), built once per tuple."""
     return eom.stage_functions(*pt)
 
@@ -402,9 +403,9 @@ class FlexibleAirframe(Airframe):
         self._rates = fastest_rates(p, self._beta_lin)
         self._pt = p.as_tuple()
         self._Kc = (p.K, p.c)
-        self._acc, self._acc_thrust = stage_functions(self._pt)
-        #: (state tuple, ext, f1, f2, the 15 floats of accelerations_thrust there): the step-end
-        #: evaluation that serves the outputs and the next step's first stage
+        self._acc, self._acc_end, self._acc_resolve = stage_functions(self._pt)
+        #: (state tuple, ext, f1, f2, accelerations_end there: q'' and its factorisation S): the
+        #: step-end evaluation that serves the outputs and the next step's first stage
         self._end = None
         self._h = None
         if h is not None:
@@ -421,16 +422,14 @@ class FlexibleAirframe(Airframe):
 
     def _acc_here(self, f1, f2):
         """q'' at the current state with thrusts f1, f2 and ``ext``: from the step-end
-        evaluation when it was at this state and load (q'' is linear in f: a + u df1 + v df2),
-        else evaluated."""
+        evaluation when it was at this state and load (the same thrusts: its q''; others: q'' is
+        linear in f, accelerations_resolve on its factorisation), else evaluated."""
         e, y = self._end, self.state
         if e is not None and e[1] == self.ext and e[0] == tuple(y):
             a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
             if g1 == 0.0 and g2 == 0.0:
                 return a[:5]
-            a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4 = a
-            return (a0 + u0 * g1 + v0 * g2, a1 + u1 * g1 + v1 * g2, a2 + u2 * g1 + v2 * g2,
-                    a3 + u3 * g1 + v3 * g2, a4 + u4 * g1 + v4 * g2)
+            return self._acc_resolve(a[5], g1, g2)
         return self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
 
     def step(self, f1, f2, h, t=float("nan")):
@@ -448,12 +447,7 @@ class FlexibleAirframe(Airframe):
         # q'' here: _acc_here written out (the same floats)
         if e is not None and e[1] == ext and e[0] == tuple(y):
             a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
-            if g1 == 0.0 and g2 == 0.0:
-                a = a[:5]
-            else:
-                a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4 = a
-                a = (a0 + u0 * g1 + v0 * g2, a1 + u1 * g1 + v1 * g2, a2 + u2 * g1 + v2 * g2,
-                     a3 + u3 * g1 + v3 * g2, a4 + u4 * g1 + v4 * g2)
+            a = a[:5] if g1 == 0.0 and g2 == 0.0 else self._acc_resolve(a[5], g1, g2)
         else:
             a = self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx)
         y = stepper(y, f1, f2, fx, fz, mx, a)
@@ -476,9 +470,9 @@ class FlexibleAirframe(Airframe):
 
     def accelerations(self, f1: float, f2: float):
         """q'' at the current state with thrusts f1, f2 (and ``ext``), as a list of 5 floats;
-        kept (with q'' per newton of each thrust) for the next step's first stage."""
+        kept (with its factorisation) for the next step's first stage."""
         y, f1, f2 = self.state, float(f1), float(f2)
-        r = self._acc_thrust(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
+        r = self._acc_end(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
         self._end = (tuple(y), self.ext, f1, f2, r)
         return list(r[:5])
 
@@ -487,7 +481,7 @@ class FlexibleAirframe(Airframe):
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = y
         K, c = self._Kc
         fx, fz, mx = ext
-        r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, fx, fz, mx)     # Eq. 3.45, as accelerations()
+        r = self._acc_end(phi, b1, b2, om, bd1, bd2, f1, f2, fx, fz, mx)     # Eq. 3.45, as accelerations()
         self._end = (tuple(y), ext, f1, f2, r)
         ax, az, al = r[0], r[1], r[2]
         return {"x": x, "z": z, "phi": phi, "vx": vx, "vz": vz, "omega": om, "beta1": b1, "beta2": b2,
