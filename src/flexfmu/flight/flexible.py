@@ -337,13 +337,15 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         # stage a = E/2 w + P N(y)
         pa, oa = pe + pap * n2 + pp_d * nd, oe + pav * n2 + po_d * nd
         sa, va, da, wa = se + ps_s * ns, ve + pv_s * ns, de + pd_d * nd, we + pw_d * nd
-        a0, a1, A2, A3, A4 = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
+        qa = bl + sa                       # (bl + s) + d as written before: the same floats
+        a0, a1, A2, A3, A4 = acc(pa, qa + da, qa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
         a2 = A2 - lp_d * da - lp_v * wa
         as_, ad = 0.5 * (A3 + A4) - ls_s * sa - ls_v * va, 0.5 * (A3 - A4) - ld_d * da - ld_v * wa
         # stage b = E/2 w + P N(a)
         pb, ob = pe + pap * a2 + pp_d * ad, oe + pav * a2 + po_d * ad
         sb, vb, db, wb = se + ps_s * as_, ve + pv_s * as_, de + pd_d * ad, we + pw_d * ad
-        b0, b1_, A2, A3, A4 = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
+        qb = bl + sb                       # (bl + s) + d as written before: the same floats
+        b0, b1_, A2, A3, A4 = acc(pb, qb + db, qb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
         b2_ = A2 - lp_d * db - lp_v * wb
         bs, bd = 0.5 * (A3 + A4) - ls_s * sb - ls_v * vb, 0.5 * (A3 - A4) - ld_d * db - ld_v * wb
         # stage c = E/2 a + P (2 N(b) - N(y))
@@ -352,7 +354,8 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         oc = oa + ho_d * da + ho_v * wa + pav * m2 + po_d * md
         sc, vc = hs_s * sa + hs_v * va + ps_s * ms, hv_s * sa + hv_v * va + pv_s * ms
         dc, wc = hd_d * da + hd_v * wa + pd_d * md, hw_d * da + hw_v * wa + pw_d * md
-        c0, c1, A2, A3, A4 = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
+        qc = bl + sc                       # (bl + s) + d as written before: the same floats
+        c0, c1, A2, A3, A4 = acc(pc, qc + dc, qc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
         c2 = A2 - lp_d * dc - lp_v * wc
         cs, cd = 0.5 * (A3 + A4) - ls_s * sc - ls_v * vc, 0.5 * (A3 - A4) - ld_d * dc - ld_v * wc
         # w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c)
@@ -365,11 +368,12 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         vn = ev_s * s + ev_v * v + f1v_s * ns + f2v_s * ms + f3v_s * cs
         dn = ed_d * d + ed_v * w + f1d_d * nd + f2d_d * md + f3d_d * cd
         wn = ee_d * d + ee_v * w + f1e_d * nd + f2e_d * md + f3e_d * cd
+        qn = bl + sn
         return [x + h * vx + f1ap * y0 + f2ap * m0 + f3ap * c0 + cp * gx - sp * gz,
                 z + h * vz + f1ap * y1 + f2ap * m1 + f3ap * c1 + sp * gx + cp * gz,
                 ph + h * om + f1ap * n2 + f2ap * m2 + f3ap * c2 + ep_d * d + ep_v * w
                 + f1p_d * nd + f2p_d * md + f3p_d * cd,
-                bl + sn + dn, bl + sn - dn,
+                qn + dn, qn - dn,
                 vx + f1av * y0 + f2av * m0 + f3av * c0 + cp * gu - sp * gw,
                 vz + f1av * y1 + f2av * m1 + f3av * c1 + sp * gu + cp * gw,
                 om + f1av * n2 + f2av * m2 + f3av * c2 + eo_d * d + eo_v * w
