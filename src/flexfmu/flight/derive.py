@@ -222,7 +222,20 @@ def reduced_matrix(M):
     return T
 
 
-def _solve_lines(rhs_sets, im, t, tt):
+def gravity_is_uniform(d):
+    """h without its gravity terms, h.subs(g, 0), after checking that they are -g M[:, 1]: each
+    body's weight -m_k g on its height z_k does the virtual work -g m_k dz_k/dq_i, and M[i, 1] =
+    sum_k m_k dz_k/dq_i (every height moves one for one with z), so M^-1 of the weights is exactly
+    (0, -g, 0, 0, 0): the closures solve without them and subtract g from z''."""
+    M, h = d["M"], d["h"]
+    g = sp.Symbol("g", positive=True)
+    h0 = h.subs(g, 0)
+    if any(sp.simplify(h[i] - h0[i] + g * M[i, 1]) != 0 for i in range(5)):
+        raise ValueError("derive: the gravity terms of h are not -g M[:, 1] (uniform gravity)")
+    return h0
+
+
+def _solve_lines(rhs_sets, im, t, tt, gravity=0):
     """The closed-form solve of M a = r as assignments (name, expression), eliminating the
     translation block m 1 first (the body coordinates x, z: M[0:2, 0:2] = m 1):
 
@@ -231,7 +244,9 @@ def _solve_lines(rhs_sets, im, t, tt):
     with r = (phi, beta1, beta2), t = (x, z) and T = :func:`reduced_matrix` (symbols T00, T01,
     T02, T12; T11 = T22 = ``t``, a constant, ``tt`` = t^2), solved by its cofactors; one
     factorisation for every right-hand side of ``rhs_sets`` (lists of 5 expressions, names
-    prefixed a, u, v, ...). The line ``("det", ...)`` is followed in the emitted code by the
+    prefixed a, u, v, ...). ``gravity`` is subtracted from the z acceleration of the first set:
+    its right-hand side leaves out the weights, which M^-1 turns into exactly (0, -g, 0, 0, 0)
+    (:func:`gravity_is_uniform`). The line ``("det", ...)`` is followed in the emitted code by the
     positive-definiteness check."""
     M02, c0, d0, M12, c1, d1 = sp.symbols(" ".join(_M_ENTRIES))
     T00, T01, T02, T12 = sp.symbols(" ".join(_T_ENTRIES))
@@ -259,7 +274,8 @@ def _solve_lines(rhs_sets, im, t, tt):
         for i in range(3):
             lines.append((f"{a}{i + 2}", (q[i, 0] * gs[0] + q[i, 1] * gs[1] + q[i, 2] * gs[2]) * S("idet")))
         for row, (ra, (m2, m3, m4)) in enumerate(((r[0], (M02, c0, d0)), (r[1], (M12, c1, d1)))):
-            lines.append((f"{a}{row}", (ra - (m2 * ar[0] + m3 * ar[1] + m4 * ar[2])) * im))
+            lines.append((f"{a}{row}", (ra - (m2 * ar[0] + m3 * ar[1] + m4 * ar[2])) * im
+                          - (gravity if k == 0 and row == 1 else 0)))
     return lines
 
 
@@ -343,6 +359,7 @@ def _stage_source(d) -> str:
     W1, W2 = sp.symbols("W1 W2")
     phi_d, b1d, b2d = qd[2], qd[3], qd[4]
     ext = [fx, fz, mx, 0, 0]
+    h = gravity_is_uniform(d)                  # h without the weights: q'' - (0, -g, 0, 0, 0)
     r = [_rates_form(h[i], qd) + B[i, 0] * f1 + B[i, 1] * f2 + ext[i] for i in range(5)]
     Ments = [M[0, 2], M[0, 3], M[0, 4], M[1, 2], M[1, 3], M[1, 4]]
     T = reduced_matrix(M)
@@ -377,7 +394,7 @@ def _stage_source(d) -> str:
             lines.append(f"        W2 = {code(phi_d + b2d)}")
         lines += [f"        {s} = {code(e)}" for s, e in reps]
         lines += [f"        {n} = {code(e)}" for (n, _), e in zip(named, red)]
-        solve = _solve_lines([rhs_syms], im_s, t_s, tt_s)
+        solve = _solve_lines([rhs_syms], im_s, t_s, tt_s, gravity=sp.Symbol("g", positive=True))
         for n, e in solve:
             if n == "CHECK":
                 lines.append("        if not det > 0.0:\n            raise FlexError(f\"flexible airframe: mass "
