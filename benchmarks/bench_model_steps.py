@@ -22,6 +22,10 @@ requests (a two-line C library built here with gcc) count the next ``--steps`` s
 A count of instructions, not a time: it does not depend on the machine's load. Prints the table
 (per macro step) and, with ``--json``, writes it. ``--md5`` prints the MD5 of the recorded columns
 of T3's loop and co-simulation (10 s) instead: the check that a change is only code.
+``--pieces`` counts instead the airframe's pieces per call, on one state near the hover (each
+1,000 calls between the client requests, a bare call subtracted): ``accelerations``,
+``accelerations_end``, ``accelerations_resolve``, the ETDRK4 closure (its own arithmetic: less
+three ``accelerations``), ``outputs``, and ``step`` + ``outputs`` with unchanged thrusts.
 ``--against COMMIT`` flies tests/test_flight_integrator.py's closed-loop flights (every (K, c) of its
 grid, ETDRK4 and RK4) with this code and with COMMIT's and prints their largest differences
 (hinge angles [rad] / position [m] / pitch [rad]) as a table.
@@ -242,6 +246,90 @@ def child(rec_path: str, lib: str, steps: int) -> None:
         cg.cg_stop()
 
 
+PIECES = ("bare", "accelerations", "accelerations_end", "accelerations_resolve", "etdrk4_closure",
+          "outputs", "step_and_outputs")
+
+
+def pieces_child(lib: str, calls: int = 1000) -> None:
+    """Under valgrind: the airframe's pieces (:data:`PIECES`), ``calls`` calls each."""
+    import ctypes
+
+    from flexfmu.flight.flexible import FlexibleAirframe
+    from flexfmu.flight.params import FlexibleParams
+
+    cg = ctypes.CDLL(lib)
+    af = FlexibleAirframe(FlexibleParams(), h=1e-3)
+    f1, f2 = 2.6, 2.7
+    for i in range(50):
+        af.step(f1 + 1e-3 * i, f2, 1e-3, 0.0)
+        af.outputs(f1, f2)
+    y = af.state
+    acc, end, res, st = af._acc, af._acc_end, af._acc_resolve, af._etdrk4
+    args = (y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, 0.0, 0.0, 0.0)
+    a, S = acc(*args), end(*args)[5]
+
+    def step_and_outputs():
+        af.step(f1, f2, 1e-3, 0.0)
+        af.outputs(f1, f2)
+    bodies = {"bare": lambda: None, "accelerations": lambda: acc(*args),
+              "accelerations_end": lambda: end(*args),
+              "accelerations_resolve": lambda: res(S, 0.01, -0.02),
+              "etdrk4_closure": lambda: st(y, f1, f2, 0.0, 0.0, 0.0, a),
+              "outputs": lambda: af.outputs(f1, f2), "step_and_outputs": step_and_outputs}
+    for name in PIECES:
+        body = bodies[name]
+        for _ in range(50):
+            body()
+        cg.cg_start()
+        for _ in range(calls):
+            body()
+        cg.cg_stop()
+
+
+def _cgctl(tmp: Path) -> Path:
+    """callgrind's client requests as a shared library built with gcc in ``tmp``."""
+    src = tmp / "cgctl.c"
+    src.write_text(_CGCTL)
+    lib = tmp / "cgctl.so"
+    r = subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", str(lib), str(src)],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"bench_model_steps: building callgrind's client requests failed: {r.stderr.strip()}")
+    return lib
+
+
+def _dump_counts(tmp: Path) -> list:
+    """The totals of callgrind's dumps in ``tmp`` (cg.out.N), in the order they were written."""
+    dumps = sorted(tmp.glob("cg.out*"), key=lambda p: int(p.name.rsplit(".", 1)[-1])
+                   if p.name.rsplit(".", 1)[-1].isdigit() else 0)
+    counts = []
+    for p in dumps:
+        m = re.search(r"^totals:\s+(\d+)", p.read_text(), re.M)
+        if m:
+            counts.append(int(m.group(1)))
+    return counts
+
+
+def pieces() -> dict:
+    """Instructions per call of the airframe's pieces (:func:`pieces_child` under callgrind)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        lib = _cgctl(tmp)
+        r = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
+                            f"--callgrind-out-file={tmp / 'cg.out'}", sys.executable,
+                            str(Path(__file__).resolve()), "--pieces-child", str(lib)],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(f"bench_model_steps: valgrind failed: {r.stderr.strip()[-400:]}")
+        counts = _dump_counts(tmp)[-len(PIECES):]
+    if len(counts) != len(PIECES):
+        sys.exit(f"bench_model_steps: expected {len(PIECES)} callgrind dumps, found {len(counts)}")
+    per = {n: c / 1000 for n, c in zip(PIECES, counts)}
+    out = {n: per[n] - per["bare"] for n in PIECES[1:]}
+    out["etdrk4_closure"] -= 3 * out["accelerations"]
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=1000, help="counted steps per model (default 1000)")
@@ -250,11 +338,23 @@ def main(argv=None) -> int:
                     help="print the MD5 of the loop's and the co-simulation's recorded columns (10 s) instead")
     ap.add_argument("--against", metavar="COMMIT",
                     help="instead: tests/test_flight_integrator.py's flights, this code against COMMIT's")
+    ap.add_argument("--pieces", action="store_true",
+                    help="instead: instructions per call of the airframe's pieces (one state)")
+    ap.add_argument("--pieces-child", help=argparse.SUPPRESS)
     ap.add_argument("--grid-flights", help=argparse.SUPPRESS)
     ap.add_argument("--child", nargs=2, metavar=("RECORD", "LIB"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         child(args.child[0], args.child[1], args.steps)
+        return 0
+    if args.pieces_child:
+        pieces_child(args.pieces_child)
+        return 0
+    if args.pieces:
+        print("instructions per call (callgrind, 1,000 calls, a bare call subtracted; the ETDRK4 "
+              "closure less three accelerations)")
+        for k, v in pieces().items():
+            print(f"  {k:<28}{v:>12,.0f}")
         return 0
     if args.grid_flights:
         _grid_flights(args.grid_flights)
@@ -272,13 +372,7 @@ def main(argv=None) -> int:
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        src = tmp / "cgctl.c"
-        src.write_text(_CGCTL)
-        lib = tmp / "cgctl.so"
-        r = subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", str(lib), str(src)],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            sys.exit(f"bench_model_steps: building callgrind's client requests failed: {r.stderr.strip()}")
+        lib = _cgctl(tmp)
         rec = record(max(10.0, (WARM + args.steps) * 1e-3 + 0.01))
         with open(tmp / "rec.pkl", "wb") as fh:
             pickle.dump(rec, fh)
@@ -289,13 +383,7 @@ def main(argv=None) -> int:
                            capture_output=True, text=True, env=dict(os.environ))
         if r.returncode != 0:
             sys.exit(f"bench_model_steps: valgrind failed: {r.stderr.strip()[-400:]}")
-        dumps = sorted(tmp.glob("cg.out*"), key=lambda p: int(p.name.rsplit(".", 1)[-1])
-                       if p.name.rsplit(".", 1)[-1].isdigit() else 0)
-        counts = []
-        for p in dumps:
-            m = re.search(r"^totals:\s+(\d+)", p.read_text(), re.M)
-            if m:
-                counts.append(int(m.group(1)))
+        counts = _dump_counts(tmp)
         names = MODELS + LOOP
         counts = counts[-len(names):]
         if len(counts) != len(names):
