@@ -11,10 +11,12 @@ hinge damping of Eq. 3.44, and ``B`` maps the two thrusts (perpendicular to
 their arms at the motors) to generalised forces by virtual work.
 
 M has the structure of a body with two arms (checked on the derivation by
-:func:`flexfmu.flight.derive.check_structure`): its hinge block is I 1 (I = J_a + m_a l_a^2,
-no hinge-hinge coupling), so q'' is solved in closed form through the 3x3 Schur complement
-of that block, in plain floats, by closures generated with the equations
-(:func:`flexfmu.flight._flexible_eom.stage_functions`, one per parameter set:
+:func:`flexfmu.flight.derive.check_structure`): its translation block is m 1, so q'' is solved
+in closed form by eliminating the translation first and solving the reduced 3x3 of (phi,
+beta1, beta2) (:func:`flexfmu.flight.derive.reduced_matrix`: its hinge diagonal is a constant)
+by its cofactors, with the weights as -g on z'' (:func:`flexfmu.flight.derive.gravity_is_uniform`),
+in plain floats, by closures generated with the equations
+(:func:`flexfmu.flight._flexible_eom.stage_functions`, one set per parameter set:
 :func:`stage_functions`).
 
 Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md):
@@ -60,7 +62,7 @@ def accelerations(q, qd, f, p: FlexibleParams | tuple, ext=None):
     of 5 floats; ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz,
     m) [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
     body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0). M is
-    solved in closed form by the Schur complement of its hinge block (the generated
+    solved in closed form, the translation eliminated first (the generated
     :func:`flexfmu.flight._flexible_eom.stage_functions`, docs/flight-integrator.md)."""
     pt = p if isinstance(p, tuple) else p.as_tuple()
     fx, fz, mx = (0.0, 0.0, 0.0) if ext is None else ext
