@@ -80,33 +80,51 @@ def mass_constants(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
 
 
 def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
-    """The accelerations of Eq. 3.45 for one parameter set, as two closures on
+    """The accelerations of Eq. 3.45 for one parameter set, as closures on
     (phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
-    accelerations -> q'' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_thrust -> the same,
-    then M^-1 B[:, 0] and M^-1 B[:, 1] (15 floats). M solved in closed form by the Schur
-    complement of its hinge block (flexfmu.flight.derive._schur_lines)."""
+    accelerations -> q'' = M^-1 (h + B f + Q_ext) (5 floats); accelerations_end -> the same
+    and S, what accelerations_resolve(S, g1, g2) needs for q'' at the thrusts f1 + g1, f2 + g2
+    (the same state; q'' is linear in f). M solved in closed form: the translation
+    eliminated, the reduced T of (phi, beta1, beta2) by its cofactors
+    (flexfmu.flight.derive.reduced_matrix, _solve_lines)."""
     _p0 = l_a*m_a
-    _p1 = _p0*l_h
-    _p2 = l_a**2*m_a
-    _p3 = 2*m_a
-    _p4 = J_a + _p2
+    _p1 = 2*m_a
+    _p2 = 1/(_p1 + m_b)
+    _p3 = _p2*m_b
+    _p4 = _p0*l_h
+    _p5 = _p3*_p4
+    _p6 = _p2*m_a**2
+    _p7 = 4*_p6
+    _p8 = l_a*l_h
+    _p9 = l_a**2
+    _p10 = _p6*_p9
+    _p11 = 2*_p10
+    _p12 = J_a*_p3
+    _p13 = _p1*_p2
+    _p14 = _p3*_p9
+    _p15 = l_h**2
+    _p16 = _p5 + 2*_p6*_p8
+    _p17 = J_a*_p13 + _p10 + _p12 + _p14*m_a
     _k0 = -_p0
     _k1 = _p0
-    _k2 = 2*_p1
-    _k3 = 2*J_a + J_b + 2*_p2 + _p3*l_h**2
-    _k4 = -_p1
-    _k5 = -_p4
-    _k6 = _p1
-    _k7 = _p4
-    _k8 = -_p3*g - g*m_b
-    _k9 = -l_h
-    _k10 = -l_a
-    _k11 = -g
-    _k12 = -K
-    _k13 = -c
-    _k14 = -_p0*g
-    _m = 2*m_a + m_b
-    _iI = 1/(J_a + l_a**2*m_a)
+    _k2 = 2*_p5 + _p7*_p8
+    _k3 = _p11
+    _k4 = 4*J_a*_p2*m_a + J_b*_p13 + J_b*_p3 + _p1*_p14 + _p1*_p15*_p3 + _p11 + 2*_p12 + _p15*_p7
+    _k5 = -_p16
+    _k6 = -_p10
+    _k7 = -_p17
+    _k8 = _p16
+    _k9 = _p10
+    _k10 = _p17
+    _k11 = -l_h
+    _k12 = -l_a
+    _k13 = _p4
+    _k14 = -K
+    _k15 = -c
+    _k16 = -_p4
+    _im = 1/(2*m_a + m_b)
+    _t = (2*J_a*m_a + J_a*m_b + l_a**2*m_a**2 + l_a**2*m_a*m_b)/(2*m_a + m_b)
+    _tt = _t*_t
 
     def accelerations(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
         W1 = phi_d - beta1_d
@@ -115,152 +133,139 @@ def stage_functions(m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):
         _c1 = sin(_c0)
         _c2 = beta1 - phi
         _c3 = sin(_c2)
-        _c4 = _c3 * _k1
-        _c5 = cos(_c2)
-        _c6 = cos(_c0)
-        _c7 = cos(beta1)
-        _c8 = cos(beta2)
-        _c9 = W2 * W2
-        _c10 = W1 * W1
-        _c11 = sin(beta1)
+        _c4 = cos(_c2)
+        _c5 = cos(_c0)
+        _c6 = cos(beta1)
+        _c7 = cos(beta2)
+        _c8 = cos(beta1 + beta2)
+        _c9 = _c8 * _k6
+        _c10 = W2 * W2
+        _c11 = W1 * W1
         _c12 = sin(beta2)
-        _c13 = phi_d * phi_d
-        _c14 = _c13 * _k4
+        _c13 = sin(beta1)
+        _c14 = phi_d * phi_d
+        _c15 = _c14 * _k16
         M02 = _k0 * (_c1 + _c3)
-        M03 = _c4
+        M03 = _c3 * _k1
         M04 = _c1 * _k0
-        M12 = _k1 * (_c6 - _c5)
-        M13 = _c5 * _k1
-        M14 = _c6 * _k1
-        M22 = _c7 * _k2 + _c8 * _k2 + _k3
-        M23 = _c7 * _k4 + _k5
-        M24 = _c8 * _k6 + _k7
-        r0 = _c3 * f1 - _c1 * f2 + _k1 * (_c6 * _c9 - _c10 * _c5) + fx_ext
-        r1 = _c1 * _c9 * _k1 + _c10 * _c4 + _c5 * f1 + _c6 * f2 + _k8 + fz_ext
-        r2 = _k1 * (_c10 * _c11 * _k9 + _c12 * _c9 * l_h + _c13 * l_h * (_c11 - _c12) + _c5 * g + _c6 * _k11) + f1 * (_c7 * _k9 + _k10) + f2 * (_c8 * l_h + l_a) + m_ext
-        r3 = _c11 * _c14 + _c5 * _k14 + _k12 * beta1 + _k13 * beta1_d + f1 * l_a
-        r4 = _c12 * _c14 + _c6 * _k14 + _k12 * beta2 + _k13 * beta2_d + f2 * l_a
-        ci0 = M03 * _iI
-        ci1 = M13 * _iI
-        ci2 = M23 * _iI
-        di0 = M04 * _iI
-        di1 = M14 * _iI
-        di2 = M24 * _iI
-        s00 = _m - (M03 * ci0 + M04 * di0)
-        s01 = -(M03 * ci1 + M04 * di1)
-        s02 = M02 - M03 * ci2 - M04 * di2
-        s11 = _m - (M13 * ci1 + M14 * di1)
-        s12 = M12 - M13 * ci2 - M14 * di2
-        s22 = M22 - M23 * ci2 - M24 * di2
-        q00 = s11 * s22 - s12 * s12
-        q01 = s02 * s12 - s01 * s22
-        q02 = s01 * s12 - s02 * s11
-        det = q00 * s00 + q01 * s01 + q02 * s02
+        M12 = _k1 * (_c5 - _c4)
+        M13 = _c4 * _k1
+        M14 = _c5 * _k1
+        T00 = _c6 * _k2 + _c7 * _k2 + _c8 * _k3 + _k4
+        T01 = _c6 * _k5 + _c9 + _k7
+        T02 = _c7 * _k8 + _c8 * _k9 + _k10
+        T12 = _c9
+        r0 = _c3 * f1 - _c1 * f2 + _k1 * (_c10 * _c5 - _c11 * _c4) + fx_ext
+        r1 = _c4 * f1 + _c5 * f2 + _k1 * (_c1 * _c10 + _c11 * _c3) + fz_ext
+        r2 = _k13 * (_c10 * _c12 - _c11 * _c13 + _c14 * (_c13 - _c12)) + f1 * (_c6 * _k11 + _k12) + f2 * (_c7 * l_h + l_a) + m_ext
+        r3 = _c13 * _c15 + _k14 * beta1 + _k15 * beta1_d + f1 * l_a
+        r4 = _c12 * _c15 + _k14 * beta2 + _k15 * beta2_d + f2 * l_a
+        q00 = _tt - T12 * T12
+        q01 = T02 * T12 - T01 * _t
+        q02 = T01 * T12 - T02 * _t
+        det = T00 * q00 + T01 * q01 + T02 * q02
         if not det > 0.0:
             raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
-        q11 = s00 * s22 - s02 * s02
-        q12 = s01 * s02 - s00 * s12
-        q22 = s00 * s11 - s01 * s01
+        q11 = T00 * _t - T02 * T02
+        q12 = T01 * T02 - T00 * T12
+        q22 = T00 * _t - T01 * T01
         idet = 1 / det
-        ag0 = r0 - (ci0 * r3 + di0 * r4)
-        ag1 = r1 - (ci1 * r3 + di1 * r4)
-        ag2 = r2 - (ci2 * r3 + di2 * r4)
-        a0 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
-        a1 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
-        a2 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
-        a3 = _iI * (r3 - (M03 * a0 + M13 * a1 + M23 * a2))
-        a4 = _iI * (r4 - (M04 * a0 + M14 * a1 + M24 * a2))
+        ax = _im * r0
+        az = _im * r1
+        ag0 = r2 - (M02 * ax + M12 * az)
+        ag1 = r3 - (M03 * ax + M13 * az)
+        ag2 = r4 - (M04 * ax + M14 * az)
+        a2 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
+        a3 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
+        a4 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
+        a0 = _im * (r0 - (M02 * a2 + M03 * a3 + M04 * a4))
+        a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4)) - g
         return (a0, a1, a2, a3, a4)
 
-    def accelerations_thrust(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
+    def accelerations_end(phi, beta1, beta2, phi_d, beta1_d, beta2_d, f1, f2, fx_ext, fz_ext, m_ext):
         W1 = phi_d - beta1_d
         W2 = beta2_d + phi_d
         _c0 = beta2 + phi
         _c1 = sin(_c0)
         _c2 = beta1 - phi
         _c3 = sin(_c2)
-        _c4 = _c3 * _k1
-        _c5 = cos(_c2)
-        _c6 = cos(_c0)
-        _c7 = cos(beta1)
-        _c8 = cos(beta2)
-        _c9 = W2 * W2
-        _c10 = W1 * W1
-        _c11 = sin(beta1)
+        _c4 = cos(_c2)
+        _c5 = cos(_c0)
+        _c6 = cos(beta1)
+        _c7 = cos(beta2)
+        _c8 = cos(beta1 + beta2)
+        _c9 = _c8 * _k6
+        _c10 = W2 * W2
+        _c11 = W1 * W1
         _c12 = sin(beta2)
-        _c13 = phi_d * phi_d
-        _c14 = _c13 * _k4
+        _c13 = sin(beta1)
+        _c14 = phi_d * phi_d
+        _c15 = _c14 * _k16
         M02 = _k0 * (_c1 + _c3)
-        M03 = _c4
+        M03 = _c3 * _k1
         M04 = _c1 * _k0
-        M12 = _k1 * (_c6 - _c5)
-        M13 = _c5 * _k1
-        M14 = _c6 * _k1
-        M22 = _c7 * _k2 + _c8 * _k2 + _k3
-        M23 = _c7 * _k4 + _k5
-        M24 = _c8 * _k6 + _k7
-        r0 = _c3 * f1 - _c1 * f2 + _k1 * (_c6 * _c9 - _c10 * _c5) + fx_ext
-        r1 = _c1 * _c9 * _k1 + _c10 * _c4 + _c5 * f1 + _c6 * f2 + _k8 + fz_ext
-        r2 = _k1 * (_c10 * _c11 * _k9 + _c12 * _c9 * l_h + _c13 * l_h * (_c11 - _c12) + _c5 * g + _c6 * _k11) + f1 * (_c7 * _k9 + _k10) + f2 * (_c8 * l_h + l_a) + m_ext
-        r3 = _c11 * _c14 + _c5 * _k14 + _k12 * beta1 + _k13 * beta1_d + f1 * l_a
-        r4 = _c12 * _c14 + _c6 * _k14 + _k12 * beta2 + _k13 * beta2_d + f2 * l_a
+        M12 = _k1 * (_c5 - _c4)
+        M13 = _c4 * _k1
+        M14 = _c5 * _k1
+        T00 = _c6 * _k2 + _c7 * _k2 + _c8 * _k3 + _k4
+        T01 = _c6 * _k5 + _c9 + _k7
+        T02 = _c7 * _k8 + _c8 * _k9 + _k10
+        T12 = _c9
+        r0 = _c3 * f1 - _c1 * f2 + _k1 * (_c10 * _c5 - _c11 * _c4) + fx_ext
+        r1 = _c4 * f1 + _c5 * f2 + _k1 * (_c1 * _c10 + _c11 * _c3) + fz_ext
+        r2 = _k13 * (_c10 * _c12 - _c11 * _c13 + _c14 * (_c13 - _c12)) + f1 * (_c6 * _k11 + _k12) + f2 * (_c7 * l_h + l_a) + m_ext
+        r3 = _c13 * _c15 + _k14 * beta1 + _k15 * beta1_d + f1 * l_a
+        r4 = _c12 * _c15 + _k14 * beta2 + _k15 * beta2_d + f2 * l_a
         B00 = _c3
-        B10 = _c5
-        B20 = _c7 * _k9 + _k10
+        B10 = _c4
+        B20 = _c6 * _k11 + _k12
         B30 = l_a
         B01 = -_c1
-        B11 = _c6
-        B21 = _c8 * l_h + l_a
+        B11 = _c5
+        B21 = _c7 * l_h + l_a
         B41 = l_a
-        ci0 = M03 * _iI
-        ci1 = M13 * _iI
-        ci2 = M23 * _iI
-        di0 = M04 * _iI
-        di1 = M14 * _iI
-        di2 = M24 * _iI
-        s00 = _m - (M03 * ci0 + M04 * di0)
-        s01 = -(M03 * ci1 + M04 * di1)
-        s02 = M02 - M03 * ci2 - M04 * di2
-        s11 = _m - (M13 * ci1 + M14 * di1)
-        s12 = M12 - M13 * ci2 - M14 * di2
-        s22 = M22 - M23 * ci2 - M24 * di2
-        q00 = s11 * s22 - s12 * s12
-        q01 = s02 * s12 - s01 * s22
-        q02 = s01 * s12 - s02 * s11
-        det = q00 * s00 + q01 * s01 + q02 * s02
+        q00 = _tt - T12 * T12
+        q01 = T02 * T12 - T01 * _t
+        q02 = T01 * T12 - T02 * _t
+        det = T00 * q00 + T01 * q01 + T02 * q02
         if not det > 0.0:
             raise FlexError(f"flexible airframe: mass matrix not positive definite (Schur determinant {det})")
-        q11 = s00 * s22 - s02 * s02
-        q12 = s01 * s02 - s00 * s12
-        q22 = s00 * s11 - s01 * s01
+        q11 = T00 * _t - T02 * T02
+        q12 = T01 * T02 - T00 * T12
+        q22 = T00 * _t - T01 * T01
         idet = 1 / det
-        ag0 = r0 - (ci0 * r3 + di0 * r4)
-        ag1 = r1 - (ci1 * r3 + di1 * r4)
-        ag2 = r2 - (ci2 * r3 + di2 * r4)
-        a0 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
-        a1 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
-        a2 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
-        a3 = _iI * (r3 - (M03 * a0 + M13 * a1 + M23 * a2))
-        a4 = _iI * (r4 - (M04 * a0 + M14 * a1 + M24 * a2))
-        ug0 = B00 - B30 * ci0
-        ug1 = B10 - B30 * ci1
-        ug2 = B20 - B30 * ci2
-        u0 = idet * (q00 * ug0 + q01 * ug1 + q02 * ug2)
-        u1 = idet * (q01 * ug0 + q11 * ug1 + q12 * ug2)
-        u2 = idet * (q02 * ug0 + q12 * ug1 + q22 * ug2)
-        u3 = _iI * (B30 - M03 * u0 - M13 * u1 - M23 * u2)
-        u4 = -(_iI * (M04 * u0 + M14 * u1 + M24 * u2))
-        vg0 = B01 - B41 * di0
-        vg1 = B11 - B41 * di1
-        vg2 = B21 - B41 * di2
-        v0 = idet * (q00 * vg0 + q01 * vg1 + q02 * vg2)
-        v1 = idet * (q01 * vg0 + q11 * vg1 + q12 * vg2)
-        v2 = idet * (q02 * vg0 + q12 * vg1 + q22 * vg2)
-        v3 = -(_iI * (M03 * v0 + M13 * v1 + M23 * v2))
-        v4 = _iI * (B41 - M04 * v0 - M14 * v1 - M24 * v2)
-        return (a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4)
+        ax = _im * r0
+        az = _im * r1
+        ag0 = r2 - (M02 * ax + M12 * az)
+        ag1 = r3 - (M03 * ax + M13 * az)
+        ag2 = r4 - (M04 * ax + M14 * az)
+        a2 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
+        a3 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
+        a4 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
+        a0 = _im * (r0 - (M02 * a2 + M03 * a3 + M04 * a4))
+        a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4)) - g
+        return (a0, a1, a2, a3, a4, (r0, r1, r2, r3, r4, B00, B10, B20, B01, B11, B21, M02, M03, M04, M12, M13, M14, q00, q01, q02, q11, q12, q22, idet))
 
-    return accelerations, accelerations_thrust
+    def accelerations_resolve(S, g1, g2):
+        r0, r1, r2, r3, r4, B00, B10, B20, B01, B11, B21, M02, M03, M04, M12, M13, M14, q00, q01, q02, q11, q12, q22, idet = S
+        r0 = r0 + (B00 * g1 + B01 * g2)
+        r1 = r1 + (B10 * g1 + B11 * g2)
+        r2 = r2 + (B20 * g1 + B21 * g2)
+        r3 = r3 + l_a * g1
+        r4 = r4 + l_a * g2
+        ax = _im * r0
+        az = _im * r1
+        ag0 = r2 - (M02 * ax + M12 * az)
+        ag1 = r3 - (M03 * ax + M13 * az)
+        ag2 = r4 - (M04 * ax + M14 * az)
+        a2 = idet * (ag0 * q00 + ag1 * q01 + ag2 * q02)
+        a3 = idet * (ag0 * q01 + ag1 * q11 + ag2 * q12)
+        a4 = idet * (ag0 * q02 + ag1 * q12 + ag2 * q22)
+        a0 = _im * (r0 - (M02 * a2 + M03 * a3 + M04 * a4))
+        a1 = _im * (r1 - (M12 * a2 + M13 * a3 + M14 * a4)) - g
+        return (a0, a1, a2, a3, a4)
+
+    return accelerations, accelerations_end, accelerations_resolve
 
 
 def energy(x, z, phi, beta1, beta2, x_d, z_d, phi_d, beta1_d, beta2_d, m_b, J_b, m_a, J_a, l_h, l_a, K, c, g):

@@ -11,10 +11,12 @@ hinge damping of Eq. 3.44, and ``B`` maps the two thrusts (perpendicular to
 their arms at the motors) to generalised forces by virtual work.
 
 M has the structure of a body with two arms (checked on the derivation by
-:func:`flexfmu.flight.derive.check_structure`): its hinge block is I 1 (I = J_a + m_a l_a^2,
-no hinge-hinge coupling), so q'' is solved in closed form through the 3x3 Schur complement
-of that block, in plain floats, by closures generated with the equations
-(:func:`flexfmu.flight._flexible_eom.stage_functions`, one per parameter set:
+:func:`flexfmu.flight.derive.check_structure`): its translation block is m 1, so q'' is solved
+in closed form by eliminating the translation first and solving the reduced 3x3 of (phi,
+beta1, beta2) (:func:`flexfmu.flight.derive.reduced_matrix`: its hinge diagonal is a constant)
+by its cofactors, with the weights as -g on z'' (:func:`flexfmu.flight.derive.gravity_is_uniform`),
+in plain floats, by closures generated with the equations
+(:func:`flexfmu.flight._flexible_eom.stage_functions`, one set per parameter set:
 :func:`stage_functions`).
 
 Two integrators (``FlexibleAirframe(integrator=...)``, docs/flight-integrator.md):
@@ -49,7 +51,8 @@ EXP_MAX_STEP = 1e-3
 
 @lru_cache(maxsize=256)
 def stage_functions(pt: tuple):
-    """(accelerations, accelerations_thrust) of :func:`flexfmu.flight._flexible_eom.stage_functions`
+    """(accelerations, accelerations_end, accelerations_resolve) of
+    :func:`flexfmu.flight._flexible_eom.stage_functions`
     for the parameter tuple ``pt`` (``FlexibleParams.as_tuple()``), built once per tuple."""
     return eom.stage_functions(*pt)
 
@@ -59,7 +62,7 @@ def accelerations(q, qd, f, p: FlexibleParams | tuple, ext=None):
     of 5 floats; ``p`` may be the parameters or their tuple ``p.as_tuple()``. ``ext`` = (fx, fz,
     m) [N, N, N m], a disturbance force in world axes at the body centre and a moment on the
     body (a gust), enters by virtual work as the generalised force (fx, fz, m, 0, 0). M is
-    solved in closed form by the Schur complement of its hinge block (the generated
+    solved in closed form, the translation eliminated first (the generated
     :func:`flexfmu.flight._flexible_eom.stage_functions`, docs/flight-integrator.md)."""
     pt = p if isinstance(p, tuple) else p.as_tuple()
     fx, fz, mx = (0.0, 0.0, 0.0) if ext is None else ext
@@ -336,13 +339,15 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         # stage a = E/2 w + P N(y)
         pa, oa = pe + pap * n2 + pp_d * nd, oe + pav * n2 + po_d * nd
         sa, va, da, wa = se + ps_s * ns, ve + pv_s * ns, de + pd_d * nd, we + pw_d * nd
-        a0, a1, A2, A3, A4 = acc(pa, bl + sa + da, bl + sa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
+        qa = bl + sa                       # (bl + s) + d as written before: the same floats
+        a0, a1, A2, A3, A4 = acc(pa, qa + da, qa - da, oa, va + wa, va - wa, f1, f2, fx, fz, mx)
         a2 = A2 - lp_d * da - lp_v * wa
         as_, ad = 0.5 * (A3 + A4) - ls_s * sa - ls_v * va, 0.5 * (A3 - A4) - ld_d * da - ld_v * wa
         # stage b = E/2 w + P N(a)
         pb, ob = pe + pap * a2 + pp_d * ad, oe + pav * a2 + po_d * ad
         sb, vb, db, wb = se + ps_s * as_, ve + pv_s * as_, de + pd_d * ad, we + pw_d * ad
-        b0, b1_, A2, A3, A4 = acc(pb, bl + sb + db, bl + sb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
+        qb = bl + sb                       # (bl + s) + d as written before: the same floats
+        b0, b1_, A2, A3, A4 = acc(pb, qb + db, qb - db, ob, vb + wb, vb - wb, f1, f2, fx, fz, mx)
         b2_ = A2 - lp_d * db - lp_v * wb
         bs, bd = 0.5 * (A3 + A4) - ls_s * sb - ls_v * vb, 0.5 * (A3 - A4) - ld_d * db - ld_v * wb
         # stage c = E/2 a + P (2 N(b) - N(y))
@@ -351,7 +356,8 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         oc = oa + ho_d * da + ho_v * wa + pav * m2 + po_d * md
         sc, vc = hs_s * sa + hs_v * va + ps_s * ms, hv_s * sa + hv_v * va + pv_s * ms
         dc, wc = hd_d * da + hd_v * wa + pd_d * md, hw_d * da + hw_v * wa + pw_d * md
-        c0, c1, A2, A3, A4 = acc(pc, bl + sc + dc, bl + sc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
+        qc = bl + sc                       # (bl + s) + d as written before: the same floats
+        c0, c1, A2, A3, A4 = acc(pc, qc + dc, qc - dc, oc, vc + wc, vc - wc, f1, f2, fx, fz, mx)
         c2 = A2 - lp_d * dc - lp_v * wc
         cs, cd = 0.5 * (A3 + A4) - ls_s * sc - ls_v * vc, 0.5 * (A3 - A4) - ld_d * dc - ld_v * wc
         # w+ = E w + F1 N(y) + F2 (N(a) + N(b)) + F3 N(c)
@@ -364,11 +370,12 @@ def _etdrk4_step(acc, k: dict, beta_lin: float, h: float):
         vn = ev_s * s + ev_v * v + f1v_s * ns + f2v_s * ms + f3v_s * cs
         dn = ed_d * d + ed_v * w + f1d_d * nd + f2d_d * md + f3d_d * cd
         wn = ee_d * d + ee_v * w + f1e_d * nd + f2e_d * md + f3e_d * cd
+        qn = bl + sn
         return [x + h * vx + f1ap * y0 + f2ap * m0 + f3ap * c0 + cp * gx - sp * gz,
                 z + h * vz + f1ap * y1 + f2ap * m1 + f3ap * c1 + sp * gx + cp * gz,
                 ph + h * om + f1ap * n2 + f2ap * m2 + f3ap * c2 + ep_d * d + ep_v * w
                 + f1p_d * nd + f2p_d * md + f3p_d * cd,
-                bl + sn + dn, bl + sn - dn,
+                qn + dn, qn - dn,
                 vx + f1av * y0 + f2av * m0 + f3av * c0 + cp * gu - sp * gw,
                 vz + f1av * y1 + f2av * m1 + f3av * c1 + sp * gu + cp * gw,
                 om + f1av * n2 + f2av * m2 + f3av * c2 + eo_d * d + eo_v * w
@@ -402,9 +409,9 @@ class FlexibleAirframe(Airframe):
         self._rates = fastest_rates(p, self._beta_lin)
         self._pt = p.as_tuple()
         self._Kc = (p.K, p.c)
-        self._acc, self._acc_thrust = stage_functions(self._pt)
-        #: (state tuple, ext, f1, f2, the 15 floats of accelerations_thrust there): the step-end
-        #: evaluation that serves the outputs and the next step's first stage
+        self._acc, self._acc_end, self._acc_resolve = stage_functions(self._pt)
+        #: (state tuple, ext, f1, f2, accelerations_end there: q'' and its factorisation S): the
+        #: step-end evaluation that serves the outputs and the next step's first stage
         self._end = None
         self._h = None
         if h is not None:
@@ -421,16 +428,14 @@ class FlexibleAirframe(Airframe):
 
     def _acc_here(self, f1, f2):
         """q'' at the current state with thrusts f1, f2 and ``ext``: from the step-end
-        evaluation when it was at this state and load (q'' is linear in f: a + u df1 + v df2),
-        else evaluated."""
+        evaluation when it was at this state and load (the same thrusts: its q''; others: q'' is
+        linear in f, accelerations_resolve on its factorisation), else evaluated."""
         e, y = self._end, self.state
         if e is not None and e[1] == self.ext and e[0] == tuple(y):
             a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
             if g1 == 0.0 and g2 == 0.0:
                 return a[:5]
-            a0, a1, a2, a3, a4, u0, u1, u2, u3, u4, v0, v1, v2, v3, v4 = a
-            return (a0 + u0 * g1 + v0 * g2, a1 + u1 * g1 + v1 * g2, a2 + u2 * g1 + v2 * g2,
-                    a3 + u3 * g1 + v3 * g2, a4 + u4 * g1 + v4 * g2)
+            return self._acc_resolve(a[5], g1, g2)
         return self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
 
     def step(self, f1, f2, h, t=float("nan")):
@@ -442,11 +447,20 @@ class FlexibleAirframe(Airframe):
             from flexfmu.errors import SimulationError
             raise SimulationError(f"non-finite thrust input f1={f1}, f2={f2} at t={t:g} s")
         f1, f2 = float(f1), float(f2)
-        fx, fz, mx = self.ext
-        stepper = self._etdrk4
-        y = stepper(self.state, f1, f2, fx, fz, mx, self._acc_here(f1, f2))
-        for _ in range(self.substeps - 1):
-            y = stepper(y, f1, f2, fx, fz, mx, self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx))
+        ext = self.ext
+        fx, fz, mx = ext
+        stepper, y, e = self._etdrk4, self.state, self._end
+        # q'' here: _acc_here written out (the same floats)
+        if e is not None and e[1] == ext and e[0] == tuple(y):
+            a, g1, g2 = e[4], f1 - e[2], f2 - e[3]
+            a = a[:5] if g1 == 0.0 and g2 == 0.0 else self._acc_resolve(a[5], g1, g2)
+        else:
+            a = self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx)
+        y = stepper(y, f1, f2, fx, fz, mx, a)
+        if self.substeps != 1:
+            for _ in range(self.substeps - 1):
+                y = stepper(y, f1, f2, fx, fz, mx,
+                            self._acc(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, fx, fz, mx))
         if not isfinite(sum(y)) and not all(isfinite(v) for v in y):
             from flexfmu.errors import SimulationError
             raise SimulationError(
@@ -462,9 +476,9 @@ class FlexibleAirframe(Airframe):
 
     def accelerations(self, f1: float, f2: float):
         """q'' at the current state with thrusts f1, f2 (and ``ext``), as a list of 5 floats;
-        kept (with q'' per newton of each thrust) for the next step's first stage."""
+        kept (with its factorisation) for the next step's first stage."""
         y, f1, f2 = self.state, float(f1), float(f2)
-        r = self._acc_thrust(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
+        r = self._acc_end(y[2], y[3], y[4], y[7], y[8], y[9], f1, f2, *self.ext)
         self._end = (tuple(y), self.ext, f1, f2, r)
         return list(r[:5])
 
@@ -473,7 +487,7 @@ class FlexibleAirframe(Airframe):
         x, z, phi, b1, b2, vx, vz, om, bd1, bd2 = y
         K, c = self._Kc
         fx, fz, mx = ext
-        r = self._acc_thrust(phi, b1, b2, om, bd1, bd2, f1, f2, fx, fz, mx)     # Eq. 3.45, as accelerations()
+        r = self._acc_end(phi, b1, b2, om, bd1, bd2, f1, f2, fx, fz, mx)     # Eq. 3.45, as accelerations()
         self._end = (tuple(y), ext, f1, f2, r)
         ax, az, al = r[0], r[1], r[2]
         return {"x": x, "z": z, "phi": phi, "vx": vx, "vz": vz, "omega": om, "beta1": b1, "beta2": b2,
