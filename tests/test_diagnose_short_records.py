@@ -154,29 +154,67 @@ def verdicts(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("short")
     out = {}
     for spec in RECORDS:
-        j = diagnose(read(make(tmp, spec))).as_json()
-        out[spec[0]] = (spec[2], j)
+        m = read(make(tmp, spec))
+        d = diagnose(m)
+        j = d.as_json()
+        out[spec[0]] = (spec[2], j, m, d)
         print(spec[0], spec[2], "->", j["cause"], f"gain {j['gain']:.3f}, noise {j['noise_rms']:.3g}")
     return out
 
 
-#: the record whose hidden effect is missed (docs/diagnosis.md, Limits): a Bouc-Wen loop on the
-#: 1 s stair, named ``creep``. The loop acts on the arm's ringing after each 60 ms ramp, so the
-#: output settles during the hold (the holds test: every plateau relaxes) and two creep time
-#: constants (74 ms, 0.39 s) fit it better than the plays (held-out gain 0.78 against 0.22)
+#: the record whose hidden effect is missed (docs/diagnosis.md, "Short records"): a Bouc-Wen loop on
+#: the 1 s stair, named ``creep`` by the held-out fit (the holds test finds no plateau of 1 s). The
+#: loop loses its memory to the arm's ringing after each 60 ms ramp (its minor loops do not close),
+#: so the output settles during each hold as the ringing dies out; two creep time constants (74 ms,
+#: 0.39 s) fit that better than any play model (held-out gain 0.78 against 0.22), and the creep's
+#: slowest time constant is the ringing's decay time: ``candidates.creep_within_ringing`` says so
 KNOWN_MISS = {"bw_stair": "creep"}
 
 
 @pytest.mark.slow
 def test_short_records_name_the_hidden_cause_and_nothing_else(verdicts):
-    wrong = {k: wrong_names(tr, j["cause"]) for k, (tr, j) in verdicts.items() if wrong_names(tr, j["cause"])}
+    wrong = {k: wrong_names(tr, j["cause"]) for k, (tr, j, *_) in verdicts.items() if wrong_names(tr, j["cause"])}
     assert sum(len(v) for v in wrong.values()) <= MAX_WRONG, wrong
-    missed = {k: j["cause"] for k, (tr, j) in verdicts.items() if tr and tr not in j["cause"].split("+")}
+    missed = {k: j["cause"] for k, (tr, j, *_) in verdicts.items() if tr and tr not in j["cause"].split("+")}
     assert missed == KNOWN_MISS, missed
     # no record without an effect gets a cause (none or unexplained)
-    for k, (tr, j) in verdicts.items():
+    for k, (tr, j, *_) in verdicts.items():
         if tr is None:
             assert j["cause"] in ("none", "unexplained"), (k, j["cause"])
+    # the miss is flagged as ambiguous: the creep settles no slower than the record's ringing dies out
+    from flexfmu.diagnosis.bench.candidates import creep_within_ringing
+    _, _, m, d = verdicts["bw_stair"]
+    note = creep_within_ringing(d.fits["creep"], m.t, m.u, m.y, d.noise)
+    assert note and "ends with the ringing" in note, note
+
+
+# ------------------------------------------------------------------ why: the Bouc-Wen loop on the ringing
+
+def test_the_generators_bouc_wen_loop_settles_on_the_ringing_and_forgets_its_branch():
+    """The generator's Bouc-Wen on the bw_stair input (noise-free, in units of the record's noise):
+    on the force the arm rings with, the effect changes by more than 20 noise rms during every
+    hold and its branch (the hold-end difference between the falling and the rising visits of
+    4-8 N) is under 0.2 of what the same loop keeps on the force without ringing (more than 40
+    noise rms), where it moves by less than 0.5 noise rms during a hold. Each is scaled by the
+    generator to the same peak-to-peak. Measured (this draw): 24.8-25.5 noise rms per hold, a
+    branch of 6.1-6.3 against 61-66 (0.10 of it), 0.0 without ringing."""
+    spec = next(s for s in RECORDS if s[0] == "bw_stair")
+    tf = np.arange(int(round(spec[4] * FINE)) + 1) / FINE
+    ff = force("stair", tf)
+    t = tf[::10]
+    noise = spec[6] * NOISE / EXC
+    x_ring = -GF * STRAIN_PER_N * arm(tf, ff)[::10] / 2.0
+    x_still = -GF * STRAIN_PER_N * ff[::10] / 2.0
+    out = {}
+    for key, x in (("ring", x_ring), ("still", x_still)):
+        e = apply("bouc_wen", t, x, np.random.default_rng(0)) - x
+        hold = [(e[(t >= k + 0.06) & (t < k + 0.11)].mean() - e[(t > k + 0.85) & (t < k + 1.0)].mean()) / noise
+                for k in range(1, 14)]
+        end = {k: e[(t > k + 0.85) & (t < k + 1.0)].mean() / noise for k in range(1, 14)}
+        out[key] = (np.abs(hold), {lv: end[b] - end[a] for lv, a, b in ((4, 1, 9), (6, 2, 8), (8, 3, 7))})
+    assert out["ring"][0].min() > 20 and out["still"][0].max() < 0.5, (out["ring"][0], out["still"][0])
+    for lv, branch in out["still"][1].items():
+        assert abs(branch) > 40 and abs(out["ring"][1][lv]) < 0.2 * abs(branch), (lv, out)
 
 
 # ------------------------------------------------------------------ a lag the record cannot resolve
@@ -297,3 +335,30 @@ def test_a_resonance_the_record_rings_at_is_seen():
     fs = 6.0 * (1 - np.cos(2 * np.pi * 0.5 * ts))
     ys = BenchChain(ts, fs, beam.PRESETS["design2"]).voltage(Config())
     assert resonance_unseen(seen, ts, fs, ys, NOISE) is None
+
+
+def test_a_creep_that_ends_with_the_ringing_is_flagged():
+    """``candidates.creep_within_ringing`` on a stair through the project's chain (the rig's mode:
+    21.3 Hz, decrement 0.1094, decay time 0.429 s): a creep of 0.39 s and 74 ms is flagged, one of
+    2 s is not, nor a power-law creep, another cause, or any creep on a sine (no free ringing)."""
+    from flexfmu.diagnosis.bench.candidates import RINGING_SETTLE, BenchChain, Config, Fit, creep_within_ringing
+    from flexfmu.sensing import beam
+    from flexfmu.sensing import rig as bench
+    t = np.arange(2401) / 200.0
+    f = bench.stair(t, dwell=12.0 / 11)
+    y = BenchChain(t, f, beam.PRESETS["design2"]).voltage(Config())
+    y = y + np.random.default_rng(2).standard_normal(t.size) * NOISE
+    assert RINGING_SETTLE == 1.2
+
+    def creep(**p):
+        return Fit("creep", 3, p, Config(), None)
+    note = creep_within_ringing(creep(tau=0.39, tau2=0.074, form="two_time_constants"), t, f, y, NOISE)
+    assert note and "ends with the ringing" in note, note
+    assert creep_within_ringing(creep(tau=2.0, form="one_time_constant"), t, f, y, NOISE) is None
+    assert creep_within_ringing(creep(tau=0.07, tau2=1.5, form="two_time_constants"), t, f, y, NOISE) is None
+    assert creep_within_ringing(creep(exponent=0.3, form="power_law"), t, f, y, NOISE) is None
+    assert creep_within_ringing(Fit("resonance", 2, {"tau": 0.3}, Config(), None), t, f, y, NOISE) is None
+    ts = np.arange(2001) / 200.0
+    fs = 6.0 * (1 - np.cos(2 * np.pi * 0.5 * ts))
+    ys = BenchChain(ts, fs, beam.PRESETS["design2"]).voltage(Config())
+    assert creep_within_ringing(creep(tau=0.39, form="one_time_constant"), ts, fs, ys, NOISE) is None

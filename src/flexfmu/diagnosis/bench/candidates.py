@@ -866,6 +866,46 @@ def resonance_unseen(fit_: Fit, t, u, y, sigma: float) -> str | None:
     return None
 
 
+#: A ``creep`` whose slowest time constant is at most this many times the decay time of the
+#: record's own ringing (``creep_within_ringing``) settles no slower than the ringing dies out.
+RINGING_SETTLE = 1.2
+
+
+def creep_within_ringing(fit_: Fit, t, u, y, sigma: float) -> str | None:
+    """Why the ``creep`` fit ``fit_`` is also a rate-independent loop's answer to the ringing, or None.
+
+    A rate-independent loop moves only while its input moves. During a stair's hold the only
+    motion is the arm's free ringing, whose amplitude decays as exp(-t / tau_r), tau_r = 1 / (f_d
+    delta) (Eq. 3.25: delta = ln(x_1 / x_2), the log of two successive peaks, one period apart): a loop
+    whose slope is bounded changes after t by at most its slope times the input's remaining total
+    variation, which decays with tau_r. So a settling that ends with the ringing can be a loop
+    whose minor loops do not close (a Bouc-Wen loop loses its memory to a decaying ringing, as a
+    core is demagnetised) as well as creep; one that goes on after the ringing has died cannot.
+    :func:`flexfmu.diagnosis.residuals.record_ringing` measures f_d and delta on the record (noise
+    ``sigma`` [V]). A note (the record cannot tell the two apart) when the record rings after its
+    steps and the creep's slowest time constant (``tau``, ``tau2``) is at most
+    :data:`RINGING_SETTLE` x tau_r; None for another cause, a power-law creep (no time constant),
+    or a record without free ringing (a sine, a sweep, slow ramps)."""
+    if fit_.cause != "creep" or "tau" not in fit_.parameters:
+        return None
+    from flexfmu.diagnosis.residuals import record_ringing
+    ring = record_ringing(t, u, y, max(float(sigma), 1e-300))
+    if not ring["n_ringing"]:
+        return None
+    f_m, d_m = float(ring["frequency"]), float(ring["log_decrement"])
+    if not (f_m > 0 and d_m > 0):
+        return None
+    tau_r = 1.0 / (f_m * d_m)
+    taus = [float(fit_.parameters[k]) for k in ("tau", "tau2") if fit_.parameters.get(k) is not None]
+    slow = max(taus)
+    if slow > RINGING_SETTLE * tau_r:
+        return None
+    return (f"the creep's slowest time constant {slow:.3g} s is within {RINGING_SETTLE:g} x the decay "
+            f"time {tau_r:.3g} s of the ringing the record shows after {ring['n_ringing']} of its steps "
+            f"({f_m:.4g} Hz, decrement {d_m:.3g}): its settling ends with the ringing, so a "
+            f"rate-independent loop driven by the ringing (hysteresis) explains it as well")
+
+
 def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
     """The nonlinear parameters of ``fit_`` (a single or a pair) that sit on a bound of their
     search (within 0.1 % of the range): a fit that ran into a wall is degenerate, not a finding.
