@@ -903,7 +903,7 @@ def creep_within_ringing(fit_: Fit, t, u, y, sigma: float) -> str | None:
     return (f"the creep's slowest time constant {slow:.3g} s is within {RINGING_SETTLE:g} x the decay "
             f"time {tau_r:.3g} s of the ringing the record shows after {ring['n_ringing']} of its steps "
             f"({f_m:.4g} Hz, decrement {d_m:.3g}): its settling ends with the ringing, so a "
-            f"rate-independent loop driven by the ringing (hysteresis) explains it as well")
+            f"rate-independent loop driven by the ringing (hysteresis) could explain it as well")
 
 
 def at_bounds(chain: BenchChain, fit_: Fit, hints: dict | None = None) -> list:
