@@ -459,13 +459,18 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
             for k in row:
                 if k not in ("cause", "score") and k not in extra:
                     extra.append(k)
-        L += ["## Ranking of the candidate causes", "",
-              "| cause | score | " + " | ".join(extra) + (" |" if extra else ""),
+        L += ["## Ranking of the candidate causes", ""]
+        if (d.get("ranking_basis") or {}).get("text"):      # bench: what the ranking was made on
+            L += [f"Ranked on the {d['ranking_basis']['text']}; `block_gains`: the gain "
+                  "1 - rmse_candidate / rmse_baseline on each held-out block.", ""]
+        L += ["| cause | score | " + " | ".join(extra) + (" |" if extra else ""),
               "|---|---|" + "---|" * len(extra)]
         for row in ranking:
             cells = [f"`{row.get('cause')}`" + (" (chosen)" if row.get("cause") == cause else ""),
-                     _fmt(row.get("score"))] + [_fmt(row.get(k)) if not isinstance(row.get(k), dict)
-                                                else _params_text(row.get(k)) for k in extra]
+                     _fmt(row.get("score"))] + [_params_text(row.get(k)) if isinstance(row.get(k), dict)
+                                                else ", ".join(_fmt(x) for x in row.get(k))
+                                                if isinstance(row.get(k), list) else _fmt(row.get(k))
+                                                for k in extra]
             L.append("| " + " | ".join(cells) + " |")
         L.append("")
 

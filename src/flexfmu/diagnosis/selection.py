@@ -159,18 +159,22 @@ def effective_samples(residual) -> float:
     return max(n * (1.0 - rho) / (1.0 + rho), 2.0)
 
 
-def nested_f_test(mse_small: float, mse_big: float, p_small: int, p_big: int, residual_big) -> dict:
-    """The nested-model F test on held-out data: does the larger candidate (``p_big`` parameters)
-    beat the one it contains (``p_small``) by more than chance?
+def nested_f_test(mse_small: float, mse_big: float, p_small: int, p_big: int, residual_big,
+                  held_out: bool = False) -> dict:
+    """The nested-model F test: does the larger candidate (``p_big`` parameters) beat the one it
+    contains (``p_small``) by more than chance?
 
-    F = ((SSE_small - SSE_big) / (p_big - p_small)) / (SSE_big / (N - p_big)) with the sums of
-    squares over the N held-out samples, N the effective sample count of the larger candidate's
-    held-out residual (:func:`effective_samples`). ``passes``: p-value below
+    F = ((SSE_small - SSE_big) / (p_big - p_small)) / (SSE_big / dof) with the sums of squares
+    over the N scored samples, N the effective sample count of the larger candidate's residual
+    (:func:`effective_samples`). On the samples the candidates were fitted on (``held_out``
+    False: :func:`flexfmu.diagnosis.bench.candidates.choose_form`) the fit used p_big degrees of
+    freedom of the residual, dof = N - p_big; on held-out samples (``held_out`` True: the tail,
+    the pooled out-of-fold error) nothing was fitted there, dof = N. ``passes``: p-value below
     :data:`NESTED_ALPHA`."""
     from scipy.stats import f as f_dist
     n = effective_samples(residual_big)
     dp = max(int(p_big) - int(p_small), 1)
-    dof = max(n - p_big, 1.0)
+    dof = max(n if held_out else n - p_big, 1.0)
     if not mse_big > 0:
         return {"F": math.inf, "p": 0.0, "n_eff": n, "passes": mse_small > mse_big}
     F = (mse_small - mse_big) * n / dp / (mse_big * n / dof)
@@ -219,7 +223,7 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
     n = int(y.size)
     thr = significance_threshold(sigma2, n)
     need = max(thr, share * (m_s - sigma2))
-    ft = nested_f_test(m_s, m_b, p_small, p_big, r_b)
+    ft = nested_f_test(m_s, m_b, p_small, p_big, r_b, held_out=True)
     rows = []
     for b in blocks:
         ms_i, mb_i = float(np.mean(r_s[b] ** 2)), float(np.mean(r_b[b] ** 2))

@@ -204,13 +204,14 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         if progress:
             progress(f"fitting {c}", (i + 1) / len(causes))
     y_h = m.y[held]
-    mse0 = float(np.mean((y_h - base_rec[held]) ** 2))
     preds = {c: grid.to_record(f.prediction) for c, f in fits.items()}
-    mses = {c: float(np.mean((y_h - p[held]) ** 2)) for c, p in preds.items()}
+    # the held-out tail (the fits' own split): kept for the physicality checks, the report's gain
+    # and the ranking's tail_score; the ranking itself is on the pooled blocked k-fold (below)
+    mse0_tail = float(np.mean((y_h - base_rec[held]) ** 2))
+    mses_tail = {c: float(np.mean((y_h - p[held]) ** 2)) for c, p in preds.items()}
     n_params = {c: f.n_params for c, f in fits.items()}
     # the noise level: the estimator, unless a model leaves less on held-out data
     sigma2 = sigma ** 2
-    n_h = int(held.sum())
     not_physical = {c: why for c, f in fits.items()
                     if (why := unphysical(chain, f, preds[c], grid, sigma, hints))}
     # the timing a delay candidate finds is its delay plus its lag (a first-order lag delays a slow
@@ -222,21 +223,49 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                                  f"interval ({1e3 / rate:.3g} ms): within the record's timing resolution")
     # the replay rings with the recorded force's own noise (input_noise_response); a resonance that
     # removes no more than that ringing plus the threshold has found the replay's artefact, not the rig
-    if "resonance" in mses and "resonance" not in not_physical:
+    if "resonance" in mses_tail and "resonance" not in not_physical:
         thr0 = significance_threshold(sigma ** 2, int(held.sum()))
         ring = noise_in["rms_response"] ** 2
         f_d = fits["resonance"].parameters["f_d"]
         if f_d >= 0.5 * rate:
             not_physical["resonance"] = (f"mode at {f_d:.4g} Hz, above the record's Nyquist frequency "
                                          f"{0.5 * rate:.4g} Hz: the record cannot show it")
-        elif mse0 - mses["resonance"] <= thr0 + ring:
-            not_physical["resonance"] = (f"removes {(mse0 - mses['resonance']) / sigma ** 2:.2g} noise powers, no more "
-                                         f"than the ringing the replayed force noise makes "
+        elif mse0_tail - mses_tail["resonance"] <= thr0 + ring:
+            not_physical["resonance"] = (f"removes {(mse0_tail - mses_tail['resonance']) / sigma ** 2:.2g} noise "
+                                         f"powers, no more than the ringing the replayed force noise makes "
                                          f"({ring / sigma ** 2:.2g}) plus the threshold")
+    # blocked k-fold in time (selection.time_blocks): each block held out once, the candidate
+    # refitted on the other blocks from its fit on the fitting part (refit); every physical single
+    # candidate (and every pair tried) is ranked on its pooled out-of-fold error over all samples
+    blocks = time_blocks(m.t)
+    cv_cache = {}
+
+    def cv_pred(key, theta):
+        """The candidate ``key`` ("a" or "a+b") on the record, block i predicted by its refit without block i."""
+        if key not in cv_cache:
+            out = np.empty(n)
+            for blk in blocks:
+                out[blk] = refit(chain, m.y, ~blk, tuple(key.split("+")), theta, to_record=grid.to_record,
+                                 hints=hints, stride=fit_stride)[blk]
+            cv_cache[key] = out
+        return cv_cache[key]
+
+    def pooled(f):
+        """The out-of-fold prediction of the fit ``f`` and its pooled mean square error."""
+        p = cv_pred(candidates.fit_key(f), f.theta)
+        return p, float(np.mean((m.y - p) ** 2))
+
+    # the baseline is fitted on nothing but its calibration (on the fitting part): its own prediction
+    mse0 = float(np.mean((m.y - base_rec) ** 2))
+    n_h = n
+    oof, mses = {}, {}
+    for c, f in fits.items():
+        if c not in not_physical:
+            oof[c], mses[c] = pooled(f)
     # hysteresis with a saturating centre line: the play operators with a nonlinear output map (the
     # nonlinearity's n2, n3 after the plays), fitted jointly from the two single fits; it is the
-    # `hysteresis` candidate if physical and better, by the nested F test, than each of the two
-    # physical candidates it contains
+    # `hysteresis` candidate if physical and better, by the nested F test on the pooled out-of-fold
+    # error, than each of the two physical candidates it contains
     nested = dict(NESTED)
     pair_fits = fits
     hyst_form = "straight centre line (play operators)"
@@ -246,27 +275,42 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         sat = candidates.fit_pair(chain, m.y, train, candidates.pair_part(fits["nonlinearity"], "hysteresis"),
                                   fits["hysteresis"], to_record=grid.to_record, hints=hints, stride=fit_stride)
         sp = grid.to_record(sat.prediction)
-        mse_sat = float(np.mean((y_h - sp[held]) ** 2))
         why = unphysical(chain, sat, sp, grid, sigma, hints)
-        tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, y_h - sp[held])
-                 for c in ("hysteresis", "nonlinearity") if c not in not_physical}
-        sat_info = {"mse": mse_sat, "not_physical": why, "f_tests": tests,
+        if why:
+            mse_sat, tests = float(np.mean((y_h - sp[held]) ** 2)), {}
+        else:
+            sp_oof, mse_sat = pooled(sat)
+            tests = {c: nested_f_test(mses[c], mse_sat, n_params[c], sat.n_params, m.y - sp_oof, held_out=True)
+                     for c in ("hysteresis", "nonlinearity") if c not in not_physical}
+        sat_info = {"mse": mse_sat, "scored_on": "held-out tail" if why else f"pooled {len(blocks)}-fold",
+                    "not_physical": why, "f_tests": tests,
                     "parameters": {k: v if isinstance(v, str) else float(v) for k, v in sat.parameters.items()}}
-        if not why and all(t["passes"] for t in tests.values()) and mse_sat < mses["hysteresis"]:
+        if not why and all(t["passes"] for t in tests.values()) and mse_sat < mses.get("hysteresis", math.inf):
             sat.cause, sat.parts = "hysteresis", ()
             pair_fits["hysteresis"] = fits["hysteresis"]       # the pairs start from the straight loop
-            fits["hysteresis"], preds["hysteresis"] = sat, sp
+            fits["hysteresis"], preds["hysteresis"], oof["hysteresis"] = sat, sp, sp_oof
             mses["hysteresis"], n_params["hysteresis"] = mse_sat, sat.n_params
+            mses_tail["hysteresis"] = float(np.mean((y_h - sp[held]) ** 2))
             not_physical.pop("hysteresis", None)
             nested["hysteresis"] = ("gain", "nonlinearity")
             hyst_form = "saturating centre line (play operators, nonlinear output map)"
-    ok = {c: v for c, v in mses.items() if c not in not_physical}
+    # the blocks-failed rule: a candidate worse than the baseline on more than half of the blocks is
+    # not significant, however much it gains on the others
+    cand_kfold, not_significant = {}, {}
+    for c in mses:
+        kt = kfold_test(m.y, blocks, base_rec, oof[c], 0, n_params[c], sigma2, use_f_test=False)
+        cand_kfold[c] = kt
+        if 2 * kt["blocks_failed"] > kt["k"]:
+            not_significant[c] = (f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks of the "
+                                  f"pooled {kt['k']}-fold")
+    residuals = {c: m.y - p for c, p in oof.items()}
+    ok = {c: v for c, v in mses.items() if c not in not_physical and c not in not_significant}
     cause, conf, sig, thr = select(mse0, ok, n_params, sigma2, n_h, nested)
-    cause, nested_tests = parsimony(cause, sig, mses, n_params, {c: y_h - p[held] for c, p in preds.items()},
-                                    nested)
+    cause, nested_tests = parsimony(cause, sig, mses, n_params, residuals, nested)
     extras = {"significance_threshold_mse": thr, "readout": acq.as_json(), "calibration": calibration,
               "input_noise": {k: float(v) for k, v in noise_in.items()}, "fit_stride": fit_stride,
-              "not_physical": not_physical, "nested_tests": nested_tests, "hysteresis_saturating": sat_info}
+              "not_physical": not_physical, "not_significant": not_significant, "nested_tests": nested_tests,
+              "hysteresis_saturating": sat_info}
     # hysteresis or creep: what the holds and the rates say about hysteresis against creep
     from flexfmu.diagnosis.residuals import diagnostics
     diag0 = diagnostics(m.t, m.u, m.y, base_rec, noise_rms=sigma)
@@ -286,7 +330,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     if cause in banned:                      # the best of the others, by the same rule
         alt = {c: v for c, v in sig.items() if c not in banned}
         cause = select(mse0, alt, n_params, sigma2, n_h, nested)[0] if alt else "none"
-        cause = parsimony(cause, alt, mses, n_params, {c: y_h - p[held] for c, p in preds.items()}, nested)[0]
+        cause = parsimony(cause, alt, mses, n_params, residuals, nested)[0]
     if (cause in ("hysteresis", "creep") and pref in sig and pref not in (cause, *banned)
             and not (sigs.get("source") == "holds"
                      and SIGNATURE_MARGIN * max(mses[cause] - sigma2, 0.0) < mses[pref] - sigma2)):
@@ -295,42 +339,16 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         not_physical["gain"] = "within the calibration tolerance: a calibration note, not a cause"
     if cause in not_physical:
         cause = "none"
-    # blocked k-fold in time (selection.time_blocks): each block held out once, the candidate
-    # refitted on the other blocks from its full fit (refit); the pooled held-out error decides
-    blocks = time_blocks(m.t)
-    cv_cache = {}
-
-    def cv_pred(key, theta):
-        """The candidate ``key`` ("a" or "a+b") on the record, block i predicted by its refit without block i."""
-        if key not in cv_cache:
-            out = np.empty(n)
-            for blk in blocks:
-                out[blk] = refit(chain, m.y, ~blk, tuple(key.split("+")), theta, to_record=grid.to_record,
-                                 hints=hints, stride=fit_stride)[blk]
-            cv_cache[key] = out
-        return cv_cache[key]
-
-    # a single cause must be significant on the pooled held-out error of the k-fold (against the
-    # baseline, by the threshold of the pooled count and the nested F test, and not worse than the
-    # baseline on most blocks); if not, the next significant one (by the same rule) is tried, at
-    # most BACK_TRIES in all
-    head_checks = []
-    for _ in range(BACK_TRIES):
-        if cause == "none":
-            break
-        kt = kfold_test(m.y, blocks, base_rec, cv_pred(candidates.fit_key(fits[cause]), fits[cause].theta), 0,
-                        n_params[cause], sigma2, use_f_test=False)
-        head_checks.append({"cause": cause, "holds": kt["passes"], "kfold": kt})
-        if kt["passes"]:
-            break
-        not_physical[cause] = (f"not significant on the pooled held-out error of the {kt['k']}-fold: "
-                               f"improves it by {(kt['pooled_mse_smaller'] - kt['pooled_mse_larger']) / sigma2:.2g} "
-                               f"noise powers (needs {kt['needed'] / sigma2:.2g}), "
-                               f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks")
-        rest = {c: v for c, v in sig.items() if c not in not_physical and c not in banned}
-        cause = select(mse0, rest, n_params, sigma2, n_h, nested)[0] if rest else "none"
-        cause = parsimony(cause, rest, mses, n_params, {c: y_h - p[held] for c, p in preds.items()}, nested)[0]
-    extras["head_checks"] = head_checks
+    # the chosen single's k-fold test (every candidate in the selection passed the blocks-failed rule
+    # and the threshold of the pooled count; kept as `head_checks` for diagnosis.json's readers)
+    extras["head_checks"] = ([{"cause": cause, "holds": bool(cand_kfold[cause]["passes"]), "kfold": cand_kfold[cause]}]
+                             if cause != "none" else [])
+    extras["ranking_basis"] = {
+        "k": len(blocks), "samples": n,
+        "text": (f"pooled out-of-fold error of the blocked {len(blocks)}-fold in time over all {n} samples "
+                 f"(each block held out once, every physical candidate refitted on the other blocks from its "
+                 f"fit on the first {FIT_FRACTION:.0%}); the held-out tail ({int(held.sum())} samples) "
+                 f"is the report's gain and each row's tail_score")}
     if cause in not_physical:
         cause = "none"
     if cause != "none":
@@ -353,7 +371,10 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             rows = []
             # a second whose single fit ran into a bound of its search (fitted alone on data that
             # carry the first effect too) is still tried: the pair's joint fit is judged instead
-            seconds = [c for c in sorted(mses, key=mses.get) if candidates.can_pair(c1, c) and c not in banned2
+            # (in the order of the pooled ranking; a candidate that was not refitted, not physical, by
+            # its tail score scaled to the pooled baseline)
+            order = {c: mses.get(c, mse0 * mses_tail[c] / mse0_tail if mse0_tail > 0 else math.inf) for c in fits}
+            seconds = [c for c in sorted(order, key=order.get) if candidates.can_pair(c1, c) and c not in banned2
                        and (c not in not_physical or not_physical[c].startswith(BOUND_REASON))
                        and c not in nested.get(c1, ()) and c1 not in nested.get(c, ())]
             for c2 in seconds[:PAIR_SECONDS]:
@@ -363,19 +384,29 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                                          candidates.pair_part(pair_fits[c2], c1), to_record=grid.to_record,
                                          hints=hints, stride=fit_stride)
                 pp = grid.to_record(pf.prediction)
-                mse12 = float(np.mean((y_h - pp[held]) ** 2))
                 why = unphysical(chain, pf, pp, grid, sigma, hints)
                 if not why and "gain" in pf.parts:
                     g_all = pf.parameters.get("gain.gain", pf.parameters.get("gain", 1.0))
                     if within_calibration(g_all, tol):
                         why = (f"its gain {g_all:.4f} (with the record's calibration) is within the calibration "
                                f"tolerance +-{tol:.2%}: a calibration note, not a cause")
-                ref1 = float(np.mean((y_h - grid.to_record(pair_fits[c1].prediction)[held]) ** 2))
-                f_test = nested_f_test(ref1, mse12, pair_fits[c1].n_params, pf.n_params, y_h - pp[held])
+                if c2 not in mses:               # a second at a bound of its single search: refitted now
+                    oof[c2], mses[c2] = pooled(fits[c2])
+                if why:                          # never accepted: scored on the tail, not refitted
+                    mse12, r12, scored_on = float(np.mean((y_h - pp[held]) ** 2)), y_h - pp[held], "held-out tail"
+                    ref1 = float(np.mean((y_h - grid.to_record(pair_fits[c1].prediction)[held]) ** 2))
+                    ref2 = mses_tail[c2]
+                else:                            # the pair on the pooled k-fold, as the singles
+                    pp_oof, mse12 = pooled(pf)
+                    r12, scored_on = m.y - pp_oof, f"pooled {len(blocks)}-fold"
+                    ref1 = pooled(pair_fits[c1])[1]
+                    ref2 = mses[c2]
+                f_test = nested_f_test(ref1, mse12, pair_fits[c1].n_params, pf.n_params, r12, held_out=True)
                 # the first must still be needed given the second (not a part the second makes redundant)
-                f_test2 = nested_f_test(mses[c2], mse12, n_params[c2], pf.n_params, y_h - pp[held])
+                f_test2 = nested_f_test(ref2, mse12, n_params[c2], pf.n_params, r12, held_out=True)
                 rows.append({"cause": pf.cause, "mse": mse12, "fit": pf, "pred": pp, "first": c1,
-                             "not_physical": why, "f_test": f_test, "f_test_second": f_test2})
+                             "not_physical": why, "f_test": f_test, "f_test_second": f_test2,
+                             "scored_on": scored_on})
             pair_rows += rows
             ids = {id(r) for r in rows}
             rows += [r for r in pair_rows if c1 in r["fit"].parts and id(r) not in ids]   # fitted from the other first
@@ -399,7 +430,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
              "gain_given_first": round(1.0 - math.sqrt(r["mse"] / mses[r["first"]]), 6),
              "excess_gain_given_first": round(excess_gain(r["mse"], mses[r["first"]], sigma2), 6),
              "f_test_given_first": r["f_test"], "f_test_given_second": r["f_test_second"],
-             "not_physical": r["not_physical"]}
+             "not_physical": r["not_physical"], "scored_on": r["scored_on"]}
             for r in pair_rows]}
         if accepted:
             # near-equal accepted pairs: the fewest parameters (as within one first)
@@ -449,11 +480,31 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         extras["residual"] = describe_residual(m.t, m.u, m.y - base_rec, sigma, diag0)
         cause, conf = "unexplained", float(np.clip(1.0 - (mse0 - best_any) / (UNEXPLAINED_SHARE * excess),
                                                       0.0, 1.0))
-    rows_ranked = ranking(mse0, {k: v for k, v in mses.items() if "+" not in k}, n_params, sig, cause)
+    # the ranking: every single on its pooled out-of-fold error (a candidate not refitted, not
+    # physical: its tail score, scaled to the pooled baseline), with its tail score and per-block gains
+    singles = {c: mses.get(c, mse0 * mses_tail[c] / mse0_tail if mse0_tail > 0 else math.inf)
+               for c in fits if "+" not in c}
+    rows_ranked = ranking(mse0, singles, n_params, sig, cause)
     for r in pair_rows:
         rows_ranked.append({"cause": r["cause"], "score": round(1.0 - math.sqrt(r["mse"] / mse0), 6),
                         "rmse": math.sqrt(r["mse"]), "n_params": r["fit"].n_params,
-                        "significant": r["cause"] == cause or "+".join(reversed(r["cause"].split("+"))) == cause})
+                        "significant": r["cause"] == cause or "+".join(reversed(r["cause"].split("+"))) == cause,
+                        "scored_on": r["scored_on"]})
+    for r in rows_ranked:
+        c = r["cause"]
+        if c == "none":
+            r["scored_on"] = f"pooled {len(blocks)}-fold"
+            r["tail_score"] = 0.0
+        elif "+" not in c:
+            r["scored_on"] = f"pooled {len(blocks)}-fold" if c in oof else "held-out tail (not refitted)"
+            r["tail_score"] = round(1.0 - math.sqrt(mses_tail[c] / mse0_tail), 6) if mse0_tail > 0 else 0.0
+        if c in oof:
+            kt = cand_kfold.get(c) or kfold_test(m.y, blocks, base_rec, oof[c], 0, n_params[c], sigma2,
+                                                 use_f_test=False)
+            r["block_gains"] = [round(b["gain"], 6) for b in kt["blocks"]]
+            r["blocks_failed"] = kt["blocks_failed"]
+        if c in not_significant:
+            r["significant"], r["not_significant"] = False, not_significant[c]
     if "hysteresis" in cause.split("+"):
         extras["hysteresis_form"] = hyst_form
     if cause in ("none", "unexplained"):
@@ -547,7 +598,8 @@ def parsimony(cause: str, sig: dict, mses: dict, n_params: dict, residuals: dict
     for small in (nested or NESTED).get(cause, ()):
         if small not in sig:
             continue
-        t = nested_f_test(mses[small], mses[cause], n_params[small], n_params[cause], residuals[cause])
+        t = nested_f_test(mses[small], mses[cause], n_params[small], n_params[cause], residuals[cause],
+                          held_out=True)
         tests.append({"larger": cause, "smaller": small, **t})
         if not t["passes"]:
             return small, tests
