@@ -9,8 +9,8 @@ baseline and extended co-simulation through the FMUs, plots and report. Each pha
     python benchmarks/bench_diagnose.py --quick    # 10 s at 500 Hz (CI smoke size)
     python benchmarks/bench_diagnose.py --length 160 --rate 10000   # 1.6 M samples
     python benchmarks/bench_diagnose.py --pair     # hysteresis + creep: the pair search runs in full
-    python benchmarks/bench_diagnose.py --pair --kfold-cost   # also: what ranking every single
-                                                              # candidate on the 5-fold would add
+    python benchmarks/bench_diagnose.py --pair --kfold-cost   # also: the share of the fit time
+                                                              # spent in the blocked 5-fold refits
 
 It also prints the time per record second and per sample: a long, fast record is decimated to
 the rig's bandwidth (``flexfmu.diagnosis.bench.rule.decimate``), so the time follows the record's
@@ -42,8 +42,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pair", action="store_true",
                     help="hysteresis and creep in the record (the pair search runs in full)")
     ap.add_argument("--kfold-cost", action="store_true",
-                    help="after the diagnosis, time the blocked 5-fold refits of every single candidate "
-                         "(what ranking all of them on the pooled folds would add to the fit time)")
+                    help="time the blocked 5-fold refits (rule.refit) inside the diagnosis: every physical "
+                         "single candidate and every physical pair tried is ranked on them")
     args = ap.parse_args(argv)
     if args.quick:
         args.length, args.rate = 10.0, 500.0
@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         csv = write_bench(tmp, "bench_record", t, f, y)
+        refits = RefitTimer(D) if args.kfold_cost else None
         t0 = time.perf_counter()
         m = read(csv)
         t1 = time.perf_counter()
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
         pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, Path(tmp), "force", "voltage", diag)
         report.write_report(Path(tmp) / "report.md", d.as_json(), diag, pngs, m.name)
         t4 = time.perf_counter()
-    kfold = kfold_cost(d) if args.kfold_cost else None
+    kfold = refits.result(d) if refits else None
     out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
            "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
            "residuals_s": t3d - t3,
@@ -111,48 +112,38 @@ def main(argv=None) -> int:
              f"{D.DECIMATE_SAMPLES} samples or {2 * D.DECIMATE_RATE:g} Hz)"))
     if kfold:
         out["kfold_cost"] = kfold
-        print(f"  ranking every single candidate on the blocked {kfold['k']}-fold: "
-              f"{kfold['refits']} refits, {kfold['total_s']:.2f} s more fit time "
-              f"({kfold['total_s'] / out['fit_s']:.2f} x the fit time of {out['fit_s']:.2f} s; "
-              f"already refitted: {', '.join(kfold['already']) or 'none'})")
+        print(f"  blocked {kfold['k']}-fold refits inside the fit (the ranking of every candidate): "
+              f"{kfold['refits']} refits, {kfold['total_s']:.2f} s of the fit time of {out['fit_s']:.2f} s "
+              f"(ratio {kfold['total_s'] / out['fit_s']:.2f})")
         for c, v in kfold["per_candidate_s"].items():
-            print(f"    {c:>14s}: {v:6.2f} s")
+            print(f"    {c:>28s}: {v:6.2f} s")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0
 
 
-def kfold_cost(d) -> dict:
-    """The time of the blocked k-fold refits (``rule.refit`` on every block, as the rule's
-    ``cv_pred`` does) of every single candidate of the diagnosis ``d`` that the rule did not
-    refit already (the chosen cause, its fall-backs and a pair's first are refitted by it)."""
-    from flexfmu.diagnosis.bench import candidates, replay
-    from flexfmu.diagnosis.bench import rule as D
-    from flexfmu.diagnosis.bench.candidates import BenchChain
-    from flexfmu.diagnosis.selection import SENSITIVITY_TOLERANCE, time_blocks
-    m = d.measurement
-    grid = replay.bench_grid(m)
-    acq = replay.bench_readout(m, grid)
-    chain = BenchChain(grid.t, grid.from_record(m.u), m.design, m.excitation, m.gain, every=grid.every,
-                       bridge_fields=m.readout, **acq.chain_fields())
-    hints = {"frequencies": D.residual_peaks(m.t, m.y - d.baseline_pred),
-             "sensitivity_tolerance": SENSITIVITY_TOLERANCE}
-    stride = int(d.extras.get("fit_stride", 1))
-    blocks = time_blocks(m.t)
-    done = {c["cause"] for c in d.extras.get("head_checks", [])}
-    if "pair_folds" in d.extras:
-        done.add(d.extras["pair_folds"]["first"])
-    per = {}
-    for c, f in d.fits.items():
-        if "+" in c or f.parts or c in done:
-            continue
-        t0 = time.perf_counter()
-        for blk in blocks:
-            D.refit(chain, m.y, ~blk, tuple(candidates.fit_key(f).split("+")), f.theta, to_record=grid.to_record,
-                    hints=hints, stride=stride)
-        per[c] = time.perf_counter() - t0
-    return {"k": len(blocks), "refits": len(per) * len(blocks), "per_candidate_s": per,
-            "total_s": float(sum(per.values())), "already": sorted(done)}
+class RefitTimer:
+    """Wraps ``rule.refit`` (every fold refit of the diagnosis goes through it) and times each call,
+    per candidate (its spec keys: "creep", "output_map+hysteresis", "hysteresis+creep", ...)."""
+
+    def __init__(self, D):
+        self.D, self.inner, self.per, self.calls = D, D.refit, {}, 0
+
+        def timed(chain, y, train, parts, *a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return self.inner(chain, y, train, parts, *a, **kw)
+            finally:
+                key = "+".join(parts)
+                self.per[key] = self.per.get(key, 0.0) + time.perf_counter() - t0
+                self.calls += 1
+        D.refit = timed
+
+    def result(self, d) -> dict:
+        self.D.refit = self.inner
+        return {"k": int(d.extras.get("ranking_basis", {}).get("k", 5)), "refits": self.calls,
+                "per_candidate_s": dict(sorted(self.per.items(), key=lambda kv: -kv[1])),
+                "total_s": float(sum(self.per.values()))}
 
 
 if __name__ == "__main__":

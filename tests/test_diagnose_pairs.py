@@ -87,21 +87,12 @@ def _pair_effects(pair, seed):
     return out
 
 
-#: known miss (docs/diagnosis.md, Limits): backlash with an offset drift on a sine is `unexplained`:
-#: every candidate fitted on the first 70 % is worse than the baseline on the held-out tail (scores
-#: -0.07 to -2.0), and the candidates are ranked on the tail (the blocked k-fold decides the chosen
-#: cause and a pair's second, it does not rank them). Why, on this draw: offset + drift =
-#: (0.0244 - 0.00166 t / s) of the span crosses zero at 14.7 s, next to the split at 14 s, so the
-#: tail (14-20 s) carries almost none of it (baseline held-out rmse 1.8e-4 V against 3.7e-4 V on the
-#: fitting part), while a loop fitted on the drifting head extrapolates badly (4.2e-4 V). The pair
-#: fitted jointly reaches the noise (2.7e-5 V held out, noise 2.6e-5 V), but pairs are tried only
-#: after a significant single. Ranking the singles on the pooled k-fold would reach it (rule.py's
-#: ranking, not changed here). nonlinearity+creep is named since the k-fold.
-_KNOWN_MISS = {("offset_drift", "hysteresis"): "unexplained: every candidate worse than the baseline on the tail"}
-
-
-@pytest.mark.parametrize("pair", [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=_KNOWN_MISS[p]))
-                                  if p in _KNOWN_MISS else p for p in PAIRS], ids=["+".join(p) for p in PAIRS])
+#: backlash with an offset drift on a sine (offset_drift+hysteresis, seed 53) was `unexplained` while the
+#: candidates were ranked on the held-out tail: offset + drift = (0.0244 - 0.00166 t / s) of the span
+#: crosses zero at 14.7 s, next to the 14 s split, so the tail carried almost none of it and every
+#: candidate was worse than the baseline there. Ranked on the pooled blocked 5-fold (every block held
+#: out once) it is named (docs/diagnosis.md, Cross-validation).
+@pytest.mark.parametrize("pair", PAIRS, ids=["+".join(p) for p in PAIRS])
 def test_two_effects_are_both_named(tmp_path, pair):
     seed = 51 + PAIRS.index(pair)
     _, j, truth = _diag(tmp_path, "_".join(pair), list(pair), seed=seed, noise_rel=1e-3,

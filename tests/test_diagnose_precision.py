@@ -445,6 +445,31 @@ def test_every_named_cause_carries_its_folds_and_calibration(singles):
             assert j["head_checks"][-1]["holds"], (k, j["head_checks"])
 
 
+@pytest.mark.slow
+def test_every_single_is_ranked_on_the_pooled_k_fold(singles):
+    """The ranking is made on the pooled out-of-fold error of the blocked 5-fold (issue 17 item 5):
+    every single candidate's row says what it was scored on; each one refitted carries its five
+    per-block gains; a named single's score is its pooled k-fold gain 1 - rmse_e / rmse_b over all
+    samples (``kfold``: the same out-of-fold prediction), its block gains are the k-fold blocks',
+    and it is worse than the baseline on at most 2 of the 5 blocks."""
+    for k, (tr, j) in singles.items():
+        assert j["ranking_basis"]["k"] == 5, (k, j["ranking_basis"])
+        rows = {r["cause"]: r for r in j["ranking"] if "+" not in r["cause"]}
+        assert len(rows) >= 7, (k, sorted(rows))            # none and every single candidate
+        for c, r in rows.items():
+            assert r["scored_on"] in ("pooled 5-fold", "held-out tail (not refitted)"), (k, c, r)
+            if r["scored_on"] == "pooled 5-fold" and c != "none":
+                assert len(r["block_gains"]) == 5, (k, c, r)
+            if r["scored_on"] != "pooled 5-fold":
+                assert r.get("not_physical"), (k, c, r)     # only a fit that is not physical is not refitted
+        c = j["cause"]
+        if c not in ("none", "unexplained") and "+" not in c:
+            r = rows[c]
+            assert r["score"] == pytest.approx(j["kfold"]["gain"], abs=2e-6), (k, r, j["kfold"])
+            assert r["block_gains"] == pytest.approx([b["gain"] for b in j["kfold"]["blocks"]], abs=2e-6)
+            assert r["blocks_failed"] <= 2, (k, r)
+
+
 def _truth(name, cause, form):
     """The parameters ``effect`` drew for the record ``name`` (its first effect: the same draws as ``make``)."""
     return effect(cause, form, np.random.default_rng(zlib.crc32(name.encode())))[1]
