@@ -5,10 +5,12 @@
 1. replays its input through the baseline model (vectorised form of the
    replay system, :mod:`flexfmu.diagnosis.bench.candidates`);
 2. fits every candidate extension on the **fitting part** (the first
-   70 % of the record in time) and scores it on the **held-out part** (the
-   last 30 %);
-3. picks the cause with parsimony (below), and returns the result in the
-   ``diagnosis.json`` form of ``shared/spec/measured-data.md``.
+   70 % of the record in time), then refits every physical one on each block of a
+   **blocked 5-fold in time** (each block held out once, warm-started from that fit) and
+   scores it on its **pooled out-of-fold error** over all samples;
+3. picks the cause with parsimony (below) on those pooled errors, and returns the result in the
+   ``diagnosis.json`` form of ``shared/spec/measured-data.md`` (the held-out last 30 % is the
+   reported ``gain`` and each ranking row's ``tail_score``).
 
 :func:`flexfmu.diagnosis.api.run_diagnosis` adds the co-simulation: it writes the baseline
 and the extended system files (:func:`write_systems`), runs both through the fmpy master
@@ -28,8 +30,8 @@ at least the rig's ``[readout] noise_rms`` where given. The replay's
 acquisition (ADC range and bits, sample rate) is the record's
 (:func:`flexfmu.diagnosis.bench.replay.bench_readout`), so a record at any
 excitation and gain gets the same cause and held-out gain.
-On the held-out part, with mean squared errors MSE_0 (baseline) and MSE_c
-(candidate c) over N_h samples:
+On the pooled out-of-fold error (every sample held out once, N_h = all samples), with mean
+squared errors MSE_0 (baseline) and MSE_c (candidate c):
 
 * **noise explains it**: an improvement MSE_0 - MSE_c smaller than
   ``sigma^2 * max(0.1, 6 sqrt(2/N_h))`` (six standard deviations of the
@@ -47,7 +49,7 @@ excess error (MSE_0 - sigma^2) the chosen cause removes on held-out data,
 S its separation from the best other cause (not one containing it):
 1 - (MSE_c - sigma^2) / (MSE_other - sigma^2). For ``none``: 1 minus half the
 largest improvement as a fraction of the significance threshold.
-``score`` in the ranking is the held-out gain 1 - rmse_c / rmse_0.
+``score`` in the ranking is the pooled out-of-fold gain 1 - rmse_c / rmse_0.
 
 Then (docs/diagnosis.md): :func:`signatures` tells hysteresis from creep (holds
 relax or not, the loop's area against the rate, the harmonics of a one-tone loop); a second
@@ -64,10 +66,13 @@ inside ``SENSITIVITY_TOLERANCE`` (the baseline uses it, the candidates without a
 bounded to the tolerance); a fit that is not physical (:func:`unphysical`: a bound, a clockwise
 or sub-noise loop, a resonance the record cannot show, a delay under a tenth of a sample) is not
 significant; a larger candidate beats one it contains only by the nested F test
-(:func:`parsimony`); the chosen single cause and a pair's second must hold on the blocked 5-fold
-in time (:func:`flexfmu.diagnosis.selection.kfold_test` on the pooled held-out error, each block's
-fit warm-started from the full fit by :func:`refit`); ``kfold`` reports the blocks, ``folds`` the
-tail and the head.
+(:func:`parsimony`); every physical single and every physical pair tried is scored on the
+blocked 5-fold in time (each block's fit warm-started from the fit on the first 70 % by
+:func:`refit`), a candidate worse than the baseline on more than half of the blocks is not
+significant (``not_significant``), and a pair's second must pass
+:func:`flexfmu.diagnosis.selection.kfold_test` against its first; ``ranking_basis`` says so,
+the ranking rows carry ``scored_on``, ``tail_score``, ``block_gains`` and ``blocks_failed``,
+``kfold`` reports the chosen cause's blocks, ``folds`` the tail and the head.
 """
 from __future__ import annotations
 
@@ -112,7 +117,6 @@ PAIR_MIN_GAIN = 0.2       # ... and its held-out gain given the first, on the er
 SIGNATURE_MARGIN = 1.5    # the holds do not overrule a candidate whose excess error is 1.5x smaller
 UNEXPLAINED_EXCESS = 1.0  # "misses by more than noise": an excess of the noise power (rms 1.41x the noise)
 UNEXPLAINED_SHARE = 0.5   # nothing removing this share of the baseline's excess error: unexplained
-BACK_TRIES = 3            # single causes checked on the other fold before the cause is none
 
 
 def residual_peaks(t, r, n: int = 4) -> list:
