@@ -26,7 +26,8 @@ gives excitation and gain only. Truth is scored against the generator's own list
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
 * single-effect records (24): none gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right;
+  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right, and the 6
+  records without an effect are ``none`` (not ``unexplained``);
 * two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
   named exactly, and all 8 name one of their two true causes (a miss is counted too);
 * Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
@@ -381,6 +382,10 @@ def test_single_effect_records_get_no_cause_that_is_not_there(singles):
     exact = [k for k, (tr, j) in singles.items() if score(tr, j["cause"])["hit"]]
     assert len(exact) >= MIN_EXACT_SINGLES, sorted(set(singles) - set(exact))
     assert float(np.median([j["gain"] for tr, j in singles.values() if tr])) >= MIN_MEDIAN_GAIN
+    # the 6 records without an effect are `none`, not `unexplained` (before the ranking on the pooled
+    # 5-fold: none_sweep was `unexplained`)
+    assert {k: j["cause"] for k, (tr, j) in singles.items() if not tr} == {k: "none" for k, (tr, _) in singles.items()
+                                                                           if not tr}
 
 
 @pytest.mark.slow
