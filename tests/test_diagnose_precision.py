@@ -26,7 +26,8 @@ gives excitation and gain only. Truth is scored against the generator's own list
 
 What is asserted (the same thresholds as ``docs/diagnosis.md``):
 * single-effect records (24): none gets a cause that is not there (``none``,
-  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right;
+  ``unexplained`` and the right cause are not wrong causes), all 24 are exactly right, and the 6
+  records without an effect are ``none`` (not ``unexplained``);
 * two-effect records (8): none gets a cause that is not there, at least 5 of 8 are
   named exactly, and all 8 name one of their two true causes (a miss is counted too);
 * Findley creep on a stair is ``creep`` in its ``power_law`` form with its creep after 30 s within
@@ -381,6 +382,10 @@ def test_single_effect_records_get_no_cause_that_is_not_there(singles):
     exact = [k for k, (tr, j) in singles.items() if score(tr, j["cause"])["hit"]]
     assert len(exact) >= MIN_EXACT_SINGLES, sorted(set(singles) - set(exact))
     assert float(np.median([j["gain"] for tr, j in singles.values() if tr])) >= MIN_MEDIAN_GAIN
+    # the 6 records without an effect are `none`, not `unexplained` (before the ranking on the pooled
+    # 5-fold: none_sweep was `unexplained`)
+    assert {k: j["cause"] for k, (tr, j) in singles.items() if not tr} == {k: "none" for k, (tr, _) in singles.items()
+                                                                           if not tr}
 
 
 @pytest.mark.slow
@@ -443,6 +448,31 @@ def test_every_named_cause_carries_its_folds_and_calibration(singles):
             kb = j["kfold"]["blocks"]
             assert len(kb) == 5 and kb[0]["span"][0] == 0.0, (k, kb)
             assert j["head_checks"][-1]["holds"], (k, j["head_checks"])
+
+
+@pytest.mark.slow
+def test_every_single_is_ranked_on_the_pooled_k_fold(singles):
+    """The ranking is made on the pooled out-of-fold error of the blocked 5-fold (issue 17 item 5):
+    every single candidate's row says what it was scored on; each one refitted carries its five
+    per-block gains; a named single's score is its pooled k-fold gain 1 - rmse_e / rmse_b over all
+    samples (``kfold``: the same out-of-fold prediction), its block gains are the k-fold blocks',
+    and it is worse than the baseline on at most 2 of the 5 blocks."""
+    for k, (tr, j) in singles.items():
+        assert j["ranking_basis"]["k"] == 5, (k, j["ranking_basis"])
+        rows = {r["cause"]: r for r in j["ranking"] if "+" not in r["cause"]}
+        assert len(rows) >= 7, (k, sorted(rows))            # none and every single candidate
+        for c, r in rows.items():
+            assert r["scored_on"] in ("pooled 5-fold", "held-out tail (not refitted)"), (k, c, r)
+            if r["scored_on"] == "pooled 5-fold" and c != "none":
+                assert len(r["block_gains"]) == 5, (k, c, r)
+            if r["scored_on"] != "pooled 5-fold":
+                assert r.get("not_physical"), (k, c, r)     # only a fit that is not physical is not refitted
+        c = j["cause"]
+        if c not in ("none", "unexplained") and "+" not in c:
+            r = rows[c]
+            assert r["score"] == pytest.approx(j["kfold"]["gain"], abs=2e-6), (k, r, j["kfold"])
+            assert r["block_gains"] == pytest.approx([b["gain"] for b in j["kfold"]["blocks"]], abs=2e-6)
+            assert r["blocks_failed"] <= 2, (k, r)
 
 
 def _truth(name, cause, form):
