@@ -207,7 +207,8 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
     prediction). Pooled over all blocks (every sample held out once), with MSE_s and MSE_b the
     held-out mean squares: the larger passes if
 
-    * MSE_s - MSE_b > max(:func:`significance_threshold` of the pooled count, ``share`` (MSE_s - sigma^2));
+    * MSE_s - MSE_b > max(:func:`significance_threshold` of the pooled residual's effective sample
+      count (:func:`effective_samples` of the larger's out-of-fold residual), ``share`` (MSE_s - sigma^2));
     * the nested-model F test (:func:`nested_f_test`) on the pooled residual passes (if
       ``use_f_test``: between two candidates; against the baseline a larger residual that is a
       second effect's slow curve is worth few effective samples, and the threshold decides);
@@ -221,7 +222,10 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
     r_s, r_b = y - ps, y - pb
     m_s, m_b = float(np.mean(r_s ** 2)), float(np.mean(r_b ** 2))
     n = int(y.size)
-    thr = significance_threshold(sigma2, n)
+    # the pooled count as independent samples: the larger model's out-of-fold residual is worth
+    # effective_samples of them (white where it reaches the noise; fewer where a misfit is left)
+    n_eff = effective_samples(r_b)
+    thr = significance_threshold(sigma2, n_eff)
     need = max(thr, share * (m_s - sigma2))
     ft = nested_f_test(m_s, m_b, p_small, p_big, r_b, held_out=True)
     rows = []
@@ -233,5 +237,6 @@ def kfold_test(y, blocks, pred_small, pred_big, p_small: int, p_big: int, sigma2
     eg = excess_gain(m_b, m_s, sigma2)
     ok = bool(m_s - m_b > need and (ft["passes"] or not use_f_test) and eg >= min_excess_gain and 2 * fails <= len(rows))
     return {"k": len(rows), "pooled_mse_smaller": m_s, "pooled_mse_larger": m_b, "threshold": thr,
+            "samples": n, "effective_samples": float(n_eff),
             "needed": need, "excess_gain": eg, "f_test": ft, "f_test_used": bool(use_f_test), "blocks_failed": fails, "blocks": rows,
             "passes": ok}

@@ -238,6 +238,12 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
             not_physical["resonance"] = (f"removes {(mse0_tail - mses_tail['resonance']) / sigma ** 2:.2g} noise "
                                          f"powers, no more than the ringing the replayed force noise makes "
                                          f"({ring / sigma ** 2:.2g}) plus the threshold")
+    # a resonance is a finding only if the record's own free ringing after its steps is that mode
+    # (candidates.resonance_unseen: a stair's holds ring at the rig's mode whatever the fit says)
+    if "resonance" in fits and "resonance" not in not_physical:
+        why = candidates.resonance_unseen(fits["resonance"], m.t, m.u, m.y, sigma)
+        if why:
+            not_physical["resonance"] = why
     # blocked k-fold in time (selection.time_blocks): each block held out once, the candidate
     # refitted on the other blocks from its fit on the fitting part (refit); every physical single
     # candidate (and every pair tried) is ranked on its pooled out-of-fold error over all samples
@@ -307,6 +313,10 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
         if 2 * kt["blocks_failed"] > kt["k"]:
             not_significant[c] = (f"worse than the baseline on {kt['blocks_failed']} of {kt['k']} blocks of the "
                                   f"pooled {kt['k']}-fold")
+        elif mse0 - mses[c] <= kt["threshold"]:
+            not_significant[c] = (f"lowers the baseline's pooled error by {(mse0 - mses[c]) / sigma2:.2g} noise powers, "
+                                  f"under the threshold {kt['threshold'] / sigma2:.2g} of its out-of-fold residual's "
+                                  f"{kt['effective_samples']:.0f} effective samples (of {kt['samples']})")
     residuals = {c: m.y - p for c, p in oof.items()}
     ok = {c: v for c, v in mses.items() if c not in not_physical and c not in not_significant}
     cause, conf, sig, thr = select(mse0, ok, n_params, sigma2, n_h, nested)
@@ -534,6 +544,12 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                                      f"fit on the first {FIT_FRACTION:.0%} (at most {KFOLD_NFEV} least-squares "
                                      f"evaluations per parameter, every {fit_stride}th sample)")}
     extras["best_single"] = best_single
+    # a creep that ends with the arm's free ringing is also what a rate-independent loop does on that
+    # ringing (candidates.creep_within_ringing): a note, the cause stays
+    if "creep" in cause.split("+") and "creep" in fits:
+        why = candidates.creep_within_ringing(fits["creep"], m.t, m.u, m.y, sigma)
+        if why:
+            extras.setdefault("ambiguous", {})["creep"] = why
     extras["evaluations"] = chain.evaluations
     for r in rows_ranked:
         if r["cause"] in not_physical:
