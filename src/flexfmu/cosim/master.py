@@ -35,7 +35,18 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import CFUNCTYPE, PYFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast, memmove
+from ctypes import (
+    CFUNCTYPE,
+    POINTER,
+    PYFUNCTYPE,
+    byref,
+    c_char,
+    c_double,
+    c_size_t,
+    c_void_p,
+    cast,
+    memmove,
+)
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -170,21 +181,29 @@ class Instance:
         ``out_buf``).
 
         FMI 2.0: the binary's functions called through ctypes prototypes without ``argtypes``,
-        on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``, the arrays,
-        the c_double time and step; setReal's values a bytes object, passed as its buffer's
-        pointer): ctypes then converts nothing through ``from_param``. A pythonfmu FMU's calls
+        on arguments that ctypes passes without ``from_param``: the instance handle as a
+        ``POINTER(c_char)``, the value references and setReal's values as bytes objects
+        (passed as their buffers' pointers), the sizes as ``c_size_t``, getReal's buffer as
+        its array, the time and step as ``c_double``, doStep's fmi2Boolean as the int 1. A pythonfmu FMU's calls
         keep the GIL (a ``PYFUNCTYPE`` prototype): its C++ layer takes the GIL at every call
         (``PyGILState_Ensure``), so releasing it around the call only hands it back and forth."""
         self._c = self.slave.component
         if None in (self._do, self._get, self._set):     # pragma: no cover - other fmpy
             self._bind_fmpy()
         elif self.fmi == 2:
-            cc = c_void_p(self._c)
+            # the arguments in the forms ctypes converts cheapest (each ctypes object costs a
+            # PyCArgObject per call, a simple type also a format lookup): the instance handle
+            # as a pointer object (no format lookup), the value references as bytes (their
+            # packed fmi2ValueReference array, passed as a pointer to them: no object at all),
+            # doStep's fmi2Boolean as a Python int (a C int); the sizes stay c_size_t
+            cc = cast(c_void_p(self._c), POINTER(c_char))
+            self._vr_bytes = (bytes(self.out_vr), bytes(self.in_vr))    # kept alive with the instance
             proto = PYFUNCTYPE if _is_pythonfmu(self.md) else CFUNCTYPE
             fast = lambda f: proto(f.restype)(cast(f, c_void_p).value)  # noqa: E731
-            self._do_c = partial(fast(self._do), cc, self._t, self._h, c_int(1))
-            self._get_c = partial(fast(self._get), cc, self.out_vr, c_size_t(self._n_out), self.out_buf)
-            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in))
+            self._do_c = partial(fast(self._do), cc, self._t, self._h, 1)
+            self._get_c = partial(fast(self._get), cc, self._vr_bytes[0], c_size_t(self._n_out),
+                                  self.out_buf)
+            self._set_c = partial(fast(self._set), cc, self._vr_bytes[1], c_size_t(self._n_in))
         else:                    # FMI 3.0: fmpy's functions (argtypes), the buffers given
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
             flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]

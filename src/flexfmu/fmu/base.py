@@ -91,8 +91,8 @@ def port_accessors(names: tuple):
     a zip, or of ``list(map(float, attrgetter))``, for a few ports):
 
     * ``set(obj, values)``: ``obj.<name> = value`` for each (``values`` of the same length);
-    * ``get(obj)``: ``[float(obj.<name>), ...]`` (what getReal returns);
-    * ``plain(obj)``: ``[obj.<name>, ...]``;
+    * ``get(obj)``: ``[float(obj.<name>), ...]``;
+    * ``plain(obj)``: ``[obj.<name>, ...]`` (what getReal returns: pythonfmu converts them);
     * ``finite(obj)``: whether the sum of the attributes is finite (sum of no attribute: True);
     * ``publish(obj, values)``: each value converted by ``float`` and set, and whether their
       sum is finite.
@@ -133,6 +133,8 @@ def port_accessors(names: tuple):
 
 #: references to the wrapper modules' globals, one per class statement (see FlexSlave)
 _WRAPPER_GLOBALS: list = []
+#: the slave methods pythonfmu's C++ calls at every macro step (fmi2DoStep, fmi2GetReal, fmi2SetReal)
+_PER_STEP_METHODS = ("do_step", "get_real", "set_real")
 
 
 class FlexSlave(Fmi2Slave):
@@ -151,6 +153,13 @@ class FlexSlave(Fmi2Slave):
         mod = sys.modules.get(cls.__module__)
         if mod is not None:
             _WRAPPER_GLOBALS.append(vars(mod))
+        # pythonfmu's C++ looks up the method of every FMI call by name on the instance
+        # (PyObject_CallMethod with a new string each time, so the type's method cache never
+        # hits and the whole MRO is searched): each class holds its own reference to the
+        # methods called at every step, so that search ends at the class itself
+        for name in _PER_STEP_METHODS:
+            if name not in cls.__dict__:
+                setattr(cls, name, getattr(cls, name))
 
     author = "flexfmu"
     license = "MIT"
@@ -261,7 +270,9 @@ class FlexSlave(Fmi2Slave):
             acc = None if names is None else port_accessors(names)
             if acc is None:
                 return super().get_real(vrs)    # not a Real port: pythonfmu's own error
-            self._getter, self._get_vrs = acc[1], list(vrs)
+            # the attributes as they are (pythonfmu's C++ converts each with PyFloat_AsDouble,
+            # as float() would: the ports hold floats, or numbers the checks passed)
+            self._getter, self._get_vrs = acc[2], list(vrs)
         return self._getter(self)
 
     _initialised = False
