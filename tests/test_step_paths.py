@@ -151,3 +151,38 @@ def test_flat_outputs_layout(fmu_dir):
     for ins in seq:
         assert list(ins.inputs()) == [float(src.lo + j) for src, j in ins.in_from]
         assert ins.values == flat[ins.lo:ins.hi]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_sparse_record_reads_only_connected_outputs_between_points(fmu_dir, monkeypatch, algorithm):
+    """record_every = 5: between two recorded points getReal reads only the outputs a
+    connection reads (the readouts' outputs, only recorded, not at all; the sensor's strain,
+    only recorded, not with its two connected outputs), and the recorded rows are those of
+    the run that records every point, bit for bit."""
+    s = scenario.configure("traj3", scenario.Options(stop=0.05, algorithm=algorithm))
+    full = master.simulate(s, fmu_dir=fmu_dir)
+    calls: dict = {}
+    bind = master.Instance.bind
+
+    def counting_bind(self):
+        bind(self)
+        for attr in ("_get_c", "_get_conn_c"):
+            real = getattr(self, attr)
+
+            def call_(*a, _real=real, _key=(self.name, attr)):
+                calls[_key] = calls.get(_key, 0) + 1
+                return _real(*a)
+            setattr(self, attr, call_)
+    monkeypatch.setattr(master.Instance, "bind", counting_bind)
+    sparse = master.simulate(s, fmu_dir=fmu_dir, record_every=5)
+    seq = master.load(s, fmu_dir, {})
+    by = {ins.name: ins for ins in seq}
+    assert by["readout1"].n_connected == 0
+    assert by["sensor1"].out_names[:by["sensor1"].n_connected] == ["dr_top", "dr_bottom"]
+    assert by["sensor1"].out_names[2:] == ["strain"]
+    # 2 reads in initialisation, then one at each of the 10 recorded points of 50 steps
+    assert calls[("readout1", "_get_c")] == 12 and ("readout1", "_get_conn_c") not in calls
+    assert calls[("sensor1", "_get_c")] == 12 and calls[("sensor1", "_get_conn_c")] == 40
+    assert calls[("airframe", "_get_c")] == 52 and ("airframe", "_get_conn_c") not in calls
+    for k in full.columns:
+        np.testing.assert_array_equal(sparse[k], full[k][::5], err_msg=k)

@@ -120,6 +120,7 @@ class Instance:
         self.in_src: list[tuple[int, int]] = []   # (source instance index, position)
         self.flat: list[float] = []               # the run's outputs (shared by its instances)
         self.lo = self.hi = 0                     # this instance's outputs: flat[lo:hi]
+        self.n_connected = None                   # outputs a connection reads: out_names[:n] (load)
         self.has_values = False                   # read at least once (initialisation)
         self.held: tuple = ()
         # doStep's time and step: one pair of c_double per run, shared by its instances (load)
@@ -150,6 +151,9 @@ class Instance:
             *[self.vars[n].valueReference for n in self.in_names])
         self.in_buf = (fmi2Real * len(self.in_names))()
         self._n_out, self._n_in = len(self.out_names), len(self.in_names)
+        # the outputs a connection reads come first (load): between two recorded points of a
+        # run that records every k-th point, getReal reads only those (step's ``record``)
+        self._n_conn = self._n_out if self.n_connected is None else self.n_connected
         # the inputs as one tuple from the flat list (itemgetter of one index gives the value)
         if self._n_in == 1:
             one = operator.itemgetter(positions[0])
@@ -161,6 +165,7 @@ class Instance:
         # packed C doubles in (handed to setReal as its values pointer), Python floats out
         self._pack = struct.Struct(f"{self._n_in}d").pack
         self._unpack = struct.Struct(f"{self._n_out}d").unpack
+        self._unpack_conn = struct.Struct(f"{self._n_conn}d").unpack_from
         # the binary's ctypes functions as fmpy loaded them (argtypes set), called without
         # fmpy's per-call wrapper (its logging hook and status check, done here instead)
         raw = getattr(self.slave, "_functions", {})
@@ -204,6 +209,8 @@ class Instance:
             self._get_c = partial(fast(self._get), cc, self._vr_bytes[0], c_size_t(self._n_out),
                                   self.out_buf)
             self._set_c = partial(fast(self._set), cc, self._vr_bytes[1], c_size_t(self._n_in))
+            self._get_conn_c = partial(fast(self._get), cc, self._vr_bytes[0],
+                                       c_size_t(self._n_conn), self.out_buf)
         else:                    # FMI 3.0: fmpy's functions (argtypes), the buffers given
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
             flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]
@@ -216,6 +223,8 @@ class Instance:
             self._set_c = set_c
             self._do_c = lambda: do(c, self._t.value, self._h.value, True, *flags)
             self._get_c = lambda: get(c, self.out_vr, n_out, self.out_buf, n_out)
+            n_conn = self._n_conn
+            self._get_conn_c = lambda: get(c, self.out_vr, n_conn, self.out_buf, n_conn)
 
     def _bind_fmpy(self):  # pragma: no cover - an fmpy without the raw functions
         s, n_in, n_out = self.slave, self._n_in, self._n_out
@@ -232,7 +241,11 @@ class Instance:
         def get_c():
             s.fmi2GetReal(self._c, self.out_vr, n_out, self.out_buf)
             return 0
-        self._set_c, self._do_c, self._get_c = set_c, do_c, get_c
+
+        def get_conn_c():
+            s.fmi2GetReal(self._c, self.out_vr, self._n_conn, self.out_buf)
+            return 0
+        self._set_c, self._do_c, self._get_c, self._get_conn_c = set_c, do_c, get_c, get_conn_c
 
     def do_step(self, t: float, h: float):
         self._t.value = t
@@ -304,7 +317,10 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     """Co-simulate ``system``; returns the recorded :class:`Result`.
 
     ``progress(fraction)`` is called now and then if given; ``record_every``
-    samples every n-th communication point.
+    samples every n-th communication point, and between two such points getReal reads only
+    the outputs a connection reads (so a non-finite output that only the record reads is
+    named at the next recorded point; flexfmu's FMUs check their own outputs at every step).
+    On the multirate step (a component with its own ``step``) every output is read.
     """
     wall0 = _time.perf_counter()
     validate(system)                         # a step that divides the run, a stop after start
@@ -324,12 +340,15 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             raise KeyboardInterrupt
         jacobi = system.algorithm == "jacobi"
         multirate = any(ins.every > 1 for ins in seq)
+        sparse = record_every > 1 and any(ins._n_conn < ins._n_out for ins in seq)
         every = max(1, n_steps // 100)
         flat, isfinite = recorder.flat, math.isfinite
         times, rows, row = recorder.times.append, recorder.rows.append, recorder.row
         for n in range(n_steps):
             if multirate:
                 step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
+            elif sparse:                         # a recorded point every k-th step only
+                step(seq, t0 + n * h, h, jacobi, (n + 1) % record_every == 0)
             else:
                 step(seq, t0 + n * h, h, jacobi)
             t_next = t0 + (n + 1) * h
@@ -367,9 +386,14 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
     check_variables(system, {n: i.vars for n, i in insts.items()},
                     {n: i.path.name for n, i in insts.items()})
     # read only the outputs a connection or the record uses (a getReal of fewer values)
-    used = {(src, sv) for _, _, src, sv in system.connections} | set(system.record.values())
+    connected = {(src, sv) for _, _, src, sv in system.connections}
+    used = connected | set(system.record.values())
     for n, ins in insts.items():
-        ins.out_names = [v for v in ins.out_names if (n, v) in used]
+        # those a connection reads first, then those only the record reads (step's ``record``)
+        names = [v for v in ins.out_names if (n, v) in used]
+        ins.out_names = ([v for v in names if (n, v) in connected]
+                         + [v for v in names if (n, v) not in connected])
+        ins.n_connected = sum((n, v) in connected for v in names)
     idx = {n: i for i, n in enumerate(order)}
     for dst, dv, src, sv in system.connections:
         di, si = insts[dst], insts[src]
@@ -511,8 +535,11 @@ def initialise(seq: list[Instance], t0: float) -> None:
     _check_finite(seq, t0)
 
 
-def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
+def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = True) -> None:
     """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step.
+
+    ``record`` False (a step whose end is not recorded): getReal reads only the outputs a
+    connection reads (``out_names[:n_connected]``, the others keep their last values).
 
     A failed setReal, doStep or getReal (status error or fatal) stops the run with a one-line
     SimulationError naming the instance, the call and ``t`` (:func:`_fail`)."""
@@ -535,9 +562,12 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
                     raise FMICallException(function=ins._fn[1], status=res)
             for ins in seq:
                 if ins._n_out:
-                    if (res := ins._get_c()) > 1:
-                        raise FMICallException(function=ins._fn[2], status=res)
-                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                    if record or ins._n_conn == ins._n_out:
+                        if (res := ins._get_c()) > 1:
+                            raise FMICallException(function=ins._fn[2], status=res)
+                        flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                    elif ins._n_conn:
+                        _get_connected(ins, flat)
         except FMICallException as exc:
             _fail(ins, _call(exc), t, exc)
     else:
@@ -553,11 +583,21 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
                 if (res := ins._do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
                 if ins._n_out:
-                    if (res := ins._get_c()) > 1:
-                        raise FMICallException(function=ins._fn[2], status=res)
-                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                    if record or ins._n_conn == ins._n_out:
+                        if (res := ins._get_c()) > 1:
+                            raise FMICallException(function=ins._fn[2], status=res)
+                        flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                    elif ins._n_conn:
+                        _get_connected(ins, flat)
             except FMICallException as exc:
                 _fail(ins, _call(exc), t, exc)
+
+
+def _get_connected(ins: Instance, flat: list) -> None:
+    """getReal of the outputs a connection reads only (the first ``_n_conn``), published."""
+    if (res := ins._get_conn_c()) > 1:
+        raise FMICallException(function=ins._fn[2], status=res)
+    flat[ins.lo:ins.lo + ins._n_conn] = ins._unpack_conn(ins.out_buf)
 
 
 def _step_own_rate(ins: Instance, n: int, n_steps: int, t: float, h: float) -> None:
