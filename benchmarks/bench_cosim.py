@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/bench_cosim.py --quick    # smoke size (tests/test_benchmarks.py)
     .venv/bin/python benchmarks/bench_cosim.py --json out/bench.json
     .venv/bin/python benchmarks/bench_cosim.py --instructions   # (a), traj3, the master: instructions per step
+    .venv/bin/python benchmarks/bench_cosim.py --md5    # MD5 of (a)'s and traj3's recorded columns
 
 It prints a table of wall times and ratios (not pass/fail; the aims are
 printed next to them):
@@ -479,6 +480,9 @@ def child_run(what: str, stop: float, fmu_dir, cgctl: str | None = None) -> None
         if cg is not None:
             cg.cg_stop()
         return
+    if what.startswith("direct"):
+        _direct_run(what, stop, fmu_dir, start, cg)
+        return
     for name in ("step", "step_multirate"):
         f = getattr(master, name)
 
@@ -502,6 +506,60 @@ def child_run(what: str, stop: float, fmu_dir, cgctl: str | None = None) -> None
                 ins._set_c = ins._do_c = ins._get_c = bool
         master.initialise = initialise
     master.simulate(_child_system(what, stop), fmu_dir=fmu_dir)
+
+
+def _direct_run(what: str, stop: float, fmu_dir, start, cg) -> None:
+    """``direct`` (T3) / ``direct_traj3``: the same FMUs' Python slave classes (the wrappers of
+    ``fmus/``) instantiated in this interpreter and called directly, Gauss-Seidel, in the
+    order and with the value references the master uses (``master.load``): the models and
+    the slaves' Python glue, with no ctypes, libffi or pythonfmu C++ layer between. With
+    ``cosim`` and ``cosim_master`` it splits a macro step into the master's own Python, the C
+    layer (cosim - direct - the master's part, about) and the slaves' glue (direct - loop -
+    this loop's own Python, about)."""
+    import importlib
+
+    s = _child_system("traj3" if what == "direct_traj3" else "cosim", stop)
+    seq = master.load(s, fmu_dir, {})
+    slaves = []
+    for ins in seq:
+        mod = (Path(ins.unzip_dir) / "resources" / "slavemodule.txt").read_text().split()[0]
+        cls = getattr(importlib.import_module(f"flexfmu.fmu.wrappers.{mod}"),
+                      ins.md.coSimulation.modelIdentifier)
+        sl = cls(instance_name=ins.name, resources=str(Path(ins.unzip_dir) / "resources"))
+        sl.setup_experiment(s.start, s.stop, None)
+        sl.enter_initialization_mode()
+        for k, v in s.components[ins.name].parameters.items():
+            var = ins.vars[k]
+            {"Boolean": sl.set_boolean, "String": sl.set_string}.get(var.type, sl.set_real)(
+                [var.valueReference], [v if var.type in ("Boolean", "String") else float(v)])
+        slaves.append(sl)
+    flat = seq[0].flat
+    plan = [(sl, [ins.vars[n].valueReference for n in ins.in_names],
+             [ins.vars[n].valueReference for n in ins.out_names], ins._gather, ins.lo, ins.hi)
+            for ins, sl in zip(seq, slaves)]
+    for k, (sl, ivr, ovr, gather, lo, hi) in enumerate(plan):     # initialisation, as master's
+        if ivr and all(seq[i].has_values for i, _ in seq[k].in_src):
+            sl.set_real(ivr, list(gather(flat)))
+        sl.exit_initialization_mode()
+        flat[lo:hi] = sl.get_real(ovr)
+        seq[k].has_values = True
+    for sl, ivr, ovr, gather, lo, hi in plan:
+        if ivr:
+            sl.set_real(ivr, list(gather(flat)))
+        flat[lo:hi] = sl.get_real(ovr)
+    h, t0 = s.step, s.start
+    for n in range(int(round((s.stop - s.start) / h))):
+        start()
+        t = t0 + n * h
+        for sl, ivr, ovr, gather, lo, hi in plan:
+            if ivr:
+                sl.set_real(ivr, list(gather(flat)))
+            sl.do_step(t, h)
+            if ovr:
+                flat[lo:hi] = sl.get_real(ovr)
+    if cg is not None:
+        cg.cg_stop()
+    return seq, flat
 
 
 def instructions_per_step(fmu_dir, stops=(0.02, 0.12),
@@ -551,6 +609,25 @@ def instructions_per_step(fmu_dir, stops=(0.02, 0.12),
             out[f"{what}_instructions_per_step"] = (counts[1] - counts[0]) / n
     if "cosim_instructions_per_step" in out and "loop_instructions_per_step" in out:
         out["ratio_cosim_over_loop"] = out["cosim_instructions_per_step"] / out["loop_instructions_per_step"]
+    return out
+
+
+def md5s(fmu_dir) -> dict:
+    """MD5 of every recorded column (``time`` first, each as float64 bytes, in the record's
+    order) of (a)'s co-simulation over 10 s and of ``flexfmu run traj3``'s system (8 FMUs with
+    the arm sensors) over 3 s, Gauss-Seidel and Jacobi: (number of columns, MD5). Equal MD5s
+    before and after a change to the master or the FMUs' glue: the same results bit for bit."""
+    import hashlib
+
+    def digest(res):
+        m = hashlib.md5()
+        for k in res.columns:
+            m.update(np.ascontiguousarray(res.columns[k], dtype=np.float64).tobytes())
+        return [len(res.columns), m.hexdigest()]
+    out = {"a_10s": digest(master.simulate(flight_core(10.0), fmu_dir=fmu_dir))}
+    for alg in ("gauss-seidel", "jacobi"):
+        s = scenario.configure("traj3", scenario.Options(stop=3.0, algorithm=alg))
+        out[f"traj3_3s_{alg}"] = digest(master.simulate(s, fmu_dir=fmu_dir))
     return out
 
 
@@ -633,11 +710,18 @@ def main(argv=None) -> int:
                     help="only count (a)'s instructions per macro step under valgrind (load-independent)")
     ap.add_argument("--kinds", help="--instructions: which counts, comma-separated (default "
                                     "cosim,loop,traj3,cosim_master,traj3_master)")
+    ap.add_argument("--md5", action="store_true",
+                    help="only print the MD5 of the recorded columns of (a) (10 s) and traj3 (3 s, "
+                         "Gauss-Seidel and Jacobi)")
     ap.add_argument("--child-run", nargs=2, metavar=("WHAT", "STOP"), help=argparse.SUPPRESS)
     ap.add_argument("--cgctl", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child_run:
         child_run(args.child_run[0], float(args.child_run[1]), args.fmu_dir, args.cgctl)
+        return 0
+    if args.md5:
+        build_all(args.fmu_dir)
+        print(json.dumps(md5s(args.fmu_dir)))
         return 0
     if args.instructions:
         build_all(args.fmu_dir)
