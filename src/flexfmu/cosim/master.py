@@ -341,6 +341,7 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
         jacobi = system.algorithm == "jacobi"
         multirate = any(ins.every > 1 for ins in seq)
         sparse = record_every > 1 and any(ins._n_conn < ins._n_out for ins in seq)
+        calls = None if multirate else step_calls(seq)
         every = max(1, n_steps // 100)
         flat, isfinite = recorder.flat, math.isfinite
         times, rows, row = recorder.times.append, recorder.rows.append, recorder.row
@@ -348,9 +349,9 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             if multirate:
                 step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
             elif sparse:                         # a recorded point every k-th step only
-                step(seq, t0 + n * h, h, jacobi, (n + 1) % record_every == 0)
+                step(seq, t0 + n * h, h, jacobi, (n + 1) % record_every == 0, calls)
             else:
-                step(seq, t0 + n * h, h, jacobi)
+                step(seq, t0 + n * h, h, jacobi, True, calls)
             t_next = t0 + (n + 1) * h
             if pending():
                 raise KeyboardInterrupt
@@ -535,37 +536,55 @@ def initialise(seq: list[Instance], t0: float) -> None:
     _check_finite(seq, t0)
 
 
-def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = True) -> None:
+def step_calls(seq: list[Instance]) -> list[tuple]:
+    """The bound calls :func:`step` makes, one tuple per instance in execution order:
+    ``(instance, gather, pack, setReal, doStep, getReal, unpack, getReal's buffer, the
+    instance's slice of the flat list, whether getReal reads only connected outputs)``;
+    ``gather`` is None for an instance without inputs, ``getReal`` None for one without
+    outputs. Taken once the instances are bound (:func:`simulate`: after initialisation):
+    the step loop then calls local names, not attributes of the instance (a call of an
+    instance attribute is a dictionary lookup each time)."""
+    return [(ins, ins._gather if ins._n_in else None, ins._pack, ins._set_c, ins._do_c,
+             ins._get_c if ins._n_out else None, ins._unpack, ins.out_buf,
+             slice(ins.lo, ins.hi), ins._n_conn == ins._n_out) for ins in seq]
+
+
+def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = True,
+         calls: list | None = None) -> None:
     """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step.
 
     ``record`` False (a step whose end is not recorded): getReal reads only the outputs a
     connection reads (``out_names[:n_connected]``, the others keep their last values).
+    ``calls``: :func:`step_calls` of ``seq`` (taken here if not given).
 
     A failed setReal, doStep or getReal (status error or fatal) stops the run with a one-line
     SimulationError naming the instance, the call and ``t`` (:func:`_fail`)."""
     if not seq:
         return
+    if calls is None:
+        calls = step_calls(seq)
     flat = seq[0].flat
+    seq[0]._t.value = t
+    seq[0]._h.value = h
     if jacobi:
         # every input from the outputs at t, then all step, then all are read (Instance.write,
         # do_step and read, inlined as below)
-        packed = [ins._pack(*ins._gather(flat)) if ins._n_in else None for ins in seq]
-        seq[0]._t.value = t
-        seq[0]._h.value = h
+        packed = [pack(*gather(flat)) if gather is not None else None
+                  for _, gather, pack, *_ in calls]
         ins = seq[0]
         try:
-            for ins, p in zip(seq, packed):
-                if p is not None and (res := ins._set_c(p)) > 1:
+            for (ins, _, _, set_c, *_), p in zip(calls, packed):
+                if p is not None and (res := set_c(p)) > 1:
                     raise FMICallException(function=ins._fn[0], status=res)
-            for ins in seq:
-                if (res := ins._do_c()) > 1:
+            for ins, _, _, _, do_c, *_ in calls:
+                if (res := do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
-            for ins in seq:
-                if ins._n_out:
-                    if record or ins._n_conn == ins._n_out:
-                        if (res := ins._get_c()) > 1:
+            for ins, _, _, _, _, get_c, unpack, buf, out, whole in calls:
+                if get_c is not None:
+                    if record or whole:
+                        if (res := get_c()) > 1:
                             raise FMICallException(function=ins._fn[2], status=res)
-                        flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                        flat[out] = unpack(buf)
                     elif ins._n_conn:
                         _get_connected(ins, flat)
         except FMICallException as exc:
@@ -574,19 +593,17 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = T
         # Instance.write, do_step and read, inlined (this runs at every macro step): the
         # inputs gathered from the flat list of outputs and packed, the outputs unpacked
         # into it; doStep's time and step are one c_double pair for the whole run
-        seq[0]._t.value = t
-        seq[0]._h.value = h
-        for ins in seq:
+        for ins, gather, pack, set_c, do_c, get_c, unpack, buf, out, whole in calls:
             try:
-                if ins._n_in and (res := ins._set_c(ins._pack(*ins._gather(flat)))) > 1:
+                if gather is not None and (res := set_c(pack(*gather(flat)))) > 1:
                     raise FMICallException(function=ins._fn[0], status=res)
-                if (res := ins._do_c()) > 1:
+                if (res := do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
-                if ins._n_out:
-                    if record or ins._n_conn == ins._n_out:
-                        if (res := ins._get_c()) > 1:
+                if get_c is not None:
+                    if record or whole:
+                        if (res := get_c()) > 1:
                             raise FMICallException(function=ins._fn[2], status=res)
-                        flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                        flat[out] = unpack(buf)
                     elif ins._n_conn:
                         _get_connected(ins, flat)
             except FMICallException as exc:
