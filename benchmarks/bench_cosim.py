@@ -566,7 +566,9 @@ def instructions_per_step(fmu_dir, stops=(0.02, 0.12),
                           kinds=("cosim", "loop", "traj3", "cosim_master", "traj3_master")) -> dict:
     """Machine instructions per macro step of (a)'s co-simulation and loop, of ``flexfmu run
     traj3``'s system (8 FMUs with the arm sensors and readouts), and of the master's own Python
-    in each co-simulation (``*_master``: the FMI calls replaced by ``bool``), counted by
+    in each co-simulation (``*_master``: the FMI calls replaced by ``bool``), and, with
+    ``kinds`` naming them, of the same FMUs' slave classes called directly in Python
+    (``direct``, ``direct_traj3``: :func:`_direct_run`, no C layer), counted by
     valgrind (callgrind) over the stepping only: callgrind starts with instrumentation off
     and a two-function C library of its client requests (built here with gcc) switches it on
     at the first macro step and off at ``terminate``; for each kind, two processes running
