@@ -579,12 +579,12 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = T
             for ins, _, _, _, do_c, *_ in calls:
                 if (res := do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
-            for ins, _, _, _, _, get_c, unpack, buf, out, whole in calls:
+            for ins, _, _, _, _, get_c, unpk, buf, out, whole in calls:
                 if get_c is not None:
                     if record or whole:
                         if (res := get_c()) > 1:
                             raise FMICallException(function=ins._fn[2], status=res)
-                        flat[out] = unpack(buf)
+                        flat[out] = unpk(buf)
                     elif ins._n_conn:
                         _get_connected(ins, flat)
         except FMICallException as exc:
@@ -593,7 +593,7 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = T
         # Instance.write, do_step and read, inlined (this runs at every macro step): the
         # inputs gathered from the flat list of outputs and packed, the outputs unpacked
         # into it; doStep's time and step are one c_double pair for the whole run
-        for ins, gather, pack, set_c, do_c, get_c, unpack, buf, out, whole in calls:
+        for ins, gather, pack, set_c, do_c, get_c, unpk, buf, out, whole in calls:
             try:
                 if gather is not None and (res := set_c(pack(*gather(flat)))) > 1:
                     raise FMICallException(function=ins._fn[0], status=res)
@@ -603,7 +603,7 @@ def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = T
                     if record or whole:
                         if (res := get_c()) > 1:
                             raise FMICallException(function=ins._fn[2], status=res)
-                        flat[out] = unpack(buf)
+                        flat[out] = unpk(buf)
                     elif ins._n_conn:
                         _get_connected(ins, flat)
             except FMICallException as exc:
