@@ -35,7 +35,18 @@ import contextlib
 import math
 import re
 import time as _time
-from ctypes import CFUNCTYPE, PYFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p, cast, memmove
+from ctypes import (
+    CFUNCTYPE,
+    POINTER,
+    PYFUNCTYPE,
+    byref,
+    c_char,
+    c_double,
+    c_size_t,
+    c_void_p,
+    cast,
+    memmove,
+)
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -109,6 +120,7 @@ class Instance:
         self.in_src: list[tuple[int, int]] = []   # (source instance index, position)
         self.flat: list[float] = []               # the run's outputs (shared by its instances)
         self.lo = self.hi = 0                     # this instance's outputs: flat[lo:hi]
+        self.n_connected = None                   # outputs a connection reads: out_names[:n] (load)
         self.has_values = False                   # read at least once (initialisation)
         self.held: tuple = ()
         # doStep's time and step: one pair of c_double per run, shared by its instances (load)
@@ -139,6 +151,9 @@ class Instance:
             *[self.vars[n].valueReference for n in self.in_names])
         self.in_buf = (fmi2Real * len(self.in_names))()
         self._n_out, self._n_in = len(self.out_names), len(self.in_names)
+        # the outputs a connection reads come first (load): between two recorded points of a
+        # run that records every k-th point, getReal reads only those (step's ``record``)
+        self._n_conn = self._n_out if self.n_connected is None else self.n_connected
         # the inputs as one tuple from the flat list (itemgetter of one index gives the value)
         if self._n_in == 1:
             one = operator.itemgetter(positions[0])
@@ -150,6 +165,7 @@ class Instance:
         # packed C doubles in (handed to setReal as its values pointer), Python floats out
         self._pack = struct.Struct(f"{self._n_in}d").pack
         self._unpack = struct.Struct(f"{self._n_out}d").unpack
+        self._unpack_conn = struct.Struct(f"{self._n_conn}d").unpack_from
         # the binary's ctypes functions as fmpy loaded them (argtypes set), called without
         # fmpy's per-call wrapper (its logging hook and status check, done here instead)
         raw = getattr(self.slave, "_functions", {})
@@ -170,21 +186,31 @@ class Instance:
         ``out_buf``).
 
         FMI 2.0: the binary's functions called through ctypes prototypes without ``argtypes``,
-        on arguments that are ctypes objects already (``c_void_p``, ``c_size_t``, the arrays,
-        the c_double time and step; setReal's values a bytes object, passed as its buffer's
-        pointer): ctypes then converts nothing through ``from_param``. A pythonfmu FMU's calls
+        on arguments that ctypes passes without ``from_param``: the instance handle as a
+        ``POINTER(c_char)``, the value references and setReal's values as bytes objects
+        (passed as their buffers' pointers), the sizes as ``c_size_t``, getReal's buffer as
+        its array, the time and step as ``c_double``, doStep's fmi2Boolean as the int 1. A pythonfmu FMU's calls
         keep the GIL (a ``PYFUNCTYPE`` prototype): its C++ layer takes the GIL at every call
         (``PyGILState_Ensure``), so releasing it around the call only hands it back and forth."""
         self._c = self.slave.component
         if None in (self._do, self._get, self._set):     # pragma: no cover - other fmpy
             self._bind_fmpy()
         elif self.fmi == 2:
-            cc = c_void_p(self._c)
+            # the arguments in the forms ctypes converts cheapest (each ctypes object costs a
+            # PyCArgObject per call, a simple type also a format lookup): the instance handle
+            # as a pointer object (no format lookup), the value references as bytes (their
+            # packed fmi2ValueReference array, passed as a pointer to them: no object at all),
+            # doStep's fmi2Boolean as a Python int (a C int); the sizes stay c_size_t
+            cc = cast(c_void_p(self._c), POINTER(c_char))
+            self._vr_bytes = (bytes(self.out_vr), bytes(self.in_vr))    # kept alive with the instance
             proto = PYFUNCTYPE if _is_pythonfmu(self.md) else CFUNCTYPE
             fast = lambda f: proto(f.restype)(cast(f, c_void_p).value)  # noqa: E731
-            self._do_c = partial(fast(self._do), cc, self._t, self._h, c_int(1))
-            self._get_c = partial(fast(self._get), cc, self.out_vr, c_size_t(self._n_out), self.out_buf)
-            self._set_c = partial(fast(self._set), cc, self.in_vr, c_size_t(self._n_in))
+            self._do_c = partial(fast(self._do), cc, self._t, self._h, 1)
+            self._get_c = partial(fast(self._get), cc, self._vr_bytes[0], c_size_t(self._n_out),
+                                  self.out_buf)
+            self._set_c = partial(fast(self._set), cc, self._vr_bytes[1], c_size_t(self._n_in))
+            self._get_conn_c = partial(fast(self._get), cc, self._vr_bytes[0],
+                                       c_size_t(self._n_conn), self.out_buf)
         else:                    # FMI 3.0: fmpy's functions (argtypes), the buffers given
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
             flags = [byref(fmi3Boolean()) for _ in range(3)] + [byref(fmi3Float64())]
@@ -197,6 +223,8 @@ class Instance:
             self._set_c = set_c
             self._do_c = lambda: do(c, self._t.value, self._h.value, True, *flags)
             self._get_c = lambda: get(c, self.out_vr, n_out, self.out_buf, n_out)
+            n_conn = self._n_conn
+            self._get_conn_c = lambda: get(c, self.out_vr, n_conn, self.out_buf, n_conn)
 
     def _bind_fmpy(self):  # pragma: no cover - an fmpy without the raw functions
         s, n_in, n_out = self.slave, self._n_in, self._n_out
@@ -213,7 +241,11 @@ class Instance:
         def get_c():
             s.fmi2GetReal(self._c, self.out_vr, n_out, self.out_buf)
             return 0
-        self._set_c, self._do_c, self._get_c = set_c, do_c, get_c
+
+        def get_conn_c():
+            s.fmi2GetReal(self._c, self.out_vr, self._n_conn, self.out_buf)
+            return 0
+        self._set_c, self._do_c, self._get_c, self._get_conn_c = set_c, do_c, get_c, get_conn_c
 
     def do_step(self, t: float, h: float):
         self._t.value = t
@@ -285,7 +317,10 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
     """Co-simulate ``system``; returns the recorded :class:`Result`.
 
     ``progress(fraction)`` is called now and then if given; ``record_every``
-    samples every n-th communication point.
+    samples every n-th communication point, and between two such points getReal reads only
+    the outputs a connection reads (so a non-finite output that only the record reads is
+    named at the next recorded point; flexfmu's FMUs check their own outputs at every step).
+    On the multirate step (a component with its own ``step``) every output is read.
     """
     wall0 = _time.perf_counter()
     validate(system)                         # a step that divides the run, a stop after start
@@ -305,14 +340,18 @@ def simulate(system: System, fmu_dir: Path | None = None, progress=None,
             raise KeyboardInterrupt
         jacobi = system.algorithm == "jacobi"
         multirate = any(ins.every > 1 for ins in seq)
+        sparse = record_every > 1 and any(ins._n_conn < ins._n_out for ins in seq)
+        calls = None if multirate else step_calls(seq)
         every = max(1, n_steps // 100)
         flat, isfinite = recorder.flat, math.isfinite
         times, rows, row = recorder.times.append, recorder.rows.append, recorder.row
         for n in range(n_steps):
             if multirate:
                 step_multirate(seq, n, n_steps, t0 + n * h, h, jacobi)
+            elif sparse:                         # a recorded point every k-th step only
+                step(seq, t0 + n * h, h, jacobi, (n + 1) % record_every == 0, calls)
             else:
-                step(seq, t0 + n * h, h, jacobi)
+                step(seq, t0 + n * h, h, jacobi, True, calls)
             t_next = t0 + (n + 1) * h
             if pending():
                 raise KeyboardInterrupt
@@ -348,9 +387,14 @@ def load(system: System, fmu_dir: Path | None, logs: dict) -> list[Instance]:
     check_variables(system, {n: i.vars for n, i in insts.items()},
                     {n: i.path.name for n, i in insts.items()})
     # read only the outputs a connection or the record uses (a getReal of fewer values)
-    used = {(src, sv) for _, _, src, sv in system.connections} | set(system.record.values())
+    connected = {(src, sv) for _, _, src, sv in system.connections}
+    used = connected | set(system.record.values())
     for n, ins in insts.items():
-        ins.out_names = [v for v in ins.out_names if (n, v) in used]
+        # those a connection reads first, then those only the record reads (step's ``record``)
+        names = [v for v in ins.out_names if (n, v) in used]
+        ins.out_names = ([v for v in names if (n, v) in connected]
+                         + [v for v in names if (n, v) not in connected])
+        ins.n_connected = sum((n, v) in connected for v in names)
     idx = {n: i for i, n in enumerate(order)}
     for dst, dv, src, sv in system.connections:
         di, si = insts[dst], insts[src]
@@ -492,53 +536,85 @@ def initialise(seq: list[Instance], t0: float) -> None:
     _check_finite(seq, t0)
 
 
-def step(seq: list[Instance], t: float, h: float, jacobi: bool) -> None:
+def step_calls(seq: list[Instance]) -> list[tuple]:
+    """The bound calls :func:`step` makes, one tuple per instance in execution order:
+    ``(instance, gather, pack, setReal, doStep, getReal, unpack, getReal's buffer, the
+    instance's slice of the flat list, whether getReal reads only connected outputs)``;
+    ``gather`` is None for an instance without inputs, ``getReal`` None for one without
+    outputs. Taken once the instances are bound (:func:`simulate`: after initialisation):
+    the step loop then calls local names, not attributes of the instance (a call of an
+    instance attribute is a dictionary lookup each time)."""
+    return [(ins, ins._gather if ins._n_in else None, ins._pack, ins._set_c, ins._do_c,
+             ins._get_c if ins._n_out else None, ins._unpack, ins.out_buf,
+             slice(ins.lo, ins.hi), ins._n_conn == ins._n_out) for ins in seq]
+
+
+def step(seq: list[Instance], t: float, h: float, jacobi: bool, record: bool = True,
+         calls: list | None = None) -> None:
     """Phase 4: one macro step from ``t`` to ``t + h``, every component at the master's step.
+
+    ``record`` False (a step whose end is not recorded): getReal reads only the outputs a
+    connection reads (``out_names[:n_connected]``, the others keep their last values).
+    ``calls``: :func:`step_calls` of ``seq`` (taken here if not given).
 
     A failed setReal, doStep or getReal (status error or fatal) stops the run with a one-line
     SimulationError naming the instance, the call and ``t`` (:func:`_fail`)."""
     if not seq:
         return
+    if calls is None:
+        calls = step_calls(seq)
     flat = seq[0].flat
+    seq[0]._t.value = t
+    seq[0]._h.value = h
     if jacobi:
         # every input from the outputs at t, then all step, then all are read (Instance.write,
         # do_step and read, inlined as below)
-        packed = [ins._pack(*ins._gather(flat)) if ins._n_in else None for ins in seq]
-        seq[0]._t.value = t
-        seq[0]._h.value = h
+        packed = [pack(*gather(flat)) if gather is not None else None
+                  for _, gather, pack, *_ in calls]
         ins = seq[0]
         try:
-            for ins, p in zip(seq, packed):
-                if p is not None and (res := ins._set_c(p)) > 1:
+            for (ins, _, _, set_c, *_), p in zip(calls, packed):
+                if p is not None and (res := set_c(p)) > 1:
                     raise FMICallException(function=ins._fn[0], status=res)
-            for ins in seq:
-                if (res := ins._do_c()) > 1:
+            for ins, _, _, _, do_c, *_ in calls:
+                if (res := do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
-            for ins in seq:
-                if ins._n_out:
-                    if (res := ins._get_c()) > 1:
-                        raise FMICallException(function=ins._fn[2], status=res)
-                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+            for ins, _, _, _, _, get_c, unpk, buf, out, whole in calls:
+                if get_c is not None:
+                    if record or whole:
+                        if (res := get_c()) > 1:
+                            raise FMICallException(function=ins._fn[2], status=res)
+                        flat[out] = unpk(buf)
+                    elif ins._n_conn:
+                        _get_connected(ins, flat)
         except FMICallException as exc:
             _fail(ins, _call(exc), t, exc)
     else:
         # Instance.write, do_step and read, inlined (this runs at every macro step): the
         # inputs gathered from the flat list of outputs and packed, the outputs unpacked
         # into it; doStep's time and step are one c_double pair for the whole run
-        seq[0]._t.value = t
-        seq[0]._h.value = h
-        for ins in seq:
+        for ins, gather, pack, set_c, do_c, get_c, unpk, buf, out, whole in calls:
             try:
-                if ins._n_in and (res := ins._set_c(ins._pack(*ins._gather(flat)))) > 1:
+                if gather is not None and (res := set_c(pack(*gather(flat)))) > 1:
                     raise FMICallException(function=ins._fn[0], status=res)
-                if (res := ins._do_c()) > 1:
+                if (res := do_c()) > 1:
                     raise FMICallException(function=ins._fn[1], status=res)
-                if ins._n_out:
-                    if (res := ins._get_c()) > 1:
-                        raise FMICallException(function=ins._fn[2], status=res)
-                    flat[ins.lo:ins.hi] = ins._unpack(ins.out_buf)
+                if get_c is not None:
+                    if record or whole:
+                        if (res := get_c()) > 1:
+                            raise FMICallException(function=ins._fn[2], status=res)
+                        flat[out] = unpk(buf)
+                    elif ins._n_conn:
+                        _get_connected(ins, flat)
             except FMICallException as exc:
                 _fail(ins, _call(exc), t, exc)
+
+
+def _get_connected(ins: Instance, flat: list) -> None:
+    """getReal of the outputs a connection reads only (the first ``_n_conn``), published."""
+    if (res := ins._get_conn_c()) > 1:
+        raise FMICallException(function=ins._fn[2], status=res)
+    flat[ins.lo:ins.lo + ins._n_conn] = ins._unpack_conn(ins.out_buf)
 
 
 def _step_own_rate(ins: Instance, n: int, n_steps: int, t: float, h: float) -> None:
