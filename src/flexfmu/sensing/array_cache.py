@@ -6,9 +6,9 @@ import numpy as np
 
 
 class ArrayCache:
-    """The last ``entries`` arrays, each under a key of input arrays' bytes; arrays larger than
-    ``max_cells`` are not kept. ``get`` and ``put`` hand out and store copies, so a caller's
-    write never reaches the cache."""
+    """The last ``entries`` arrays (or tuples of arrays), each under a key of input arrays' bytes;
+    arrays larger than ``max_cells`` are not kept. ``get`` and ``put`` hand out and store copies,
+    so a caller's write never reaches the cache."""
 
     def __init__(self, entries: int = 4, max_cells: int = 1_000_000):
         self.entries = entries
@@ -24,15 +24,19 @@ class ArrayCache:
 
     def get(self, key):
         hit = self._store.get(key) if key is not None else None
-        return None if hit is None else hit.copy()
+        return None if hit is None else _copy(hit)
 
     def put(self, key, value: np.ndarray) -> np.ndarray:
         """Keep a copy of ``value`` under ``key`` (the oldest entry goes when full); returns ``value``."""
         if key is not None:
             if len(self._store) >= self.entries:
                 self._store.pop(next(iter(self._store)))
-            self._store[key] = value.copy()
+            self._store[key] = _copy(value)
         return value
 
     def clear(self) -> None:
         self._store.clear()
+
+
+def _copy(value):
+    return tuple(a.copy() for a in value) if isinstance(value, tuple) else value.copy()

@@ -83,6 +83,7 @@ import numpy as np
 
 from flexfmu import _checks, thesis
 from flexfmu.errors import FlexError
+from flexfmu.sensing.array_cache import ArrayCache
 
 _SAMPLE_TOL = 1e-9  # [sample periods] tolerance when deciding a sampling instant is reached
 
@@ -324,20 +325,49 @@ def record(t, dr_top, dr_bottom, readout: ReadoutParams | None = None):
     dbot = _checks.array("dr_bottom", dr_bottom)
     _checks.same_length(t, dr_top=dtop, dr_bottom=dbot)
     v_bridge = bridge_output(dtop, dbot, readout)
-    if readout.sample_rate is None:
-        taken = np.ones(t.size, bool)
-    else:
-        n = _sample_index(t, t[0], readout)
-        prev = np.concatenate(([-1.0], np.maximum.accumulate(n)[:-1]))
-        taken = n > prev
-    idx = np.flatnonzero(taken)
-    rng = np.random.default_rng(readout.seed)
-    noise = rng.standard_normal(idx.size) * readout.noise_rms
+    idx, which = _sampling(t, readout)
     v_acq = acquired(t, v_bridge, readout)
-    samples = _adc(readout.gain * (v_acq[idx] + noise), readout)
+    x = v_acq if idx is None else v_acq[idx]
+    rms = readout.noise_rms
+    rng = np.random.default_rng(readout.seed)
+    if rms != 0.0:
+        x = x + rng.standard_normal(x.size) * rms          # one draw per sample
+    else:
+        # the noise off: the draws times 0 are signed zeros, which leave every sample as it is
+        # but an exact zero (-0 + +0 = +0); so only the draws up to the last zero are made (the
+        # generator's stream is the same in any block size) and added where the sample is 0
+        z = np.flatnonzero(x == 0.0)
+        if z.size:
+            x = x.copy()
+            x[z] = x[z] + rng.standard_normal(int(z[-1]) + 1)[z] * rms
+    samples = np.asarray(_adc(readout.gain * x, readout))
     # hold: each time point shows the latest sample taken at or before it
-    which = np.cumsum(taken) - 1
-    return v_bridge, np.asarray(samples)[which]
+    return v_bridge, samples if which is None else samples[which]
+
+
+#: sampling patterns kept by :func:`_sampling` (the last few grids and rates): a fit reads out
+#: many strains on one grid
+SAMPLING_CACHE = 4
+_sampling_cache = ArrayCache(SAMPLING_CACHE, max_cells=4_000_000)
+
+
+def _sampling(t, readout: ReadoutParams):
+    """``(idx, which)`` of :func:`record` on the grid ``t``: the indices of the time points where
+    a sample is taken, and for every time point the sample it holds (the latest taken at or before
+    it); ``(None, None)`` when every point is sampled. Kept for the last :data:`SAMPLING_CACHE`
+    grids and rates, handed out as copies."""
+    if readout.sample_rate is None:
+        return None, None
+    key = _sampling_cache.key(2 * t.size, t, np.array([readout.sample_rate]))
+    hit = _sampling_cache.get(key)
+    if hit is not None:
+        return hit if hit[0].size < t.size else (None, None)
+    n = _sample_index(t, t[0], readout)
+    prev = np.concatenate(([-1.0], np.maximum.accumulate(n)[:-1]))
+    taken = n > prev
+    idx, which = np.flatnonzero(taken), np.cumsum(taken) - 1
+    _sampling_cache.put(key, (idx, which))
+    return (idx, which) if idx.size < t.size else (None, None)
 
 
 class ReadoutStepper:
