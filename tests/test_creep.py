@@ -64,31 +64,6 @@ def test_stepper_identical_variable_dt():
     assert np.array_equal(np.array(y), creep.simulate(m, t, u))
 
 
-
-@pytest.mark.parametrize("h, n", [(1e-3, 30001), (0.02, 7), (0.37, 2)])
-def test_uniform_grid_equals_stepper_at_fixed_step(h, n):
-    """A uniform grid runs the recursion in lfilter with the decay of its one step: equal to the
-    bit to the stepper driven at that fixed step (what a master gives the FMU), and to the
-    per-sample recursion with each step's own decay to rounding."""
-    rng = np.random.default_rng(7)
-    t = np.arange(n) * h                         # diff(t) varies in its last bits
-    u = np.cumsum(rng.normal(size=n)) * 1e-4 + 3e-4
-    m = creep.Prony(G=0.9, c=(0.06, -0.03, 0.05), tau=(0.004, 0.7, 40.0))
-    s = creep.PronyStepper(m)
-    y = [s.step(t[0], 0.0, u[0])] + [s.step(t[k - 1], h, u[k]) for k in range(1, n)]
-    assert creep.uniform_step(t) == h
-    got = creep.simulate(m, t, u)
-    assert np.array_equal(np.array(y), got)
-    x0 = np.array([u[0] * 0.5, -u[0], 2.0 * u[0]])
-    X = creep.filter_states(t, u, m.tau, x0)
-    ref = creep._per_step(t, u, np.asarray(m.tau), x0)        # each step's own decay
-    assert n < 3 or creep.uniform_step(t + 1e-6 * h * np.arange(n) ** 2 / n) is None   # uneven
-    # the grid's steps differ from h by up to ~1e-11 of it at t = 60 s (t = k h rounded): measured
-    # 1.8e-12 relative on the 40 s term
-    np.testing.assert_allclose(X, ref, rtol=1e-10, atol=1e-13 * np.max(np.abs(u)))
-    assert not np.array_equal(X, ref) or n < 100       # the decays differ in their last bits
-    assert np.array_equal(X[0], x0)
-
 def test_fit_recovers():
     m = creep.Prony(G=0.92, c=(0.03, 0.05), tau=(0.5, 5.0))
     t = np.arange(0, 60, 0.02)

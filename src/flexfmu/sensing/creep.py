@@ -132,57 +132,19 @@ def filter_states(t, u, tau, x0=None) -> np.ndarray:
     return _states_cache.put(key, _filter_states(t, u, tau, x))
 
 
-def uniform_step(t) -> float | None:
-    """The step of a uniform grid ``t`` [s] (``t[1] - t[0]``, every step within 1e-9 of it), or
-    None (a grid of fewer than 2 points, a zero or uneven step)."""
-    if t.size < 2:
-        return None
-    dt = np.diff(t)
-    h = float(dt[0])
-    return h if h > 0 and np.allclose(dt, h, rtol=1e-9, atol=0.0) else None
-
-
 def _filter_states(t, u, tau, x) -> np.ndarray:
-    """:func:`filter_states` from the checked arrays.
-
-    On a uniform grid (:func:`uniform_step`) every step's decay is ``a_i = decay(h, tau_i)`` of
-    the one step ``h = t[1] - t[0]``, which is what :class:`PronyStepper` uses under a master's
-    fixed step, and the recursion ``x_k = a x_(k-1) + (1 - a) u_k`` runs in
-    ``scipy.signal.lfilter`` (transposed direct form II: ``x_k = (1 - a) u_k + z``,
-    ``z = 0 u_k - (-a) x_k``; the same products and sum as the stepper's float loop, equal to it
-    to the bit apart from the sign of an exact zero: ``tests/test_creep.py``). A grid of uneven
-    steps runs the per-sample recursion with each step's own decay, in Python floats."""
+    """:func:`filter_states` from the checked arrays (the per-sample recursion)."""
     out = np.empty((t.size, tau.size))
     out[0] = x
-    h = uniform_step(t)
-    if h is not None:
-        from scipy.signal import lfilter
-        for i, a in enumerate(decay(h, tau).tolist()):
-            xi = float(x[i])
-            out[1:, i] = lfilter([1.0 - a], [1.0, -a], u[1:], zi=[a * xi])[0]
-        return out
-    return _per_step(t, u, tau, x, out)
-
-
-def _per_step(t, u, tau, x, out=None) -> np.ndarray:
-    """The states by the per-sample recursion with each step's own decay ``decay(t_k - t_(k-1))``,
-    in Python floats (the same IEEE operations as :func:`state_update`)."""
-    if out is None:
-        out = np.empty((t.size, tau.size))
-        out[0] = x
     if t.size > 1:
         A = decay(np.diff(t)[:, None], tau[None, :])       # a_i per step (as decay() per step)
-        ul = u.tolist()
-        # per tau in Python floats: the same IEEE operations as state_update
+        C = (1.0 - A) * u[1:, None]                        # (1 - a_i) u_k: the same two roundings
+        # per tau in Python floats, x = a x + (1 - a) u: the same IEEE operations as state_update
+        # (a recursion in numpy or scipy.signal.lfilter would take one decay for all steps, or
+        # round the sum differently)
         for i in range(tau.size):
             xi = float(x[i])
-            ai = A[:, i].tolist()
-            col = [xi] * t.size
-            for k in range(1, t.size):
-                a = ai[k - 1]
-                xi = a * xi + (1.0 - a) * ul[k]
-                col[k] = xi
-            out[:, i] = col
+            out[1:, i] = [xi := a * xi + c for a, c in zip(A[:, i].tolist(), C[:, i].tolist())]
     return out
 
 
