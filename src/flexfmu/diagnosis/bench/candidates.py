@@ -131,6 +131,7 @@ class BenchChain:
         self.lever = beam.lever_arm(design)
         self._arm_cache: dict = {}
         self._strain_cache: dict = {}
+        self._params_cache: dict = {}
         self.evaluations = 0
         self.strain_cache_hits = 0
 
@@ -154,9 +155,25 @@ class BenchChain:
             self._arm_cache[key] = m
         return m
 
+    #: sensor parameters kept by :meth:`sensor_params` (the last few configurations' sensors)
+    PARAMS_CACHE = 32
+
     def sensor_params(self, cfg: Config) -> strain_sensor.StrainSensorParams:
-        """The sensor of ``cfg`` (StrainSensor port names and values) on the chain's design."""
-        return codec.strain_sensor_params(cfg.sensor_variant, cfg.sensor, self.design)
+        """The sensor of ``cfg`` (StrainSensor port names and values) on the chain's design.
+
+        The parameters are frozen and a function of the variant and the values: those of the last
+        :data:`PARAMS_CACHE` configurations are kept (a fit asks for each one at every evaluation)."""
+        # the sign with each value: -0.0 == 0.0 as a key, but not always as a parameter
+        key = (cfg.sensor_variant, tuple(sorted(
+            (k, v, math.copysign(1.0, v) if isinstance(v, float) else 0.0) for k, v in cfg.sensor.items())))
+        cache = self._params_cache
+        p = cache.get(key)
+        if p is None:
+            p = codec.strain_sensor_params(cfg.sensor_variant, cfg.sensor, self.design)
+            if len(cache) >= self.PARAMS_CACHE:
+                cache.pop(next(iter(cache)))
+            cache[key] = p
+        return p
 
     def voltage(self, cfg: Config, coarse: bool = False, quantise: bool = True, stride: int = 1) -> np.ndarray:
         """Recorded voltage [V] on the grid for the configuration ``cfg``.
