@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         csv = write_bench(tmp, "bench_record", t, f, y)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         m = read(csv)
         t1 = time.perf_counter()
@@ -85,15 +86,18 @@ def main(argv=None) -> int:
         pngs = report.plot_residuals(m.t, m.u, m.y, fb, fe, Path(tmp), "force", "voltage", diag)
         report.write_report(Path(tmp) / "report.md", d.as_json(), diag, pngs, m.name)
         t4 = time.perf_counter()
+        c4 = time.process_time()
     kfold = kfold_cost(d) if args.kfold_cost else None
     out = {"samples": int(t.size), "length_s": args.length, "rate_hz": args.rate, "cause": d.cause,
            "read_s": t1 - t0, "fit_s": t2 - t1, "fmu_runs_s": t3 - t2, "report_s": t4 - t3, "total_s": t4 - t0,
-           "residuals_s": t3d - t3,
+           "residuals_s": t3d - t3, "cpu_s": c4 - c0,
            "fmu_steps": int(d.grid.t.size - 1), "decimation": d.extras.get("decimation"), "machine": f"{platform.processor() or platform.machine()}, "
            f"{os.cpu_count()} cpus, Python {platform.python_version()}"}
     print(f"diagnose a {args.length:g} s record at {args.rate:g} Hz ({t.size} samples) -> {d.cause}")
     for k in ("read_s", "fit_s", "fmu_runs_s", "report_s", "total_s"):
         print(f"  {k[:-2]:>9s}: {out[k]:7.2f} s   ({out[k] / out['total_s']:.0%})")
+    print(f"  CPU of this process over the total: {out['cpu_s']:.2f} s (a wall time on a loaded machine "
+          f"is mostly the load's)")
     print(f"  FMU co-simulation: 2 runs x {out['fmu_steps']} steps x 4 FMUs, "
           f"{out['fmu_runs_s'] / (2 * out['fmu_steps']) * 1e6:.0f} us per macro step")
     print(f"  residual diagnostics (part of report): {out['residuals_s']:.2f} s "

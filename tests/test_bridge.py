@@ -60,6 +60,24 @@ def test_stepper_identical_to_vectorised(preset, extra):
     assert s.step(t[0], top[0], bottom[0])[0] == vo[0]
 
 
+
+def test_noise_off_keeps_the_draws_signed_zeros():
+    """With the noise off, record draws the noise only up to the last exact-zero sample: a draw
+    times 0 is a signed zero, which changes only a sample at -0 (-0 + +0 = +0). The bytes equal the
+    stepper's, which draws at every sample; signs of both kinds occur (the check can fail)."""
+    t = np.arange(400) * 1e-3
+    top = np.where((t > 0.05) & (t < 0.09), 0.0, 1e-4 * np.sin(40 * t) + 2e-4)
+    bottom = np.where(top == 0.0, -0.0, -top)           # the linearised bridge gives -0 there
+    for rate in (None, 500.0):
+        r = ReadoutParams(linearised=True, noise_db=None, adc_bits=None, sample_rate=rate, seed=3)
+        vb, vo = record(t, top, bottom, r)
+        s = ReadoutStepper(r)
+        res = np.array([s.step(ti, a, b) for ti, a, b in zip(t, top, bottom)])
+        assert res[:, 0].tobytes() == vo.tobytes()
+        z = vb == 0.0
+        assert np.all(np.signbit(vb[z]))                # -0 into the ADC
+        assert np.any(np.signbit(vo[z])) and not np.all(np.signbit(vo[z]))
+
 def test_seed_reproducible_and_distinct():
     t, top, bottom = _grid()
     a = record(t, top, bottom, ReadoutParams(seed=1))[1]
