@@ -147,26 +147,14 @@ def play_scan(lo: np.ndarray, hi: np.ndarray, w0) -> np.ndarray:
     n, m = lo.shape
     if n == 0:
         return np.empty((0, m))
-    L, B, pad = _blocks(n)
+    L = min(SCAN_BLOCK, n)
+    B = -(-n // L)
+    pad = B * L - n
     if pad:                                     # no-op steps after the end
         lo = np.concatenate([lo, np.full((pad, m), -np.inf)])
         hi = np.concatenate([hi, np.full((pad, m), np.inf)])
     lo3 = np.ascontiguousarray(lo.reshape(B, L, m).transpose(1, 0, 2))      # (position, block, column)
     hi3 = np.ascontiguousarray(hi.reshape(B, L, m).transpose(1, 0, 2))
-    return _scan_blocks(lo3, hi3, w0, n)
-
-
-def _blocks(n: int) -> tuple[int, int, int]:
-    """(block length, blocks, padding) of a scan of ``n`` > 0 samples."""
-    L = min(SCAN_BLOCK, n)
-    B = -(-n // L)
-    return L, B, B * L - n
-
-
-def _scan_blocks(lo3: np.ndarray, hi3: np.ndarray, w0, n: int) -> np.ndarray:
-    """:func:`play_scan` of the bands in blocks: ``lo3``, ``hi3`` (position, block, column), the
-    padding after the end -inf and +inf; returns the first ``n`` samples (n, columns)."""
-    L, B, m = lo3.shape
     X = np.empty((L, 2, B, m))                  # [j, 0]: the run from -inf to position j; [j, 1]: from +inf
     X[0, 0], X[0, 1] = lo3[0], hi3[0]
     for j in range(1, L):
@@ -184,15 +172,9 @@ def _scan_blocks(lo3: np.ndarray, hi3: np.ndarray, w0, n: int) -> np.ndarray:
         starts[i] = w
         ai, bi, li, hi_ = a_end[i], b_end[i], l_end[i], h_end[i]
         w = [ai[c] if wc < li[c] else (bi[c] if wc > hi_[c] else wc) for c, wc in enumerate(w)]
-    # every sample: its run applied to its block's entering state s0 (the run from below if s0 is
-    # under a band up to it, else from above if over one, else s0), written in sample order
     s0 = starts[None]
-    W = np.empty((B, L, m))
-    view = W.transpose(1, 0, 2)
-    np.copyto(view, np.broadcast_to(s0, view.shape))
-    np.copyto(view, X[:, 1], where=s0 > hi_min)
-    np.copyto(view, X[:, 0], where=s0 < lo_max)
-    return W.reshape(B * L, m)[:n]
+    W = np.where(s0 < lo_max, X[:, 0], np.where(s0 > hi_min, X[:, 1], s0))
+    return W.transpose(1, 0, 2).reshape(B * L, m)[:n]
 
 
 #: play outputs kept by :func:`play_outputs` (the last few inputs): a fit varies the play
@@ -222,12 +204,7 @@ def play_outputs(u, thresholds, w0=None) -> np.ndarray:
     hit = _play_cache.get(key)
     if hit is not None:
         return hit
-    # the bands u_k -+ r laid out as play_scan's blocks directly (position, block, threshold)
-    L, B, pad = _blocks(u.size)
-    col = (lambda fill: np.concatenate([u, np.full(pad, fill)]) if pad else u)
-    lo3 = col(-np.inf).reshape(B, L).T[:, :, None] - r
-    hi3 = col(np.inf).reshape(B, L).T[:, :, None] + r
-    return _play_cache.put(key, _scan_blocks(lo3, hi3, w, u.size))
+    return _play_cache.put(key, play_scan(u[:, None] - r[None, :], u[:, None] + r[None, :], w))
 
 
 def weighted_sum(W: np.ndarray, p: np.ndarray) -> np.ndarray:
