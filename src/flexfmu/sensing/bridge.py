@@ -348,7 +348,7 @@ def record(t, dr_top, dr_bottom, readout: ReadoutParams | None = None):
 #: sampling patterns kept by :func:`_sampling` (the last few grids and rates): a fit reads out
 #: many strains on one grid
 SAMPLING_CACHE = 4
-_sampling_cache = ArrayCache(SAMPLING_CACHE, max_cells=4_000_000)
+_sampling_cache = ArrayCache(SAMPLING_CACHE)   # grids of more than 500 000 points are not kept
 
 
 def _sampling(t, readout: ReadoutParams):
