@@ -138,17 +138,13 @@ def _filter_states(t, u, tau, x) -> np.ndarray:
     out[0] = x
     if t.size > 1:
         A = decay(np.diff(t)[:, None], tau[None, :])       # a_i per step (as decay() per step)
-        ul = u.tolist()
-        # per tau in Python floats: the same IEEE operations as state_update
+        C = (1.0 - A) * u[1:, None]                        # (1 - a_i) u_k: the same two roundings
+        # per tau in Python floats, x = a x + (1 - a) u: the same IEEE operations as state_update
+        # (a recursion in numpy or scipy.signal.lfilter would take one decay for all steps, or
+        # round the sum differently)
         for i in range(tau.size):
             xi = float(x[i])
-            ai = A[:, i].tolist()
-            col = [xi] * t.size
-            for k in range(1, t.size):
-                a = ai[k - 1]
-                xi = a * xi + (1.0 - a) * ul[k]
-                col[k] = xi
-            out[:, i] = col
+            out[1:, i] = [xi := a * xi + c for a, c in zip(A[:, i].tolist(), C[:, i].tolist())]
     return out
 
 
