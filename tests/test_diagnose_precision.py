@@ -346,7 +346,8 @@ def singles(tmp_path_factory):
         j = d.as_json()
         j["against_truth"] = against_truth(csv, d)
         out[spec[0]] = (truth, j)
-        print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}", j.get("parameters"))
+        print(spec[0], sorted(truth), "->", j["cause"], f"gain {j['gain']:.3f}",
+              f"against truth {j['against_truth']['gain']:.3f}", j.get("parameters"))
     return out
 
 
@@ -382,6 +383,10 @@ def test_single_effect_records_get_no_cause_that_is_not_there(singles):
     exact = [k for k, (tr, j) in singles.items() if score(tr, j["cause"])["hit"]]
     assert len(exact) >= MIN_EXACT_SINGLES, sorted(set(singles) - set(exact))
     assert float(np.median([j["gain"] for tr, j in singles.values() if tr])) >= MIN_MEDIAN_GAIN
+    # every single with an effect is scored against the generator's noise-free record too: the
+    # extension is closer to it on the held-out part than the baseline (against_truth gain > 0)
+    worse = {k: j["against_truth"] for k, (tr, j) in singles.items() if tr and not j["against_truth"]["gain"] > 0}
+    assert not worse, worse
     # the 6 records without an effect are `none`, not `unexplained` (before the ranking on the pooled
     # 5-fold: none_sweep was `unexplained`)
     assert {k: j["cause"] for k, (tr, j) in singles.items() if not tr} == {k: "none" for k, (tr, _) in singles.items()
@@ -508,6 +513,10 @@ def test_a_lag_plus_delay_is_named_in_its_lag_delay_form(singles):
     d = _truth("delay_lag", "delay", "lag_delay")
     assert p["delay"] + p["lag"] == pytest.approx(d["delay"] + d["lag"], abs=3e-3)
     assert 0.5 * d["lag"] < p["lag"] < 2.0 * d["lag"]
+    # and a pure delay is named in its pure form: its lag would remove under LAG_MIN_EXCESS_GAIN of
+    # the pure form's error beyond noise (candidates.form_unresolved; before: lag_delay, lag 1.3 ms)
+    tr, j = singles["delay_pure"]
+    assert j["cause"] == "delay" and j["parameters"]["form"] == "pure", (j["cause"], j["parameters"])
 
 
 @pytest.mark.slow

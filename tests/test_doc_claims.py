@@ -199,6 +199,8 @@ CLAIMS = [
      "noise-free record and is within 2 noise rms of it", PRECISION,
      "test_a_tanh_saturation_is_named_nonlinearity_in_its_offset_form",
      ['t = j["against_truth"]', 't["gain"] >= 0.9 and t["rmse_noise"] <= 2.0']),
+    ("docs/diagnosis.md", "(every single is scored against that record too: `against_truth`)", PRECISION,
+     "test_single_effect_records_get_no_cause_that_is_not_there", ['j["against_truth"]["gain"] > 0']),
     ("docs/diagnosis.md", "(`tests/test_diagnose_other_models.py` asserts tau within 30 % of 15 s)",
      "test_diagnose_other_models.py", "test_other_model_of_the_effect",
      ['j["parameters"]["form"] == "exponential"', 'j["parameters"]["tau"] == pytest.approx(15.0, rel=0.3)']),
@@ -323,13 +325,7 @@ def test_known_dangling_test_names_are_still_dangling(key):
 
 #: where docs/diagnosis.md says more than its test asserts (the page is not this file's to edit):
 #: (its words, test file, function, the code the test would need, the fix proposed)
-MISMATCHES = [
-    ("(every single is scored against that record too: `against_truth`)", PRECISION,
-     "test_single_effect_records_get_no_cause_that_is_not_there", "against_truth",
-     "computed for every single but asserted only on the tanh record: assert on every single with an effect "
-     "that the extension is closer to the noise-free record than the baseline (against_truth gain > 0), or "
-     "the page says 'printed'"),
-]
+MISMATCHES = []
 
 
 @pytest.mark.xfail(strict=True, reason="docs/diagnosis.md says more than the test asserts (MISMATCHES)")
