@@ -199,7 +199,8 @@ CLAIMS = [
      "noise-free record and is within 2 noise rms of it", PRECISION,
      "test_a_tanh_saturation_is_named_nonlinearity_in_its_offset_form",
      ['t = j["against_truth"]', 't["gain"] >= 0.9 and t["rmse_noise"] <= 2.0']),
-    ("docs/diagnosis.md", "(every single is scored against that record too: `against_truth`)", PRECISION,
+    ("docs/diagnosis.md", "(every single is scored against that record too: `against_truth`; on every single "
+     "with an effect the extension is asserted closer to it than the baseline)", PRECISION,
      "test_single_effect_records_get_no_cause_that_is_not_there", ['j["against_truth"]["gain"] > 0']),
     ("docs/diagnosis.md", "(`tests/test_diagnose_other_models.py` asserts tau within 30 % of 15 s)",
      "test_diagnose_other_models.py", "test_other_model_of_the_effect",
