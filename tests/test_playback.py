@@ -208,3 +208,40 @@ def test_ssp_carries_string_parameters(fmu_dir, tmp_path):
     np.testing.assert_array_equal(r0["force"], r1["force"])
     with pytest.raises(FlexError, match="simulate_ssp cannot set String parameters"):
         ssp.ssp_parameter_set(s)
+
+
+# -- the per-step player on Python floats and the parse once per content (issue 18) ----------
+
+def test_player_on_floats_is_play_bit_for_bit():
+    """Player's per-step value (Python floats, bisection) is play()'s (numpy) bit for bit, at
+    random times, at every sample time and one ulp either side, inside and outside the span."""
+    rng = np.random.default_rng(18)
+    for trial in range(40):
+        n = int(rng.integers(1, 30))
+        t = np.cumsum(rng.uniform(1e-4, 1.0, n)) + rng.normal()
+        v = rng.normal(size=n) * 10.0 ** rng.uniform(-4, 4)
+        if n > 2:
+            v[1] = v[2]                                  # a flat segment
+        ts = np.concatenate([rng.uniform(t[0] - 1, t[-1] + 1, 50), t, np.nextafter(t, np.inf),
+                             np.nextafter(t, -np.inf), t * (1 + 5e-13)])
+        for hold in (False, True):
+            want = playback.play(ts, t, v, hold=hold)
+            got = np.array([playback._play_float(float(x), t.tolist(), v.tolist(), hold) for x in ts])
+            assert np.array_equal(want.view(np.int64), got.view(np.int64)), (trial, hold)
+
+
+def test_read_column_parses_a_file_once_and_an_edited_file_again(tmp_path):
+    p = _csv(tmp_path / "c.csv", "time,a,b\n0,1,10\n1,2,20\n2,3,30\n")
+    a, b = playback.read_column(p, "a"), playback.read_column(p, "b")
+    assert len(playback._TABLES) >= 1 and b.values.tolist() == [10.0, 20.0, 30.0]
+    a.values[0] = 99.0                                   # a caller's array is its own copy
+    assert playback.read_column(p, "a").values.tolist() == [1.0, 2.0, 3.0]
+    _csv(p, "time,a,b\n0,1,10\n1,2,21\n2,3,30\n")        # same size, same second: parsed again
+    assert playback.read_column(p, "b").values.tolist() == [10.0, 21.0, 30.0]
+    _csv(p, "time,a,b\n0,1,10\n1,x,20\n2,3,30\n")
+    with pytest.raises(FlexError, match=r"c.csv row 3: column 'a'"):
+        playback.read_column(p, "a")
+    assert playback.read_column(p, "b").values.tolist() == [10.0, 20.0, 30.0]
+    _csv(p, "time,a,b\n0,1,10\n0,2,20\n")
+    with pytest.raises(FlexError, match=r"row 3: column 'time' = 0 does not increase"):
+        playback.read_column(p, "b")
