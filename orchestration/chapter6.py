@@ -1,6 +1,6 @@
 """Reproduce thesis chapter 6 on the fmpy co-simulation and write a report.
 
-    python orchestration/chapter6.py --out out/chapter6 [--quick]
+    python orchestration/chapter6.py --out out/chapter6 [--quick] [--workers N]
 
 Runs T1-T3 with the rigid and the flexible airframe, reports the hover
 thrust sum, the largest position and thrust differences flexible vs rigid,
@@ -9,11 +9,19 @@ still converges, fits the thrust-from-joint-angle map of Eqs. 6.2-6.6 on T2
 and scores it on T1 and T3, and flies T3 with the damping consistent with
 the measured 21.3 Hz and decrement 0.1094 (inconsistency b). Writes
 ``chapter6.json``, ``report.md`` and PNG plots into the output folder.
+
+The 31 flights (19 with ``--quick``) run on a pool of as many processes as this process may
+use cores (``--workers``, default; the sweep's fork server, :func:`flexfmu.sweep.runner.make_pool`),
+the two bisections side by side (each a chain of flights, each step depending on the one
+before), the other flights between; a progress bar on stderr counts them. Each flight is the
+same deterministic run wherever it runs: ``--workers 1`` (in this process, one after the
+other) writes the same numbers.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -22,9 +30,11 @@ from tqdm import tqdm
 
 from flexfmu.analysis import flight_metrics as flight
 from flexfmu.analysis import plots
-from flexfmu.cosim.scenario import Options, run, try_run
+from flexfmu.cosim.scenario import Options, configure, try_run
+from flexfmu.errors import SimulationError
 from flexfmu.flight.flexible import hover_equilibrium
 from flexfmu.flight.params import C_CONSISTENT, C_THESIS, FlexibleParams
+from flexfmu.fmu.build import fmu_path
 from flexfmu.thesis import K_MEASURED
 
 THESIS = {"hover_thrust_sum_N": 4.5126, "K_min": 0.4, "c_min": 0.18,
@@ -32,22 +42,117 @@ THESIS = {"hover_thrust_sum_N": 4.5126, "K_min": 0.4, "c_min": 0.18,
           "max_thrust_diff_percent": 0.1}
 
 
-def bisect(ok, lo, hi, iters, label):
-    """Smallest value in [lo, hi] with ok(value) True, assuming ok(hi) and
-    monotonicity; geometric bisection (the values span decades)."""
-    bar = tqdm(total=iters, desc=label, file=sys.stderr, leave=False)
-    runs = {}
-    for _ in range(iters):
-        mid = float(np.sqrt(lo * hi)) if lo > 0 else 0.5 * hi
-        good, res = ok(mid)
-        runs[mid] = res
+def _fly(job):
+    """One flight (in a worker of the pool, or here): ``job`` = (scenario, Options fields);
+    returns (result or None, error message or None) as :func:`flexfmu.cosim.scenario.try_run`."""
+    name, kw = job
+    return try_run(name, Options(**kw))
+
+
+class Bisection:
+    """Smallest value in [lo, hi] with ``ok`` True, assuming ok(hi) and monotonicity; geometric
+    bisection (the values span decades), one flight at a time: :meth:`job` is the next flight's
+    value (None when done), :meth:`feed` its outcome."""
+
+    def __init__(self, lo, hi, iters, label):
+        self.lo, self.hi, self.left, self.label = lo, hi, iters, label
+        self.runs = {}
+
+    def job(self):
+        if self.left <= 0:
+            return None
+        return float(np.sqrt(self.lo * self.hi)) if self.lo > 0 else 0.5 * self.hi
+
+    def feed(self, mid, good, res):
+        self.runs[mid] = res
         if good:
-            hi = mid
+            self.hi = mid
         else:
-            lo = mid
+            self.lo = mid
+        self.left -= 1
+
+
+def cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:                     # pragma: no cover (not Linux)
+        return os.cpu_count() or 1
+
+
+def fly_all(flights: dict, bisections: dict, workers: int, on_done=None) -> dict:
+    """Fly ``flights`` {key: job} and run ``bisections`` {key: (Bisection, value -> job)}; returns
+    {key: (result, error)} of the flights. With ``workers`` > 1 on a pool of that many processes
+    forked from the sweep's fork server (:func:`flexfmu.sweep.runner.make_pool`), else here, one
+    after the other. Every flight is the same deterministic run wherever it runs, so the numbers
+    do not depend on ``workers``. The bisections' next steps go first (each is a chain of
+    flights that depend on the one before: the longest path), at most ``workers`` flights in
+    flight; ``on_done(key, result)`` is called here as each flight of ``flights`` ends. A
+    progress bar on stderr counts the flights."""
+    total = len(flights) + sum(b.left for b, _ in bisections.values())
+    bar = tqdm(total=total, desc="chapter 6 flights", unit="flight", file=sys.stderr, leave=False)
+    queue = list(flights.items())
+    done = {}
+
+    def ready():
+        """The next (tag, job): a bisection's step if one is waiting, else a flight."""
+        for k, (b, make) in bisections.items():
+            if k not in busy:
+                mid = b.job()
+                if mid is not None:
+                    busy.add(k)
+                    return ("bisection", k, mid), make(mid)
+        if queue:
+            k, job = queue.pop(0)
+            return ("flight", k, None), job
+        return None
+
+    def finish(tag, out):
+        kind, k, mid = tag
+        if kind == "bisection":
+            busy.discard(k)
+            b = bisections[k][0]
+            b.feed(mid, flight.converged(out[0]), out[0])
+            bar.set_postfix_str(f"{b.label} {mid:.3g}")
+        else:
+            done[k] = out
+            bar.set_postfix_str(" ".join(map(str, k)))
+            if on_done is not None:
+                on_done(k, out)
         bar.update()
-    bar.close()
-    return hi, lo, runs
+
+    busy: set = set()
+    if workers <= 1:
+        while (nxt := ready()) is not None:
+            finish(nxt[0], _fly(nxt[1]))
+        bar.close()
+        return done
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from flexfmu.sweep import runner
+
+    saved = {k: os.environ.get(k) for k in runner.CHILD_ENV}
+    os.environ.update(runner.CHILD_ENV)        # one BLAS thread per worker (the sweep's rule)
+    ex = runner.make_pool(workers)
+    pending = {}
+    try:
+        while True:
+            while len(pending) < workers and (nxt := ready()) is not None:
+                pending[ex.submit(_fly, nxt[1])] = nxt[0]
+            if not pending:
+                break
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                finish(pending.pop(f), f.result())
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        bar.close()
+    return done
 
 
 def main(argv=None):
@@ -55,20 +160,50 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, default=Path("out/chapter6"), help="output folder")
     ap.add_argument("--quick", action="store_true", help="fewer bisection steps (smoke test)")
     ap.add_argument("--stop", type=float, default=10.0, help="flight duration [s]")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="processes for the flights (default: the cores this process may use; "
+                         "1: one after the other in this process); the numbers do not depend on it")
     args = ap.parse_args(argv)
+    workers = cores() if args.workers is None else args.workers
+    if workers < 1:
+        ap.error(f"--workers {workers}: give a whole number >= 1")
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     iters = 4 if args.quick else 12
-    res, summ = {}, {}
-    for name in ("traj1", "traj2", "traj3"):
+    names = ("traj1", "traj2", "traj3")
+    t3 = {"airframe": "flexible", "stop": args.stop}
+    flights = {(name, af): (name, {"airframe": af, "stop": args.stop}) for name in names
+               for af in ("rigid", "flexible")}
+    # inconsistency (b): the damping consistent with 21.3 Hz and decrement 0.1094
+    flights["consistent"] = ("traj3", {**t3, "c": C_CONSISTENT})
+    bis = {"K": (Bisection(0.05, K_MEASURED, iters, "K bisection"), lambda K: ("traj3", {**t3, "K": K, "c": C_THESIS})),
+           "c": (Bisection(1e-5, C_THESIS, iters, "c bisection"), lambda c: ("traj3", {**t3, "K": K_MEASURED, "c": c}))}
+    for name in names:                         # the FMUs once, here, before any worker needs them
         for af in ("rigid", "flexible"):
-            res[name, af] = run(name, Options(airframe=af, stop=args.stop))
-        summ[name] = flight.summary(res[name, "flexible"], res[name, "rigid"])
-        f, g = res[name, "flexible"], res[name, "rigid"]
-        plots.trajectory_errors({"rigid": g, "flexible": f}, out / f"{name}_errors.png", name)
-        plots.flexible_vs_rigid(f, g, out / f"{name}_flexible_vs_rigid.png", name)
-        plots.thrust_difference(f, g, out / f"{name}_thrust_difference.png", name)
-        plots.thrust_vs_joint_angle(f, out / f"{name}_thrust_vs_joint_angle.png", name)
+            s = configure(name, Options(airframe=af, stop=args.stop))
+            for comp in s.components.values():
+                fmu_path(comp.fmu, None, s.base)
+    res, summ = {}, {}
+
+    def plot_trajectory(key, got):
+        """A trajectory's plots as soon as both its flights are in (while the others fly)."""
+        r, err = got
+        if key == "consistent":
+            return
+        if r is None:
+            raise SimulationError(f"chapter 6: {key[0]} with the {key[1]} airframe failed: {err}")
+        res[key] = r
+        name = key[0]
+        if (name, "rigid") in res and (name, "flexible") in res:
+            f, g = res[name, "flexible"], res[name, "rigid"]
+            summ[name] = flight.summary(f, g)
+            plots.trajectory_errors({"rigid": g, "flexible": f}, out / f"{name}_errors.png", name)
+            plots.flexible_vs_rigid(f, g, out / f"{name}_flexible_vs_rigid.png", name)
+            plots.thrust_difference(f, g, out / f"{name}_thrust_difference.png", name)
+            plots.thrust_vs_joint_angle(f, out / f"{name}_thrust_vs_joint_angle.png", name)
+
+    got = fly_all(flights, bis, workers, on_done=plot_trajectory)
+    summ = {n: summ[n] for n in names}
     f_eq, b_eq = hover_equilibrium(FlexibleParams())
     report = {
         "hover_thrust_sum_N": {"rigid_and_controller": float(res["traj1", "rigid"]["f1"][0]
@@ -82,11 +217,12 @@ def main(argv=None):
     }
 
     def t3_ok(**kw):
-        r, err = try_run("traj3", Options(airframe="flexible", stop=args.stop, **kw))
+        r, err = _fly(("traj3", {**t3, **kw}))
         return flight.converged(r), r
 
-    k_min, k_fail, k_runs = bisect(lambda K: t3_ok(K=K, c=C_THESIS), 0.05, K_MEASURED, iters, "K bisection")
-    c_min, c_fail, c_runs = bisect(lambda c: t3_ok(K=K_MEASURED, c=c), 1e-5, C_THESIS, iters, "c bisection")
+    kb, cb = bis["K"][0], bis["c"][0]
+    k_min, k_fail, k_runs = kb.hi, kb.lo, kb.runs
+    c_min, c_fail, c_runs = cb.hi, cb.lo, cb.runs
     report["stability_T3"] = {
         "K_min_converging_at_c_0.606": k_min, "K_highest_failing": k_fail,
         "c_min_converging_at_K_83.9": c_min, "c_highest_failing": c_fail,
@@ -103,7 +239,7 @@ def main(argv=None):
 
     m = flight.fit_thrust_map(res["traj2", "flexible"])
     scores, curves = {}, {}
-    for n in ("traj1", "traj2", "traj3"):
+    for n in names:
         r = res[n, "flexible"]
         scores[n] = flight.score_thrust_map(m, r)
         f1, f2 = flight.apply_thrust_map(m, r["beta1"], r["beta2"])
@@ -113,8 +249,7 @@ def main(argv=None):
                             "thesis": {"a": 1.19e3, "b": 5.28e-2, "c": 9.97e3, "d": -1.29e-5,
                                        "max_error_percent": 0.5}}
 
-    # inconsistency (b): the damping consistent with 21.3 Hz and decrement 0.1094
-    rc, err = try_run("traj3", Options(airframe="flexible", stop=args.stop, c=C_CONSISTENT))
+    rc, err = got["consistent"]
     report["consistent_damping_T3"] = {
         "c": C_CONSISTENT, "converged": flight.converged(rc), "error": err,
         **({} if rc is None else {k: v for k, v in flight.summary(rc, res["traj3", "rigid"]).items()

@@ -333,6 +333,9 @@ class ThrustObserver:
             self.Ad.append(Ad)
             self.Qd.append(Qd)
             self.P_ss.append(P)
+        self._Ad, self._Qd = np.stack(self.Ad), np.stack(self.Qd)
+        self._AdT = self._Ad.transpose(0, 2, 1)
+        self._eye = np.eye(n)
         up, down = 1.0 - math.exp(-p.rate_to_fast * h), 1.0 - math.exp(-p.rate_to_cruise * h)
         self.Pi = np.array([[1.0 - up, up], [down, 1.0 - down]])      # Markov mode transitions
         self._h = h
@@ -376,20 +379,27 @@ class ThrustObserver:
         y = self.measurements(v1, v2, acc_x, acc_z, gyro) - self.y0
         c = self.Pi.T @ self.mu                                     # predicted mode probabilities
         W = self.Pi * self.mu[:, None] / c[None, :]                 # W[i, j] = P(mode i | mode j next)
-        xs, Ps, loglik = [], [], np.zeros(2)
-        eye = np.eye(n)
-        for j in range(2):
-            x0 = W[0, j] * self.xs[0] + W[1, j] * self.xs[1]        # IMM mixing
-            P0 = sum(W[i, j] * (self.Ps[i] + np.outer(self.xs[i] - x0, self.xs[i] - x0)) for i in range(2))
-            S = C @ P0 @ C.T + self.R
-            G = np.linalg.solve(S, C @ P0).T                        # Kalman gain
-            nu = y - C @ x0
-            loglik[j] = -0.5 * (nu @ np.linalg.solve(S, nu) + np.linalg.slogdet(S)[1])
-            IG = eye - G @ C
-            Pu = IG @ P0 @ IG.T + G @ self.R @ G.T                  # Joseph form
-            xs.append(self.Ad[j] @ (x0 + G @ nu))                   # predict to t + h
-            Pn = self.Ad[j] @ Pu @ self.Ad[j].T + self.Qd[j]
-            Ps.append(0.5 * (Pn + Pn.T))
+        # both modes at once (axis 0: the mode j the filter is mixed for), each entry the same
+        # arithmetic as one mode at a time
+        X = np.stack(self.xs)                                       # X[i]: mode i's estimate
+        x0 = W[0][:, None] * X[0] + W[1][:, None] * X[1]            # IMM mixing
+        D = X[:, None, :] - x0[None, :, :]                          # D[i, j] = x_i - x0_j
+        P0 = (W[0][:, None, None] * (self.Ps[0] + D[0][:, :, None] * D[0][:, None, :])
+              + W[1][:, None, None] * (self.Ps[1] + D[1][:, :, None] * D[1][:, None, :]))
+        CP = C @ P0
+        S = CP @ C.T + self.R
+        GT = np.linalg.solve(S, CP)                                 # Kalman gain, transposed
+        G = GT.transpose(0, 2, 1)
+        logdet = np.linalg.slogdet(S)[1]
+        IG = self._eye - G @ C
+        Pu = IG @ P0 @ IG.transpose(0, 2, 1) + G @ self.R @ GT      # Joseph form
+        Pn = self._Ad @ Pu @ self._AdT + self._Qd                   # predict to t + h
+        Ps = 0.5 * (Pn + Pn.transpose(0, 2, 1))
+        xs, loglik = [], np.zeros(2)
+        for j in range(2):                                          # the vectors mode by mode
+            nu = y - C @ x0[j]
+            loglik[j] = -0.5 * (nu @ np.linalg.solve(S[j], nu) + logdet[j])
+            xs.append(self.Ad[j] @ (x0[j] + G[j] @ nu))
         mu = np.exp(loglik - loglik.max()) * c
         self.mu = mu / mu.sum()
         self.xs, self.Ps = xs, Ps
