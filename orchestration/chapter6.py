@@ -10,7 +10,7 @@ and scores it on T1 and T3, and flies T3 with the damping consistent with
 the measured 21.3 Hz and decrement 0.1094 (inconsistency b). Writes
 ``chapter6.json``, ``report.md`` and PNG plots into the output folder.
 
-The 31 flights (19 with ``--quick``) run on a pool of as many processes as this process may
+The 31 flights (15 with ``--quick``) run on a pool of as many processes as this process may
 use cores (``--workers``, default; the sweep's fork server, :func:`flexfmu.sweep.runner.make_pool`),
 the two bisections side by side (each a chain of flights, each step depending on the one
 before), the other flights between; a progress bar on stderr counts them. Each flight is the
@@ -116,7 +116,7 @@ def fly_all(flights: dict, bisections: dict, workers: int, on_done=None) -> dict
             bar.set_postfix_str(f"{b.label} {mid:.3g}")
         else:
             done[k] = out
-            bar.set_postfix_str(" ".join(map(str, k)))
+            bar.set_postfix_str(k if isinstance(k, str) else " ".join(k))
             if on_done is not None:
                 on_done(k, out)
         bar.update()
