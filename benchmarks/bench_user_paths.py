@@ -18,7 +18,9 @@ working folder, so each side imports its own flexfmu and builds its own FMUs):
   (``orchestration/flight_diagnosis.py``: T3, rotor 2 at 85 % thrust, 10 s, seed 1), recorded once
   by this checkout before the rounds, so both sides read the same file;
 * ``chapter6``: ``python orchestration/chapter6.py --out DIR`` (``--chapter6-quick``: its
-  ``--quick``, 4 bisection steps instead of 12).
+  ``--quick``, 4 bisection steps instead of 12; each side with its default workers: since
+  issue 18 the usable cores); the table is followed by whether every run of every side wrote
+  the same chapter6.json (every number but the flights' wall times).
 
 Each ``--old`` is a commit of this repository (``git archive`` into a temporary folder, as
 ``bench_flight_speed.py`` does) or a folder holding a checkout; "new" is this checkout's working
@@ -186,7 +188,27 @@ def path_chapter6(tree: Path, tmp: Path, ctx: dict) -> dict:
     p = _proc(tree, [str(script), "--out", str(out)] + (["--quick"] if ctx["chapter6_quick"] else []))
     if _na(p):
         return {"n/a": _na(p)}
+    ctx.setdefault("chapter6_json", {}).setdefault(str(tree), []).append(
+        _without_wall_times(json.loads((out / "chapter6.json").read_text())))
     return {"chapter6: process wall": p["wall"], "chapter6: process CPU": p["cpu"]}
+
+
+def _without_wall_times(x):
+    """chapter6.json without the flights' wall times (the numbers that must not change)."""
+    if isinstance(x, dict):
+        return {k: _without_wall_times(v) for k, v in x.items() if k != "wall_time_s"}
+    return [_without_wall_times(v) for v in x] if isinstance(x, list) else x
+
+
+def chapter6_agreement(ctx: dict, trees: dict) -> str:
+    """Whether every side's every round wrote the same chapter6.json (the wall times aside)."""
+    got = ctx.get("chapter6_json", {})
+    runs = [(s, j) for s, tree in trees.items() for j in got.get(str(tree), [])]
+    if len(runs) < 2:
+        return ""
+    diff = [s for s, j in runs[1:] if j != runs[0][1]]
+    return ("chapter6.json: every run of every side wrote the same numbers (the flights' wall times aside)"
+            if not diff else f"chapter6.json DIFFERS between {runs[0][0]} and {', '.join(sorted(set(diff)))}")
 
 
 PATHS = {"run": path_run, "sweep": path_sweep, "diagnose": path_diagnose, "chapter6": path_chapter6}
@@ -581,9 +603,12 @@ def main(argv=None) -> int:
                         this[s].update(got)
                         _say("  " + ", ".join(f"{k} {v:.2f} s" for k, v in got.items()))
             rounds.append(this)
+        agree = chapter6_agreement(ctx, trees)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(table(sides, rounds, paths))
+    if agree:
+        print(agree)
     print(f"load average at end: {os.getloadavg()}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
