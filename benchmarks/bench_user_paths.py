@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/bench_user_paths.py --only sweep --repeat 3       # old = 3839341
     .venv/bin/python benchmarks/bench_user_paths.py --phases [--old 433e757]      # what limits the sweep
     .venv/bin/python benchmarks/bench_user_paths.py --worker-cpu --repeat 3       # spawned vs forked worker
+    .venv/bin/python benchmarks/bench_user_paths.py --observer --old c0dd44b --repeat 3   # observe(), same process
 
 The paths, each in its own process of a side's code (``PYTHONPATH=<tree>/src``, the tree as
 working folder, so each side imports its own flexfmu and builds its own FMUs):
@@ -39,6 +40,10 @@ initialisation, the stepping, terminate/free and the evaluation, and the parent'
 creation to its first line of Python, then the imports) and the CPU share it got (CPU time /
 wall time of its points); and the machine's other load over the sweep (``/proc/stat``: busy and
 steal time of all cores less this sweep's CPU).
+
+``--observer`` (one process) times :func:`flexfmu.sensing.thrust_observer.observe` over the
+worked example's flight, this checkout's module against each ``--old`` commit's file (default
+c0dd44b), alternating, and says whether the outputs are the same bit for bit.
 
 ``--worker-cpu`` (this checkout, one process) gives a worker's own CPU before its first point
 and for its first two points, a spawned worker (the pool before) against one forked from the
@@ -536,6 +541,60 @@ def worker_cpu(repeat: int) -> int:
     return 0
 
 
+def observer(olds: list, repeat: int, samples: int) -> int:
+    """``--observer``: :func:`flexfmu.sensing.thrust_observer.observe` over the worked example's
+    flight (its v1, v2, IMU; the first ``samples`` rows), this checkout's module against each old
+    commit's ``thrust_observer.py`` (loaded beside this checkout's other modules: only that file
+    differs), alternating in this process; CPU per step, the median ratio new / old, and whether
+    the outputs are the same bit for bit."""
+    import importlib.util
+
+    import numpy as np
+
+    from flexfmu.sensing import thrust_observer as new
+
+    tmp = Path(tempfile.mkdtemp(prefix="flexfmu_observer_"))
+    try:
+        csv_path = record(HERE, tmp)
+        d = np.genfromtxt(csv_path, delimiter=",", names=True)
+        cols = [d[k][:samples] for k in ("v1", "v2", "acc_x", "acc_z", "gyro")]
+        sides = {"new": new}
+        for o in olds:
+            src = subprocess.run(["git", "-C", str(HERE), "show", f"{o}:src/flexfmu/sensing/thrust_observer.py"],
+                                 capture_output=True, text=True)
+            if src.returncode != 0:
+                sys.exit(f"bench_user_paths: --observer: no thrust_observer.py at {o}: {src.stderr.strip()}")
+            f = tmp / f"thrust_observer_{o}.py"
+            f.write_text(src.stdout)
+            spec = importlib.util.spec_from_file_location(f"_observer_{o}", f)
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = mod
+            spec.loader.exec_module(mod)
+            sides[o] = mod
+        cpu = {s: [] for s in sides}
+        out = {}
+        for i in range(repeat):
+            for s, mod in reversed(list(sides.items())):
+                c0 = time.process_time()
+                out[s] = np.array(mod.observe(*cols, 1e-3, mod.ThrustObserverParams(), with_payload=True))
+                cpu[s].append(time.process_time() - c0)
+                _say(f"--observer round {i + 1}/{repeat}: {s} {cpu[s][-1]:.3f} s CPU (load {os.getloadavg()[0]:.1f})")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    n = samples - 1
+    print(f"observe() over {samples} samples of the worked example's flight, CPU per step (best of {repeat}):")
+    for s in sides:
+        line = f"  {s:<12} {1e6 * min(cpu[s]) / n:8.1f} us"
+        if s != "new":
+            ratio = statistics.median(a / b for a, b in zip(cpu["new"], cpu[s]))
+            same = np.array_equal(out["new"], out[s])
+            line += (f"   new / {s} {ratio:.3f} (median of the rounds); outputs "
+                     + ("the same bit for bit" if same else
+                        f"differ by up to {float(np.max(np.abs(out['new'] - out[s]))):.3g}"))
+        print(line)
+    return 0
+
+
 # -- main -----------------------------------------------------------------------------------------
 
 def main(argv=None) -> int:
@@ -550,6 +609,9 @@ def main(argv=None) -> int:
     ap.add_argument("--phases", action="store_true", help="what limits the sweep on 2 workers (this checkout and each --old)")
     ap.add_argument("--worker-cpu", action="store_true",
                     help="a spawned worker's own CPU against a forked one's (this checkout, this process)")
+    ap.add_argument("--observer", action="store_true",
+                    help="the thrust observer's observe() of this checkout against each --old (this process)")
+    ap.add_argument("--samples", type=int, default=3000, help="--observer: rows of the flight (default 3000)")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--child-phases", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -561,6 +623,10 @@ def main(argv=None) -> int:
     print(f"load average at start: {os.getloadavg()}", flush=True)
     if args.worker_cpu:
         rc = worker_cpu(args.repeat)
+        print(f"load average at end: {os.getloadavg()}")
+        return rc
+    if args.observer:
+        rc = observer(args.old or ["c0dd44b"], max(args.repeat, 1), args.samples)
         print(f"load average at end: {os.getloadavg()}")
         return rc
     if args.phases:

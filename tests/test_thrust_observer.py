@@ -360,3 +360,43 @@ def test_t1_and_its_validation_flight_meet_the_numbers_docs_state(fmu_dir, name)
         assert a["observer_rms_percent"] <= 0.9, (name, rot, a)
         assert a["observer_latency_s"] <= 0.008, (name, rot, a)
         assert a["observer_rms_percent"] < 0.1 * a["static_rms_percent"], (name, rot, a)
+
+
+def _one_mode_at_a_time(o: ThrustObserver, meas, h):
+    """The IMM step as the observer computed it before issue 18, one mode at a time (the
+    reference of the stacked step): mixing, gain, likelihood, Joseph update, prediction."""
+    y = o.measurements(*meas) - o.y0
+    c = o.Pi.T @ o.mu
+    W = o.Pi * o.mu[:, None] / c[None, :]
+    xs, Ps, loglik, C, eye = [], [], np.zeros(2), o.C, np.eye(len(o.s0))
+    for j in range(2):
+        x0 = W[0, j] * o.xs[0] + W[1, j] * o.xs[1]
+        P0 = sum(W[i, j] * (o.Ps[i] + np.outer(o.xs[i] - x0, o.xs[i] - x0)) for i in range(2))
+        S = C @ P0 @ C.T + o.R
+        G = np.linalg.solve(S, C @ P0).T
+        nu = y - C @ x0
+        loglik[j] = -0.5 * (nu @ np.linalg.solve(S, nu) + np.linalg.slogdet(S)[1])
+        IG = eye - G @ C
+        Pu = IG @ P0 @ IG.T + G @ o.R @ G.T
+        xs.append(o.Ad[j] @ (x0 + G @ nu))
+        Pn = o.Ad[j] @ Pu @ o.Ad[j].T + o.Qd[j]
+        Ps.append(0.5 * (Pn + Pn.T))
+    mu = np.exp(loglik - loglik.max()) * c
+    return xs, Ps, mu / mu.sum()
+
+
+@pytest.mark.parametrize("kw", [{}, {"disturbance": False}])
+def test_stacked_step_is_the_one_mode_at_a_time_step_bit_for_bit(kw):
+    """The step's two modes computed at once (stacked covariances) give the states, covariances
+    and mode probabilities of the step one mode at a time, bit for bit, over 200 noisy steps."""
+    o = ThrustObserver(ThrustObserverParams(**kw))
+    rng = np.random.default_rng(18)
+    o.step(0.0108, 0.0108, 0.0, 9.81, 0.0, H)                      # discretised, covariances set
+    for k in range(200):
+        meas = (0.0108 + 2e-4 * rng.normal(), 0.0108 + 2e-4 * rng.normal(), 0.2 * rng.normal(),
+                9.81 + 0.2 * rng.normal(), 0.02 * rng.normal())
+        xs, Ps, mu = _one_mode_at_a_time(o, meas, H)
+        o.step(*meas, H)
+        for j in range(2):
+            assert np.array_equal(o.xs[j], xs[j]) and np.array_equal(o.Ps[j], Ps[j]), (k, j)
+        assert np.array_equal(o.mu, mu), k
