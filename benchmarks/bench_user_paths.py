@@ -20,7 +20,7 @@ working folder, so each side imports its own flexfmu and builds its own FMUs):
   by this checkout before the rounds, so both sides read the same file;
 * ``chapter6``: ``python orchestration/chapter6.py --out DIR`` (``--chapter6-quick``: its
   ``--quick``, 4 bisection steps instead of 12; each side with its default workers: since
-  issue 18 the usable cores); the table is followed by whether every run of every side wrote
+  this change the usable cores); the table is followed by whether every run of every side wrote
   the same chapter6.json (every number but the flights' wall times).
 
 Each ``--old`` is a commit of this repository (``git archive`` into a temporary folder, as

@@ -1,5 +1,5 @@
 """orchestration/chapter6.py on the sweep's pool writes the numbers it writes flying one flight
-after the other (issue 18): ``--workers 2`` against ``--workers 1``, every number of
+after the other: ``--workers 2`` against ``--workers 1``, every number of
 chapter6.json but the flights' wall times, with the two bisections interleaved on the pool,
 and a progress bar on stderr that counts every flight."""
 from __future__ import annotations

@@ -210,7 +210,7 @@ def test_ssp_carries_string_parameters(fmu_dir, tmp_path):
         ssp.ssp_parameter_set(s)
 
 
-# -- the per-step player on Python floats and the parse once per content (issue 18) ----------
+# -- the per-step player on Python floats and the parse once per content ----------
 
 def test_player_on_floats_is_play_bit_for_bit():
     """Player's per-step value (Python floats, bisection) is play()'s (numpy) bit for bit, at

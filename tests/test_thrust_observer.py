@@ -363,7 +363,7 @@ def test_t1_and_its_validation_flight_meet_the_numbers_docs_state(fmu_dir, name)
 
 
 def _one_mode_at_a_time(o: ThrustObserver, meas, h):
-    """The IMM step as the observer computed it before issue 18, one mode at a time (the
+    """The IMM step as the observer computed it up to c0dd44b, one mode at a time (the
     reference of the stacked step): mixing, gain, likelihood, Joseph update, prediction."""
     y = o.measurements(*meas) - o.y0
     c = o.Pi.T @ o.mu
