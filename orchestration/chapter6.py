@@ -12,8 +12,8 @@ the measured 21.3 Hz and decrement 0.1094 (inconsistency b). Writes
 
 The 31 flights (15 with ``--quick``) run on a pool of as many processes as this process may
 use cores (``--workers``, default; the sweep's fork server, :func:`flexfmu.sweep.runner.make_pool`),
-the two bisections side by side (each a chain of flights, each step depending on the one
-before), the other flights between; a progress bar on stderr counts them. Each flight is the
+the other flights first, then the two bisections side by side (each a chain of flights, each
+step depending on the one before); a progress bar on stderr counts them. Each flight is the
 same deterministic run wherever it runs: ``--workers 1`` (in this process, one after the
 other) writes the same numbers.
 """
@@ -85,26 +85,28 @@ def fly_all(flights: dict, bisections: dict, workers: int, on_done=None) -> dict
     {key: (result, error)} of the flights. With ``workers`` > 1 on a pool of that many processes
     forked from the sweep's fork server (:func:`flexfmu.sweep.runner.make_pool`), else here, one
     after the other. Every flight is the same deterministic run wherever it runs, so the numbers
-    do not depend on ``workers``. The bisections' next steps go first (each is a chain of
-    flights that depend on the one before: the longest path), at most ``workers`` flights in
-    flight; ``on_done(key, result)`` is called here as each flight of ``flights`` ends. A
-    progress bar on stderr counts the flights."""
+    do not depend on ``workers``. The flights go first (so that ``on_done``'s plots are drawn
+    here while the bisections fly), then the bisections side by side (each a chain of flights
+    that depend on the one before), at most ``workers`` flights at a time; ``on_done(key,
+    result)`` is called here as each flight of ``flights`` ends. A progress bar on stderr
+    counts the flights."""
     total = len(flights) + sum(b.left for b, _ in bisections.values())
     bar = tqdm(total=total, desc="chapter 6 flights", unit="flight", file=sys.stderr, leave=False)
     queue = list(flights.items())
     done = {}
 
     def ready():
-        """The next (tag, job): a bisection's step if one is waiting, else a flight."""
+        """The next (tag, job): a flight if one is left (its plots are then drawn here while the
+        bisections fly), else a bisection's next step."""
+        if queue:
+            k, job = queue.pop(0)
+            return ("flight", k, None), job
         for k, (b, make) in bisections.items():
             if k not in busy:
                 mid = b.job()
                 if mid is not None:
                     busy.add(k)
                     return ("bisection", k, mid), make(mid)
-        if queue:
-            k, job = queue.pop(0)
-            return ("flight", k, None), job
         return None
 
     def finish(tag, out):
