@@ -177,15 +177,21 @@ def test_short_records_name_the_hidden_cause_and_nothing_else(verdicts):
     assert sum(len(v) for v in wrong.values()) <= MAX_WRONG, wrong
     missed = {k: j["cause"] for k, (tr, j, *_) in verdicts.items() if tr and tr not in j["cause"].split("+")}
     assert missed == KNOWN_MISS, missed
-    # no record without an effect gets a cause (none or unexplained)
+    # no record without an effect gets a cause: both are `none` (with the ranking on the pooled 5-fold
+    # and its effective-sample threshold; the sine was `unexplained` on the tail)
     for k, (tr, j, *_) in verdicts.items():
         if tr is None:
-            assert j["cause"] in ("none", "unexplained"), (k, j["cause"])
+            assert j["cause"] == "none", (k, j["cause"])
     # the miss is flagged as ambiguous: the creep settles no slower than the record's ringing dies out
     from flexfmu.diagnosis.bench.candidates import creep_within_ringing
     _, _, m, d = verdicts["bw_stair"]
     note = creep_within_ringing(d.fits["creep"], m.t, m.u, m.y, d.noise)
     assert note and "ends with the ringing" in note, note
+    # and the diagnosis says so, and searches no second effect on that creep's residual (before:
+    # creep+nonlinearity, the misattributed loop's shape taken for a second effect)
+    j = verdicts["bw_stair"][1]
+    assert j["cause"] == "creep" and j["ambiguous"]["creep"] == note, (j["cause"], j.get("ambiguous"))
+    assert "pair_search" not in j
 
 
 # ------------------------------------------------------------------ why: the Bouc-Wen loop on the ringing

@@ -423,6 +423,9 @@ def write_report(path, diagnosis: dict, diag: dict, plots: list, measurement_nam
         L += [f"Calibration: {cal['note']} (tolerance: {cal['tolerance_source']}).", ""]
     if d.get("hysteresis_form") and "hysteresis" in str(cause):
         L += [f"Hysteresis form: {d['hysteresis_form']}.", ""]
+    if d.get("ambiguous"):
+        L += ["Named, but the record cannot tell it from another cause (no second effect searched on it):", ""]
+        L += [f"- `{c}`: {why}" for c, why in d["ambiguous"].items()] + [""]
     if d.get("not_physical"):
         L += ["Fits that are not findings (not physical, so not significant):", ""]
         L += [f"- `{c}`: {why}" for c, why in d["not_physical"].items()] + [""]

@@ -373,7 +373,18 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     pair_rows = []
     # the holds' ban (no relaxation seen) is about the first cause; a second must earn its place
     banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
-    if cause not in ("none", *not_physical) and mses[cause] - sigma2 > thr:
+    # a creep that ends with the arm's free ringing is also what a rate-independent loop does on that
+    # ringing (candidates.creep_within_ringing): a note, the cause stays, and no second is searched on
+    # its residual (what is left there is the misattributed loop's shape, not a second effect: item 6,
+    # a second only where the first is not in doubt)
+    ambiguous = {}
+    if cause == "creep" and "creep" in fits:
+        why = candidates.creep_within_ringing(fits["creep"], m.t, m.u, m.y, sigma)
+        if why:
+            ambiguous["creep"] = why
+    if ambiguous:
+        extras["ambiguous"] = ambiguous
+    if cause not in ("none", *not_physical) and mses[cause] - sigma2 > thr and not ambiguous:
         # the first: the chosen single, and the runner-up (a first fitted with a second effect in the
         # data can be beaten by a simpler one that happens to generalise: a beam of two)
         firsts = [cause] + [c for c in sorted(sig, key=sig.get) if c != cause and c not in banned
@@ -544,12 +555,6 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
                                      f"fit on the first {FIT_FRACTION:.0%} (at most {KFOLD_NFEV} least-squares "
                                      f"evaluations per parameter, every {fit_stride}th sample)")}
     extras["best_single"] = best_single
-    # a creep that ends with the arm's free ringing is also what a rate-independent loop does on that
-    # ringing (candidates.creep_within_ringing): a note, the cause stays
-    if "creep" in cause.split("+") and "creep" in fits:
-        why = candidates.creep_within_ringing(fits["creep"], m.t, m.u, m.y, sigma)
-        if why:
-            extras.setdefault("ambiguous", {})["creep"] = why
     extras["evaluations"] = chain.evaluations
     for r in rows_ranked:
         if r["cause"] in not_physical:
