@@ -375,7 +375,7 @@ def diagnose_bench(m: Measurement, causes=BENCH_CAUSES, progress=None) -> Diagno
     banned2 = banned - ({"creep"} if sigs.get("source") == "holds" else set())
     # a creep that ends with the arm's free ringing is also what a rate-independent loop does on that
     # ringing (candidates.creep_within_ringing): a note, the cause stays, and no second is searched on
-    # its residual (what is left there is the misattributed loop's shape, not a second effect: item 6,
+    # its residual (what is left there is the misattributed loop's shape, not a second effect:
     # a second only where the first is not in doubt)
     ambiguous = {}
     if cause == "creep" and "creep" in fits:
