@@ -49,7 +49,8 @@ def record(tmp_path_factory, fmu_dir):
 @pytest.mark.parametrize("delay", [0.8, 1.5, 3.0])
 def test_run_interrupted(tmp_path, fmu_dir, delay):
     out = tmp_path / "out"
-    _assert_interrupted(*_interrupt_after(["run", "traj3", "--no-plots"], delay, out), out)
+    # a 60 s flight: the 10 s one can finish (start to end, recording included) inside 3 s
+    _assert_interrupted(*_interrupt_after(["run", "traj3", "--no-plots", "--stop", "60"], delay, out), out)
 
 
 @pytest.mark.parametrize("delay", [0.8, 2.0])
