@@ -32,7 +32,6 @@ Asserted (``docs/diagnosis.md``, "Short records"):
 """
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -310,13 +309,6 @@ def test_own_hysteresis_stair_noise_and_resonance(own):
     assert d.fits["hysteresis"].parameters["fraction"] == pytest.approx(0.15, abs=0.03)
 
 
-def _rule_checks_resonance():
-    from flexfmu.diagnosis.bench import rule
-    return "resonance_unseen" in inspect.getsource(rule)
-
-
-@pytest.mark.skipif(not _rule_checks_resonance(), reason="bench/rule.py does not call "
-                    "candidates.resonance_unseen yet (the lead adds the call at merge)")
 def test_own_hysteresis_stair_is_named_hysteresis(own):
     m, d = own
     assert d.cause == "hysteresis", d.ranking[:3]
